@@ -68,6 +68,11 @@ sv_status sv_layout_create(const double bounds[6], const sv_layout_options *o, s
 sv_status sv_layout_create_boxes(int nboxes, const double *boxes, const int32_t *dims, const double *clip,
                                  sv_layout **out);
 
+/* A layout of given supervoxels (ids 0..n-1 in order; boxes follow from their lattices), as a
+ * store or an imported grid describes them. SV_ERR_ARG for anything inconsistent. */
+sv_status sv_layout_create_from(int n, const sv_supervoxel *sv, int uniform, const int64_t global_dims[3],
+                                const int counts[3], sv_layout **out);
+
 void sv_layout_destroy(sv_layout **layout);
 
 /* Total samples, counting shared boundary samples once per supervoxel. */

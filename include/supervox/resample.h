@@ -95,6 +95,12 @@ sv_status sv_resample_first(const sv_mesh *m, const sv_layout *l, const int *whi
                             sv_resample_map **map, sv_volume **out);
 void sv_volume_destroy(sv_volume **v);
 
+/* An empty volume of the supervoxels listed (n ids; NULL: all of l) with room for their values
+ * (and gradients when asked), uninitialized, for a loader to fill. Block stats are zero. */
+sv_status sv_volume_create(const sv_layout *l, const int *which, int n, int with_gradients, sv_volume **out);
+/* Sums the blocks' active and nonfinite counts and value ranges into the volume's. */
+void sv_volume_finish(sv_volume *v);
+
 /* Builds every block's BONO tree (OpenMP over blocks). Not collective. */
 sv_status sv_volume_build_trees(sv_volume *v, int leaf, float tol);
 

@@ -251,3 +251,39 @@ sv_status sv_parse_box(const char *text, double out[6], const char *what)
   }
   return check_box(out, what);
 }
+
+sv_status sv_layout_create_from(int n, const sv_supervoxel *sv, int uniform, const int64_t global_dims[3],
+                                const int counts[3], sv_layout **out)
+{
+  *out = NULL;
+  SV_CHECK(n >= 1 && n <= (1 << 24), SV_ERR_ARG, "%d supervoxels", n);
+  for (int i = 0; i < n; ++i) {
+    SV_CHECK(sv[i].id == i, SV_ERR_ARG, "supervoxel %d has id %d", i, sv[i].id);
+    for (int d = 0; d < 3; ++d) {
+      SV_CHECK(sv[i].dims[d] >= 2 && sv[i].dims[d] <= 65536, SV_ERR_ARG, "supervoxel %d: %d samples along %c", i,
+               sv[i].dims[d], "xyz"[d]);
+      SV_CHECK(isfinite(sv[i].origin[d]) && isfinite(sv[i].spacing[d]) && sv[i].spacing[d] > 0 &&
+                   sv[i].offset[d] >= 0 && sv[i].offset[d] < (1 << 30),
+               SV_ERR_ARG, "supervoxel %d: bad lattice along %c", i, "xyz"[d]);
+    }
+  }
+  sv_layout *l;
+  SV_CALL(SV_CALLOC(l, 1, "a layout"));
+  sv_status st = SV_ALLOC(l->sv, (size_t)n, "supervoxels");
+  if (st != SV_OK) {
+    free(l);
+    return st;
+  }
+  memcpy(l->sv, sv, sizeof *sv * (size_t)n);
+  l->n = n;
+  for (int i = 0; i < n; ++i)
+    finish_box(&l->sv[i]); /* from the lattice, as the layout that made them did */
+  l->uniform = uniform != 0;
+  for (int d = 0; d < 3; ++d) {
+    l->global_dims[d] = uniform ? global_dims[d] : 0;
+    l->counts[d] = uniform ? counts[d] : 0;
+  }
+  layout_bounds(l);
+  *out = l;
+  return SV_OK;
+}

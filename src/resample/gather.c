@@ -41,6 +41,64 @@ sv_status sv_volume_build_trees(sv_volume *v, int leaf, float tol)
   return err.code == SV_OK ? SV_OK : sv_error_restore(&err);
 }
 
+sv_status sv_volume_create(const sv_layout *l, const int *which, int n, int with_gradients, sv_volume **out)
+{
+  *out = NULL;
+  if (!which)
+    n = l->n;
+  for (int b = 0; b < n; ++b)
+    SV_CHECK(!which || (which[b] >= 0 && which[b] < l->n), SV_ERR_ARG, "supervoxel %d is not in the layout (0..%d)",
+             which[b], l->n - 1);
+  sv_volume *v;
+  SV_CALL(SV_CALLOC(v, 1, "a volume"));
+  v->layout = l;
+  int64_t total = 0;
+  for (int b = 0; b < n; ++b) {
+    const int32_t *d = l->sv[which ? which[b] : b].dims;
+    total += (int64_t)d[0] * d[1] * d[2];
+  }
+  sv_status st = SV_CALLOC(v->blocks, (size_t)(n ? n : 1), "volume blocks");
+  if (st == SV_OK)
+    st = SV_ALLOC(v->values, (size_t)(total ? total : 1), "resampled values"); /* one allocation: huge pages */
+  if (st == SV_OK && with_gradients)
+    st = SV_ALLOC(v->gradients, (size_t)(total ? total : 1) * 3, "sample gradients");
+  if (st != SV_OK) {
+    sv_volume_destroy(&v);
+    return st;
+  }
+  v->nblocks = n;
+  int64_t off = 0;
+  for (int b = 0; b < n; ++b) {
+    const int sv = which ? which[b] : b;
+    const int32_t *d = l->sv[sv].dims;
+    v->blocks[b].supervoxel = sv;
+    v->blocks[b].values = v->values + off;
+    v->blocks[b].gradient = v->gradients ? v->gradients + 3 * off : NULL;
+    off += (int64_t)d[0] * d[1] * d[2];
+  }
+  *out = v;
+  return SV_OK;
+}
+
+void sv_volume_finish(sv_volume *v)
+{
+  int64_t active = 0, nonfinite = 0;
+  double lo = INFINITY, hi = -INFINITY;
+  for (int b = 0; b < v->nblocks; ++b) {
+    const sv_block *blk = &v->blocks[b];
+    active += blk->active;
+    nonfinite += blk->nonfinite;
+    if (blk->active) {
+      lo = fmin(lo, blk->vmin);
+      hi = fmax(hi, blk->vmax);
+    }
+  }
+  v->active = active;
+  v->nonfinite = nonfinite;
+  v->range[0] = active ? lo : NAN;
+  v->range[1] = active ? hi : NAN;
+}
+
 int sv_volume_block_of(const sv_volume *v, int supervoxel)
 {
   for (int b = 0; b < v->nblocks; ++b)
@@ -105,37 +163,14 @@ sv_status gather_begin(const sv_mesh *m, const sv_field *f, const sv_layout *l, 
   g->name = a->name;
   g->cell_data = a->assoc == SV_CELL_DATA;
   SV_CALL(field_values(a, f->component, &g->vals, &g->k));
-  sv_volume *v;
-  sv_status st = SV_CALLOC(v, 1, "a volume");
+  sv_volume *v = NULL;
+  sv_status st = sv_volume_create(l, which, n, 0, &v);
   if (st != SV_OK) {
     free(g->vals);
     return st;
   }
-  v->layout = l;
   snprintf(v->field, sizeof v->field, "%s", f->name);
   v->component = a->ncomp == 1 ? 0 : f->component;
-  int64_t total = 0;
-  for (int b = 0; b < n; ++b) {
-    const int32_t *d = l->sv[which ? which[b] : b].dims;
-    total += (int64_t)d[0] * d[1] * d[2];
-  }
-  st = SV_CALLOC(v->blocks, (size_t)(n ? n : 1), "volume blocks");
-  if (st == SV_OK)
-    st = SV_ALLOC(v->values, (size_t)(total ? total : 1), "resampled values"); /* one allocation: huge pages */
-  if (st != SV_OK) {
-    free(g->vals);
-    sv_volume_destroy(&v);
-    return st;
-  }
-  v->nblocks = n;
-  int64_t off = 0;
-  for (int b = 0; b < n; ++b) {
-    const int sv = which ? which[b] : b;
-    const int32_t *d = l->sv[sv].dims;
-    v->blocks[b].supervoxel = sv;
-    v->blocks[b].values = v->values + off;
-    off += (int64_t)d[0] * d[1] * d[2];
-  }
   *out = v;
   return SV_OK;
 }
@@ -217,21 +252,8 @@ void gather_end(gather_ctx *g, sv_volume *v)
   g->vals = NULL;
   if (!v)
     return;
-  int64_t active = 0, nonfinite = 0;
-  double lo = INFINITY, hi = -INFINITY;
-  for (int b = 0; b < v->nblocks; ++b) {
-    const sv_block *blk = &v->blocks[b];
-    active += blk->active;
-    nonfinite += blk->nonfinite;
-    if (blk->active) {
-      lo = fmin(lo, blk->vmin);
-      hi = fmax(hi, blk->vmax);
-    }
-  }
-  v->active = active;
-  v->nonfinite = nonfinite;
-  v->range[0] = active ? lo : NAN;
-  v->range[1] = active ? hi : NAN;
+  sv_volume_finish(v);
+  const int64_t nonfinite = v->nonfinite;
   if (nonfinite)
     SV_WARN("field '%s': %lld samples left out because their input values are NaN or Inf", g->name,
             (long long)nonfinite);

@@ -1,0 +1,164 @@
+/* supervox: the volume store, resampled supervoxels kept on disk for later runs.
+ *
+ * A store is a directory:
+ *   manifest              "supervox-store" and the format version
+ *   inputs/FP.rec         what a set of input files holds (content hashes, bounds, time), keyed
+ *                         by the files' identities (path, device, inode, size, mtime, ctime), so
+ *                         a later run knows the content without reading the mesh
+ *   entries/KEY/index     one resampled volume: JSON with the layout, and for every supervoxel
+ *                         its box, value range, active count and BONO summary (what a renderer
+ *                         needs to skip work without opening the voxels), the byte ranges of its
+ *                         grid and tree in the data file, and their XXH3 checksums; the last line
+ *                         is the checksum of the rest
+ *   entries/KEY/volume.svs  each supervoxel's sparse OpenVDB grid ("values", and a vec3
+ *                         "gradient" grid when there are gradients; OpenVDB stream format) and
+ *                         its BONO tree, one after the other
+ *   tmp/, trash/          entries being written or removed
+ *
+ * KEY hashes everything that determines the voxels: the content of the mesh's geometry and of
+ * the field's array (not a path or a date), the field's name, association and component, the
+ * supervoxel layout (boxes, sample counts, clip), the gradient mode, the BONO parameters, and
+ * the resampler's and the store's versions. A changed input never returns stale voxels.
+ *
+ * Writes are atomic: an entry is written in tmp/, fsynced, then renamed into entries/; when two
+ * processes write the same key, the first rename wins and the other's copy is dropped, so
+ * concurrent writers leave a correct store. A failure mid-write (a full disk) leaves the store
+ * as it was. Reading checks every checksum; a bad entry is reported as SV_ERR_CORRUPT and is not
+ * loaded. Entries record their last use (the index's mtime), which eviction goes by.
+ *
+ * Nothing here is collective; every function is safe to call from several processes at once on
+ * one store. One sv_store handle is for one thread at a time; loading an entry uses OpenMP.
+ */
+#pragma once
+
+#include "supervox/layout.h"
+#include "supervox/mesh.h"
+#include "supervox/resample.h"
+
+#include <stdint.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* Bumped whenever the resampler's output for the same input could change. */
+#define SV_RESAMPLER_VERSION 3
+#define SV_STORE_FORMAT_VERSION 1
+
+typedef struct sv_key {
+  uint8_t bytes[16];
+} sv_key;
+
+/* 32 lower-case hex digits and a NUL. */
+void sv_key_hex(const sv_key *k, char out[33]);
+sv_status sv_key_parse(const char *hex, sv_key *out);
+
+/* Content hashes (XXH3, 128 bits): a mesh's geometry (points, cell types, offsets,
+ * connectivity, ghost flags) and one array (name, association, type, components, values). */
+void sv_hash_mesh(const sv_mesh *m, sv_key *out);
+void sv_hash_array(const sv_array *a, sv_key *out);
+
+/* What an input holds, recorded so the next run need not read it. */
+typedef struct sv_input_record {
+  sv_key mesh;        /* sv_hash_mesh */
+  sv_key field;       /* sv_hash_array of the field */
+  int assoc;          /* the field's association and components */
+  int ncomp;
+  double bounds[6];   /* sv_mesh_bounds */
+  double time;
+} sv_input_record;
+
+/* The identity of a set of files (each path's real path, device, inode, size, mtime and ctime
+ * in nanoseconds) with a field name and a step. SV_ERR_IO names a file that cannot be stat'ed. */
+sv_status sv_input_fingerprint(const char *const *paths, int n, const char *field, int step, sv_key *out);
+/* The record of a mesh read for a field (the array must exist). */
+sv_status sv_input_record_of(const sv_mesh *m, const char *field, sv_input_record *out);
+
+/* What a volume is keyed by. */
+typedef struct sv_volume_params {
+  const sv_input_record *input;
+  const char *field;
+  int component;
+  const sv_layout *layout;
+  const char *gradients;  /* "none", "vertex", "central", "auto" */
+  int leaf;
+  float tol;
+} sv_volume_params;
+void sv_volume_key(const sv_volume_params *p, sv_key *out);
+
+/* ---- the store ---- */
+
+typedef struct sv_store sv_store;
+
+typedef struct sv_store_options {
+  const char *dir;        /* NULL: $SUPERVOX_STORE, else $XDG_CACHE_HOME/supervox, else ~/.cache/supervox */
+  int64_t max_bytes;      /* > 0: after each write, least recently used entries go until the rest fit */
+  int compression;        /* sv_vdb_compression of vdbwrap/sv_vdb.h: 0 Blosc, 1 zip, 2 none */
+  int half;               /* store values as 16-bit floats (lossy; part of the key) */
+} sv_store_options;
+void sv_store_options_init(sv_store_options *o);
+
+/* Opens (creating it and its manifest if needed) a store. SV_ERR_UNSUPPORTED for a directory
+ * with another format version, SV_ERR_CORRUPT for a manifest that is not one. */
+sv_status sv_store_open(const sv_store_options *o, sv_store **out);
+void sv_store_close(sv_store **s);
+const char *sv_store_dir(const sv_store *s);
+/* The directory sv_store_open uses when o->dir is NULL, into buf. */
+sv_status sv_store_default_dir(char *buf, size_t cap);
+/* Parses "500M", "2G", "1.5T", "4096" (bytes) into bytes. */
+sv_status sv_parse_size(const char *text, int64_t *out);
+
+/* Input records: SV_ERR_NOT_FOUND when none (or a damaged one, which is removed). */
+sv_status sv_store_input_get(sv_store *s, const sv_key *fingerprint, sv_input_record *rec);
+sv_status sv_store_input_put(sv_store *s, const sv_key *fingerprint, const sv_input_record *rec);
+
+/* Writes volume v (its blocks, trees and gradients, if any) as entry key. `source` (a path) and
+ * the time go into the entry's provenance. SV_OK also when another process wrote it first. */
+sv_status sv_store_put(sv_store *s, const sv_key *key, const sv_volume *v, const char *source, double time);
+
+/* What an entry says about one supervoxel, read from its index alone. */
+typedef struct sv_store_block_info {
+  sv_supervoxel sv;
+  float vmin, vmax;          /* NaN when no sample is active */
+  int64_t active, nonfinite;
+  int32_t bono_nodes, bono_leaves, bono_empty, bono_homogeneous;
+} sv_store_block_info;
+
+typedef struct sv_store_entry sv_store_entry;
+
+/* Opens an entry's index (checking its checksum) and marks the entry used. SV_ERR_NOT_FOUND when
+ * there is none, SV_ERR_CORRUPT (naming the file) when the index is damaged. */
+sv_status sv_store_open_entry(sv_store *s, const sv_key *key, sv_store_entry **out);
+void sv_store_entry_close(sv_store_entry **e);
+/* The layout the entry was made on (owned by the entry), its blocks, and its provenance. */
+const sv_layout *sv_store_entry_layout(const sv_store_entry *e);
+int sv_store_entry_blocks(const sv_store_entry *e);
+const sv_store_block_info *sv_store_entry_block(const sv_store_entry *e, int b);
+const char *sv_store_entry_field(const sv_store_entry *e);
+const char *sv_store_entry_source(const sv_store_entry *e);
+int64_t sv_store_entry_bytes(const sv_store_entry *e);
+/* Reads the supervoxels listed (ids; NULL and 0: all the entry has) into a new volume on the
+ * entry's layout (so the volume must not outlive the entry), with their trees and gradients,
+ * verifying every checksum: SV_ERR_CORRUPT names the file and the supervoxel. OpenMP over
+ * supervoxels. */
+sv_status sv_store_load(const sv_store_entry *e, const int *which, int n, sv_volume **out);
+/* Checks every checksum and decodes every grid and tree without keeping them. */
+sv_status sv_store_entry_verify(const sv_store_entry *e);
+
+/* Removes an entry (atomically: readers holding files open keep reading them). */
+sv_status sv_store_remove(sv_store *s, const sv_key *key);
+
+typedef struct sv_store_item {
+  sv_key key;
+  int64_t bytes;       /* on disk */
+  double last_used;    /* seconds since the epoch */
+} sv_store_item;
+/* Every entry, least recently used first. *items is malloc'ed. */
+sv_status sv_store_list(sv_store *s, sv_store_item **items, int *n);
+/* Removes least recently used entries until the rest take at most max_bytes, and leftovers of
+ * interrupted writes older than an hour. Reports what went. */
+sv_status sv_store_gc(sv_store *s, int64_t max_bytes, int *removed, int64_t *freed);
+
+#ifdef __cplusplus
+}
+#endif

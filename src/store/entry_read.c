@@ -1,0 +1,361 @@
+/* Reading an entry: the index (checked, then parsed into a layout and block summaries), and the
+ * supervoxels asked for, each chunk checked against its checksum before it is decoded. */
+#include "store/store_impl.h"
+
+#include "core/alloc.h"
+#include "sv_vdb.h"
+
+#include <cjson/cJSON.h>
+#include <errno.h>
+#include <fcntl.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
+#include <xxhash.h>
+
+typedef struct byte_range {
+  int64_t offset, bytes;
+  uint64_t sum;
+} byte_range;
+
+struct sv_store_entry {
+  char dir[PATH_MAX];
+  char data[PATH_MAX];
+  char field[256];
+  char source[PATH_MAX];
+  int component, gradients;
+  int64_t data_bytes;
+  sv_layout *layout;
+  int nblocks;
+  sv_store_block_info *info;
+  byte_range *grid, *tree;
+};
+
+#define BAD(...) sv_error(SV_ERR_CORRUPT, __VA_ARGS__)
+
+static int get_numbers(const cJSON *o, const char *name, double *x, int n)
+{
+  const cJSON *a = cJSON_GetObjectItemCaseSensitive(o, name);
+  if (!cJSON_IsArray(a) || cJSON_GetArraySize(a) != n)
+    return 0;
+  for (int i = 0; i < n; ++i) {
+    const cJSON *v = cJSON_GetArrayItem(a, i);
+    if (!cJSON_IsNumber(v))
+      return 0;
+    x[i] = v->valuedouble;
+  }
+  return 1;
+}
+
+static int get_number(const cJSON *o, const char *name, double *x)
+{
+  const cJSON *v = cJSON_GetObjectItemCaseSensitive(o, name);
+  if (!cJSON_IsNumber(v))
+    return 0;
+  *x = v->valuedouble;
+  return 1;
+}
+
+static int get_range(const cJSON *o, const char *name, byte_range *r)
+{
+  const cJSON *a = cJSON_GetObjectItemCaseSensitive(o, name);
+  if (!cJSON_IsArray(a) || cJSON_GetArraySize(a) != 3)
+    return 0;
+  const cJSON *off = cJSON_GetArrayItem(a, 0), *n = cJSON_GetArrayItem(a, 1), *sum = cJSON_GetArrayItem(a, 2);
+  if (!cJSON_IsNumber(off) || !cJSON_IsNumber(n) || !cJSON_IsString(sum) || strlen(sum->valuestring) != 16)
+    return 0;
+  r->offset = (int64_t)off->valuedouble;
+  r->bytes = (int64_t)n->valuedouble;
+  char *end;
+  r->sum = strtoull(sum->valuestring, &end, 16);
+  return *end == 0 && r->offset >= 0 && r->bytes > 0 && (double)r->offset == off->valuedouble;
+}
+
+static int get_string(const cJSON *o, const char *name, char *buf, size_t cap)
+{
+  const cJSON *v = cJSON_GetObjectItemCaseSensitive(o, name);
+  if (!cJSON_IsString(v) || strlen(v->valuestring) >= cap)
+    return 0;
+  memcpy(buf, v->valuestring, strlen(v->valuestring) + 1);
+  return 1;
+}
+
+/* The index's text without its checksum line, or SV_ERR_CORRUPT. */
+static sv_status check_index(const char *path, char *text, size_t n)
+{
+  char *line = n > 0 ? memchr(text, '\n', n) : NULL;
+  SV_CHECK(line, SV_ERR_CORRUPT, "%s: truncated store index", path);
+  unsigned long long sum = 0;
+  char tail[8] = "";
+  SV_CHECK(sscanf(line + 1, "xxh3 %16llx%7s", &sum, tail) == 1 && strlen(line + 1) == 22, SV_ERR_CORRUPT,
+           "%s: store index has no checksum line (truncated?)", path);
+  SV_CHECK(XXH3_64bits(text, (size_t)(line - text)) == sum, SV_ERR_CORRUPT, "%s: store index fails its checksum", path);
+  *line = 0;
+  return SV_OK;
+}
+
+static sv_status parse_block(const char *path, const cJSON *o, int b, sv_supervoxel *sv, sv_store_block_info *info,
+                             byte_range *grid, byte_range *tree)
+{
+  double id, dims[3], off[3], act, nonf;
+  if (!get_number(o, "id", &id) || !get_numbers(o, "dims", dims, 3) || !get_numbers(o, "origin", sv->origin, 3) ||
+      !get_numbers(o, "spacing", sv->spacing, 3) || !get_numbers(o, "offset", off, 3) ||
+      !get_number(o, "active", &act) || !get_number(o, "nonfinite", &nonf) || !get_range(o, "grid", grid))
+    return BAD("%s: supervoxel entry %d is incomplete", path, b);
+  sv->id = (int)id;
+  for (int d = 0; d < 3; ++d) {
+    sv->dims[d] = (int32_t)dims[d];
+    sv->offset[d] = (int64_t)off[d];
+  }
+  memset(info, 0, sizeof *info);
+  info->active = (int64_t)act;
+  info->nonfinite = (int64_t)nonf;
+  double vr[2] = {NAN, NAN};
+  if (!get_number(o, "vmin", &vr[0]) || !get_number(o, "vmax", &vr[1]))
+    vr[0] = vr[1] = NAN;
+  SV_CHECK(info->active == 0 || (isfinite(vr[0]) && isfinite(vr[1])), SV_ERR_CORRUPT,
+           "%s: supervoxel %d has active samples but no value range", path, sv->id);
+  info->vmin = (float)vr[0];
+  info->vmax = (float)vr[1];
+  const cJSON *t = cJSON_GetObjectItemCaseSensitive(o, "bono");
+  double k[4] = {0, 0, 0, 0};
+  if (t && (!get_number(t, "nodes", &k[0]) || !get_number(t, "leaves", &k[1]) || !get_number(t, "empty", &k[2]) ||
+            !get_number(t, "homogeneous", &k[3])))
+    return BAD("%s: supervoxel %d has a broken tree summary", path, sv->id);
+  info->bono_nodes = (int32_t)k[0];
+  info->bono_leaves = (int32_t)k[1];
+  info->bono_empty = (int32_t)k[2];
+  info->bono_homogeneous = (int32_t)k[3];
+  tree->bytes = 0;
+  if (t && !get_range(o, "tree", tree))
+    return BAD("%s: supervoxel %d has a tree summary but no tree", path, sv->id);
+  return SV_OK;
+}
+
+static sv_status parse_index(sv_store_entry *e, const char *path, const cJSON *root)
+{
+  char format[32] = "";
+  double version = 0, comp = 0, nblocks = 0, uniform = 0, gd[3] = {0, 0, 0}, cn[3] = {0, 0, 0}, data_bytes = 0;
+  const cJSON *lo = cJSON_GetObjectItemCaseSensitive(root, "layout");
+  const cJSON *blocks = cJSON_GetObjectItemCaseSensitive(root, "blocks");
+  const cJSON *grad = cJSON_GetObjectItemCaseSensitive(root, "gradients");
+  const cJSON *uni = lo ? cJSON_GetObjectItemCaseSensitive(lo, "uniform") : NULL;
+  if (!get_string(root, "format", format, sizeof format) || strcmp(format, "supervox-entry") ||
+      !get_number(root, "version", &version))
+    return BAD("%s: not a supervox store index", path);
+  SV_CHECK(version == SV_STORE_FORMAT_VERSION, SV_ERR_CORRUPT, "%s: index format version %g, expected %d", path,
+           version, SV_STORE_FORMAT_VERSION);
+  if (!get_string(root, "field", e->field, sizeof e->field) || !get_string(root, "source", e->source, sizeof e->source) ||
+      !get_number(root, "component", &comp) || !get_number(root, "data_bytes", &data_bytes) || !cJSON_IsBool(grad) ||
+      !lo || !cJSON_IsBool(uni) || !get_number(lo, "supervoxels", &nblocks) || !get_numbers(lo, "global_dims", gd, 3) ||
+      !get_numbers(lo, "counts", cn, 3) || !cJSON_IsArray(blocks))
+    return BAD("%s: store index is incomplete", path);
+  uniform = cJSON_IsTrue(uni);
+  e->component = (int)comp;
+  e->gradients = cJSON_IsTrue(grad);
+  e->data_bytes = (int64_t)data_bytes;
+  const int nsv = (int)nblocks, n = cJSON_GetArraySize(blocks);
+  SV_CHECK(nsv >= 1 && nsv <= (1 << 24) && n >= 1 && n <= nsv, SV_ERR_CORRUPT, "%s: %d blocks of %d supervoxels", path,
+           n, nsv);
+  sv_supervoxel *all = NULL;
+  sv_status st = SV_CALLOC(all, (size_t)nsv, "supervoxels");
+  SV_TRY(st, SV_CALLOC(e->info, (size_t)n, "block summaries"), done);
+  SV_TRY(st, SV_CALLOC(e->grid, (size_t)n, "block ranges"), done);
+  SV_TRY(st, SV_CALLOC(e->tree, (size_t)n, "block ranges"), done);
+  /* Supervoxels the entry has no block for are not described; a partial entry (one rank's
+   * share) still needs the whole layout, so every id must be present once. */
+  SV_TRY_CHECK(st, n == nsv, done, SV_ERR_UNSUPPORTED, "%s: an entry with %d of %d supervoxels", path, n, nsv);
+  for (int b = 0; b < n; ++b) {
+    sv_supervoxel sv;
+    memset(&sv, 0, sizeof sv);
+    SV_TRY(st, parse_block(path, cJSON_GetArrayItem(blocks, b), b, &sv, &e->info[b], &e->grid[b], &e->tree[b]), done);
+    SV_TRY_CHECK(st, sv.id == b, done, SV_ERR_CORRUPT, "%s: block %d holds supervoxel %d", path, b, sv.id);
+    all[b] = sv;
+    const int64_t end = e->grid[b].offset + e->grid[b].bytes + e->tree[b].bytes;
+    SV_TRY_CHECK(st, end <= e->data_bytes && (!e->tree[b].bytes || e->tree[b].offset == e->grid[b].offset + e->grid[b].bytes),
+                 done, SV_ERR_CORRUPT, "%s: supervoxel %d lies outside the data file", path, b);
+  }
+  const int64_t gdi[3] = {(int64_t)gd[0], (int64_t)gd[1], (int64_t)gd[2]};
+  const int cni[3] = {(int)cn[0], (int)cn[1], (int)cn[2]};
+  st = sv_layout_create_from(nsv, all, (int)uniform, gdi, cni, &e->layout);
+  if (st != SV_OK)
+    st = sv_error_prefix(SV_ERR_CORRUPT, "%s", path);
+  for (int b = 0; st == SV_OK && b < n; ++b)
+    e->info[b].sv = e->layout->sv[b];
+  e->nblocks = n;
+done:
+  free(all);
+  return st;
+}
+
+sv_status sv_store_open_entry(sv_store *s, const sv_key *key, sv_store_entry **out)
+{
+  *out = NULL;
+  sv_store_entry *e;
+  SV_CALL(SV_CALLOC(e, 1, "a store entry"));
+  char path[PATH_MAX];
+  char *text = NULL;
+  size_t n = 0;
+  cJSON *root = NULL;
+  sv_status st = store_entry_dir(s, key, e->dir, sizeof e->dir);
+  if (st == SV_OK)
+    st = sv_format(path, sizeof path, "%s/index", e->dir);
+  if (st == SV_OK)
+    st = sv_format(e->data, sizeof e->data, "%s/volume.svs", e->dir);
+  if (st == SV_OK)
+    st = store_read_file(path, &text, &n);
+  if (st == SV_OK)
+    st = check_index(path, text, n);
+  if (st == SV_OK) {
+    root = cJSON_Parse(text);
+    st = root ? parse_index(e, path, root) : BAD("%s: store index is not JSON", path);
+  }
+  if (st == SV_OK) {
+    struct stat sb;
+    if (stat(e->data, &sb) != 0)
+      st = errno == ENOENT ? BAD("%s: data file missing", e->data) : sv_error(SV_ERR_IO, "%s: %s", e->data, strerror(errno));
+    else if ((int64_t)sb.st_size != e->data_bytes)
+      st = BAD("%s: %lld bytes, the index says %lld (truncated?)", e->data, (long long)sb.st_size,
+               (long long)e->data_bytes);
+  }
+  if (st == SV_OK)
+    utimensat(AT_FDCWD, path, NULL, 0); /* last use, for eviction */
+  free(text);
+  cJSON_Delete(root);
+  if (st != SV_OK) {
+    sv_store_entry_close(&e);
+    return st;
+  }
+  *out = e;
+  return SV_OK;
+}
+
+void sv_store_entry_close(sv_store_entry **ep)
+{
+  sv_store_entry *e = ep ? *ep : NULL;
+  if (!e)
+    return;
+  sv_layout_destroy(&e->layout);
+  free(e->info);
+  free(e->grid);
+  free(e->tree);
+  free(e);
+  *ep = NULL;
+}
+
+const sv_layout *sv_store_entry_layout(const sv_store_entry *e) { return e->layout; }
+int sv_store_entry_blocks(const sv_store_entry *e) { return e->nblocks; }
+const sv_store_block_info *sv_store_entry_block(const sv_store_entry *e, int b) { return &e->info[b]; }
+const char *sv_store_entry_field(const sv_store_entry *e) { return e->field; }
+const char *sv_store_entry_source(const sv_store_entry *e) { return e->source; }
+int64_t sv_store_entry_bytes(const sv_store_entry *e) { return store_dir_bytes(e->dir); }
+
+static sv_status read_range(int fd, const char *path, const byte_range *r, int id, const char *what, void **out)
+{
+  *out = NULL;
+  void *buf;
+  SV_CALL(sv_alloc(&buf, (size_t)r->bytes, 1, "a stored chunk"));
+  size_t got = 0;
+  while (got < (size_t)r->bytes) {
+    ssize_t k = pread(fd, (char *)buf + got, (size_t)r->bytes - got, r->offset + (off_t)got);
+    if (k < 0 && errno == EINTR)
+      continue;
+    if (k <= 0) {
+      free(buf);
+      return k == 0 ? BAD("%s: supervoxel %d: %s truncated", path, id, what)
+                    : sv_error(SV_ERR_IO, "%s: %s", path, strerror(errno));
+    }
+    got += (size_t)k;
+  }
+  if (XXH3_64bits(buf, (size_t)r->bytes) != r->sum) {
+    free(buf);
+    return BAD("%s: supervoxel %d: %s fails its checksum", path, id, what);
+  }
+  *out = buf;
+  return SV_OK;
+}
+
+/* One block: grid(s) into the dense arrays, tree, and the checks that they agree with the index. */
+static sv_status load_block(const sv_store_entry *e, int fd, int b, sv_block *blk)
+{
+  const sv_supervoxel *s = &e->layout->sv[b];
+  const int32_t ijk0[3] = {(int32_t)s->offset[0], (int32_t)s->offset[1], (int32_t)s->offset[2]};
+  void *buf = NULL;
+  sv_vdb_grid *g = NULL;
+  int64_t active = -1;
+  char what[PATH_MAX + 64];
+  snprintf(what, sizeof what, "%s: supervoxel %d", e->data, s->id);
+  SV_CALL(read_range(fd, e->data, &e->grid[b], s->id, "grid", &buf));
+  sv_status st = sv_vdb_deserialize(buf, (size_t)e->grid[b].bytes, "values", what, &g);
+  if (st == SV_OK)
+    st = sv_vdb_grid_get_dense(g, ijk0, s->dims, blk->values, &active);
+  sv_vdb_grid_destroy(&g);
+  if (st == SV_OK && blk->gradient) {
+    st = sv_vdb_deserialize(buf, (size_t)e->grid[b].bytes, "gradient", what, &g);
+    if (st == SV_OK)
+      st = sv_vdb_grid_get_dense(g, ijk0, s->dims, blk->gradient, NULL);
+    sv_vdb_grid_destroy(&g);
+  }
+  free(buf);
+  if (st != SV_OK)
+    return st == SV_ERR_NOMEM ? st : sv_error_prefix(SV_ERR_CORRUPT, "%s", what);
+  SV_CHECK(active == e->info[b].active, SV_ERR_CORRUPT, "%s: %lld active voxels, the index says %lld", what,
+           (long long)active, (long long)e->info[b].active);
+  blk->active = active;
+  blk->nonfinite = e->info[b].nonfinite;
+  blk->vmin = e->info[b].vmin;
+  blk->vmax = e->info[b].vmax;
+  if (e->tree[b].bytes) {
+    SV_CALL(read_range(fd, e->data, &e->tree[b], s->id, "tree", &buf));
+    st = sv_bono_deserialize(buf, (size_t)e->tree[b].bytes, what, &blk->tree);
+    free(buf);
+    SV_CALL(st);
+    for (int d = 0; d < 3; ++d)
+      SV_CHECK(blk->tree->dims[d] == s->dims[d], SV_ERR_CORRUPT, "%s: the tree is for another grid", what);
+  }
+  return SV_OK;
+}
+
+sv_status sv_store_load(const sv_store_entry *e, const int *which, int n, sv_volume **out)
+{
+  *out = NULL;
+  sv_volume *v = NULL;
+  SV_CALL(sv_volume_create(e->layout, which, which ? n : 0, e->gradients, &v));
+  snprintf(v->field, sizeof v->field, "%s", e->field);
+  v->component = e->component;
+  int fd = open(e->data, O_RDONLY | O_CLOEXEC);
+  if (fd < 0) {
+    sv_volume_destroy(&v);
+    return errno == ENOENT ? sv_error(SV_ERR_NOT_FOUND, "%s: entry removed while reading", e->data)
+                           : sv_error(SV_ERR_IO, "%s: %s", e->data, strerror(errno));
+  }
+  sv_error_state err = {SV_OK, ""};
+#pragma omp parallel for schedule(dynamic, 1)
+  for (int b = 0; b < v->nblocks; ++b) {
+    const sv_status r = load_block(e, fd, v->blocks[b].supervoxel, &v->blocks[b]);
+    if (r != SV_OK) {
+#pragma omp critical(sv_store_load_error)
+      if (err.code == SV_OK)
+        sv_error_save(r, &err);
+    }
+  }
+  close(fd);
+  if (err.code != SV_OK) {
+    sv_volume_destroy(&v);
+    return sv_error_restore(&err);
+  }
+  sv_volume_finish(v);
+  *out = v;
+  return SV_OK;
+}
+
+sv_status sv_store_entry_verify(const sv_store_entry *e)
+{
+  sv_volume *v = NULL;
+  SV_CALL(sv_store_load(e, NULL, 0, &v));
+  sv_volume_destroy(&v);
+  return SV_OK;
+}

@@ -1,0 +1,417 @@
+/* The store's directory: opening it, its manifest, input records, removal, listing, eviction. */
+#include "store/store_impl.h"
+
+#include "core/alloc.h"
+#include "core/atomic_file.h"
+#include "supervox/log.h"
+
+#include <dirent.h>
+#include <errno.h>
+#include <fcntl.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <time.h>
+#include <unistd.h>
+#include <xxhash.h>
+
+static const char manifest_magic[] = "supervox-store";
+
+void sv_store_options_init(sv_store_options *o)
+{
+  memset(o, 0, sizeof *o);
+}
+
+sv_status sv_store_default_dir(char *buf, size_t cap)
+{
+  const char *env = getenv("SUPERVOX_STORE");
+  if (env && *env)
+    return sv_format(buf, cap, "%s", env);
+  env = getenv("XDG_CACHE_HOME");
+  if (env && *env)
+    return sv_format(buf, cap, "%s/supervox", env);
+  env = getenv("HOME");
+  SV_CHECK(env && *env, SV_ERR_ARG, "no store directory: set --store, SUPERVOX_STORE, XDG_CACHE_HOME or HOME");
+  return sv_format(buf, cap, "%s/.cache/supervox", env);
+}
+
+sv_status sv_parse_size(const char *text, int64_t *out)
+{
+  char *end = NULL;
+  errno = 0;
+  const double v = strtod(text, &end);
+  SV_CHECK(end != text && errno == 0 && isfinite(v) && v >= 0, SV_ERR_ARG, "'%s' is not a size (like 500M or 2G)",
+           text);
+  double scale = 1;
+  if (*end) {
+    const char *units = "KMGT";
+    const char *u = strchr(units, *end == 'k' ? 'K' : *end);
+    SV_CHECK(u && (end[1] == 0 || (end[1] == 'B' && end[2] == 0) || (end[1] == 'i' && end[2] == 'B' && !end[3])),
+             SV_ERR_ARG, "'%s': unknown size unit (use K, M, G or T)", text);
+    scale = pow(1024.0, (double)(u - units + 1));
+  }
+  SV_CHECK(v * scale < 9.0e18, SV_ERR_ARG, "'%s' is too large a size", text);
+  *out = (int64_t)(v * scale);
+  return SV_OK;
+}
+
+static sv_status make_dir(const char *path)
+{
+  if (mkdir(path, 0755) == 0 || errno == EEXIST)
+    return SV_OK;
+  return sv_error(SV_ERR_IO, "%s: cannot create directory: %s", path, strerror(errno));
+}
+
+/* mkdir -p */
+static sv_status make_dirs(const char *path)
+{
+  char buf[PATH_MAX];
+  SV_CALL(sv_format(buf, sizeof buf, "%s", path));
+  for (char *p = buf + 1; *p; ++p)
+    if (*p == '/') {
+      *p = 0;
+      SV_CALL(make_dir(buf));
+      *p = '/';
+    }
+  return make_dir(buf);
+}
+
+sv_status store_read_file(const char *path, char **buf, size_t *size)
+{
+  *buf = NULL;
+  *size = 0;
+  int fd = open(path, O_RDONLY | O_CLOEXEC);
+  if (fd < 0)
+    return sv_error(errno == ENOENT ? SV_ERR_NOT_FOUND : SV_ERR_IO, "%s: cannot open: %s", path, strerror(errno));
+  struct stat st;
+  sv_status status = SV_OK;
+  char *p = NULL;
+  SV_TRY_CHECK(status, fstat(fd, &st) == 0, done, SV_ERR_IO, "%s: cannot stat: %s", path, strerror(errno));
+  SV_TRY(status, SV_ALLOC(p, (size_t)st.st_size + 1, "a store file"), done);
+  size_t got = 0;
+  while (got < (size_t)st.st_size) {
+    ssize_t r = read(fd, p + got, (size_t)st.st_size - got);
+    if (r < 0 && errno == EINTR)
+      continue;
+    SV_TRY_CHECK(status, r > 0, done, r == 0 ? SV_ERR_CORRUPT : SV_ERR_IO, "%s: %s", path,
+                 r == 0 ? "shorter than its size" : strerror(errno));
+    got += (size_t)r;
+  }
+  p[got] = 0;
+  *buf = p;
+  *size = got;
+  p = NULL;
+done:
+  free(p);
+  close(fd);
+  return status;
+}
+
+sv_status store_remove_tree(const char *dir)
+{
+  DIR *d = opendir(dir);
+  if (!d)
+    return errno == ENOENT ? SV_OK : sv_error(SV_ERR_IO, "%s: cannot open: %s", dir, strerror(errno));
+  struct dirent *e;
+  char path[PATH_MAX];
+  sv_status st = SV_OK;
+  while ((e = readdir(d)) != NULL) {
+    if (!strcmp(e->d_name, ".") || !strcmp(e->d_name, ".."))
+      continue;
+    if (sv_format(path, sizeof path, "%s/%s", dir, e->d_name) == SV_OK && unlink(path) != 0 && errno != ENOENT &&
+        st == SV_OK)
+      st = sv_error(SV_ERR_IO, "%s: cannot remove: %s", path, strerror(errno));
+  }
+  closedir(d);
+  if (rmdir(dir) != 0 && errno != ENOENT && st == SV_OK)
+    st = sv_error(SV_ERR_IO, "%s: cannot remove: %s", dir, strerror(errno));
+  return st;
+}
+
+int64_t store_dir_bytes(const char *dir)
+{
+  DIR *d = opendir(dir);
+  if (!d)
+    return 0;
+  int64_t total = 0;
+  struct dirent *e;
+  char path[PATH_MAX];
+  struct stat st;
+  while ((e = readdir(d)) != NULL)
+    if (sv_format(path, sizeof path, "%s/%s", dir, e->d_name) == SV_OK && stat(path, &st) == 0 && S_ISREG(st.st_mode))
+      total += (int64_t)st.st_blocks * 512 > st.st_size ? (int64_t)st.st_blocks * 512 : (int64_t)st.st_size;
+  closedir(d);
+  return total;
+}
+
+void store_unique_name(const char *stem, char *buf, size_t cap)
+{
+  static _Atomic unsigned counter;
+  struct timespec t;
+  clock_gettime(CLOCK_REALTIME, &t);
+  snprintf(buf, cap, "%s.%ld.%u.%ld", stem, (long)getpid(), counter++, (long)t.tv_nsec);
+}
+
+sv_status store_entry_dir(const sv_store *s, const sv_key *key, char *buf, size_t cap)
+{
+  char hex[33];
+  sv_key_hex(key, hex);
+  return sv_format(buf, cap, "%s/entries/%s%s", s->dir, hex, s->o.half ? "-h" : "");
+}
+
+static sv_status check_manifest(const char *dir)
+{
+  char path[PATH_MAX];
+  SV_CALL(sv_format(path, sizeof path, "%s/manifest", dir));
+  char *text = NULL;
+  size_t n = 0;
+  sv_status st = store_read_file(path, &text, &n);
+  if (st == SV_ERR_NOT_FOUND) {
+    sv_atomic_file *f = NULL;
+    SV_CALL(sv_atomic_open(&f, path));
+    st = sv_atomic_printf(f, "%s\nversion %d\n", manifest_magic, SV_STORE_FORMAT_VERSION);
+    if (st == SV_OK)
+      return sv_atomic_commit(&f);
+    sv_atomic_abort(&f);
+    return st;
+  }
+  SV_CALL(st);
+  int version = -1;
+  const size_t m = strlen(manifest_magic);
+  const int ok = n > m && !strncmp(text, manifest_magic, m) && text[m] == '\n' &&
+                 sscanf(text + m + 1, "version %d", &version) == 1;
+  free(text);
+  SV_CHECK(ok, SV_ERR_CORRUPT, "%s: not a supervox store manifest", path);
+  SV_CHECK(version == SV_STORE_FORMAT_VERSION, SV_ERR_UNSUPPORTED,
+           "%s: store format version %d; this supervox uses version %d (use another --store directory)", path,
+           version, SV_STORE_FORMAT_VERSION);
+  return SV_OK;
+}
+
+sv_status sv_store_open(const sv_store_options *o, sv_store **out)
+{
+  *out = NULL;
+  sv_store *s;
+  SV_CALL(SV_CALLOC(s, 1, "a store"));
+  sv_status st = SV_OK;
+  if (o)
+    s->o = *o;
+  SV_TRY(st, o && o->dir ? sv_format(s->dir, sizeof s->dir, "%s", o->dir) : sv_store_default_dir(s->dir, sizeof s->dir),
+         fail);
+  SV_TRY_CHECK(st, s->o.max_bytes >= 0 && s->o.compression >= 0 && s->o.compression <= 2, fail, SV_ERR_ARG,
+               "store %s: bad options", s->dir);
+  SV_TRY(st, make_dirs(s->dir), fail);
+  SV_TRY(st, check_manifest(s->dir), fail);
+  static const char *const subdirs[] = {"inputs", "entries", "tmp", "trash"};
+  for (int i = 0; i < 4; ++i) {
+    char path[PATH_MAX];
+    SV_TRY(st, sv_format(path, sizeof path, "%s/%s", s->dir, subdirs[i]), fail);
+    SV_TRY(st, make_dir(path), fail);
+  }
+  *out = s;
+  return SV_OK;
+fail:
+  free(s);
+  return st;
+}
+
+void sv_store_close(sv_store **s)
+{
+  if (s) {
+    free(*s);
+    *s = NULL;
+  }
+}
+
+const char *sv_store_dir(const sv_store *s) { return s->dir; }
+
+/* ---- input records: the record's bytes, then a version and an XXH64 of both ---- */
+
+enum { RECORD_VERSION = 1 };
+
+static sv_status record_path(const sv_store *s, const sv_key *fp, char *buf, size_t cap)
+{
+  char hex[33];
+  sv_key_hex(fp, hex);
+  return sv_format(buf, cap, "%s/inputs/%s.rec", s->dir, hex);
+}
+
+sv_status sv_store_input_get(sv_store *s, const sv_key *fp, sv_input_record *rec)
+{
+  char path[PATH_MAX];
+  SV_CALL(record_path(s, fp, path, sizeof path));
+  char *buf = NULL;
+  size_t n = 0;
+  SV_CALL(store_read_file(path, &buf, &n));
+  const size_t want = sizeof *rec + 4 + 8;
+  int ok = n == want;
+  if (ok) {
+    uint32_t version;
+    uint64_t sum;
+    memcpy(&version, buf + sizeof *rec, 4);
+    memcpy(&sum, buf + sizeof *rec + 4, 8);
+    ok = version == RECORD_VERSION && sum == XXH3_64bits(buf, sizeof *rec + 4);
+    memcpy(rec, buf, sizeof *rec);
+  }
+  free(buf);
+  if (!ok) {
+    SV_WARN("%s: damaged input record removed", path);
+    unlink(path);
+    return sv_error(SV_ERR_NOT_FOUND, "%s: damaged input record", path);
+  }
+  return SV_OK;
+}
+
+sv_status sv_store_input_put(sv_store *s, const sv_key *fp, const sv_input_record *rec)
+{
+  char path[PATH_MAX];
+  SV_CALL(record_path(s, fp, path, sizeof path));
+  unsigned char buf[sizeof *rec + 12];
+  memset(buf, 0, sizeof buf);
+  memcpy(buf, rec, sizeof *rec);
+  const uint32_t version = RECORD_VERSION;
+  memcpy(buf + sizeof *rec, &version, 4);
+  const uint64_t sum = XXH3_64bits(buf, sizeof *rec + 4);
+  memcpy(buf + sizeof *rec + 4, &sum, 8);
+  sv_atomic_file *f = NULL;
+  SV_CALL(sv_atomic_open(&f, path));
+  sv_status st = sv_atomic_write(f, buf, sizeof buf);
+  if (st == SV_OK)
+    return sv_atomic_commit(&f);
+  sv_atomic_abort(&f);
+  return st;
+}
+
+/* ---- removal, listing, eviction ---- */
+
+static sv_status remove_dir_atomically(const sv_store *s, const char *dir, const char *stem)
+{
+  char name[128], trash[PATH_MAX];
+  store_unique_name(stem, name, sizeof name);
+  SV_CALL(sv_format(trash, sizeof trash, "%s/trash/%s", s->dir, name));
+  if (rename(dir, trash) != 0)
+    return errno == ENOENT ? SV_OK : sv_error(SV_ERR_IO, "%s: cannot move to %s: %s", dir, trash, strerror(errno));
+  return store_remove_tree(trash);
+}
+
+sv_status sv_store_remove(sv_store *s, const sv_key *key)
+{
+  char dir[PATH_MAX], hex[33];
+  SV_CALL(store_entry_dir(s, key, dir, sizeof dir));
+  sv_key_hex(key, hex);
+  return remove_dir_atomically(s, dir, hex);
+}
+
+static int by_last_use(const void *a, const void *b)
+{
+  const sv_store_item *x = a, *y = b;
+  return x->last_used < y->last_used ? -1 : x->last_used > y->last_used ? 1 : memcmp(x->key.bytes, y->key.bytes, 16);
+}
+
+sv_status sv_store_list(sv_store *s, sv_store_item **items, int *n)
+{
+  *items = NULL;
+  *n = 0;
+  char dir[PATH_MAX];
+  SV_CALL(sv_format(dir, sizeof dir, "%s/entries", s->dir));
+  DIR *d = opendir(dir);
+  SV_CHECK(d, SV_ERR_IO, "%s: cannot open: %s", dir, strerror(errno));
+  sv_store_item *list = NULL;
+  int count = 0, cap = 0;
+  sv_status st = SV_OK;
+  struct dirent *e;
+  while ((e = readdir(d)) != NULL) {
+    sv_key key;
+    char hex[33];
+    if (strlen(e->d_name) < 32)
+      continue;
+    memcpy(hex, e->d_name, 32);
+    hex[32] = 0;
+    const int half = !strcmp(e->d_name + 32, "-h");
+    if ((e->d_name[32] && !half) || half != (s->o.half != 0) || sv_key_parse(hex, &key) != SV_OK) {
+      sv_error_clear();
+      continue;
+    }
+    char edir[PATH_MAX], index[PATH_MAX];
+    struct stat sb;
+    if (sv_format(edir, sizeof edir, "%s/%s", dir, e->d_name) != SV_OK ||
+        sv_format(index, sizeof index, "%s/index", edir) != SV_OK || stat(index, &sb) != 0)
+      continue; /* being removed */
+    if (count == cap) {
+      cap = cap ? 2 * cap : 64;
+      SV_TRY(st, SV_REALLOC(list, (size_t)cap, "a store listing"), done);
+    }
+    list[count].key = key;
+    list[count].bytes = store_dir_bytes(edir);
+    list[count].last_used = (double)sb.st_mtim.tv_sec + 1e-9 * (double)sb.st_mtim.tv_nsec;
+    ++count;
+  }
+  qsort(list, (size_t)count, sizeof *list, by_last_use);
+  *items = list;
+  *n = count;
+  list = NULL;
+done:
+  free(list);
+  closedir(d);
+  return st;
+}
+
+/* tmp/ and trash/ leftovers of processes that died mid-write. */
+static void remove_leftovers(sv_store *s, const char *sub, double min_age)
+{
+  char dir[PATH_MAX];
+  if (sv_format(dir, sizeof dir, "%s/%s", s->dir, sub) != SV_OK)
+    return;
+  DIR *d = opendir(dir);
+  if (!d)
+    return;
+  struct dirent *e;
+  const time_t now = time(NULL);
+  while ((e = readdir(d)) != NULL) {
+    char path[PATH_MAX];
+    struct stat sb;
+    if (e->d_name[0] == '.' || sv_format(path, sizeof path, "%s/%s", dir, e->d_name) != SV_OK ||
+        stat(path, &sb) != 0 || difftime(now, sb.st_mtime) < min_age)
+      continue;
+    if (S_ISDIR(sb.st_mode))
+      store_remove_tree(path);
+    else
+      unlink(path);
+  }
+  closedir(d);
+  sv_error_clear();
+}
+
+sv_status store_gc_except(sv_store *s, int64_t max_bytes, const sv_key *keep, int *removed, int64_t *freed)
+{
+  *removed = 0;
+  *freed = 0;
+  remove_leftovers(s, "tmp", 3600);
+  remove_leftovers(s, "trash", 0);
+  sv_store_item *items = NULL;
+  int n = 0;
+  SV_CALL(sv_store_list(s, &items, &n));
+  int64_t total = 0;
+  for (int i = 0; i < n; ++i)
+    total += items[i].bytes;
+  sv_status st = SV_OK;
+  for (int i = 0; i < n && total > max_bytes; ++i) {
+    if (keep && !memcmp(keep->bytes, items[i].key.bytes, 16))
+      continue; /* just written: in use */
+    st = sv_store_remove(s, &items[i].key);
+    if (st != SV_OK)
+      break;
+    total -= items[i].bytes;
+    *freed += items[i].bytes;
+    ++*removed;
+  }
+  free(items);
+  return st;
+}
+
+sv_status sv_store_gc(sv_store *s, int64_t max_bytes, int *removed, int64_t *freed)
+{
+  return store_gc_except(s, max_bytes, NULL, removed, freed);
+}

@@ -1,0 +1,25 @@
+/* What the store's files share. */
+#pragma once
+
+#include "supervox/store.h"
+
+#include <limits.h>
+#include <stddef.h>
+
+struct sv_store {
+  char dir[PATH_MAX];
+  sv_store_options o;
+};
+
+/* entries/HEX (or HEX-h for half-float entries) */
+sv_status store_entry_dir(const sv_store *s, const sv_key *key, char *buf, size_t cap);
+/* Reads a whole file into a malloc'ed buffer (NUL-terminated, not counted in *size). */
+sv_status store_read_file(const char *path, char **buf, size_t *size);
+/* Removes a directory of plain files (one level). */
+sv_status store_remove_tree(const char *dir);
+/* A name unique to this process and call, for tmp/ and trash/. */
+void store_unique_name(const char *stem, char *buf, size_t cap);
+/* Bytes of the plain files in a directory. */
+int64_t store_dir_bytes(const char *dir);
+/* sv_store_gc that never removes entry `keep` (NULL: none). */
+sv_status store_gc_except(sv_store *s, int64_t max_bytes, const sv_key *keep, int *removed, int64_t *freed);

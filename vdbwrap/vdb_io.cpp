@@ -1,0 +1,228 @@
+// .vdb files and in-memory streams behind the C API of sv_vdb.h. Files are written atomically;
+// streams read with delayed loading off (see TOOLCHAIN.md: lazily loaded grids read from a
+// stream that goes away leave garbage).
+#include "vdb_impl.h"
+
+#include <openvdb/io/File.h>
+#include <openvdb/io/Stream.h>
+
+#include <cerrno>
+#include <cstdlib>
+#include <cstring>
+#include <fcntl.h>
+#include <istream>
+#include <libgen.h>
+#include <sstream>
+#include <streambuf>
+#include <unistd.h>
+#include <vector>
+
+using namespace openvdb;
+
+namespace {
+
+uint32_t compression_flags(const sv_vdb_write_options *o)
+{
+  const sv_vdb_compression c = o ? o->compression : SV_VDB_BLOSC;
+  uint32_t flags = io::COMPRESS_ACTIVE_MASK;
+  if (c == SV_VDB_BLOSC && io::Archive::hasBloscCompression())
+    flags |= io::COMPRESS_BLOSC;
+  else if (c == SV_VDB_BLOSC || c == SV_VDB_ZIP)
+    flags |= io::COMPRESS_ZIP;
+  return flags;
+}
+
+// Shallow copies (sharing the trees) carrying the half-float flag, so the callers' grids
+// are never modified: several threads may write the same grid at once.
+GridCPtrVec prepared(sv_vdb_grid *const *grids, int n, const sv_vdb_write_options *o)
+{
+  GridCPtrVec vec;
+  for (int i = 0; i < n; ++i) {
+    GridBase::Ptr g = grids[i]->base->copyGrid();
+    g->setSaveFloatAsHalf(o && o->half);
+    vec.push_back(g);
+  }
+  return vec;
+}
+
+sv_status fsync_path(const std::string &path, bool directory)
+{
+  int fd = open(path.c_str(), (directory ? O_DIRECTORY : 0) | O_RDONLY | O_CLOEXEC);
+  if (fd < 0)
+    return sv_error(SV_ERR_IO, "%s: cannot reopen to sync: %s", path.c_str(), strerror(errno));
+  int r = fsync(fd);
+  close(fd);
+  return r == 0 ? SV_OK : sv_error(SV_ERR_IO, "%s: fsync failed: %s", path.c_str(), strerror(errno));
+}
+
+std::string directory_of(const char *path)
+{
+  std::vector<char> copy(path, path + strlen(path) + 1);
+  return dirname(copy.data());
+}
+
+// A read-only streambuf over caller memory: no copy of a buffer that may be 100 MB.
+struct memory_buf : std::streambuf {
+  memory_buf(const void *p, size_t n)
+  {
+    char *b = const_cast<char *>(static_cast<const char *>(p));
+    setg(b, b, b + n);
+  }
+  pos_type seekoff(off_type off, std::ios_base::seekdir dir, std::ios_base::openmode) override
+  {
+    char *target = dir == std::ios_base::beg ? eback() + off : dir == std::ios_base::cur ? gptr() + off : egptr() + off;
+    if (target < eback() || target > egptr())
+      return pos_type(off_type(-1));
+    setg(eback(), target, egptr());
+    return pos_type(target - eback());
+  }
+  pos_type seekpos(pos_type pos, std::ios_base::openmode m) override
+  {
+    return seekoff(off_type(pos), std::ios_base::beg, m);
+  }
+};
+
+} // namespace
+
+extern "C" void sv_vdb_write_options_init(sv_vdb_write_options *o)
+{
+  o->compression = SV_VDB_BLOSC;
+  o->half = 0;
+}
+
+extern "C" sv_status sv_vdb_parse_compression(const char *text, sv_vdb_compression *out)
+{
+  if (!strcmp(text, "blosc"))
+    *out = SV_VDB_BLOSC;
+  else if (!strcmp(text, "zip"))
+    *out = SV_VDB_ZIP;
+  else if (!strcmp(text, "none"))
+    *out = SV_VDB_NONE;
+  else
+    return sv_error(SV_ERR_ARG, "compression '%s' is none of blosc, zip, none", text);
+  return SV_OK;
+}
+
+extern "C" sv_status sv_vdb_write(const char *path, sv_vdb_grid *const *grids, int ngrids,
+                                  const sv_vdb_write_options *o)
+{
+  SV_CALL(sv_vdb_initialize());
+  const std::string tmp = std::string(path) + ".tmp." + std::to_string(getpid());
+  sv_status st = svvdb::guarded(path, [&] {
+    io::File file(tmp);
+    file.setCompression(compression_flags(o));
+    file.write(prepared(grids, ngrids, o));
+    file.close();
+    return SV_OK;
+  });
+  if (st == SV_OK)
+    st = fsync_path(tmp, false);
+  if (st == SV_OK && rename(tmp.c_str(), path) != 0)
+    st = sv_error(SV_ERR_IO, "%s: rename failed: %s", path, strerror(errno));
+  if (st != SV_OK)
+    unlink(tmp.c_str());
+  else
+    st = fsync_path(directory_of(path), true);
+  return st;
+}
+
+extern "C" sv_status sv_vdb_read(const char *path, const char *name, const double *box, sv_vdb_grid **out)
+{
+  *out = nullptr;
+  SV_CALL(sv_vdb_initialize());
+  return svvdb::guarded(path, [&] {
+    io::File file(path);
+    file.open(false); // no delayed loading: the file may be replaced while we hold the grid
+    if (!file.hasGrid(name)) {
+      file.close();
+      return sv_error(SV_ERR_NOT_FOUND, "%s: no grid named '%s'", path, name);
+    }
+    GridBase::Ptr base = box ? file.readGrid(name, BBoxd(Vec3d(box[0], box[2], box[4]), Vec3d(box[1], box[3], box[5])))
+                             : file.readGrid(name);
+    file.close();
+    return svvdb::wrap(base, path, out);
+  });
+}
+
+extern "C" sv_status sv_vdb_list(const char *path, char ***names, sv_vdb_type **types, int *n)
+{
+  *names = nullptr;
+  *types = nullptr;
+  *n = 0;
+  SV_CALL(sv_vdb_initialize());
+  return svvdb::guarded(path, [&] {
+    io::File file(path);
+    file.open(false);
+    GridPtrVecPtr all = file.readAllGridMetadata();
+    file.close();
+    const int count = (int)all->size();
+    char **nm = static_cast<char **>(calloc(count ? count : 1, sizeof(char *)));
+    sv_vdb_type *ty = static_cast<sv_vdb_type *>(calloc(count ? count : 1, sizeof(sv_vdb_type)));
+    if (!nm || !ty) {
+      free(nm);
+      free(ty);
+      return sv_error(SV_ERR_NOMEM, "%s: out of memory listing grids", path);
+    }
+    for (int i = 0; i < count; ++i) {
+      const GridBase &g = *(*all)[i];
+      nm[i] = strdup(g.getName().c_str());
+      ty[i] = g.isType<FloatGrid>() ? SV_VDB_FLOAT : g.isType<Vec3SGrid>() ? SV_VDB_VEC3 : (sv_vdb_type)0;
+      if (!nm[i]) {
+        sv_vdb_names_free(nm, ty, i);
+        return sv_error(SV_ERR_NOMEM, "%s: out of memory listing grids", path);
+      }
+    }
+    *names = nm;
+    *types = ty;
+    *n = count;
+    return SV_OK;
+  });
+}
+
+extern "C" void sv_vdb_names_free(char **names, sv_vdb_type *types, int n)
+{
+  for (int i = 0; names && i < n; ++i)
+    free(names[i]);
+  free(names);
+  free(types);
+}
+
+extern "C" sv_status sv_vdb_serialize(sv_vdb_grid *const *grids, int ngrids, const sv_vdb_write_options *o,
+                                      void **buf, size_t *size)
+{
+  *buf = nullptr;
+  *size = 0;
+  SV_CALL(sv_vdb_initialize());
+  return svvdb::guarded("serializing grids", [&] {
+    std::ostringstream os(std::ios_base::binary);
+    io::Stream stream(os);
+    stream.setCompression(compression_flags(o));
+    stream.write(prepared(grids, ngrids, o));
+    const std::string bytes = os.str();
+    void *p = malloc(bytes.size() ? bytes.size() : 1);
+    if (!p)
+      return sv_error(SV_ERR_NOMEM, "out of memory for %zu bytes of serialized grids", bytes.size());
+    memcpy(p, bytes.data(), bytes.size());
+    *buf = p;
+    *size = bytes.size();
+    return SV_OK;
+  });
+}
+
+extern "C" sv_status sv_vdb_deserialize(const void *buf, size_t size, const char *name, const char *what,
+                                        sv_vdb_grid **out)
+{
+  *out = nullptr;
+  SV_CALL(sv_vdb_initialize());
+  return svvdb::guarded(what, [&] {
+    memory_buf mb(buf, size);
+    std::istream is(&mb);
+    is.exceptions(std::ios_base::badbit);
+    io::Stream stream(is, false);
+    GridPtrVecPtr grids = stream.getGrids();
+    for (const GridBase::Ptr &g : *grids)
+      if (!name || g->getName() == name)
+        return svvdb::wrap(g, what, out);
+    return sv_error(SV_ERR_NOT_FOUND, "%s: no grid named '%s'", what, name ? name : "(any)");
+  });
+}
