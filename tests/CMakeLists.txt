@@ -57,6 +57,7 @@ set_tests_properties(test_cli test_realdata_info test_realdata_probe PROPERTIES 
 sv_test(test_resample)
 sv_test(test_gradient)
 sv_test(test_bono)
+sv_test(test_store)
 add_test(NAME test_realdata_resample COMMAND ${SV_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_realdata.py
          $<TARGET_FILE:supervox> ${SV_REALDATA} resample ${CMAKE_CURRENT_BINARY_DIR}/realdata_resample)
 set_tests_properties(test_realdata_resample PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)

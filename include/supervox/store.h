@@ -64,8 +64,11 @@ typedef struct sv_input_record {
   sv_key field;       /* sv_hash_array of the field */
   int assoc;          /* the field's association and components */
   int ncomp;
-  double bounds[6];   /* sv_mesh_bounds */
+  double bounds[6];   /* sv_mesh_bounds (grids: of the active voxels' centres) */
   double time;
+  int kind;           /* 0: a mesh; 1: a float grid of a .vdb file */
+  int32_t index_lo[3], index_dims[3];  /* grids: the active voxels' index box */
+  double origin[3], voxel[3];          /* grids: index (0,0,0) in world space, and the spacing */
 } sv_input_record;
 
 /* The identity of a set of files (each path's real path, device, inode, size, mtime and ctime
@@ -129,6 +132,8 @@ typedef struct sv_store_entry sv_store_entry;
 /* Opens an entry's index (checking its checksum) and marks the entry used. SV_ERR_NOT_FOUND when
  * there is none, SV_ERR_CORRUPT (naming the file) when the index is damaged. */
 sv_status sv_store_open_entry(sv_store *s, const sv_key *key, sv_store_entry **out);
+/* The same without marking it used (listing, checking). */
+sv_status sv_store_peek_entry(sv_store *s, const sv_key *key, sv_store_entry **out);
 void sv_store_entry_close(sv_store_entry **e);
 /* The layout the entry was made on (owned by the entry), its blocks, and its provenance. */
 const sv_layout *sv_store_entry_layout(const sv_store_entry *e);

@@ -191,7 +191,7 @@ done:
   return st;
 }
 
-sv_status sv_store_open_entry(sv_store *s, const sv_key *key, sv_store_entry **out)
+static sv_status open_entry(sv_store *s, const sv_key *key, int touch, sv_store_entry **out)
 {
   *out = NULL;
   sv_store_entry *e;
@@ -221,7 +221,7 @@ sv_status sv_store_open_entry(sv_store *s, const sv_key *key, sv_store_entry **o
       st = BAD("%s: %lld bytes, the index says %lld (truncated?)", e->data, (long long)sb.st_size,
                (long long)e->data_bytes);
   }
-  if (st == SV_OK)
+  if (st == SV_OK && touch)
     utimensat(AT_FDCWD, path, NULL, 0); /* last use, for eviction */
   free(text);
   cJSON_Delete(root);
@@ -231,6 +231,16 @@ sv_status sv_store_open_entry(sv_store *s, const sv_key *key, sv_store_entry **o
   }
   *out = e;
   return SV_OK;
+}
+
+sv_status sv_store_open_entry(sv_store *s, const sv_key *key, sv_store_entry **out)
+{
+  return open_entry(s, key, 1, out);
+}
+
+sv_status sv_store_peek_entry(sv_store *s, const sv_key *key, sv_store_entry **out)
+{
+  return open_entry(s, key, 0, out);
 }
 
 void sv_store_entry_close(sv_store_entry **ep)

@@ -169,7 +169,9 @@ static sv_status write_index(const char *path, cJSON *index)
   sv_atomic_file *f = NULL;
   sv_status st = sv_atomic_open(&f, path);
   if (st == SV_OK)
-    st = sv_atomic_printf(f, "%s\nxxh3 %016llx\n", text, (unsigned long long)XXH3_64bits(text, n));
+    st = sv_atomic_write(f, text, n);
+  if (st == SV_OK)
+    st = sv_atomic_printf(f, "\nxxh3 %016llx\n", (unsigned long long)XXH3_64bits(text, n));
   free(text);
   if (st == SV_OK)
     return sv_atomic_commit(&f);

@@ -101,6 +101,7 @@ void sv_volume_key(const sv_volume_params *p, sv_key *out)
   add_i64(&s, SV_RESAMPLER_VERSION);
   add(&s, p->input->mesh.bytes, 16);
   add(&s, p->input->field.bytes, 16);
+  add_i64(&s, p->input->kind);
   add_str(&s, p->field);
   add_i64(&s, p->input->assoc);
   add_i64(&s, p->input->ncomp == 1 ? 0 : p->component); /* a scalar's "magnitude" is itself */

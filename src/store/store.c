@@ -229,7 +229,7 @@ const char *sv_store_dir(const sv_store *s) { return s->dir; }
 
 /* ---- input records: the record's bytes, then a version and an XXH64 of both ---- */
 
-enum { RECORD_VERSION = 1 };
+enum { RECORD_VERSION = 2 };
 
 static sv_status record_path(const sv_store *s, const sv_key *fp, char *buf, size_t cap)
 {

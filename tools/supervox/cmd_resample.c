@@ -9,6 +9,9 @@
 #include "supervox/resample.h"
 
 #include "core/atomic_file.h"
+#include "supervox/store.h"
+#include "sv_vdb.h"
+#include "volume_source.h"
 
 #include <cjson/cJSON.h>
 #include <math.h>
@@ -69,16 +72,135 @@ static tree_counts count_trees(const sv_volume *v)
   return c;
 }
 
+static void print_json(const char *file, const volume_request *rq, const volume_result *res, const sv_store *store)
+{
+  const sv_volume *v = res->v;
+  const sv_layout *l = res->layout;
+  const sv_resample_stats *s = &res->stats;
+  const tree_counts tc = count_trees(v);
+  struct rusage ru;
+  getrusage(RUSAGE_SELF, &ru);
+  int64_t samples = 0;
+  for (int b = 0; b < v->nblocks; ++b) {
+    const int32_t *d = l->sv[v->blocks[b].supervoxel].dims;
+    samples += (int64_t)d[0] * d[1] * d[2];
+  }
+  cJSON *o = cJSON_CreateObject();
+  cJSON_AddStringToObject(o, "file", file);
+  cJSON_AddStringToObject(o, "field", rq->field);
+  cJSON_AddNumberToObject(o, "supervoxels", l->n);
+  cJSON *gd = cJSON_AddArrayToObject(o, "lattice");
+  for (int d = 0; d < 3; ++d)
+    cJSON_AddItemToArray(gd, cJSON_CreateNumber((double)l->global_dims[d]));
+  cJSON *bb = cJSON_AddArrayToObject(o, "bounds");
+  for (int d = 0; d < 6; ++d)
+    cJSON_AddItemToArray(bb, cJSON_CreateNumber(l->bounds[d]));
+  cJSON_AddNumberToObject(o, "samples", (double)samples);
+  cJSON_AddNumberToObject(o, "active", (double)v->active);
+  cJSON_AddNumberToObject(o, "nonfinite", (double)v->nonfinite);
+  cJSON *rg = cJSON_AddArrayToObject(o, "range");
+  cJSON_AddItemToArray(rg, cJSON_CreateNumber(v->range[0]));
+  cJSON_AddItemToArray(rg, cJSON_CreateNumber(v->range[1]));
+  if (!res->from_store && !res->is_grid) {
+    cJSON_AddNumberToObject(o, "cells_used", (double)s->cells_used);
+    cJSON_AddNumberToObject(o, "cells_degenerate", (double)s->cells_degenerate);
+    cJSON_AddNumberToObject(o, "cells_inverted", (double)s->cells_inverted);
+    cJSON_AddNumberToObject(o, "cells_ghost", (double)s->cells_ghost);
+    cJSON_AddNumberToObject(o, "map_bytes", (double)sv_resample_map_bytes(res->map));
+  }
+  cJSON_AddStringToObject(o, "gradients", res->gradients_used);
+  cJSON_AddNumberToObject(o, "bono_nodes", (double)tc.nodes);
+  cJSON_AddNumberToObject(o, "bono_leaves", (double)tc.leaves);
+  cJSON_AddNumberToObject(o, "bono_homogeneous", (double)tc.homogeneous);
+  cJSON_AddNumberToObject(o, "bono_empty", (double)tc.empty);
+  cJSON_AddNumberToObject(o, "bono_bytes", (double)tc.bytes);
+  if (store) {
+    char hex[33];
+    sv_key_hex(&res->key, hex);
+    cJSON *so = cJSON_AddObjectToObject(o, "store");
+    cJSON_AddStringToObject(so, "dir", sv_store_dir(store));
+    cJSON_AddStringToObject(so, "key", hex);
+    cJSON_AddBoolToObject(so, "hit", res->from_store);
+    cJSON_AddBoolToObject(so, "written", res->stored);
+  }
+  cJSON *tm = cJSON_AddObjectToObject(o, "seconds");
+  cJSON_AddNumberToObject(tm, "fingerprint", res->t_fingerprint);
+  cJSON_AddNumberToObject(tm, "read", res->t_read);
+  cJSON_AddNumberToObject(tm, "hash", res->t_hash);
+  cJSON_AddNumberToObject(tm, "load", res->t_load);
+  cJSON_AddNumberToObject(tm, "resample", res->t_resample);
+  cJSON_AddNumberToObject(tm, "bin", s->seconds_bin);
+  cJSON_AddNumberToObject(tm, "locate", s->seconds_locate);
+  cJSON_AddNumberToObject(tm, "gradients", res->t_gradients);
+  cJSON_AddNumberToObject(tm, "bono", res->t_bono);
+  cJSON_AddNumberToObject(tm, "store", res->t_store);
+  cJSON_AddNumberToObject(tm, "before_render", res->t_fingerprint + res->t_read + res->t_hash + res->t_load +
+                                                   res->t_resample + res->t_gradients + res->t_bono + res->t_store);
+  cJSON_AddNumberToObject(o, "peak_rss_bytes", (double)ru.ru_maxrss * 1024.0);
+  char *text = cJSON_Print(o);
+  puts(text);
+  free(text);
+  cJSON_Delete(o);
+}
+
+static void print_text(const char *file, const volume_request *rq, const volume_result *res, const sv_store *store)
+{
+  const sv_volume *v = res->v;
+  const sv_layout *l = res->layout;
+  const sv_resample_stats *s = &res->stats;
+  const tree_counts tc = count_trees(v);
+  struct rusage ru;
+  getrusage(RUSAGE_SELF, &ru);
+  int64_t samples = 0;
+  for (int b = 0; b < v->nblocks; ++b) {
+    const int32_t *d = l->sv[v->blocks[b].supervoxel].dims;
+    samples += (int64_t)d[0] * d[1] * d[2];
+  }
+  printf("%s: field '%s'%s, step %d\n", file, rq->field, rq->component >= 0 ? " (one component)" : "", rq->step);
+  printf("supervoxels  %d, lattice %lld x %lld x %lld over [%.6g, %.6g] x [%.6g, %.6g] x [%.6g, %.6g]\n", l->n,
+         (long long)l->global_dims[0], (long long)l->global_dims[1], (long long)l->global_dims[2], l->bounds[0],
+         l->bounds[1], l->bounds[2], l->bounds[3], l->bounds[4], l->bounds[5]);
+  printf("samples      %lld, active %lld (%.1f%%), value range [%.6g, %.6g]\n", (long long)samples,
+         (long long)v->active, 100.0 * (double)v->active / (double)(samples ? samples : 1), v->range[0], v->range[1]);
+  if (!res->from_store && !res->is_grid)
+    printf("cells        %lld used, %lld degenerate (skipped), %lld inverted, %lld ghost (not used)\n",
+           (long long)s->cells_used, (long long)s->cells_degenerate, (long long)s->cells_inverted,
+           (long long)s->cells_ghost);
+  if (v->nonfinite)
+    printf("non-finite   %lld samples left out (NaN or Inf inputs)\n", (long long)v->nonfinite);
+  printf("BONO         %lld nodes (%lld leaves, %lld homogeneous, %lld empty), %.1f KB serialized\n",
+         (long long)tc.nodes, (long long)tc.leaves, (long long)tc.homogeneous, (long long)tc.empty,
+         (double)tc.bytes / 1024.0);
+  if (store) {
+    char hex[33];
+    sv_key_hex(&res->key, hex);
+    printf("store        %s: entry %s %s\n", sv_store_dir(store), hex,
+           res->from_store ? "loaded (no read, no resampling)" : res->stored ? "written" : "not written");
+  }
+  if (res->from_store)
+    printf("time         fingerprint %.3f s, load %.3f s\n", res->t_fingerprint, res->t_load);
+  else
+    printf("time         read %.3f s, hash %.3f s, %s %.3f s (bin %.3f, locate and interpolate %.3f), gradients %.3f s, "
+           "BONO %.3f s, store %.3f s\n",
+           res->t_read, res->t_hash, res->is_grid ? "import" : "resample", res->t_resample, s->seconds_bin,
+           s->seconds_locate, res->t_gradients, res->t_bono, res->t_store);
+  printf("memory       %s%.1f MB of samples, peak %.1f MB\n", res->map ? "" : "", (double)samples * 4.0 / 1e6,
+         (double)ru.ru_maxrss / 1024.0);
+  if (res->map)
+    printf("             map %.1f MB\n", (double)sv_resample_map_bytes(res->map) / 1e6);
+}
+
 int cmd_resample(int argc, char **argv)
 {
   const char *field = NULL, *counts = NULL, *res = NULL, *clip = NULL, *gradients = NULL, *raw = NULL;
-  int step = 0, component = -1, leaf = 8, json = 0;
+  const char *store_dir = NULL, *store_max = NULL, *compression = NULL;
+  int step = 0, component = -1, leaf = 8, json = 0, no_store = 0, half = 0;
   double voxel_size = 0, tol = 0;
   cli_option opts[] = {
-    {"field", 'f', CLI_STRING, &field, NULL, "NAME", "point or cell array to resample (required)", 1, 0},
+    {"field", 'f', CLI_STRING, &field, NULL, "NAME", "point or cell array to resample, or grid of a .vdb (required)", 1, 0},
     {"component", 'c', CLI_INT, &component, "-1", "C", "component of a vector or tensor; -1 for the magnitude", -1, 8},
     {"supervoxels", 's', CLI_STRING, &counts, "4x4x4", "NxNxN", "supervoxels per axis (or N for all axes)", 1, 0},
-    {"resolution", 'r', CLI_STRING, &res, "128", "NxNxN", "samples per axis of the whole lattice", 1, 0},
+    {"resolution", 'r', CLI_STRING, &res, "128", "NxNxN", "samples per axis of the whole lattice (meshes)", 1, 0},
     {"voxel-size", 0, CLI_DOUBLE, &voxel_size, "0", "H", "sample spacing in world units instead of --resolution", 0, 1e300},
     {"clip", 0, CLI_STRING, &clip, NULL, "BOX", "only xmin,xmax,ymin,ymax,zmin,zmax is resampled", 1, 0},
     {"step", 't', CLI_INT, &step, "0", "N", "time step of a .pvd series", 0, 1e9},
@@ -86,14 +208,23 @@ int cmd_resample(int argc, char **argv)
      "none, vertex (interpolated vertex gradients), central, or auto (the more accurate of the two here)", 1, 0},
     {"leaf", 0, CLI_INT, &leaf, "8", "L", "BONO leaf size in cells (a power of two)", 2, 64},
     {"tolerance", 0, CLI_DOUBLE, &tol, "0", "T", "BONO: merge nodes whose values vary by at most T", 0, 1e300},
+    {"store", 0, CLI_STRING, &store_dir, NULL, "DIR",
+     "volume store (default $SUPERVOX_STORE, else $XDG_CACHE_HOME/supervox, else ~/.cache/supervox)", 1, 0},
+    {"no-store", 0, CLI_FLAG, &no_store, NULL, NULL, "neither read nor write the store", 1, 0},
+    {"store-max", 0, CLI_STRING, &store_max, NULL, "SIZE", "evict least recently used entries beyond SIZE (500M, 2G)", 1, 0},
+    {"compression", 0, CLI_STRING, &compression, "blosc", "C", "store grids with blosc, zip or none", 1, 0},
+    {"half", 0, CLI_FLAG, &half, NULL, NULL, "store values as 16-bit floats (lossy; kept apart from full entries)", 1, 0},
     {"raw", 0, CLI_STRING, &raw, NULL, "OUT", "write the lattice as raw float32, x fastest, NaN outside", 1, 0},
     {"json", 'j', CLI_FLAG, &json, NULL, NULL, "print the summary as JSON", 1, 0},
     {0},
   };
   const cli_command cmd = {"resample", "FILE --field NAME [options]",
-                           "Resample a mesh into supervoxels (cell by cell, with the cells' own shape functions), "
-                           "build their BONO trees, and report what it took.",
-                           "Supervoxels share their boundary samples. Samples outside the mesh stay inactive.",
+                           "Resample a mesh (or import a .vdb grid) into supervoxels with BONO trees, keep them in "
+                           "the volume store, and report what it took.",
+                           "Supervoxels share their boundary samples. Samples outside the mesh stay inactive. A "
+                           "second run with the same input, field and layout loads the volume from the store "
+                           "instead of reading and resampling; any change to the input's content, the field, the "
+                           "layout or the options makes a new entry.",
                            opts, 1, 1};
   char **pos;
   int npos;
@@ -104,157 +235,48 @@ int cmd_resample(int argc, char **argv)
     fprintf(stderr, "supervox resample: --field is required (see --help)\n");
     return 2;
   }
-  sv_layout_options lo;
-  sv_layout_options_init(&lo);
-  lo.voxel_size = voxel_size;
-  if (sv_parse_triple(counts, lo.counts, "--supervoxels") != SV_OK ||
-      sv_parse_triple(res, lo.resolution, "--resolution") != SV_OK ||
-      (clip && sv_parse_box(clip, lo.clip, "--clip") != SV_OK)) {
+  volume_request rq;
+  memset(&rq, 0, sizeof rq);
+  sv_layout_options_init(&rq.layout);
+  rq.layout.voxel_size = voxel_size;
+  if (sv_parse_triple(counts, rq.layout.counts, "--supervoxels") != SV_OK ||
+      sv_parse_triple(res, rq.layout.resolution, "--resolution") != SV_OK ||
+      (clip && sv_parse_box(clip, rq.layout.clip, "--clip") != SV_OK)) {
     fprintf(stderr, "supervox resample: %s\n", sv_last_error());
     return 2;
   }
-  lo.has_clip = clip != NULL;
-  int want_grad = strcmp(gradients, "vertex") == 0 ? 1 : strcmp(gradients, "central") == 0 ? 2
-                  : strcmp(gradients, "auto") == 0 ? 3 : 0;
-  if (!want_grad && strcmp(gradients, "none") != 0) {
+  rq.layout.has_clip = clip != NULL;
+  if (strcmp(gradients, "vertex") && strcmp(gradients, "central") && strcmp(gradients, "auto") &&
+      strcmp(gradients, "none")) {
     fprintf(stderr, "supervox resample: --gradients must be none, vertex, central or auto\n");
     return 2;
   }
-  const double t0 = sv_time_now();
-  sv_dataset *ds = NULL;
-  sv_mesh *m = NULL;
-  sv_layout *l = NULL;
-  sv_resample_map *map = NULL;
-  sv_volume *v = NULL;
-  sv_coloring *col = NULL;
-  double *vg = NULL;
-  const char *names[1] = {field};
-  sv_read_options ro;
-  sv_read_options_init(&ro);
-  ro.arrays = names;
-  ro.narrays = 1;
+  rq.path = pos[0];
+  rq.field = field;
+  rq.component = component;
+  rq.step = step;
+  rq.gradients = gradients;
+  rq.leaf = leaf;
+  rq.tol = tol;
+  sv_store *store = NULL;
+  volume_result out;
+  memset(&out, 0, sizeof out);
   int status = 0;
-  double b[6], t_read = 0, t_map = 0, t_grad = 0, t_bono = 0;
-  sv_field fd = {field, -1, component};
-  if (sv_dataset_open(pos[0], &ds) != SV_OK || sv_dataset_read(ds, step, &ro, &m) != SV_OK) {
+  if (volume_open_store(store_dir, no_store, store_max, compression, half, &store) != SV_OK) {
     status = report_failure();
     goto done;
   }
-  t_read = sv_time_now() - t0;
-  sv_mesh_bounds(m, b);
-  double t = sv_time_now();
-  /* the map and the field in one pass (the map stays for gradients, and for more fields) */
-  if (sv_layout_create(b, &lo, &l) != SV_OK || sv_resample_first(m, l, NULL, 0, &fd, &map, &v) != SV_OK) {
+  rq.store = store;
+  if (volume_get(&rq, &out) != SV_OK || (raw && write_raw(out.v, raw) != SV_OK)) {
     status = report_failure();
     goto done;
   }
-  t_map = sv_time_now() - t;
-  t = sv_time_now();
-  if (want_grad == 3)
-    want_grad = sv_gradient_prefer_central(m, l) || !sv_mesh_find_array(m, field, SV_POINT_DATA) ? 2 : 1;
-  if (want_grad == 1) {
-    const sv_array *a = sv_mesh_find_array(m, field, SV_POINT_DATA);
-    if (!a) {
-      fprintf(stderr, "supervox: error: --gradients vertex needs point data; '%s' is cell data\n", field);
-      status = 1;
-      goto done;
-    }
-    vg = malloc(sizeof(double) * 3 * (size_t)(m->npoints ? m->npoints : 1));
-    if (!vg || sv_coloring_create(m, &col) != SV_OK ||
-        sv_vertex_gradients(m, a, component, SV_GRADIENT_COLORING, col, vg) != SV_OK ||
-        sv_volume_gradients_interpolated(v, map, m, vg) != SV_OK) {
-      status = report_failure();
-      goto done;
-    }
-  } else if (want_grad == 2 && sv_volume_gradients_central(v) != SV_OK) {
-    status = report_failure();
-    goto done;
-  }
-  t_grad = sv_time_now() - t;
-  t = sv_time_now();
-  if (sv_volume_build_trees(v, leaf, (float)tol) != SV_OK) {
-    status = report_failure();
-    goto done;
-  }
-  t_bono = sv_time_now() - t;
-  if (raw && write_raw(v, raw) != SV_OK) {
-    status = report_failure();
-    goto done;
-  }
-  {
-    const sv_resample_stats *s = sv_resample_map_stats(map);
-    const tree_counts tc = count_trees(v);
-    struct rusage ru;
-    getrusage(RUSAGE_SELF, &ru);
-    if (json) {
-      cJSON *o = cJSON_CreateObject();
-      cJSON_AddStringToObject(o, "file", pos[0]);
-      cJSON_AddStringToObject(o, "field", field);
-      cJSON_AddNumberToObject(o, "supervoxels", l->n);
-      cJSON *gd = cJSON_AddArrayToObject(o, "lattice");
-      for (int d = 0; d < 3; ++d)
-        cJSON_AddItemToArray(gd, cJSON_CreateNumber((double)l->global_dims[d]));
-      cJSON *bb = cJSON_AddArrayToObject(o, "bounds");
-      for (int d = 0; d < 6; ++d)
-        cJSON_AddItemToArray(bb, cJSON_CreateNumber(l->bounds[d]));
-      cJSON_AddNumberToObject(o, "samples", (double)s->samples);
-      cJSON_AddNumberToObject(o, "active", (double)v->active);
-      cJSON_AddNumberToObject(o, "nonfinite", (double)v->nonfinite);
-      cJSON *rg = cJSON_AddArrayToObject(o, "range");
-      cJSON_AddItemToArray(rg, cJSON_CreateNumber(v->range[0]));
-      cJSON_AddItemToArray(rg, cJSON_CreateNumber(v->range[1]));
-      cJSON_AddNumberToObject(o, "cells_used", (double)s->cells_used);
-      cJSON_AddNumberToObject(o, "cells_degenerate", (double)s->cells_degenerate);
-      cJSON_AddNumberToObject(o, "cells_inverted", (double)s->cells_inverted);
-      cJSON_AddNumberToObject(o, "cells_ghost", (double)s->cells_ghost);
-      cJSON_AddNumberToObject(o, "bono_nodes", (double)tc.nodes);
-      cJSON_AddNumberToObject(o, "bono_leaves", (double)tc.leaves);
-      cJSON_AddNumberToObject(o, "bono_homogeneous", (double)tc.homogeneous);
-      cJSON_AddNumberToObject(o, "bono_empty", (double)tc.empty);
-      cJSON_AddNumberToObject(o, "bono_bytes", (double)tc.bytes);
-      cJSON *tm = cJSON_AddObjectToObject(o, "seconds");
-      cJSON_AddNumberToObject(tm, "read", t_read);
-      cJSON_AddNumberToObject(tm, "resample", t_map);
-      cJSON_AddNumberToObject(tm, "bin", s->seconds_bin);
-      cJSON_AddNumberToObject(tm, "locate", s->seconds_locate);
-      cJSON_AddNumberToObject(tm, "gradients", t_grad);
-      cJSON_AddNumberToObject(tm, "bono", t_bono);
-      cJSON_AddNumberToObject(o, "map_bytes", (double)sv_resample_map_bytes(map));
-      cJSON_AddNumberToObject(o, "peak_rss_bytes", (double)ru.ru_maxrss * 1024.0);
-      char *text = cJSON_Print(o);
-      puts(text);
-      free(text);
-      cJSON_Delete(o);
-    } else {
-      printf("%s: field '%s'%s, step %d\n", pos[0], field, component >= 0 ? " (one component)" : "", step);
-      printf("supervoxels  %d, lattice %lld x %lld x %lld over [%.6g, %.6g] x [%.6g, %.6g] x [%.6g, %.6g]\n", l->n,
-             (long long)l->global_dims[0], (long long)l->global_dims[1], (long long)l->global_dims[2], l->bounds[0],
-             l->bounds[1], l->bounds[2], l->bounds[3], l->bounds[4], l->bounds[5]);
-      printf("samples      %lld, active %lld (%.1f%%), value range [%.6g, %.6g]\n", (long long)s->samples,
-             (long long)v->active, 100.0 * (double)v->active / (double)(s->samples ? s->samples : 1), v->range[0],
-             v->range[1]);
-      printf("cells        %lld used, %lld degenerate (skipped), %lld inverted, %lld ghost (not used)\n",
-             (long long)s->cells_used, (long long)s->cells_degenerate, (long long)s->cells_inverted,
-             (long long)s->cells_ghost);
-      if (v->nonfinite)
-        printf("non-finite   %lld samples left out (NaN or Inf inputs)\n", (long long)v->nonfinite);
-      printf("BONO         %lld nodes (%lld leaves, %lld homogeneous, %lld empty), %.1f KB serialized\n",
-             (long long)tc.nodes, (long long)tc.leaves, (long long)tc.homogeneous, (long long)tc.empty,
-             (double)tc.bytes / 1024.0);
-      printf("time         read %.3f s, resample %.3f s (bin %.3f, locate and interpolate %.3f), gradients %.3f s, "
-             "BONO %.3f s\n",
-             t_read, t_map, s->seconds_bin, s->seconds_locate, t_grad, t_bono);
-      printf("memory       map %.1f MB, samples %.1f MB, peak %.1f MB\n", (double)sv_resample_map_bytes(map) / 1e6,
-             (double)s->samples * 4.0 / 1e6, (double)ru.ru_maxrss / 1024.0);
-    }
-  }
+  if (json)
+    print_json(pos[0], &rq, &out, store);
+  else
+    print_text(pos[0], &rq, &out, store);
 done:
-  free(vg);
-  sv_coloring_destroy(&col);
-  sv_volume_destroy(&v);
-  sv_resample_map_destroy(&map);
-  sv_layout_destroy(&l);
-  sv_mesh_destroy(&m);
-  sv_dataset_destroy(&ds);
+  volume_result_free(&out);
+  sv_store_close(&store);
   return status;
 }

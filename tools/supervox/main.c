@@ -18,7 +18,9 @@ static const subcommand subcommands[] = {
   {"info", cmd_info, "describe a mesh: points, cells by type, arrays, bounds, time steps, quality"},
   {"probe", cmd_probe, "interpolate a field at points, like ParaView's Probe filter"},
   {"gen", cmd_gen, "generate a hybrid mesh with analytic fields (box, shell, fault)"},
-  {"resample", cmd_resample, "resample a field into supervoxels with BONO trees; report time and sizes"},
+  {"resample", cmd_resample, "resample a field into supervoxels with BONO trees, kept in the volume store"},
+  {"export", cmd_export, "write a field as one OpenVDB grid (.vdb) for Blender, Houdini, ParaView"},
+  {"store", cmd_store, "list, describe, verify and evict what the volume store holds"},
 };
 
 int report_failure(void)

@@ -1,0 +1,402 @@
+/* Volumes through the store: fingerprint the input, look up the entry, load it or make it. */
+#include "volume_source.h"
+
+#include "supervox/gradient.h"
+#include "supervox/io.h"
+#include "supervox/log.h"
+#include "sv_vdb.h"
+
+#include <limits.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <xxhash.h>
+
+int is_vdb_file(const char *path)
+{
+  FILE *f = fopen(path, "rb");
+  if (!f)
+    return 0;
+  unsigned char m[8] = {0};
+  const size_t n = fread(m, 1, 8, f);
+  fclose(f);
+  /* OpenVDB files start with the int64 0x56444220 ("VDB "), little-endian */
+  return n == 8 && m[0] == 0x20 && m[1] == 0x42 && m[2] == 0x44 && m[3] == 0x56 && !m[4] && !m[5] && !m[6] && !m[7];
+}
+
+void volume_result_free(volume_result *r)
+{
+  sv_volume_destroy(&r->v);
+  sv_store_entry_close(&r->entry);
+  sv_resample_map_destroy(&r->map);
+  sv_layout_destroy(&r->own_layout);
+  sv_mesh_destroy(&r->mesh);
+  memset(r, 0, sizeof *r);
+}
+
+/* ---- meshes ---- */
+
+static sv_status read_mesh(const volume_request *r, sv_dataset *ds, volume_result *out)
+{
+  const char *names[1] = {r->field};
+  sv_read_options ro;
+  sv_read_options_init(&ro);
+  ro.arrays = names;
+  ro.narrays = 1;
+  const double t = sv_time_now();
+  SV_CALL(sv_dataset_read(ds, r->step, &ro, &out->mesh));
+  out->t_read += sv_time_now() - t;
+  return SV_OK;
+}
+
+static sv_status resample_mesh(const volume_request *r, volume_result *out)
+{
+  const sv_mesh *m = out->mesh;
+  sv_field fd = {r->field, -1, r->component};
+  double t = sv_time_now();
+  SV_CALL(sv_resample_first(m, out->layout, NULL, 0, &fd, &out->map, &out->v));
+  out->stats = *sv_resample_map_stats(out->map);
+  out->t_resample = sv_time_now() - t;
+  t = sv_time_now();
+  int mode = !strcmp(r->gradients, "vertex") ? 1 : !strcmp(r->gradients, "central") ? 2 : !strcmp(r->gradients, "auto") ? 3 : 0;
+  const sv_array *a = sv_mesh_find_array(m, r->field, SV_POINT_DATA);
+  if (mode == 3)
+    mode = sv_gradient_prefer_central(m, out->layout) || !a ? 2 : 1;
+  out->gradients_used = mode == 1 ? "vertex" : mode == 2 ? "central" : "none";
+  if (mode == 1) {
+    SV_CHECK(a, SV_ERR_ARG, "--gradients vertex needs point data; '%s' is cell data", r->field);
+    double *vg = malloc(sizeof(double) * 3 * (size_t)(m->npoints ? m->npoints : 1));
+    SV_CHECK(vg, SV_ERR_NOMEM, "out of memory for vertex gradients");
+    sv_coloring *col = NULL;
+    sv_status st = sv_coloring_create(m, &col);
+    if (st == SV_OK)
+      st = sv_vertex_gradients(m, a, r->component, SV_GRADIENT_COLORING, col, vg);
+    if (st == SV_OK)
+      st = sv_volume_gradients_interpolated(out->v, out->map, m, vg);
+    sv_coloring_destroy(&col);
+    free(vg);
+    SV_CALL(st);
+  } else if (mode == 2) {
+    SV_CALL(sv_volume_gradients_central(out->v));
+  }
+  out->t_gradients = sv_time_now() - t;
+  return SV_OK;
+}
+
+/* ---- .vdb grids ---- */
+
+static sv_status hash_file(const char *path, sv_key *out)
+{
+  FILE *f = fopen(path, "rb");
+  SV_CHECK(f, SV_ERR_IO, "%s: cannot open", path);
+  XXH3_state_t *s = XXH3_createState();
+  static char buf[1 << 20];
+  size_t n;
+  XXH3_128bits_reset(s);
+  while ((n = fread(buf, 1, sizeof buf, f)) > 0)
+    XXH3_128bits_update(s, buf, n);
+  const int bad = ferror(f);
+  fclose(f);
+  XXH128_canonical_t c;
+  XXH128_canonicalFromHash(&c, XXH3_128bits_digest(s));
+  XXH3_freeState(s);
+  SV_CHECK(!bad, SV_ERR_IO, "%s: read failed", path);
+  memcpy(out->bytes, c.digest, 16);
+  return SV_OK;
+}
+
+/* The record of a float grid: the file's content hash, and its active index box and transform,
+ * cut to the clip window (the voxels whose centres lie inside it). */
+static sv_status grid_record(const volume_request *r, sv_vdb_grid *g, sv_input_record *rec)
+{
+  sv_vdb_info info;
+  SV_CALL(sv_vdb_grid_info(g, &info));
+  SV_CHECK(info.type == SV_VDB_FLOAT, SV_ERR_UNSUPPORTED, "%s: grid '%s' is not a float grid", r->path, r->field);
+  SV_CHECK(info.axis_aligned, SV_ERR_UNSUPPORTED,
+           "%s: grid '%s' has a rotated or perspective transform; supervox reads axis-aligned grids", r->path, r->field);
+  SV_CHECK(info.active > 0, SV_ERR_ARG, "%s: grid '%s' has no active voxels", r->path, r->field);
+  int64_t lo[3], hi[3];
+  for (int d = 0; d < 3; ++d) {
+    lo[d] = info.bbox[d];
+    hi[d] = info.bbox[3 + d];
+    if (r->layout.has_clip) {
+      lo[d] = llround(fmax((double)lo[d], ceil((r->layout.clip[2 * d] - info.origin[d]) / info.voxel[d])));
+      hi[d] = llround(fmin((double)hi[d], floor((r->layout.clip[2 * d + 1] - info.origin[d]) / info.voxel[d])));
+    }
+    SV_CHECK(hi[d] - lo[d] >= 1, SV_ERR_ARG, "%s: grid '%s' has fewer than 2 voxels along %c%s", r->path, r->field,
+             "xyz"[d], r->layout.has_clip ? " inside the clip window" : "");
+    rec->index_lo[d] = (int32_t)lo[d];
+    rec->index_dims[d] = (int32_t)(hi[d] - lo[d] + 1);
+    rec->origin[d] = info.origin[d];
+    rec->voxel[d] = info.voxel[d];
+    rec->bounds[2 * d] = info.origin[d] + info.voxel[d] * (double)lo[d];
+    rec->bounds[2 * d + 1] = info.origin[d] + info.voxel[d] * (double)hi[d];
+  }
+  rec->kind = 1;
+  rec->ncomp = 1;
+  rec->assoc = SV_POINT_DATA;
+  double t = 0;
+  if (sv_vdb_meta_get_double(g, "supervox:time", &t) == SV_OK)
+    rec->time = t;
+  sv_error_clear();
+  XXH128_hash_t h = XXH3_128bits(r->field, strlen(r->field));
+  XXH128_canonical_t c;
+  XXH128_canonicalFromHash(&c, h);
+  memcpy(rec->field.bytes, c.digest, 16);
+  return hash_file(r->path, &rec->mesh);
+}
+
+/* The grid's lattice, cut into supervoxels: sample (i, j, k) of supervoxel s is grid voxel
+ * index_lo + s.offset + (i, j, k). */
+static sv_status grid_layout(const volume_request *r, const sv_input_record *rec, sv_layout **out)
+{
+  sv_layout_options o = r->layout;
+  o.has_clip = 0; /* already in the index box */
+  o.voxel_size = 0;
+  for (int d = 0; d < 3; ++d) {
+    o.resolution[d] = rec->index_dims[d];
+    if (o.counts[d] > rec->index_dims[d] - 1)
+      o.counts[d] = rec->index_dims[d] - 1;
+  }
+  return sv_layout_create(rec->bounds, &o, out);
+}
+
+static sv_status import_grid(const volume_request *r, const sv_input_record *rec, sv_vdb_grid *g, volume_result *out)
+{
+  double t = sv_time_now();
+  SV_CALL(sv_volume_create(out->layout, NULL, 0, 0, &out->v));
+  snprintf(out->v->field, sizeof out->v->field, "%s", r->field);
+  sv_error_state err = {SV_OK, ""};
+#pragma omp parallel for schedule(dynamic, 1)
+  for (int b = 0; b < out->v->nblocks; ++b) {
+    sv_block *blk = &out->v->blocks[b];
+    const sv_supervoxel *s = &out->layout->sv[blk->supervoxel];
+    const int32_t ijk0[3] = {rec->index_lo[0] + (int32_t)s->offset[0], rec->index_lo[1] + (int32_t)s->offset[1],
+                             rec->index_lo[2] + (int32_t)s->offset[2]};
+    sv_status st = sv_vdb_grid_get_dense(g, ijk0, s->dims, blk->values, NULL);
+    int64_t active = 0, nonfinite = 0;
+    float lo = INFINITY, hi = -INFINITY;
+    const int64_t n = (int64_t)s->dims[0] * s->dims[1] * s->dims[2];
+    for (int64_t i = 0; st == SV_OK && i < n; ++i) {
+      const float x = blk->values[i];
+      if (isnan(x))
+        continue;
+      if (!isfinite(x)) { /* an infinite voxel is left out, as a non-finite input is when resampling */
+        blk->values[i] = NAN;
+        ++nonfinite;
+        continue;
+      }
+      ++active;
+      lo = fminf(lo, x);
+      hi = fmaxf(hi, x);
+    }
+    blk->active = active;
+    blk->nonfinite = nonfinite;
+    blk->vmin = active ? lo : NAN;
+    blk->vmax = active ? hi : NAN;
+    if (st != SV_OK) {
+#pragma omp critical(sv_import_error)
+      if (err.code == SV_OK)
+        sv_error_save(st, &err);
+    }
+  }
+  if (err.code != SV_OK)
+    return sv_error_restore(&err);
+  sv_volume_finish(out->v);
+  out->t_resample = sv_time_now() - t;
+  t = sv_time_now();
+  SV_CHECK(strcmp(r->gradients, "vertex") != 0, SV_ERR_ARG, "%s: a grid has no vertices: use --gradients central",
+           r->path);
+  out->gradients_used = "none";
+  if (strcmp(r->gradients, "none") != 0) {
+    SV_CALL(sv_volume_gradients_central(out->v));
+    out->gradients_used = "central";
+  }
+  out->t_gradients = sv_time_now() - t;
+  return SV_OK;
+}
+
+/* ---- both ---- */
+
+static sv_status finish(const volume_request *r, volume_result *out)
+{
+  double t = sv_time_now();
+  SV_CALL(sv_volume_build_trees(out->v, r->leaf, (float)r->tol));
+  out->t_bono = sv_time_now() - t;
+  if (r->store) {
+    t = sv_time_now();
+    char real[4096];
+    if (sv_store_put(r->store, &out->key, out->v, realpath(r->path, real) ? real : r->path, out->time) == SV_OK)
+      out->stored = 1;
+    else
+      SV_WARN("the volume was not stored: %s", sv_last_error());
+    out->t_store = sv_time_now() - t;
+  }
+  return SV_OK;
+}
+
+/* Loads the entry when the store has it; 0 with out->v NULL when not (or when it was damaged). */
+static sv_status try_store(const volume_request *r, volume_result *out)
+{
+  if (!r->store)
+    return SV_OK;
+  const double t = sv_time_now();
+  sv_status st = sv_store_open_entry(r->store, &out->key, &out->entry);
+  if (st == SV_OK)
+    st = sv_store_load(out->entry, NULL, 0, &out->v);
+  out->t_load = sv_time_now() - t;
+  if (st == SV_OK) {
+    out->layout = sv_store_entry_layout(out->entry);
+    out->from_store = 1;
+    out->gradients_used = r->gradients;
+    return SV_OK;
+  }
+  sv_store_entry_close(&out->entry);
+  if (st == SV_ERR_NOT_FOUND) {
+    sv_error_clear();
+    return SV_OK;
+  }
+  if (st == SV_ERR_CORRUPT) {
+    SV_WARN("damaged store entry, rebuilding it: %s", sv_last_error());
+    sv_store_remove(r->store, &out->key);
+    sv_error_clear();
+    return SV_OK;
+  }
+  return st;
+}
+
+static void make_key(const volume_request *r, const sv_input_record *rec, const sv_layout *l, sv_key *key)
+{
+  sv_volume_params p = {rec, r->field, r->component, l, r->gradients, r->leaf, (float)r->tol};
+  sv_volume_key(&p, key);
+}
+
+static sv_status get_grid(const volume_request *r, volume_result *out)
+{
+  out->is_grid = 1;
+  sv_input_record rec;
+  memset(&rec, 0, sizeof rec);
+  sv_key fp;
+  int have = 0;
+  double t = sv_time_now();
+  const char *files[1] = {r->path};
+  if (r->store) {
+    SV_CALL(sv_input_fingerprint(files, 1, r->field, 0, &fp));
+    have = sv_store_input_get(r->store, &fp, &rec) == SV_OK && rec.kind == 1;
+    sv_error_clear();
+  }
+  out->t_fingerprint = sv_time_now() - t;
+  sv_vdb_grid *g = NULL;
+  if (!have) {
+    t = sv_time_now();
+    SV_CALL(sv_vdb_read(r->path, r->field, NULL, &g));
+    out->t_read = sv_time_now() - t;
+    t = sv_time_now();
+    sv_status st = grid_record(r, g, &rec);
+    out->t_hash = sv_time_now() - t;
+    if (st == SV_OK && r->store && sv_store_input_put(r->store, &fp, &rec) != SV_OK)
+      SV_WARN("%s", sv_last_error());
+    if (st != SV_OK) {
+      sv_vdb_grid_destroy(&g);
+      return st;
+    }
+  }
+  out->time = rec.time;
+  sv_status st = grid_layout(r, &rec, &out->own_layout);
+  if (st == SV_OK) {
+    out->layout = out->own_layout;
+    make_key(r, &rec, out->layout, &out->key);
+    st = try_store(r, out);
+  }
+  if (st == SV_OK && !out->v) {
+    if (out->from_store == 0 && !g) {
+      t = sv_time_now();
+      st = sv_vdb_read(r->path, r->field, NULL, &g);
+      out->t_read += sv_time_now() - t;
+    }
+    if (st == SV_OK)
+      st = import_grid(r, &rec, g, out);
+    if (st == SV_OK)
+      st = finish(r, out);
+  }
+  sv_vdb_grid_destroy(&g);
+  return st;
+}
+
+static sv_status get_mesh(const volume_request *r, volume_result *out)
+{
+  sv_dataset *ds = NULL;
+  SV_CALL(sv_dataset_open(r->path, &ds));
+  sv_status st = SV_OK;
+  sv_input_record rec;
+  memset(&rec, 0, sizeof rec);
+  sv_key fp;
+  int have = 0;
+  const char **files = NULL;
+  double t = sv_time_now();
+  if (r->store) {
+    const int np = sv_dataset_pieces(ds, r->step);
+    files = malloc(sizeof *files * (size_t)(np + 1));
+    SV_TRY_CHECK(st, files, done, SV_ERR_NOMEM, "out of memory");
+    files[0] = r->path;
+    for (int i = 0; i < np; ++i)
+      files[i + 1] = sv_dataset_piece_path(ds, r->step, i);
+    SV_TRY(st, sv_input_fingerprint(files, np + 1, r->field, r->step, &fp), done);
+    have = sv_store_input_get(r->store, &fp, &rec) == SV_OK && rec.kind == 0;
+    sv_error_clear();
+  }
+  out->t_fingerprint = sv_time_now() - t;
+  if (!have) {
+    SV_TRY(st, read_mesh(r, ds, out), done);
+    t = sv_time_now();
+    SV_TRY(st, sv_input_record_of(out->mesh, r->field, &rec), done);
+    out->t_hash = sv_time_now() - t;
+    if (r->store && sv_store_input_put(r->store, &fp, &rec) != SV_OK)
+      SV_WARN("%s", sv_last_error());
+  }
+  out->time = rec.time;
+  SV_TRY(st, sv_layout_create(rec.bounds, &r->layout, &out->own_layout), done);
+  out->layout = out->own_layout;
+  make_key(r, &rec, out->layout, &out->key);
+  SV_TRY(st, try_store(r, out), done);
+  if (out->v)
+    goto done;
+  if (!out->mesh)
+    SV_TRY(st, read_mesh(r, ds, out), done);
+  SV_TRY(st, resample_mesh(r, out), done);
+  SV_TRY(st, finish(r, out), done);
+done:
+  free(files);
+  sv_dataset_destroy(&ds);
+  return st;
+}
+
+sv_status volume_get(const volume_request *r, volume_result *out)
+{
+  memset(out, 0, sizeof *out);
+  const sv_status st = is_vdb_file(r->path) ? get_grid(r, out) : get_mesh(r, out);
+  if (st != SV_OK)
+    volume_result_free(out);
+  return st;
+}
+
+/* The store options every volume command shares. */
+sv_status volume_open_store(const char *dir, int no_store, const char *max, const char *compression, int half,
+                            sv_store **out)
+{
+  *out = NULL;
+  if (no_store)
+    return SV_OK;
+  sv_store_options so;
+  sv_store_options_init(&so);
+  so.dir = dir;
+  so.half = half;
+  if (max)
+    SV_CALL(sv_parse_size(max, &so.max_bytes));
+  sv_vdb_compression c;
+  SV_CALL(sv_vdb_parse_compression(compression, &c));
+  so.compression = (int)c;
+  return sv_store_open(&so, out);
+}
+

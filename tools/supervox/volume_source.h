@@ -1,0 +1,51 @@
+/* A resampled volume for a command: loaded from the store when it holds one for exactly this
+ * input, field, layout and options, else read, resampled (or imported from a .vdb grid), given
+ * its trees and written to the store. Each stage's time is reported. */
+#pragma once
+
+#include "supervox/layout.h"
+#include "supervox/resample.h"
+#include "supervox/store.h"
+
+typedef struct volume_request {
+  const char *path;          /* a mesh (.vtu, .pvtu, .pvd, .vtk) or a .vdb file */
+  const char *field;         /* array name, or grid name in a .vdb */
+  int component;             /* -1: magnitude */
+  int step;
+  sv_layout_options layout;
+  const char *gradients;     /* "none", "vertex", "central", "auto" */
+  int leaf;
+  double tol;
+  sv_store *store;           /* NULL: no store */
+} volume_request;
+
+typedef struct volume_result {
+  sv_volume *v;
+  const sv_layout *layout;
+  int from_store;            /* loaded from the store */
+  int stored;                /* written to the store in this call */
+  int is_grid;               /* the input was a .vdb grid */
+  sv_key key;
+  sv_resample_stats stats;   /* when resampled */
+  double time;               /* of the step */
+  const char *gradients_used;/* "none", "vertex" or "central" (as resampled), or the request's when loaded */
+  double t_fingerprint, t_read, t_hash, t_resample, t_gradients, t_bono, t_load, t_store;
+  /* owned */
+  sv_layout *own_layout;
+  sv_store_entry *entry;
+  sv_mesh *mesh;
+  sv_resample_map *map;
+} volume_result;
+
+/* SV_OK with *out filled, or a failure with its message. A damaged store entry is reported
+ * as a warning, removed, and rebuilt; a failure to write the store is a warning. */
+sv_status volume_get(const volume_request *r, volume_result *out);
+void volume_result_free(volume_result *r);
+
+/* 1 if path starts with OpenVDB's magic number. */
+int is_vdb_file(const char *path);
+
+/* The store the command-line options name (NULL in *out with no_store); max and compression
+ * as given to --store-max and --compression. */
+sv_status volume_open_store(const char *dir, int no_store, const char *max, const char *compression, int half,
+                            sv_store **out);
