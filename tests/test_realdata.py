@@ -298,7 +298,7 @@ def check_resample(sv, root, work):
             continue
         raw = os.path.join(work, name + '.raw')
         r = subprocess.run([sv, 'resample', vtu, '--field', array, '--resolution', '41x37x33', '--supervoxels', '3x2x2',
-                            '--raw', raw, '--json'], capture_output=True, text=True)
+                            '--raw', raw, '--json', '--no-store'], capture_output=True, text=True)
         if r.returncode != 0:
             fail('%s: supervox resample failed: %s' % (name, r.stderr))
             continue

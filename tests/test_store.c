@@ -68,11 +68,20 @@ static sv_store *open_store(const char *dir, int64_t max, int half)
   return s;
 }
 
+static void key_half(const sv_mesh *m, const sv_layout *l, const char *field, int comp, const char *grad, int half,
+                     sv_key *k)
+{
+  sv_input_record rec;
+  REQUIRE_OK(sv_input_record_of(m, field, &rec));
+  sv_volume_params p = {&rec, field, comp, l, grad, 8, 0.0f, half};
+  sv_volume_key(&p, k);
+}
+
 static void key_of(const sv_mesh *m, const sv_layout *l, const char *field, int comp, const char *grad, sv_key *k)
 {
   sv_input_record rec;
   REQUIRE_OK(sv_input_record_of(m, field, &rec));
-  sv_volume_params p = {&rec, field, comp, l, grad, 8, 0.0f};
+  sv_volume_params p = {&rec, field, comp, l, grad, 8, 0.0f, 0};
   sv_volume_key(&p, k);
 }
 
@@ -176,8 +185,11 @@ static void roundtrip(void)
 
   /* half floats: within half precision, kept apart from the full entry */
   sv_store *h = open_store("store_test/a", 0, 1);
-  REQUIRE_OK(sv_store_put(h, &k, v, "mesh.vtu", 0));
-  REQUIRE_OK(sv_store_open_entry(h, &k, &e));
+  sv_key kh;
+  key_half(m, l, "smooth", -1, "central", 1, &kh);
+  CHECK(memcmp(kh.bytes, k.bytes, 16) != 0, "half floats share the key");
+  REQUIRE_OK(sv_store_put(h, &kh, v, "mesh.vtu", 0));
+  REQUIRE_OK(sv_store_open_entry(h, &kh, &e));
   REQUIRE_OK(sv_store_load(e, NULL, 0, &w));
   double worst = 0;
   for (int i = 0; i < v->nblocks; ++i)
@@ -192,7 +204,7 @@ static void roundtrip(void)
   sv_store_item *items = NULL;
   int n = 0;
   REQUIRE_OK(sv_store_list(s, &items, &n));
-  CHECK(n == 1, "the full store lists %d entries", n);
+  CHECK(n == 2, "the store lists %d entries", n);
   free(items);
   sv_store_close(&h);
   sv_store_close(&s);

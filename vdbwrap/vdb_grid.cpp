@@ -78,14 +78,16 @@ void set_dense(GridT &grid, const int32_t ijk0[3], const int32_t dims[3], const 
   });
 }
 
+// Every voxel of the box is written once: from its leaf (value or NaN by the leaf's mask), from
+// an active tile, or NaN where the tree has neither.
 template <class GridT>
 int64_t get_dense(const GridT &grid, const int32_t ijk0[3], const int32_t dims[3], float *values, int ncomp)
 {
   using LeafT = typename GridT::TreeType::LeafNodeType;
   const auto &tree = grid.tree();
   auto acc = grid.getConstAccessor();
-  const int64_t nx = dims[0], ny = dims[1], total = nx * ny * dims[2];
-  std::fill(values, values + ncomp * total, std::numeric_limits<float>::quiet_NaN());
+  const int64_t nx = dims[0], ny = dims[1];
+  const float nan = std::numeric_limits<float>::quiet_NaN();
   int64_t active = 0;
   for_leaf_blocks(ijk0, dims, [&](const Coord &o) {
     const int32_t x0 = std::max(o.x(), ijk0[0]), x1 = std::min(o.x() + 8, ijk0[0] + dims[0]);
@@ -94,23 +96,33 @@ int64_t get_dense(const GridT &grid, const int32_t ijk0[3], const int32_t dims[3
     const LeafT *leaf = tree.probeConstLeaf(o);
     typename GridT::ValueType tile;
     const bool tile_on = !leaf && acc.probeValue(o, tile); // a tile covers the whole aligned block
-    if (!leaf && !tile_on)
-      return;
+    float fill[3] = {nan, nan, nan};
+    if (tile_on)
+      get(tile, fill);
+    const auto *data = leaf ? leaf->buffer().data() : nullptr;
     for (int32_t z = z0; z < z1; ++z)
-      for (int32_t y = y0; y < y1; ++y)
-        for (int32_t x = x0; x < x1; ++x) {
-          float *p = values + ncomp * ((x - ijk0[0]) + nx * ((y - ijk0[1]) + ny * (int64_t)(z - ijk0[2])));
-          if (tile_on) {
-            get(tile, p);
+      for (int32_t y = y0; y < y1; ++y) {
+        float *row = values + ncomp * ((x0 - ijk0[0]) + nx * ((y - ijk0[1]) + ny * (int64_t)(z - ijk0[2])));
+        if (!leaf) {
+          for (int32_t x = x0; x < x1; ++x, row += ncomp)
+            for (int c = 0; c < ncomp; ++c)
+              row[c] = fill[c];
+          active += tile_on ? x1 - x0 : 0;
+          continue;
+        }
+        // in a leaf, x is the slowest index: offset = (x & 7) << 6 | (y & 7) << 3 | (z & 7)
+        const Index base = ((y & 7) << 3) | (z & 7);
+        for (int32_t x = x0; x < x1; ++x, row += ncomp) {
+          const Index off = ((Index)(x & 7) << 6) | base;
+          if (leaf->valueMask().isOn(off)) {
+            get(data[off], row);
             ++active;
-            continue;
-          }
-          const Index off = LeafT::coordToOffset(Coord(x, y, z));
-          if (leaf->isValueOn(off)) {
-            get(leaf->getValue(off), p);
-            ++active;
+          } else {
+            for (int c = 0; c < ncomp; ++c)
+              row[c] = nan;
           }
         }
+      }
   });
   return active;
 }

@@ -86,6 +86,7 @@ typedef struct sv_volume_params {
   const char *gradients;  /* "none", "vertex", "central", "auto" */
   int leaf;
   float tol;
+  int half;               /* stored as 16-bit floats: other voxels, another key */
 } sv_volume_params;
 void sv_volume_key(const sv_volume_params *p, sv_key *out);
 
@@ -97,7 +98,7 @@ typedef struct sv_store_options {
   const char *dir;        /* NULL: $SUPERVOX_STORE, else $XDG_CACHE_HOME/supervox, else ~/.cache/supervox */
   int64_t max_bytes;      /* > 0: after each write, least recently used entries go until the rest fit */
   int compression;        /* sv_vdb_compression of vdbwrap/sv_vdb.h: 0 Blosc, 1 zip, 2 none */
-  int half;               /* store values as 16-bit floats (lossy; part of the key) */
+  int half;               /* write values as 16-bit floats (lossy: key such volumes with sv_volume_params.half) */
 } sv_store_options;
 void sv_store_options_init(sv_store_options *o);
 
@@ -115,7 +116,8 @@ sv_status sv_parse_size(const char *text, int64_t *out);
 sv_status sv_store_input_get(sv_store *s, const sv_key *fingerprint, sv_input_record *rec);
 sv_status sv_store_input_put(sv_store *s, const sv_key *fingerprint, const sv_input_record *rec);
 
-/* Writes volume v (its blocks, trees and gradients, if any) as entry key. `source` (a path) and
+/* Writes volume v (its blocks, trees and gradients, if any) as entry key (made with the
+ * store's half setting in sv_volume_params). `source` (a path) and
  * the time go into the entry's provenance. SV_OK also when another process wrote it first. */
 sv_status sv_store_put(sv_store *s, const sv_key *key, const sv_volume *v, const char *source, double time);
 

@@ -263,25 +263,36 @@ const char *sv_store_entry_field(const sv_store_entry *e) { return e->field; }
 const char *sv_store_entry_source(const sv_store_entry *e) { return e->source; }
 int64_t sv_store_entry_bytes(const sv_store_entry *e) { return store_dir_bytes(e->dir); }
 
-static sv_status read_range(int fd, const char *path, const byte_range *r, int id, const char *what, void **out)
+/* A buffer that grows and is kept: one per thread, so chunks do not each fault in fresh pages. */
+typedef struct scratch {
+  void *p;
+  size_t cap;
+} scratch;
+
+static sv_status read_range(int fd, const char *path, const byte_range *r, int id, const char *what, scratch *sc,
+                            void **out)
 {
   *out = NULL;
-  void *buf;
-  SV_CALL(sv_alloc(&buf, (size_t)r->bytes, 1, "a stored chunk"));
+  if (sc->cap < (size_t)r->bytes) {
+    free(sc->p);
+    sc->p = NULL;
+    sc->cap = 0;
+    SV_CALL(sv_alloc(&sc->p, (size_t)r->bytes, 1, "a stored chunk"));
+    sc->cap = (size_t)r->bytes;
+  }
+  void *buf = sc->p;
   size_t got = 0;
   while (got < (size_t)r->bytes) {
     ssize_t k = pread(fd, (char *)buf + got, (size_t)r->bytes - got, r->offset + (off_t)got);
     if (k < 0 && errno == EINTR)
       continue;
     if (k <= 0) {
-      free(buf);
       return k == 0 ? BAD("%s: supervoxel %d: %s truncated", path, id, what)
                     : sv_error(SV_ERR_IO, "%s: %s", path, strerror(errno));
     }
     got += (size_t)k;
   }
   if (XXH3_64bits(buf, (size_t)r->bytes) != r->sum) {
-    free(buf);
     return BAD("%s: supervoxel %d: %s fails its checksum", path, id, what);
   }
   *out = buf;
@@ -289,7 +300,7 @@ static sv_status read_range(int fd, const char *path, const byte_range *r, int i
 }
 
 /* One block: grid(s) into the dense arrays, tree, and the checks that they agree with the index. */
-static sv_status load_block(const sv_store_entry *e, int fd, int b, sv_block *blk)
+static sv_status load_block(const sv_store_entry *e, int fd, int b, scratch *sc, sv_block *blk)
 {
   const sv_supervoxel *s = &e->layout->sv[b];
   const int32_t ijk0[3] = {(int32_t)s->offset[0], (int32_t)s->offset[1], (int32_t)s->offset[2]};
@@ -298,7 +309,7 @@ static sv_status load_block(const sv_store_entry *e, int fd, int b, sv_block *bl
   int64_t active = -1;
   char what[PATH_MAX + 64];
   snprintf(what, sizeof what, "%s: supervoxel %d", e->data, s->id);
-  SV_CALL(read_range(fd, e->data, &e->grid[b], s->id, "grid", &buf));
+  SV_CALL(read_range(fd, e->data, &e->grid[b], s->id, "grid", sc, &buf));
   sv_status st = sv_vdb_deserialize(buf, (size_t)e->grid[b].bytes, "values", what, &g);
   if (st == SV_OK)
     st = sv_vdb_grid_get_dense(g, ijk0, s->dims, blk->values, &active);
@@ -309,7 +320,6 @@ static sv_status load_block(const sv_store_entry *e, int fd, int b, sv_block *bl
       st = sv_vdb_grid_get_dense(g, ijk0, s->dims, blk->gradient, NULL);
     sv_vdb_grid_destroy(&g);
   }
-  free(buf);
   if (st != SV_OK)
     return st == SV_ERR_NOMEM ? st : sv_error_prefix(SV_ERR_CORRUPT, "%s", what);
   SV_CHECK(active == e->info[b].active, SV_ERR_CORRUPT, "%s: %lld active voxels, the index says %lld", what,
@@ -319,10 +329,8 @@ static sv_status load_block(const sv_store_entry *e, int fd, int b, sv_block *bl
   blk->vmin = e->info[b].vmin;
   blk->vmax = e->info[b].vmax;
   if (e->tree[b].bytes) {
-    SV_CALL(read_range(fd, e->data, &e->tree[b], s->id, "tree", &buf));
-    st = sv_bono_deserialize(buf, (size_t)e->tree[b].bytes, what, &blk->tree);
-    free(buf);
-    SV_CALL(st);
+    SV_CALL(read_range(fd, e->data, &e->tree[b], s->id, "tree", sc, &buf));
+    SV_CALL(sv_bono_deserialize(buf, (size_t)e->tree[b].bytes, what, &blk->tree));
     for (int d = 0; d < 3; ++d)
       SV_CHECK(blk->tree->dims[d] == s->dims[d], SV_ERR_CORRUPT, "%s: the tree is for another grid", what);
   }
@@ -343,14 +351,19 @@ sv_status sv_store_load(const sv_store_entry *e, const int *which, int n, sv_vol
                            : sv_error(SV_ERR_IO, "%s: %s", e->data, strerror(errno));
   }
   sv_error_state err = {SV_OK, ""};
-#pragma omp parallel for schedule(dynamic, 1)
-  for (int b = 0; b < v->nblocks; ++b) {
-    const sv_status r = load_block(e, fd, v->blocks[b].supervoxel, &v->blocks[b]);
-    if (r != SV_OK) {
+#pragma omp parallel
+  {
+    scratch sc = {NULL, 0};
+#pragma omp for schedule(dynamic, 1)
+    for (int b = 0; b < v->nblocks; ++b) {
+      const sv_status r = load_block(e, fd, v->blocks[b].supervoxel, &sc, &v->blocks[b]);
+      if (r != SV_OK) {
 #pragma omp critical(sv_store_load_error)
-      if (err.code == SV_OK)
-        sv_error_save(r, &err);
+        if (err.code == SV_OK)
+          sv_error_save(r, &err);
+      }
     }
+    free(sc.p);
   }
   close(fd);
   if (err.code != SV_OK) {

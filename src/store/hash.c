@@ -108,6 +108,7 @@ void sv_volume_key(const sv_volume_params *p, sv_key *out)
   add_str(&s, p->gradients);
   add_i64(&s, p->leaf);
   add_f64(&s, (double)p->tol);
+  add_i64(&s, p->half != 0);
   const sv_layout *l = p->layout;
   add_i64(&s, l->n);
   add_i64(&s, l->uniform);

@@ -158,7 +158,7 @@ sv_status store_entry_dir(const sv_store *s, const sv_key *key, char *buf, size_
 {
   char hex[33];
   sv_key_hex(key, hex);
-  return sv_format(buf, cap, "%s/entries/%s%s", s->dir, hex, s->o.half ? "-h" : "");
+  return sv_format(buf, cap, "%s/entries/%s", s->dir, hex);
 }
 
 static sv_status check_manifest(const char *dir)
@@ -325,12 +325,10 @@ sv_status sv_store_list(sv_store *s, sv_store_item **items, int *n)
   while ((e = readdir(d)) != NULL) {
     sv_key key;
     char hex[33];
-    if (strlen(e->d_name) < 32)
+    if (strlen(e->d_name) != 32)
       continue;
-    memcpy(hex, e->d_name, 32);
-    hex[32] = 0;
-    const int half = !strcmp(e->d_name + 32, "-h");
-    if ((e->d_name[32] && !half) || half != (s->o.half != 0) || sv_key_parse(hex, &key) != SV_OK) {
+    memcpy(hex, e->d_name, 33);
+    if (sv_key_parse(hex, &key) != SV_OK) {
       sv_error_clear();
       continue;
     }

@@ -11,7 +11,7 @@ struct sv_store {
   sv_store_options o;
 };
 
-/* entries/HEX (or HEX-h for half-float entries) */
+/* entries/HEX */
 sv_status store_entry_dir(const sv_store *s, const sv_key *key, char *buf, size_t cap);
 /* Reads a whole file into a malloc'ed buffer (NUL-terminated, not counted in *size). */
 sv_status store_read_file(const char *path, char **buf, size_t *size);

@@ -152,8 +152,13 @@ int cmd_export(int argc, char **argv)
     status = report_failure();
     goto done;
   }
+  sv_vdb_info info;
+  if (sv_vdb_grid_info(grids[0], &info) != SV_OK) {
+    status = report_failure();
+    goto done;
+  }
   printf("%s: grid '%s' (%lld active voxels of %lld x %lld x %lld)%s%s, %s, in %.2f s\n", out,
-         sv_vdb_grid_name(grids[0]), (long long)vr.v->active, (long long)vr.layout->global_dims[0],
+         sv_vdb_grid_name(grids[0]), (long long)info.active, (long long)vr.layout->global_dims[0],
          (long long)vr.layout->global_dims[1], (long long)vr.layout->global_dims[2], ngrids == 2 ? " and " : "",
          ngrids == 2 ? gname : "", vr.from_store ? "from the store" : "resampled", sv_time_now() - t0);
 done:

@@ -267,6 +267,7 @@ int cmd_resample(int argc, char **argv)
     goto done;
   }
   rq.store = store;
+  rq.half = half;
   if (volume_get(&rq, &out) != SV_OK || (raw && write_raw(out.v, raw) != SV_OK)) {
     status = report_failure();
     goto done;

@@ -268,7 +268,7 @@ static sv_status try_store(const volume_request *r, volume_result *out)
 
 static void make_key(const volume_request *r, const sv_input_record *rec, const sv_layout *l, sv_key *key)
 {
-  sv_volume_params p = {rec, r->field, r->component, l, r->gradients, r->leaf, (float)r->tol};
+  sv_volume_params p = {rec, r->field, r->component, l, r->gradients, r->leaf, (float)r->tol, r->half};
   sv_volume_key(&p, key);
 }
 

@@ -17,6 +17,7 @@ typedef struct volume_request {
   int leaf;
   double tol;
   sv_store *store;           /* NULL: no store */
+  int half;                  /* the store writes 16-bit floats */
 } volume_request;
 
 typedef struct volume_result {

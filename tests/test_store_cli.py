@@ -1,0 +1,234 @@
+#!/usr/bin/python3
+"""The volume store and OpenVDB export/import as a user meets them: a second run loads instead
+of resampling, any change of input content, field or layout makes a new entry, damaged entries
+are found and rebuilt, eviction, and .vdb files read back by independent readers (vdb_print
+from libopenvdb-tools, pyopenvdb) and written by them.
+
+usage: test_store_cli.py SUPERVOX WORKDIR
+"""
+import json
+import os
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+import pyopenvdb as vdb
+
+failures = []
+
+
+def fail(msg):
+    failures.append(msg)
+    print('FAIL', msg, file=sys.stderr)
+
+
+def check(cond, msg):
+    if not cond:
+        fail(msg)
+
+
+def run(*args):
+    return subprocess.run([str(a) for a in args], capture_output=True, text=True)
+
+
+def resample(sv, *args):
+    r = run(sv, 'resample', *args, '--json')
+    if r.returncode != 0:
+        fail('resample %s: exit %d: %s' % (' '.join(map(str, args)), r.returncode, r.stderr.strip()))
+        return {}, r
+    return json.loads(r.stdout), r
+
+
+def linear(p):  # the box's `linear` field (docs/generator.md)
+    u = [(p[i] - 0.5) / 0.5 for i in range(3)]
+    return 1 + 2 * u[0] + 3 * u[1] - u[2]
+
+
+def store_cycle(sv, store):
+    if not os.path.exists('box.vtu'):
+        run(sv, 'gen', '--shape', 'box', '--cells', '20000', '-o', 'box.vtu')
+    base = ['box.vtu', '-f', 'smooth', '-r', '40', '-s', '3', '--store', store]
+    a, _ = resample(sv, *base, '--raw', 'a.raw')
+    b, _ = resample(sv, *base, '--raw', 'b.raw')
+    check(a.get('store', {}).get('hit') is False and a['store'].get('written') is True, 'first run: %s' % a.get('store'))
+    check(b.get('store', {}).get('hit') is True, 'second run did not load from the store: %s' % b.get('store'))
+    check(b.get('seconds', {}).get('read', 1) == 0 and b['seconds'].get('resample', 1) == 0,
+          'second run read or resampled: %s' % b.get('seconds'))
+    check(open('a.raw', 'rb').read() == open('b.raw', 'rb').read(), 'loaded volume differs from the resampled one')
+    key = a.get('store', {}).get('key')
+
+    # the same content under a new mtime: re-hashed, same entry
+    os.utime('box.vtu')
+    c, _ = resample(sv, *base)
+    check(c.get('store', {}).get('hit') is True and c['seconds']['read'] > 0,
+          'touched file: hit %s, read %s' % (c.get('store'), c.get('seconds')))
+    # a changed field, layout, clip, gradients, or a changed file: new entries
+    for extra, label in ((['-f', 'blob'], 'field'), (['-r', '41'], 'resolution'), (['-s', '2'], 'supervoxels'),
+                         (['--clip', '0,0.5,0,1,0,1'], 'clip'), (['-g', 'central'], 'gradients')):
+        args = list(base)
+        if extra[0] in args:
+            args[args.index(extra[0]) + 1] = extra[1]
+        else:
+            args += extra
+        d, _ = resample(sv, *args)
+        check(d.get('store', {}).get('hit') is False and d['store'].get('key') != key,
+              'changed %s reused the entry' % label)
+    shutil.copy('box.vtu', 'box_orig.vtu')
+    run(sv, 'gen', '--shape', 'box', '--cells', '20000', '--jitter', '0.2', '-o', 'box.vtu')
+    d, _ = resample(sv, *base, '--raw', 'd.raw')
+    check(d.get('store', {}).get('hit') is False, 'a rewritten input returned stale voxels')
+    check(open('a.raw', 'rb').read() != open('d.raw', 'rb').read(), 'the jittered mesh resampled the same')
+    shutil.copy('box_orig.vtu', 'box.vtu')
+
+    # ls, info, verify, damage, rebuild
+    r = run(sv, 'store', 'ls', '--store', store, '--json')
+    entries = json.loads(r.stdout) if r.returncode == 0 else []
+    check(len(entries) == 7 and any(e['key'] == key for e in entries), 'store ls: %d entries' % len(entries))
+    r = run(sv, 'store', 'info', key, '--store', store)
+    check(r.returncode == 0 and 'smooth' in r.stdout and '40 x 40 x 40' in r.stdout, 'store info: ' + r.stdout + r.stderr)
+    r = run(sv, 'store', 'verify', '--store', store)
+    check(r.returncode == 0 and '7 entries checked, 0 damaged' in r.stdout, 'verify: ' + r.stdout + r.stderr)
+    data = os.path.join(store, 'entries', key, 'volume.svs')
+    with open(data, 'r+b') as f:
+        f.seek(os.path.getsize(data) // 3)
+        f.write(b'\x00\xff\x00\xff')
+    r = run(sv, 'store', 'verify', key, '--store', store)
+    check(r.returncode == 1 and 'damaged' in r.stdout and 'checksum' in r.stdout, 'damage not found: ' + r.stdout)
+    e, rr = resample(sv, *base, '--raw', 'e.raw')
+    check(e.get('store', {}).get('hit') is False and e['store'].get('written') is True and 'damaged' in rr.stderr,
+          'damaged entry: %s %s' % (e.get('store'), rr.stderr))
+    check(open('a.raw', 'rb').read() == open('e.raw', 'rb').read(), 'rebuilt entry differs')
+    r = run(sv, 'store', 'verify', '--store', store)
+    check(r.returncode == 0, 'after the rebuild: ' + r.stdout)
+    r = run(sv, 'store', 'gc', '--max', '0', '--store', store)
+    check(r.returncode == 0 and 'removed 7 entries' in r.stdout, 'gc: ' + r.stdout + r.stderr)
+    r = run(sv, 'store', 'ls', '--store', store, '--json')
+    check(r.returncode == 0 and json.loads(r.stdout) == [], 'entries after gc --max 0: ' + r.stdout)
+    check(run(sv, 'store', 'frobnicate', '--store', store).returncode == 2, 'unknown store action')
+    check(run(sv, 'store', 'info', 'nothex', '--store', store).returncode == 1, 'bad key')
+    with open(os.path.join(store, 'manifest'), 'w') as f:
+        f.write('supervox-store\nversion 42\n')
+    r = run(sv, 'resample', *base)
+    check(r.returncode == 1 and 'version 42' in r.stderr, 'future store version: ' + r.stderr)
+
+
+def export(sv, store):
+    r = run(sv, 'export', 'box.vtu', '-f', 'linear', '-r', '33x29x25', '-o', 'lin.vdb', '--units', 'K', '--store', store,
+            '-g', 'central')
+    check(r.returncode == 0, 'export: ' + r.stderr)
+    # vdb_print, OpenVDB's own tool
+    p = run('vdb_print', '-l', '-m', 'lin.vdb')
+    check(p.returncode == 0 and 'Name: linear' in p.stdout and 'Name: linear_gradient' in p.stdout,
+          'vdb_print: ' + p.stdout[:400] + p.stderr)
+    active_line = [l for l in p.stdout.splitlines() if 'Number of active voxels' in l]
+    printed = int(active_line[0].split(':')[1].replace(',', '')) if active_line else -1
+    check(printed == 33 * 29 * 25, 'vdb_print counts %d active voxels, want %d (the box is full)' % (printed, 33 * 29 * 25))
+    check('units: K' in p.stdout and 'supervox:field: linear' in p.stdout, 'metadata in vdb_print')
+    # pyopenvdb, an independent reader
+    grids, meta = vdb.readAll('lin.vdb')
+    names = sorted(g.name for g in grids)
+    check(names == ['linear', 'linear_gradient'], 'pyopenvdb grids: %s' % names)
+    g = vdb.read('lin.vdb', 'linear')
+    check(g.activeVoxelCount() == 33 * 29 * 25, 'pyopenvdb active %d' % g.activeVoxelCount())
+    lo, hi = g.evalActiveVoxelBoundingBox()
+    check(tuple(lo) == (0, 0, 0) and tuple(hi) == (32, 28, 24), 'index box %s %s' % (lo, hi))
+    x0 = g.transform.indexToWorld((0, 0, 0))
+    x1 = g.transform.indexToWorld((32, 28, 24))
+    check(max(abs(a - b) for a, b in zip(x0, (0, 0, 0))) < 1e-12 and max(abs(a - b) for a, b in zip(x1, (1, 1, 1))) < 1e-12,
+          'transform corners %s %s' % (x0, x1))
+    a = np.zeros((33, 29, 25), dtype=np.float32)
+    g.copyToArray(a, ijk=(0, 0, 0))
+    worst = 0.0
+    for i, j, k in ((0, 0, 0), (32, 28, 24), (5, 17, 3), (16, 14, 12), (31, 1, 22)):
+        want = linear(g.transform.indexToWorld((i, j, k)))
+        worst = max(worst, abs(a[i, j, k] - want) / max(1.0, abs(want)))
+    check(worst < 1e-5, 'values at known points off by %g' % worst)
+    check(g['units'] == 'K' and g['supervox:field'] == 'linear' and g['supervox:time'] == 0.0, 'metadata %s' % g.metadata)
+    gg = vdb.read('lin.vdb', 'linear_gradient')
+    ga = np.zeros((33, 29, 25, 3), dtype=np.float32)
+    gg.copyToArray(ga, ijk=(0, 0, 0))
+    # d(linear)/dx = 2/0.5 = 4, d/dy = 6, d/dz = -2
+    check(np.allclose(ga[16, 14, 12], (4, 6, -2), rtol=1e-4), 'gradient %s' % ga[16, 14, 12])
+    # a shell: inactive outside the mesh, a Blender name, and a second export from the store
+    run(sv, 'gen', '--shape', 'shell', '--cells', '20000', '-o', 'shell.vtu')
+    for attempt in range(2):
+        r = run(sv, 'export', 'shell.vtu', '-f', 'smooth', '-r', '48', '-o', 'shell.vdb', '--grid-name', 'density',
+                '--store', store, '--half')
+        check(r.returncode == 0 and ('from the store' in r.stdout) == (attempt == 1), 'shell export: ' + r.stdout + r.stderr)
+    s = vdb.read('shell.vdb', 'density')
+    n = s.activeVoxelCount()
+    check(0.2 * 48 ** 3 < n < 0.7 * 48 ** 3, 'shell: %d of %d voxels active' % (n, 48 ** 3))
+    check(not s.getConstAccessor().isValueOn((24, 24, 24)), 'the shell centre is active')
+    check(s.saveFloatAsHalf, 'half floats not recorded')
+    check(run(sv, 'export', 'box.vtu', '-f', 'nothing', '-o', 'x.vdb', '--store', store).returncode == 1,
+          'missing field exported')
+    check(not os.path.exists('x.vdb'), 'a failed export left a file')
+
+
+def import_grid(sv, store):
+    # a grid written by pyopenvdb: a linear ramp in an anisotropic, translated lattice, plus an
+    # active tile (filled region, not voxels)
+    g = vdb.FloatGrid()
+    g.name = 'ramp'
+    a = np.fromfunction(lambda i, j, k: 0.5 * i + 2.0 * j - k, (20, 18, 12), dtype=np.float32)
+    g.copyFromArray(a, ijk=(-4, 3, 8))
+    g.fill((32, 32, 32), (47, 47, 47), 7.0, True)
+    xf = vdb.createLinearTransform(0.25)
+    xf.translate((100.0, 200.0, -50.0))
+    g.transform = xf
+    vec = vdb.Vec3SGrid()
+    vec.name = 'wind'
+    vec.copyFromArray(np.ones((4, 4, 4, 3), dtype=np.float32))
+    vdb.write('ext.vdb', grids=[g, vec])
+    o, _ = resample(sv, 'ext.vdb', '-f', 'ramp', '-s', '2', '--store', store, '--raw', 'ext.raw')
+    if not o:
+        return
+    lat = o['lattice']
+    check(lat == [52, 45, 40], 'lattice of the active box: %s' % lat)
+    raw = np.fromfile('ext.raw', dtype=np.float32).reshape(lat[2], lat[1], lat[0])  # z, y, x
+    # raw index (x, y, z) is grid voxel (-4, 3, 8) + (x, y, z); what is active there, pyopenvdb
+    # says (copyFromArray leaves the ramp's zeros inactive)
+    acc = g.getConstAccessor()
+    want = np.full(raw.shape, np.nan, dtype=np.float32)
+    for x in range(lat[0]):
+        for y in range(lat[1]):
+            for z in range(lat[2]):
+                v, on = acc.probeValue((x - 4, y + 3, z + 8))
+                if on:
+                    want[z, y, x] = v
+    same = np.array_equal(np.isnan(raw), np.isnan(want)) and np.array_equal(raw[~np.isnan(raw)], want[~np.isnan(want)])
+    check(same, 'imported values differ: %d active, want %d' % ((~np.isnan(raw)).sum(), (~np.isnan(want)).sum()))
+    check((~np.isnan(want)).sum() == g.activeVoxelCount(), 'the reference misses voxels')
+    check(o['range'] == [float(np.nanmin(want)), float(np.nanmax(want))], 'import range %s' % o.get('range'))
+    p, _ = resample(sv, 'ext.vdb', '-f', 'ramp', '-s', '2', '--store', store)
+    check(p.get('store', {}).get('hit') is True, 'second import not from the store')
+    r = run(sv, 'resample', 'ext.vdb', '-f', 'wind', '--store', store)
+    check(r.returncode == 1 and 'not a float grid' in r.stderr, 'vec3 grid: ' + r.stderr)
+    r = run(sv, 'resample', 'ext.vdb', '-f', 'nothing', '--store', store)
+    check(r.returncode == 1 and "no grid named 'nothing'" in r.stderr, 'missing grid: ' + r.stderr)
+    r = run(sv, 'export', 'ext.vdb', '-f', 'ramp', '-o', 'back.vdb', '--store', store)
+    check(r.returncode == 0, 'export of an imported grid: ' + r.stderr)
+    if r.returncode == 0:
+        b = vdb.read('back.vdb', 'ramp')
+        check(b.activeVoxelCount() == g.activeVoxelCount(), 'round trip through supervox: %d vs %d active' %
+              (b.activeVoxelCount(), g.activeVoxelCount()))
+
+
+def main():
+    sv, work = (os.path.abspath(a) for a in sys.argv[1:3])
+    shutil.rmtree(work, ignore_errors=True)
+    os.makedirs(work)
+    os.chdir(work)
+    for cmd in ('resample', 'export', 'store'):
+        r = run(sv, cmd, '--help')
+        check(r.returncode == 0 and 'usage: supervox ' + cmd in r.stdout and '--store' in r.stdout, cmd + ' --help')
+    store_cycle(sv, os.path.join(work, 'store'))
+    export(sv, os.path.join(work, 'store2'))
+    import_grid(sv, os.path.join(work, 'store3'))
+    print('%d failures' % len(failures))
+    return 1 if failures else 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
