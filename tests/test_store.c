@@ -172,6 +172,19 @@ static void roundtrip(void)
   CHECK(same_trees(v, w), "trees differ after the round trip");
   CHECK(w->active == v->active && w->range[0] == v->range[0] && w->range[1] == v->range[1], "volume stats");
   sv_volume_destroy(&w);
+  /* what a box sees: supervoxels meeting it with active samples, no others */
+  const double octant[6] = {el->bounds[0], 0.5 * (el->bounds[0] + el->bounds[1]) - 1.0, el->bounds[2],
+                            0.5 * (el->bounds[2] + el->bounds[3]) - 1.0, el->bounds[4],
+                            0.5 * (el->bounds[4] + el->bounds[5]) - 1.0};
+  int *ids = NULL, nids = 0;
+  REQUIRE_OK(sv_store_entry_select(e, octant, &ids, &nids));
+  int64_t expect = 0;
+  for (int i = 0; i < l->n; ++i)
+    expect += l->sv[i].lo[0] <= octant[1] && l->sv[i].lo[1] <= octant[3] && l->sv[i].lo[2] <= octant[5] &&
+              v->blocks[i].active > 0;
+  CHECK(nids == expect && nids == 8, "a box meeting 8 of 27 supervoxels selects %d (expected %lld)", nids,
+        (long long)expect);
+  free(ids);
   /* a subset: only the supervoxels asked for */
   const int which[2] = {7, 2};
   REQUIRE_OK(sv_store_load(e, which, 2, &w));

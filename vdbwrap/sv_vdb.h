@@ -96,6 +96,8 @@ void sv_vdb_names_free(char **names, sv_vdb_type *types, int n);
  * writing). *buf is malloc'ed. Reading takes the grid called name (NULL: the first). */
 sv_status sv_vdb_serialize(sv_vdb_grid *const *grids, int ngrids, const sv_vdb_write_options *o, void **buf,
                            size_t *size);
+/* Damaged bytes fail with a message, never a crash; OpenVDB 10 may leak the node it was
+ * reading when a stream ends early, so callers check a checksum first (the store does). */
 sv_status sv_vdb_deserialize(const void *buf, size_t size, const char *name, const char *what, sv_vdb_grid **out);
 
 #ifdef __cplusplus

@@ -149,6 +149,10 @@ int64_t sv_store_entry_bytes(const sv_store_entry *e);
  * verifying every checksum: SV_ERR_CORRUPT names the file and the supervoxel. OpenMP over
  * supervoxels. */
 sv_status sv_store_load(const sv_store_entry *e, const int *which, int n, sv_volume **out);
+/* The ids of the entry's supervoxels that can contribute inside a world box (xmin, xmax, ymin,
+ * ymax, zmin, zmax): whose box meets it and which have active samples. From the index alone,
+ * for loading only what a clipped or partly visible scene shows. *ids is malloc'ed. */
+sv_status sv_store_entry_select(const sv_store_entry *e, const double box[6], int **ids, int *n);
 /* Checks every checksum and decodes every grid and tree without keeping them. */
 sv_status sv_store_entry_verify(const sv_store_entry *e);
 

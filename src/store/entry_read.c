@@ -375,6 +375,26 @@ sv_status sv_store_load(const sv_store_entry *e, const int *which, int n, sv_vol
   return SV_OK;
 }
 
+sv_status sv_store_entry_select(const sv_store_entry *e, const double box[6], int **ids, int *n)
+{
+  *ids = NULL;
+  *n = 0;
+  int *list;
+  SV_CALL(SV_ALLOC(list, (size_t)e->nblocks, "a supervoxel list"));
+  int count = 0;
+  for (int b = 0; b < e->nblocks; ++b) {
+    const sv_supervoxel *s = &e->info[b].sv;
+    int meets = e->info[b].active > 0;
+    for (int d = 0; d < 3 && meets; ++d)
+      meets = s->lo[d] <= box[2 * d + 1] && s->hi[d] >= box[2 * d];
+    if (meets)
+      list[count++] = s->id;
+  }
+  *ids = list;
+  *n = count;
+  return SV_OK;
+}
+
 sv_status sv_store_entry_verify(const sv_store_entry *e)
 {
   sv_volume *v = NULL;
