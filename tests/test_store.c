@@ -7,6 +7,8 @@
 
 #include "test_util.h"
 
+#include <xxhash.h>
+
 #include <dirent.h>
 #include <fcntl.h>
 #include <signal.h>
@@ -391,6 +393,100 @@ static void corruption(void)
   sv_mesh_destroy(&m);
 }
 
+/* Replaces text in an index's JSON and writes a valid checksum line: damage a checksum cannot
+ * see (a bug, or a hand edit), which the structural checks must catch. */
+static int rewrite_index(const char *path, const char *from, const char *to)
+{
+  FILE *f = fopen(path, "rb");
+  static char text[1 << 22], out[1 << 22];
+  const size_t n = fread(text, 1, sizeof text - 1, f);
+  fclose(f);
+  text[n] = 0;
+  char *nl = strchr(text, '\n');
+  *nl = 0;
+  char *at = strstr(text, from);
+  if (!at)
+    return 0;
+  *at = 0;
+  snprintf(out, sizeof out, "%s%s%s", text, to, at + strlen(from));
+  f = fopen(path, "wb");
+  fprintf(f, "%s\nxxh3 %016llx\n", out, (unsigned long long)XXH3_64bits(out, strlen(out)));
+  fclose(f);
+  return 1;
+}
+
+static void forged_index(void)
+{
+  sv_mesh *m = make(5000, 0.0);
+  sv_layout *l = layout_of(m, 2, 24);
+  sv_volume *v = resample(m, l, "smooth", 1);
+  sv_key k;
+  key_of(m, l, "smooth", -1, "central", &k);
+  static const char *const edits[][2] = {
+    {"\"global_dims\":[24,24,24]", "\"global_dims\":[2,2,2]"},   /* supervoxels outside the lattice */
+    {"\"counts\":[2,2,2]", "\"counts\":[2,2,3]"},                /* counts that do not add up */
+    {"\"supervoxels\":8", "\"supervoxels\":9"},                  /* a missing supervoxel */
+    {"\"data_bytes\":", "\"data_bytes\":1e300,\"x\":"},          /* absurd sizes */
+    {"\"grid\":[0,", "\"grid\":[4e18,"},                          /* a range far outside the file */
+    {"\"dims\":[13,13,13]", "\"dims\":[13,13,65536]"},          /* a huge block */
+    {"\"nonfinite\":0,\"bono\"", "\"nonfinite\":-5,\"bono\""},        /* negative counts */
+  };
+  for (size_t c = 0; c < sizeof edits / sizeof edits[0]; ++c) {
+    sv_store *s = open_store("store_test/g", 0, 0);
+    REQUIRE_OK(sv_store_put(s, &k, v, "m.vtu", 0));
+    char index[PATH_MAX];
+    entry_path(s, &k, "index", index, sizeof index);
+    CHECK(rewrite_index(index, edits[c][0], edits[c][1]), "edit %zu does not apply", c);
+    sv_store_entry *e = NULL;
+    sv_volume *w = NULL;
+    sv_status st = sv_store_open_entry(s, &k, &e);
+    if (st == SV_OK)
+      st = sv_store_load(e, NULL, 0, &w);
+    CHECK(st == SV_ERR_CORRUPT && w == NULL, "edit %s: %s (%s)", edits[c][1], sv_status_name(st), sv_last_error());
+    sv_volume_destroy(&w);
+    sv_store_entry_close(&e);
+    REQUIRE_OK(sv_store_remove(s, &k));
+    sv_store_close(&s);
+  }
+  sv_volume_destroy(&v);
+  sv_layout_destroy(&l);
+  sv_mesh_destroy(&m);
+}
+
+/* Values beyond the half range are stored in full, never as Inf. */
+static void half_range(void)
+{
+  sv_mesh *m = make(5000, 0.0);
+  sv_array *a = sv_mesh_find_array(m, "smooth", SV_POINT_DATA);
+  for (int64_t i = 0; i < a->ntuples; ++i)
+    ((double *)a->data)[i] *= 1e5;
+  sv_layout *l = layout_of(m, 2, 24);
+  sv_volume *v = resample(m, l, "smooth", 0);
+  CHECK(v->range[1] > 65504, "the field does not leave the half range: %g", v->range[1]);
+  sv_key k;
+  key_half(m, l, "smooth", -1, "none", 1, &k);
+  sv_store *s = open_store("store_test/h", 0, 1);
+  REQUIRE_OK(sv_store_put(s, &k, v, "m.vtu", 0));
+  sv_store_entry *e = NULL;
+  sv_volume *w = NULL;
+  REQUIRE_OK(sv_store_open_entry(s, &k, &e));
+  REQUIRE_OK(sv_store_load(e, NULL, 0, &w));
+  int64_t inf = 0, off = 0;
+  for (int b = 0; b < v->nblocks; ++b)
+    for (int64_t q = 0; q < 12 * 12 * 12; ++q) {
+      const float x = v->blocks[b].values[q], y = w->blocks[b].values[q];
+      inf += isinf(y);
+      off += !isnan(x) && fabsf(x) > 65504 && x != y;
+    }
+  CHECK(inf == 0 && off == 0, "%lld Inf and %lld changed values beyond the half range", (long long)inf, (long long)off);
+  sv_volume_destroy(&w);
+  sv_store_entry_close(&e);
+  sv_store_close(&s);
+  sv_volume_destroy(&v);
+  sv_layout_destroy(&l);
+  sv_mesh_destroy(&m);
+}
+
 static void eviction(void)
 {
   sv_mesh *m = make(5000, 0.0);
@@ -636,6 +732,8 @@ int main(int argc, char **argv)
   roundtrip();
   keys();
   corruption();
+  forged_index();
+  half_range();
   eviction();
   concurrent_writers();
   full_disk();

@@ -203,6 +203,11 @@ def import_grid(sv, store):
     check(o['range'] == [float(np.nanmin(want)), float(np.nanmax(want))], 'import range %s' % o.get('range'))
     p, _ = resample(sv, 'ext.vdb', '-f', 'ramp', '-s', '2', '--store', store)
     check(p.get('store', {}).get('hit') is True, 'second import not from the store')
+    # a clip window: the voxels whose centres lie in it (x 100..102 is voxels 0..8), then none again
+    c, _ = resample(sv, 'ext.vdb', '-f', 'ramp', '-s', '2', '--store', store, '--clip', '100,102,-1e9,1e9,-1e9,1e9')
+    check(c.get('lattice') == [9, 45, 40] and c.get('store', {}).get('hit') is False, 'clipped import: %s' % c.get('lattice'))
+    u, _ = resample(sv, 'ext.vdb', '-f', 'ramp', '-s', '2', '--store', store)
+    check(u.get('lattice') == lat and u.get('store', {}).get('hit') is True, 'after a clipped run: %s' % u.get('lattice'))
     r = run(sv, 'resample', 'ext.vdb', '-f', 'wind', '--store', store)
     check(r.returncode == 1 and 'not a float grid' in r.stderr, 'vec3 grid: ' + r.stderr)
     r = run(sv, 'resample', 'ext.vdb', '-f', 'nothing', '--store', store)
@@ -224,6 +229,16 @@ def main():
         r = run(sv, cmd, '--help')
         check(r.returncode == 0 and 'usage: supervox ' + cmd in r.stdout and '--store' in r.stdout, cmd + ' --help')
     store_cycle(sv, os.path.join(work, 'store'))
+    # half floats: the first run already gives what later runs load, bit for bit
+    hs = os.path.join(work, 'store_half')
+    h1, _ = resample(sv, 'box.vtu', '-f', 'smooth', '-r', '30', '--store', hs, '--half', '-g', 'central', '--raw', 'h1.raw')
+    h2, _ = resample(sv, 'box.vtu', '-f', 'smooth', '-r', '30', '--store', hs, '--half', '-g', 'central', '--raw', 'h2.raw')
+    full, _ = resample(sv, 'box.vtu', '-f', 'smooth', '-r', '30', '--no-store', '--raw', 'h0.raw')
+    check(h2.get('store', {}).get('hit') is True and open('h1.raw', 'rb').read() == open('h2.raw', 'rb').read(),
+          'half floats: the loaded volume differs from the first run')
+    a0, a1 = np.fromfile('h0.raw', dtype=np.float32), np.fromfile('h1.raw', dtype=np.float32)
+    err = float(np.nanmax(np.abs(a0 - a1)))
+    check(0 < err <= 2.0 ** -11, 'half floats: error %g' % err)
     export(sv, os.path.join(work, 'store2'))
     import_grid(sv, os.path.join(work, 'store3'))
     print('%d failures' % len(failures))

@@ -60,7 +60,17 @@ typedef struct sv_vdb_info {
 } sv_vdb_info;
 sv_status sv_vdb_grid_info(const sv_vdb_grid *g, sv_vdb_info *info);
 const char *sv_vdb_grid_name(const sv_vdb_grid *g);
+sv_vdb_type sv_vdb_grid_type(const sv_vdb_grid *g);
 sv_status sv_vdb_grid_set_name(sv_vdb_grid *g, const char *name);
+
+/* Rounds n floats to the nearest 16-bit half (what a half-float write stores), in place, so
+ * what is computed from them (ranges, trees) holds for what is stored. Values beyond the half
+ * range (|x| > 65504) are left as they are and counted in the return value: a block with any
+ * of them is written in full precision. NaN stays NaN. */
+int64_t sv_vdb_round_half(float *x, size_t n);
+/* The largest finite |x| over n floats (0 if none): whether a block fits in half floats. */
+float sv_vdb_max_abs(const float *x, size_t n);
+#define SV_VDB_HALF_MAX 65504.0f
 
 /* Typed metadata on a grid. Getting a missing key is SV_ERR_NOT_FOUND, another type SV_ERR_FORMAT. */
 sv_status sv_vdb_meta_set_string(sv_vdb_grid *g, const char *key, const char *value);

@@ -2,6 +2,7 @@
 // metadata. Nothing here may throw past an entry point.
 #include "vdb_impl.h"
 
+#include <openvdb/math/Half.h>
 #include <openvdb/math/Maps.h>
 
 #include <algorithm>
@@ -312,6 +313,32 @@ extern "C" sv_status sv_vdb_grid_info(const sv_vdb_grid *g, sv_vdb_info *info)
 }
 
 extern "C" const char *sv_vdb_grid_name(const sv_vdb_grid *g) { return g->name.c_str(); }
+
+extern "C" sv_vdb_type sv_vdb_grid_type(const sv_vdb_grid *g) { return g->f ? SV_VDB_FLOAT : SV_VDB_VEC3; }
+
+extern "C" int64_t sv_vdb_round_half(float *x, size_t n)
+{
+  int64_t beyond = 0;
+  for (size_t i = 0; i < n; ++i) {
+    if (std::isnan(x[i]))
+      continue;
+    if (std::fabs(x[i]) > SV_VDB_HALF_MAX) {
+      ++beyond;
+      continue;
+    }
+    x[i] = static_cast<float>(math::half(x[i]));
+  }
+  return beyond;
+}
+
+extern "C" float sv_vdb_max_abs(const float *x, size_t n)
+{
+  float m = 0.0f;
+  for (size_t i = 0; i < n; ++i)
+    if (std::isfinite(x[i]))
+      m = std::max(m, std::fabs(x[i]));
+  return m;
+}
 
 extern "C" sv_status sv_vdb_grid_set_name(sv_vdb_grid *g, const char *name)
 {

@@ -107,7 +107,12 @@ extern "C" sv_status sv_vdb_write(const char *path, sv_vdb_grid *const *grids, i
                                   const sv_vdb_write_options *o)
 {
   SV_CALL(sv_vdb_initialize());
-  const std::string tmp = std::string(path) + ".tmp." + std::to_string(getpid());
+  std::string tmp, dir;
+  SV_CALL(svvdb::guarded(path, [&] {
+    tmp = std::string(path) + ".tmp." + std::to_string(getpid());
+    dir = directory_of(path);
+    return SV_OK;
+  }));
   sv_status st = svvdb::guarded(path, [&] {
     io::File file(tmp);
     file.setCompression(compression_flags(o));
@@ -122,7 +127,7 @@ extern "C" sv_status sv_vdb_write(const char *path, sv_vdb_grid *const *grids, i
   if (st != SV_OK)
     unlink(tmp.c_str());
   else
-    st = fsync_path(directory_of(path), true);
+    st = fsync_path(dir, true);
   return st;
 }
 
@@ -217,7 +222,7 @@ extern "C" sv_status sv_vdb_deserialize(const void *buf, size_t size, const char
   return svvdb::guarded(what, [&] {
     memory_buf mb(buf, size);
     std::istream is(&mb);
-    is.exceptions(std::ios_base::badbit);
+    is.exceptions(std::ios_base::badbit | std::ios_base::failbit); // a short read throws, not zeros
     io::Stream stream(is, false);
     GridPtrVecPtr grids = stream.getGrids();
     for (const GridBase::Ptr &g : *grids)

@@ -156,6 +156,9 @@ sv_status sv_store_entry_select(const sv_store_entry *e, const double box[6], in
 /* Checks every checksum and decodes every grid and tree without keeping them. */
 sv_status sv_store_entry_verify(const sv_store_entry *e);
 
+/* Removes the copy of an entry that e was opened from, if it is still there (not one another
+ * process has written since): for an entry found damaged. */
+sv_status sv_store_discard(sv_store *s, const sv_store_entry *e);
 /* Removes an entry (atomically: readers holding files open keep reading them). */
 sv_status sv_store_remove(sv_store *s, const sv_key *key);
 

@@ -267,6 +267,16 @@ sv_status sv_layout_create_from(int n, const sv_supervoxel *sv, int uniform, con
                SV_ERR_ARG, "supervoxel %d: bad lattice along %c", i, "xyz"[d]);
     }
   }
+  if (uniform) { /* one lattice: every supervoxel inside it, the counts matching */
+    SV_CHECK((int64_t)counts[0] * counts[1] * counts[2] == n && counts[0] >= 1 && counts[1] >= 1 && counts[2] >= 1,
+             SV_ERR_ARG, "%d x %d x %d supervoxels in a layout of %d", counts[0], counts[1], counts[2], n);
+    for (int i = 0; i < n; ++i)
+      for (int d = 0; d < 3; ++d)
+        SV_CHECK(global_dims[d] >= 2 && global_dims[d] <= MAX_SAMPLES_PER_AXIS &&
+                     sv[i].offset[d] + sv[i].dims[d] <= global_dims[d],
+                 SV_ERR_ARG, "supervoxel %d leaves the %lld-sample lattice along %c", i, (long long)global_dims[d],
+                 "xyz"[d]);
+  }
   sv_layout *l;
   SV_CALL(SV_CALLOC(l, 1, "a layout"));
   sv_status st = SV_ALLOC(l->sv, (size_t)n, "supervoxels");

@@ -55,7 +55,11 @@ sv_status sv_volume_create(const sv_layout *l, const int *which, int n, int with
   int64_t total = 0;
   for (int b = 0; b < n; ++b) {
     const int32_t *d = l->sv[which ? which[b] : b].dims;
-    total += (int64_t)d[0] * d[1] * d[2];
+    total += (int64_t)d[0] * d[1] * d[2]; /* each below 2^48: no overflow before the check */
+    if (total > ((int64_t)1 << 40)) {
+      free(v);
+      return sv_error(SV_ERR_RANGE, "a volume of more than 2^40 samples");
+    }
   }
   sv_status st = SV_CALLOC(v->blocks, (size_t)(n ? n : 1), "volume blocks");
   if (st == SV_OK)

@@ -22,6 +22,9 @@ typedef struct byte_range {
 } byte_range;
 
 struct sv_store_entry {
+  int fd;                 /* the data file, opened with the index: both from the same copy */
+  dev_t dir_dev;          /* the entry directory, to discard only this copy */
+  ino_t dir_ino;
   char dir[PATH_MAX];
   char data[PATH_MAX];
   char field[256];
@@ -53,11 +56,31 @@ static int get_numbers(const cJSON *o, const char *name, double *x, int n)
 static int get_number(const cJSON *o, const char *name, double *x)
 {
   const cJSON *v = cJSON_GetObjectItemCaseSensitive(o, name);
-  if (!cJSON_IsNumber(v))
+  if (!cJSON_IsNumber(v) || !isfinite(v->valuedouble))
     return 0;
   *x = v->valuedouble;
   return 1;
 }
+
+/* A count or offset: an integer in [lo, hi], so casting it is defined. */
+static int get_int(const cJSON *o, const char *name, double lo, double hi, int64_t *x)
+{
+  double v;
+  if (!get_number(o, name, &v) || v < lo || v > hi || v != floor(v))
+    return 0;
+  *x = (int64_t)v;
+  return 1;
+}
+
+static int in_range(const double *x, int n, double lo, double hi)
+{
+  for (int i = 0; i < n; ++i)
+    if (!(x[i] >= lo && x[i] <= hi) || x[i] != floor(x[i]))
+      return 0;
+  return 1;
+}
+
+enum { MAX_BYTES_EXP = 50 }; /* 1 PB: larger offsets are damage */
 
 static int get_range(const cJSON *o, const char *name, byte_range *r)
 {
@@ -67,11 +90,14 @@ static int get_range(const cJSON *o, const char *name, byte_range *r)
   const cJSON *off = cJSON_GetArrayItem(a, 0), *n = cJSON_GetArrayItem(a, 1), *sum = cJSON_GetArrayItem(a, 2);
   if (!cJSON_IsNumber(off) || !cJSON_IsNumber(n) || !cJSON_IsString(sum) || strlen(sum->valuestring) != 16)
     return 0;
-  r->offset = (int64_t)off->valuedouble;
-  r->bytes = (int64_t)n->valuedouble;
+  const double x[2] = {off->valuedouble, n->valuedouble};
+  if (!in_range(x, 2, 0, ldexp(1.0, MAX_BYTES_EXP)) || x[1] < 1)
+    return 0;
+  r->offset = (int64_t)x[0];
+  r->bytes = (int64_t)x[1];
   char *end;
   r->sum = strtoull(sum->valuestring, &end, 16);
-  return *end == 0 && r->offset >= 0 && r->bytes > 0 && (double)r->offset == off->valuedouble;
+  return *end == 0;
 }
 
 static int get_string(const cJSON *o, const char *name, char *buf, size_t cap)
@@ -100,19 +126,24 @@ static sv_status check_index(const char *path, char *text, size_t n)
 static sv_status parse_block(const char *path, const cJSON *o, int b, sv_supervoxel *sv, sv_store_block_info *info,
                              byte_range *grid, byte_range *tree)
 {
-  double id, dims[3], off[3], act, nonf;
-  if (!get_number(o, "id", &id) || !get_numbers(o, "dims", dims, 3) || !get_numbers(o, "origin", sv->origin, 3) ||
-      !get_numbers(o, "spacing", sv->spacing, 3) || !get_numbers(o, "offset", off, 3) ||
-      !get_number(o, "active", &act) || !get_number(o, "nonfinite", &nonf) || !get_range(o, "grid", grid))
-    return BAD("%s: supervoxel entry %d is incomplete", path, b);
+  double dims[3], off[3];
+  int64_t id, act, nonf;
+  if (!get_int(o, "id", 0, 1 << 24, &id) || !get_numbers(o, "dims", dims, 3) ||
+      !get_numbers(o, "origin", sv->origin, 3) || !get_numbers(o, "spacing", sv->spacing, 3) ||
+      !get_numbers(o, "offset", off, 3) || !in_range(dims, 3, 2, 65536) || !in_range(off, 3, 0, 1 << 30) ||
+      !get_int(o, "active", 0, ldexp(1.0, 48), &act) || !get_int(o, "nonfinite", 0, ldexp(1.0, 48), &nonf) ||
+      !get_range(o, "grid", grid))
+    return BAD("%s: supervoxel entry %d is incomplete or out of range", path, b);
   sv->id = (int)id;
   for (int d = 0; d < 3; ++d) {
     sv->dims[d] = (int32_t)dims[d];
     sv->offset[d] = (int64_t)off[d];
   }
   memset(info, 0, sizeof *info);
-  info->active = (int64_t)act;
-  info->nonfinite = (int64_t)nonf;
+  info->active = act;
+  info->nonfinite = nonf;
+  SV_CHECK(act + nonf <= (int64_t)dims[0] * (int64_t)dims[1] * (int64_t)dims[2], SV_ERR_CORRUPT,
+           "%s: supervoxel %d claims more samples than it has", path, sv->id);
   double vr[2] = {NAN, NAN};
   if (!get_number(o, "vmin", &vr[0]) || !get_number(o, "vmax", &vr[1]))
     vr[0] = vr[1] = NAN;
@@ -123,7 +154,7 @@ static sv_status parse_block(const char *path, const cJSON *o, int b, sv_supervo
   const cJSON *t = cJSON_GetObjectItemCaseSensitive(o, "bono");
   double k[4] = {0, 0, 0, 0};
   if (t && (!get_number(t, "nodes", &k[0]) || !get_number(t, "leaves", &k[1]) || !get_number(t, "empty", &k[2]) ||
-            !get_number(t, "homogeneous", &k[3])))
+            !get_number(t, "homogeneous", &k[3]) || !in_range(k, 4, 0, 1 << 30)))
     return BAD("%s: supervoxel %d has a broken tree summary", path, sv->id);
   info->bono_nodes = (int32_t)k[0];
   info->bono_leaves = (int32_t)k[1];
@@ -138,7 +169,8 @@ static sv_status parse_block(const char *path, const cJSON *o, int b, sv_supervo
 static sv_status parse_index(sv_store_entry *e, const char *path, const cJSON *root)
 {
   char format[32] = "";
-  double version = 0, comp = 0, nblocks = 0, uniform = 0, gd[3] = {0, 0, 0}, cn[3] = {0, 0, 0}, data_bytes = 0;
+  double version = 0, uniform = 0, gd[3] = {0, 0, 0}, cn[3] = {0, 0, 0};
+  int64_t comp = 0, nblocks = 0, data_bytes = 0;
   const cJSON *lo = cJSON_GetObjectItemCaseSensitive(root, "layout");
   const cJSON *blocks = cJSON_GetObjectItemCaseSensitive(root, "blocks");
   const cJSON *grad = cJSON_GetObjectItemCaseSensitive(root, "gradients");
@@ -149,14 +181,15 @@ static sv_status parse_index(sv_store_entry *e, const char *path, const cJSON *r
   SV_CHECK(version == SV_STORE_FORMAT_VERSION, SV_ERR_CORRUPT, "%s: index format version %g, expected %d", path,
            version, SV_STORE_FORMAT_VERSION);
   if (!get_string(root, "field", e->field, sizeof e->field) || !get_string(root, "source", e->source, sizeof e->source) ||
-      !get_number(root, "component", &comp) || !get_number(root, "data_bytes", &data_bytes) || !cJSON_IsBool(grad) ||
-      !lo || !cJSON_IsBool(uni) || !get_number(lo, "supervoxels", &nblocks) || !get_numbers(lo, "global_dims", gd, 3) ||
-      !get_numbers(lo, "counts", cn, 3) || !cJSON_IsArray(blocks))
+      !get_int(root, "component", -1, 8, &comp) || !get_int(root, "data_bytes", 1, ldexp(1.0, MAX_BYTES_EXP), &data_bytes) ||
+      !cJSON_IsBool(grad) || !lo || !cJSON_IsBool(uni) || !get_int(lo, "supervoxels", 1, 1 << 24, &nblocks) ||
+      !get_numbers(lo, "global_dims", gd, 3) || !get_numbers(lo, "counts", cn, 3) || !in_range(gd, 3, 0, 1 << 30) ||
+      !in_range(cn, 3, 0, 1 << 24) || !cJSON_IsArray(blocks))
     return BAD("%s: store index is incomplete", path);
   uniform = cJSON_IsTrue(uni);
   e->component = (int)comp;
   e->gradients = cJSON_IsTrue(grad);
-  e->data_bytes = (int64_t)data_bytes;
+  e->data_bytes = data_bytes;
   const int nsv = (int)nblocks, n = cJSON_GetArraySize(blocks);
   SV_CHECK(nsv >= 1 && nsv <= (1 << 24) && n >= 1 && n <= nsv, SV_ERR_CORRUPT, "%s: %d blocks of %d supervoxels", path,
            n, nsv);
@@ -167,13 +200,14 @@ static sv_status parse_index(sv_store_entry *e, const char *path, const cJSON *r
   SV_TRY(st, SV_CALLOC(e->tree, (size_t)n, "block ranges"), done);
   /* Supervoxels the entry has no block for are not described; a partial entry (one rank's
    * share) still needs the whole layout, so every id must be present once. */
-  SV_TRY_CHECK(st, n == nsv, done, SV_ERR_UNSUPPORTED, "%s: an entry with %d of %d supervoxels", path, n, nsv);
+  SV_TRY_CHECK(st, n == nsv, done, SV_ERR_CORRUPT, "%s: an entry with %d of %d supervoxels", path, n, nsv);
   for (int b = 0; b < n; ++b) {
     sv_supervoxel sv;
     memset(&sv, 0, sizeof sv);
     SV_TRY(st, parse_block(path, cJSON_GetArrayItem(blocks, b), b, &sv, &e->info[b], &e->grid[b], &e->tree[b]), done);
     SV_TRY_CHECK(st, sv.id == b, done, SV_ERR_CORRUPT, "%s: block %d holds supervoxel %d", path, b, sv.id);
     all[b] = sv;
+    /* each term is below 2^50 (get_range), so the sums cannot overflow */
     const int64_t end = e->grid[b].offset + e->grid[b].bytes + e->tree[b].bytes;
     SV_TRY_CHECK(st, end <= e->data_bytes && (!e->tree[b].bytes || e->tree[b].offset == e->grid[b].offset + e->grid[b].bytes),
                  done, SV_ERR_CORRUPT, "%s: supervoxel %d lies outside the data file", path, b);
@@ -196,6 +230,7 @@ static sv_status open_entry(sv_store *s, const sv_key *key, int touch, sv_store_
   *out = NULL;
   sv_store_entry *e;
   SV_CALL(SV_CALLOC(e, 1, "a store entry"));
+  e->fd = -1;
   char path[PATH_MAX];
   char *text = NULL;
   size_t n = 0;
@@ -206,7 +241,7 @@ static sv_status open_entry(sv_store *s, const sv_key *key, int touch, sv_store_
   if (st == SV_OK)
     st = sv_format(e->data, sizeof e->data, "%s/volume.svs", e->dir);
   if (st == SV_OK)
-    st = store_read_file(path, &text, &n);
+    st = store_read_file(path, (size_t)1 << 30, &text, &n);
   if (st == SV_OK)
     st = check_index(path, text, n);
   if (st == SV_OK) {
@@ -214,10 +249,13 @@ static sv_status open_entry(sv_store *s, const sv_key *key, int touch, sv_store_
     st = root ? parse_index(e, path, root) : BAD("%s: store index is not JSON", path);
   }
   if (st == SV_OK) {
-    struct stat sb;
-    if (stat(e->data, &sb) != 0)
+    struct stat sb, db;
+    e->fd = open(e->data, O_RDONLY | O_CLOEXEC);
+    if (e->fd < 0 || fstat(e->fd, &sb) != 0)
       st = errno == ENOENT ? BAD("%s: data file missing", e->data) : sv_error(SV_ERR_IO, "%s: %s", e->data, strerror(errno));
-    else if ((int64_t)sb.st_size != e->data_bytes)
+    else if (stat(e->dir, &db) != 0)
+      st = sv_error(SV_ERR_NOT_FOUND, "%s: entry removed while opening it", e->dir);
+    else if ((e->dir_dev = db.st_dev, e->dir_ino = db.st_ino, (int64_t)sb.st_size != e->data_bytes))
       st = BAD("%s: %lld bytes, the index says %lld (truncated?)", e->data, (long long)sb.st_size,
                (long long)e->data_bytes);
   }
@@ -248,6 +286,8 @@ void sv_store_entry_close(sv_store_entry **ep)
   sv_store_entry *e = ep ? *ep : NULL;
   if (!e)
     return;
+  if (e->fd >= 0)
+    close(e->fd);
   sv_layout_destroy(&e->layout);
   free(e->info);
   free(e->grid);
@@ -311,11 +351,15 @@ static sv_status load_block(const sv_store_entry *e, int fd, int b, scratch *sc,
   snprintf(what, sizeof what, "%s: supervoxel %d", e->data, s->id);
   SV_CALL(read_range(fd, e->data, &e->grid[b], s->id, "grid", sc, &buf));
   sv_status st = sv_vdb_deserialize(buf, (size_t)e->grid[b].bytes, "values", what, &g);
+  if (st == SV_OK && sv_vdb_grid_type(g) != SV_VDB_FLOAT)
+    st = BAD("%s: grid 'values' is not a float grid", what);
   if (st == SV_OK)
     st = sv_vdb_grid_get_dense(g, ijk0, s->dims, blk->values, &active);
   sv_vdb_grid_destroy(&g);
   if (st == SV_OK && blk->gradient) {
     st = sv_vdb_deserialize(buf, (size_t)e->grid[b].bytes, "gradient", what, &g);
+    if (st == SV_OK && sv_vdb_grid_type(g) != SV_VDB_VEC3)
+      st = BAD("%s: grid 'gradient' is not a vec3 grid", what);
     if (st == SV_OK)
       st = sv_vdb_grid_get_dense(g, ijk0, s->dims, blk->gradient, NULL);
     sv_vdb_grid_destroy(&g);
@@ -330,7 +374,9 @@ static sv_status load_block(const sv_store_entry *e, int fd, int b, scratch *sc,
   blk->vmax = e->info[b].vmax;
   if (e->tree[b].bytes) {
     SV_CALL(read_range(fd, e->data, &e->tree[b], s->id, "tree", sc, &buf));
-    SV_CALL(sv_bono_deserialize(buf, (size_t)e->tree[b].bytes, what, &blk->tree));
+    const sv_status r = sv_bono_deserialize(buf, (size_t)e->tree[b].bytes, what, &blk->tree);
+    if (r != SV_OK) /* any tree this store cannot read (another tree version included) is rebuilt */
+      return r == SV_ERR_NOMEM ? r : sv_error_prefix(SV_ERR_CORRUPT, "%s", what);
     for (int d = 0; d < 3; ++d)
       SV_CHECK(blk->tree->dims[d] == s->dims[d], SV_ERR_CORRUPT, "%s: the tree is for another grid", what);
   }
@@ -344,12 +390,7 @@ sv_status sv_store_load(const sv_store_entry *e, const int *which, int n, sv_vol
   SV_CALL(sv_volume_create(e->layout, which, which ? n : 0, e->gradients, &v));
   snprintf(v->field, sizeof v->field, "%s", e->field);
   v->component = e->component;
-  int fd = open(e->data, O_RDONLY | O_CLOEXEC);
-  if (fd < 0) {
-    sv_volume_destroy(&v);
-    return errno == ENOENT ? sv_error(SV_ERR_NOT_FOUND, "%s: entry removed while reading", e->data)
-                           : sv_error(SV_ERR_IO, "%s: %s", e->data, strerror(errno));
-  }
+  const int fd = e->fd;
   sv_error_state err = {SV_OK, ""};
 #pragma omp parallel
   {
@@ -365,7 +406,6 @@ sv_status sv_store_load(const sv_store_entry *e, const int *which, int n, sv_vol
     }
     free(sc.p);
   }
-  close(fd);
   if (err.code != SV_OK) {
     sv_volume_destroy(&v);
     return sv_error_restore(&err);
@@ -373,6 +413,14 @@ sv_status sv_store_load(const sv_store_entry *e, const int *which, int n, sv_vol
   sv_volume_finish(v);
   *out = v;
   return SV_OK;
+}
+
+sv_status sv_store_discard(sv_store *s, const sv_store_entry *e)
+{
+  struct stat db;
+  if (stat(e->dir, &db) != 0 || db.st_dev != e->dir_dev || db.st_ino != e->dir_ino)
+    return SV_OK; /* already gone, or replaced by another process's good copy */
+  return store_remove_dir(s, e->dir);
 }
 
 sv_status sv_store_entry_select(const sv_store_entry *e, const double box[6], int **ids, int *n)

@@ -39,8 +39,13 @@ static sv_status serialize_block(const sv_volume *v, int b, const sv_vdb_write_o
     if (st == SV_OK)
       st = sv_vdb_grid_set_dense(g[1], ijk0, s->dims, blk->gradient, NULL);
   }
+  /* half floats only where every value fits: beyond ±65504 they would become Inf */
+  const size_t n = (size_t)s->dims[0] * (size_t)s->dims[1] * (size_t)s->dims[2];
+  sv_vdb_write_options o = *wo;
+  o.half = wo->half && sv_vdb_max_abs(blk->values, n) <= SV_VDB_HALF_MAX &&
+           (!blk->gradient || sv_vdb_max_abs(blk->gradient, 3 * n) <= SV_VDB_HALF_MAX);
   if (st == SV_OK)
-    st = sv_vdb_serialize(g, blk->gradient ? 2 : 1, wo, &c->grid, &c->grid_bytes);
+    st = sv_vdb_serialize(g, blk->gradient ? 2 : 1, &o, &c->grid, &c->grid_bytes);
   sv_vdb_grid_destroy(&g[0]);
   sv_vdb_grid_destroy(&g[1]);
   if (st == SV_OK && blk->tree)

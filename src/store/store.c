@@ -78,7 +78,7 @@ static sv_status make_dirs(const char *path)
   return make_dir(buf);
 }
 
-sv_status store_read_file(const char *path, char **buf, size_t *size)
+sv_status store_read_file(const char *path, size_t max, char **buf, size_t *size)
 {
   *buf = NULL;
   *size = 0;
@@ -89,6 +89,8 @@ sv_status store_read_file(const char *path, char **buf, size_t *size)
   sv_status status = SV_OK;
   char *p = NULL;
   SV_TRY_CHECK(status, fstat(fd, &st) == 0, done, SV_ERR_IO, "%s: cannot stat: %s", path, strerror(errno));
+  SV_TRY_CHECK(status, (uint64_t)st.st_size <= max, done, SV_ERR_CORRUPT, "%s: %lld bytes, more than a store file of its kind holds",
+               path, (long long)st.st_size);
   SV_TRY(status, SV_ALLOC(p, (size_t)st.st_size + 1, "a store file"), done);
   size_t got = 0;
   while (got < (size_t)st.st_size) {
@@ -167,7 +169,7 @@ static sv_status check_manifest(const char *dir)
   SV_CALL(sv_format(path, sizeof path, "%s/manifest", dir));
   char *text = NULL;
   size_t n = 0;
-  sv_status st = store_read_file(path, &text, &n);
+  sv_status st = store_read_file(path, 4096, &text, &n);
   if (st == SV_ERR_NOT_FOUND) {
     sv_atomic_file *f = NULL;
     SV_CALL(sv_atomic_open(&f, path));
@@ -244,8 +246,13 @@ sv_status sv_store_input_get(sv_store *s, const sv_key *fp, sv_input_record *rec
   SV_CALL(record_path(s, fp, path, sizeof path));
   char *buf = NULL;
   size_t n = 0;
-  SV_CALL(store_read_file(path, &buf, &n));
   const size_t want = sizeof *rec + 4 + 8;
+  sv_status rst = store_read_file(path, want, &buf, &n);
+  if (rst == SV_ERR_CORRUPT) {
+    unlink(path);
+    return sv_error(SV_ERR_NOT_FOUND, "%s: damaged input record", path);
+  }
+  SV_CALL(rst);
   int ok = n == want;
   if (ok) {
     uint32_t version;
@@ -253,7 +260,8 @@ sv_status sv_store_input_get(sv_store *s, const sv_key *fp, sv_input_record *rec
     memcpy(&version, buf + sizeof *rec, 4);
     memcpy(&sum, buf + sizeof *rec + 4, 8);
     ok = version == RECORD_VERSION && sum == XXH3_64bits(buf, sizeof *rec + 4);
-    memcpy(rec, buf, sizeof *rec);
+    if (ok)
+      memcpy(rec, buf, sizeof *rec);
   }
   free(buf);
   if (!ok) {
@@ -294,6 +302,12 @@ static sv_status remove_dir_atomically(const sv_store *s, const char *dir, const
   if (rename(dir, trash) != 0)
     return errno == ENOENT ? SV_OK : sv_error(SV_ERR_IO, "%s: cannot move to %s: %s", dir, trash, strerror(errno));
   return store_remove_tree(trash);
+}
+
+sv_status store_remove_dir(const sv_store *s, const char *dir)
+{
+  const char *slash = strrchr(dir, '/');
+  return remove_dir_atomically(s, dir, slash ? slash + 1 : dir);
 }
 
 sv_status sv_store_remove(sv_store *s, const sv_key *key)
@@ -357,7 +371,7 @@ done:
 }
 
 /* tmp/ and trash/ leftovers of processes that died mid-write. */
-static void remove_leftovers(sv_store *s, const char *sub, double min_age)
+static void remove_leftovers(sv_store *s, const char *sub, double min_age, const char *only)
 {
   char dir[PATH_MAX];
   if (sv_format(dir, sizeof dir, "%s/%s", s->dir, sub) != SV_OK)
@@ -370,7 +384,8 @@ static void remove_leftovers(sv_store *s, const char *sub, double min_age)
   while ((e = readdir(d)) != NULL) {
     char path[PATH_MAX];
     struct stat sb;
-    if (e->d_name[0] == '.' || sv_format(path, sizeof path, "%s/%s", dir, e->d_name) != SV_OK ||
+    if (e->d_name[0] == '.' || (only && !strstr(e->d_name, only)) ||
+        sv_format(path, sizeof path, "%s/%s", dir, e->d_name) != SV_OK ||
         stat(path, &sb) != 0 || difftime(now, sb.st_mtime) < min_age)
       continue;
     if (S_ISDIR(sb.st_mode))
@@ -386,8 +401,9 @@ sv_status store_gc_except(sv_store *s, int64_t max_bytes, const sv_key *keep, in
 {
   *removed = 0;
   *freed = 0;
-  remove_leftovers(s, "tmp", 3600);
-  remove_leftovers(s, "trash", 0);
+  remove_leftovers(s, "tmp", 3600, NULL);
+  remove_leftovers(s, "trash", 0, NULL);
+  remove_leftovers(s, "inputs", 3600, ".tmp."); /* records whose writer died */
   sv_store_item *items = NULL;
   int n = 0;
   SV_CALL(sv_store_list(s, &items, &n));

@@ -13,8 +13,11 @@ struct sv_store {
 
 /* entries/HEX */
 sv_status store_entry_dir(const sv_store *s, const sv_key *key, char *buf, size_t cap);
-/* Reads a whole file into a malloc'ed buffer (NUL-terminated, not counted in *size). */
-sv_status store_read_file(const char *path, char **buf, size_t *size);
+/* Reads a whole file of at most max bytes (else SV_ERR_CORRUPT) into a malloc'ed buffer
+ * (NUL-terminated, not counted in *size). */
+sv_status store_read_file(const char *path, size_t max, char **buf, size_t *size);
+/* Moves an entry directory into trash/ (atomically) and deletes it. */
+sv_status store_remove_dir(const sv_store *s, const char *dir);
 /* Removes a directory of plain files (one level). */
 sv_status store_remove_tree(const char *dir);
 /* A name unique to this process and call, for tmp/ and trash/. */

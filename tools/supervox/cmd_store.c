@@ -141,6 +141,11 @@ static int do_verify(sv_store *s, const char *hex, int remove_bad)
       printf("ok       %s\n", k);
       continue;
     }
+    if (st != SV_ERR_CORRUPT) { /* gone meanwhile, out of memory, an I/O error: not the entry's fault */
+      printf("unread   %s: %s\n", k, sv_last_error());
+      ++bad;
+      continue;
+    }
     ++bad;
     printf("damaged  %s: %s%s\n", k, sv_last_error(), remove_bad ? " (removed)" : "");
     if (remove_bad && sv_store_remove(s, &items[i].key) != SV_OK)

@@ -106,32 +106,24 @@ static sv_status hash_file(const char *path, sv_key *out)
   return SV_OK;
 }
 
-/* The record of a float grid: the file's content hash, and its active index box and transform,
- * cut to the clip window (the voxels whose centres lie inside it). */
+/* The record of a float grid: the file's content hash, its active voxels' index box and its
+ * transform (the clip window is applied in grid_layout, not recorded). */
 static sv_status grid_record(const volume_request *r, sv_vdb_grid *g, sv_input_record *rec)
 {
+  memset(rec, 0, sizeof *rec);
   sv_vdb_info info;
   SV_CALL(sv_vdb_grid_info(g, &info));
   SV_CHECK(info.type == SV_VDB_FLOAT, SV_ERR_UNSUPPORTED, "%s: grid '%s' is not a float grid", r->path, r->field);
   SV_CHECK(info.axis_aligned, SV_ERR_UNSUPPORTED,
            "%s: grid '%s' has a rotated or perspective transform; supervox reads axis-aligned grids", r->path, r->field);
   SV_CHECK(info.active > 0, SV_ERR_ARG, "%s: grid '%s' has no active voxels", r->path, r->field);
-  int64_t lo[3], hi[3];
   for (int d = 0; d < 3; ++d) {
-    lo[d] = info.bbox[d];
-    hi[d] = info.bbox[3 + d];
-    if (r->layout.has_clip) {
-      lo[d] = llround(fmax((double)lo[d], ceil((r->layout.clip[2 * d] - info.origin[d]) / info.voxel[d])));
-      hi[d] = llround(fmin((double)hi[d], floor((r->layout.clip[2 * d + 1] - info.origin[d]) / info.voxel[d])));
-    }
-    SV_CHECK(hi[d] - lo[d] >= 1, SV_ERR_ARG, "%s: grid '%s' has fewer than 2 voxels along %c%s", r->path, r->field,
-             "xyz"[d], r->layout.has_clip ? " inside the clip window" : "");
-    rec->index_lo[d] = (int32_t)lo[d];
-    rec->index_dims[d] = (int32_t)(hi[d] - lo[d] + 1);
+    rec->index_lo[d] = info.bbox[d];
+    rec->index_dims[d] = info.bbox[3 + d] - info.bbox[d] + 1;
     rec->origin[d] = info.origin[d];
     rec->voxel[d] = info.voxel[d];
-    rec->bounds[2 * d] = info.origin[d] + info.voxel[d] * (double)lo[d];
-    rec->bounds[2 * d + 1] = info.origin[d] + info.voxel[d] * (double)hi[d];
+    rec->bounds[2 * d] = info.origin[d] + info.voxel[d] * (double)info.bbox[d];
+    rec->bounds[2 * d + 1] = info.origin[d] + info.voxel[d] * (double)info.bbox[3 + d];
   }
   rec->kind = 1;
   rec->ncomp = 1;
@@ -147,23 +139,47 @@ static sv_status grid_record(const volume_request *r, sv_vdb_grid *g, sv_input_r
   return hash_file(r->path, &rec->mesh);
 }
 
-/* The grid's lattice, cut into supervoxels: sample (i, j, k) of supervoxel s is grid voxel
- * index_lo + s.offset + (i, j, k). */
-static sv_status grid_layout(const volume_request *r, const sv_input_record *rec, sv_layout **out)
+/* The voxels the volume covers: the active box, cut to the voxels whose centres lie in the
+ * clip window. */
+static sv_status grid_box(const volume_request *r, const sv_input_record *rec, int32_t lo[3], int32_t dims[3])
 {
-  sv_layout_options o = r->layout;
-  o.has_clip = 0; /* already in the index box */
-  o.voxel_size = 0;
   for (int d = 0; d < 3; ++d) {
-    o.resolution[d] = rec->index_dims[d];
-    if (o.counts[d] > rec->index_dims[d] - 1)
-      o.counts[d] = rec->index_dims[d] - 1;
+    double a = rec->index_lo[d], b = (double)rec->index_lo[d] + rec->index_dims[d] - 1;
+    if (r->layout.has_clip) {
+      a = fmax(a, ceil((r->layout.clip[2 * d] - rec->origin[d]) / rec->voxel[d]));
+      b = fmin(b, floor((r->layout.clip[2 * d + 1] - rec->origin[d]) / rec->voxel[d]));
+    }
+    SV_CHECK(b - a >= 1, SV_ERR_ARG, "%s: grid '%s' has fewer than 2 voxels along %c%s", r->path, r->field, "xyz"[d],
+             r->layout.has_clip ? " inside the clip window" : "");
+    lo[d] = (int32_t)a;
+    dims[d] = (int32_t)(b - a + 1);
   }
-  return sv_layout_create(rec->bounds, &o, out);
+  return SV_OK;
 }
 
-static sv_status import_grid(const volume_request *r, const sv_input_record *rec, sv_vdb_grid *g, volume_result *out)
+/* The grid's lattice, cut into supervoxels: sample (i, j, k) of supervoxel s is grid voxel
+ * lo + s.offset + (i, j, k), lo from grid_box. */
+static sv_status grid_layout(const volume_request *r, const int32_t lo[3], const int32_t dims[3],
+                             const sv_input_record *rec, sv_layout **out)
 {
+  sv_layout_options o = r->layout;
+  o.has_clip = 0; /* already in the box */
+  o.voxel_size = 0;
+  double bounds[6];
+  for (int d = 0; d < 3; ++d) {
+    o.resolution[d] = dims[d];
+    if (o.counts[d] > dims[d] - 1)
+      o.counts[d] = dims[d] - 1;
+    bounds[2 * d] = rec->origin[d] + rec->voxel[d] * (double)lo[d];
+    bounds[2 * d + 1] = rec->origin[d] + rec->voxel[d] * ((double)lo[d] + dims[d] - 1);
+  }
+  return sv_layout_create(bounds, &o, out);
+}
+
+static sv_status import_grid(const volume_request *r, const int32_t lo[3], sv_vdb_grid *g, volume_result *out)
+{
+  SV_CHECK(sv_vdb_grid_type(g) == SV_VDB_FLOAT, SV_ERR_UNSUPPORTED, "%s: grid '%s' is not a float grid", r->path,
+           r->field);
   double t = sv_time_now();
   SV_CALL(sv_volume_create(out->layout, NULL, 0, 0, &out->v));
   snprintf(out->v->field, sizeof out->v->field, "%s", r->field);
@@ -172,8 +188,8 @@ static sv_status import_grid(const volume_request *r, const sv_input_record *rec
   for (int b = 0; b < out->v->nblocks; ++b) {
     sv_block *blk = &out->v->blocks[b];
     const sv_supervoxel *s = &out->layout->sv[blk->supervoxel];
-    const int32_t ijk0[3] = {rec->index_lo[0] + (int32_t)s->offset[0], rec->index_lo[1] + (int32_t)s->offset[1],
-                             rec->index_lo[2] + (int32_t)s->offset[2]};
+    const int32_t ijk0[3] = {lo[0] + (int32_t)s->offset[0], lo[1] + (int32_t)s->offset[1],
+                             lo[2] + (int32_t)s->offset[2]};
     sv_status st = sv_vdb_grid_get_dense(g, ijk0, s->dims, blk->values, NULL);
     int64_t active = 0, nonfinite = 0;
     float lo = INFINITY, hi = -INFINITY;
@@ -219,8 +235,43 @@ static sv_status import_grid(const volume_request *r, const sv_input_record *rec
 
 /* ---- both ---- */
 
+/* Half-float storage: round the samples first, so the trees and ranges describe the values the
+ * store gives back, bit for bit. Blocks with values beyond the half range stay in full. */
+static void round_half(volume_result *out)
+{
+  sv_volume *v = out->v;
+  int64_t beyond = 0;
+  for (int b = 0; b < v->nblocks; ++b) {
+    const int32_t *d = out->layout->sv[v->blocks[b].supervoxel].dims;
+    const size_t n = (size_t)d[0] * (size_t)d[1] * (size_t)d[2];
+    sv_block *blk = &v->blocks[b];
+    if (sv_vdb_max_abs(blk->values, n) > SV_VDB_HALF_MAX ||
+        (blk->gradient && sv_vdb_max_abs(blk->gradient, 3 * n) > SV_VDB_HALF_MAX)) {
+      ++beyond;
+      continue;
+    }
+    sv_vdb_round_half(blk->values, n);
+    if (blk->gradient)
+      sv_vdb_round_half(blk->gradient, 3 * n);
+    float lo = INFINITY, hi = -INFINITY;
+    for (size_t i = 0; i < n; ++i)
+      if (!isnan(blk->values[i])) {
+        lo = fminf(lo, blk->values[i]);
+        hi = fmaxf(hi, blk->values[i]);
+      }
+    blk->vmin = blk->active ? lo : NAN;
+    blk->vmax = blk->active ? hi : NAN;
+  }
+  sv_volume_finish(v);
+  if (beyond)
+    SV_WARN("%lld supervoxels hold values beyond the half-float range (65504): stored in full precision",
+            (long long)beyond);
+}
+
 static sv_status finish(const volume_request *r, volume_result *out)
 {
+  if (r->half && r->store)
+    round_half(out);
   double t = sv_time_now();
   SV_CALL(sv_volume_build_trees(out->v, r->leaf, (float)r->tol));
   out->t_bono = sv_time_now() - t;
@@ -252,17 +303,22 @@ static sv_status try_store(const volume_request *r, volume_result *out)
     out->gradients_used = r->gradients;
     return SV_OK;
   }
-  sv_store_entry_close(&out->entry);
   if (st == SV_ERR_NOT_FOUND) {
+    sv_store_entry_close(&out->entry);
     sv_error_clear();
     return SV_OK;
   }
   if (st == SV_ERR_CORRUPT) {
     SV_WARN("damaged store entry, rebuilding it: %s", sv_last_error());
-    sv_store_remove(r->store, &out->key);
+    if (out->entry)
+      sv_store_discard(r->store, out->entry); /* this copy only: another process may have written a good one */
+    else
+      sv_store_remove(r->store, &out->key);   /* the index itself is unreadable */
+    sv_store_entry_close(&out->entry);
     sv_error_clear();
     return SV_OK;
   }
+  sv_store_entry_close(&out->entry);
   return st;
 }
 
@@ -303,7 +359,10 @@ static sv_status get_grid(const volume_request *r, volume_result *out)
     }
   }
   out->time = rec.time;
-  sv_status st = grid_layout(r, &rec, &out->own_layout);
+  int32_t lo[3], dims[3];
+  sv_status st = grid_box(r, &rec, lo, dims);
+  if (st == SV_OK)
+    st = grid_layout(r, lo, dims, &rec, &out->own_layout);
   if (st == SV_OK) {
     out->layout = out->own_layout;
     make_key(r, &rec, out->layout, &out->key);
@@ -316,7 +375,7 @@ static sv_status get_grid(const volume_request *r, volume_result *out)
       out->t_read += sv_time_now() - t;
     }
     if (st == SV_OK)
-      st = import_grid(r, &rec, g, out);
+      st = import_grid(r, lo, g, out);
     if (st == SV_OK)
       st = finish(r, out);
   }
