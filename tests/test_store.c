@@ -590,6 +590,9 @@ static int writer_main(int w)
   two_volumes t;
   two_make(&t);
   sv_store *s = open_store("store_test/w", 0, 0);
+  /* start together, so first writes of the same key race to their rename */
+  for (int i = 0; i < 20000 && access("store_test/go", F_OK) != 0; ++i)
+    usleep(500);
   int bad = 0;
   for (int rep = 0; rep < 6; ++rep) {
     const int i = (w + rep) % 2;
@@ -619,8 +622,13 @@ static void concurrent_writers(void)
 {
   enum { WRITERS = 4 };
   pid_t pids[WRITERS];
+  sv_store *first = open_store("store_test/w", 0, 0); /* the directory exists before they start */
+  sv_store_close(&first);
   for (int w = 0; w < WRITERS; ++w)
     pids[w] = spawn("writer", w);
+  usleep(300000); /* they are ready (each made its volumes), then go */
+  FILE *go = fopen("store_test/go", "w");
+  fclose(go);
   int ok = 1;
   for (int w = 0; w < WRITERS; ++w)
     ok &= wait_ok(pids[w]);
