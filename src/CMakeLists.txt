@@ -27,11 +27,13 @@ set(SV_PAR_SOURCES par/par_read.c)
 set(SV_RESAMPLE_SOURCES layout/layout.c resample/map.c resample/cell_samples.c resample/gather.c
     gradient/coloring.c gradient/vertex_gradient.c gradient/voxel_gradient.c
     bono/opacity.c bono/bono.c bono/bono_io.c)
+set(SV_RENDER_SOURCES render/camera.c render/transfer.c render/raycast.c render/render.c render/reference.c
+    composite/composite.c)
 set(SV_STORE_SOURCES store/hash.c store/fingerprint.c store/store.c store/entry_write.c store/entry_read.c)
 
 add_library(supervox_lib STATIC ${SV_MESH_SOURCES} ${SV_CELL_SOURCES} ${SV_LOCATE_SOURCES} ${SV_IO_SOURCES}
             ${SV_GEN_SOURCES} ${SV_QUALITY_SOURCES} ${SV_PAR_SOURCES}
-            ${SV_RESAMPLE_SOURCES} ${SV_STORE_SOURCES})
+            ${SV_RESAMPLE_SOURCES} ${SV_STORE_SOURCES} ${SV_RENDER_SOURCES})
 target_include_directories(supervox_lib PUBLIC ${PROJECT_SOURCE_DIR}/include ${CMAKE_CURRENT_SOURCE_DIR}
                            ${PROJECT_SOURCE_DIR}/vdbwrap)
 target_compile_options(supervox_lib PRIVATE ${SV_WARNINGS} ${SV_ARCH_FLAGS})

@@ -58,6 +58,7 @@ sv_test(test_resample)
 sv_test(test_gradient)
 sv_test(test_bono)
 sv_test(test_store)
+sv_test(test_render)
 add_test(NAME test_realdata_resample COMMAND ${SV_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_realdata.py
          $<TARGET_FILE:supervox> ${SV_REALDATA} resample ${CMAKE_CURRENT_BINARY_DIR}/realdata_resample)
 set_tests_properties(test_realdata_resample PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)

@@ -1,0 +1,134 @@
+/* supervox: ray-cast volume rendering of supervoxels.
+ *
+ * The contract (docs/rendering.md):
+ *  - Camera: eye, look-at point, up vector; perspective with a vertical field of view, or
+ *    orthographic with a world height. Pixel (i, j), i from the left and j from the top, is
+ *    sampled by the ray through its centre.
+ *  - Transfer function: colour and opacity piecewise linear in the value between their points,
+ *    clamped outside. An opacity a means a slab of thickness `unit` (ParaView's scalar opacity
+ *    unit distance) lets 1 - a through: extinction sigma(v) = -ln(1 - a(v)) / unit.
+ *  - Model: emission-absorption, C = integral of c(v) sigma(v) exp(-integral sigma) ds. Each
+ *    step of length h at value v (its midpoint) contributes T c (1 - exp(-sigma h)) and leaves
+ *    T exp(-sigma h); so a constant field over a path of length L gives exactly
+ *    c (1 - exp(-sigma L)) whatever the step. Outside the mesh nothing is emitted or absorbed.
+ *  - Images are premultiplied float RGBA of the volume alone (alpha = 1 - transmittance); a
+ *    background is composited behind by the caller (sv_image_over_background).
+ *
+ * Each supervoxel is cast into a sub-image over the screen rectangle its box projects to (rays
+ * outside it are never cast), with empty-space skipping from its BONO tree (nodes transparent
+ * under the transfer function are jumped; samples stay on the same grid, so skipping never
+ * changes a pixel), long steps through homogeneous nodes, and early ray termination. The
+ * sub-images are composited front to back (src/composite). OpenMP over (supervoxel, tile) work
+ * items with dynamic scheduling. Not collective.
+ */
+#pragma once
+
+#include "supervox/bono.h"
+#include "supervox/resample.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+typedef struct sv_camera {
+  double eye[3], at[3], up[3];
+  double fov;            /* vertical field of view in degrees, in (0, 180) (perspective) */
+  double ortho_height;   /* > 0: orthographic, the image spans this many world units vertically */
+  int width, height;
+} sv_camera;
+
+/* SV_ERR_ARG for a degenerate camera: eye at the look-at point, up along the view, absurd
+ * field of view or size. */
+sv_status sv_camera_check(const sv_camera *c);
+/* A perspective camera looking at the centre of bounds from azimuth (degrees, about +z, 0 on
+ * the -y side) and elevation (degrees above the xy plane), far enough that the bounding sphere
+ * fills the smaller side of the image. */
+void sv_camera_fit(const double bounds[6], double azimuth, double elevation, double fov, int width, int height,
+                   sv_camera *out);
+
+/* The camera's frame, for rays. */
+typedef struct sv_view {
+  double eye[3], fwd[3], right[3], up[3];
+  double half_h, half_w;  /* tan(fov/2) (and * aspect), or half the ortho height and width */
+  int ortho;
+  int width, height;
+} sv_view;
+void sv_view_init(const sv_camera *c, sv_view *v);
+/* Origin and unit direction of the ray through image point (x, y) (pixel centres at + 0.5). */
+void sv_view_ray(const sv_view *v, double x, double y, double o[3], double d[3]);
+
+/* ---- transfer functions ---- */
+
+typedef struct sv_transfer {
+  int ncolor;
+  double *color_x;       /* ascending */
+  float *color_rgb;      /* 3 per point */
+  int nopacity;
+  double *opacity_x;     /* ascending */
+  float *opacity_a;      /* in [0, 1] */
+  double unit;           /* opacity unit distance (world units) */
+  /* lookup table over [lut_lo, lut_hi]: r, g, b, sigma per entry, linear in between */
+  double lut_lo, lut_hi;
+  int lut_n;
+  float *lut;
+} sv_transfer;
+
+/* From points (copied). SV_ERR_ARG for unsorted or non-finite points, opacities outside
+ * [0, 1], colours outside [0, 1], unit <= 0. Builds a 4096-entry table over [lo, hi]. */
+sv_status sv_transfer_create(const double *cx, const float *rgb, int nc, const double *ox, const float *a, int no,
+                             double unit, double lo, double hi, sv_transfer **out);
+void sv_transfer_destroy(sv_transfer **t);
+/* Exact colour and extinction at v (what the table approximates; the reference renderer's). */
+void sv_transfer_eval(const sv_transfer *t, double v, double rgb[3], double *sigma);
+/* The extinction of the lookup table as a BONO opacity table over [vmin, vmax]: zero exactly
+ * where the table's extinction is zero. */
+sv_status sv_transfer_opacity_table(const sv_transfer *t, double vmin, double vmax, sv_opacity_table **out);
+
+/* Built-in colormaps by name (viridis, cool-to-warm, grayscale, rainbow, inferno, blue-to-red),
+ * as n points with values in [0, 1] (scale them to the data). SV_ERR_NOT_FOUND lists the names. */
+sv_status sv_colormap(const char *name, const double **x, const float **rgb, int *n);
+/* ParaView's preset JSON (a list of presets or one preset object; RGBPoints as value, r, g, b;
+ * Points as value, opacity, 0.5, 0.0), into malloc'ed arrays; either may come back empty. */
+sv_status sv_transfer_read_paraview(const char *path, double **cx, float **rgb, int *nc, double **ox, float **a,
+                                    int *no);
+/* "v:a,v:a,..." into malloc'ed arrays. */
+sv_status sv_parse_opacity(const char *text, double **x, float **a, int *n);
+
+/* ---- rendering ---- */
+
+typedef struct sv_render_options {
+  double step;           /* world units; 0: half the smallest sample spacing */
+  float termination;     /* stop a ray when its transmittance falls below this (0: never) */
+  int cull;              /* cast only inside each supervoxel's screen rectangle */
+  int skip;              /* jump BONO nodes transparent under the transfer function */
+  int adaptive;          /* one step through each homogeneous node */
+  int tile;              /* pixels per side of a work item */
+} sv_render_options;
+void sv_render_options_init(sv_render_options *o);
+
+typedef struct sv_render_stats {
+  int64_t rays;          /* rays cast (pixel x supervoxel pairs) */
+  int64_t samples;       /* values looked up */
+  int64_t skipped;       /* node jumps */
+  int64_t terminated;    /* rays stopped early */
+  int supervoxels_drawn, supervoxels_transparent, supervoxels_offscreen;
+  double seconds_cast, seconds_composite;
+} sv_render_stats;
+
+/* Renders v (blocks with their trees) into rgba (width x height x 4 floats, premultiplied,
+ * rows from the top). stats may be NULL. */
+sv_status sv_render(const sv_volume *v, const sv_transfer *tf, const sv_camera *cam, const sv_render_options *o,
+                    float *rgba, sv_render_stats *stats);
+
+/* The reference: rays marched straight through the mesh's cells with exact interpolation and
+ * the exact transfer function, in double precision, with step h (world units); component comp
+ * (-1: magnitude) of array a. Slow; the ground truth for errors. */
+sv_status sv_render_reference(const sv_mesh *m, const sv_array *a, int comp, const sv_transfer *tf,
+                              const sv_camera *cam, double h, float *rgba);
+
+/* rgb (width x height x 3) = rgba's colour over a background colour. */
+void sv_image_over_background(const float *rgba, int width, int height, const float bg[3], float *rgb);
+
+#ifdef __cplusplus
+}
+#endif

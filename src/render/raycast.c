@@ -1,0 +1,177 @@
+/* Casting rays through one supervoxel: trilinear samples of its lattice, midpoint steps on a
+ * grid fixed at the ray's entry, BONO jumps that keep samples on that grid, long steps through
+ * homogeneous nodes, early termination. */
+#include "render/render_impl.h"
+
+#include <math.h>
+
+/* Ray-box slab test: the parameter interval [*t0, *t1] inside [lo, hi]. A ray lying in a face
+ * plane belongs to the box above it only (half-open boxes, closed where closed_hi says: the
+ * layout's upper faces), so a ray along the face two supervoxels share is counted once. */
+int ray_box(const double o[3], const double d[3], const double lo[3], const double hi[3], const int *closed_hi,
+            double *t0, double *t1)
+{
+  double a = -INFINITY, b = INFINITY;
+  for (int k = 0; k < 3; ++k) {
+    if (d[k] == 0) {
+      if (o[k] < lo[k] || o[k] > hi[k] || (o[k] == hi[k] && !(closed_hi && closed_hi[k])))
+        return 0;
+      continue;
+    }
+    const double inv = 1.0 / d[k];
+    double ta = (lo[k] - o[k]) * inv, tb = (hi[k] - o[k]) * inv;
+    if (ta > tb) {
+      const double s = ta;
+      ta = tb;
+      tb = s;
+    }
+    a = fmax(a, ta);
+    b = fmin(b, tb);
+  }
+  *t0 = a;
+  *t1 = b;
+  return a < b;
+}
+
+/* The field at cell coordinates g: trilinear over the active corners, renormalised when at least
+ * half of the weight is active (the mesh's boundary runs between samples); NaN otherwise. */
+static inline float sample(const float *vals, const int32_t dims[3], const double g[3])
+{
+  int64_t c[3];
+  double f[3];
+  for (int k = 0; k < 3; ++k) {
+    double x = g[k];
+    if (x < 0)
+      x = 0;
+    if (x > dims[k] - 1)
+      x = dims[k] - 1;
+    int64_t i = (int64_t)x;
+    if (i > dims[k] - 2)
+      i = dims[k] - 2;
+    c[k] = i;
+    f[k] = x - (double)i;
+  }
+  const int64_t sx = 1, sy = dims[0], sz = (int64_t)dims[0] * dims[1];
+  const float *p = vals + c[0] + sy * c[1] + sz * c[2];
+  const float v[8] = {p[0], p[sx], p[sy], p[sx + sy], p[sz], p[sx + sz], p[sy + sz], p[sx + sy + sz]};
+  double sum = 0, wsum = 0;
+  for (int n = 0; n < 8; ++n) {
+    const double w = ((n & 1) ? f[0] : 1 - f[0]) * ((n & 2) ? f[1] : 1 - f[1]) * ((n & 4) ? f[2] : 1 - f[2]);
+    if (!isnan(v[n])) {
+      sum += w * v[n];
+      wsum += w;
+    }
+  }
+  if (wsum >= 0.999999)
+    return (float)sum;
+  return wsum >= 0.5 ? (float)(sum / wsum) : NAN;
+}
+
+static inline void lookup(const sv_transfer *tf, float v, float out[4])
+{
+  double x = (v - tf->lut_lo) / (tf->lut_hi - tf->lut_lo) * (tf->lut_n - 1);
+  if (x < 0)
+    x = 0;
+  if (x > tf->lut_n - 1)
+    x = tf->lut_n - 1;
+  int i = (int)x;
+  if (i > tf->lut_n - 2)
+    i = tf->lut_n - 2;
+  const float w = (float)(x - i);
+  const float *a = tf->lut + 4 * i;
+  for (int k = 0; k < 4; ++k)
+    out[k] = a[k] + w * (a[4 + k] - a[k]);
+}
+
+void cast_tile(const cast_ctx *cx, const sv_block *blk, const sv_supervoxel *s, const sv_subimage *sub, int x0, int y0,
+               int x1, int y1, cast_counts *cnt)
+{
+  const sv_bono *tree = cx->o->skip || cx->o->adaptive ? blk->tree : NULL;
+  const double h = cx->step;
+  for (int y = y0; y < y1; ++y)
+    for (int x = x0; x < x1; ++x) {
+      const int64_t p = (int64_t)(y - sub->y0) * sub->w + (x - sub->x0);
+      float *out = &sub->rgba[4 * p];
+      out[0] = out[1] = out[2] = out[3] = 0;
+      sub->depth[p] = INFINITY;
+      double o[3], d[3], t0, t1;
+      sv_view_ray(cx->view, x + 0.5, y + 0.5, o, d);
+      if (!ray_box(o, d, s->lo, s->hi, cx->closed_hi[s->id], &t0, &t1))
+        continue;
+      if (t0 < 0)
+        t0 = 0; /* the eye inside the box */
+      if (t1 <= t0)
+        continue;
+      ++cnt->rays;
+      sub->depth[p] = (float)t0;
+      /* cell coordinates along the ray: g(t) = a + t b */
+      double a[3], b[3];
+      for (int k = 0; k < 3; ++k) {
+        a[k] = (o[k] - s->lo[k]) / s->spacing[k];
+        b[k] = d[k] / s->spacing[k];
+      }
+      double T = 1, C[3] = {0, 0, 0};
+      double node_end = -1; /* samples before this t need no tree query */
+      int64_t step = 0;
+      const int64_t nsteps = (int64_t)ceil((t1 - t0) / h);
+      while (step < nsteps) {
+        const double t = t0 + (double)step * h;
+        double len = fmin(h, t1 - t);
+        int homogeneous = 0;
+        float hv = 0;
+        if (tree && t >= node_end) {
+          const double tq = t + 0.5 * len; /* query where the sample is */
+          const double g[3] = {a[0] + tq * b[0], a[1] + tq * b[1], a[2] + tq * b[2]};
+          const int32_t n = sv_bono_find(tree, g, cx->opacity);
+          const sv_bono_node *nd = &tree->nodes[n];
+          double lo[3], hi[3], e0, e1;
+          for (int k = 0; k < 3; ++k) {
+            lo[k] = s->lo[k] + nd->lo[k] * s->spacing[k];
+            hi[k] = s->lo[k] + nd->hi[k] * s->spacing[k];
+          }
+          static const int closed[3] = {1, 1, 1};
+          if (!ray_box(o, d, lo, hi, closed, &e0, &e1))
+            e1 = tq; /* on an edge: one ordinary step */
+          const int empty = (nd->flags & SV_BONO_EMPTY) || sv_bono_transparent(tree, n, cx->opacity);
+          /* the first step whose midpoint lies beyond the node */
+          const int64_t next = (int64_t)floor((e1 - t0) / h + 0.5);
+          if (empty && cx->o->skip) {
+            if (next > step) {
+              ++cnt->skipped;
+              step = next;
+              continue;
+            }
+          } else if ((nd->flags & SV_BONO_HOMOGENEOUS) && cx->o->adaptive && next > step + 1) {
+            homogeneous = 1;
+            hv = 0.5f * (nd->vmin + nd->vmax);
+            len = fmin((double)(next - step) * h, t1 - t);
+            step = next - 1;
+          }
+          node_end = t0 + ((double)next - 0.5) * h;
+        }
+        const double tm = t + 0.5 * len;
+        const double g[3] = {a[0] + tm * b[0], a[1] + tm * b[1], a[2] + tm * b[2]};
+        const float v = homogeneous ? hv : sample(blk->values, s->dims, g);
+        ++cnt->samples;
+        ++step;
+        if (isnan(v))
+          continue;
+        float c[4];
+        lookup(cx->tf, v, c);
+        if (c[3] <= 0)
+          continue;
+        const double alpha = -expm1(-(double)c[3] * len);
+        for (int k = 0; k < 3; ++k)
+          C[k] += T * alpha * c[k];
+        T *= 1 - alpha;
+        if (T < cx->o->termination) {
+          ++cnt->terminated;
+          break;
+        }
+      }
+      out[0] = (float)C[0];
+      out[1] = (float)C[1];
+      out[2] = (float)C[2];
+      out[3] = (float)(1 - T);
+    }
+}

@@ -1,0 +1,172 @@
+/* Rendering a volume: screen rectangles, work items over (supervoxel, tile), compositing. */
+#include "render/render_impl.h"
+
+#include "core/alloc.h"
+#include "supervox/log.h"
+
+#include <math.h>
+#include <string.h>
+
+void sv_render_options_init(sv_render_options *o)
+{
+  o->step = 0;
+  o->termination = 1e-3f;
+  o->cull = 1;
+  o->skip = 1;
+  o->adaptive = 1;
+  o->tile = 32;
+}
+
+/* The pixels a box can cover: the bounding rectangle of its projected corners, one pixel wider;
+ * the whole image when a corner is at or behind the eye (perspective). 0 when off screen. */
+static int screen_rect(const sv_view *v, const double lo[3], const double hi[3], int r[4])
+{
+  double xmin = INFINITY, xmax = -INFINITY, ymin = INFINITY, ymax = -INFINITY;
+  for (int c = 0; c < 8; ++c) {
+    const double p[3] = {(c & 1) ? hi[0] : lo[0], (c & 2) ? hi[1] : lo[1], (c & 4) ? hi[2] : lo[2]};
+    double q[3];
+    for (int k = 0; k < 3; ++k)
+      q[k] = p[k] - v->eye[k];
+    const double z = q[0] * v->fwd[0] + q[1] * v->fwd[1] + q[2] * v->fwd[2];
+    const double sx = q[0] * v->right[0] + q[1] * v->right[1] + q[2] * v->right[2];
+    const double sy = q[0] * v->up[0] + q[1] * v->up[1] + q[2] * v->up[2];
+    double nx = sx / v->half_w, ny = sy / v->half_h;
+    if (!v->ortho) {
+      if (!(z > 1e-9 * (fabs(sx) + fabs(sy)))) {
+        r[0] = 0, r[1] = 0, r[2] = v->width, r[3] = v->height;
+        return 1;
+      }
+      nx /= z;
+      ny /= z;
+    }
+    const double px = 0.5 * (nx + 1.0) * v->width, py = 0.5 * (1.0 - ny) * v->height;
+    xmin = fmin(xmin, px);
+    xmax = fmax(xmax, px);
+    ymin = fmin(ymin, py);
+    ymax = fmax(ymax, py);
+  }
+  r[0] = (int)fmax(0, fmin(v->width, floor(xmin) - 1));
+  r[1] = (int)fmax(0, fmin(v->height, floor(ymin) - 1));
+  r[2] = (int)fmax(0, fmin(v->width, ceil(xmax) + 1));
+  r[3] = (int)fmax(0, fmin(v->height, ceil(ymax) + 1));
+  return r[2] > r[0] && r[3] > r[1];
+}
+
+typedef struct work {
+  int sub, x0, y0, x1, y1;
+} work;
+
+sv_status sv_render(const sv_volume *v, const sv_transfer *tf, const sv_camera *cam, const sv_render_options *o,
+                    float *rgba, sv_render_stats *stats)
+{
+  SV_CALL(sv_camera_check(cam));
+  sv_render_options def;
+  if (!o) {
+    sv_render_options_init(&def);
+    o = &def;
+  }
+  SV_CHECK(o->step >= 0 && isfinite(o->step) && o->tile >= 1 && o->termination >= 0 && o->termination < 1,
+           SV_ERR_ARG, "render options: step %g, tile %d, termination %g", o->step, o->tile, (double)o->termination);
+  sv_render_stats st0;
+  memset(&st0, 0, sizeof st0);
+  const double t_start = sv_time_now();
+  sv_view view;
+  sv_view_init(cam, &view);
+  const sv_layout *l = v->layout;
+  double step = o->step;
+  if (step == 0) {
+    step = INFINITY;
+    for (int b = 0; b < v->nblocks; ++b)
+      for (int k = 0; k < 3; ++k)
+        step = fmin(step, 0.5 * l->sv[v->blocks[b].supervoxel].spacing[k]);
+  }
+  sv_opacity_table *table = NULL;
+  const double vlo = isnan(v->range[0]) ? 0 : v->range[0], vhi = isnan(v->range[1]) ? 1 : v->range[1];
+  SV_CALL(sv_transfer_opacity_table(tf, vlo, vhi, &table));
+  sv_subimage *subs = NULL;
+  work *items = NULL;
+  float *pool = NULL;
+  int (*closed)[3] = NULL;
+  int nitems = 0;
+  sv_status st = SV_CALLOC(subs, (size_t)(v->nblocks ? v->nblocks : 1), "sub-images");
+  if (st == SV_OK)
+    st = SV_ALLOC(closed, (size_t)l->n, "supervoxel faces");
+  for (int i = 0; st == SV_OK && i < l->n; ++i)
+    for (int k = 0; k < 3; ++k)
+      closed[i][k] = l->sv[i].hi[k] >= l->bounds[2 * k + 1];
+  /* rectangles and work items */
+  int64_t pixels = 0;
+  for (int b = 0; st == SV_OK && b < v->nblocks; ++b) {
+    const sv_block *blk = &v->blocks[b];
+    const sv_supervoxel *s = &l->sv[blk->supervoxel];
+    int r[4] = {0, 0, cam->width, cam->height};
+    if (!blk->active || (blk->tree && o->skip && sv_bono_transparent(blk->tree, 0, table))) {
+      ++st0.supervoxels_transparent;
+      continue;
+    }
+    if (o->cull && !screen_rect(&view, s->lo, s->hi, r)) {
+      ++st0.supervoxels_offscreen;
+      continue;
+    }
+    ++st0.supervoxels_drawn;
+    subs[b] = (sv_subimage){r[0], r[1], r[2] - r[0], r[3] - r[1], NULL, NULL};
+    pixels += (int64_t)subs[b].w * subs[b].h;
+    nitems += ((subs[b].w + o->tile - 1) / o->tile) * ((subs[b].h + o->tile - 1) / o->tile);
+  }
+  if (st == SV_OK)
+    st = SV_ALLOC(items, (size_t)nitems + 1, "work items");
+  if (st == SV_OK)
+    st = SV_ALLOC(pool, (size_t)pixels * 5 + 1, "sub-image pixels");
+  if (st == SV_OK) {
+    int64_t at = 0;
+    int k = 0;
+    for (int b = 0; b < v->nblocks; ++b) {
+      sv_subimage *u = &subs[b];
+      if (u->w <= 0)
+        continue;
+      u->rgba = pool + at;
+      u->depth = pool + at + 4 * (int64_t)u->w * u->h;
+      at += 5 * (int64_t)u->w * u->h;
+      for (int y = u->y0; y < u->y0 + u->h; y += o->tile)
+        for (int x = u->x0; x < u->x0 + u->w; x += o->tile)
+          items[k++] = (work){b, x, y, x + o->tile < u->x0 + u->w ? x + o->tile : u->x0 + u->w,
+                              y + o->tile < u->y0 + u->h ? y + o->tile : u->y0 + u->h};
+    }
+    const cast_ctx cx = {&view, tf, table, o, step, (const int(*)[3])closed};
+    int64_t rays = 0, samples = 0, skipped = 0, terminated = 0;
+#pragma omp parallel for schedule(dynamic, 1) reduction(+ : rays, samples, skipped, terminated)
+    for (int i = 0; i < nitems; ++i) {
+      const work *w = &items[i];
+      const sv_block *blk = &v->blocks[w->sub];
+      cast_counts c = {0, 0, 0, 0};
+      cast_tile(&cx, blk, &l->sv[blk->supervoxel], &subs[w->sub], w->x0, w->y0, w->x1, w->y1, &c);
+      rays += c.rays;
+      samples += c.samples;
+      skipped += c.skipped;
+      terminated += c.terminated;
+    }
+    st0.rays = rays;
+    st0.samples = samples;
+    st0.skipped = skipped;
+    st0.terminated = terminated;
+    st0.seconds_cast = sv_time_now() - t_start;
+    const double t_comp = sv_time_now();
+    st = sv_composite(subs, v->nblocks, cam->width, cam->height, rgba);
+    st0.seconds_composite = sv_time_now() - t_comp;
+  }
+  free(items);
+  free(pool);
+  free(subs);
+  free(closed);
+  sv_opacity_table_destroy(&table);
+  if (stats)
+    *stats = st0;
+  return st;
+}
+
+void sv_image_over_background(const float *rgba, int width, int height, const float bg[3], float *rgb)
+{
+  for (int64_t p = 0; p < (int64_t)width * height; ++p)
+    for (int k = 0; k < 3; ++k)
+      rgb[3 * p + k] = rgba[4 * p + k] + (1.0f - rgba[4 * p + 3]) * bg[k];
+}

@@ -1,0 +1,359 @@
+/* The renderer against analytic answers: a constant field in a box gives 1 - exp(-sigma L) per
+ * pixel, a linear field the closed-form emission-absorption integral; the same image on 1 and
+ * 2 threads and with culling or skipping off; layouts agree; compositing order; bad input. */
+#include "supervox/composite.h"
+#include "supervox/gen.h"
+#include "supervox/render.h"
+
+#include "test_util.h"
+
+#include <omp.h>
+#include <string.h>
+
+typedef double (*field_fn)(const double x[3]);
+
+static double constant(const double x[3]) { (void)x; return 0.5; }
+static double height(const double x[3]) { return x[2]; }
+static double bump(const double x[3]) { return exp(-8 * ((x[0] - .5) * (x[0] - .5) + (x[1] - .4) * (x[1] - .4) + (x[2] - .6) * (x[2] - .6))); }
+
+/* A volume over [0,1]^3 sampled from f, with trees. */
+static sv_volume *volume_of(int counts, int res, field_fn f, sv_layout **lp)
+{
+  const double b[6] = {0, 1, 0, 1, 0, 1};
+  sv_layout_options o;
+  sv_layout_options_init(&o);
+  o.counts[0] = o.counts[1] = o.counts[2] = counts;
+  o.resolution[0] = o.resolution[1] = o.resolution[2] = res;
+  REQUIRE_OK(sv_layout_create(b, &o, lp));
+  sv_volume *v = NULL;
+  REQUIRE_OK(sv_volume_create(*lp, NULL, 0, 0, &v));
+  for (int i = 0; i < v->nblocks; ++i) {
+    sv_block *blk = &v->blocks[i];
+    const sv_supervoxel *s = &(*lp)->sv[blk->supervoxel];
+    float lo = INFINITY, hi = -INFINITY;
+    for (int k = 0; k < s->dims[2]; ++k)
+      for (int j = 0; j < s->dims[1]; ++j)
+        for (int q = 0; q < s->dims[0]; ++q) {
+          double x[3];
+          sv_supervoxel_sample(s, q, j, k, x);
+          const float val = (float)f(x);
+          blk->values[q + s->dims[0] * (j + s->dims[1] * k)] = val;
+          lo = fminf(lo, val);
+          hi = fmaxf(hi, val);
+        }
+    blk->active = (int64_t)s->dims[0] * s->dims[1] * s->dims[2];
+    blk->vmin = lo;
+    blk->vmax = hi;
+  }
+  sv_volume_finish(v);
+  REQUIRE_OK(sv_volume_build_trees(v, 4, 0.0f));
+  return v;
+}
+
+static sv_transfer *flat_tf(float r, float g, float b, float a, double unit)
+{
+  const double x[2] = {0, 1};
+  const float rgb[6] = {r, g, b, r, g, b}, op[2] = {a, a};
+  sv_transfer *t = NULL;
+  REQUIRE_OK(sv_transfer_create(x, rgb, 2, x, op, 2, unit, 0, 1, &t));
+  return t;
+}
+
+static sv_camera ortho_down(int w, int h)
+{
+  sv_camera c = {{0.5, 0.5, 3}, {0.5, 0.5, 0}, {0, 1, 0}, 0, 1.5, w, h};
+  return c;
+}
+
+static sv_camera oblique(int w, int h)
+{
+  sv_camera c = {{1.9, -1.4, 2.2}, {0.5, 0.5, 0.5}, {0, 0, 1}, 35, 0, w, h};
+  return c;
+}
+
+static double path_length(const sv_camera *c, int x, int y)
+{
+  sv_view v;
+  sv_view_init(c, &v);
+  double o[3], d[3];
+  sv_view_ray(&v, x + 0.5, y + 0.5, o, d);
+  double a = -INFINITY, b = INFINITY;
+  for (int k = 0; k < 3; ++k) {
+    const double t0 = (0 - o[k]) / d[k], t1 = (1 - o[k]) / d[k];
+    a = fmax(a, fmin(t0, t1));
+    b = fmin(b, fmax(t0, t1));
+  }
+  return b > a ? b - fmax(a, 0) : 0;
+}
+
+static float *render(const sv_volume *v, const sv_transfer *tf, const sv_camera *c, const sv_render_options *o)
+{
+  float *img = malloc(sizeof(float) * 4 * (size_t)c->width * (size_t)c->height);
+  sv_render_stats st;
+  REQUIRE_OK(sv_render(v, tf, c, o, img, &st));
+  return img;
+}
+
+static double max_diff(const float *a, const float *b, int64_t n)
+{
+  double m = 0;
+  for (int64_t i = 0; i < n; ++i)
+    m = fmax(m, fabs((double)a[i] - b[i]));
+  return m;
+}
+
+static void constant_box(void)
+{
+  sv_layout *l;
+  sv_volume *v = volume_of(3, 25, constant, &l);
+  const double unit = 0.5, sigma = -log(1 - 0.3) / unit;
+  sv_transfer *tf = flat_tf(1.0f, 0.5f, 0.25f, 0.3f, unit);
+  for (int cam = 0; cam < 2; ++cam) {
+    const sv_camera c = cam == 0 ? ortho_down(61, 47) : oblique(53, 41);
+    sv_render_options o;
+    sv_render_options_init(&o);
+    o.termination = 0;
+    float *img = render(v, tf, &c, &o);
+    double worst = 0, hit = 0;
+    for (int y = 0; y < c.height; ++y)
+      for (int x = 0; x < c.width; ++x) {
+        const double L = path_length(&c, x, y), A = 1 - exp(-sigma * L);
+        const float *p = &img[4 * (y * c.width + x)];
+        worst = fmax(worst, fabs(p[3] - A));
+        worst = fmax(worst, fabs(p[0] - A));
+        worst = fmax(worst, fabs(p[1] - 0.5 * A));
+        worst = fmax(worst, fabs(p[2] - 0.25 * A));
+        hit += L > 0;
+      }
+    CHECK(worst < 2e-6 && hit > 100, "%s camera: constant box off by %g (%g pixels hit)", cam ? "perspective" : "ortho",
+          worst, hit);
+    free(img);
+  }
+  sv_transfer_destroy(&tf);
+  sv_volume_destroy(&v);
+  sv_layout_destroy(&l);
+}
+
+static void linear_field(void)
+{
+  sv_layout *l;
+  sv_volume *v = volume_of(2, 33, height, &l);
+  const double x[2] = {0, 1};
+  const float rgb[6] = {0, 0, 0, 1, 1, 1}, op[2] = {0.5f, 0.5f};
+  sv_transfer *tf = NULL;
+  REQUIRE_OK(sv_transfer_create(x, rgb, 2, x, op, 2, 1.0, 0, 1, &tf));
+  const double s = log(2.0);
+  /* down the z axis from z = 1: v(s) = 1 - s, C = integral of (1 - s) s e^{-s s} */
+  const double want = (1 - exp(-s)) - (1 - exp(-s) * (1 + s)) / s;
+  const sv_camera c = ortho_down(31, 31);
+  sv_render_options o;
+  sv_render_options_init(&o);
+  o.termination = 0;
+  o.step = 1.0 / 512;
+  float *img = render(v, tf, &c, &o);
+  const float *p = &img[4 * (15 * 31 + 15)];
+  CHECK(fabs(p[0] - want) < 1e-5 && fabs(p[3] - 0.5) < 1e-6, "linear field: %.8f, want %.8f (alpha %g)", p[0], want,
+        p[3]);
+  free(img);
+  sv_transfer_destroy(&tf);
+  sv_volume_destroy(&v);
+  sv_layout_destroy(&l);
+}
+
+static void invariance(void)
+{
+  sv_layout *l1, *l3;
+  sv_volume *v1 = volume_of(1, 41, bump, &l1), *v3 = volume_of(4, 41, bump, &l3);
+  /* transparent below 0.4, so skipping has work to do */
+  const double ox[3] = {0, 0.4, 1};
+  const float oa[3] = {0, 0, 0.6f};
+  const double *cx;
+  const float *crgb;
+  int nc;
+  REQUIRE_OK(sv_colormap("viridis", &cx, &crgb, &nc));
+  sv_transfer *tf = NULL;
+  REQUIRE_OK(sv_transfer_create(cx, crgb, nc, ox, oa, 3, 0.2, 0, 1, &tf));
+  const sv_camera c = oblique(67, 45);
+  const int64_t n = 4 * 67 * 45;
+  sv_render_options o;
+  sv_render_options_init(&o);
+  float *base = render(v3, tf, &c, &o);
+  omp_set_num_threads(1);
+  float *one = render(v3, tf, &c, &o);
+  omp_set_num_threads(2);
+  CHECK(memcmp(base, one, sizeof(float) * (size_t)n) == 0, "1 and 2 threads differ by %g", max_diff(base, one, n));
+  sv_render_options x = o;
+  x.cull = 0;
+  float *nocull = render(v3, tf, &c, &x);
+  CHECK(memcmp(base, nocull, sizeof(float) * (size_t)n) == 0, "culling changed pixels by %g", max_diff(base, nocull, n));
+  x = o;
+  x.skip = 0;
+  x.adaptive = 0;
+  float *noskip = render(v3, tf, &c, &x);
+  CHECK(memcmp(base, noskip, sizeof(float) * (size_t)n) == 0, "BONO skipping changed pixels by %g",
+        max_diff(base, noskip, n));
+  float *single = render(v1, tf, &c, &o);
+  const double dl = max_diff(base, single, n);
+  CHECK(dl < 2e-3, "one supervoxel and 4^3 differ by %g", dl);
+  double peak = 0;
+  for (int64_t i = 0; i < n; ++i)
+    peak = fmax(peak, base[i]);
+  CHECK(peak > 0.2, "nothing visible (peak %g)", peak);
+  int64_t skipped = 0;
+  sv_render_stats st;
+  REQUIRE_OK(sv_render(v3, tf, &c, &o, one, &st));
+  skipped = st.skipped + st.supervoxels_transparent;
+  CHECK(skipped > 0 && st.supervoxels_drawn > 0 && st.supervoxels_drawn < 64, "skipping: %lld jumps, %d drawn",
+        (long long)st.skipped, st.supervoxels_drawn);
+  /* early termination: an error of at most the threshold */
+  sv_transfer *opaque = flat_tf(1, 1, 1, 0.9f, 0.02);
+  sv_render_options e = o;
+  e.termination = 0;
+  float *full = render(v3, opaque, &c, &e);
+  e.termination = 0.01f;
+  REQUIRE_OK(sv_render(v3, opaque, &c, &e, one, &st));
+  CHECK(st.terminated > 0 && max_diff(full, one, n) <= 0.01, "early termination: %lld rays, error %g",
+        (long long)st.terminated, max_diff(full, one, n));
+  free(full);
+  sv_transfer_destroy(&opaque);
+  free(base);
+  free(one);
+  free(nocull);
+  free(noskip);
+  free(single);
+  sv_transfer_destroy(&tf);
+  sv_volume_destroy(&v1);
+  sv_volume_destroy(&v3);
+  sv_layout_destroy(&l1);
+  sv_layout_destroy(&l3);
+}
+
+static void compositing(void)
+{
+  float ra[4] = {0.2f, 0, 0, 0.5f}, rb[4] = {0, 0.3f, 0, 0.6f}, da = 2.0f, db = 1.0f;
+  sv_subimage s[2] = {{0, 0, 1, 1, ra, &da}, {0, 0, 1, 1, rb, &db}};
+  float out[4];
+  REQUIRE_OK(sv_composite(s, 2, 1, 1, out));
+  /* b is in front: b + (1 - 0.6) a */
+  CHECK(fabsf(out[0] - 0.08f) < 1e-7 && fabsf(out[1] - 0.3f) < 1e-7 && fabsf(out[3] - 0.8f) < 1e-7,
+        "composite %g %g %g %g", out[0], out[1], out[2], out[3]);
+}
+
+/* The reference (through the cells) and the resampled renderer agree on a linear field. */
+static void reference(void)
+{
+  sv_gen_options go;
+  sv_gen_options_init(&go);
+  go.cells = 4000;
+  go.jitter = 0.2;
+  sv_mesh *m = NULL;
+  REQUIRE_OK(sv_gen_mesh(&go, 0.0, &m));
+  double b[6];
+  sv_mesh_bounds(m, b);
+  sv_layout_options lo;
+  sv_layout_options_init(&lo);
+  lo.counts[0] = lo.counts[1] = lo.counts[2] = 2;
+  lo.resolution[0] = lo.resolution[1] = lo.resolution[2] = 48;
+  sv_layout *l = NULL;
+  REQUIRE_OK(sv_layout_create(b, &lo, &l));
+  sv_field f = {"linear", -1, -1};
+  sv_resample_map *map = NULL;
+  sv_volume *v = NULL;
+  REQUIRE_OK(sv_resample_first(m, l, NULL, 0, &f, &map, &v));
+  REQUIRE_OK(sv_volume_build_trees(v, 8, 0));
+  const double *cx;
+  const float *crgb;
+  int nc;
+  REQUIRE_OK(sv_colormap("cool-to-warm", &cx, &crgb, &nc));
+  double xs[16];
+  for (int i = 0; i < nc; ++i)
+    xs[i] = v->range[0] + cx[i] * (v->range[1] - v->range[0]);
+  const double ox[2] = {v->range[0], v->range[1]};
+  const float oa[2] = {0.0f, 0.5f};
+  sv_transfer *tf = NULL;
+  REQUIRE_OK(sv_transfer_create(xs, crgb, nc, ox, oa, 2, 0.3, v->range[0], v->range[1], &tf));
+  sv_camera c;
+  sv_camera_fit(b, 30, 20, 30, 33, 29, &c);
+  float *ref = malloc(sizeof(float) * 4 * 33 * 29), *img = NULL;
+  REQUIRE_OK(sv_render_reference(m, sv_mesh_find_array(m, "linear", SV_POINT_DATA), -1, tf, &c, 1.0 / 400, ref));
+  sv_render_options o;
+  sv_render_options_init(&o);
+  o.step = 1.0 / 400;
+  o.termination = 0;
+  img = render(v, tf, &c, &o);
+  const double d = max_diff(ref, img, 4 * 33 * 29);
+  double peak = 0;
+  for (int i = 0; i < 4 * 33 * 29; ++i)
+    peak = fmax(peak, ref[i]);
+  CHECK(d < 5e-3 && peak > 0.3, "reference and resampled renderer differ by %g (peak %g)", d, peak);
+  free(ref);
+  free(img);
+  sv_transfer_destroy(&tf);
+  sv_volume_destroy(&v);
+  sv_resample_map_destroy(&map);
+  sv_layout_destroy(&l);
+  sv_mesh_destroy(&m);
+}
+
+static void bad_input(void)
+{
+  sv_camera c = ortho_down(10, 10);
+  c.at[0] = c.eye[0], c.at[1] = c.eye[1], c.at[2] = c.eye[2];
+  CHECK(sv_camera_check(&c) == SV_ERR_ARG, "eye at the look-at point accepted");
+  c = oblique(10, 10);
+  c.up[0] = c.at[0] - c.eye[0], c.up[1] = c.at[1] - c.eye[1], c.up[2] = c.at[2] - c.eye[2];
+  CHECK(sv_camera_check(&c) == SV_ERR_ARG, "up along the view accepted");
+  c = oblique(0, 10);
+  CHECK(sv_camera_check(&c) == SV_ERR_ARG, "empty image accepted");
+  const double x[2] = {1, 0};
+  const float rgb[6] = {0, 0, 0, 1, 1, 1}, a[2] = {0, 1}, bad[2] = {0, 1.5f};
+  sv_transfer *t = NULL;
+  CHECK(sv_transfer_create(x, rgb, 2, x, a, 2, 1, 0, 1, &t) == SV_ERR_ARG, "unsorted points accepted");
+  const double y[2] = {0, 1};
+  CHECK(sv_transfer_create(y, rgb, 2, y, bad, 2, 1, 0, 1, &t) == SV_ERR_ARG, "opacity 1.5 accepted");
+  CHECK(sv_transfer_create(y, rgb, 2, y, a, 2, 0, 0, 1, &t) == SV_ERR_ARG, "unit 0 accepted");
+  double *ox;
+  float *oa;
+  int n;
+  REQUIRE_OK(sv_parse_opacity("0:0,0.5:0.2,1:1", &ox, &oa, &n));
+  CHECK(n == 3 && ox[1] == 0.5 && oa[1] == 0.2f, "parsed %d points", n);
+  free(ox);
+  free(oa);
+  CHECK(sv_parse_opacity("0:0,0.5", &ox, &oa, &n) == SV_ERR_ARG, "bad opacity string accepted");
+  const double *cx;
+  const float *cr;
+  CHECK(sv_colormap("nosuchmap", &cx, &cr, &n) == SV_ERR_NOT_FOUND && strstr(sv_last_error(), "viridis"),
+        "unknown colormap: %s", sv_last_error());
+  /* a ParaView preset file */
+  FILE *f = fopen("preset.json", "w");
+  fputs("[{\"Name\": \"test\", \"RGBPoints\": [0, 0, 0, 1, 10, 1, 0, 0], \"Points\": [0, 0, 0.5, 0, 10, 0.8, 0.5, 0]}]", f);
+  fclose(f);
+  double *pcx, *pox;
+  float *prgb, *pa;
+  int pnc, pno;
+  REQUIRE_OK(sv_transfer_read_paraview("preset.json", &pcx, &prgb, &pnc, &pox, &pa, &pno));
+  CHECK(pnc == 2 && pno == 2 && pcx[1] == 10 && prgb[3] == 1 && pa[1] == 0.8f, "preset: %d colours, %d opacities", pnc,
+        pno);
+  free(pcx);
+  free(prgb);
+  free(pox);
+  free(pa);
+  f = fopen("preset.json", "w");
+  fputs("{\"RGBPoints\": [0, 0, 0]}", f);
+  fclose(f);
+  CHECK(sv_transfer_read_paraview("preset.json", &pcx, &prgb, &pnc, &pox, &pa, &pno) == SV_ERR_FORMAT &&
+            strstr(sv_last_error(), "preset.json"),
+        "bad preset: %s", sv_last_error());
+  remove("preset.json");
+}
+
+int main(void)
+{
+  constant_box();
+  linear_field();
+  invariance();
+  compositing();
+  reference();
+  bad_input();
+  TEST_END();
+}
