@@ -67,3 +67,6 @@ set_tests_properties(test_realdata_resample PROPERTIES SKIP_RETURN_CODE 77 TIMEO
 add_test(NAME test_store_cli COMMAND ${SV_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_store_cli.py $<TARGET_FILE:supervox>
          ${CMAKE_CURRENT_BINARY_DIR}/store_cli_work)
 set_tests_properties(test_store_cli PROPERTIES TIMEOUT 600)
+add_test(NAME test_render_cli COMMAND ${SV_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_render_cli.py $<TARGET_FILE:supervox>
+         ${CMAKE_CURRENT_BINARY_DIR}/render_cli_work)
+set_tests_properties(test_render_cli PROPERTIES TIMEOUT 600)

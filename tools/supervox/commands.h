@@ -8,6 +8,8 @@ int cmd_gen(int argc, char **argv);
 int cmd_resample(int argc, char **argv);
 int cmd_store(int argc, char **argv);
 int cmd_export(int argc, char **argv);
+int cmd_render(int argc, char **argv);
+int cmd_compare(int argc, char **argv);
 
 /* Prints "supervox: error: <last error>" and returns 1. */
 int report_failure(void);

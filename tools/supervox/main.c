@@ -19,6 +19,8 @@ static const subcommand subcommands[] = {
   {"probe", cmd_probe, "interpolate a field at points, like ParaView's Probe filter"},
   {"gen", cmd_gen, "generate a hybrid mesh with analytic fields (box, shell, fault)"},
   {"resample", cmd_resample, "resample a field into supervoxels with BONO trees, kept in the volume store"},
+  {"render", cmd_render, "volume-render a field into images (PNG, EXR, TIFF), through the volume store"},
+  {"compare", cmd_compare, "RMSE, PSNR and largest difference between two images, and a difference image"},
   {"export", cmd_export, "write a field as one OpenVDB grid (.vdb) for Blender, Houdini, ParaView"},
   {"store", cmd_store, "list, describe, verify and evict what the volume store holds"},
 };

@@ -1,0 +1,97 @@
+#!/usr/bin/python3
+"""supervox render and compare as a user meets them: images written, the same picture from the
+store, culling and skipping change no pixel, the resampled renderer close to the reference
+through the cells, orbits, and clear errors for bad options.
+
+usage: test_render_cli.py SUPERVOX WORKDIR
+"""
+import json
+import os
+import shutil
+import subprocess
+import sys
+
+failures = []
+
+
+def check(cond, msg):
+    if not cond:
+        failures.append(msg)
+        print('FAIL', msg, file=sys.stderr)
+
+
+def run(*args):
+    return subprocess.run([str(a) for a in args], capture_output=True, text=True)
+
+
+def compare(sv, a, b):
+    r = run(sv, 'compare', a, b, '--json')
+    if r.returncode != 0:
+        check(False, 'compare %s %s: %s' % (a, b, r.stderr))
+        return {'rmse': 1, 'psnr': 0, 'max': 1}
+    return json.loads(r.stdout)
+
+
+def main():
+    sv, work = (os.path.abspath(a) for a in sys.argv[1:3])
+    shutil.rmtree(work, ignore_errors=True)
+    os.makedirs(work)
+    os.chdir(work)
+    run(sv, 'gen', '--shape', 'box', '--cells', '20000', '--jitter', '0.2', '-o', 'box.vtu')
+    # the same value range for both renderers (by default each takes its own data's range)
+    base = ['render', 'box.vtu', '-f', 'smooth', '-r', '48', '-s', '3', '--size', '67x45', '--store', 'st',
+            '--range', '-1,1', '--opacity', '-1:0,0:0.1,1:0.8', '--opacity-unit', '0.3']
+    r = run(sv, *base, '-o', 'a.png', '--json')
+    check(r.returncode == 0, 'render: ' + r.stderr)
+    first = json.loads(r.stdout) if r.returncode == 0 else {}
+    r = run(sv, *base, '-o', 'b.png', '--json', '--azimuth', '30')
+    second = json.loads(r.stdout) if r.returncode == 0 else {}
+    check(first.get('from_store') is False and second.get('from_store') is True, 'second render not from the store')
+    check(second.get('seconds', {}).get('read', 1) == 0, 'second render read the mesh')
+    c = compare(sv, 'a.png', 'b.png')
+    check(c['rmse'] == 0, 'the same scene from the store differs: %s' % c)
+    for flag in ('--no-cull', '--no-skip'):
+        run(sv, *base, '-o', 'c.png', flag)
+        c = compare(sv, 'a.png', 'c.png')
+        check(c['rmse'] == 0, '%s changed the picture: %s' % (flag, c))
+    # the new viewpoint is a different picture
+    run(sv, *base, '-o', 'd.png', '--azimuth', '100')
+    check(compare(sv, 'a.png', 'd.png')['rmse'] > 0.005, 'a new viewpoint gave the same picture')
+    # EXR holds premultiplied float RGBA; over a black background it is the PNG
+    r = run(sv, *base, '-o', 'a.exr')
+    check(r.returncode == 0 and compare(sv, 'a.png', 'a.exr')['max'] <= 0.5 / 255 + 1e-6, 'EXR and PNG disagree')
+    # against the reference through the cells
+    r = run(sv, *base, '-o', 'ref.png', '--reference', '--ray-step', '0.004')
+    check(r.returncode == 0, 'reference: ' + r.stderr)
+    run(sv, *base, '-o', 'fine.png', '--ray-step', '0.004')
+    c = compare(sv, 'ref.png', 'fine.png')
+    check(c['psnr'] > 50, 'resampled against reference: PSNR %.1f dB' % c['psnr'])
+    r = run(sv, 'compare', 'ref.png', 'fine.png', '--diff', 'diff.png')
+    check(r.returncode == 0 and 'PSNR' in r.stdout and os.path.exists('diff.png'), 'compare --diff: ' + r.stdout + r.stderr)
+    # an orbit
+    r = run(sv, *base, '-o', 'orbit.png', '--frames', '3', '--orbit', 'z')
+    check(r.returncode == 0 and all(os.path.exists('orbit_%04d.png' % i) for i in range(3)), 'orbit frames')
+    check(compare(sv, 'orbit_0000.png', 'a.png')['rmse'] == 0, 'frame 0 of the orbit is not the first view')
+    check(compare(sv, 'orbit_0001.png', 'orbit_0002.png')['rmse'] > 0, 'orbit frames are the same')
+    # a ParaView preset
+    with open('preset.json', 'w') as f:
+        json.dump([{'Name': 'p', 'RGBPoints': [-1, 0, 0, 1, 1, 1, 0, 0], 'Points': [-1, 0, 0.5, 0, 1, 0.7, 0.5, 0]}], f)
+    r = run(sv, *base[:-4], '--preset', 'preset.json', '-o', 'p.png')
+    check(r.returncode == 0, 'preset: ' + r.stderr)
+    # errors
+    for args, code, words in ((['--size', '0x5'], 2, '--size'), (['--eye', '1,2,3'], 2, '--at'),
+                              (['--colormap', 'nosuch'], 1, 'viridis'), (['--preset', 'missing.json'], 1, 'missing.json'),
+                              (['--opacity', '0:0,1'], 1, 'value:opacity'),
+                              (['--eye', '0.5,0.5,0.5', '--at', '0.5,0.5,0.5'], 1, 'look-at')):
+        r = run(sv, *base, '-o', 'x.png', *args)
+        check(r.returncode == code and words in r.stderr, '%s: exit %d, %s' % (args, r.returncode, r.stderr.strip()))
+    r = run(sv, 'render', 'box.vtu', '-f', 'nothing', '-o', 'x.png', '--no-store')
+    check(r.returncode == 1 and 'nothing' in r.stderr, 'missing field: ' + r.stderr)
+    r = run(sv, 'compare', 'a.png', 'orbit.png')
+    check(r.returncode == 1, 'compare with a missing file')
+    print('%d failures' % len(failures))
+    return 1 if failures else 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

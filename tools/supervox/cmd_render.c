@@ -1,0 +1,388 @@
+/* supervox render: volume rendering of a field, through the store, into image files. */
+#include "cli.h"
+#include "commands.h"
+
+#include "supervox/io.h"
+#include "supervox/log.h"
+#include "supervox/render.h"
+#include "sv_image.h"
+#include "volume_source.h"
+
+#include <cjson/cJSON.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+static sv_status parse_vec(const char *text, double *out, int n, const char *what)
+{
+  const char *p = text;
+  for (int i = 0; i < n; ++i) {
+    char *end;
+    out[i] = strtod(p, &end);
+    SV_CHECK(end != p && isfinite(out[i]) && (i == n - 1 ? *end == 0 : *end == ','), SV_ERR_ARG,
+             "%s '%s' is not %d comma-separated numbers", what, text, n);
+    p = end + 1;
+  }
+  return SV_OK;
+}
+
+/* The transfer function the options describe, scaled to the value range [lo, hi]. */
+static sv_status make_transfer(const char *colormap, const char *preset, const char *opacity, double unit, double lo,
+                               double hi, sv_transfer **out)
+{
+  double *cx = NULL, *ox = NULL;
+  float *crgb = NULL, *oa = NULL;
+  int nc = 0, no = 0;
+  sv_status st = SV_OK;
+  if (preset)
+    st = sv_transfer_read_paraview(preset, &cx, &crgb, &nc, &ox, &oa, &no);
+  if (st == SV_OK && nc == 0) {
+    const double *mx;
+    const float *mrgb;
+    int n;
+    st = sv_colormap(colormap, &mx, &mrgb, &n);
+    if (st == SV_OK && (cx = malloc(sizeof *cx * (size_t)n)) && (crgb = malloc(sizeof *crgb * 3 * (size_t)n))) {
+      for (int i = 0; i < n; ++i)
+        cx[i] = lo + mx[i] * (hi - lo);
+      memcpy(crgb, mrgb, sizeof *crgb * 3 * (size_t)n);
+      nc = n;
+    } else if (st == SV_OK) {
+      st = sv_error(SV_ERR_NOMEM, "out of memory");
+    }
+  }
+  if (st == SV_OK && opacity) {
+    free(ox);
+    free(oa);
+    ox = NULL;
+    oa = NULL;
+    st = sv_parse_opacity(opacity, &ox, &oa, &no);
+  }
+  if (st == SV_OK && no == 0) { /* ParaView's default: a ramp over the range */
+    ox = malloc(2 * sizeof *ox);
+    oa = malloc(2 * sizeof *oa);
+    if (ox && oa) {
+      ox[0] = lo, ox[1] = hi, oa[0] = 0, oa[1] = 1;
+      no = 2;
+    } else {
+      st = sv_error(SV_ERR_NOMEM, "out of memory");
+    }
+  }
+  if (st == SV_OK)
+    st = sv_transfer_create(cx, crgb, nc, ox, oa, no, unit, lo, hi, out);
+  free(cx);
+  free(crgb);
+  free(ox);
+  free(oa);
+  return st;
+}
+
+static void orbit(sv_camera *c, const double base_eye[3], char axis, double degrees)
+{
+  const double a = degrees * M_PI / 180.0, ca = cos(a), sa = sin(a);
+  const int i = axis == 'x' ? 1 : axis == 'y' ? 2 : 0, j = axis == 'x' ? 2 : axis == 'y' ? 0 : 1;
+  double r[3];
+  for (int k = 0; k < 3; ++k)
+    r[k] = base_eye[k] - c->at[k];
+  const double ri = r[i], rj = r[j];
+  r[i] = ca * ri - sa * rj;
+  r[j] = sa * ri + ca * rj;
+  for (int k = 0; k < 3; ++k)
+    c->eye[k] = c->at[k] + r[k];
+}
+
+static sv_status frame_name(const char *out, int frames, int f, char *buf, size_t cap)
+{
+  if (frames <= 1)
+    return snprintf(buf, cap, "%s", out) < (int)cap ? SV_OK : sv_error(SV_ERR_ARG, "output name too long");
+  const char *dot = strrchr(out, '.');
+  const int stem = dot ? (int)(dot - out) : (int)strlen(out);
+  return snprintf(buf, cap, "%.*s_%04d%s", stem, out, f, dot ? dot : "") < (int)cap
+             ? SV_OK
+             : sv_error(SV_ERR_ARG, "output name too long");
+}
+
+/* PNG, TIFF, JPEG: the colour over the background; EXR: premultiplied RGBA of the volume. */
+static sv_status write_image(const char *path, const sv_camera *c, const float *rgba, const float bg[3], float *rgb)
+{
+  const char *dot = strrchr(path, '.');
+  if (dot && !strcmp(dot, ".exr"))
+    return sv_image_write(path, c->width, c->height, 4, rgba);
+  sv_image_over_background(rgba, c->width, c->height, bg, rgb);
+  return sv_image_write(path, c->width, c->height, 3, rgb);
+}
+
+int cmd_render(int argc, char **argv)
+{
+  const char *field = NULL, *counts = NULL, *res = NULL, *clip = NULL, *out = NULL, *store_dir = NULL;
+  const char *eye = NULL, *at = NULL, *up = NULL, *size = NULL, *colormap = NULL, *preset = NULL, *opacity = NULL;
+  const char *range = NULL, *background = NULL, *orbit_axis = NULL, *gradients = "none", *store_max = NULL;
+  int step_n = 0, component = -1, no_store = 0, json = 0, no_cull = 0, no_skip = 0, no_adaptive = 0, reference = 0;
+  int frames = 1;
+  double fov = 30, ortho = 0, azimuth = 30, elevation = 20, unit = 0, step = 0, termination = 1e-3, voxel_size = 0;
+  cli_option opts[] = {
+    {"field", 'f', CLI_STRING, &field, NULL, "NAME", "point or cell array (or grid of a .vdb) (required)", 1, 0},
+    {"output", 'o', CLI_STRING, &out, NULL, "OUT", "image file: .png, .tif, .jpg (colour over the background) or .exr (premultiplied RGBA)", 1, 0},
+    {"component", 'c', CLI_INT, &component, "-1", "C", "component of a vector; -1 for the magnitude", -1, 8},
+    {"step", 't', CLI_INT, &step_n, "0", "N", "time step of a .pvd series", 0, 1e9},
+    {"resolution", 'r', CLI_STRING, &res, "128", "NxNxN", "samples per axis of the lattice", 1, 0},
+    {"voxel-size", 0, CLI_DOUBLE, &voxel_size, "0", "H", "sample spacing instead of --resolution", 0, 1e300},
+    {"supervoxels", 's', CLI_STRING, &counts, "4x4x4", "NxNxN", "supervoxels per axis", 1, 0},
+    {"clip", 0, CLI_STRING, &clip, NULL, "BOX", "only xmin,xmax,ymin,ymax,zmin,zmax is resampled and drawn", 1, 0},
+    {"size", 0, CLI_STRING, &size, "512x512", "WxH", "image size in pixels", 1, 0},
+    {"eye", 0, CLI_STRING, &eye, NULL, "X,Y,Z", "camera position (with --at; default: fitted to the data)", 1, 0},
+    {"at", 0, CLI_STRING, &at, NULL, "X,Y,Z", "the point looked at", 1, 0},
+    {"up", 0, CLI_STRING, &up, "0,0,1", "X,Y,Z", "up direction", 1, 0},
+    {"fov", 0, CLI_DOUBLE, &fov, "30", "DEG", "vertical field of view (perspective)", 0.01, 179},
+    {"ortho", 0, CLI_DOUBLE, &ortho, "0", "HEIGHT", "orthographic projection this many world units high", 0, 1e300},
+    {"azimuth", 0, CLI_DOUBLE, &azimuth, "30", "DEG", "fitted camera: turn about +z (0 looks from -y)", -1e6, 1e6},
+    {"elevation", 0, CLI_DOUBLE, &elevation, "20", "DEG", "fitted camera: height above the xy plane", -90, 90},
+    {"colormap", 0, CLI_STRING, &colormap, "cool-to-warm", "NAME", "viridis, inferno, cool-to-warm, grayscale, rainbow, blue-to-red", 1, 0},
+    {"preset", 0, CLI_STRING, &preset, NULL, "FILE", "ParaView transfer function preset (.json, RGBPoints and Points)", 1, 0},
+    {"opacity", 0, CLI_STRING, &opacity, NULL, "V:A,...", "opacity points (default: 0 at the range's low end to 1 at its top)", 1, 0},
+    {"opacity-unit", 0, CLI_DOUBLE, &unit, "0", "L", "ParaView's scalar opacity unit distance (0: a twentieth of the diagonal)", 0, 1e300},
+    {"range", 0, CLI_STRING, &range, NULL, "LO,HI", "values the colormap spans (default: the data's range)", 1, 0},
+    {"background", 0, CLI_STRING, &background, "0,0,0", "R,G,B", "background colour in [0, 1]", 1, 0},
+    {"ray-step", 0, CLI_DOUBLE, &step, "0", "H", "ray step in world units (0: half the sample spacing)", 0, 1e300},
+    {"termination", 0, CLI_DOUBLE, &termination, "0.001", "T", "stop a ray when less than T of the light is left", 0, 0.999},
+    {"no-cull", 0, CLI_FLAG, &no_cull, NULL, NULL, "cast every pixel for every supervoxel (for timing)", 1, 0},
+    {"no-skip", 0, CLI_FLAG, &no_skip, NULL, NULL, "no BONO empty-space skipping (for timing)", 1, 0},
+    {"no-adaptive", 0, CLI_FLAG, &no_adaptive, NULL, NULL, "no long steps through homogeneous nodes", 1, 0},
+    {"reference", 0, CLI_FLAG, &reference, NULL, NULL, "ray-cast straight through the cells, exactly, in double precision (slow; the ground truth)", 1, 0},
+    {"frames", 0, CLI_INT, &frames, "1", "N", "N images turning once around --orbit (OUT_0000.png, ...)", 1, 100000},
+    {"orbit", 0, CLI_STRING, &orbit_axis, "z", "AXIS", "x, y or z: the axis through --at the frames turn about", 1, 0},
+    {"gradients", 'g', CLI_STRING, &gradients, "none", "HOW", "sample gradients kept with the volume (none, vertex, central, auto)", 1, 0},
+    {"store", 0, CLI_STRING, &store_dir, NULL, "DIR", "volume store (default as for resample)", 1, 0},
+    {"no-store", 0, CLI_FLAG, &no_store, NULL, NULL, "neither read nor write the store", 1, 0},
+    {"store-max", 0, CLI_STRING, &store_max, NULL, "SIZE", "evict least recently used entries beyond SIZE", 1, 0},
+    {"json", 'j', CLI_FLAG, &json, NULL, NULL, "print a summary with stage times as JSON", 1, 0},
+    {0},
+  };
+  const cli_command cmd = {"render", "FILE --field NAME -o OUT [options]",
+                           "Volume-render a field: resample it into supervoxels (or load them from the store), "
+                           "ray-cast each into a sub-image and composite them front to back.",
+                           "Emission-absorption: a slab of thickness L (--opacity-unit) at opacity a lets 1 - a "
+                           "through. Outside the mesh nothing is emitted or absorbed. docs/rendering.md has the "
+                           "contract.",
+                           opts, 1, 1};
+  char **pos;
+  int npos;
+  int r = cli_parse(&cmd, argc, argv, &pos, &npos);
+  if (r != 0)
+    return r > 0 ? 0 : 2;
+  if (!field || !out) {
+    fprintf(stderr, "supervox render: --field and -o are required (see --help)\n");
+    return 2;
+  }
+  volume_request rq;
+  memset(&rq, 0, sizeof rq);
+  sv_layout_options_init(&rq.layout);
+  rq.layout.voxel_size = voxel_size;
+  sv_camera cam;
+  memset(&cam, 0, sizeof cam);
+  double bgd[3], rg[2] = {0, 0};
+  int wh[2];
+  if (sv_parse_triple(counts, rq.layout.counts, "--supervoxels") != SV_OK ||
+      sv_parse_triple(res, rq.layout.resolution, "--resolution") != SV_OK ||
+      (clip && sv_parse_box(clip, rq.layout.clip, "--clip") != SV_OK) ||
+      parse_vec(background, bgd, 3, "--background") != SV_OK || (range && parse_vec(range, rg, 2, "--range") != SV_OK) ||
+      (eye && parse_vec(eye, cam.eye, 3, "--eye") != SV_OK) || (at && parse_vec(at, cam.at, 3, "--at") != SV_OK) ||
+      parse_vec(up, cam.up, 3, "--up") != SV_OK) {
+    fprintf(stderr, "supervox render: %s\n", sv_last_error());
+    return 2;
+  }
+  if (sscanf(size, "%dx%d", &wh[0], &wh[1]) != 2 || wh[0] < 1 || wh[1] < 1 || wh[0] > 32768 || wh[1] > 32768) {
+    fprintf(stderr, "supervox render: --size '%s' is not WxH with sides in 1..32768\n", size);
+    return 2;
+  }
+  if ((eye != NULL) != (at != NULL) || strlen(orbit_axis) != 1 || !strchr("xyz", orbit_axis[0])) {
+    fprintf(stderr, "supervox render: give --eye with --at; --orbit is x, y or z\n");
+    return 2;
+  }
+  rq.layout.has_clip = clip != NULL;
+  rq.path = pos[0];
+  rq.field = field;
+  rq.component = component;
+  rq.step = step_n;
+  rq.gradients = gradients;
+  rq.leaf = 8;
+  const float bg[3] = {(float)bgd[0], (float)bgd[1], (float)bgd[2]};
+  sv_store *store = NULL;
+  volume_result vr;
+  memset(&vr, 0, sizeof vr);
+  sv_transfer *tf = NULL;
+  sv_mesh *mesh = NULL;
+  float *rgba = NULL, *rgb = NULL;
+  int status = 0;
+  double t_render = 0, t_write = 0, t_cast = 0, t_comp = 0;
+  sv_render_stats total;
+  memset(&total, 0, sizeof total);
+  double bounds[6], lo, hi;
+  const double t0 = sv_time_now();
+  if (reference) { /* through the cells: the mesh itself, no resampling, no store */
+    const char *names[1] = {field};
+    sv_read_options ro;
+    sv_read_options_init(&ro);
+    ro.arrays = names;
+    ro.narrays = 1;
+    sv_dataset *ds = NULL;
+    sv_status st = sv_dataset_open(pos[0], &ds);
+    if (st == SV_OK)
+      st = sv_dataset_read(ds, step_n, &ro, &mesh);
+    sv_dataset_destroy(&ds);
+    if (st != SV_OK) {
+      status = report_failure();
+      goto done;
+    }
+    sv_mesh_bounds(mesh, bounds);
+    int64_t nf = 0;
+    sv_array_range(sv_mesh_find_array(mesh, field, -1), component, &lo, &hi, &nf);
+  } else {
+    if (volume_open_store(store_dir, no_store, store_max, "blosc", 0, &store) != SV_OK) {
+      status = report_failure();
+      goto done;
+    }
+    rq.store = store;
+    if (volume_get(&rq, &vr) != SV_OK) {
+      status = report_failure();
+      goto done;
+    }
+    memcpy(bounds, vr.layout->bounds, sizeof bounds);
+    lo = vr.v->range[0];
+    hi = vr.v->range[1];
+  }
+  if (range) {
+    lo = rg[0];
+    hi = rg[1];
+  }
+  if (!isfinite(lo) || !isfinite(hi)) {
+    fprintf(stderr, "supervox: error: '%s' has no finite values to render\n", field);
+    status = 1;
+    goto done;
+  }
+  if (unit == 0)
+    unit = sqrt((bounds[1] - bounds[0]) * (bounds[1] - bounds[0]) + (bounds[3] - bounds[2]) * (bounds[3] - bounds[2]) +
+                (bounds[5] - bounds[4]) * (bounds[5] - bounds[4])) / 20.0;
+  if (make_transfer(colormap, preset, opacity, unit, lo, hi, &tf) != SV_OK) {
+    status = report_failure();
+    goto done;
+  }
+  if (eye) {
+    cam.fov = fov;
+    cam.ortho_height = ortho;
+    cam.width = wh[0];
+    cam.height = wh[1];
+  } else {
+    sv_camera_fit(bounds, azimuth, elevation, fov, wh[0], wh[1], &cam);
+    if (ortho > 0)
+      cam.ortho_height = ortho;
+  }
+  if (sv_camera_check(&cam) != SV_OK) {
+    status = report_failure();
+    goto done;
+  }
+  rgba = malloc(sizeof(float) * 4 * (size_t)wh[0] * (size_t)wh[1]);
+  rgb = malloc(sizeof(float) * 3 * (size_t)wh[0] * (size_t)wh[1]);
+  if (!rgba || !rgb) {
+    fprintf(stderr, "supervox: error: out of memory for a %dx%d image\n", wh[0], wh[1]);
+    status = 1;
+    goto done;
+  }
+  sv_render_options o;
+  sv_render_options_init(&o);
+  o.step = step;
+  o.termination = (float)termination;
+  o.cull = !no_cull;
+  o.skip = !no_skip;
+  o.adaptive = !no_adaptive;
+  const double base_eye[3] = {cam.eye[0], cam.eye[1], cam.eye[2]};
+  sv_progress bar;
+  sv_progress_begin(&bar, "render", frames);
+  for (int f = 0; f < frames; ++f) {
+    orbit(&cam, base_eye, orbit_axis[0], 360.0 * f / frames);
+    char name[4096];
+    double t = sv_time_now();
+    sv_render_stats rs;
+    memset(&rs, 0, sizeof rs);
+    sv_status st = reference ? sv_render_reference(mesh, sv_mesh_find_array(mesh, field, -1), component, tf, &cam,
+                                                   step > 0 ? step : unit / 50.0, rgba)
+                             : sv_render(vr.v, tf, &cam, &o, rgba, &rs);
+    t_render += sv_time_now() - t;
+    t_cast += rs.seconds_cast;
+    t_comp += rs.seconds_composite;
+    total.rays += rs.rays;
+    total.samples += rs.samples;
+    total.skipped += rs.skipped;
+    total.terminated += rs.terminated;
+    total.supervoxels_drawn = rs.supervoxels_drawn;
+    total.supervoxels_transparent = rs.supervoxels_transparent;
+    total.supervoxels_offscreen = rs.supervoxels_offscreen;
+    t = sv_time_now();
+    if (st == SV_OK)
+      st = frame_name(out, frames, f, name, sizeof name);
+    if (st == SV_OK)
+      st = write_image(name, &cam, rgba, bg, rgb);
+    t_write += sv_time_now() - t;
+    if (st != SV_OK) {
+      sv_progress_end(&bar);
+      status = report_failure();
+      goto done;
+    }
+    sv_progress_update(&bar, f + 1);
+  }
+  sv_progress_end(&bar);
+  const double before = vr.t_fingerprint + vr.t_read + vr.t_hash + vr.t_load + vr.t_resample + vr.t_gradients +
+                        vr.t_bono + vr.t_store;
+  if (json) {
+    cJSON *j = cJSON_CreateObject();
+    cJSON_AddStringToObject(j, "file", pos[0]);
+    cJSON_AddStringToObject(j, "output", out);
+    cJSON_AddNumberToObject(j, "frames", frames);
+    cJSON_AddBoolToObject(j, "reference", reference);
+    if (!reference) {
+      cJSON_AddBoolToObject(j, "from_store", vr.from_store);
+      cJSON_AddNumberToObject(j, "supervoxels", vr.layout->n);
+    }
+    cJSON_AddNumberToObject(j, "supervoxels_drawn", total.supervoxels_drawn);
+    cJSON_AddNumberToObject(j, "supervoxels_transparent", total.supervoxels_transparent);
+    cJSON_AddNumberToObject(j, "supervoxels_offscreen", total.supervoxels_offscreen);
+    cJSON_AddNumberToObject(j, "rays", (double)total.rays);
+    cJSON_AddNumberToObject(j, "samples", (double)total.samples);
+    cJSON_AddNumberToObject(j, "skipped", (double)total.skipped);
+    cJSON_AddNumberToObject(j, "terminated", (double)total.terminated);
+    cJSON *tm = cJSON_AddObjectToObject(j, "seconds");
+    cJSON_AddNumberToObject(tm, "read", vr.t_read);
+    cJSON_AddNumberToObject(tm, "load", vr.t_fingerprint + vr.t_load);
+    cJSON_AddNumberToObject(tm, "resample", vr.t_resample);
+    cJSON_AddNumberToObject(tm, "gradients", vr.t_gradients);
+    cJSON_AddNumberToObject(tm, "bono", vr.t_bono);
+    cJSON_AddNumberToObject(tm, "store", vr.t_store);
+    cJSON_AddNumberToObject(tm, "before_render", before);
+    cJSON_AddNumberToObject(tm, "render", t_render);
+    cJSON_AddNumberToObject(tm, "cast", t_cast);
+    cJSON_AddNumberToObject(tm, "composite", t_comp);
+    cJSON_AddNumberToObject(tm, "write", t_write);
+    cJSON_AddNumberToObject(tm, "total", sv_time_now() - t0);
+    char *text = cJSON_Print(j);
+    puts(text);
+    free(text);
+    cJSON_Delete(j);
+  } else {
+    printf("%s: %d frame(s) of %dx%d, field '%s' over [%.6g, %.6g]%s\n", out, frames, wh[0], wh[1], field, lo, hi,
+           reference ? ", reference (through the cells)" : vr.from_store ? ", volume from the store" : "");
+    printf("time         before rendering %.3f s, render %.3f s (%.1f ms per frame), write %.3f s\n", before,
+           t_render, 1e3 * t_render / frames, t_write);
+    if (!reference)
+      printf("supervoxels  %d drawn, %d transparent, %d off screen; %lld rays, %lld samples, %lld jumps, %lld stopped early\n",
+             total.supervoxels_drawn, total.supervoxels_transparent, total.supervoxels_offscreen, (long long)total.rays,
+             (long long)total.samples, (long long)total.skipped, (long long)total.terminated);
+  }
+done:
+  free(rgba);
+  free(rgb);
+  sv_transfer_destroy(&tf);
+  sv_mesh_destroy(&mesh);
+  volume_result_free(&vr);
+  sv_store_close(&store);
+  return status;
+}
