@@ -75,9 +75,7 @@ int cmd_export(int argc, char **argv)
     {"units", 0, CLI_STRING, &units, NULL, "U", "units of the values, written as the grid's 'units' metadata", 1, 0},
     {"half", 0, CLI_FLAG, &half, NULL, NULL, "write values as 16-bit floats", 1, 0},
     {"compression", 0, CLI_STRING, &compression, "blosc", "C", "blosc, zip or none", 1, 0},
-    {"store", 0, CLI_STRING, &store_dir, NULL, "DIR", "volume store to take the volume from (or put it in)", 1, 0},
-    {"no-store", 0, CLI_FLAG, &no_store, NULL, NULL, "neither read nor write the store", 1, 0},
-    {"store-max", 0, CLI_STRING, &store_max, NULL, "SIZE", "evict least recently used entries beyond SIZE", 1, 0},
+    VOLUME_STORE_OPTIONS(store_dir, no_store, store_max),
     {0},
   };
   const cli_command cmd = {"export", "FILE --field NAME -o OUT.vdb [options]",
@@ -98,31 +96,16 @@ int cmd_export(int argc, char **argv)
     return 2;
   }
   volume_request rq;
-  memset(&rq, 0, sizeof rq);
-  sv_layout_options_init(&rq.layout);
-  rq.layout.voxel_size = voxel_size;
+  const volume_args va = {field, counts, res, clip, gradients, component, step, voxel_size};
+  if (volume_request_parse("export", pos[0], &va, &rq))
+    return 2;
   sv_vdb_write_options wo;
   sv_vdb_write_options_init(&wo);
   wo.half = half;
-  if (sv_parse_triple(counts, rq.layout.counts, "--supervoxels") != SV_OK ||
-      sv_parse_triple(res, rq.layout.resolution, "--resolution") != SV_OK ||
-      (clip && sv_parse_box(clip, rq.layout.clip, "--clip") != SV_OK) ||
-      sv_vdb_parse_compression(compression, &wo.compression) != SV_OK) {
+  if (sv_vdb_parse_compression(compression, &wo.compression) != SV_OK) {
     fprintf(stderr, "supervox export: %s\n", sv_last_error());
     return 2;
   }
-  if (strcmp(gradients, "vertex") && strcmp(gradients, "central") && strcmp(gradients, "auto") &&
-      strcmp(gradients, "none")) {
-    fprintf(stderr, "supervox export: --gradients must be none, vertex, central or auto\n");
-    return 2;
-  }
-  rq.layout.has_clip = clip != NULL;
-  rq.path = pos[0];
-  rq.field = field;
-  rq.component = component;
-  rq.step = step;
-  rq.gradients = gradients;
-  rq.leaf = 8;
   sv_store *store = NULL;
   volume_result vr;
   memset(&vr, 0, sizeof vr);

@@ -152,9 +152,7 @@ int cmd_render(int argc, char **argv)
     {"frames", 0, CLI_INT, &frames, "1", "N", "N images turning once around --orbit (OUT_0000.png, ...)", 1, 100000},
     {"orbit", 0, CLI_STRING, &orbit_axis, "z", "AXIS", "x, y or z: the axis through --at the frames turn about", 1, 0},
     {"gradients", 'g', CLI_STRING, &gradients, "none", "HOW", "sample gradients kept with the volume (none, vertex, central, auto)", 1, 0},
-    {"store", 0, CLI_STRING, &store_dir, NULL, "DIR", "volume store (default as for resample)", 1, 0},
-    {"no-store", 0, CLI_FLAG, &no_store, NULL, NULL, "neither read nor write the store", 1, 0},
-    {"store-max", 0, CLI_STRING, &store_max, NULL, "SIZE", "evict least recently used entries beyond SIZE", 1, 0},
+    VOLUME_STORE_OPTIONS(store_dir, no_store, store_max),
     {"json", 'j', CLI_FLAG, &json, NULL, NULL, "print a summary with stage times as JSON", 1, 0},
     {0},
   };
@@ -175,17 +173,14 @@ int cmd_render(int argc, char **argv)
     return 2;
   }
   volume_request rq;
-  memset(&rq, 0, sizeof rq);
-  sv_layout_options_init(&rq.layout);
-  rq.layout.voxel_size = voxel_size;
+  const volume_args va = {field, counts, res, clip, gradients, component, step_n, voxel_size};
+  if (volume_request_parse("render", pos[0], &va, &rq))
+    return 2;
   sv_camera cam;
   memset(&cam, 0, sizeof cam);
   double bgd[3], rg[2] = {0, 0};
   int wh[2];
-  if (sv_parse_triple(counts, rq.layout.counts, "--supervoxels") != SV_OK ||
-      sv_parse_triple(res, rq.layout.resolution, "--resolution") != SV_OK ||
-      (clip && sv_parse_box(clip, rq.layout.clip, "--clip") != SV_OK) ||
-      parse_vec(background, bgd, 3, "--background") != SV_OK || (range && parse_vec(range, rg, 2, "--range") != SV_OK) ||
+  if (parse_vec(background, bgd, 3, "--background") != SV_OK || (range && parse_vec(range, rg, 2, "--range") != SV_OK) ||
       (eye && parse_vec(eye, cam.eye, 3, "--eye") != SV_OK) || (at && parse_vec(at, cam.at, 3, "--at") != SV_OK) ||
       parse_vec(up, cam.up, 3, "--up") != SV_OK) {
     fprintf(stderr, "supervox render: %s\n", sv_last_error());
@@ -199,13 +194,6 @@ int cmd_render(int argc, char **argv)
     fprintf(stderr, "supervox render: give --eye with --at; --orbit is x, y or z\n");
     return 2;
   }
-  rq.layout.has_clip = clip != NULL;
-  rq.path = pos[0];
-  rq.field = field;
-  rq.component = component;
-  rq.step = step_n;
-  rq.gradients = gradients;
-  rq.leaf = 8;
   const float bg[3] = {(float)bgd[0], (float)bgd[1], (float)bgd[2]};
   sv_store *store = NULL;
   volume_result vr;

@@ -80,11 +80,7 @@ static void print_json(const char *file, const volume_request *rq, const volume_
   const tree_counts tc = count_trees(v);
   struct rusage ru;
   getrusage(RUSAGE_SELF, &ru);
-  int64_t samples = 0;
-  for (int b = 0; b < v->nblocks; ++b) {
-    const int32_t *d = l->sv[v->blocks[b].supervoxel].dims;
-    samples += (int64_t)d[0] * d[1] * d[2];
-  }
+  const int64_t samples = volume_samples(v);
   cJSON *o = cJSON_CreateObject();
   cJSON_AddStringToObject(o, "file", file);
   cJSON_AddStringToObject(o, "field", rq->field);
@@ -151,11 +147,7 @@ static void print_text(const char *file, const volume_request *rq, const volume_
   const tree_counts tc = count_trees(v);
   struct rusage ru;
   getrusage(RUSAGE_SELF, &ru);
-  int64_t samples = 0;
-  for (int b = 0; b < v->nblocks; ++b) {
-    const int32_t *d = l->sv[v->blocks[b].supervoxel].dims;
-    samples += (int64_t)d[0] * d[1] * d[2];
-  }
+  const int64_t samples = volume_samples(v);
   printf("%s: field '%s'%s, step %d\n", file, rq->field, rq->component >= 0 ? " (one component)" : "", rq->step);
   printf("supervoxels  %d, lattice %lld x %lld x %lld over [%.6g, %.6g] x [%.6g, %.6g] x [%.6g, %.6g]\n", l->n,
          (long long)l->global_dims[0], (long long)l->global_dims[1], (long long)l->global_dims[2], l->bounds[0],
@@ -208,10 +200,7 @@ int cmd_resample(int argc, char **argv)
      "none, vertex (interpolated vertex gradients), central, or auto (the more accurate of the two here)", 1, 0},
     {"leaf", 0, CLI_INT, &leaf, "8", "L", "BONO leaf size in cells (a power of two)", 2, 64},
     {"tolerance", 0, CLI_DOUBLE, &tol, "0", "T", "BONO: merge nodes whose values vary by at most T", 0, 1e300},
-    {"store", 0, CLI_STRING, &store_dir, NULL, "DIR",
-     "volume store (default $SUPERVOX_STORE, else $XDG_CACHE_HOME/supervox, else ~/.cache/supervox)", 1, 0},
-    {"no-store", 0, CLI_FLAG, &no_store, NULL, NULL, "neither read nor write the store", 1, 0},
-    {"store-max", 0, CLI_STRING, &store_max, NULL, "SIZE", "evict least recently used entries beyond SIZE (500M, 2G)", 1, 0},
+    VOLUME_STORE_OPTIONS(store_dir, no_store, store_max),
     {"compression", 0, CLI_STRING, &compression, "blosc", "C", "store grids with blosc, zip or none", 1, 0},
     {"half", 0, CLI_FLAG, &half, NULL, NULL, "store values as 16-bit floats (lossy; kept apart from full entries)", 1, 0},
     {"raw", 0, CLI_STRING, &raw, NULL, "OUT", "write the lattice as raw float32, x fastest, NaN outside", 1, 0},
@@ -236,26 +225,9 @@ int cmd_resample(int argc, char **argv)
     return 2;
   }
   volume_request rq;
-  memset(&rq, 0, sizeof rq);
-  sv_layout_options_init(&rq.layout);
-  rq.layout.voxel_size = voxel_size;
-  if (sv_parse_triple(counts, rq.layout.counts, "--supervoxels") != SV_OK ||
-      sv_parse_triple(res, rq.layout.resolution, "--resolution") != SV_OK ||
-      (clip && sv_parse_box(clip, rq.layout.clip, "--clip") != SV_OK)) {
-    fprintf(stderr, "supervox resample: %s\n", sv_last_error());
+  const volume_args va = {field, counts, res, clip, gradients, component, step, voxel_size};
+  if (volume_request_parse("resample", pos[0], &va, &rq))
     return 2;
-  }
-  rq.layout.has_clip = clip != NULL;
-  if (strcmp(gradients, "vertex") && strcmp(gradients, "central") && strcmp(gradients, "auto") &&
-      strcmp(gradients, "none")) {
-    fprintf(stderr, "supervox resample: --gradients must be none, vertex, central or auto\n");
-    return 2;
-  }
-  rq.path = pos[0];
-  rq.field = field;
-  rq.component = component;
-  rq.step = step;
-  rq.gradients = gradients;
   rq.leaf = leaf;
   rq.tol = tol;
   sv_store *store = NULL;

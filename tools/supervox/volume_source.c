@@ -459,3 +459,39 @@ sv_status volume_open_store(const char *dir, int no_store, const char *max, cons
   return sv_store_open(&so, out);
 }
 
+
+int volume_request_parse(const char *cmd, const char *path, const volume_args *a, volume_request *rq)
+{
+  memset(rq, 0, sizeof *rq);
+  sv_layout_options_init(&rq->layout);
+  rq->layout.voxel_size = a->voxel_size;
+  if (sv_parse_triple(a->counts, rq->layout.counts, "--supervoxels") != SV_OK ||
+      sv_parse_triple(a->resolution, rq->layout.resolution, "--resolution") != SV_OK ||
+      (a->clip && sv_parse_box(a->clip, rq->layout.clip, "--clip") != SV_OK)) {
+    fprintf(stderr, "supervox %s: %s\n", cmd, sv_last_error());
+    return 2;
+  }
+  if (strcmp(a->gradients, "vertex") && strcmp(a->gradients, "central") && strcmp(a->gradients, "auto") &&
+      strcmp(a->gradients, "none")) {
+    fprintf(stderr, "supervox %s: --gradients must be none, vertex, central or auto\n", cmd);
+    return 2;
+  }
+  rq->layout.has_clip = a->clip != NULL;
+  rq->path = path;
+  rq->field = a->field;
+  rq->component = a->component;
+  rq->step = a->step;
+  rq->gradients = a->gradients;
+  rq->leaf = 8;
+  return 0;
+}
+
+int64_t volume_samples(const sv_volume *v)
+{
+  int64_t n = 0;
+  for (int b = 0; b < v->nblocks; ++b) {
+    const int32_t *d = v->layout->sv[v->blocks[b].supervoxel].dims;
+    n += (int64_t)d[0] * d[1] * d[2];
+  }
+  return n;
+}

@@ -50,3 +50,24 @@ int is_vdb_file(const char *path);
  * as given to --store-max and --compression. */
 sv_status volume_open_store(const char *dir, int no_store, const char *max, const char *compression, int half,
                             sv_store **out);
+
+/* The volume options the commands share, as given on the command line. */
+typedef struct volume_args {
+  const char *field, *counts, *resolution, *clip, *gradients;
+  int component, step;
+  double voxel_size;
+} volume_args;
+/* Checks them and fills rq (store, half, leaf and tolerance are left to the caller). On a
+ * usage error prints "supervox CMD: ..." and returns 2; else 0. */
+int volume_request_parse(const char *cmd, const char *path, const volume_args *a, volume_request *rq);
+
+/* The option-table rows of the store options, for every command that gets a volume. */
+#define VOLUME_STORE_OPTIONS(dir, no_store, max)                                                            \
+  {"store", 0, CLI_STRING, &(dir), NULL, "DIR",                                                           \
+   "volume store (default $SUPERVOX_STORE, else $XDG_CACHE_HOME/supervox, else ~/.cache/supervox)", 1, 0},  \
+      {"no-store", 0, CLI_FLAG, &(no_store), NULL, NULL, "neither read nor write the store", 1, 0},        \
+      {"store-max", 0, CLI_STRING, &(max), NULL, "SIZE",                                                   \
+       "evict least recently used entries beyond SIZE (500M, 2G)", 1, 0}
+
+/* Samples in the volume's blocks (shared boundary samples once per block). */
+int64_t volume_samples(const sv_volume *v);
