@@ -3,6 +3,7 @@
  * 2 threads and with culling or skipping off; layouts agree; compositing order; bad input. */
 #include "supervox/composite.h"
 #include "supervox/gen.h"
+#include "supervox/gradient.h"
 #include "supervox/render.h"
 
 #include "test_util.h"
@@ -155,6 +156,40 @@ static void linear_field(void)
   CHECK(fabs(p[0] - want) < 1e-5 && fabs(p[3] - 0.5) < 1e-6, "linear field: %.8f, want %.8f (alpha %g)", p[0], want,
         p[3]);
   free(img);
+  sv_transfer_destroy(&tf);
+  sv_volume_destroy(&v);
+  sv_layout_destroy(&l);
+}
+
+/* Shading a field whose gradient points at the eye: every sample's colour becomes
+ * c (ambient + diffuse) + specular. */
+static void shading(void)
+{
+  sv_layout *l;
+  sv_volume *v = volume_of(2, 17, height, &l);
+  REQUIRE_OK(sv_volume_gradients_central(v));
+  const double unit = 0.5, sigma = -log(1 - 0.3) / unit;
+  sv_transfer *tf = flat_tf(0.5f, 0.25f, 0.1f, 0.3f, unit);
+  const sv_camera c = ortho_down(21, 21);
+  sv_render_options o;
+  sv_render_options_init(&o);
+  o.termination = 0;
+  o.shade = 1;
+  float *img = render(v, tf, &c, &o);
+  const float *p = &img[4 * (10 * 21 + 10)];
+  const double A = 1 - exp(-sigma), lit = o.ambient + o.diffuse;
+  const double want[3] = {(0.5 * lit + o.specular) * A, (0.25 * lit + o.specular) * A, (0.1 * lit + o.specular) * A};
+  CHECK(fabs(p[0] - want[0]) < 1e-5 && fabs(p[1] - want[1]) < 1e-5 && fabs(p[2] - want[2]) < 1e-5 && fabs(p[3] - A) < 1e-6,
+        "shaded %g %g %g, want %g %g %g", p[0], p[1], p[2], want[0], want[1], want[2]);
+  free(img);
+  sv_layout *l2;
+  sv_volume *bare = volume_of(2, 17, height, &l2);
+  float out[4];
+  sv_camera one = ortho_down(1, 1);
+  CHECK(sv_render(bare, tf, &one, &o, out, NULL) == SV_ERR_ARG && strstr(sv_last_error(), "gradients"),
+        "shading without gradients: %s", sv_last_error());
+  sv_volume_destroy(&bare);
+  sv_layout_destroy(&l2);
   sv_transfer_destroy(&tf);
   sv_volume_destroy(&v);
   sv_layout_destroy(&l);
@@ -351,6 +386,7 @@ int main(void)
 {
   constant_box();
   linear_field();
+  shading();
   invariance();
   compositing();
   reference();

@@ -68,6 +68,9 @@ def main():
     check(c['psnr'] > 50, 'resampled against reference: PSNR %.1f dB' % c['psnr'])
     r = run(sv, 'compare', 'ref.png', 'fine.png', '--diff', 'diff.png')
     check(r.returncode == 0 and 'PSNR' in r.stdout and os.path.exists('diff.png'), 'compare --diff: ' + r.stdout + r.stderr)
+    # shading takes gradients (auto when none are asked for) and changes the picture
+    r = run(sv, *base, '-o', 'shaded.png', '--shade')
+    check(r.returncode == 0 and compare(sv, 'a.png', 'shaded.png')['rmse'] > 0.001, 'shading: ' + r.stderr)
     # an orbit
     r = run(sv, *base, '-o', 'orbit.png', '--frames', '3', '--orbit', 'z')
     check(r.returncode == 0 and all(os.path.exists('orbit_%04d.png' % i) for i in range(3)), 'orbit frames')

@@ -11,6 +11,10 @@
  *    step of length h at value v (its midpoint) contributes T c (1 - exp(-sigma h)) and leaves
  *    T exp(-sigma h); so a constant field over a path of length L gives exactly
  *    c (1 - exp(-sigma L)) whatever the step. Outside the mesh nothing is emitted or absorbed.
+ *  - Shading (optional): the emitted colour c becomes c (ambient + diffuse |n.l|) + specular
+ *    |n.l|^shininess, clamped to 1, with n the normalised gradient (trilinear in the block's
+ *    gradients) and l the direction to the eye (a headlight); unshaded where the gradient
+ *    vanishes or is unknown.
  *  - Images are premultiplied float RGBA of the volume alone (alpha = 1 - transmittance); a
  *    background is composited behind by the caller (sv_image_over_background).
  *
@@ -103,6 +107,8 @@ typedef struct sv_render_options {
   int skip;              /* jump BONO nodes transparent under the transfer function */
   int adaptive;          /* one step through each homogeneous node */
   int tile;              /* pixels per side of a work item */
+  int shade;             /* Phong shading with the blocks' gradients and a headlight */
+  float ambient, diffuse, specular, shininess;
 } sv_render_options;
 void sv_render_options_init(sv_render_options *o);
 

@@ -34,53 +34,97 @@ int ray_box(const double o[3], const double d[3], const double lo[3], const doub
 }
 
 /* The field at cell coordinates g: trilinear over the active corners, renormalised when at least
- * half of the weight is active (the mesh's boundary runs between samples); NaN otherwise. */
+ * half of the weight is active (the mesh's boundary runs between samples); NaN otherwise. The
+ * common case, all eight corners active, is seven lerps in single precision. */
 static inline float sample(const float *vals, const int32_t dims[3], const double g[3])
 {
   int64_t c[3];
-  double f[3];
+  float f[3];
   for (int k = 0; k < 3; ++k) {
     double x = g[k];
-    if (x < 0)
-      x = 0;
-    if (x > dims[k] - 1)
-      x = dims[k] - 1;
+    x = x < 0 ? 0 : x > dims[k] - 1 ? dims[k] - 1 : x;
     int64_t i = (int64_t)x;
-    if (i > dims[k] - 2)
-      i = dims[k] - 2;
+    i = i > dims[k] - 2 ? dims[k] - 2 : i;
     c[k] = i;
-    f[k] = x - (double)i;
+    f[k] = (float)(x - (double)i);
   }
-  const int64_t sx = 1, sy = dims[0], sz = (int64_t)dims[0] * dims[1];
+  const int64_t sy = dims[0], sz = (int64_t)dims[0] * dims[1];
   const float *p = vals + c[0] + sy * c[1] + sz * c[2];
-  const float v[8] = {p[0], p[sx], p[sy], p[sx + sy], p[sz], p[sx + sz], p[sy + sz], p[sx + sy + sz]};
-  double sum = 0, wsum = 0;
+  const float v0 = p[0], v1 = p[1], v2 = p[sy], v3 = p[sy + 1], v4 = p[sz], v5 = p[sz + 1], v6 = p[sy + sz],
+              v7 = p[sy + sz + 1];
+  const float all = v0 + v1 + v2 + v3 + v4 + v5 + v6 + v7; /* NaN if any corner is */
+  if (all == all) {
+    const float a = v0 + f[0] * (v1 - v0), b = v2 + f[0] * (v3 - v2), c2 = v4 + f[0] * (v5 - v4),
+                d = v6 + f[0] * (v7 - v6);
+    const float e = a + f[1] * (b - a), h = c2 + f[1] * (d - c2);
+    return e + f[2] * (h - e);
+  }
+  const float v[8] = {v0, v1, v2, v3, v4, v5, v6, v7};
+  float sum = 0, wsum = 0;
   for (int n = 0; n < 8; ++n) {
-    const double w = ((n & 1) ? f[0] : 1 - f[0]) * ((n & 2) ? f[1] : 1 - f[1]) * ((n & 4) ? f[2] : 1 - f[2]);
+    const float w = ((n & 1) ? f[0] : 1 - f[0]) * ((n & 2) ? f[1] : 1 - f[1]) * ((n & 4) ? f[2] : 1 - f[2]);
     if (!isnan(v[n])) {
       sum += w * v[n];
       wsum += w;
     }
   }
-  if (wsum >= 0.999999)
-    return (float)sum;
-  return wsum >= 0.5 ? (float)(sum / wsum) : NAN;
+  return wsum >= 0.5f ? sum / wsum : NAN;
 }
 
-static inline void lookup(const sv_transfer *tf, float v, float out[4])
+/* Colour, extinction and the opacity of one whole step at v. */
+/* The gradient at g where all eight corners are known (else 0: unshaded). */
+static inline void sample_gradient(const float *grad, const int32_t dims[3], const double g[3], float out[3])
 {
-  double x = (v - tf->lut_lo) / (tf->lut_hi - tf->lut_lo) * (tf->lut_n - 1);
-  if (x < 0)
-    x = 0;
-  if (x > tf->lut_n - 1)
-    x = tf->lut_n - 1;
+  int64_t c[3];
+  float f[3];
+  for (int k = 0; k < 3; ++k) {
+    double x = g[k];
+    x = x < 0 ? 0 : x > dims[k] - 1 ? dims[k] - 1 : x;
+    int64_t i = (int64_t)x;
+    i = i > dims[k] - 2 ? dims[k] - 2 : i;
+    c[k] = i;
+    f[k] = (float)(x - (double)i);
+  }
+  const int64_t sy = dims[0], sz = (int64_t)dims[0] * dims[1];
+  const int64_t base = c[0] + sy * c[1] + sz * c[2];
+  const int64_t off[8] = {0, 1, sy, sy + 1, sz, sz + 1, sy + sz, sy + sz + 1};
+  float acc[3] = {0, 0, 0};
+  for (int n = 0; n < 8; ++n) {
+    const float w = ((n & 1) ? f[0] : 1 - f[0]) * ((n & 2) ? f[1] : 1 - f[1]) * ((n & 4) ? f[2] : 1 - f[2]);
+    const float *q = grad + 3 * (base + off[n]);
+    for (int k = 0; k < 3; ++k)
+      acc[k] += w * q[k];
+  }
+  for (int k = 0; k < 3; ++k)
+    out[k] = acc[k] == acc[k] ? acc[k] : 0;
+}
+
+/* Phong with a headlight: l is the direction to the eye. */
+static inline void shade(const sv_render_options *o, const float grad[3], const double d[3], float c[3])
+{
+  const float n2 = grad[0] * grad[0] + grad[1] * grad[1] + grad[2] * grad[2];
+  if (!(n2 > 0))
+    return;
+  const float nl = fabsf((float)(grad[0] * d[0] + grad[1] * d[1] + grad[2] * d[2])) / sqrtf(n2);
+  const float lit = o->ambient + o->diffuse * nl, spec = o->specular * powf(nl, o->shininess);
+  for (int k = 0; k < 3; ++k) {
+    const float x = c[k] * lit + spec;
+    c[k] = x < 1 ? x : 1;
+  }
+}
+
+static inline void lookup(const sv_transfer *tf, const float *step_alpha, float scale, float v, float out[5])
+{
+  float x = (v - (float)tf->lut_lo) * scale;
+  const float top = (float)(tf->lut_n - 1);
+  x = x < 0 ? 0 : x > top ? top : x;
   int i = (int)x;
-  if (i > tf->lut_n - 2)
-    i = tf->lut_n - 2;
-  const float w = (float)(x - i);
+  i = i > tf->lut_n - 2 ? tf->lut_n - 2 : i;
+  const float w = x - (float)i;
   const float *a = tf->lut + 4 * i;
   for (int k = 0; k < 4; ++k)
     out[k] = a[k] + w * (a[4 + k] - a[k]);
+  out[4] = step_alpha[i] + w * (step_alpha[i + 1] - step_alpha[i]);
 }
 
 void cast_tile(const cast_ctx *cx, const sv_block *blk, const sv_supervoxel *s, const sv_subimage *sub, int x0, int y0,
@@ -88,6 +132,7 @@ void cast_tile(const cast_ctx *cx, const sv_block *blk, const sv_supervoxel *s, 
 {
   const sv_bono *tree = cx->o->skip || cx->o->adaptive ? blk->tree : NULL;
   const double h = cx->step;
+  const float scale = (float)((cx->tf->lut_n - 1) / (cx->tf->lut_hi - cx->tf->lut_lo));
   for (int y = y0; y < y1; ++y)
     for (int x = x0; x < x1; ++x) {
       const int64_t p = (int64_t)(y - sub->y0) * sub->w + (x - sub->x0);
@@ -110,7 +155,7 @@ void cast_tile(const cast_ctx *cx, const sv_block *blk, const sv_supervoxel *s, 
         a[k] = (o[k] - s->lo[k]) / s->spacing[k];
         b[k] = d[k] / s->spacing[k];
       }
-      double T = 1, C[3] = {0, 0, 0};
+      float T = 1, C[3] = {0, 0, 0};
       double node_end = -1; /* samples before this t need no tree query */
       int64_t step = 0;
       const int64_t nsteps = (int64_t)ceil((t1 - t0) / h);
@@ -156,22 +201,28 @@ void cast_tile(const cast_ctx *cx, const sv_block *blk, const sv_supervoxel *s, 
         ++step;
         if (isnan(v))
           continue;
-        float c[4];
-        lookup(cx->tf, v, c);
+        float c[5];
+        lookup(cx->tf, cx->step_alpha, scale, v, c);
         if (c[3] <= 0)
           continue;
-        const double alpha = -expm1(-(double)c[3] * len);
+        const float alpha = len == h ? c[4] : -expm1f(-c[3] * (float)len);
+        if (cx->o->shade && blk->gradient) {
+          float gr[3];
+          sample_gradient(blk->gradient, s->dims, g, gr);
+          shade(cx->o, gr, d, c);
+        }
+        const float ta = T * alpha;
         for (int k = 0; k < 3; ++k)
-          C[k] += T * alpha * c[k];
-        T *= 1 - alpha;
+          C[k] += ta * c[k];
+        T -= ta;
         if (T < cx->o->termination) {
           ++cnt->terminated;
           break;
         }
       }
-      out[0] = (float)C[0];
-      out[1] = (float)C[1];
-      out[2] = (float)C[2];
-      out[3] = (float)(1 - T);
+      out[0] = C[0];
+      out[1] = C[1];
+      out[2] = C[2];
+      out[3] = 1 - T;
     }
 }

@@ -15,6 +15,11 @@ void sv_render_options_init(sv_render_options *o)
   o->skip = 1;
   o->adaptive = 1;
   o->tile = 32;
+  o->shade = 0;
+  o->ambient = 0.25f;
+  o->diffuse = 0.75f;
+  o->specular = 0.2f;
+  o->shininess = 20.0f;
 }
 
 /* The pixels a box can cover: the bounding rectangle of its projected corners, one pixel wider;
@@ -67,6 +72,9 @@ sv_status sv_render(const sv_volume *v, const sv_transfer *tf, const sv_camera *
   }
   SV_CHECK(o->step >= 0 && isfinite(o->step) && o->tile >= 1 && o->termination >= 0 && o->termination < 1,
            SV_ERR_ARG, "render options: step %g, tile %d, termination %g", o->step, o->tile, (double)o->termination);
+  SV_CHECK(!o->shade || v->gradients, SV_ERR_ARG, "shading needs the volume's gradients (resample with --gradients)");
+  SV_CHECK(!o->shade || (o->ambient >= 0 && o->diffuse >= 0 && o->specular >= 0 && o->shininess >= 0), SV_ERR_ARG,
+           "negative shading coefficients");
   sv_render_stats st0;
   memset(&st0, 0, sizeof st0);
   const double t_start = sv_time_now();
@@ -85,10 +93,14 @@ sv_status sv_render(const sv_volume *v, const sv_transfer *tf, const sv_camera *
   SV_CALL(sv_transfer_opacity_table(tf, vlo, vhi, &table));
   sv_subimage *subs = NULL;
   work *items = NULL;
-  float *pool = NULL;
+  float *pool = NULL, *step_alpha = NULL;
   int (*closed)[3] = NULL;
   int nitems = 0;
   sv_status st = SV_CALLOC(subs, (size_t)(v->nblocks ? v->nblocks : 1), "sub-images");
+  if (st == SV_OK)
+    st = SV_ALLOC(step_alpha, (size_t)tf->lut_n, "a step opacity table");
+  for (int i = 0; st == SV_OK && i < tf->lut_n; ++i)
+    step_alpha[i] = (float)-expm1(-(double)tf->lut[4 * i + 3] * step);
   if (st == SV_OK)
     st = SV_ALLOC(closed, (size_t)l->n, "supervoxel faces");
   for (int i = 0; st == SV_OK && i < l->n; ++i)
@@ -132,7 +144,7 @@ sv_status sv_render(const sv_volume *v, const sv_transfer *tf, const sv_camera *
           items[k++] = (work){b, x, y, x + o->tile < u->x0 + u->w ? x + o->tile : u->x0 + u->w,
                               y + o->tile < u->y0 + u->h ? y + o->tile : u->y0 + u->h};
     }
-    const cast_ctx cx = {&view, tf, table, o, step, (const int(*)[3])closed};
+    const cast_ctx cx = {&view, tf, table, o, step, (const int(*)[3])closed, step_alpha};
     int64_t rays = 0, samples = 0, skipped = 0, terminated = 0;
 #pragma omp parallel for schedule(dynamic, 1) reduction(+ : rays, samples, skipped, terminated)
     for (int i = 0; i < nitems; ++i) {
@@ -158,6 +170,7 @@ sv_status sv_render(const sv_volume *v, const sv_transfer *tf, const sv_camera *
   free(pool);
   free(subs);
   free(closed);
+  free(step_alpha);
   sv_opacity_table_destroy(&table);
   if (stats)
     *stats = st0;

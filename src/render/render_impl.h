@@ -11,6 +11,7 @@ typedef struct cast_ctx {
   const sv_render_options *o;
   double step;
   const int (*closed_hi)[3]; /* per supervoxel id: its upper faces are the layout's */
+  const float *step_alpha;   /* per table entry, 1 - exp(-sigma step): no exp for whole steps */
 } cast_ctx;
 
 typedef struct cast_counts {

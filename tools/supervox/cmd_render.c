@@ -118,7 +118,7 @@ int cmd_render(int argc, char **argv)
   const char *eye = NULL, *at = NULL, *up = NULL, *size = NULL, *colormap = NULL, *preset = NULL, *opacity = NULL;
   const char *range = NULL, *background = NULL, *orbit_axis = NULL, *gradients = "none", *store_max = NULL;
   int step_n = 0, component = -1, no_store = 0, json = 0, no_cull = 0, no_skip = 0, no_adaptive = 0, reference = 0;
-  int frames = 1;
+  int frames = 1, shade = 0;
   double fov = 30, ortho = 0, azimuth = 30, elevation = 20, unit = 0, step = 0, termination = 1e-3, voxel_size = 0;
   cli_option opts[] = {
     {"field", 'f', CLI_STRING, &field, NULL, "NAME", "point or cell array (or grid of a .vdb) (required)", 1, 0},
@@ -147,6 +147,7 @@ int cmd_render(int argc, char **argv)
     {"termination", 0, CLI_DOUBLE, &termination, "0.001", "T", "stop a ray when less than T of the light is left", 0, 0.999},
     {"no-cull", 0, CLI_FLAG, &no_cull, NULL, NULL, "cast every pixel for every supervoxel (for timing)", 1, 0},
     {"no-skip", 0, CLI_FLAG, &no_skip, NULL, NULL, "no BONO empty-space skipping (for timing)", 1, 0},
+    {"shade", 0, CLI_FLAG, &shade, NULL, NULL, "Phong shading with a headlight (gradients: --gradients, else auto)", 1, 0},
     {"no-adaptive", 0, CLI_FLAG, &no_adaptive, NULL, NULL, "no long steps through homogeneous nodes", 1, 0},
     {"reference", 0, CLI_FLAG, &reference, NULL, NULL, "ray-cast straight through the cells, exactly, in double precision (slow; the ground truth)", 1, 0},
     {"frames", 0, CLI_INT, &frames, "1", "N", "N images turning once around --orbit (OUT_0000.png, ...)", 1, 100000},
@@ -176,6 +177,8 @@ int cmd_render(int argc, char **argv)
   const volume_args va = {field, counts, res, clip, gradients, component, step_n, voxel_size};
   if (volume_request_parse("render", pos[0], &va, &rq))
     return 2;
+  if (shade && !strcmp(rq.gradients, "none"))
+    rq.gradients = "auto";
   sv_camera cam;
   memset(&cam, 0, sizeof cam);
   double bgd[3], rg[2] = {0, 0};
@@ -283,6 +286,7 @@ int cmd_render(int argc, char **argv)
   o.cull = !no_cull;
   o.skip = !no_skip;
   o.adaptive = !no_adaptive;
+  o.shade = shade;
   const double base_eye[3] = {cam.eye[0], cam.eye[1], cam.eye[2]};
   sv_progress bar;
   sv_progress_begin(&bar, "render", frames);
