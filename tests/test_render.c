@@ -227,6 +227,21 @@ static void invariance(void)
   float *noskip = render(v3, tf, &c, &x);
   CHECK(memcmp(base, noskip, sizeof(float) * (size_t)n) == 0, "BONO skipping changed pixels by %g",
         max_diff(base, noskip, n));
+  /* the sub-image path (what ranks will exchange) composites to the same picture */
+  x = o;
+  x.subimages = 1;
+  float *subs = render(v3, tf, &c, &x);
+  CHECK(max_diff(base, subs, n) <= 2e-6 + o.termination, "sub-images and per-ray compositing differ by %g",
+        max_diff(base, subs, n));
+  x.termination = 0;
+  float *subs0 = render(v3, tf, &c, &x);
+  x.subimages = 0;
+  float *rays0 = render(v3, tf, &c, &x);
+  CHECK(max_diff(subs0, rays0, n) <= 2e-6, "without early termination, sub-images and rays differ by %g",
+        max_diff(subs0, rays0, n));
+  free(subs);
+  free(subs0);
+  free(rays0);
   float *single = render(v1, tf, &c, &o);
   const double dl = max_diff(base, single, n);
   CHECK(dl < 2e-3, "one supervoxel and 4^3 differ by %g", dl);

@@ -18,8 +18,10 @@
  *  - Images are premultiplied float RGBA of the volume alone (alpha = 1 - transmittance); a
  *    background is composited behind by the caller (sv_image_over_background).
  *
- * Each supervoxel is cast into a sub-image over the screen rectangle its box projects to (rays
- * outside it are never cast), with empty-space skipping from its BONO tree (nodes transparent
+ * Each supervoxel is cast over the screen rectangle its box projects to (rays outside it are
+ * never cast): per screen tile, each ray crosses the supervoxels it meets front to back (by
+ * where it enters them) and stops when opaque; or (o->subimages) into one sub-image per
+ * supervoxel that src/composite composites, as ranks will. Both with empty-space skipping from its BONO tree (nodes transparent
  * under the transfer function are jumped; samples stay on the same grid, so skipping never
  * changes a pixel), long steps through homogeneous nodes, and early ray termination. The
  * sub-images are composited front to back (src/composite). OpenMP over (supervoxel, tile) work
@@ -108,6 +110,8 @@ typedef struct sv_render_options {
   int adaptive;          /* one step through each homogeneous node */
   int tile;              /* pixels per side of a work item */
   int shade;             /* Phong shading with the blocks' gradients and a headlight */
+  int subimages;         /* cast each supervoxel into a sub-image and composite them (the path
+                            ranks will exchange); else each ray crosses its supervoxels in order */
   float ambient, diffuse, specular, shininess;
 } sv_render_options;
 void sv_render_options_init(sv_render_options *o);

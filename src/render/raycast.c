@@ -127,12 +127,106 @@ static inline void lookup(const sv_transfer *tf, const float *step_alpha, float 
   out[4] = step_alpha[i] + w * (step_alpha[i + 1] - step_alpha[i]);
 }
 
-void cast_tile(const cast_ctx *cx, const sv_block *blk, const sv_supervoxel *s, const sv_subimage *sub, int x0, int y0,
-               int x1, int y1, cast_counts *cnt)
+/* One ray's segment [t0, t1] through supervoxel s, composited behind what the ray holds
+ * (transmittance *T, colour C). Returns 1 when the ray is done (early termination). */
+int cast_segment(const cast_ctx *cx, const sv_block *blk, const sv_supervoxel *s, const double o[3], const double d[3],
+                 double t0, double t1, float *Tp, float C[3], cast_counts *cnt)
 {
   const sv_bono *tree = cx->o->skip || cx->o->adaptive ? blk->tree : NULL;
   const double h = cx->step;
   const float scale = (float)((cx->tf->lut_n - 1) / (cx->tf->lut_hi - cx->tf->lut_lo));
+  ++cnt->rays;
+  /* cell coordinates along the ray: g(t) = a + t b */
+  double a[3], b[3];
+  for (int k = 0; k < 3; ++k) {
+    a[k] = (o[k] - s->lo[k]) / s->spacing[k];
+    b[k] = d[k] / s->spacing[k];
+  }
+  float T = *Tp;
+  double node_end = -1; /* samples before this t need no tree query */
+  int64_t step = 0;
+  int done = 0;
+  const int64_t nsteps = (int64_t)ceil((t1 - t0) / h);
+  while (step < nsteps) {
+    const double t = t0 + (double)step * h;
+    double len = fmin(h, t1 - t);
+    int homogeneous = 0;
+    float hv = 0;
+    if (tree && t >= node_end) {
+      const double tq = t + 0.5 * len; /* query where the sample is */
+      const double g[3] = {a[0] + tq * b[0], a[1] + tq * b[1], a[2] + tq * b[2]};
+      const int32_t n = sv_bono_find(tree, g, cx->opacity);
+      const sv_bono_node *nd = &tree->nodes[n];
+      double lo[3], hi[3], e0, e1;
+      for (int k = 0; k < 3; ++k) {
+        lo[k] = s->lo[k] + nd->lo[k] * s->spacing[k];
+        hi[k] = s->lo[k] + nd->hi[k] * s->spacing[k];
+      }
+      static const int closed[3] = {1, 1, 1};
+      if (!ray_box(o, d, lo, hi, closed, &e0, &e1))
+        e1 = tq; /* on an edge: one ordinary step */
+      const int empty = (nd->flags & SV_BONO_EMPTY) || sv_bono_transparent(tree, n, cx->opacity);
+      /* the first step whose midpoint lies beyond the node */
+      const int64_t next = (int64_t)floor((e1 - t0) / h + 0.5);
+      if (empty && cx->o->skip) {
+        if (next > step) {
+          ++cnt->skipped;
+          step = next;
+          continue;
+        }
+      } else if ((nd->flags & SV_BONO_HOMOGENEOUS) && cx->o->adaptive && next > step + 1) {
+        homogeneous = 1;
+        hv = 0.5f * (nd->vmin + nd->vmax);
+        len = fmin((double)(next - step) * h, t1 - t);
+        step = next - 1;
+      }
+      node_end = t0 + ((double)next - 0.5) * h;
+    }
+    const double tm = t + 0.5 * len;
+    const double g[3] = {a[0] + tm * b[0], a[1] + tm * b[1], a[2] + tm * b[2]};
+    const float v = homogeneous ? hv : sample(blk->values, s->dims, g);
+    ++cnt->samples;
+    ++step;
+    if (isnan(v))
+      continue;
+    float c[5];
+    lookup(cx->tf, cx->step_alpha, scale, v, c);
+    if (c[3] <= 0)
+      continue;
+    const float alpha = len == h ? c[4] : -expm1f(-c[3] * (float)len);
+    if (cx->o->shade && blk->gradient) {
+      float gr[3];
+      sample_gradient(blk->gradient, s->dims, g, gr);
+      shade(cx->o, gr, d, c);
+    }
+    const float ta = T * alpha;
+    for (int k = 0; k < 3; ++k)
+      C[k] += ta * c[k];
+    T -= ta;
+    if (T < cx->o->termination) {
+      ++cnt->terminated;
+      done = 1;
+      break;
+    }
+  }
+  *Tp = T;
+  return done;
+}
+
+/* The segment of the ray inside s, if any (t0 >= 0: from the eye on). */
+int ray_segment(const cast_ctx *cx, const sv_supervoxel *s, const double o[3], const double d[3], double *t0,
+                double *t1)
+{
+  if (!ray_box(o, d, s->lo, s->hi, cx->closed_hi[s->id], t0, t1))
+    return 0;
+  if (*t0 < 0)
+    *t0 = 0; /* the eye inside the box */
+  return *t1 > *t0;
+}
+
+void cast_tile(const cast_ctx *cx, const sv_block *blk, const sv_supervoxel *s, const sv_subimage *sub, int x0, int y0,
+               int x1, int y1, cast_counts *cnt)
+{
   for (int y = y0; y < y1; ++y)
     for (int x = x0; x < x1; ++x) {
       const int64_t p = (int64_t)(y - sub->y0) * sub->w + (x - sub->x0);
@@ -141,85 +235,11 @@ void cast_tile(const cast_ctx *cx, const sv_block *blk, const sv_supervoxel *s, 
       sub->depth[p] = INFINITY;
       double o[3], d[3], t0, t1;
       sv_view_ray(cx->view, x + 0.5, y + 0.5, o, d);
-      if (!ray_box(o, d, s->lo, s->hi, cx->closed_hi[s->id], &t0, &t1))
+      if (!ray_segment(cx, s, o, d, &t0, &t1))
         continue;
-      if (t0 < 0)
-        t0 = 0; /* the eye inside the box */
-      if (t1 <= t0)
-        continue;
-      ++cnt->rays;
       sub->depth[p] = (float)t0;
-      /* cell coordinates along the ray: g(t) = a + t b */
-      double a[3], b[3];
-      for (int k = 0; k < 3; ++k) {
-        a[k] = (o[k] - s->lo[k]) / s->spacing[k];
-        b[k] = d[k] / s->spacing[k];
-      }
       float T = 1, C[3] = {0, 0, 0};
-      double node_end = -1; /* samples before this t need no tree query */
-      int64_t step = 0;
-      const int64_t nsteps = (int64_t)ceil((t1 - t0) / h);
-      while (step < nsteps) {
-        const double t = t0 + (double)step * h;
-        double len = fmin(h, t1 - t);
-        int homogeneous = 0;
-        float hv = 0;
-        if (tree && t >= node_end) {
-          const double tq = t + 0.5 * len; /* query where the sample is */
-          const double g[3] = {a[0] + tq * b[0], a[1] + tq * b[1], a[2] + tq * b[2]};
-          const int32_t n = sv_bono_find(tree, g, cx->opacity);
-          const sv_bono_node *nd = &tree->nodes[n];
-          double lo[3], hi[3], e0, e1;
-          for (int k = 0; k < 3; ++k) {
-            lo[k] = s->lo[k] + nd->lo[k] * s->spacing[k];
-            hi[k] = s->lo[k] + nd->hi[k] * s->spacing[k];
-          }
-          static const int closed[3] = {1, 1, 1};
-          if (!ray_box(o, d, lo, hi, closed, &e0, &e1))
-            e1 = tq; /* on an edge: one ordinary step */
-          const int empty = (nd->flags & SV_BONO_EMPTY) || sv_bono_transparent(tree, n, cx->opacity);
-          /* the first step whose midpoint lies beyond the node */
-          const int64_t next = (int64_t)floor((e1 - t0) / h + 0.5);
-          if (empty && cx->o->skip) {
-            if (next > step) {
-              ++cnt->skipped;
-              step = next;
-              continue;
-            }
-          } else if ((nd->flags & SV_BONO_HOMOGENEOUS) && cx->o->adaptive && next > step + 1) {
-            homogeneous = 1;
-            hv = 0.5f * (nd->vmin + nd->vmax);
-            len = fmin((double)(next - step) * h, t1 - t);
-            step = next - 1;
-          }
-          node_end = t0 + ((double)next - 0.5) * h;
-        }
-        const double tm = t + 0.5 * len;
-        const double g[3] = {a[0] + tm * b[0], a[1] + tm * b[1], a[2] + tm * b[2]};
-        const float v = homogeneous ? hv : sample(blk->values, s->dims, g);
-        ++cnt->samples;
-        ++step;
-        if (isnan(v))
-          continue;
-        float c[5];
-        lookup(cx->tf, cx->step_alpha, scale, v, c);
-        if (c[3] <= 0)
-          continue;
-        const float alpha = len == h ? c[4] : -expm1f(-c[3] * (float)len);
-        if (cx->o->shade && blk->gradient) {
-          float gr[3];
-          sample_gradient(blk->gradient, s->dims, g, gr);
-          shade(cx->o, gr, d, c);
-        }
-        const float ta = T * alpha;
-        for (int k = 0; k < 3; ++k)
-          C[k] += ta * c[k];
-        T -= ta;
-        if (T < cx->o->termination) {
-          ++cnt->terminated;
-          break;
-        }
-      }
+      cast_segment(cx, blk, s, o, d, t0, t1, &T, C, cnt);
       out[0] = C[0];
       out[1] = C[1];
       out[2] = C[2];

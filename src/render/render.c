@@ -16,6 +16,7 @@ void sv_render_options_init(sv_render_options *o)
   o->adaptive = 1;
   o->tile = 32;
   o->shade = 0;
+  o->subimages = 0;
   o->ambient = 0.25f;
   o->diffuse = 0.75f;
   o->specular = 0.2f;
@@ -60,6 +61,111 @@ static int screen_rect(const sv_view *v, const double lo[3], const double hi[3],
 typedef struct work {
   int sub, x0, y0, x1, y1;
 } work;
+
+typedef struct segment {
+  double t0, t1;
+  int block;
+} segment;
+
+/* Per screen tile, each pixel's ray through the supervoxels whose rectangles hold it, sorted by
+ * where it enters them: no sub-image memory, and early termination across supervoxels. */
+static sv_status render_tiles(const sv_volume *v, const cast_ctx *cx, const sv_subimage *rects, int tile, float *rgba,
+                              cast_counts *total)
+{
+  const int W = cx->view->width, H = cx->view->height;
+  const int tx = (W + tile - 1) / tile, ty = (H + tile - 1) / tile, ntiles = tx * ty;
+  int *count = NULL, *start = NULL, *list = NULL;
+  sv_status st = SV_CALLOC(count, (size_t)ntiles + 1, "tile counts");
+  if (st == SV_OK)
+    st = SV_CALLOC(start, (size_t)ntiles + 1, "tile starts");
+  for (int pass = 0; st == SV_OK && pass < 2; ++pass) {
+    for (int b = 0; b < v->nblocks; ++b) {
+      const sv_subimage *u = &rects[b];
+      if (u->w <= 0)
+        continue;
+      for (int j = u->y0 / tile; j <= (u->y0 + u->h - 1) / tile; ++j)
+        for (int i = u->x0 / tile; i <= (u->x0 + u->w - 1) / tile; ++i) {
+          if (pass == 0)
+            ++count[j * tx + i];
+          else
+            list[start[j * tx + i] + count[j * tx + i]++] = b;
+        }
+    }
+    if (pass == 0) {
+      for (int t = 0; t < ntiles; ++t)
+        start[t + 1] = start[t] + count[t];
+      st = SV_ALLOC(list, (size_t)start[ntiles] + 1, "tile lists");
+      if (st == SV_OK)
+        memset(count, 0, sizeof *count * (size_t)ntiles);
+    }
+  }
+  int maxlist = 1;
+  for (int t = 0; st == SV_OK && t < ntiles; ++t)
+    maxlist = count[t] > maxlist ? count[t] : maxlist;
+  int64_t rays = 0, samples = 0, skipped = 0, terminated = 0;
+  int failed = 0;
+  if (st == SV_OK) {
+#pragma omp parallel reduction(+ : rays, samples, skipped, terminated) reduction(| : failed)
+    {
+      segment *seg = malloc(sizeof *seg * (size_t)maxlist);
+      failed = seg == NULL;
+#pragma omp for schedule(dynamic, 1)
+      for (int t = 0; t < ntiles; ++t) {
+        if (!seg)
+          continue;
+        cast_counts c = {0, 0, 0, 0};
+        const int i0 = (t % tx) * tile, j0 = (t / tx) * tile;
+        for (int y = j0; y < j0 + tile && y < H; ++y)
+          for (int x = i0; x < i0 + tile && x < W; ++x) {
+            double o[3], d[3];
+            sv_view_ray(cx->view, x + 0.5, y + 0.5, o, d);
+            int ns = 0;
+            for (int q = start[t]; q < start[t] + count[t]; ++q) {
+              const int b = list[q];
+              const sv_subimage *u = &rects[b];
+              if (x < u->x0 || x >= u->x0 + u->w || y < u->y0 || y >= u->y0 + u->h)
+                continue;
+              double t0, t1;
+              if (!ray_segment(cx, &v->layout->sv[v->blocks[b].supervoxel], o, d, &t0, &t1))
+                continue;
+              int k = ns++; /* insertion sort by entry; disjoint boxes, so ties do not overlap */
+              while (k > 0 && seg[k - 1].t0 > t0) {
+                seg[k] = seg[k - 1];
+                --k;
+              }
+              seg[k] = (segment){t0, t1, b};
+            }
+            float T = 1, C[3] = {0, 0, 0};
+            for (int k = 0; k < ns; ++k) {
+              const sv_block *blk = &v->blocks[seg[k].block];
+              if (cast_segment(cx, blk, &v->layout->sv[blk->supervoxel], o, d, seg[k].t0, seg[k].t1, &T, C, &c))
+                break;
+            }
+            float *out = &rgba[4 * ((int64_t)y * W + x)];
+            out[0] = C[0];
+            out[1] = C[1];
+            out[2] = C[2];
+            out[3] = 1 - T;
+          }
+        rays += c.rays;
+        samples += c.samples;
+        skipped += c.skipped;
+        terminated += c.terminated;
+      }
+      free(seg);
+    }
+  }
+  free(count);
+  free(start);
+  free(list);
+  SV_CALL(st);
+  SV_CHECK(!failed, SV_ERR_NOMEM, "out of memory for ray segments");
+  total->rays = rays;
+  total->samples = samples;
+  total->skipped = skipped;
+  total->terminated = terminated;
+  return SV_OK;
+}
 
 sv_status sv_render(const sv_volume *v, const sv_transfer *tf, const sv_camera *cam, const sv_render_options *o,
                     float *rgba, sv_render_stats *stats)
@@ -125,11 +231,21 @@ sv_status sv_render(const sv_volume *v, const sv_transfer *tf, const sv_camera *
     pixels += (int64_t)subs[b].w * subs[b].h;
     nitems += ((subs[b].w + o->tile - 1) / o->tile) * ((subs[b].h + o->tile - 1) / o->tile);
   }
-  if (st == SV_OK)
+  if (st == SV_OK && !o->subimages) {
+    const cast_ctx cx = {&view, tf, table, o, step, (const int(*)[3])closed, step_alpha};
+    cast_counts c = {0, 0, 0, 0};
+    st = render_tiles(v, &cx, subs, o->tile, rgba, &c);
+    st0.rays = c.rays;
+    st0.samples = c.samples;
+    st0.skipped = c.skipped;
+    st0.terminated = c.terminated;
+    st0.seconds_cast = sv_time_now() - t_start;
+  }
+  if (st == SV_OK && o->subimages)
     st = SV_ALLOC(items, (size_t)nitems + 1, "work items");
-  if (st == SV_OK)
+  if (st == SV_OK && o->subimages)
     st = SV_ALLOC(pool, (size_t)pixels * 5 + 1, "sub-image pixels");
-  if (st == SV_OK) {
+  if (st == SV_OK && o->subimages) {
     int64_t at = 0;
     int k = 0;
     for (int b = 0; b < v->nblocks; ++b) {

@@ -21,6 +21,10 @@ typedef struct cast_counts {
 int ray_box(const double o[3], const double d[3], const double lo[3], const double hi[3], const int *closed_hi,
             double *t0, double *t1);
 
+int ray_segment(const cast_ctx *cx, const sv_supervoxel *s, const double o[3], const double d[3], double *t0,
+                double *t1);
+int cast_segment(const cast_ctx *cx, const sv_block *blk, const sv_supervoxel *s, const double o[3], const double d[3],
+                 double t0, double t1, float *T, float C[3], cast_counts *cnt);
 /* Pixels [x0, x1) x [y0, y1) of sub-image sub (supervoxel s, block blk). */
 void cast_tile(const cast_ctx *cx, const sv_block *blk, const sv_supervoxel *s, const sv_subimage *sub, int x0, int y0,
                int x1, int y1, cast_counts *cnt);

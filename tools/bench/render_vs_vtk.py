@@ -1,0 +1,201 @@
+#!/usr/bin/python3
+"""Volume rendering of a 2M-cell hybrid mesh at 512x512: supervox against VTK, side by side in
+one run, every image's error measured against supervox's reference renderer (rays through the
+cells, exact interpolation, double precision).
+
+  supervox: cold (read, resample, BONO, render, through an empty store) and a new viewpoint
+            from the store, for several lattice resolutions and ray steps;
+  VTK 9.1:  vtkResampleToImage + vtkFixedPointVolumeRayCastMapper (the same lattice, the same
+            step), and vtkUnstructuredGridVolumeRayCastMapper on the tetrahedralised mesh.
+
+Same camera, same transfer function (ParaView semantics: piecewise-linear colour and opacity,
+scalar opacity unit distance), black background, images compared as 8-bit PNG (PSNR, peak 1).
+
+usage: xvfb-run -a tools/bench/render_vs_vtk.py [--cells N] [--size S] [--out docs/img/render_vs_vtk.png]
+Prints markdown tables for docs/benchmarks.md and writes the plot.
+"""
+import argparse
+import json
+import os
+import shutil
+import subprocess
+import sys
+import time
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+SV = os.path.join(ROOT, 'build', 'tools', 'supervox', 'supervox')
+
+# the scene: the box's smooth field, half of it transparent
+RANGE = (-1.0, 1.0)
+COLORS = [(-1.0, 0.23137, 0.29804, 0.75294), (0.0, 0.865, 0.865, 0.865), (1.0, 0.70588, 0.01569, 0.14902)]
+OPACITY = [(-1.0, 0.0), (0.0, 0.0), (0.5, 0.3), (1.0, 0.8)]
+UNIT = 0.05
+EYE, AT, UP, FOV = (2.2, -1.6, 1.5), (0.5, 0.5, 0.5), (0, 0, 1), 30.0
+EYE2 = (-1.4, -1.9, 1.2)  # the new viewpoint
+
+VTK = r'''
+import json, sys, time, vtk
+path, field, res, step, size, out, out2, mode = sys.argv[1:9]
+res, step, size = int(res), float(step), int(size)
+cfg = json.loads(sys.argv[9])
+t0 = time.perf_counter()
+r = vtk.vtkXMLUnstructuredGridReader(); r.SetFileName(path); r.Update()
+g = r.GetOutput(); g.GetPointData().SetActiveScalars(field)
+t_read = time.perf_counter() - t0
+t = time.perf_counter()
+if mode == 'fixed':
+    f = vtk.vtkResampleToImage(); f.SetInputDataObject(g); f.SetSamplingDimensions(res, res, res)
+    f.SetUseInputBounds(True); f.Update()
+    img = f.GetOutput(); img.GetPointData().SetActiveScalars(field)
+    mapper = vtk.vtkFixedPointVolumeRayCastMapper(); mapper.SetInputData(img)
+    mapper.SetAutoAdjustSampleDistances(0); mapper.SetSampleDistance(step)
+    mapper.SetLockSampleDistanceToInputSpacing(0)
+else:
+    tf = vtk.vtkDataSetTriangleFilter(); tf.SetInputDataObject(g); tf.Update()
+    tets = tf.GetOutput(); tets.GetPointData().SetActiveScalars(field)
+    mapper = vtk.vtkUnstructuredGridVolumeRayCastMapper(); mapper.SetInputData(tets)
+t_prep = time.perf_counter() - t
+ctf = vtk.vtkColorTransferFunction()
+for x, rr, gg, bb in cfg['colors']:
+    ctf.AddRGBPoint(x, rr, gg, bb)
+otf = vtk.vtkPiecewiseFunction()
+for x, a in cfg['opacity']:
+    otf.AddPoint(x, a)
+prop = vtk.vtkVolumeProperty(); prop.SetColor(ctf); prop.SetScalarOpacity(otf)
+prop.SetScalarOpacityUnitDistance(cfg['unit']); prop.SetInterpolationTypeToLinear(); prop.ShadeOff()
+vol = vtk.vtkVolume(); vol.SetMapper(mapper); vol.SetProperty(prop)
+ren = vtk.vtkRenderer(); ren.AddVolume(vol); ren.SetBackground(0, 0, 0)
+win = vtk.vtkRenderWindow(); win.AddRenderer(ren); win.SetSize(size, size); win.SetMultiSamples(0)
+cam = ren.GetActiveCamera()
+def shoot(eye, name):
+    cam.SetPosition(*eye); cam.SetFocalPoint(*cfg['at']); cam.SetViewUp(*cfg['up']); cam.SetViewAngle(cfg['fov'])
+    ren.ResetCameraClippingRange()
+    t = time.perf_counter(); win.Render(); dt = time.perf_counter() - t
+    w2i = vtk.vtkWindowToImageFilter(); w2i.SetInput(win); w2i.ReadFrontBufferOff(); w2i.Update()
+    wr = vtk.vtkPNGWriter(); wr.SetFileName(name); wr.SetInputConnection(w2i.GetOutputPort()); wr.Write()
+    return dt
+first = shoot(cfg['eye'], out)
+second = shoot(cfg['eye2'], out2)
+print(json.dumps({"read": t_read, "prepare": t_prep, "first": first, "second": second}))
+'''
+
+
+def sv_json(*args):
+    r = subprocess.run([SV] + [str(a) for a in args] + ['--json'], capture_output=True, text=True)
+    if r.returncode != 0:
+        sys.exit('supervox failed: %s' % r.stderr)
+    return json.loads(r.stdout)
+
+
+def psnr(a, b):
+    r = subprocess.run([SV, 'compare', a, b, '--json'], capture_output=True, text=True, check=True)
+    return json.loads(r.stdout)['psnr']
+
+
+def scene_args(size, eye):
+    return ['--eye', '%g,%g,%g' % eye, '--at', '%g,%g,%g' % AT, '--up', '%g,%g,%g' % UP, '--fov', FOV,
+            '--size', '%dx%d' % (size, size), '--range', '%g,%g' % RANGE,
+            '--opacity', ','.join('%g:%g' % p for p in OPACITY), '--opacity-unit', UNIT,
+            '--preset', 'scene_preset.json', '--termination', '0.001']
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument('--cells', type=int, default=2000000)
+    ap.add_argument('--size', type=int, default=512)
+    ap.add_argument('--resolutions', type=int, nargs='*', default=[64, 128, 256])
+    ap.add_argument('--ref-step', type=float, default=0.002)
+    ap.add_argument('--unstructured', action='store_true', help='also vtkUnstructuredGridVolumeRayCastMapper')
+    ap.add_argument('--workdir', default=os.path.join(ROOT, 'build', 'bench', 'render'))
+    ap.add_argument('--out', default=os.path.join(ROOT, 'docs', 'img', 'render_vs_vtk.png'))
+    a = ap.parse_args()
+    os.makedirs(a.workdir, exist_ok=True)
+    os.chdir(a.workdir)
+    mesh = os.path.join(a.workdir, 'box_%d.vtu' % a.cells)
+    if not os.path.exists(mesh):
+        subprocess.run([SV, 'gen', '--shape', 'box', '--cells', str(a.cells), '-o', mesh], check=True, capture_output=True)
+    with open('scene_preset.json', 'w') as f:
+        json.dump([{'Name': 'scene', 'RGBPoints': [x for p in COLORS for x in p]}], f)
+    cfg = json.dumps({'colors': COLORS, 'opacity': OPACITY, 'unit': UNIT, 'eye': EYE, 'eye2': EYE2, 'at': AT,
+                      'up': UP, 'fov': FOV})
+    S = a.size
+    t = time.perf_counter()
+    ref = sv_json('render', mesh, '-f', 'smooth', *scene_args(S, EYE), '--reference', '--ray-step', a.ref_step,
+                  '-o', 'ref.png')
+    sv_json('render', mesh, '-f', 'smooth', *scene_args(S, EYE2), '--reference', '--ray-step', a.ref_step,
+            '-o', 'ref2.png')
+    print('reference: %.1f s per image (step %g)' % ((time.perf_counter() - t) / 2, a.ref_step), file=sys.stderr)
+    rows = []
+    for res in a.resolutions:
+        spacing = 1.0 / (res - 1)
+        for mult in (0.5, 1.0):
+            step = mult * spacing
+            store = os.path.join(a.workdir, 'store')
+            shutil.rmtree(store, ignore_errors=True)
+            t = time.perf_counter()
+            cold = sv_json('render', mesh, '-f', 'smooth', '-r', res, '-s', '8' if res >= 128 else '4', '--store',
+                           store, *scene_args(S, EYE), '--ray-step', step, '-o', 'sv.png')
+            cold_wall = time.perf_counter() - t
+            warm = [sv_json('render', mesh, '-f', 'smooth', '-r', res, '-s', '8' if res >= 128 else '4', '--store',
+                            store, *scene_args(S, EYE2), '--ray-step', step, '-o', 'sv2.png') for _ in range(3)]
+            nv = sorted(w['seconds']['render'] for w in warm)[1]
+            rows.append({'who': 'supervox', 'res': res, 'step': step, 'cold': cold['seconds']['total'], 'cold_wall': cold_wall,
+                         'view': nv, 'psnr': psnr('ref.png', 'sv.png'), 'psnr2': psnr('ref2.png', 'sv2.png')})
+            print(rows[-1], file=sys.stderr)
+            r = subprocess.run(['/usr/bin/python3', '-c', VTK, mesh, 'smooth', str(res), str(step), str(S), 'vtk.png',
+                                'vtk2.png', 'fixed', cfg], capture_output=True, text=True)
+            if r.returncode != 0:
+                sys.exit('VTK failed: ' + r.stderr[-2000:])
+            o = json.loads(r.stdout.strip().splitlines()[-1])
+            rows.append({'who': 'VTK fixed-point', 'res': res, 'step': step,
+                         'cold': o['read'] + o['prepare'] + o['first'], 'view': o['second'],
+                         'psnr': psnr('ref.png', 'vtk.png'), 'psnr2': psnr('ref2.png', 'vtk2.png'), 'read': o['read'],
+                         'prepare': o['prepare']})
+            print(rows[-1], file=sys.stderr)
+    if a.unstructured:
+        r = subprocess.run(['/usr/bin/python3', '-c', VTK, mesh, 'smooth', '0', '0', str(S), 'vtku.png', 'vtku2.png',
+                            'unstructured', cfg], capture_output=True, text=True)
+        if r.returncode == 0:
+            o = json.loads(r.stdout.strip().splitlines()[-1])
+            rows.append({'who': 'VTK unstructured', 'res': 0, 'step': 0, 'cold': o['read'] + o['prepare'] + o['first'],
+                         'view': o['second'], 'psnr': psnr('ref.png', 'vtku.png'), 'psnr2': psnr('ref2.png', 'vtku2.png'),
+                         'read': o['read'], 'prepare': o['prepare']})
+        else:
+            print('vtkUnstructuredGridVolumeRayCastMapper failed: ' + r.stderr[-500:], file=sys.stderr)
+    print('| renderer | lattice | ray step | cold: read to image (s) | new viewpoint (s) | PSNR view 1 (dB) | PSNR view 2 (dB) |')
+    print('|---|---:|---:|---:|---:|---:|---:|')
+    for w in rows:
+        print('| %s | %s | %s | %.2f | %.3f | %.1f | %.1f |' % (
+            w['who'], '%d³' % w['res'] if w['res'] else 'cells', '%.4f' % w['step'] if w['step'] else '—', w['cold'],
+            w['view'], w['psnr'], w['psnr2']))
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(1, 2, figsize=(11, 4.2))
+    for who, mark in (('supervox', 'o'), ('VTK fixed-point', 's'), ('VTK unstructured', '^')):
+        pts = [w for w in rows if w['who'] == who]
+        if not pts:
+            continue
+        ax[0].scatter([w['view'] for w in pts], [w['psnr2'] for w in pts], marker=mark, label=who)
+        ax[1].scatter([w['cold'] for w in pts], [w['psnr'] for w in pts], marker=mark, label=who)
+        for w in pts:
+            if w['res']:
+                ax[0].annotate('%d³ h=%.2g' % (w['res'], w['step']), (w['view'], w['psnr2']), fontsize=7)
+                ax[1].annotate('%d³ h=%.2g' % (w['res'], w['step']), (w['cold'], w['psnr']), fontsize=7)
+    ax[0].set_xscale('log')
+    ax[1].set_xscale('log')
+    ax[0].set_xlabel('new viewpoint: render time (s)')
+    ax[1].set_xlabel('cold: read + resample + render (s)')
+    for x in ax:
+        x.set_ylabel('PSNR against the reference (dB)')
+        x.grid(True, alpha=0.3)
+        x.legend()
+    fig.suptitle('%d-cell hybrid mesh, %dx%d, 2 cores' % (a.cells, S, S))
+    fig.tight_layout()
+    os.makedirs(os.path.dirname(a.out), exist_ok=True)
+    fig.savefig(a.out, dpi=110)
+    print('\nplot: %s' % os.path.relpath(a.out, ROOT))
+
+
+if __name__ == '__main__':
+    main()
