@@ -109,11 +109,12 @@ static void constant_box(void)
   sv_volume *v = volume_of(3, 25, constant, &l);
   const double unit = 0.5, sigma = -log(1 - 0.3) / unit;
   sv_transfer *tf = flat_tf(1.0f, 0.5f, 0.25f, 0.3f, unit);
-  for (int cam = 0; cam < 2; ++cam) {
+  for (int cam = 0; cam < 3; ++cam) {
     const sv_camera c = cam == 0 ? ortho_down(61, 47) : oblique(53, 41);
     sv_render_options o;
     sv_render_options_init(&o);
     o.termination = 0;
+    o.jitter = cam == 2; /* wherever in a step the sample is, a constant field is exact */
     float *img = render(v, tf, &c, &o);
     double worst = 0, hit = 0;
     for (int y = 0; y < c.height; ++y)
@@ -126,8 +127,8 @@ static void constant_box(void)
         worst = fmax(worst, fabs(p[2] - 0.25 * A));
         hit += L > 0;
       }
-    CHECK(worst < 2e-6 && hit > 100, "%s camera: constant box off by %g (%g pixels hit)", cam ? "perspective" : "ortho",
-          worst, hit);
+    CHECK(worst < 2e-6 && hit > 100, "%s camera%s: constant box off by %g (%g pixels hit)", cam ? "perspective" : "ortho",
+          cam == 2 ? ", jitter" : "", worst, hit);
     free(img);
   }
   sv_transfer_destroy(&tf);
@@ -227,6 +228,18 @@ static void invariance(void)
   float *noskip = render(v3, tf, &c, &x);
   CHECK(memcmp(base, noskip, sizeof(float) * (size_t)n) == 0, "BONO skipping changed pixels by %g",
         max_diff(base, noskip, n));
+  /* jitter keeps both properties: no thread dependence, skipping changes nothing */
+  x = o;
+  x.jitter = 1;
+  float *jit = render(v3, tf, &c, &x);
+  x.skip = 0;
+  float *jit_noskip = render(v3, tf, &c, &x);
+  CHECK(memcmp(jit, jit_noskip, sizeof(float) * (size_t)n) == 0, "with jitter, skipping changed pixels by %g",
+        max_diff(jit, jit_noskip, n));
+  CHECK(max_diff(jit, base, n) > 0 && max_diff(jit, base, n) < 0.05, "jitter: %g from the unjittered image",
+        max_diff(jit, base, n));
+  free(jit);
+  free(jit_noskip);
   /* the sub-image path (what ranks will exchange) composites to the same picture */
   x = o;
   x.subimages = 1;

@@ -110,6 +110,8 @@ typedef struct sv_render_options {
   int adaptive;          /* one step through each homogeneous node */
   int tile;              /* pixels per side of a work item */
   int shade;             /* Phong shading with the blocks' gradients and a headlight */
+  int jitter;            /* sample each step at a per-pixel offset instead of its midpoint
+                            (against wood-grain rings); deterministic, the same on any thread count */
   int subimages;         /* cast each supervoxel into a sub-image and composite them (the path
                             ranks will exchange); else each ray crosses its supervoxels in order */
   float ambient, diffuse, specular, shininess;

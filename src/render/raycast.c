@@ -130,7 +130,7 @@ static inline void lookup(const sv_transfer *tf, const float *step_alpha, float 
 /* One ray's segment [t0, t1] through supervoxel s, composited behind what the ray holds
  * (transmittance *T, colour C). Returns 1 when the ray is done (early termination). */
 int cast_segment(const cast_ctx *cx, const sv_block *blk, const sv_supervoxel *s, const double o[3], const double d[3],
-                 double t0, double t1, float *Tp, float C[3], cast_counts *cnt)
+                 double t0, double t1, double u, float *Tp, float C[3], cast_counts *cnt)
 {
   const sv_bono *tree = cx->o->skip || cx->o->adaptive ? blk->tree : NULL;
   const double h = cx->step;
@@ -153,7 +153,7 @@ int cast_segment(const cast_ctx *cx, const sv_block *blk, const sv_supervoxel *s
     int homogeneous = 0;
     float hv = 0;
     if (tree && t >= node_end) {
-      const double tq = t + 0.5 * len; /* query where the sample is */
+      const double tq = t + u * len; /* query where the sample is */
       const double g[3] = {a[0] + tq * b[0], a[1] + tq * b[1], a[2] + tq * b[2]};
       const int32_t n = sv_bono_find(tree, g, cx->opacity);
       const sv_bono_node *nd = &tree->nodes[n];
@@ -166,8 +166,8 @@ int cast_segment(const cast_ctx *cx, const sv_block *blk, const sv_supervoxel *s
       if (!ray_box(o, d, lo, hi, closed, &e0, &e1))
         e1 = tq; /* on an edge: one ordinary step */
       const int empty = (nd->flags & SV_BONO_EMPTY) || sv_bono_transparent(tree, n, cx->opacity);
-      /* the first step whose midpoint lies beyond the node */
-      const int64_t next = (int64_t)floor((e1 - t0) / h + 0.5);
+      /* the first step whose sample lies beyond the node: skipped samples are all inside it */
+      const int64_t next = (int64_t)ceil((e1 - t0) / h - u);
       if (empty && cx->o->skip) {
         if (next > step) {
           ++cnt->skipped;
@@ -182,7 +182,7 @@ int cast_segment(const cast_ctx *cx, const sv_block *blk, const sv_supervoxel *s
       }
       node_end = t0 + ((double)next - 0.5) * h;
     }
-    const double tm = t + 0.5 * len;
+    const double tm = t + (homogeneous ? 0.5 : u) * len;
     const double g[3] = {a[0] + tm * b[0], a[1] + tm * b[1], a[2] + tm * b[2]};
     const float v = homogeneous ? hv : sample(blk->values, s->dims, g);
     ++cnt->samples;
@@ -213,6 +213,19 @@ int cast_segment(const cast_ctx *cx, const sv_block *blk, const sv_supervoxel *s
   return done;
 }
 
+double pixel_offset(const sv_render_options *o, int x, int y)
+{
+  if (!o->jitter)
+    return 0.5;
+  uint32_t h = (uint32_t)x * 0x9E3779B1u ^ (uint32_t)y * 0x85EBCA77u;
+  h ^= h >> 15;
+  h *= 0x2C1B3C6Du;
+  h ^= h >> 12;
+  h *= 0x297A2D39u;
+  h ^= h >> 15;
+  return (h >> 8) * (1.0 / 16777216.0);
+}
+
 /* The segment of the ray inside s, if any (t0 >= 0: from the eye on). */
 int ray_segment(const cast_ctx *cx, const sv_supervoxel *s, const double o[3], const double d[3], double *t0,
                 double *t1)
@@ -239,7 +252,7 @@ void cast_tile(const cast_ctx *cx, const sv_block *blk, const sv_supervoxel *s, 
         continue;
       sub->depth[p] = (float)t0;
       float T = 1, C[3] = {0, 0, 0};
-      cast_segment(cx, blk, s, o, d, t0, t1, &T, C, cnt);
+      cast_segment(cx, blk, s, o, d, t0, t1, pixel_offset(cx->o, x, y), &T, C, cnt);
       out[0] = C[0];
       out[1] = C[1];
       out[2] = C[2];

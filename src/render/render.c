@@ -17,6 +17,7 @@ void sv_render_options_init(sv_render_options *o)
   o->tile = 32;
   o->shade = 0;
   o->subimages = 0;
+  o->jitter = 0;
   o->ambient = 0.25f;
   o->diffuse = 0.75f;
   o->specular = 0.2f;
@@ -136,9 +137,10 @@ static sv_status render_tiles(const sv_volume *v, const cast_ctx *cx, const sv_s
               seg[k] = (segment){t0, t1, b};
             }
             float T = 1, C[3] = {0, 0, 0};
+            const double u = pixel_offset(cx->o, x, y);
             for (int k = 0; k < ns; ++k) {
               const sv_block *blk = &v->blocks[seg[k].block];
-              if (cast_segment(cx, blk, &v->layout->sv[blk->supervoxel], o, d, seg[k].t0, seg[k].t1, &T, C, &c))
+              if (cast_segment(cx, blk, &v->layout->sv[blk->supervoxel], o, d, seg[k].t0, seg[k].t1, u, &T, C, &c))
                 break;
             }
             float *out = &rgba[4 * ((int64_t)y * W + x)];

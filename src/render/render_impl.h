@@ -23,8 +23,11 @@ int ray_box(const double o[3], const double d[3], const double lo[3], const doub
 
 int ray_segment(const cast_ctx *cx, const sv_supervoxel *s, const double o[3], const double d[3], double *t0,
                 double *t1);
+/* u: where in each step the sample is (0.5: the midpoint; jitter: per pixel, see pixel_offset). */
 int cast_segment(const cast_ctx *cx, const sv_block *blk, const sv_supervoxel *s, const double o[3], const double d[3],
-                 double t0, double t1, float *T, float C[3], cast_counts *cnt);
+                 double t0, double t1, double u, float *T, float C[3], cast_counts *cnt);
+/* The sample offset of pixel (x, y) in [0, 1): a hash, so the same on every thread and rank. */
+double pixel_offset(const sv_render_options *o, int x, int y);
 /* Pixels [x0, x1) x [y0, y1) of sub-image sub (supervoxel s, block blk). */
 void cast_tile(const cast_ctx *cx, const sv_block *blk, const sv_supervoxel *s, const sv_subimage *sub, int x0, int y0,
                int x1, int y1, cast_counts *cnt);

@@ -103,7 +103,7 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument('--cells', type=int, default=2000000)
     ap.add_argument('--size', type=int, default=512)
-    ap.add_argument('--resolutions', type=int, nargs='*', default=[64, 128, 256])
+    ap.add_argument('--resolutions', type=int, nargs='*', default=[32, 64, 128, 256])
     ap.add_argument('--ref-step', type=float, default=0.002)
     ap.add_argument('--unstructured', action='store_true', help='also vtkUnstructuredGridVolumeRayCastMapper')
     ap.add_argument('--workdir', default=os.path.join(ROOT, 'build', 'bench', 'render'))
@@ -128,7 +128,7 @@ def main():
     rows = []
     for res in a.resolutions:
         spacing = 1.0 / (res - 1)
-        for mult in (0.5, 1.0):
+        for mult in (0.5, 1.0, 2.0):
             step = mult * spacing
             store = os.path.join(a.workdir, 'store')
             shutil.rmtree(store, ignore_errors=True)
