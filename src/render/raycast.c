@@ -4,6 +4,7 @@
 #include "render/render_impl.h"
 
 #include <math.h>
+#include <stdlib.h>
 
 /* Ray-box slab test: the parameter interval [*t0, *t1] inside [lo, hi]. A ray lying in a face
  * plane belongs to the box above it only (half-open boxes, closed where closed_hi says: the
@@ -129,10 +130,65 @@ static inline void lookup(const sv_transfer *tf, const float *step_alpha, float 
 
 /* One ray's segment [t0, t1] through supervoxel s, composited behind what the ray holds
  * (transmittance *T, colour C). Returns 1 when the ray is done (early termination). */
-int cast_segment(const cast_ctx *cx, const sv_block *blk, const sv_supervoxel *s, const double o[3], const double d[3],
-                 double t0, double t1, double u, float *Tp, float C[3], cast_counts *cnt)
+sv_status node_flags_of(const sv_bono *tree, const sv_opacity_table *t, const sv_render_options *o, uint8_t **out)
 {
-  const sv_bono *tree = cx->o->skip || cx->o->adaptive ? blk->tree : NULL;
+  *out = NULL;
+  if (!tree || (!o->skip && !o->adaptive))
+    return SV_OK;
+  uint8_t *f = malloc((size_t)tree->nnodes);
+  SV_CHECK(f, SV_ERR_NOMEM, "out of memory for node flags");
+  for (int32_t n = 0; n < tree->nnodes; ++n) {
+    const sv_bono_node *x = &tree->nodes[n];
+    f[n] = (o->skip && sv_bono_transparent(tree, n, t) ? NODE_SKIP : 0) |
+           (o->adaptive && (x->flags & SV_BONO_HOMOGENEOUS) ? NODE_HOMOGENEOUS : 0);
+    if (f[n])
+      f[n] |= NODE_BELOW;
+  }
+  for (int32_t n = tree->nnodes - 1; n >= 0; --n) /* children come after their parents */
+    for (int c = 0; tree->nodes[n].first_child >= 0 && c < tree->nodes[n].nchildren; ++c)
+      f[n] |= f[tree->nodes[n].first_child + c] & NODE_BELOW;
+  if (!(f[0] & NODE_BELOW)) { /* nothing to skip or merge anywhere: no queries at all */
+    free(f);
+    return SV_OK;
+  }
+  *out = f;
+  return SV_OK;
+}
+
+/* The node to act on at cell coordinates g: the first on the way down that is to be skipped or
+ * taken in one step, or below which nothing is (the ray samples through all of it). */
+static int32_t find_node(const sv_bono *tree, const uint8_t *f, const double g[3])
+{
+  int32_t id = 0;
+  for (;;) {
+    const sv_bono_node *n = &tree->nodes[id];
+    if (!(f[id] & NODE_BELOW) || (f[id] & (NODE_SKIP | NODE_HOMOGENEOUS)) || n->first_child < 0)
+      return id;
+    const int32_t half = 1 << (n->level - 1);
+    int oct = 0;
+    for (int k = 0; k < 3; ++k)
+      oct |= (g[k] >= n->lo[k] + half) << k;
+    int32_t next = -1;
+    for (int c = 0; c < n->nchildren; ++c) {
+      const sv_bono_node *ch = &tree->nodes[n->first_child + c];
+      int oc = 0;
+      for (int k = 0; k < 3; ++k)
+        oc |= (ch->lo[k] != n->lo[k]) << k;
+      if (oc == oct) {
+        next = n->first_child + c;
+        break;
+      }
+    }
+    if (next < 0)
+      return id;
+    id = next;
+  }
+}
+
+int cast_segment(const cast_ctx *cx, const sv_block *blk, const uint8_t *flags, const sv_supervoxel *s, const double o[3],
+                 const double d[3], double t0, double t1, double u, float *Tp, float C[3], cast_counts *cnt)
+{
+  const sv_bono *tree = flags ? blk->tree : NULL;
   const double h = cx->step;
   const float scale = (float)((cx->tf->lut_n - 1) / (cx->tf->lut_hi - cx->tf->lut_lo));
   ++cnt->rays;
@@ -155,7 +211,7 @@ int cast_segment(const cast_ctx *cx, const sv_block *blk, const sv_supervoxel *s
     if (tree && t >= node_end) {
       const double tq = t + u * len; /* query where the sample is */
       const double g[3] = {a[0] + tq * b[0], a[1] + tq * b[1], a[2] + tq * b[2]};
-      const int32_t n = sv_bono_find(tree, g, cx->opacity);
+      const int32_t n = find_node(tree, flags, g);
       const sv_bono_node *nd = &tree->nodes[n];
       double lo[3], hi[3], e0, e1;
       for (int k = 0; k < 3; ++k) {
@@ -165,16 +221,16 @@ int cast_segment(const cast_ctx *cx, const sv_block *blk, const sv_supervoxel *s
       static const int closed[3] = {1, 1, 1};
       if (!ray_box(o, d, lo, hi, closed, &e0, &e1))
         e1 = tq; /* on an edge: one ordinary step */
-      const int empty = (nd->flags & SV_BONO_EMPTY) || sv_bono_transparent(tree, n, cx->opacity);
+      const int empty = (flags[n] & NODE_SKIP) != 0;
       /* the first step whose sample lies beyond the node: skipped samples are all inside it */
       const int64_t next = (int64_t)ceil((e1 - t0) / h - u);
-      if (empty && cx->o->skip) {
+      if (empty) {
         if (next > step) {
           ++cnt->skipped;
           step = next;
           continue;
         }
-      } else if ((nd->flags & SV_BONO_HOMOGENEOUS) && cx->o->adaptive && next > step + 1) {
+      } else if ((flags[n] & NODE_HOMOGENEOUS) && next > step + 1) {
         homogeneous = 1;
         hv = 0.5f * (nd->vmin + nd->vmax);
         len = fmin((double)(next - step) * h, t1 - t);
@@ -237,8 +293,8 @@ int ray_segment(const cast_ctx *cx, const sv_supervoxel *s, const double o[3], c
   return *t1 > *t0;
 }
 
-void cast_tile(const cast_ctx *cx, const sv_block *blk, const sv_supervoxel *s, const sv_subimage *sub, int x0, int y0,
-               int x1, int y1, cast_counts *cnt)
+void cast_tile(const cast_ctx *cx, const sv_block *blk, const uint8_t *flags, const sv_supervoxel *s,
+               const sv_subimage *sub, int x0, int y0, int x1, int y1, cast_counts *cnt)
 {
   for (int y = y0; y < y1; ++y)
     for (int x = x0; x < x1; ++x) {
@@ -252,7 +308,7 @@ void cast_tile(const cast_ctx *cx, const sv_block *blk, const sv_supervoxel *s, 
         continue;
       sub->depth[p] = (float)t0;
       float T = 1, C[3] = {0, 0, 0};
-      cast_segment(cx, blk, s, o, d, t0, t1, pixel_offset(cx->o, x, y), &T, C, cnt);
+      cast_segment(cx, blk, flags, s, o, d, t0, t1, pixel_offset(cx->o, x, y), &T, C, cnt);
       out[0] = C[0];
       out[1] = C[1];
       out[2] = C[2];

@@ -140,7 +140,8 @@ static sv_status render_tiles(const sv_volume *v, const cast_ctx *cx, const sv_s
             const double u = pixel_offset(cx->o, x, y);
             for (int k = 0; k < ns; ++k) {
               const sv_block *blk = &v->blocks[seg[k].block];
-              if (cast_segment(cx, blk, &v->layout->sv[blk->supervoxel], o, d, seg[k].t0, seg[k].t1, u, &T, C, &c))
+              if (cast_segment(cx, blk, cx->node_flags[seg[k].block], &v->layout->sv[blk->supervoxel], o, d, seg[k].t0,
+                               seg[k].t1, u, &T, C, &c))
                 break;
             }
             float *out = &rgba[4 * ((int64_t)y * W + x)];
@@ -162,6 +163,115 @@ static sv_status render_tiles(const sv_volume *v, const cast_ctx *cx, const sv_s
   free(list);
   SV_CALL(st);
   SV_CHECK(!failed, SV_ERR_NOMEM, "out of memory for ray segments");
+  total->rays = rays;
+  total->samples = samples;
+  total->skipped = skipped;
+  total->terminated = terminated;
+  return SV_OK;
+}
+
+/* One lattice of supervoxels (a uniform layout): each ray walks the grid of supervoxels in
+ * order (Amanatides and Woo's traversal over the planes between them), so it meets only the
+ * boxes it crosses, already sorted, with no box test for the others. */
+static sv_status render_grid(const sv_volume *v, const cast_ctx *cx, const sv_subimage *rects, float *rgba,
+                             cast_counts *total)
+{
+  const sv_layout *l = v->layout;
+  const int *n = l->counts;
+  double *planes[3] = {NULL, NULL, NULL};
+  int *block = NULL;
+  sv_status st = SV_OK;
+  for (int d = 0; d < 3 && st == SV_OK; ++d)
+    st = SV_ALLOC(planes[d], (size_t)n[d] + 1, "supervoxel planes");
+  if (st == SV_OK)
+    st = SV_ALLOC(block, (size_t)l->n, "supervoxel blocks");
+  if (st != SV_OK) {
+    for (int d = 0; d < 3; ++d)
+      free(planes[d]);
+    return st;
+  }
+  for (int d = 0; d < 3; ++d) /* plane i is the low face of the i-th supervoxel along d */
+    for (int i = 0; i <= n[d]; ++i) {
+      const int idx[3] = {d == 0 ? (i < n[0] ? i : n[0] - 1) : 0, d == 1 ? (i < n[1] ? i : n[1] - 1) : 0,
+                          d == 2 ? (i < n[2] ? i : n[2] - 1) : 0};
+      const sv_supervoxel *s = &l->sv[idx[0] + n[0] * (idx[1] + n[1] * idx[2])];
+      planes[d][i] = i < n[d] ? s->lo[d] : s->hi[d];
+    }
+  for (int i = 0; i < l->n; ++i)
+    block[i] = -1;
+  for (int b = 0; b < v->nblocks; ++b)
+    if (rects[b].w > 0) /* drawn: not transparent, not off screen */
+      block[v->blocks[b].supervoxel] = b;
+  const int W = cx->view->width, H = cx->view->height;
+  const double lo[3] = {l->bounds[0], l->bounds[2], l->bounds[4]}, hi[3] = {l->bounds[1], l->bounds[3], l->bounds[5]};
+  static const int closed[3] = {1, 1, 1};
+  int64_t rays = 0, samples = 0, skipped = 0, terminated = 0;
+  /* small square tiles: neighbouring rays read the same samples, which then stay in cache */
+  enum { TILE = 16 };
+  const int tx = (W + TILE - 1) / TILE, ntiles = tx * ((H + TILE - 1) / TILE);
+#pragma omp parallel for schedule(dynamic, 1) reduction(+ : rays, samples, skipped, terminated)
+  for (int tile = 0; tile < ntiles; ++tile) {
+    cast_counts c = {0, 0, 0, 0};
+    const int x0 = (tile % tx) * TILE, y0 = (tile / tx) * TILE;
+    for (int p = 0; p < TILE * TILE; ++p) {
+      const int x = x0 + p % TILE, y = y0 + p / TILE;
+      if (x >= W || y >= H)
+        continue;
+      double o[3], d[3], ta, tb;
+      sv_view_ray(cx->view, x + 0.5, y + 0.5, o, d);
+      float T = 1, C[3] = {0, 0, 0};
+      if (ray_box(o, d, lo, hi, closed, &ta, &tb)) {
+        if (ta < 0)
+          ta = 0;
+        /* the supervoxel holding the entry point (the one above a plane the ray lies in) */
+        int cell[3], stepd[3];
+        double tnext[3];
+        for (int k = 0; k < 3; ++k) {
+          const double p = d[k] == 0 ? o[k] : o[k] + ta * d[k];
+          int i = 0;
+          while (i + 1 < n[k] && planes[k][i + 1] <= p)
+            ++i;
+          if (d[k] < 0)
+            while (i > 0 && planes[k][i] >= p) /* entering from above a plane: the box below it */
+              --i;
+          cell[k] = i;
+          stepd[k] = d[k] > 0 ? 1 : d[k] < 0 ? -1 : 0;
+          tnext[k] = stepd[k] > 0 ? (planes[k][i + 1] - o[k]) / d[k] : stepd[k] < 0 ? (planes[k][i] - o[k]) / d[k] : INFINITY;
+        }
+        const double u = pixel_offset(cx->o, x, y);
+        double t = ta;
+        while (t < tb) {
+          int k = tnext[0] <= tnext[1] && tnext[0] <= tnext[2] ? 0 : tnext[1] <= tnext[2] ? 1 : 2;
+          const double t_end = fmin(tnext[k], tb);
+          const int b = block[cell[0] + n[0] * (cell[1] + n[1] * cell[2])];
+          if (b >= 0 && t_end > t) {
+            const sv_block *blk = &v->blocks[b];
+            if (cast_segment(cx, blk, cx->node_flags[b], &l->sv[blk->supervoxel], o, d, t, t_end, u, &T, C, &c))
+              break;
+          }
+          if (!(tnext[k] < tb))
+            break;
+          t = tnext[k];
+          cell[k] += stepd[k];
+          if (cell[k] < 0 || cell[k] >= n[k])
+            break;
+          tnext[k] = stepd[k] > 0 ? (planes[k][cell[k] + 1] - o[k]) / d[k] : (planes[k][cell[k]] - o[k]) / d[k];
+        }
+      }
+      float *out = &rgba[4 * ((int64_t)y * W + x)];
+      out[0] = C[0];
+      out[1] = C[1];
+      out[2] = C[2];
+      out[3] = 1 - T;
+    }
+    rays += c.rays;
+    samples += c.samples;
+    skipped += c.skipped;
+    terminated += c.terminated;
+  }
+  for (int d = 0; d < 3; ++d)
+    free(planes[d]);
+  free(block);
   total->rays = rays;
   total->samples = samples;
   total->skipped = skipped;
@@ -203,8 +313,13 @@ sv_status sv_render(const sv_volume *v, const sv_transfer *tf, const sv_camera *
   work *items = NULL;
   float *pool = NULL, *step_alpha = NULL;
   int (*closed)[3] = NULL;
+  uint8_t **flags = NULL;
   int nitems = 0;
   sv_status st = SV_CALLOC(subs, (size_t)(v->nblocks ? v->nblocks : 1), "sub-images");
+  if (st == SV_OK)
+    st = SV_CALLOC(flags, (size_t)(v->nblocks ? v->nblocks : 1), "node flags");
+  for (int b = 0; st == SV_OK && b < v->nblocks; ++b)
+    st = node_flags_of(v->blocks[b].tree, table, o, &flags[b]);
   if (st == SV_OK)
     st = SV_ALLOC(step_alpha, (size_t)tf->lut_n, "a step opacity table");
   for (int i = 0; st == SV_OK && i < tf->lut_n; ++i)
@@ -234,9 +349,9 @@ sv_status sv_render(const sv_volume *v, const sv_transfer *tf, const sv_camera *
     nitems += ((subs[b].w + o->tile - 1) / o->tile) * ((subs[b].h + o->tile - 1) / o->tile);
   }
   if (st == SV_OK && !o->subimages) {
-    const cast_ctx cx = {&view, tf, table, o, step, (const int(*)[3])closed, step_alpha};
+    const cast_ctx cx = {&view, tf, table, o, step, (const int(*)[3])closed, step_alpha, flags};
     cast_counts c = {0, 0, 0, 0};
-    st = render_tiles(v, &cx, subs, o->tile, rgba, &c);
+    st = l->uniform ? render_grid(v, &cx, subs, rgba, &c) : render_tiles(v, &cx, subs, o->tile, rgba, &c);
     st0.rays = c.rays;
     st0.samples = c.samples;
     st0.skipped = c.skipped;
@@ -262,14 +377,14 @@ sv_status sv_render(const sv_volume *v, const sv_transfer *tf, const sv_camera *
           items[k++] = (work){b, x, y, x + o->tile < u->x0 + u->w ? x + o->tile : u->x0 + u->w,
                               y + o->tile < u->y0 + u->h ? y + o->tile : u->y0 + u->h};
     }
-    const cast_ctx cx = {&view, tf, table, o, step, (const int(*)[3])closed, step_alpha};
+    const cast_ctx cx = {&view, tf, table, o, step, (const int(*)[3])closed, step_alpha, flags};
     int64_t rays = 0, samples = 0, skipped = 0, terminated = 0;
 #pragma omp parallel for schedule(dynamic, 1) reduction(+ : rays, samples, skipped, terminated)
     for (int i = 0; i < nitems; ++i) {
       const work *w = &items[i];
       const sv_block *blk = &v->blocks[w->sub];
       cast_counts c = {0, 0, 0, 0};
-      cast_tile(&cx, blk, &l->sv[blk->supervoxel], &subs[w->sub], w->x0, w->y0, w->x1, w->y1, &c);
+      cast_tile(&cx, blk, flags[w->sub], &l->sv[blk->supervoxel], &subs[w->sub], w->x0, w->y0, w->x1, w->y1, &c);
       rays += c.rays;
       samples += c.samples;
       skipped += c.skipped;
@@ -289,6 +404,9 @@ sv_status sv_render(const sv_volume *v, const sv_transfer *tf, const sv_camera *
   free(subs);
   free(closed);
   free(step_alpha);
+  for (int b = 0; flags && b < v->nblocks; ++b)
+    free(flags[b]);
+  free(flags);
   sv_opacity_table_destroy(&table);
   if (stats)
     *stats = st0;
