@@ -37,10 +37,11 @@ int ray_box(const double o[3], const double d[3], const double lo[3], const doub
 /* The field at cell coordinates g: trilinear over the active corners, renormalised when at least
  * half of the weight is active (the mesh's boundary runs between samples); NaN otherwise. The
  * common case, all eight corners active, is seven lerps in single precision. */
-static inline float sample(const float *vals, const int32_t dims[3], const double g[3])
+/* The lattice cell holding g (clamped to the grid): the index of its first corner, and the
+ * fractions along each axis. */
+static inline int64_t cell_of(const int32_t dims[3], const double g[3], float f[3])
 {
   int64_t c[3];
-  float f[3];
   for (int k = 0; k < 3; ++k) {
     double x = g[k];
     x = x < 0 ? 0 : x > dims[k] - 1 ? dims[k] - 1 : x;
@@ -49,8 +50,14 @@ static inline float sample(const float *vals, const int32_t dims[3], const doubl
     c[k] = i;
     f[k] = (float)(x - (double)i);
   }
+  return c[0] + (int64_t)dims[0] * (c[1] + (int64_t)dims[1] * c[2]);
+}
+
+static inline float sample(const float *vals, const int32_t dims[3], const double g[3])
+{
+  float f[3];
   const int64_t sy = dims[0], sz = (int64_t)dims[0] * dims[1];
-  const float *p = vals + c[0] + sy * c[1] + sz * c[2];
+  const float *p = vals + cell_of(dims, g, f);
   const float v0 = p[0], v1 = p[1], v2 = p[sy], v3 = p[sy + 1], v4 = p[sz], v5 = p[sz + 1], v6 = p[sy + sz],
               v7 = p[sy + sz + 1];
   const float all = v0 + v1 + v2 + v3 + v4 + v5 + v6 + v7; /* NaN if any corner is */
@@ -76,18 +83,9 @@ static inline float sample(const float *vals, const int32_t dims[3], const doubl
 /* The gradient at g where all eight corners are known (else 0: unshaded). */
 static inline void sample_gradient(const float *grad, const int32_t dims[3], const double g[3], float out[3])
 {
-  int64_t c[3];
   float f[3];
-  for (int k = 0; k < 3; ++k) {
-    double x = g[k];
-    x = x < 0 ? 0 : x > dims[k] - 1 ? dims[k] - 1 : x;
-    int64_t i = (int64_t)x;
-    i = i > dims[k] - 2 ? dims[k] - 2 : i;
-    c[k] = i;
-    f[k] = (float)(x - (double)i);
-  }
   const int64_t sy = dims[0], sz = (int64_t)dims[0] * dims[1];
-  const int64_t base = c[0] + sy * c[1] + sz * c[2];
+  const int64_t base = cell_of(dims, g, f);
   const int64_t off[8] = {0, 1, sy, sy + 1, sz, sz + 1, sy + sz, sy + sz + 1};
   float acc[3] = {0, 0, 0};
   for (int n = 0; n < 8; ++n) {
@@ -309,9 +307,6 @@ void cast_tile(const cast_ctx *cx, const sv_block *blk, const uint8_t *flags, co
       sub->depth[p] = (float)t0;
       float T = 1, C[3] = {0, 0, 0};
       cast_segment(cx, blk, flags, s, o, d, t0, t1, pixel_offset(cx->o, x, y), &T, C, cnt);
-      out[0] = C[0];
-      out[1] = C[1];
-      out[2] = C[2];
-      out[3] = 1 - T;
+      put_pixel(out, C, T);
     }
 }

@@ -144,11 +144,7 @@ static sv_status render_tiles(const sv_volume *v, const cast_ctx *cx, const sv_s
                                seg[k].t1, u, &T, C, &c))
                 break;
             }
-            float *out = &rgba[4 * ((int64_t)y * W + x)];
-            out[0] = C[0];
-            out[1] = C[1];
-            out[2] = C[2];
-            out[3] = 1 - T;
+            put_pixel(&rgba[4 * ((int64_t)y * W + x)], C, T);
           }
         rays += c.rays;
         samples += c.samples;
@@ -258,11 +254,7 @@ static sv_status render_grid(const sv_volume *v, const cast_ctx *cx, const sv_su
           tnext[k] = stepd[k] > 0 ? (planes[k][cell[k] + 1] - o[k]) / d[k] : (planes[k][cell[k]] - o[k]) / d[k];
         }
       }
-      float *out = &rgba[4 * ((int64_t)y * W + x)];
-      out[0] = C[0];
-      out[1] = C[1];
-      out[2] = C[2];
-      out[3] = 1 - T;
+      put_pixel(&rgba[4 * ((int64_t)y * W + x)], C, T);
     }
     rays += c.rays;
     samples += c.samples;

@@ -42,3 +42,12 @@ double pixel_offset(const sv_render_options *o, int x, int y);
 /* Pixels [x0, x1) x [y0, y1) of sub-image sub (supervoxel s, block blk). */
 void cast_tile(const cast_ctx *cx, const sv_block *blk, const uint8_t *flags, const sv_supervoxel *s,
                const sv_subimage *sub, int x0, int y0, int x1, int y1, cast_counts *cnt);
+
+/* A ray's premultiplied colour and alpha into an RGBA pixel. */
+static inline void put_pixel(float *out, const float C[3], float T)
+{
+  out[0] = C[0];
+  out[1] = C[1];
+  out[2] = C[2];
+  out[3] = 1 - T;
+}
