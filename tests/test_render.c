@@ -360,6 +360,19 @@ static void reference(void)
 
 static void bad_input(void)
 {
+  sv_layout *lt;
+  sv_volume *vt = volume_of(1, 9, constant, &lt);
+  sv_transfer *tt = flat_tf(1, 1, 1, 0.5f, 1);
+  sv_render_options ot;
+  sv_render_options_init(&ot);
+  ot.step = 1e-12;
+  const sv_camera ct = ortho_down(4, 4);
+  float px[64];
+  CHECK(sv_render(vt, tt, &ct, &ot, px, NULL) == SV_ERR_ARG && strstr(sv_last_error(), "ray step"),
+        "an absurd ray step accepted: %s", sv_last_error());
+  sv_transfer_destroy(&tt);
+  sv_volume_destroy(&vt);
+  sv_layout_destroy(&lt);
   sv_camera c = ortho_down(10, 10);
   c.at[0] = c.eye[0], c.at[1] = c.eye[1], c.at[2] = c.eye[2];
   CHECK(sv_camera_check(&c) == SV_ERR_ARG, "eye at the look-at point accepted");

@@ -36,10 +36,12 @@ sv_status sv_render_reference(const sv_mesh *m, const sv_array *a, int comp, con
   SV_CALL(sv_camera_check(cam));
   SV_CHECK(h > 0 && isfinite(h), SV_ERR_ARG, "reference step %g must be positive", h);
   SV_CHECK(comp < a->ncomp, SV_ERR_ARG, "array '%s' has no component %d", a->name, comp);
-  sv_locator *loc = NULL;
-  SV_CALL(sv_locator_create(m, &loc));
   double b[6];
   sv_mesh_bounds(m, b);
+  const double diag = sqrt((b[1] - b[0]) * (b[1] - b[0]) + (b[3] - b[2]) * (b[3] - b[2]) + (b[5] - b[4]) * (b[5] - b[4]));
+  SV_CHECK(h >= 1e-7 * diag, SV_ERR_ARG, "reference step %g is below 1e-7 of the mesh's diagonal %g", h, diag);
+  sv_locator *loc = NULL;
+  SV_CALL(sv_locator_create(m, &loc));
   const double lo[3] = {b[0], b[2], b[4]}, hi[3] = {b[1], b[3], b[5]};
   sv_view view;
   sv_view_init(cam, &view);

@@ -292,12 +292,15 @@ sv_status sv_render(const sv_volume *v, const sv_transfer *tf, const sv_camera *
   sv_view_init(cam, &view);
   const sv_layout *l = v->layout;
   double step = o->step;
-  if (step == 0) {
-    step = INFINITY;
-    for (int b = 0; b < v->nblocks; ++b)
-      for (int k = 0; k < 3; ++k)
-        step = fmin(step, 0.5 * l->sv[v->blocks[b].supervoxel].spacing[k]);
-  }
+  double finest = INFINITY;
+  for (int b = 0; b < v->nblocks; ++b)
+    for (int k = 0; k < 3; ++k)
+      finest = fmin(finest, l->sv[v->blocks[b].supervoxel].spacing[k]);
+  if (step == 0)
+    step = 0.5 * finest;
+  /* a bound on steps per ray, so an absurd step is an error and not a render that never ends */
+  SV_CHECK(!(step < 1e-3 * finest), SV_ERR_ARG, "ray step %g is below a thousandth of the sample spacing %g", step,
+           finest);
   sv_opacity_table *table = NULL;
   const double vlo = isnan(v->range[0]) ? 0 : v->range[0], vhi = isnan(v->range[1]) ? 1 : v->range[1];
   SV_CALL(sv_transfer_opacity_table(tf, vlo, vhi, &table));
