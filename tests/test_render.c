@@ -17,20 +17,14 @@ static double constant(const double x[3]) { (void)x; return 0.5; }
 static double height(const double x[3]) { return x[2]; }
 static double bump(const double x[3]) { return exp(-8 * ((x[0] - .5) * (x[0] - .5) + (x[1] - .4) * (x[1] - .4) + (x[2] - .6) * (x[2] - .6))); }
 
-/* A volume over [0,1]^3 sampled from f, with trees. */
-static sv_volume *volume_of(int counts, int res, field_fn f, sv_layout **lp)
+/* The volume of layout l sampled from f, with trees. */
+static sv_volume *fill(const sv_layout *l, field_fn f)
 {
-  const double b[6] = {0, 1, 0, 1, 0, 1};
-  sv_layout_options o;
-  sv_layout_options_init(&o);
-  o.counts[0] = o.counts[1] = o.counts[2] = counts;
-  o.resolution[0] = o.resolution[1] = o.resolution[2] = res;
-  REQUIRE_OK(sv_layout_create(b, &o, lp));
   sv_volume *v = NULL;
-  REQUIRE_OK(sv_volume_create(*lp, NULL, 0, 0, &v));
+  REQUIRE_OK(sv_volume_create(l, NULL, 0, 0, &v));
   for (int i = 0; i < v->nblocks; ++i) {
     sv_block *blk = &v->blocks[i];
-    const sv_supervoxel *s = &(*lp)->sv[blk->supervoxel];
+    const sv_supervoxel *s = &l->sv[blk->supervoxel];
     float lo = INFINITY, hi = -INFINITY;
     for (int k = 0; k < s->dims[2]; ++k)
       for (int j = 0; j < s->dims[1]; ++j)
@@ -49,6 +43,18 @@ static sv_volume *volume_of(int counts, int res, field_fn f, sv_layout **lp)
   sv_volume_finish(v);
   REQUIRE_OK(sv_volume_build_trees(v, 4, 0.0f));
   return v;
+}
+
+/* A volume over [0,1]^3 sampled from f, with trees. */
+static sv_volume *volume_of(int counts, int res, field_fn f, sv_layout **lp)
+{
+  const double b[6] = {0, 1, 0, 1, 0, 1};
+  sv_layout_options o;
+  sv_layout_options_init(&o);
+  o.counts[0] = o.counts[1] = o.counts[2] = counts;
+  o.resolution[0] = o.resolution[1] = o.resolution[2] = res;
+  REQUIRE_OK(sv_layout_create(b, &o, lp));
+  return fill(*lp, f);
 }
 
 static sv_transfer *flat_tf(float r, float g, float b, float a, double unit)
@@ -291,6 +297,37 @@ static void invariance(void)
   sv_layout_destroy(&l3);
 }
 
+/* User boxes: a ray lying in the plane of an upper face that no box sits on (B's top, y = 0.5)
+ * still belongs to B. */
+static void user_boxes(void)
+{
+  const double boxes[12] = {0, 1, 0, 1, 0, 1, 1, 2, 0, 0.5, 0, 1};
+  const int32_t dims[6] = {9, 9, 9, 9, 5, 9};
+  sv_layout *l = NULL;
+  REQUIRE_OK(sv_layout_create_boxes(2, boxes, dims, NULL, &l));
+  sv_volume *v = fill(l, constant);
+  const double unit = 0.5, sigma = -log(1 - 0.3) / unit;
+  sv_transfer *tf = flat_tf(1, 1, 1, 0.3f, unit);
+  const sv_camera c = {{1.5, 0.5, 3}, {1.5, 0.5, 0}, {0, 1, 0}, 0, 3, 21, 21};
+  for (int subimages = 0; subimages < 2; ++subimages) {
+    sv_render_options o;
+    sv_render_options_init(&o);
+    o.termination = 0;
+    o.subimages = subimages;
+    float *img = render(v, tf, &c, &o);
+    const float a = img[4 * (10 * 21 + 10) + 3];
+    CHECK(fabs(a - (1 - exp(-sigma))) < 1e-6, "%s: the ray along B's exposed face has alpha %g, want %g",
+          subimages ? "sub-images" : "rays", a, 1 - exp(-sigma));
+    /* and a ray through A at x = 0.5 sees A */
+    const float a2 = img[4 * (10 * 21 + 3) + 3];
+    CHECK(fabs(a2 - (1 - exp(-sigma))) < 1e-6, "ray through A: alpha %g", a2);
+    free(img);
+  }
+  sv_transfer_destroy(&tf);
+  sv_volume_destroy(&v);
+  sv_layout_destroy(&l);
+}
+
 static void compositing(void)
 {
   float ra[4] = {0.2f, 0, 0, 0.5f}, rb[4] = {0, 0.3f, 0, 0.6f}, da = 2.0f, db = 1.0f;
@@ -430,6 +467,7 @@ int main(void)
   shading();
   invariance();
   compositing();
+  user_boxes();
   reference();
   bad_input();
   TEST_END();

@@ -39,8 +39,9 @@ def main():
     os.chdir(work)
     run(sv, 'gen', '--shape', 'box', '--cells', '20000', '--jitter', '0.2', '-o', 'box.vtu')
     # the same value range for both renderers (by default each takes its own data's range)
+    # half of the box transparent (skipping has work) and a narrow view (supervoxels off screen)
     base = ['render', 'box.vtu', '-f', 'smooth', '-r', '48', '-s', '3', '--size', '67x45', '--store', 'st',
-            '--range', '-1,1', '--opacity', '-1:0,0:0.1,1:0.8', '--opacity-unit', '0.3']
+            '--range', '-1,1', '--ortho', '0.4', '--opacity', '-1:0,0:0,0.5:0.3,1:0.8', '--opacity-unit', '0.3']
     r = run(sv, *base, '-o', 'a.png', '--json')
     check(r.returncode == 0, 'render: ' + r.stderr)
     first = json.loads(r.stdout) if r.returncode == 0 else {}
@@ -50,8 +51,13 @@ def main():
     check(second.get('seconds', {}).get('read', 1) == 0, 'second render read the mesh')
     c = compare(sv, 'a.png', 'b.png')
     check(c['rmse'] == 0, 'the same scene from the store differs: %s' % c)
+    check(first.get('skipped', 0) > 0 and first.get('supervoxels_offscreen', 0) > 0,
+          'the scene exercises neither skipping nor culling: %s' % {k: first.get(k) for k in ('skipped', 'supervoxels_offscreen')})
     for flag in ('--no-cull', '--no-skip'):
-        run(sv, *base, '-o', 'c.png', flag)
+        if os.path.exists('c.png'):
+            os.remove('c.png')
+        r = run(sv, *base, '-o', 'c.png', flag)
+        check(r.returncode == 0, '%s: %s' % (flag, r.stderr))
         c = compare(sv, 'a.png', 'c.png')
         check(c['rmse'] == 0, '%s changed the picture: %s' % (flag, c))
     # the new viewpoint is a different picture
@@ -66,6 +72,10 @@ def main():
     run(sv, *base, '-o', 'fine.png', '--ray-step', '0.004')
     c = compare(sv, 'ref.png', 'fine.png')
     check(c['psnr'] > 50, 'resampled against reference: PSNR %.1f dB' % c['psnr'])
+    # without --range both take the field's own range (the value, not its magnitude, for scalars)
+    run(sv, *[a for a in base if a not in ('--range', '-1,1')], '-o', 'ref_d.png', '--reference', '--ray-step', '0.004')
+    run(sv, *[a for a in base if a not in ('--range', '-1,1')], '-o', 'fine_d.png', '--ray-step', '0.004')
+    check(compare(sv, 'ref_d.png', 'fine_d.png')['psnr'] > 40, 'default ranges of the two renderers disagree')
     r = run(sv, 'compare', 'ref.png', 'fine.png', '--diff', 'diff.png')
     check(r.returncode == 0 and 'PSNR' in r.stdout and os.path.exists('diff.png'), 'compare --diff: ' + r.stdout + r.stderr)
     # shading takes gradients (auto when none are asked for) and changes the picture
@@ -81,8 +91,13 @@ def main():
         json.dump([{'Name': 'p', 'RGBPoints': [-1, 0, 0, 1, 1, 1, 0, 0], 'Points': [-1, 0, 0.5, 0, 1, 0.7, 0.5, 0]}], f)
     r = run(sv, *base[:-4], '--preset', 'preset.json', '-o', 'p.png')
     check(r.returncode == 0, 'preset: ' + r.stderr)
+    # an orbit about x turns the up vector too
+    r = run(sv, *base, '-o', 'ox.png', '--frames', '4', '--orbit', 'x')
+    check(r.returncode == 0, 'orbit about x: ' + r.stderr)
     # errors
-    for args, code, words in ((['--size', '0x5'], 2, '--size'), (['--eye', '1,2,3'], 2, '--at'),
+    for args, code, words in ((['--size', '0x5'], 2, '--size'), (['--size', '4294967305x9'], 2, '--size'),
+                              (['--size', '9x9junk'], 2, '--size'), (['--reference', '--shade'], 2, '--reference'),
+                              (['--ray-step', '1e-12'], 1, 'ray step'), (['--eye', '1,2,3'], 2, '--at'),
                               (['--colormap', 'nosuch'], 1, 'viridis'), (['--preset', 'missing.json'], 1, 'missing.json'),
                               (['--opacity', '0:0,1'], 1, 'value:opacity'),
                               (['--eye', '0.5,0.5,0.5', '--at', '0.5,0.5,0.5'], 1, 'look-at')):

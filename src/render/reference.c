@@ -39,7 +39,8 @@ sv_status sv_render_reference(const sv_mesh *m, const sv_array *a, int comp, con
   double b[6];
   sv_mesh_bounds(m, b);
   const double diag = sqrt((b[1] - b[0]) * (b[1] - b[0]) + (b[3] - b[2]) * (b[3] - b[2]) + (b[5] - b[4]) * (b[5] - b[4]));
-  SV_CHECK(h >= 1e-7 * diag, SV_ERR_ARG, "reference step %g is below 1e-7 of the mesh's diagonal %g", h, diag);
+  /* at most 10^5 steps across the mesh, so a render ends */
+  SV_CHECK(h >= 1e-5 * diag, SV_ERR_ARG, "reference step %g is below 1e-5 of the mesh's diagonal %g", h, diag);
   sv_locator *loc = NULL;
   SV_CALL(sv_locator_create(m, &loc));
   const double lo[3] = {b[0], b[2], b[4]}, hi[3] = {b[1], b[3], b[5]};
@@ -55,8 +56,12 @@ sv_status sv_render_reference(const sv_mesh *m, const sv_array *a, int comp, con
       if (ray_box(o, d, lo, hi, (const int[3]){1, 1, 1}, &t0, &t1)) {
         if (t0 < 0)
           t0 = 0;
-        for (double t = t0; t < t1; t += h) {
+        const int64_t nsteps = (int64_t)ceil((t1 - t0) / h);
+        for (int64_t i = 0; i < nsteps; ++i) { /* a counter: t + h == t far from the origin */
+          const double t = t0 + (double)i * h;
           const double len = fmin(h, t1 - t), tm = t + 0.5 * len;
+          if (!(len > 0))
+            break;
           const double p[3] = {o[0] + tm * d[0], o[1] + tm * d[1], o[2] + tm * d[2]};
           double pc[3], w[SV_CELL_MAX_NODES];
           const int64_t cell = sv_locator_find(loc, p, pc, w);

@@ -4,6 +4,7 @@
 #include "core/alloc.h"
 #include "supervox/log.h"
 
+#include <limits.h>
 #include <math.h>
 #include <string.h>
 
@@ -93,6 +94,14 @@ static sv_status render_tiles(const sv_volume *v, const cast_ctx *cx, const sv_s
         }
     }
     if (pass == 0) {
+      int64_t total = 0;
+      for (int t = 0; t < ntiles; ++t)
+        total += count[t];
+      if (total >= INT_MAX) {
+        st = sv_error(SV_ERR_RANGE, "%lld supervoxel-tile pairs; render with fewer supervoxels or a smaller image",
+                      (long long)total);
+        break;
+      }
       for (int t = 0; t < ntiles; ++t)
         start[t + 1] = start[t] + count[t];
       st = SV_ALLOC(list, (size_t)start[ntiles] + 1, "tile lists");
@@ -299,8 +308,11 @@ sv_status sv_render(const sv_volume *v, const sv_transfer *tf, const sv_camera *
   if (step == 0)
     step = 0.5 * finest;
   /* a bound on steps per ray, so an absurd step is an error and not a render that never ends */
-  SV_CHECK(!(step < 1e-3 * finest), SV_ERR_ARG, "ray step %g is below a thousandth of the sample spacing %g", step,
-           finest);
+  const double *lb = l->bounds;
+  const double diag = sqrt((lb[1] - lb[0]) * (lb[1] - lb[0]) + (lb[3] - lb[2]) * (lb[3] - lb[2]) +
+                           (lb[5] - lb[4]) * (lb[5] - lb[4]));
+  SV_CHECK(!(step < 1e-3 * finest) && !(step < 1e-6 * diag), SV_ERR_ARG,
+           "ray step %g is below a thousandth of the sample spacing %g (or a millionth of the diagonal)", step, finest);
   sv_opacity_table *table = NULL;
   const double vlo = isnan(v->range[0]) ? 0 : v->range[0], vhi = isnan(v->range[1]) ? 1 : v->range[1];
   SV_CALL(sv_transfer_opacity_table(tf, vlo, vhi, &table));
@@ -322,8 +334,24 @@ sv_status sv_render(const sv_volume *v, const sv_transfer *tf, const sv_camera *
   if (st == SV_OK)
     st = SV_ALLOC(closed, (size_t)l->n, "supervoxel faces");
   for (int i = 0; st == SV_OK && i < l->n; ++i)
-    for (int k = 0; k < 3; ++k)
+    for (int k = 0; k < 3; ++k) {
+      /* a ray in the plane of an upper face belongs to the box above it; with no box above
+       * (the layout's top, or an exposed face of user boxes) the face is the box's own */
       closed[i][k] = l->sv[i].hi[k] >= l->bounds[2 * k + 1];
+      for (int j = 0; !l->uniform && !closed[i][k] && j <= l->n; ++j) {
+        if (j == l->n) {
+          closed[i][k] = 1;
+          break;
+        }
+        const sv_supervoxel *a = &l->sv[i], *c = &l->sv[j];
+        int touches = j != i && c->lo[k] == a->hi[k];
+        for (int e = 0; e < 3 && touches; ++e)
+          if (e != k)
+            touches = c->lo[e] < a->hi[e] && c->hi[e] > a->lo[e];
+        if (touches)
+          break;
+      }
+    }
   /* rectangles and work items */
   int64_t pixels = 0;
   for (int b = 0; st == SV_OK && b < v->nblocks; ++b) {

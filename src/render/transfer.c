@@ -81,7 +81,9 @@ sv_status sv_transfer_create(const double *cx, const float *rgb, int nc, const d
   t->nopacity = no;
   t->unit = unit;
   t->lut_lo = lo;
-  t->lut_hi = hi > lo ? hi : lo + fmax(1.0, fabs(lo)) * 1e-6;
+  /* a range too narrow for float table indices is widened, as for a constant field */
+  const double width = fmax(fmax(fabs(lo), fabs(hi)), 1.0) * 1e-6;
+  t->lut_hi = hi - lo >= width ? hi : lo + width;
   t->lut_n = LUT_SIZE;
   for (int i = 0; i < LUT_SIZE; ++i) {
     const double v = t->lut_lo + (t->lut_hi - t->lut_lo) * i / (LUT_SIZE - 1);

@@ -38,6 +38,10 @@ static sv_status make_transfer(const char *colormap, const char *preset, const c
   if (preset)
     st = sv_transfer_read_paraview(preset, &cx, &crgb, &nc, &ox, &oa, &no);
   if (st == SV_OK && nc == 0) {
+    free(cx);
+    free(crgb);
+    cx = NULL;
+    crgb = NULL;
     const double *mx;
     const float *mrgb;
     int n;
@@ -59,6 +63,8 @@ static sv_status make_transfer(const char *colormap, const char *preset, const c
     st = sv_parse_opacity(opacity, &ox, &oa, &no);
   }
   if (st == SV_OK && no == 0) { /* ParaView's default: a ramp over the range */
+    free(ox);
+    free(oa);
     ox = malloc(2 * sizeof *ox);
     oa = malloc(2 * sizeof *oa);
     if (ox && oa) {
@@ -77,16 +83,25 @@ static sv_status make_transfer(const char *colormap, const char *preset, const c
   return st;
 }
 
-static void orbit(sv_camera *c, const double base_eye[3], char axis, double degrees)
+static void rotate(double v[3], char axis, double ca, double sa)
+{
+  const int i = axis == 'x' ? 1 : axis == 'y' ? 2 : 0, j = axis == 'x' ? 2 : axis == 'y' ? 0 : 1;
+  const double vi = v[i], vj = v[j];
+  v[i] = ca * vi - sa * vj;
+  v[j] = sa * vi + ca * vj;
+}
+
+/* The eye and the up vector turned about the axis through the look-at point. */
+static void orbit(sv_camera *c, const double base_eye[3], const double base_up[3], char axis, double degrees)
 {
   const double a = degrees * M_PI / 180.0, ca = cos(a), sa = sin(a);
-  const int i = axis == 'x' ? 1 : axis == 'y' ? 2 : 0, j = axis == 'x' ? 2 : axis == 'y' ? 0 : 1;
   double r[3];
-  for (int k = 0; k < 3; ++k)
+  for (int k = 0; k < 3; ++k) {
     r[k] = base_eye[k] - c->at[k];
-  const double ri = r[i], rj = r[j];
-  r[i] = ca * ri - sa * rj;
-  r[j] = sa * ri + ca * rj;
+    c->up[k] = base_up[k];
+  }
+  rotate(r, axis, ca, sa);
+  rotate(c->up, axis, ca, sa);
   for (int k = 0; k < 3; ++k)
     c->eye[k] = c->at[k] + r[k];
 }
@@ -178,6 +193,10 @@ int cmd_render(int argc, char **argv)
   const volume_args va = {field, counts, res, clip, gradients, component, step_n, voxel_size};
   if (volume_request_parse("render", pos[0], &va, &rq))
     return 2;
+  if (reference && (clip || shade || jitter)) {
+    fprintf(stderr, "supervox render: --reference takes neither --clip, --shade nor --jitter\n");
+    return 2;
+  }
   if (shade && !strcmp(rq.gradients, "none"))
     rq.gradients = "auto";
   sv_camera cam;
@@ -190,7 +209,11 @@ int cmd_render(int argc, char **argv)
     fprintf(stderr, "supervox render: %s\n", sv_last_error());
     return 2;
   }
-  if (sscanf(size, "%dx%d", &wh[0], &wh[1]) != 2 || wh[0] < 1 || wh[1] < 1 || wh[0] > 32768 || wh[1] > 32768) {
+  char *xend = NULL, *yend = NULL;
+  const long sw = strtol(size, &xend, 10), sh = xend && *xend == 'x' ? strtol(xend + 1, &yend, 10) : -1;
+  wh[0] = sw >= 1 && sw <= 32768 ? (int)sw : 0;
+  wh[1] = sh >= 1 && sh <= 32768 ? (int)sh : 0;
+  if (!wh[0] || !wh[1] || !yend || *yend) {
     fprintf(stderr, "supervox render: --size '%s' is not WxH with sides in 1..32768\n", size);
     return 2;
   }
@@ -228,7 +251,14 @@ int cmd_render(int argc, char **argv)
     }
     sv_mesh_bounds(mesh, bounds);
     int64_t nf = 0;
-    sv_array_range(sv_mesh_find_array(mesh, field, -1), component, &lo, &hi, &nf);
+    const sv_array *fa = sv_mesh_find_array(mesh, field, -1);
+    if (!fa) {
+      fprintf(stderr, "supervox: error: %s: no array '%s'\n", pos[0], field);
+      status = 1;
+      goto done;
+    }
+    /* the value itself for scalars (as the renderers take it), the magnitude for vectors */
+    sv_array_range(fa, fa->ncomp == 1 ? 0 : component, &lo, &hi, &nf);
   } else {
     if (volume_open_store(store_dir, no_store, store_max, "blosc", 0, &store) != SV_OK) {
       status = report_failure();
@@ -289,11 +319,11 @@ int cmd_render(int argc, char **argv)
   o.adaptive = !no_adaptive;
   o.shade = shade;
   o.jitter = jitter;
-  const double base_eye[3] = {cam.eye[0], cam.eye[1], cam.eye[2]};
+  const double base_eye[3] = {cam.eye[0], cam.eye[1], cam.eye[2]}, base_up[3] = {cam.up[0], cam.up[1], cam.up[2]};
   sv_progress bar;
   sv_progress_begin(&bar, "render", frames);
   for (int f = 0; f < frames; ++f) {
-    orbit(&cam, base_eye, orbit_axis[0], 360.0 * f / frames);
+    orbit(&cam, base_eye, base_up, orbit_axis[0], 360.0 * f / frames);
     char name[4096];
     double t = sv_time_now();
     sv_render_stats rs;
