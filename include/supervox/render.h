@@ -103,7 +103,7 @@ sv_status sv_parse_opacity(const char *text, double **x, float **a, int *n);
 /* ---- rendering ---- */
 
 typedef struct sv_render_options {
-  double step;           /* world units; 0: half the smallest sample spacing */
+  double step;           /* world units; 0: the smallest sample spacing */
   float termination;     /* stop a ray when its transmittance falls below this (0: never) */
   int cull;              /* cast only inside each supervoxel's screen rectangle */
   int skip;              /* jump BONO nodes transparent under the transfer function */

@@ -306,7 +306,7 @@ sv_status sv_render(const sv_volume *v, const sv_transfer *tf, const sv_camera *
     for (int k = 0; k < 3; ++k)
       finest = fmin(finest, l->sv[v->blocks[b].supervoxel].spacing[k]);
   if (step == 0)
-    step = 0.5 * finest;
+    step = finest; /* as accurate as half of it here (docs/benchmarks.md), at half the cost */
   /* a bound on steps per ray, so an absurd step is an error and not a render that never ends */
   const double *lb = l->bounds;
   const double diag = sqrt((lb[1] - lb[0]) * (lb[1] - lb[0]) + (lb[3] - lb[2]) * (lb[3] - lb[2]) +

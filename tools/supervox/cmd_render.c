@@ -158,7 +158,7 @@ int cmd_render(int argc, char **argv)
     {"opacity-unit", 0, CLI_DOUBLE, &unit, "0", "L", "ParaView's scalar opacity unit distance (0: a twentieth of the diagonal)", 0, 1e300},
     {"range", 0, CLI_STRING, &range, NULL, "LO,HI", "values the colormap spans (default: the data's range)", 1, 0},
     {"background", 0, CLI_STRING, &background, "0,0,0", "R,G,B", "background colour in [0, 1]", 1, 0},
-    {"ray-step", 0, CLI_DOUBLE, &step, "0", "H", "ray step in world units (0: half the sample spacing)", 0, 1e300},
+    {"ray-step", 0, CLI_DOUBLE, &step, "0", "H", "ray step in world units (0: the sample spacing)", 0, 1e300},
     {"termination", 0, CLI_DOUBLE, &termination, "0.001", "T", "stop a ray when less than T of the light is left", 0, 0.999},
     {"no-cull", 0, CLI_FLAG, &no_cull, NULL, NULL, "cast every pixel for every supervoxel (for timing)", 1, 0},
     {"no-skip", 0, CLI_FLAG, &no_skip, NULL, NULL, "no BONO empty-space skipping (for timing)", 1, 0},
