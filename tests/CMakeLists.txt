@@ -62,6 +62,9 @@ sv_test(test_render)
 add_test(NAME test_realdata_resample COMMAND ${SV_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_realdata.py
          $<TARGET_FILE:supervox> ${SV_REALDATA} resample ${CMAKE_CURRENT_BINARY_DIR}/realdata_resample)
 set_tests_properties(test_realdata_resample PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
+add_test(NAME test_realdata_render COMMAND ${SV_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_realdata.py
+         $<TARGET_FILE:supervox> ${SV_REALDATA} render ${CMAKE_CURRENT_BINARY_DIR}/realdata_render)
+set_tests_properties(test_realdata_render PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
 
 # The volume store and .vdb export/import through the command, checked with vdb_print and pyopenvdb.
 add_test(NAME test_store_cli COMMAND ${SV_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_store_cli.py $<TARGET_FILE:supervox>

@@ -11,6 +11,7 @@ Every disagreement must have a reason VTK's own cell evaluation confirms.
 usage: test_realdata.py SUPERVOX REALDATA [info|probe|resample WORKDIR]
 """
 import json
+import math
 import os
 import subprocess
 import sys
@@ -363,6 +364,40 @@ def check_resample(sv, root, work):
     return checked
 
 
+def check_render(sv, root, work):
+    """The resampled renderer against the reference through the cells on every real mesh: the
+    same camera, transfer function, value range and step; PSNR above a floor (point data are
+    smooth between nodes; cell data jump at cell faces, which a lattice blurs over a sample)."""
+    os.makedirs(work, exist_ok=True)
+    found = 0
+    for name, array, assoc in RESAMPLES:
+        vtu = os.path.join(root, name, name + '.vtu')
+        if not os.path.exists(vtu):
+            continue
+        found += 1
+        o = info(sv, vtu)
+        arrays = o['point_data' if assoc == 'point' else 'cell_data']
+        rng = [a for a in arrays if a['name'] == array][0]['range']
+        b = o['bounds']
+        diag = math.sqrt(sum((b[2 * k + 1] - b[2 * k]) ** 2 for k in range(3)))
+        common = ['render', vtu, '--field', array, '--size', '64x48', '--range', '%.17g,%.17g' % tuple(rng),
+                  '--opacity', '%.17g:0.05,%.17g:0.6' % tuple(rng), '--opacity-unit', '%.17g' % (diag / 10),
+                  '--ray-step', '%.17g' % (diag / 300), '--no-store', '--termination', '0']
+        ref, img = os.path.join(work, name + '_ref.png'), os.path.join(work, name + '.png')
+        r1 = subprocess.run([sv] + common + ['--reference', '-o', ref], capture_output=True, text=True)
+        r2 = subprocess.run([sv] + common + ['--resolution', '96', '-o', img], capture_output=True, text=True)
+        if r1.returncode or r2.returncode:
+            fail('%s: render failed: %s %s' % (name, r1.stderr, r2.stderr))
+            continue
+        c = subprocess.run([sv, 'compare', ref, img, '--json'], capture_output=True, text=True)
+        psnr = json.loads(c.stdout)['psnr'] if c.returncode == 0 else 0
+        floor = 40 if assoc == 'point' else 35
+        print('%-28s %-40s PSNR %.1f dB (floor %d)' % (name, array, psnr, floor), file=sys.stderr)
+        if psnr < floor:
+            fail('%s: resampled rendering of %s is %.1f dB from the reference (floor %d)' % (name, array, psnr, floor))
+    return found
+
+
 def img_source(reader):
     return reader.GetOutput()
 
@@ -377,6 +412,8 @@ def main():
         n = check_info(sv, root)
     elif what == 'probe':
         n = check_probe(sv, root)
+    elif what == 'render':
+        n = check_render(sv, root, sys.argv[4] if len(sys.argv) > 4 else '/tmp/sv_render')
     else:
         n = check_resample(sv, root, sys.argv[4] if len(sys.argv) > 4 else '/tmp/sv_resample')
     if n == 0:
