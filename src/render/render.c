@@ -175,6 +175,13 @@ static sv_status render_tiles(const sv_volume *v, const cast_ctx *cx, const sv_s
   return SV_OK;
 }
 
+/* A ray walking the grid of supervoxels. */
+typedef struct walker {
+  double o[3], d[3], t, tb, tnext[3], u;
+  int cell[3], stepd[3], x, y, live;
+  float T, C[3];
+} walker;
+
 /* One lattice of supervoxels (a uniform layout): each ray walks the grid of supervoxels in
  * order (Amanatides and Woo's traversal over the planes between them), so it meets only the
  * boxes it crosses, already sorted, with no box test for the others. */
@@ -218,53 +225,75 @@ static sv_status render_grid(const sv_volume *v, const cast_ctx *cx, const sv_su
   for (int tile = 0; tile < ntiles; ++tile) {
     cast_counts c = {0, 0, 0, 0};
     const int x0 = (tile % tx) * TILE, y0 = (tile / tx) * TILE;
+    walker w[TILE * TILE];
+    int live = 0;
     for (int p = 0; p < TILE * TILE; ++p) {
-      const int x = x0 + p % TILE, y = y0 + p / TILE;
-      if (x >= W || y >= H)
+      walker *r = &w[p];
+      r->x = x0 + p % TILE;
+      r->y = y0 + p / TILE;
+      r->T = 1;
+      r->C[0] = r->C[1] = r->C[2] = 0;
+      r->live = 0;
+      if (r->x >= W || r->y >= H)
         continue;
-      double o[3], d[3], ta, tb;
-      sv_view_ray(cx->view, x + 0.5, y + 0.5, o, d);
-      float T = 1, C[3] = {0, 0, 0};
-      if (ray_box(o, d, lo, hi, closed, &ta, &tb)) {
-        if (ta < 0)
-          ta = 0;
-        /* the supervoxel holding the entry point (the one above a plane the ray lies in) */
-        int cell[3], stepd[3];
-        double tnext[3];
-        for (int k = 0; k < 3; ++k) {
-          const double p = d[k] == 0 ? o[k] : o[k] + ta * d[k];
-          int i = 0;
-          while (i + 1 < n[k] && planes[k][i + 1] <= p)
-            ++i;
-          if (d[k] < 0)
-            while (i > 0 && planes[k][i] >= p) /* entering from above a plane: the box below it */
-              --i;
-          cell[k] = i;
-          stepd[k] = d[k] > 0 ? 1 : d[k] < 0 ? -1 : 0;
-          tnext[k] = stepd[k] > 0 ? (planes[k][i + 1] - o[k]) / d[k] : stepd[k] < 0 ? (planes[k][i] - o[k]) / d[k] : INFINITY;
+      sv_view_ray(cx->view, r->x + 0.5, r->y + 0.5, r->o, r->d);
+      double ta;
+      if (!ray_box(r->o, r->d, lo, hi, closed, &ta, &r->tb))
+        continue;
+      r->t = ta < 0 ? 0 : ta;
+      /* the supervoxel holding the entry point (the one above a plane the ray lies in) */
+      for (int k = 0; k < 3; ++k) {
+        const double q = r->d[k] == 0 ? r->o[k] : r->o[k] + r->t * r->d[k];
+        int i = 0;
+        while (i + 1 < n[k] && planes[k][i + 1] <= q)
+          ++i;
+        if (r->d[k] < 0)
+          while (i > 0 && planes[k][i] >= q) /* entering from above a plane: the box below it */
+            --i;
+        r->cell[k] = i;
+        r->stepd[k] = r->d[k] > 0 ? 1 : r->d[k] < 0 ? -1 : 0;
+        r->tnext[k] = r->stepd[k] > 0   ? (planes[k][i + 1] - r->o[k]) / r->d[k]
+                      : r->stepd[k] < 0 ? (planes[k][i] - r->o[k]) / r->d[k]
+                                        : INFINITY;
+      }
+      r->u = pixel_offset(cx->o, r->x, r->y);
+      r->live = r->t < r->tb;
+      live += r->live;
+    }
+    /* a wavefront: every ray crosses one supervoxel per round, so neighbouring rays read the
+     * same block while it is in cache */
+    while (live > 0)
+      for (int p = 0; p < TILE * TILE; ++p) {
+        walker *r = &w[p];
+        if (!r->live)
+          continue;
+        const int k = r->tnext[0] <= r->tnext[1] && r->tnext[0] <= r->tnext[2] ? 0 : r->tnext[1] <= r->tnext[2] ? 1 : 2;
+        const double t_end = fmin(r->tnext[k], r->tb);
+        const int b = block[r->cell[0] + n[0] * (r->cell[1] + n[1] * r->cell[2])];
+        int done = 0;
+        if (b >= 0 && t_end > r->t) {
+          const sv_block *blk = &v->blocks[b];
+          done = cast_segment(cx, blk, cx->node_flags[b], &l->sv[blk->supervoxel], r->o, r->d, r->t, t_end, r->u, &r->T,
+                              r->C, &c);
         }
-        const double u = pixel_offset(cx->o, x, y);
-        double t = ta;
-        while (t < tb) {
-          int k = tnext[0] <= tnext[1] && tnext[0] <= tnext[2] ? 0 : tnext[1] <= tnext[2] ? 1 : 2;
-          const double t_end = fmin(tnext[k], tb);
-          const int b = block[cell[0] + n[0] * (cell[1] + n[1] * cell[2])];
-          if (b >= 0 && t_end > t) {
-            const sv_block *blk = &v->blocks[b];
-            if (cast_segment(cx, blk, cx->node_flags[b], &l->sv[blk->supervoxel], o, d, t, t_end, u, &T, C, &c))
-              break;
-          }
-          if (!(tnext[k] < tb))
-            break;
-          t = tnext[k];
-          cell[k] += stepd[k];
-          if (cell[k] < 0 || cell[k] >= n[k])
-            break;
-          tnext[k] = stepd[k] > 0 ? (planes[k][cell[k] + 1] - o[k]) / d[k] : (planes[k][cell[k]] - o[k]) / d[k];
+        if (!done && r->tnext[k] < r->tb) {
+          r->t = r->tnext[k];
+          r->cell[k] += r->stepd[k];
+          done = r->cell[k] < 0 || r->cell[k] >= n[k];
+          if (!done)
+            r->tnext[k] = r->stepd[k] > 0 ? (planes[k][r->cell[k] + 1] - r->o[k]) / r->d[k]
+                                          : (planes[k][r->cell[k]] - r->o[k]) / r->d[k];
+        } else {
+          done = 1;
+        }
+        if (done) {
+          r->live = 0;
+          --live;
         }
       }
-      put_pixel(&rgba[4 * ((int64_t)y * W + x)], C, T);
-    }
+    for (int p = 0; p < TILE * TILE; ++p)
+      if (w[p].x < W && w[p].y < H)
+        put_pixel(&rgba[4 * ((int64_t)w[p].y * W + w[p].x)], w[p].C, w[p].T);
     rays += c.rays;
     samples += c.samples;
     skipped += c.skipped;

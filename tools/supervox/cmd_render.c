@@ -133,7 +133,7 @@ int cmd_render(int argc, char **argv)
   const char *eye = NULL, *at = NULL, *up = NULL, *size = NULL, *colormap = NULL, *preset = NULL, *opacity = NULL;
   const char *range = NULL, *background = NULL, *orbit_axis = NULL, *gradients = "none", *store_max = NULL;
   int step_n = 0, component = -1, no_store = 0, json = 0, no_cull = 0, no_skip = 0, no_adaptive = 0, reference = 0;
-  int frames = 1, shade = 0, jitter = 0;
+  int frames = 1, shade = 0, jitter = 0, subimages = 0;
   double fov = 30, ortho = 0, azimuth = 30, elevation = 20, unit = 0, step = 0, termination = 1e-3, voxel_size = 0;
   cli_option opts[] = {
     {"field", 'f', CLI_STRING, &field, NULL, "NAME", "point or cell array (or grid of a .vdb) (required)", 1, 0},
@@ -164,6 +164,7 @@ int cmd_render(int argc, char **argv)
     {"no-skip", 0, CLI_FLAG, &no_skip, NULL, NULL, "no BONO empty-space skipping (for timing)", 1, 0},
     {"jitter", 0, CLI_FLAG, &jitter, NULL, NULL, "sample each step at a per-pixel offset (against wood-grain rings)", 1, 0},
     {"shade", 0, CLI_FLAG, &shade, NULL, NULL, "Phong shading with a headlight (gradients: --gradients, else auto)", 1, 0},
+    {"subimages", 0, CLI_FLAG, &subimages, NULL, NULL, "cast each supervoxel into a sub-image and composite them (as ranks will)", 1, 0},
     {"no-adaptive", 0, CLI_FLAG, &no_adaptive, NULL, NULL, "no long steps through homogeneous nodes", 1, 0},
     {"reference", 0, CLI_FLAG, &reference, NULL, NULL, "ray-cast straight through the cells, exactly, in double precision (slow; the ground truth)", 1, 0},
     {"frames", 0, CLI_INT, &frames, "1", "N", "N images turning once around --orbit (OUT_0000.png, ...)", 1, 100000},
@@ -319,6 +320,7 @@ int cmd_render(int argc, char **argv)
   o.adaptive = !no_adaptive;
   o.shade = shade;
   o.jitter = jitter;
+  o.subimages = subimages;
   const double base_eye[3] = {cam.eye[0], cam.eye[1], cam.eye[2]}, base_up[3] = {cam.up[0], cam.up[1], cam.up[2]};
   sv_progress bar;
   sv_progress_begin(&bar, "render", frames);
