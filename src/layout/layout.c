@@ -64,6 +64,21 @@ static sv_status check_box(const double b[6], const char *what)
   return SV_OK;
 }
 
+/* A layout with room for n supervoxels (zeroed). */
+static sv_status layout_alloc(int64_t n, sv_layout **out)
+{
+  sv_layout *l;
+  SV_CALL(SV_CALLOC(l, 1, "a layout"));
+  const sv_status st = SV_CALLOC(l->sv, (size_t)n, "supervoxels");
+  if (st != SV_OK) {
+    free(l);
+    return st;
+  }
+  l->n = (int)n;
+  *out = l;
+  return SV_OK;
+}
+
 sv_status sv_layout_create(const double bounds[6], const sv_layout_options *o, sv_layout **out)
 {
   *out = NULL;
@@ -103,13 +118,7 @@ sv_status sv_layout_create(const double bounds[6], const sv_layout_options *o, s
   SV_CHECK(count <= MAX_SUPERVOXELS, SV_ERR_ARG, "%lld supervoxels; at most %d are allowed", (long long)count,
            MAX_SUPERVOXELS);
   sv_layout *l;
-  SV_CALL(SV_CALLOC(l, 1, "a layout"));
-  sv_status st = SV_CALLOC(l->sv, (size_t)count, "supervoxels");
-  if (st != SV_OK) {
-    free(l);
-    return st;
-  }
-  l->n = (int)count;
+  SV_CALL(layout_alloc(count, &l));
   l->uniform = 1;
   for (int d = 0; d < 3; ++d) {
     l->global_dims[d] = N[d];
@@ -159,12 +168,8 @@ sv_status sv_layout_create_boxes(int nboxes, const double *boxes, const int32_t 
     }
   }
   sv_layout *l;
-  SV_CALL(SV_CALLOC(l, 1, "a layout"));
-  sv_status st = SV_CALLOC(l->sv, (size_t)nboxes, "supervoxels");
-  if (st != SV_OK) {
-    free(l);
-    return st;
-  }
+  SV_CALL(layout_alloc(nboxes, &l));
+  l->n = 0; /* boxes the clip window keeps are counted as they come */
   for (int i = 0; i < nboxes; ++i) {
     const double *b = &boxes[6 * i];
     sv_supervoxel s = {0};
@@ -278,14 +283,8 @@ sv_status sv_layout_create_from(int n, const sv_supervoxel *sv, int uniform, con
                  "xyz"[d]);
   }
   sv_layout *l;
-  SV_CALL(SV_CALLOC(l, 1, "a layout"));
-  sv_status st = SV_ALLOC(l->sv, (size_t)n, "supervoxels");
-  if (st != SV_OK) {
-    free(l);
-    return st;
-  }
+  SV_CALL(layout_alloc(n, &l));
   memcpy(l->sv, sv, sizeof *sv * (size_t)n);
-  l->n = n;
   for (int i = 0; i < n; ++i)
     finish_box(&l->sv[i]); /* from the lattice, as the layout that made them did */
   l->uniform = uniform != 0;
