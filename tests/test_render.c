@@ -258,12 +258,14 @@ static void invariance(void)
   float *rays0 = render(v3, tf, &c, &x);
   CHECK(max_diff(subs0, rays0, n) <= 2e-6, "without early termination, sub-images and rays differ by %g",
         max_diff(subs0, rays0, n));
+  /* every ray takes the same steps whatever the layout (a grid from where it enters the
+   * volume), and neighbours share their boundary samples: layouts differ by rounding only */
+  float *single = render(v1, tf, &c, &x);
+  const double dl = max_diff(rays0, single, n);
+  CHECK(dl < 2e-6, "one supervoxel and 4^3 differ by %g", dl);
   free(subs);
   free(subs0);
   free(rays0);
-  float *single = render(v1, tf, &c, &o);
-  const double dl = max_diff(base, single, n);
-  CHECK(dl < 2e-3, "one supervoxel and 4^3 differ by %g", dl);
   double peak = 0;
   for (int64_t i = 0; i < n; ++i)
     peak = fmax(peak, base[i]);

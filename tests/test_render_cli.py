@@ -60,6 +60,14 @@ def main():
         check(r.returncode == 0, '%s: %s' % (flag, r.stderr))
         c = compare(sv, 'a.png', 'c.png')
         check(c['rmse'] == 0, '%s changed the picture: %s' % (flag, c))
+    # --repeat renders the same picture K times and times their median
+    r = run(sv, *base, '-o', 'rep.png', '--repeat', '3', '--json')
+    rep = json.loads(r.stdout) if r.returncode == 0 else {}
+    t = rep.get('seconds', {})
+    check(r.returncode == 0 and compare(sv, 'a.png', 'rep.png')['rmse'] == 0 and t.get('render', 0) > 0 and
+          t.get('render_first', 0) > 0, '--repeat 3: %s %s' % (r.stderr, t))
+    r = run(sv, *base, '-o', 'rep.png', '--repeat', '0')
+    check(r.returncode != 0 and 'repeat' in r.stderr, '--repeat 0 accepted: ' + r.stderr)
     # the new viewpoint is a different picture
     run(sv, *base, '-o', 'd.png', '--azimuth', '100')
     check(compare(sv, 'a.png', 'd.png')['rmse'] > 0.005, 'a new viewpoint gave the same picture')

@@ -56,6 +56,7 @@ void sv_camera_fit(const double bounds[6], double azimuth, double elevation, dou
 typedef struct sv_view {
   double eye[3], fwd[3], right[3], up[3];
   double half_h, half_w;  /* tan(fov/2) (and * aspect), or half the ortho height and width */
+  double dx, dy;          /* 2 half_w / width, 2 half_h / height: per pixel, in those units */
   int ortho;
   int width, height;
 } sv_view;

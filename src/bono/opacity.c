@@ -67,15 +67,21 @@ sv_status sv_opacity_table_create(const double *v, const double *a, int n, doubl
     return st;
   }
   const double w = (vmax - vmin) / nbins;
+  int first = 0, end = 0; /* the points inside bin b: [first, end), both moving up with b */
   for (int b = 0; b < nbins; ++b) {
     const double lo = vmin + b * w, hi = b == nbins - 1 ? vmax : vmin + (b + 1) * w;
-    /* the first bin also takes everything below, the last everything above */
     double mx = fmax(eval(v, a, n, lo), eval(v, a, n, hi)), mn = fmin(eval(v, a, n, lo), eval(v, a, n, hi));
-    for (int i = 0; i < n; ++i)
-      if ((v[i] > lo || b == 0) && (v[i] < hi || b == nbins - 1)) {
-        mx = fmax(mx, a[i]);
-        mn = fmin(mn, a[i]);
-      }
+    /* the first bin also takes everything below, the last everything above */
+    while (b > 0 && first < n && !(v[first] > lo))
+      ++first;
+    if (end < first)
+      end = first;
+    while (end < n && (v[end] < hi || b == nbins - 1))
+      ++end;
+    for (int i = first; i < end; ++i) {
+      mx = fmax(mx, a[i]);
+      mn = fmin(mn, a[i]);
+    }
     t->max[b] = (float)mx;
     t->min[b] = (float)mn;
   }

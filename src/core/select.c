@@ -1,5 +1,7 @@
 #include "core/select.h"
 
+#include <stdlib.h>
+
 static int before(const double *centre, int axis, int64_t a, int64_t b)
 {
   const double x = centre[3 * a + axis], y = centre[3 * b + axis];
@@ -38,4 +40,16 @@ void sv_select_kth(int64_t *it, int64_t lo, int64_t hi, int64_t k, const double 
     else
       lo = store + 1;
   }
+}
+
+static int by_value(const void *a, const void *b)
+{
+  const double x = *(const double *)a, y = *(const double *)b;
+  return (x > y) - (x < y);
+}
+
+double sv_median(double *v, int n)
+{
+  qsort(v, (size_t)n, sizeof *v, by_value);
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }

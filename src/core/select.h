@@ -8,3 +8,6 @@
  * before it is not greater, everything after not smaller. The order is by
  * centre[3 * id + axis], ties broken by id, so the result is deterministic. */
 void sv_select_kth(int64_t *ids, int64_t lo, int64_t hi, int64_t k, const double *centre, int axis);
+
+/* The median of v[0..n) (n >= 1), which is sorted in place: for timings, medians of repeats. */
+double sv_median(double *v, int n);

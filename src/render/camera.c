@@ -57,22 +57,27 @@ void sv_view_init(const sv_camera *c, sv_view *v)
   v->half_w = v->half_h * (double)c->width / (double)c->height;
   v->width = c->width;
   v->height = c->height;
+  v->dx = 2.0 * v->half_w / c->width;
+  v->dy = 2.0 * v->half_h / c->height;
 }
 
 void sv_view_ray(const sv_view *v, double x, double y, double o[3], double d[3])
 {
-  const double sx = (2.0 * x / v->width - 1.0) * v->half_w, sy = (1.0 - 2.0 * y / v->height) * v->half_h;
-  for (int k = 0; k < 3; ++k) {
-    if (v->ortho) {
+  const double sx = x * v->dx - v->half_w, sy = v->half_h - y * v->dy;
+  if (v->ortho) {
+    for (int k = 0; k < 3; ++k) {
       o[k] = v->eye[k] + sx * v->right[k] + sy * v->up[k];
       d[k] = v->fwd[k];
-    } else {
-      o[k] = v->eye[k];
-      d[k] = v->fwd[k] + sx * v->right[k] + sy * v->up[k];
     }
+    return;
   }
-  if (!v->ortho)
-    normalize(d);
+  for (int k = 0; k < 3; ++k) {
+    o[k] = v->eye[k];
+    d[k] = v->fwd[k] + sx * v->right[k] + sy * v->up[k];
+  }
+  const double s = 1.0 / sqrt(dot(d, d)); /* one division, not three: this is per pixel */
+  for (int k = 0; k < 3; ++k)
+    d[k] *= s;
 }
 
 void sv_camera_fit(const double b[6], double azimuth, double elevation, double fov, int width, int height,

@@ -26,8 +26,8 @@ int ray_box(const double o[3], const double d[3], const double lo[3], const doub
       ta = tb;
       tb = s;
     }
-    a = fmax(a, ta);
-    b = fmin(b, tb);
+    a = ta > a ? ta : a; /* not fmax/fmin: those are calls without -march */
+    b = tb < b ? tb : b;
   }
   *t0 = a;
   *t1 = b;
@@ -79,13 +79,11 @@ static inline float sample(const float *vals, const int32_t dims[3], const doubl
   return wsum >= 0.5f ? sum / wsum : NAN;
 }
 
-/* Colour, extinction and the opacity of one whole step at v. */
-/* The gradient at g where all eight corners are known (else 0: unshaded). */
-static inline void sample_gradient(const float *grad, const int32_t dims[3], const double g[3], float out[3])
+/* The gradient at a sample where all eight corners are known (else 0: unshaded); base and f
+ * as sample_fast found them. */
+static inline void sample_gradient(const float *grad, const int32_t dims[3], int64_t base, const float f[3], float out[3])
 {
-  float f[3];
   const int64_t sy = dims[0], sz = (int64_t)dims[0] * dims[1];
-  const int64_t base = cell_of(dims, g, f);
   const int64_t off[8] = {0, 1, sy, sy + 1, sz, sz + 1, sy + sz, sy + sz + 1};
   float acc[3] = {0, 0, 0};
   for (int n = 0; n < 8; ++n) {
@@ -112,22 +110,6 @@ static inline void shade(const sv_render_options *o, const float grad[3], const 
   }
 }
 
-static inline void lookup(const sv_transfer *tf, const float *step_alpha, float scale, float v, float out[5])
-{
-  float x = (v - (float)tf->lut_lo) * scale;
-  const float top = (float)(tf->lut_n - 1);
-  x = x < 0 ? 0 : x > top ? top : x;
-  int i = (int)x;
-  i = i > tf->lut_n - 2 ? tf->lut_n - 2 : i;
-  const float w = x - (float)i;
-  const float *a = tf->lut + 4 * i;
-  for (int k = 0; k < 4; ++k)
-    out[k] = a[k] + w * (a[4 + k] - a[k]);
-  out[4] = step_alpha[i] + w * (step_alpha[i + 1] - step_alpha[i]);
-}
-
-/* One ray's segment [t0, t1] through supervoxel s, composited behind what the ray holds
- * (transmittance *T, colour C). Returns 1 when the ray is done (early termination). */
 sv_status node_flags_of(const sv_bono *tree, const sv_opacity_table *t, const sv_render_options *o, uint8_t **out)
 {
   *out = NULL;
@@ -183,87 +165,178 @@ static int32_t find_node(const sv_bono *tree, const uint8_t *f, const double g[3
   }
 }
 
-int cast_segment(const cast_ctx *cx, const sv_block *blk, const uint8_t *flags, const sv_supervoxel *s, const double o[3],
-                 const double d[3], double t0, double t1, double u, float *Tp, float C[3], cast_counts *cnt)
+/* The first step whose sample lies at or beyond s steps from r->t0. */
+static inline int64_t first_step_from(const ray_steps *r, double s)
 {
-  const sv_bono *tree = flags ? blk->tree : NULL;
-  const double h = cx->step;
-  const float scale = (float)((cx->tf->lut_n - 1) / (cx->tf->lut_hi - cx->tf->lut_lo));
-  ++cnt->rays;
-  /* cell coordinates along the ray: g(t) = a + t b */
-  double a[3], b[3];
-  for (int k = 0; k < 3; ++k) {
-    a[k] = (o[k] - s->lo[k]) / s->spacing[k];
-    b[k] = d[k] / s->spacing[k];
+  const double x = s - r->u;
+  int64_t c = 0; /* ceil(x) clamped to [0, n], without a call to libm */
+  if (x >= (double)r->n)
+    c = r->n;
+  else if (x > 0) {
+    c = (int64_t)x;
+    c += (double)c < x;
   }
+  if (c < r->n - 1)
+    return c;
+  return (double)(r->n - 1) + r->u * r->last >= s ? r->n - 1 : r->n; /* the last, shorter step */
+}
+
+/* Table entry and weight of value v. */
+static inline const float *entry(const sv_transfer *tf, const float *table, float scale, float v, float *w)
+{
+  float x = (v - (float)tf->lut_lo) * scale;
+  const float top = (float)(tf->lut_n - 1);
+  x = x < 0 ? 0 : x > top ? top : x;
+  int i = (int)x;
+  i = i > tf->lut_n - 2 ? tf->lut_n - 2 : i;
+  *w = x - (float)i;
+  return table + 4 * i;
+}
+
+/* The extinction at v, from the transfer function's table (for steps that are not whole). */
+static inline float sigma_at(const sv_transfer *tf, float scale, float v)
+{
+  float w;
+  const float *e = entry(tf, tf->lut, scale, v, &w);
+  return e[3] + w * (e[7] - e[3]);
+}
+
+/* The lattice cell holding g (clamped: rounding may put g a little outside the block): the
+ * index of its first corner, and the fractions along each axis. */
+static inline int64_t cell_at(float gx, float gy, float gz, int mx, int my, int mz, int64_t sy, int64_t sz, float f[3])
+{
+  int ix = (int)gx, iy = (int)gy, iz = (int)gz;
+  ix = ix < 0 ? 0 : ix > mx ? mx : ix;
+  iy = iy < 0 ? 0 : iy > my ? my : iy;
+  iz = iz < 0 ? 0 : iz > mz ? mz : iz;
+  f[0] = gx - (float)ix, f[1] = gy - (float)iy, f[2] = gz - (float)iz;
+  return ix + sy * iy + sz * iz;
+}
+
+/* One step of len steps (1: a whole one) at value v composited behind what the ray holds; the
+ * cell (at, f) for the gradient. Returns 1 when the ray is opaque enough to stop. */
+static inline int emit(const cast_ctx *cx, const sv_block *blk, const int32_t dims[3], float scale, float v, float len,
+                       int64_t at, const float f[3], const double d[3], float *T, float C[3])
+{
+  float w;
+  const float *e = entry(cx->tf, cx->step_lut, scale, v, &w);
+  float alpha = e[3] + w * (e[7] - e[3]);
+  if (!(alpha > 0))
+    return 0;
+  float c[3] = {e[0] + w * (e[4] - e[0]), e[1] + w * (e[5] - e[1]), e[2] + w * (e[6] - e[2])};
+  if (len != 1.0f)
+    alpha = -expm1f(-sigma_at(cx->tf, scale, v) * (float)(len * cx->step));
+  if (cx->o->shade && blk->gradient) {
+    float gr[3];
+    sample_gradient(blk->gradient, dims, at, f, gr);
+    shade(cx->o, gr, d, c);
+  }
+  const float ta = *T * alpha;
+  C[0] += ta * c[0];
+  C[1] += ta * c[1];
+  C[2] += ta * c[2];
+  *T -= ta;
+  return *T < cx->o->termination;
+}
+
+int march_segment(const cast_ctx *cx, const sv_block *blk, const uint8_t *flags, const sv_supervoxel *s,
+                  const ray_steps *r, double ta, double tb, float *Tp, float C[3], cast_counts *cnt)
+{
+  const double ih = cx->inv_step;
+  const int64_t k0 = first_step_from(r, (ta - r->t0) * ih), k1 = first_step_from(r, (tb - r->t0) * ih);
+  if (k0 >= k1)
+    return 0;
+  ++cnt->rays;
+  const sv_bono *tree = flags ? blk->tree : NULL;
+  const float scale = cx->lut_scale;
+  /* lattice coordinates of step k's sample: base + (k - k0) D (the last step: a little less) */
+  double base[3], D[3], invD[3];
+  const double sk = (double)k0 + r->u;
+  if (cx->uniform) { /* the ray's global lattice coordinates, less the block's offset (exact) */
+    for (int k = 0; k < 3; ++k) {
+      base[k] = r->p0[k] + sk * r->dp[k] - (double)s->offset[k];
+      D[k] = r->dp[k];
+      invD[k] = r->inv_dp[k];
+    }
+  } else {
+    const double h = cx->step, *is = cx->inv_spacing[s->id], tk = r->t0 + sk * h;
+    for (int k = 0; k < 3; ++k) {
+      base[k] = (r->o[k] + tk * r->d[k] - s->lo[k]) * is[k];
+      D[k] = r->d[k] * h * is[k];
+      invD[k] = tree && D[k] != 0 ? 1.0 / D[k] : 0; /* for where the ray leaves tree nodes */
+    }
+  }
+  const float bx = (float)base[0], by = (float)base[1], bz = (float)base[2];
+  const float dx = (float)D[0], dy = (float)D[1], dz = (float)D[2];
+  const int32_t *dims = s->dims;
+  const int64_t sy = dims[0], sz = (int64_t)dims[0] * dims[1];
+  const int mx = dims[0] - 2, my = dims[1] - 2, mz = dims[2] - 2;
+  const float *vals = blk->values;
+  const float last_shift = (float)(r->u * r->last - r->u); /* the last step's sample, before its whole-step place */
   float T = *Tp;
-  double node_end = -1; /* samples before this t need no tree query */
-  int64_t step = 0;
+  int64_t samples = 0, skipped = 0;
+  int64_t node_end = tree ? k0 : INT64_MAX; /* steps before this need no tree query */
   int done = 0;
-  const int64_t nsteps = (int64_t)ceil((t1 - t0) / h);
-  while (step < nsteps) {
-    const double t = t0 + (double)step * h;
-    double len = fmin(h, t1 - t);
-    int homogeneous = 0;
-    float hv = 0;
-    if (tree && t >= node_end) {
-      const double tq = t + u * len; /* query where the sample is */
-      const double g[3] = {a[0] + tq * b[0], a[1] + tq * b[1], a[2] + tq * b[2]};
+  int64_t k = k0;
+  while (k < k1 && !done) {
+    if (k >= node_end) {
+      const float j = (float)(k - k0) + (k == r->n - 1 ? last_shift : 0.0f);
+      const double g[3] = {base[0] + j * D[0], base[1] + j * D[1], base[2] + j * D[2]};
       const int32_t n = find_node(tree, flags, g);
       const sv_bono_node *nd = &tree->nodes[n];
-      double lo[3], hi[3], e0, e1;
-      for (int k = 0; k < 3; ++k) {
-        lo[k] = s->lo[k] + nd->lo[k] * s->spacing[k];
-        hi[k] = s->lo[k] + nd->hi[k] * s->spacing[k];
-      }
-      static const int closed[3] = {1, 1, 1};
-      if (!ray_box(o, d, lo, hi, closed, &e0, &e1))
-        e1 = tq; /* on an edge: one ordinary step */
-      const int empty = (flags[n] & NODE_SKIP) != 0;
-      /* the first step whose sample lies beyond the node: skipped samples are all inside it */
-      const int64_t next = (int64_t)ceil((e1 - t0) / h - u);
-      if (empty) {
-        if (next > step) {
-          ++cnt->skipped;
-          step = next;
-          continue;
+      /* where the ray leaves the node, in steps from k0's sample */
+      double je = (double)(k1 - k0);
+      for (int a = 0; a < 3; ++a)
+        if (D[a] != 0) {
+          const double e = ((D[a] > 0 ? nd->hi[a] : nd->lo[a]) - base[a]) * invD[a];
+          je = e < je ? e : je;
         }
-      } else if ((flags[n] & NODE_HOMOGENEOUS) && next > step + 1) {
-        homogeneous = 1;
-        hv = 0.5f * (nd->vmin + nd->vmax);
-        len = fmin((double)(next - step) * h, t1 - t);
-        step = next - 1;
+      int64_t next = k0; /* the first step whose whole-step sample is beyond it: k0 + ceil(je) */
+      if (je > 0) {
+        const int64_t c = (int64_t)je;
+        next += c + ((double)c < je);
       }
-      node_end = t0 + ((double)next - 0.5) * h;
+      next = next > k1 ? k1 : next;
+      node_end = next > k + 1 ? next : k + 1;
+      if (next > k + 1 && (flags[n] & NODE_SKIP)) {
+        ++skipped;
+        k = next;
+        continue;
+      }
+      if (next > k + 1 && (flags[n] & NODE_HOMOGENEOUS)) { /* one step through the node */
+        const float len = (float)(next - k) - (next == r->n ? (float)(1 - r->last) : 0.0f);
+        const float jm = (float)(k - k0) + 0.5f * (float)(next - k - 1); /* for the gradient */
+        float f[3];
+        const int64_t at = cell_at(bx + jm * dx, by + jm * dy, bz + jm * dz, mx, my, mz, sy, sz, f);
+        ++samples;
+        done = emit(cx, blk, dims, scale, 0.5f * (nd->vmin + nd->vmax), len, at, f, r->d, &T, C);
+        k = next;
+        continue;
+      }
     }
-    const double tm = t + (homogeneous ? 0.5 : u) * len;
-    const double g[3] = {a[0] + tm * b[0], a[1] + tm * b[1], a[2] + tm * b[2]};
-    const float v = homogeneous ? hv : sample(blk->values, s->dims, g);
-    ++cnt->samples;
-    ++step;
-    if (isnan(v))
-      continue;
-    float c[5];
-    lookup(cx->tf, cx->step_alpha, scale, v, c);
-    if (c[3] <= 0)
-      continue;
-    const float alpha = len == h ? c[4] : -expm1f(-c[3] * (float)len);
-    if (cx->o->shade && blk->gradient) {
-      float gr[3];
-      sample_gradient(blk->gradient, s->dims, g, gr);
-      shade(cx->o, gr, d, c);
+    const int is_last = k == r->n - 1;
+    const float j = (float)(k - k0) + (is_last ? last_shift : 0.0f);
+    float f[3];
+    const int64_t at = cell_at(bx + j * dx, by + j * dy, bz + j * dz, mx, my, mz, sy, sz, f);
+    const float *p = vals + at;
+    const float a0 = p[0] + f[0] * (p[1] - p[0]), a1 = p[sy] + f[0] * (p[sy + 1] - p[sy]),
+                a2 = p[sz] + f[0] * (p[sz + 1] - p[sz]), a3 = p[sy + sz] + f[0] * (p[sy + sz + 1] - p[sy + sz]);
+    const float b0 = a0 + f[1] * (a1 - a0), b1 = a2 + f[1] * (a3 - a2);
+    float v = b0 + f[2] * (b1 - b0);
+    ++samples;
+    ++k;
+    if (v != v) { /* a corner outside the mesh: renormalise over the others */
+      const double g[3] = {bx + j * dx, by + j * dy, bz + j * dz};
+      v = sample(vals, dims, g);
+      if (v != v)
+        continue;
     }
-    const float ta = T * alpha;
-    for (int k = 0; k < 3; ++k)
-      C[k] += ta * c[k];
-    T -= ta;
-    if (T < cx->o->termination) {
-      ++cnt->terminated;
-      done = 1;
-      break;
-    }
+    done = emit(cx, blk, dims, scale, v, is_last ? (float)r->last : 1.0f, at, f, r->d, &T, C);
   }
+  cnt->terminated += done;
   *Tp = T;
+  cnt->samples += samples;
+  cnt->skipped += skipped;
   return done;
 }
 
@@ -291,6 +364,46 @@ int ray_segment(const cast_ctx *cx, const sv_supervoxel *s, const double o[3], c
   return *t1 > *t0;
 }
 
+int ray_steps_init(const cast_ctx *cx, int x, int y, ray_steps *r)
+{
+  sv_view_ray(cx->view, x + 0.5, y + 0.5, r->o, r->d);
+  r->u = pixel_offset(cx->o, x, y);
+  double ta = -INFINITY, tb = INFINITY; /* ray_box with the ray's own inverse direction */
+  for (int k = 0; k < 3; ++k) {
+    r->inv_d[k] = r->d[k] != 0 ? 1.0 / r->d[k] : 0;
+    if (r->d[k] == 0) {
+      if (r->o[k] < cx->lo[k] || r->o[k] > cx->hi[k])
+        return 0;
+      continue;
+    }
+    double a = (cx->lo[k] - r->o[k]) * r->inv_d[k], b = (cx->hi[k] - r->o[k]) * r->inv_d[k];
+    if (a > b) {
+      const double c = a;
+      a = b;
+      b = c;
+    }
+    ta = a > ta ? a : ta;
+    tb = b < tb ? b : tb;
+  }
+  if (!(ta < tb))
+    return 0;
+  r->t0 = ta > 0 ? ta : 0;
+  r->t1 = tb;
+  const double len = (tb - r->t0) * cx->inv_step;
+  if (!(len > 0))
+    return 0;
+  if (cx->uniform)
+    for (int k = 0; k < 3; ++k) {
+      r->p0[k] = (r->o[k] + r->t0 * r->d[k] - cx->origin[k]) * cx->inv_lattice[k];
+      r->dp[k] = r->d[k] * cx->step * cx->inv_lattice[k];
+      r->inv_dp[k] = r->inv_d[k] * cx->inv_step / cx->inv_lattice[k];
+    }
+  const double n = ceil(len);
+  r->n = (int64_t)n;
+  r->last = len - (n - 1);
+  return 1;
+}
+
 void cast_tile(const cast_ctx *cx, const sv_block *blk, const uint8_t *flags, const sv_supervoxel *s,
                const sv_subimage *sub, int x0, int y0, int x1, int y1, cast_counts *cnt)
 {
@@ -300,13 +413,13 @@ void cast_tile(const cast_ctx *cx, const sv_block *blk, const uint8_t *flags, co
       float *out = &sub->rgba[4 * p];
       out[0] = out[1] = out[2] = out[3] = 0;
       sub->depth[p] = INFINITY;
-      double o[3], d[3], t0, t1;
-      sv_view_ray(cx->view, x + 0.5, y + 0.5, o, d);
-      if (!ray_segment(cx, s, o, d, &t0, &t1))
+      ray_steps r;
+      double t0, t1;
+      if (!ray_steps_init(cx, x, y, &r) || !ray_segment(cx, s, r.o, r.d, &t0, &t1))
         continue;
       sub->depth[p] = (float)t0;
       float T = 1, C[3] = {0, 0, 0};
-      cast_segment(cx, blk, flags, s, o, d, t0, t1, pixel_offset(cx->o, x, y), &T, C, cnt);
+      march_segment(cx, blk, flags, s, &r, t0, t1, &T, C, cnt);
       put_pixel(out, C, T);
     }
 }

@@ -127,10 +127,11 @@ static sv_status render_tiles(const sv_volume *v, const cast_ctx *cx, const sv_s
         const int i0 = (t % tx) * tile, j0 = (t / tx) * tile;
         for (int y = j0; y < j0 + tile && y < H; ++y)
           for (int x = i0; x < i0 + tile && x < W; ++x) {
-            double o[3], d[3];
-            sv_view_ray(cx->view, x + 0.5, y + 0.5, o, d);
+            ray_steps r;
+            const int hit = ray_steps_init(cx, x, y, &r);
+            const double *o = r.o, *d = r.d;
             int ns = 0;
-            for (int q = start[t]; q < start[t] + count[t]; ++q) {
+            for (int q = start[t]; hit && q < start[t] + count[t]; ++q) {
               const int b = list[q];
               const sv_subimage *u = &rects[b];
               if (x < u->x0 || x >= u->x0 + u->w || y < u->y0 || y >= u->y0 + u->h)
@@ -146,11 +147,10 @@ static sv_status render_tiles(const sv_volume *v, const cast_ctx *cx, const sv_s
               seg[k] = (segment){t0, t1, b};
             }
             float T = 1, C[3] = {0, 0, 0};
-            const double u = pixel_offset(cx->o, x, y);
             for (int k = 0; k < ns; ++k) {
               const sv_block *blk = &v->blocks[seg[k].block];
-              if (cast_segment(cx, blk, cx->node_flags[seg[k].block], &v->layout->sv[blk->supervoxel], o, d, seg[k].t0,
-                               seg[k].t1, u, &T, C, &c))
+              if (march_segment(cx, blk, cx->node_flags[seg[k].block], &v->layout->sv[blk->supervoxel], &r, seg[k].t0,
+                                seg[k].t1, &T, C, &c))
                 break;
             }
             put_pixel(&rgba[4 * ((int64_t)y * W + x)], C, T);
@@ -177,7 +177,8 @@ static sv_status render_tiles(const sv_volume *v, const cast_ctx *cx, const sv_s
 
 /* A ray walking the grid of supervoxels. */
 typedef struct walker {
-  double o[3], d[3], t, tb, tnext[3], u;
+  ray_steps r;
+  double t, tb, tnext[3];
   int cell[3], stepd[3], x, y, live;
   float T, C[3];
 } walker;
@@ -215,8 +216,6 @@ static sv_status render_grid(const sv_volume *v, const cast_ctx *cx, const sv_su
     if (rects[b].w > 0) /* drawn: not transparent, not off screen */
       block[v->blocks[b].supervoxel] = b;
   const int W = cx->view->width, H = cx->view->height;
-  const double lo[3] = {l->bounds[0], l->bounds[2], l->bounds[4]}, hi[3] = {l->bounds[1], l->bounds[3], l->bounds[5]};
-  static const int closed[3] = {1, 1, 1};
   int64_t rays = 0, samples = 0, skipped = 0, terminated = 0;
   /* small square tiles: neighbouring rays read the same samples, which then stay in cache */
   enum { TILE = 16 };
@@ -234,29 +233,26 @@ static sv_status render_grid(const sv_volume *v, const cast_ctx *cx, const sv_su
       r->T = 1;
       r->C[0] = r->C[1] = r->C[2] = 0;
       r->live = 0;
-      if (r->x >= W || r->y >= H)
+      if (r->x >= W || r->y >= H || !ray_steps_init(cx, r->x, r->y, &r->r))
         continue;
-      sv_view_ray(cx->view, r->x + 0.5, r->y + 0.5, r->o, r->d);
-      double ta;
-      if (!ray_box(r->o, r->d, lo, hi, closed, &ta, &r->tb))
-        continue;
-      r->t = ta < 0 ? 0 : ta;
+      const double *o = r->r.o, *d = r->r.d;
+      r->t = r->r.t0;
+      r->tb = r->r.t1;
       /* the supervoxel holding the entry point (the one above a plane the ray lies in) */
       for (int k = 0; k < 3; ++k) {
-        const double q = r->d[k] == 0 ? r->o[k] : r->o[k] + r->t * r->d[k];
+        const double q = d[k] == 0 ? o[k] : o[k] + r->t * d[k];
         int i = 0;
         while (i + 1 < n[k] && planes[k][i + 1] <= q)
           ++i;
-        if (r->d[k] < 0)
+        if (d[k] < 0)
           while (i > 0 && planes[k][i] >= q) /* entering from above a plane: the box below it */
             --i;
         r->cell[k] = i;
-        r->stepd[k] = r->d[k] > 0 ? 1 : r->d[k] < 0 ? -1 : 0;
-        r->tnext[k] = r->stepd[k] > 0   ? (planes[k][i + 1] - r->o[k]) / r->d[k]
-                      : r->stepd[k] < 0 ? (planes[k][i] - r->o[k]) / r->d[k]
+        r->stepd[k] = d[k] > 0 ? 1 : d[k] < 0 ? -1 : 0;
+        r->tnext[k] = r->stepd[k] > 0   ? (planes[k][i + 1] - o[k]) * r->r.inv_d[k]
+                      : r->stepd[k] < 0 ? (planes[k][i] - o[k]) * r->r.inv_d[k]
                                         : INFINITY;
       }
-      r->u = pixel_offset(cx->o, r->x, r->y);
       r->live = r->t < r->tb;
       live += r->live;
     }
@@ -268,21 +264,20 @@ static sv_status render_grid(const sv_volume *v, const cast_ctx *cx, const sv_su
         if (!r->live)
           continue;
         const int k = r->tnext[0] <= r->tnext[1] && r->tnext[0] <= r->tnext[2] ? 0 : r->tnext[1] <= r->tnext[2] ? 1 : 2;
-        const double t_end = fmin(r->tnext[k], r->tb);
+        const double t_end = r->tnext[k] < r->tb ? r->tnext[k] : r->tb;
         const int b = block[r->cell[0] + n[0] * (r->cell[1] + n[1] * r->cell[2])];
         int done = 0;
         if (b >= 0 && t_end > r->t) {
           const sv_block *blk = &v->blocks[b];
-          done = cast_segment(cx, blk, cx->node_flags[b], &l->sv[blk->supervoxel], r->o, r->d, r->t, t_end, r->u, &r->T,
-                              r->C, &c);
+          done = march_segment(cx, blk, cx->node_flags[b], &l->sv[blk->supervoxel], &r->r, r->t, t_end, &r->T, r->C,
+                               &c);
         }
         if (!done && r->tnext[k] < r->tb) {
           r->t = r->tnext[k];
           r->cell[k] += r->stepd[k];
           done = r->cell[k] < 0 || r->cell[k] >= n[k];
           if (!done)
-            r->tnext[k] = r->stepd[k] > 0 ? (planes[k][r->cell[k] + 1] - r->o[k]) / r->d[k]
-                                          : (planes[k][r->cell[k]] - r->o[k]) / r->d[k];
+            r->tnext[k] = (planes[k][r->cell[k] + (r->stepd[k] > 0)] - r->r.o[k]) * r->r.inv_d[k];
         } else {
           done = 1;
         }
@@ -307,6 +302,21 @@ static sv_status render_grid(const sv_volume *v, const cast_ctx *cx, const sv_su
   total->skipped = skipped;
   total->terminated = terminated;
   return SV_OK;
+}
+
+static cast_ctx ctx_of(const sv_view *view, const sv_transfer *tf, const sv_opacity_table *table,
+                       const sv_render_options *o, double step, const sv_layout *l, int (*closed)[3],
+                       double (*inv_spacing)[3], const float *step_lut, uint8_t **flags)
+{
+  cast_ctx cx = {view, tf, table, o, step, 1.0 / step, {l->bounds[0], l->bounds[2], l->bounds[4]},
+                 {l->bounds[1], l->bounds[3], l->bounds[5]}, (const int(*)[3])closed,
+                 (const double(*)[3])inv_spacing, l->uniform && l->n > 0, {0, 0, 0}, {0, 0, 0},
+                 (float)((tf->lut_n - 1) / (tf->lut_hi - tf->lut_lo)), step_lut, flags};
+  for (int k = 0; cx.uniform && k < 3; ++k) {
+    cx.origin[k] = l->sv[0].origin[k];
+    cx.inv_lattice[k] = inv_spacing[0][k];
+  }
+  return cx;
 }
 
 sv_status sv_render(const sv_volume *v, const sv_transfer *tf, const sv_camera *cam, const sv_render_options *o,
@@ -347,8 +357,9 @@ sv_status sv_render(const sv_volume *v, const sv_transfer *tf, const sv_camera *
   SV_CALL(sv_transfer_opacity_table(tf, vlo, vhi, &table));
   sv_subimage *subs = NULL;
   work *items = NULL;
-  float *pool = NULL, *step_alpha = NULL;
+  float *pool = NULL, *step_lut = NULL;
   int (*closed)[3] = NULL;
+  double (*inv_spacing)[3] = NULL;
   uint8_t **flags = NULL;
   int nitems = 0;
   sv_status st = SV_CALLOC(subs, (size_t)(v->nblocks ? v->nblocks : 1), "sub-images");
@@ -357,9 +368,17 @@ sv_status sv_render(const sv_volume *v, const sv_transfer *tf, const sv_camera *
   for (int b = 0; st == SV_OK && b < v->nblocks; ++b)
     st = node_flags_of(v->blocks[b].tree, table, o, &flags[b]);
   if (st == SV_OK)
-    st = SV_ALLOC(step_alpha, (size_t)tf->lut_n, "a step opacity table");
-  for (int i = 0; st == SV_OK && i < tf->lut_n; ++i)
-    step_alpha[i] = (float)-expm1(-(double)tf->lut[4 * i + 3] * step);
+    st = SV_ALLOC(step_lut, 4 * (size_t)tf->lut_n, "a step table");
+  for (int i = 0; st == SV_OK && i < tf->lut_n; ++i) {
+    for (int k = 0; k < 3; ++k)
+      step_lut[4 * i + k] = tf->lut[4 * i + k];
+    step_lut[4 * i + 3] = (float)-expm1(-(double)tf->lut[4 * i + 3] * step);
+  }
+  if (st == SV_OK)
+    st = SV_ALLOC(inv_spacing, (size_t)l->n, "supervoxel spacings");
+  for (int i = 0; st == SV_OK && i < l->n; ++i)
+    for (int k = 0; k < 3; ++k)
+      inv_spacing[i][k] = 1.0 / l->sv[i].spacing[k];
   if (st == SV_OK)
     st = SV_ALLOC(closed, (size_t)l->n, "supervoxel faces");
   for (int i = 0; st == SV_OK && i < l->n; ++i)
@@ -401,7 +420,7 @@ sv_status sv_render(const sv_volume *v, const sv_transfer *tf, const sv_camera *
     nitems += ((subs[b].w + o->tile - 1) / o->tile) * ((subs[b].h + o->tile - 1) / o->tile);
   }
   if (st == SV_OK && !o->subimages) {
-    const cast_ctx cx = {&view, tf, table, o, step, (const int(*)[3])closed, step_alpha, flags};
+    const cast_ctx cx = ctx_of(&view, tf, table, o, step, l, closed, inv_spacing, step_lut, flags);
     cast_counts c = {0, 0, 0, 0};
     st = l->uniform ? render_grid(v, &cx, subs, rgba, &c) : render_tiles(v, &cx, subs, o->tile, rgba, &c);
     st0.rays = c.rays;
@@ -429,7 +448,7 @@ sv_status sv_render(const sv_volume *v, const sv_transfer *tf, const sv_camera *
           items[k++] = (work){b, x, y, x + o->tile < u->x0 + u->w ? x + o->tile : u->x0 + u->w,
                               y + o->tile < u->y0 + u->h ? y + o->tile : u->y0 + u->h};
     }
-    const cast_ctx cx = {&view, tf, table, o, step, (const int(*)[3])closed, step_alpha, flags};
+    const cast_ctx cx = ctx_of(&view, tf, table, o, step, l, closed, inv_spacing, step_lut, flags);
     int64_t rays = 0, samples = 0, skipped = 0, terminated = 0;
 #pragma omp parallel for schedule(dynamic, 1) reduction(+ : rays, samples, skipped, terminated)
     for (int i = 0; i < nitems; ++i) {
@@ -455,7 +474,8 @@ sv_status sv_render(const sv_volume *v, const sv_transfer *tf, const sv_camera *
   free(pool);
   free(subs);
   free(closed);
-  free(step_alpha);
+  free(step_lut);
+  free(inv_spacing);
   for (int b = 0; flags && b < v->nblocks; ++b)
     free(flags[b]);
   free(flags);

@@ -9,11 +9,30 @@ typedef struct cast_ctx {
   const sv_transfer *tf;
   const sv_opacity_table *opacity;
   const sv_render_options *o;
-  double step;
+  double step, inv_step;
+  double lo[3], hi[3];       /* the layout's bounds: where every ray's step grid starts */
   const int (*closed_hi)[3]; /* per supervoxel id: its upper faces are the layout's */
-  const float *step_alpha;   /* per table entry, 1 - exp(-sigma step): no exp for whole steps */
+  const double (*inv_spacing)[3]; /* per supervoxel id */
+  int uniform;               /* one lattice for all supervoxels (origin, inv_lattice: its own) */
+  double origin[3], inv_lattice[3];
+  float lut_scale;           /* table entries per unit of value */
+  const float *step_lut;     /* per table entry r, g, b and 1 - exp(-sigma step): no exp for whole steps */
   uint8_t *const *node_flags; /* per block: NODE_* per tree node, or NULL where no node needs a query */
 } cast_ctx;
+
+/* A ray and its steps: a grid of steps of the same length from where the ray enters the
+ * layout's bounds (or from the eye inside them), the last one shorter, so which samples a ray
+ * takes does not depend on how the volume is cut into supervoxels, nor on which rank casts
+ * which of them. Step k is sampled at (k + u) steps from t0, the last one at (n - 1 + u last). */
+typedef struct ray_steps {
+  double o[3], d[3], inv_d[3]; /* inv_d: 1 / d, 0 where d is */
+  double t0, t1; /* where step 0 begins, where the ray leaves the bounds */
+  int64_t n;     /* steps */
+  double last;   /* the last step's length in steps, (0, 1] */
+  double u;      /* where in each step the sample is: 0.5, or a per-pixel offset (jitter) */
+  /* on one lattice (uniform layouts): lattice coordinates at t0, and per step, once per ray */
+  double p0[3], dp[3], inv_dp[3];
+} ray_steps;
 
 /* Per tree node, for one transfer function: what a ray can do there without looking inside. */
 enum {
@@ -31,9 +50,13 @@ int ray_box(const double o[3], const double d[3], const double lo[3], const doub
 
 int ray_segment(const cast_ctx *cx, const sv_supervoxel *s, const double o[3], const double d[3], double *t0,
                 double *t1);
-/* u: where in each step the sample is (0.5: the midpoint; jitter: per pixel, see pixel_offset). */
-int cast_segment(const cast_ctx *cx, const sv_block *blk, const uint8_t *flags, const sv_supervoxel *s, const double o[3],
-                 const double d[3], double t0, double t1, double u, float *T, float C[3], cast_counts *cnt);
+/* The ray through pixel (x, y) and its steps; 0 when it misses the layout's bounds. */
+int ray_steps_init(const cast_ctx *cx, int x, int y, ray_steps *r);
+/* The steps of ray r whose samples lie in [ta, tb) (its segment through supervoxel s, block
+ * blk), composited behind what the ray holds (transmittance *T, colour C). Returns 1 when the
+ * ray is done (early termination). */
+int march_segment(const cast_ctx *cx, const sv_block *blk, const uint8_t *flags, const sv_supervoxel *s,
+                  const ray_steps *r, double ta, double tb, float *T, float C[3], cast_counts *cnt);
 /* The flags of every node of tree under the opacity table (NULL when none is worth a query).
  * *out is malloc'ed. */
 sv_status node_flags_of(const sv_bono *tree, const sv_opacity_table *t, const sv_render_options *o, uint8_t **out);

@@ -7,6 +7,7 @@
  * largest cost of a cold run (a server that keeps running sees the warm figures).
  * SV_BENCH_TWO_STEP=1 builds the map and gathers the first field in two passes instead.
  * usage: bench_resample FILE FIELD RESOLUTION [COUNTS [REPEATS]] */
+#include "core/select.h"
 #include "supervox/io.h"
 #include "supervox/layout.h"
 #include "supervox/log.h"
@@ -15,18 +16,6 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <sys/resource.h>
-
-static int by_value(const void *a, const void *b)
-{
-  const double x = *(const double *)a, y = *(const double *)b;
-  return (x > y) - (x < y);
-}
-
-static double median(double *v, int n)
-{
-  qsort(v, (size_t)n, sizeof *v, by_value);
-  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
 
 int main(int argc, char **argv)
 {
@@ -91,8 +80,8 @@ int main(int argc, char **argv)
   struct rusage ru;
   getrusage(RUSAGE_SELF, &ru);
   const double f0 = first[0], g0 = gather[0];
-  const double fa = repeats > 1 ? median(first + 1, repeats - 1) : f0;
-  const double ga = repeats > 1 ? median(gather + 1, repeats - 1) : g0;
+  const double fa = repeats > 1 ? sv_median(first + 1, repeats - 1) : f0;
+  const double ga = repeats > 1 ? sv_median(gather + 1, repeats - 1) : g0;
   printf("{\"read\": %.4f, \"first\": %.4f, \"bin\": %.4f, \"locate\": %.4f, \"gather\": %.4f, \"first_again\": %.4f, "
          "\"gather_again\": %.4f, \"samples\": %lld, \"active\": %lld, \"tests\": %lld, \"newton\": %lld, \"cells\": %lld, "
          "\"map_bytes\": %zu, \"peak_rss_kb\": %ld, \"samples_per_second\": %.4g}\n",

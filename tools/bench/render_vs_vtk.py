@@ -4,9 +4,10 @@ one run, every image's error measured against supervox's reference renderer (ray
 cells, exact interpolation, double precision).
 
   supervox: cold (read, resample, BONO, render, through an empty store) and a new viewpoint
-            from the store, for several lattice resolutions and ray steps;
+            from the store (median of 3 renders in one process, and that process's first),
+            for several lattice resolutions and ray steps;
   VTK 9.1:  vtkResampleToImage + vtkFixedPointVolumeRayCastMapper (the same lattice, the same
-            step), and vtkUnstructuredGridVolumeRayCastMapper on the tetrahedralised mesh.
+            step; the new viewpoint: median of 3 second-view Render() calls), and vtkUnstructuredGridVolumeRayCastMapper on the tetrahedralised mesh.
 
 Same camera, same transfer function (ParaView semantics: piecewise-linear colour and opacity,
 scalar opacity unit distance), black background, images compared as 8-bit PNG (PSNR, peak 1).
@@ -75,7 +76,7 @@ def shoot(eye, name):
     wr = vtk.vtkPNGWriter(); wr.SetFileName(name); wr.SetInputConnection(w2i.GetOutputPort()); wr.Write()
     return dt
 first = shoot(cfg['eye'], out)
-second = shoot(cfg['eye2'], out2)
+second = sorted(shoot(cfg['eye2'], out2) for _ in range(3))[1]  # median of 3, as for supervox
 print(json.dumps({"read": t_read, "prepare": t_prep, "first": first, "second": second}))
 '''
 
@@ -99,11 +100,32 @@ def scene_args(size, eye):
             '--preset', 'scene_preset.json', '--termination', '0.001']
 
 
+def supervoxels(res):
+    """Supervoxels per axis: blocks of 16 to 32 samples a side."""
+    return 2 if res < 64 else 4 if res < 256 else 8
+
+
+def equal_error(rows):
+    """For each VTK image, the fastest supervox new viewpoint at least as close to the reference
+    (PSNR of the second view), and how many times faster it is."""
+    out = []
+    for w in rows:
+        if w['who'] == 'supervox':
+            continue
+        better = [x for x in rows if x['who'] == 'supervox' and x['psnr2'] >= w['psnr2']]
+        if better:
+            b = min(better, key=lambda x: x['view'])
+            out.append((w, b, w['view'] / b['view']))
+        else:
+            out.append((w, None, None))
+    return out
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument('--cells', type=int, default=2000000)
     ap.add_argument('--size', type=int, default=512)
-    ap.add_argument('--resolutions', type=int, nargs='*', default=[32, 64, 128, 256])
+    ap.add_argument('--resolutions', type=int, nargs='*', default=[16, 32, 48, 64, 128, 256])
     ap.add_argument('--ref-step', type=float, default=0.002)
     ap.add_argument('--unstructured', action='store_true', help='also vtkUnstructuredGridVolumeRayCastMapper')
     ap.add_argument('--workdir', default=os.path.join(ROOT, 'build', 'bench', 'render'))
@@ -128,20 +150,25 @@ def main():
     rows = []
     for res in a.resolutions:
         spacing = 1.0 / (res - 1)
-        for mult in (0.5, 1.0, 2.0):
+        for mult in (0.5, 1.0, 2.0, 4.0):
             step = mult * spacing
             store = os.path.join(a.workdir, 'store')
             shutil.rmtree(store, ignore_errors=True)
             t = time.perf_counter()
-            cold = sv_json('render', mesh, '-f', 'smooth', '-r', res, '-s', '8' if res >= 128 else '4', '--store',
+            counts = supervoxels(res)
+            cold = sv_json('render', mesh, '-f', 'smooth', '-r', res, '-s', counts, '--store',
                            store, *scene_args(S, EYE), '--ray-step', step, '-o', 'sv.png')
             cold_wall = time.perf_counter() - t
-            warm = [sv_json('render', mesh, '-f', 'smooth', '-r', res, '-s', '8' if res >= 128 else '4', '--store',
-                            store, *scene_args(S, EYE2), '--ray-step', step, '-o', 'sv2.png') for _ in range(3)]
-            nv = sorted(w['seconds']['render'] for w in warm)[1]
+            # the new viewpoint: a process that loads the volume from the store and renders the view 3
+            # times; the median is what a warm process (a server) sees, as VTK's median second Render()
+            warm = sv_json('render', mesh, '-f', 'smooth', '-r', res, '-s', counts, '--store', store,
+                           *scene_args(S, EYE2), '--ray-step', step, '--repeat', 3, '-o', 'sv2.png')
             rows.append({'who': 'supervox', 'res': res, 'step': step, 'cold': cold['seconds']['total'], 'cold_wall': cold_wall,
-                         'view': nv, 'psnr': psnr('ref.png', 'sv.png'), 'psnr2': psnr('ref2.png', 'sv2.png')})
+                         'view': warm['seconds']['render'], 'view_first': warm['seconds']['render_first'],
+                         'psnr': psnr('ref.png', 'sv.png'), 'psnr2': psnr('ref2.png', 'sv2.png')})
             print(rows[-1], file=sys.stderr)
+            if mult > 2:
+                continue  # coarser than VTK is run at
             r = subprocess.run(['/usr/bin/python3', '-c', VTK, mesh, 'smooth', str(res), str(step), str(S), 'vtk.png',
                                 'vtk2.png', 'fixed', cfg], capture_output=True, text=True)
             if r.returncode != 0:
@@ -162,12 +189,21 @@ def main():
                          'read': o['read'], 'prepare': o['prepare']})
         else:
             print('vtkUnstructuredGridVolumeRayCastMapper failed: ' + r.stderr[-500:], file=sys.stderr)
-    print('| renderer | lattice | ray step | cold: read to image (s) | new viewpoint (s) | PSNR view 1 (dB) | PSNR view 2 (dB) |')
-    print('|---|---:|---:|---:|---:|---:|---:|')
+    print('| renderer | lattice | ray step | cold: read to image (s) | new viewpoint, warm (s) | its first render in a fresh process (s) | PSNR view 1 (dB) | PSNR view 2 (dB) |')
+    print('|---|---:|---:|---:|---:|---:|---:|---:|')
     for w in rows:
-        print('| %s | %s | %s | %.2f | %.3f | %.1f | %.1f |' % (
+        print('| %s | %s | %s | %.2f | %.3f | %s | %.1f | %.1f |' % (
             w['who'], '%d³' % w['res'] if w['res'] else 'cells', '%.4f' % w['step'] if w['step'] else '—', w['cold'],
-            w['view'], w['psnr'], w['psnr2']))
+            w['view'], '%.3f' % w['view_first'] if 'view_first' in w else '—', w['psnr'], w['psnr2']))
+    print('\n| VTK image | VTK new viewpoint (s) | VTK PSNR (dB) | fastest supervox at least as close | its time (s) | its PSNR (dB) | faster by |')
+    print('|---|---:|---:|---|---:|---:|---:|')
+    for w, b, ratio in equal_error(rows):
+        name = '%s %s' % (w['who'], '%d³ h=%.4f' % (w['res'], w['step']) if w['res'] else 'cells')
+        if b is None:
+            print('| %s | %.3f | %.1f | none | — | — | — |' % (name, w['view'], w['psnr2']))
+        else:
+            print('| %s | %.3f | %.1f | %d³ h=%.4f | %.3f | %.1f | %.1f× |' % (
+                name, w['view'], w['psnr2'], b['res'], b['step'], b['view'], b['psnr2'], ratio))
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt

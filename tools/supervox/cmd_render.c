@@ -1,4 +1,5 @@
 /* supervox render: volume rendering of a field, through the store, into image files. */
+#include "core/select.h"
 #include "cli.h"
 #include "commands.h"
 
@@ -133,7 +134,7 @@ int cmd_render(int argc, char **argv)
   const char *eye = NULL, *at = NULL, *up = NULL, *size = NULL, *colormap = NULL, *preset = NULL, *opacity = NULL;
   const char *range = NULL, *background = NULL, *orbit_axis = NULL, *gradients = "none", *store_max = NULL;
   int step_n = 0, component = -1, no_store = 0, json = 0, no_cull = 0, no_skip = 0, no_adaptive = 0, reference = 0;
-  int frames = 1, shade = 0, jitter = 0, subimages = 0;
+  int frames = 1, repeat = 1, shade = 0, jitter = 0, subimages = 0;
   double fov = 30, ortho = 0, azimuth = 30, elevation = 20, unit = 0, step = 0, termination = 1e-3, voxel_size = 0;
   cli_option opts[] = {
     {"field", 'f', CLI_STRING, &field, NULL, "NAME", "point or cell array (or grid of a .vdb) (required)", 1, 0},
@@ -169,6 +170,7 @@ int cmd_render(int argc, char **argv)
     {"reference", 0, CLI_FLAG, &reference, NULL, NULL, "ray-cast straight through the cells, exactly, in double precision (slow; the ground truth)", 1, 0},
     {"frames", 0, CLI_INT, &frames, "1", "N", "N images turning once around --orbit (OUT_0000.png, ...)", 1, 100000},
     {"orbit", 0, CLI_STRING, &orbit_axis, "z", "AXIS", "x, y or z: the axis through --at the frames turn about", 1, 0},
+    {"repeat", 0, CLI_INT, &repeat, "1", "K", "render each frame K times and time the median (a warm process, as a server sees it)", 1, 1000},
     {"gradients", 'g', CLI_STRING, &gradients, "none", "HOW", "sample gradients kept with the volume (none, vertex, central, auto)", 1, 0},
     VOLUME_STORE_OPTIONS(store_dir, no_store, store_max),
     {"json", 'j', CLI_FLAG, &json, NULL, NULL, "print a summary with stage times as JSON", 1, 0},
@@ -230,7 +232,7 @@ int cmd_render(int argc, char **argv)
   sv_mesh *mesh = NULL;
   float *rgba = NULL, *rgb = NULL;
   int status = 0;
-  double t_render = 0, t_write = 0, t_cast = 0, t_comp = 0;
+  double t_render = 0, t_first = 0, t_write = 0, t_cast = 0, t_comp = 0;
   sv_render_stats total;
   memset(&total, 0, sizeof total);
   double bounds[6], lo, hi;
@@ -327,13 +329,20 @@ int cmd_render(int argc, char **argv)
   for (int f = 0; f < frames; ++f) {
     orbit(&cam, base_eye, base_up, orbit_axis[0], 360.0 * f / frames);
     char name[4096];
-    double t = sv_time_now();
     sv_render_stats rs;
     memset(&rs, 0, sizeof rs);
-    sv_status st = reference ? sv_render_reference(mesh, sv_mesh_find_array(mesh, field, -1), component, tf, &cam,
-                                                   step > 0 ? step : unit / 50.0, rgba)
-                             : sv_render(vr.v, tf, &cam, &o, rgba, &rs);
-    t_render += sv_time_now() - t;
+    sv_status st = SV_OK;
+    double times[1000];
+    for (int k = 0; k < repeat && st == SV_OK; ++k) {
+      const double t = sv_time_now();
+      st = reference ? sv_render_reference(mesh, sv_mesh_find_array(mesh, field, -1), component, tf, &cam,
+                                           step > 0 ? step : unit / 50.0, rgba)
+                     : sv_render(vr.v, tf, &cam, &o, rgba, &rs);
+      times[k] = sv_time_now() - t;
+    }
+    t_first += times[0];
+    t_render += sv_median(times, repeat);
+    double t;
     t_cast += rs.seconds_cast;
     t_comp += rs.seconds_composite;
     total.rays += rs.rays;
@@ -385,6 +394,7 @@ int cmd_render(int argc, char **argv)
     cJSON_AddNumberToObject(tm, "store", vr.t_store);
     cJSON_AddNumberToObject(tm, "before_render", before);
     cJSON_AddNumberToObject(tm, "render", t_render);
+    cJSON_AddNumberToObject(tm, "render_first", t_first);
     cJSON_AddNumberToObject(tm, "cast", t_cast);
     cJSON_AddNumberToObject(tm, "composite", t_comp);
     cJSON_AddNumberToObject(tm, "write", t_write);
