@@ -181,26 +181,6 @@ static inline int64_t first_step_from(const ray_steps *r, double s)
   return (double)(r->n - 1) + r->u * r->last >= s ? r->n - 1 : r->n; /* the last, shorter step */
 }
 
-/* Table entry and weight of value v. */
-static inline const float *entry(const sv_transfer *tf, const float *table, float scale, float v, float *w)
-{
-  float x = (v - (float)tf->lut_lo) * scale;
-  const float top = (float)(tf->lut_n - 1);
-  x = x < 0 ? 0 : x > top ? top : x;
-  int i = (int)x;
-  i = i > tf->lut_n - 2 ? tf->lut_n - 2 : i;
-  *w = x - (float)i;
-  return table + 4 * i;
-}
-
-/* The extinction at v, from the transfer function's table (for steps that are not whole). */
-static inline float sigma_at(const sv_transfer *tf, float scale, float v)
-{
-  float w;
-  const float *e = entry(tf, tf->lut, scale, v, &w);
-  return e[3] + w * (e[7] - e[3]);
-}
-
 /* The lattice cell holding g (clamped: rounding may put g a little outside the block): the
  * index of its first corner, and the fractions along each axis. */
 static inline int64_t cell_at(float gx, float gy, float gz, int mx, int my, int mz, int64_t sy, int64_t sz, float f[3])
@@ -213,30 +193,55 @@ static inline int64_t cell_at(float gx, float gy, float gz, int mx, int my, int 
   return ix + sy * iy + sz * iz;
 }
 
+/* What one segment's steps read and accumulate, in locals (registers once emit is inlined, where
+ * pointers into the context would be reloaded after every store to the colour). */
+typedef struct march {
+  const float *lut, *sigma_lut; /* the frame's step table; the transfer function's (for sigma) */
+  float lut_lo, scale, top;     /* value at entry 0, entries per unit, last entry */
+  int last_entry;               /* the last entry an interpolation may start at */
+  float step, termination;
+  const float *gradient;        /* NULL: unshaded */
+  const sv_render_options *o;
+  float T, C[3];
+} march;
+
+/* Table entry and weight of value v. */
+static inline const float *march_entry(const march *m, const float *table, float v, float *w)
+{
+  float x = (v - m->lut_lo) * m->scale;
+  x = x < 0 ? 0 : x > m->top ? m->top : x;
+  int i = (int)x;
+  i = i > m->last_entry ? m->last_entry : i;
+  *w = x - (float)i;
+  return table + 4 * i;
+}
+
 /* One step of len steps (1: a whole one) at value v composited behind what the ray holds; the
  * cell (at, f) for the gradient. Returns 1 when the ray is opaque enough to stop. */
-static inline int emit(const cast_ctx *cx, const sv_block *blk, const int32_t dims[3], float scale, float v, float len,
-                       int64_t at, const float f[3], const double d[3], float *T, float C[3])
+static inline int emit(march *m, const int32_t dims[3], float v, float len, int64_t at, const float f[3],
+                       const double d[3])
 {
   float w;
-  const float *e = entry(cx->tf, cx->step_lut, scale, v, &w);
+  const float *e = march_entry(m, m->lut, v, &w);
   float alpha = e[3] + w * (e[7] - e[3]);
   if (!(alpha > 0))
     return 0;
   float c[3] = {e[0] + w * (e[4] - e[0]), e[1] + w * (e[5] - e[1]), e[2] + w * (e[6] - e[2])};
-  if (len != 1.0f)
-    alpha = -expm1f(-sigma_at(cx->tf, scale, v) * (float)(len * cx->step));
-  if (cx->o->shade && blk->gradient) {
-    float gr[3];
-    sample_gradient(blk->gradient, dims, at, f, gr);
-    shade(cx->o, gr, d, c);
+  if (len != 1.0f) {
+    const float *q = march_entry(m, m->sigma_lut, v, &w);
+    alpha = -expm1f(-(q[3] + w * (q[7] - q[3])) * len * m->step);
   }
-  const float ta = *T * alpha;
-  C[0] += ta * c[0];
-  C[1] += ta * c[1];
-  C[2] += ta * c[2];
-  *T -= ta;
-  return *T < cx->o->termination;
+  if (m->gradient) {
+    float gr[3];
+    sample_gradient(m->gradient, dims, at, f, gr);
+    shade(m->o, gr, d, c);
+  }
+  const float ta = m->T * alpha;
+  m->C[0] += ta * c[0];
+  m->C[1] += ta * c[1];
+  m->C[2] += ta * c[2];
+  m->T -= ta;
+  return m->T < m->termination;
 }
 
 int march_segment(const cast_ctx *cx, const sv_block *blk, const uint8_t *flags, const sv_supervoxel *s,
@@ -248,7 +253,6 @@ int march_segment(const cast_ctx *cx, const sv_block *blk, const uint8_t *flags,
     return 0;
   ++cnt->rays;
   const sv_bono *tree = flags ? blk->tree : NULL;
-  const float scale = cx->lut_scale;
   /* lattice coordinates of step k's sample: base + (k - k0) D (the last step: a little less) */
   double base[3], D[3], invD[3];
   const double sk = (double)k0 + r->u;
@@ -273,7 +277,9 @@ int march_segment(const cast_ctx *cx, const sv_block *blk, const uint8_t *flags,
   const int mx = dims[0] - 2, my = dims[1] - 2, mz = dims[2] - 2;
   const float *vals = blk->values;
   const float last_shift = (float)(r->u * r->last - r->u); /* the last step's sample, before its whole-step place */
-  float T = *Tp;
+  const sv_transfer *tf = cx->tf;
+  march m = {cx->step_lut, tf->lut, (float)tf->lut_lo, cx->lut_scale, (float)(tf->lut_n - 1), tf->lut_n - 2,
+             (float)cx->step, cx->o->termination, cx->o->shade ? blk->gradient : NULL, cx->o, *Tp, {C[0], C[1], C[2]}};
   int64_t samples = 0, skipped = 0;
   int64_t node_end = tree ? k0 : INT64_MAX; /* steps before this need no tree query */
   int done = 0;
@@ -309,7 +315,7 @@ int march_segment(const cast_ctx *cx, const sv_block *blk, const uint8_t *flags,
         float f[3];
         const int64_t at = cell_at(bx + jm * dx, by + jm * dy, bz + jm * dz, mx, my, mz, sy, sz, f);
         ++samples;
-        done = emit(cx, blk, dims, scale, 0.5f * (nd->vmin + nd->vmax), len, at, f, r->d, &T, C);
+        done = emit(&m, dims, 0.5f * (nd->vmin + nd->vmax), len, at, f, r->d);
         k = next;
         continue;
       }
@@ -331,10 +337,13 @@ int march_segment(const cast_ctx *cx, const sv_block *blk, const uint8_t *flags,
       if (v != v)
         continue;
     }
-    done = emit(cx, blk, dims, scale, v, is_last ? (float)r->last : 1.0f, at, f, r->d, &T, C);
+    done = emit(&m, dims, v, is_last ? (float)r->last : 1.0f, at, f, r->d);
   }
   cnt->terminated += done;
-  *Tp = T;
+  *Tp = m.T;
+  C[0] = m.C[0];
+  C[1] = m.C[1];
+  C[2] = m.C[2];
   cnt->samples += samples;
   cnt->skipped += skipped;
   return done;

@@ -150,7 +150,7 @@ def main():
     rows = []
     for res in a.resolutions:
         spacing = 1.0 / (res - 1)
-        for mult in (0.5, 1.0, 2.0, 4.0):
+        for mult in (0.5, 1.0, 1.5, 2.0, 4.0):
             step = mult * spacing
             store = os.path.join(a.workdir, 'store')
             shutil.rmtree(store, ignore_errors=True)
