@@ -121,16 +121,8 @@ def equal_error(rows):
     return out
 
 
-def main():
-    ap = argparse.ArgumentParser()
-    ap.add_argument('--cells', type=int, default=2000000)
-    ap.add_argument('--size', type=int, default=512)
-    ap.add_argument('--resolutions', type=int, nargs='*', default=[16, 32, 48, 64, 128, 256])
-    ap.add_argument('--ref-step', type=float, default=0.002)
-    ap.add_argument('--unstructured', action='store_true', help='also vtkUnstructuredGridVolumeRayCastMapper')
-    ap.add_argument('--workdir', default=os.path.join(ROOT, 'build', 'bench', 'render'))
-    ap.add_argument('--out', default=os.path.join(ROOT, 'docs', 'img', 'render_vs_vtk.png'))
-    a = ap.parse_args()
+def measure(a):
+    """Runs everything; the rows of the tables."""
     os.makedirs(a.workdir, exist_ok=True)
     os.chdir(a.workdir)
     mesh = os.path.join(a.workdir, 'box_%d.vtu' % a.cells)
@@ -189,6 +181,28 @@ def main():
                          'read': o['read'], 'prepare': o['prepare']})
         else:
             print('vtkUnstructuredGridVolumeRayCastMapper failed: ' + r.stderr[-500:], file=sys.stderr)
+    return rows
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument('--cells', type=int, default=2000000)
+    ap.add_argument('--size', type=int, default=512)
+    ap.add_argument('--resolutions', type=int, nargs='*', default=[16, 32, 48, 64, 128, 256])
+    ap.add_argument('--ref-step', type=float, default=0.002)
+    ap.add_argument('--unstructured', action='store_true', help='also vtkUnstructuredGridVolumeRayCastMapper')
+    ap.add_argument('--workdir', default=os.path.join(ROOT, 'build', 'bench', 'render'))
+    ap.add_argument('--out', default=os.path.join(ROOT, 'docs', 'img', 'render_vs_vtk.png'))
+    ap.add_argument('--replot', metavar='JSON', help="tables and plot again from a run's render_vs_vtk.json")
+    a = ap.parse_args()
+    if a.replot:
+        with open(a.replot) as f:
+            rows = json.load(f)
+    else:
+        rows = measure(a)
+        with open(os.path.join(a.workdir, 'render_vs_vtk.json'), 'w') as f:
+            json.dump(rows, f, indent=1)
+    S = a.size
     print('| renderer | lattice | ray step | cold: read to image (s) | new viewpoint, warm (s) | its first render in a fresh process (s) | PSNR view 1 (dB) | PSNR view 2 (dB) |')
     print('|---|---:|---:|---:|---:|---:|---:|---:|')
     for w in rows:
@@ -214,9 +228,10 @@ def main():
             continue
         ax[0].scatter([w['view'] for w in pts], [w['psnr2'] for w in pts], marker=mark, label=who)
         ax[1].scatter([w['cold'] for w in pts], [w['psnr'] for w in pts], marker=mark, label=who)
-        for w in pts:
-            if w['res']:
+        for w in pts:  # labels on each renderer's best trade-offs only, for legibility
+            if w['res'] and not any(x['view'] < w['view'] and x['psnr2'] >= w['psnr2'] for x in pts):
                 ax[0].annotate('%d³ h=%.2g' % (w['res'], w['step']), (w['view'], w['psnr2']), fontsize=7)
+            if w['res'] and not any(x['cold'] < w['cold'] and x['psnr'] >= w['psnr'] for x in pts):
                 ax[1].annotate('%d³ h=%.2g' % (w['res'], w['step']), (w['cold'], w['psnr']), fontsize=7)
     ax[0].set_xscale('log')
     ax[1].set_xscale('log')
