@@ -2,7 +2,9 @@
  * the median time of sv_render and its counts: the ray caster alone, without process start,
  * store load or image writing. The scene is tools/bench/render_vs_vtk.py's second viewpoint
  * (cool-to-warm over [-1, 1], opacity 0 up to 0, 0.3 at 0.5, 0.8 at 1, unit 0.05) unless
- * SV_BENCH_AZIMUTH is set (then a fitted camera); SV_BENCH_LEAF sets the BONO leaf size (8).
+ * SV_BENCH_AZIMUTH is set (then a fitted camera); SV_BENCH_LEAF sets the BONO leaf size (8);
+ * SV_BENCH_TOUCH writes the image buffer once before the first render ("first" then shows what
+ * is left of a fresh process's first-render cost besides page faults on that buffer).
  * OUT.png, when given, gets the last image over black, for `supervox compare` against a reference.
  * usage: bench_render FILE FIELD RESOLUTION COUNTS STEP SIZE REPEATS [OUT.png] */
 #include "core/select.h"
@@ -15,6 +17,7 @@
 
 #include <stdio.h>
 #include <stdlib.h>
+#include <string.h>
 
 static int fail(void)
 {
@@ -72,15 +75,17 @@ int main(int argc, char **argv)
     return 1;
   }
   sv_render_stats s;
+  if (getenv("SV_BENCH_TOUCH"))
+    memset(rgba, 0, sizeof(float) * 4 * (size_t)size * size);
   for (int r = 0; r < repeats; ++r) {
     const double t0 = sv_time_now();
     if (sv_render(v, tf, &cam, &o, rgba, &s) != SV_OK)
       return fail();
     t[r] = sv_time_now() - t0;
   }
-  const double med = sv_median(t, repeats);
-  printf("{\"median\": %.5f, \"min\": %.5f, \"rays\": %lld, \"samples\": %lld, \"skipped\": %lld, \"terminated\": %lld}\n",
-         med, t[0], (long long)s.rays, (long long)s.samples, (long long)s.skipped, (long long)s.terminated);
+  const double first = t[0], med = sv_median(t, repeats);
+  printf("{\"first\": %.5f, \"median\": %.5f, \"min\": %.5f, \"rays\": %lld, \"samples\": %lld, \"skipped\": %lld, \"terminated\": %lld}\n",
+         first, med, t[0], (long long)s.rays, (long long)s.samples, (long long)s.skipped, (long long)s.terminated);
   if (argc > 8) {
     const float bg[3] = {0, 0, 0};
     float *out = malloc(sizeof(float) * 3 * (size_t)size * size);
