@@ -401,6 +401,20 @@ static void layouts(void)
   CHECK(l->global_dims[0] == 11 && l->global_dims[1] == 21 && l->global_dims[2] == 31, "voxel size 0.1: %lld %lld %lld",
         (long long)l->global_dims[0], (long long)l->global_dims[1], (long long)l->global_dims[2]);
   sv_layout_destroy(&l);
+  /* automatic counts: blocks of about 32 samples a side, at least one */
+  sv_layout_options a;
+  sv_layout_options_init(&a);
+  a.resolution[0] = 16, a.resolution[1] = 64, a.resolution[2] = 257;
+  REQUIRE_OK(sv_layout_create(b, &a, &l));
+  CHECK(l->counts[0] == 1 && l->counts[1] == 2 && l->counts[2] == 8, "automatic counts %d %d %d for 16, 64, 257 samples",
+        l->counts[0], l->counts[1], l->counts[2]);
+  sv_layout_destroy(&l);
+  sv_layout_options_init(&a);
+  REQUIRE_OK(sv_layout_create(b, &a, &l));
+  CHECK(l->n == 64, "the default layout: %d supervoxels, not 4 x 4 x 4", l->n);
+  sv_layout_destroy(&l);
+  a.counts[1] = -1;
+  CHECK(sv_layout_create(b, &a, &l) == SV_ERR_ARG, "-1 supervoxels accepted");
   /* absurd parameters */
   o.voxel_size = 1e-9;
   CHECK(sv_layout_create(b, &o, &l) == SV_ERR_ARG, "a billion samples per axis accepted");

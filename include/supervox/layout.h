@@ -49,8 +49,11 @@ typedef struct sv_layout {
   int counts[3];         /* its supervoxels per axis, ids running x fastest (uniform layouts) */
 } sv_layout;
 
+enum { SV_LAYOUT_AUTO_SIDE = 32 };
+
 typedef struct sv_layout_options {
-  int counts[3];         /* supervoxels per axis (default 4 x 4 x 4) */
+  int counts[3];         /* supervoxels per axis; 0 (the default): automatic, blocks of about
+                            SV_LAYOUT_AUTO_SIDE samples a side (4 at the default resolution) */
   int resolution[3];     /* global samples per axis (default 128); ignored if voxel_size > 0 */
   double voxel_size;     /* target sample spacing in world units (0: use resolution) */
   int has_clip;

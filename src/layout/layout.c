@@ -13,7 +13,7 @@ enum { MAX_SAMPLES_PER_AXIS = 65536, MAX_SUPERVOXELS = 1 << 20 };
 void sv_layout_options_init(sv_layout_options *o)
 {
   memset(o, 0, sizeof *o);
-  o->counts[0] = o->counts[1] = o->counts[2] = 4;
+  /* counts 0: automatic (SV_LAYOUT_AUTO_SIDE samples a side) */
   o->resolution[0] = o->resolution[1] = o->resolution[2] = 128;
 }
 
@@ -97,6 +97,7 @@ sv_status sv_layout_create(const double bounds[6], const sv_layout_options *o, s
   }
   SV_CHECK(o->voxel_size >= 0 && isfinite(o->voxel_size), SV_ERR_ARG, "voxel size %g must be positive", o->voxel_size);
   int64_t N[3];
+  int counts[3];
   for (int d = 0; d < 3; ++d) {
     const double extent = b[2 * d + 1] - b[2 * d];
     if (o->voxel_size > 0) {
@@ -110,11 +111,16 @@ sv_status sv_layout_create(const double bounds[6], const sv_layout_options *o, s
                "resolution %d along %c is outside [2, %d]", o->resolution[d], "xyz"[d], MAX_SAMPLES_PER_AXIS);
       N[d] = o->resolution[d];
     }
-    SV_CHECK(o->counts[d] >= 1 && o->counts[d] <= N[d] - 1, SV_ERR_ARG,
-             "%d supervoxels along %c need at least %d samples there, not %lld", o->counts[d], "xyz"[d],
-             o->counts[d] + 1, (long long)N[d]);
+    SV_CHECK(o->counts[d] >= 0, SV_ERR_ARG, "%d supervoxels along %c", o->counts[d], "xyz"[d]);
+    counts[d] = o->counts[d];
+    if (counts[d] == 0) { /* automatic: blocks about SV_LAYOUT_AUTO_SIDE samples a side */
+      const int64_t c = (N[d] - 1 + SV_LAYOUT_AUTO_SIDE / 2) / SV_LAYOUT_AUTO_SIDE;
+      counts[d] = c < 1 ? 1 : (int)c;
+    }
+    SV_CHECK(counts[d] <= N[d] - 1, SV_ERR_ARG, "%d supervoxels along %c need at least %d samples there, not %lld",
+             counts[d], "xyz"[d], counts[d] + 1, (long long)N[d]);
   }
-  const int64_t count = (int64_t)o->counts[0] * o->counts[1] * o->counts[2];
+  const int64_t count = (int64_t)counts[0] * counts[1] * counts[2];
   SV_CHECK(count <= MAX_SUPERVOXELS, SV_ERR_ARG, "%lld supervoxels; at most %d are allowed", (long long)count,
            MAX_SUPERVOXELS);
   sv_layout *l;
@@ -122,18 +128,18 @@ sv_status sv_layout_create(const double bounds[6], const sv_layout_options *o, s
   l->uniform = 1;
   for (int d = 0; d < 3; ++d) {
     l->global_dims[d] = N[d];
-    l->counts[d] = o->counts[d];
+    l->counts[d] = counts[d];
   }
-  for (int k = 0; k < o->counts[2]; ++k)
-    for (int j = 0; j < o->counts[1]; ++j)
-      for (int i = 0; i < o->counts[0]; ++i) {
-        const int id = i + o->counts[0] * (j + o->counts[1] * k);
+  for (int k = 0; k < counts[2]; ++k)
+    for (int j = 0; j < counts[1]; ++j)
+      for (int i = 0; i < counts[0]; ++i) {
+        const int id = i + counts[0] * (j + counts[1] * k);
         sv_supervoxel *s = &l->sv[id];
         const int ijk[3] = {i, j, k};
         s->id = id;
         for (int d = 0; d < 3; ++d) {
-          const int64_t a = (int64_t)ijk[d] * (N[d] - 1) / o->counts[d];
-          const int64_t e = (int64_t)(ijk[d] + 1) * (N[d] - 1) / o->counts[d];
+          const int64_t a = (int64_t)ijk[d] * (N[d] - 1) / counts[d];
+          const int64_t e = (int64_t)(ijk[d] + 1) * (N[d] - 1) / counts[d];
           s->origin[d] = b[2 * d];
           s->spacing[d] = (b[2 * d + 1] - b[2 * d]) / (double)(N[d] - 1);
           s->offset[d] = a;

@@ -101,8 +101,9 @@ def scene_args(size, eye):
 
 
 def supervoxels(res):
-    """Supervoxels per axis: blocks of 16 to 32 samples a side."""
-    return 2 if res < 64 else 4 if res < 256 else 8
+    """Supervoxels per axis: the default (blocks of about 32 samples a side: 1 up to 48³, 2 at
+    64³, 4 at 128³, 8 at 256³)."""
+    return 'auto'
 
 
 def equal_error(rows):

@@ -67,7 +67,7 @@ int cmd_export(int argc, char **argv)
     {"component", 'c', CLI_INT, &component, "-1", "C", "component of a vector or tensor; -1 for the magnitude", -1, 8},
     {"resolution", 'r', CLI_STRING, &res, "128", "NxNxN", "samples per axis of the lattice", 1, 0},
     {"voxel-size", 0, CLI_DOUBLE, &voxel_size, "0", "H", "sample spacing in world units instead of --resolution", 0, 1e300},
-    {"supervoxels", 's', CLI_STRING, &counts, "4x4x4", "NxNxN", "supervoxels the lattice is resampled in", 1, 0},
+    {"supervoxels", 's', CLI_STRING, &counts, "auto", "NxNxN", "supervoxels the lattice is resampled in (auto: about 32 samples a side)", 1, 0},
     {"clip", 0, CLI_STRING, &clip, NULL, "BOX", "only xmin,xmax,ymin,ymax,zmin,zmax", 1, 0},
     {"step", 't', CLI_INT, &step, "0", "N", "time step of a .pvd series", 0, 1e9},
     {"gradients", 'g', CLI_STRING, &gradients, "none", "HOW",

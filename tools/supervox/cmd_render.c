@@ -143,7 +143,7 @@ int cmd_render(int argc, char **argv)
     {"step", 't', CLI_INT, &step_n, "0", "N", "time step of a .pvd series", 0, 1e9},
     {"resolution", 'r', CLI_STRING, &res, "128", "NxNxN", "samples per axis of the lattice", 1, 0},
     {"voxel-size", 0, CLI_DOUBLE, &voxel_size, "0", "H", "sample spacing instead of --resolution", 0, 1e300},
-    {"supervoxels", 's', CLI_STRING, &counts, "4x4x4", "NxNxN", "supervoxels per axis", 1, 0},
+    {"supervoxels", 's', CLI_STRING, &counts, "auto", "NxNxN", "supervoxels per axis (auto: blocks of about 32 samples a side)", 1, 0},
     {"clip", 0, CLI_STRING, &clip, NULL, "BOX", "only xmin,xmax,ymin,ymax,zmin,zmax is resampled and drawn", 1, 0},
     {"size", 0, CLI_STRING, &size, "512x512", "WxH", "image size in pixels", 1, 0},
     {"eye", 0, CLI_STRING, &eye, NULL, "X,Y,Z", "camera position (with --at; default: fitted to the data)", 1, 0},

@@ -191,7 +191,7 @@ int cmd_resample(int argc, char **argv)
   cli_option opts[] = {
     {"field", 'f', CLI_STRING, &field, NULL, "NAME", "point or cell array to resample, or grid of a .vdb (required)", 1, 0},
     {"component", 'c', CLI_INT, &component, "-1", "C", "component of a vector or tensor; -1 for the magnitude", -1, 8},
-    {"supervoxels", 's', CLI_STRING, &counts, "4x4x4", "NxNxN", "supervoxels per axis (or N for all axes)", 1, 0},
+    {"supervoxels", 's', CLI_STRING, &counts, "auto", "NxNxN", "supervoxels per axis (or N for all axes; auto: blocks of about 32 samples a side)", 1, 0},
     {"resolution", 'r', CLI_STRING, &res, "128", "NxNxN", "samples per axis of the whole lattice (meshes)", 1, 0},
     {"voxel-size", 0, CLI_DOUBLE, &voxel_size, "0", "H", "sample spacing in world units instead of --resolution", 0, 1e300},
     {"clip", 0, CLI_STRING, &clip, NULL, "BOX", "only xmin,xmax,ymin,ymax,zmin,zmax is resampled", 1, 0},

@@ -465,7 +465,7 @@ int volume_request_parse(const char *cmd, const char *path, const volume_args *a
   memset(rq, 0, sizeof *rq);
   sv_layout_options_init(&rq->layout);
   rq->layout.voxel_size = a->voxel_size;
-  if (sv_parse_triple(a->counts, rq->layout.counts, "--supervoxels") != SV_OK ||
+  if ((strcmp(a->counts, "auto") && sv_parse_triple(a->counts, rq->layout.counts, "--supervoxels") != SV_OK) ||
       sv_parse_triple(a->resolution, rq->layout.resolution, "--resolution") != SV_OK ||
       (a->clip && sv_parse_box(a->clip, rq->layout.clip, "--clip") != SV_OK)) {
     fprintf(stderr, "supervox %s: %s\n", cmd, sv_last_error());
