@@ -139,12 +139,7 @@ int cmd_render(int argc, char **argv)
   cli_option opts[] = {
     {"field", 'f', CLI_STRING, &field, NULL, "NAME", "point or cell array (or grid of a .vdb) (required)", 1, 0},
     {"output", 'o', CLI_STRING, &out, NULL, "OUT", "image file: .png, .tif, .jpg (colour over the background) or .exr (premultiplied RGBA)", 1, 0},
-    {"component", 'c', CLI_INT, &component, "-1", "C", "component of a vector; -1 for the magnitude", -1, 8},
-    {"step", 't', CLI_INT, &step_n, "0", "N", "time step of a .pvd series", 0, 1e9},
-    {"resolution", 'r', CLI_STRING, &res, "128", "NxNxN", "samples per axis of the lattice", 1, 0},
-    {"voxel-size", 0, CLI_DOUBLE, &voxel_size, "0", "H", "sample spacing instead of --resolution", 0, 1e300},
-    {"supervoxels", 's', CLI_STRING, &counts, "auto", "NxNxN", "supervoxels per axis (auto: blocks of about 32 samples a side)", 1, 0},
-    {"clip", 0, CLI_STRING, &clip, NULL, "BOX", "only xmin,xmax,ymin,ymax,zmin,zmax is resampled and drawn", 1, 0},
+    VOLUME_LATTICE_OPTIONS(component, step_n, res, voxel_size, counts, clip),
     {"size", 0, CLI_STRING, &size, "512x512", "WxH", "image size in pixels", 1, 0},
     {"eye", 0, CLI_STRING, &eye, NULL, "X,Y,Z", "camera position (with --at; default: fitted to the data)", 1, 0},
     {"at", 0, CLI_STRING, &at, NULL, "X,Y,Z", "the point looked at", 1, 0},

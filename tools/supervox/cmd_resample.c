@@ -190,12 +190,7 @@ int cmd_resample(int argc, char **argv)
   double voxel_size = 0, tol = 0;
   cli_option opts[] = {
     {"field", 'f', CLI_STRING, &field, NULL, "NAME", "point or cell array to resample, or grid of a .vdb (required)", 1, 0},
-    {"component", 'c', CLI_INT, &component, "-1", "C", "component of a vector or tensor; -1 for the magnitude", -1, 8},
-    {"supervoxels", 's', CLI_STRING, &counts, "auto", "NxNxN", "supervoxels per axis (or N for all axes; auto: blocks of about 32 samples a side)", 1, 0},
-    {"resolution", 'r', CLI_STRING, &res, "128", "NxNxN", "samples per axis of the whole lattice (meshes)", 1, 0},
-    {"voxel-size", 0, CLI_DOUBLE, &voxel_size, "0", "H", "sample spacing in world units instead of --resolution", 0, 1e300},
-    {"clip", 0, CLI_STRING, &clip, NULL, "BOX", "only xmin,xmax,ymin,ymax,zmin,zmax is resampled", 1, 0},
-    {"step", 't', CLI_INT, &step, "0", "N", "time step of a .pvd series", 0, 1e9},
+    VOLUME_LATTICE_OPTIONS(component, step, res, voxel_size, counts, clip),
     {"gradients", 'g', CLI_STRING, &gradients, "none", "HOW",
      "none, vertex (interpolated vertex gradients), central, or auto (the more accurate of the two here)", 1, 0},
     {"leaf", 0, CLI_INT, &leaf, "8", "L", "BONO leaf size in cells (a power of two)", 2, 64},

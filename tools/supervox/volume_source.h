@@ -69,5 +69,18 @@ int volume_request_parse(const char *cmd, const char *path, const volume_args *a
       {"store-max", 0, CLI_STRING, &(max), NULL, "SIZE",                                                   \
        "evict least recently used entries beyond SIZE (500M, 2G)", 1, 0}
 
+/* The options that say which volume (field component, time step, lattice, supervoxels, clip):
+ * the same for every command that makes one. */
+#define VOLUME_LATTICE_OPTIONS(component, step, res, voxel_size, counts, clip)                              \
+  {"component", 'c', CLI_INT, &(component), "-1", "C", "component of a vector or tensor; -1 for the magnitude", -1, 8}, \
+      {"step", 't', CLI_INT, &(step), "0", "N", "time step of a .pvd series", 0, 1e9},                     \
+      {"resolution", 'r', CLI_STRING, &(res), "128", "NxNxN", "samples per axis of the whole lattice (N for all axes)", \
+       1, 0},                                                                                             \
+      {"voxel-size", 0, CLI_DOUBLE, &(voxel_size), "0", "H", "sample spacing in world units instead of --resolution", 0, \
+       1e300},                                                                                            \
+      {"supervoxels", 's', CLI_STRING, &(counts), "auto", "NxNxN",                                         \
+       "supervoxels per axis (N for all axes; auto: blocks of about 32 samples a side)", 1, 0},           \
+      {"clip", 0, CLI_STRING, &(clip), NULL, "BOX", "only xmin,xmax,ymin,ymax,zmin,zmax is resampled (and drawn)", 1, 0}
+
 /* Samples in the volume's blocks (shared boundary samples once per block). */
 int64_t volume_samples(const sv_volume *v);
