@@ -80,7 +80,7 @@ static inline float sample(const float *vals, const int32_t dims[3], const doubl
 }
 
 /* The gradient at a sample where all eight corners are known (else 0: unshaded); base and f
- * as sample_fast found them. */
+ * as cell_at found them. */
 static inline void sample_gradient(const float *grad, const int32_t dims[3], int64_t base, const float f[3], float out[3])
 {
   const int64_t sy = dims[0], sz = (int64_t)dims[0] * dims[1];
