@@ -596,6 +596,29 @@ static void clipped_box(void)
 }
 
 /* The fused first field is the two-step map and gather, bit for bit (a subset of blocks too). */
+/* A lattice much coarser than the mesh: only the cells whose boxes hold a sample are binned,
+ * and the samples are still exact for a linear field. */
+static void coarse_lattice(void)
+{
+  sv_mesh *m = make(SV_GEN_BOX, 50000, 0.2, NULL);
+  sv_layout *l = auto_layout(m, 1, 1, 1, 6, 6, 6);
+  sv_field fd = {"linear", -1, -1};
+  sv_resample_map *map = NULL;
+  sv_volume *v = NULL;
+  REQUIRE_OK(sv_resample_first(m, l, NULL, 0, &fd, &map, &v));
+  const sv_resample_stats *st = sv_resample_map_stats(map);
+  CHECK(st->cells_used > 0 && st->cells_used <= 64 * st->samples && st->cells_used < m->ncells / 4,
+        "coarse lattice: %lld of %lld cells binned for %lld samples", (long long)st->cells_used, (long long)m->ncells,
+        (long long)st->samples);
+  const double worst = worst_error(SV_GEN_BOX, v, "linear", 0, 0.0);
+  CHECK(v->active == st->samples && worst < 1e-5, "coarse lattice: %lld of %lld active, error %g", (long long)v->active,
+        (long long)st->samples, worst);
+  sv_volume_destroy(&v);
+  sv_resample_map_destroy(&map);
+  sv_layout_destroy(&l);
+  sv_mesh_destroy(&m);
+}
+
 static void first_field_fused(void)
 {
   sv_mesh *m = make(SV_GEN_FAULT, 20000, 0.3, NULL);
@@ -654,5 +677,6 @@ int main(void)
   warped_cells();
   clipped_box();
   first_field_fused();
+  coarse_lattice();
   TEST_END();
 }

@@ -28,7 +28,7 @@ extern "C" {
 #endif
 
 typedef struct sv_resample_stats {
-  int64_t cells_used;        /* cells that touched at least one supervoxel's box */
+  int64_t cells_used;        /* cells whose box holds at least one sample of a supervoxel */
   int64_t cells_degenerate;  /* skipped: (nearly) no volume */
   int64_t cells_inverted;    /* used, with negative volume by VTK's convention */
   int64_t cells_ghost;       /* skipped: hidden, or duplicates owned by another piece */

@@ -177,6 +177,9 @@ typedef struct bin_ctx {
   int64_t *count; /* this thread's count per block */
   int32_t cell;
   int oom;
+  const sv_layout *l;
+  const sv_resample_map *map;
+  const double *lo, *hi; /* the cell's padded box */
 } bin_ctx;
 
 static void pairs_free(bin_pairs *p, int n)
@@ -188,9 +191,28 @@ static void pairs_free(bin_pairs *p, int n)
   free(p);
 }
 
+static void sample_range(const sv_supervoxel *sv, int d, double lo, double hi, int64_t *a, int64_t *b)
+{
+  const double base = sv->origin[d] + (double)sv->offset[d] * sv->spacing[d];
+  double fa = ceil((lo - base) / sv->spacing[d] - 1e-9), fb = floor((hi - base) / sv->spacing[d] + 1e-9);
+  *a = fa < 0 ? 0 : (int64_t)fa;
+  *b = fb > sv->dims[d] - 1 ? sv->dims[d] - 1 : (int64_t)fb;
+}
+
 static void bin_visit(int blk, void *ctx)
 {
   bin_ctx *c = ctx;
+  /* a cell whose box holds none of the block's samples has nothing to give it (most cells, when
+   * the lattice is coarser than the mesh); the box is padded more than fill_block's, so no cell
+   * it would use is left out */
+  const sv_supervoxel *sv = &c->l->sv[c->map->blocks[blk].supervoxel];
+  for (int d = 0; d < 3; ++d) {
+    const double pad = 1e-7 * (c->hi[d] - c->lo[d]) + 1e-11 * sv->spacing[d];
+    int64_t i0, i1;
+    sample_range(sv, d, c->lo[d] - pad, c->hi[d] + pad, &i0, &i1);
+    if (i0 > i1)
+      return;
+  }
   bin_pairs *p = c->pairs;
   if (p->n == p->cap) {
     int64_t cap = p->cap ? 2 * p->cap : 4096;
@@ -212,13 +234,6 @@ static void bin_visit(int blk, void *ctx)
 /* ---- locating the samples of one cell in one block ---- */
 
 /* Sample index range [a, b] of the block along axis d covered by [lo, hi]; empty if a > b. */
-static void sample_range(const sv_supervoxel *sv, int d, double lo, double hi, int64_t *a, int64_t *b)
-{
-  const double base = sv->origin[d] + (double)sv->offset[d] * sv->spacing[d];
-  double fa = ceil((lo - base) / sv->spacing[d] - 1e-9), fb = floor((hi - base) / sv->spacing[d] + 1e-9);
-  *a = fa < 0 ? 0 : (int64_t)fa;
-  *b = fb > sv->dims[d] - 1 ? sv->dims[d] - 1 : (int64_t)fb;
-}
 
 /* Fills one block from its cell list, in cell order (cells with no volume leave no samples). */
 static void fill_block(const sv_mesh *m, cell_scan *w, const int64_t *cells, int64_t ncells)
@@ -306,7 +321,7 @@ sv_status map_build(const sv_mesh *m, const sv_layout *l, const int *which, int 
 #pragma omp parallel num_threads(nthreads) reduction(+ : nghost, zero, inverted) reduction(| : oom)
   {
     const int t = omp_get_thread_num();
-    bin_ctx ctx = {&pairs[t], &counts[(size_t)t * (size_t)n], 0, 0};
+    bin_ctx ctx = {&pairs[t], &counts[(size_t)t * (size_t)n], 0, 0, l, map, NULL, NULL};
     /* room for this thread's share plus the cells that straddle supervoxels: no regrowth */
     const int64_t guess = (m->ncells / nthreads + 1) * 5 / 4 + 1024;
     pairs[t].block = malloc(sizeof(int32_t) * (size_t)guess);
@@ -334,6 +349,8 @@ sv_status map_build(const sv_mesh *m, const sv_layout *l, const int *which, int 
         hi[d] += corner[d] + pad;
       }
       ctx.cell = (int32_t)c;
+      ctx.lo = lo;
+      ctx.hi = hi;
       const int64_t before = ctx.pairs->n;
       for_blocks_meeting(&bn, lo, hi, bin_visit, &ctx);
       if (ctx.pairs->n == before)
