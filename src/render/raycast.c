@@ -9,18 +9,17 @@
 /* Ray-box slab test: the parameter interval [*t0, *t1] inside [lo, hi]. A ray lying in a face
  * plane belongs to the box above it only (half-open boxes, closed where closed_hi says: the
  * layout's upper faces), so a ray along the face two supervoxels share is counted once. */
-int ray_box(const double o[3], const double d[3], const double lo[3], const double hi[3], const int *closed_hi,
+int ray_box(const double o[3], const double inv_d[3], const double lo[3], const double hi[3], const int *closed_hi,
             double *t0, double *t1)
 {
   double a = -INFINITY, b = INFINITY;
   for (int k = 0; k < 3; ++k) {
-    if (d[k] == 0) {
+    if (inv_d[k] == 0) { /* parallel to the planes of axis k */
       if (o[k] < lo[k] || o[k] > hi[k] || (o[k] == hi[k] && !(closed_hi && closed_hi[k])))
         return 0;
       continue;
     }
-    const double inv = 1.0 / d[k];
-    double ta = (lo[k] - o[k]) * inv, tb = (hi[k] - o[k]) * inv;
+    double ta = (lo[k] - o[k]) * inv_d[k], tb = (hi[k] - o[k]) * inv_d[k];
     if (ta > tb) {
       const double s = ta;
       ta = tb;
@@ -32,6 +31,12 @@ int ray_box(const double o[3], const double d[3], const double lo[3], const doub
   *t0 = a;
   *t1 = b;
   return a < b;
+}
+
+void inverse_direction(const double d[3], double inv_d[3])
+{
+  for (int k = 0; k < 3; ++k)
+    inv_d[k] = d[k] != 0 ? 1.0 / d[k] : 0;
 }
 
 /* The field at cell coordinates g: trilinear over the active corners, renormalised when at least
@@ -363,10 +368,9 @@ double pixel_offset(const sv_render_options *o, int x, int y)
 }
 
 /* The segment of the ray inside s, if any (t0 >= 0: from the eye on). */
-int ray_segment(const cast_ctx *cx, const sv_supervoxel *s, const double o[3], const double d[3], double *t0,
-                double *t1)
+int ray_segment(const cast_ctx *cx, const sv_supervoxel *s, const ray_steps *r, double *t0, double *t1)
 {
-  if (!ray_box(o, d, s->lo, s->hi, cx->closed_hi[s->id], t0, t1))
+  if (!ray_box(r->o, r->inv_d, s->lo, s->hi, cx->closed_hi[s->id], t0, t1))
     return 0;
   if (*t0 < 0)
     *t0 = 0; /* the eye inside the box */
@@ -377,24 +381,10 @@ int ray_steps_init(const cast_ctx *cx, int x, int y, ray_steps *r)
 {
   sv_view_ray(cx->view, x + 0.5, y + 0.5, r->o, r->d);
   r->u = pixel_offset(cx->o, x, y);
-  double ta = -INFINITY, tb = INFINITY; /* ray_box with the ray's own inverse direction */
-  for (int k = 0; k < 3; ++k) {
-    r->inv_d[k] = r->d[k] != 0 ? 1.0 / r->d[k] : 0;
-    if (r->d[k] == 0) {
-      if (r->o[k] < cx->lo[k] || r->o[k] > cx->hi[k])
-        return 0;
-      continue;
-    }
-    double a = (cx->lo[k] - r->o[k]) * r->inv_d[k], b = (cx->hi[k] - r->o[k]) * r->inv_d[k];
-    if (a > b) {
-      const double c = a;
-      a = b;
-      b = c;
-    }
-    ta = a > ta ? a : ta;
-    tb = b < tb ? b : tb;
-  }
-  if (!(ta < tb))
+  static const int closed[3] = {1, 1, 1};
+  inverse_direction(r->d, r->inv_d);
+  double ta, tb;
+  if (!ray_box(r->o, r->inv_d, cx->lo, cx->hi, closed, &ta, &tb))
     return 0;
   r->t0 = ta > 0 ? ta : 0;
   r->t1 = tb;
@@ -424,7 +414,7 @@ void cast_tile(const cast_ctx *cx, const sv_block *blk, const uint8_t *flags, co
       sub->depth[p] = INFINITY;
       ray_steps r;
       double t0, t1;
-      if (!ray_steps_init(cx, x, y, &r) || !ray_segment(cx, s, r.o, r.d, &t0, &t1))
+      if (!ray_steps_init(cx, x, y, &r) || !ray_segment(cx, s, &r, &t0, &t1))
         continue;
       sub->depth[p] = (float)t0;
       float T = 1, C[3] = {0, 0, 0};

@@ -50,10 +50,11 @@ sv_status sv_render_reference(const sv_mesh *m, const sv_array *a, int comp, con
   for (int y = 0; y < cam->height; ++y)
     for (int x = 0; x < cam->width; ++x) {
       float *out = &rgba[4 * ((int64_t)y * cam->width + x)];
-      double o[3], d[3], t0, t1;
+      double o[3], d[3], inv_d[3], t0, t1;
       sv_view_ray(&view, x + 0.5, y + 0.5, o, d);
+      inverse_direction(d, inv_d);
       double T = 1, C[3] = {0, 0, 0};
-      if (ray_box(o, d, lo, hi, (const int[3]){1, 1, 1}, &t0, &t1)) {
+      if (ray_box(o, inv_d, lo, hi, (const int[3]){1, 1, 1}, &t0, &t1)) {
         if (t0 < 0)
           t0 = 0;
         const int64_t nsteps = (int64_t)ceil((t1 - t0) / h);

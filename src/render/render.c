@@ -129,7 +129,6 @@ static sv_status render_tiles(const sv_volume *v, const cast_ctx *cx, const sv_s
           for (int x = i0; x < i0 + tile && x < W; ++x) {
             ray_steps r;
             const int hit = ray_steps_init(cx, x, y, &r);
-            const double *o = r.o, *d = r.d;
             int ns = 0;
             for (int q = start[t]; hit && q < start[t] + count[t]; ++q) {
               const int b = list[q];
@@ -137,7 +136,7 @@ static sv_status render_tiles(const sv_volume *v, const cast_ctx *cx, const sv_s
               if (x < u->x0 || x >= u->x0 + u->w || y < u->y0 || y >= u->y0 + u->h)
                 continue;
               double t0, t1;
-              if (!ray_segment(cx, &v->layout->sv[v->blocks[b].supervoxel], o, d, &t0, &t1))
+              if (!ray_segment(cx, &v->layout->sv[v->blocks[b].supervoxel], &r, &t0, &t1))
                 continue;
               int k = ns++; /* insertion sort by entry; disjoint boxes, so ties do not overlap */
               while (k > 0 && seg[k - 1].t0 > t0) {

@@ -45,11 +45,12 @@ typedef struct cast_counts {
   int64_t rays, samples, skipped, terminated;
 } cast_counts;
 
-int ray_box(const double o[3], const double d[3], const double lo[3], const double hi[3], const int *closed_hi,
+/* inv_d: 1 / d, with 0 where d is 0 (see inverse_direction). */
+int ray_box(const double o[3], const double inv_d[3], const double lo[3], const double hi[3], const int *closed_hi,
             double *t0, double *t1);
+void inverse_direction(const double d[3], double inv_d[3]);
 
-int ray_segment(const cast_ctx *cx, const sv_supervoxel *s, const double o[3], const double d[3], double *t0,
-                double *t1);
+int ray_segment(const cast_ctx *cx, const sv_supervoxel *s, const ray_steps *r, double *t0, double *t1);
 /* The ray through pixel (x, y) and its steps; 0 when it misses the layout's bounds. */
 int ray_steps_init(const cast_ctx *cx, int x, int y, ray_steps *r);
 /* The steps of ray r whose samples lie in [ta, tb) (its segment through supervoxel s, block
