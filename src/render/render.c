@@ -60,6 +60,20 @@ static int screen_rect(const sv_view *v, const double lo[3], const double hi[3],
   return r[2] > r[0] && r[3] > r[1];
 }
 
+/* The pixels whose rays can meet the layout's bounds: a ray outside them costs its set-up and a
+ * box test for nothing (a third of the pixels of a typical view). The whole image without culling. */
+static void layout_rect(const cast_ctx *cx, int r[4])
+{
+  r[0] = 0, r[1] = 0, r[2] = cx->view->width, r[3] = cx->view->height;
+  if (cx->o->cull)
+    (void)screen_rect(cx->view, cx->lo, cx->hi, r); /* off screen: an empty rectangle */
+}
+
+static inline int in_rect(const int r[4], int x, int y)
+{
+  return x >= r[0] && x < r[2] && y >= r[1] && y < r[3];
+}
+
 typedef struct work {
   int sub, x0, y0, x1, y1;
 } work;
@@ -109,6 +123,8 @@ static sv_status render_tiles(const sv_volume *v, const cast_ctx *cx, const sv_s
         memset(count, 0, sizeof *count * (size_t)ntiles);
     }
   }
+  int bounds_rect[4];
+  layout_rect(cx, bounds_rect);
   int maxlist = 1;
   for (int t = 0; st == SV_OK && t < ntiles; ++t)
     maxlist = count[t] > maxlist ? count[t] : maxlist;
@@ -128,7 +144,7 @@ static sv_status render_tiles(const sv_volume *v, const cast_ctx *cx, const sv_s
         for (int y = j0; y < j0 + tile && y < H; ++y)
           for (int x = i0; x < i0 + tile && x < W; ++x) {
             ray_steps r;
-            const int hit = ray_steps_init(cx, x, y, &r);
+            const int hit = in_rect(bounds_rect, x, y) && ray_steps_init(cx, x, y, &r);
             int ns = 0;
             for (int q = start[t]; hit && q < start[t] + count[t]; ++q) {
               const int b = list[q];
@@ -215,6 +231,8 @@ static sv_status render_grid(const sv_volume *v, const cast_ctx *cx, const sv_su
     if (rects[b].w > 0) /* drawn: not transparent, not off screen */
       block[v->blocks[b].supervoxel] = b;
   const int W = cx->view->width, H = cx->view->height;
+  int bounds_rect[4];
+  layout_rect(cx, bounds_rect);
   int64_t rays = 0, samples = 0, skipped = 0, terminated = 0;
   /* small square tiles: neighbouring rays read the same samples, which then stay in cache */
   enum { TILE = 16 };
@@ -232,7 +250,7 @@ static sv_status render_grid(const sv_volume *v, const cast_ctx *cx, const sv_su
       r->T = 1;
       r->C[0] = r->C[1] = r->C[2] = 0;
       r->live = 0;
-      if (r->x >= W || r->y >= H || !ray_steps_init(cx, r->x, r->y, &r->r))
+      if (r->x >= W || r->y >= H || !in_rect(bounds_rect, r->x, r->y) || !ray_steps_init(cx, r->x, r->y, &r->r))
         continue;
       const double *o = r->r.o, *d = r->r.d;
       r->t = r->r.t0;
