@@ -45,6 +45,7 @@ function(sv_mpi_test name)
   endforeach()
 endfunction()
 sv_mpi_test(test_mpi_read 1 2 3 4)
+sv_mpi_test(test_mpi_render 1 2 3 4 8)
 
 # The command line, and the real meshes of ../shared/realdata (skipped when absent).
 add_test(NAME test_cli COMMAND ${SV_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_cli.py $<TARGET_FILE:supervox>
@@ -73,3 +74,8 @@ set_tests_properties(test_store_cli PROPERTIES TIMEOUT 600)
 add_test(NAME test_render_cli COMMAND ${SV_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_render_cli.py $<TARGET_FILE:supervox>
          ${CMAKE_CURRENT_BINARY_DIR}/render_cli_work)
 set_tests_properties(test_render_cli PROPERTIES TIMEOUT 600)
+
+# The command under mpirun: 1-8 ranks x 1-2 threads against a plain run, and failures.
+add_test(NAME test_mpi_cli COMMAND ${SV_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_mpi_cli.py $<TARGET_FILE:supervox>
+         ${MPIEXEC_EXECUTABLE} ${CMAKE_CURRENT_BINARY_DIR}/mpi_cli_work)
+set_tests_properties(test_mpi_cli PROPERTIES TIMEOUT 600 PROCESSORS 2)

@@ -333,12 +333,20 @@ static void user_boxes(void)
 static void compositing(void)
 {
   float ra[4] = {0.2f, 0, 0, 0.5f}, rb[4] = {0, 0.3f, 0, 0.6f}, da = 2.0f, db = 1.0f;
-  sv_subimage s[2] = {{0, 0, 1, 1, ra, &da}, {0, 0, 1, 1, rb, &db}};
+  sv_subimage s[2] = {{0, 0, 1, 1, ra, &da, 0}, {0, 0, 1, 1, rb, &db, 1}};
   float out[4];
   REQUIRE_OK(sv_composite(s, 2, 1, 1, out));
   /* b is in front: b + (1 - 0.6) a */
   CHECK(fabsf(out[0] - 0.08f) < 1e-7 && fabsf(out[1] - 0.3f) < 1e-7 && fabsf(out[3] - 0.8f) < 1e-7,
         "composite %g %g %g %g", out[0], out[1], out[2], out[3]);
+  /* at equal depths the lower order is in front, whichever sub-image comes first */
+  db = da;
+  float tie[2][4];
+  REQUIRE_OK(sv_composite(s, 2, 1, 1, tie[0]));
+  const sv_subimage swapped[2] = {s[1], s[0]};
+  REQUIRE_OK(sv_composite(swapped, 2, 1, 1, tie[1]));
+  CHECK(!memcmp(tie[0], tie[1], sizeof tie[0]) && fabsf(tie[0][0] - 0.2f) < 1e-7 && fabsf(tie[0][1] - 0.15f) < 1e-7,
+        "tie: %g %g against %g %g", tie[0][0], tie[0][1], tie[1][0], tie[1][1]);
 }
 
 /* The reference (through the cells) and the resampled renderer agree on a linear field. */

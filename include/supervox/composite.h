@@ -19,6 +19,7 @@ typedef struct sv_subimage {
   int x0, y0, w, h;      /* the rectangle, in image pixels */
   float *rgba;           /* w * h * 4, premultiplied */
   float *depth;          /* w * h */
+  int order;             /* breaks ties in depth (the supervoxel id): the same order on any rank */
 } sv_subimage;
 
 /* out (width x height x 4) = the sub-images composited front to back over transparent black.

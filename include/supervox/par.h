@@ -5,6 +5,8 @@
 #pragma once
 
 #include "supervox/io.h"
+#include "supervox/render.h"
+#include "supervox/resample.h"
 
 #include <mpi.h>
 
@@ -22,6 +24,55 @@ sv_status sv_par_read(MPI_Comm comm, const char *path, int step, const sv_read_o
  * Returns SV_OK if all ranks passed SV_OK; otherwise the lowest failing rank's code, and its
  * message (prefixed "rank R: ") becomes this thread's message on every rank. */
 sv_status sv_par_agree(MPI_Comm comm, sv_status local);
+
+/* ---- volumes over ranks ---- */
+
+/* The rank that owns supervoxel id (round robin over ids, so the visible ones of a view, which
+ * sit together, spread over the ranks). Not collective. */
+int sv_par_owner(int supervoxel, int nranks);
+/* The supervoxels rank owns, ascending (malloc'ed). Not collective. */
+sv_status sv_par_owned(const sv_layout *l, int rank, int nranks, int **ids, int *n);
+
+/* Collective: the bounds of the union of every rank's mesh (a rank without cells adds none). */
+sv_status sv_par_bounds(MPI_Comm comm, const sv_mesh *m, double b[6]);
+
+/* Collective. This rank's blocks (the supervoxels it owns) of field f resampled into layout l,
+ * which is the same on every rank. distributed 0: every rank holds the whole mesh, and each
+ * resamples its own supervoxels (*map, when asked, is their map, for vertex gradients);
+ * distributed 1: each holds its pieces (sv_par_read), resamples the supervoxels its cells
+ * meet, and the owner of each takes every sample from the lowest rank that has it, so each
+ * sample comes from one cell, the one a single process reading all pieces would use (*map is
+ * NULL). The volume's range, active and non-finite counts are of the whole volume; stats
+ * (may be NULL) are summed over ranks. */
+sv_status sv_par_resample(MPI_Comm comm, const sv_mesh *m, int distributed, const sv_layout *l, const sv_field *f,
+                          sv_resample_map **map, sv_volume **out, sv_resample_stats *stats);
+
+/* Collective: sets v's range, active and non-finite counts (sv_volume_finish over its blocks)
+ * to those of the union of every rank's blocks. */
+sv_status sv_par_volume_totals(MPI_Comm comm, sv_volume *v);
+
+/* ---- frames over ranks ---- */
+
+typedef struct sv_par_composite_stats {
+  int64_t bytes_sent, bytes_received; /* by this rank, to and from other ranks */
+  double seconds_exchange, seconds_composite, seconds;
+} sv_par_composite_stats;
+
+/* Collective: direct-send compositing. Rank r of P composites rows [H r / P, H (r + 1) / P) of
+ * the width x height image from the parts of every rank's sub-images that fall in them (each
+ * sent only over its rectangle's rows there), front to back by depth and order; rank root
+ * gathers the image into out (premultiplied RGBA; unused elsewhere, may be NULL). The image
+ * does not depend on P or on which rank holds which sub-image. */
+sv_status sv_par_composite(MPI_Comm comm, const sv_subimage *subs, int n, int width, int height, int root,
+                           float *out, sv_par_composite_stats *stats);
+
+/* Collective: one frame of the volume spread over ranks (each rank passes its blocks) into
+ * rgba at rank root. One rank renders as sv_render does; more cast sub-images and composite
+ * them by direct send (the same image within rounding: per-supervoxel compositing instead of
+ * one accumulation per ray). stats: counts summed over ranks, times of the slowest rank. */
+sv_status sv_par_render(MPI_Comm comm, const sv_volume *v, const sv_transfer *tf, const sv_camera *cam,
+                        const sv_render_options *o, int root, float *rgba, sv_render_stats *stats,
+                        sv_par_composite_stats *cstats);
 
 #ifdef __cplusplus
 }

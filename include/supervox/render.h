@@ -29,6 +29,8 @@
  */
 #pragma once
 
+#include "supervox/composite.h"
+
 #include "supervox/bono.h"
 #include "supervox/resample.h"
 
@@ -132,6 +134,13 @@ typedef struct sv_render_stats {
  * rows from the top). stats may be NULL. */
 sv_status sv_render(const sv_volume *v, const sv_transfer *tf, const sv_camera *cam, const sv_render_options *o,
                     float *rgba, sv_render_stats *stats);
+
+/* The blocks of v cast each into a sub-image over its screen rectangle, not composited: what a
+ * rank contributes to a distributed frame. One sub-image per drawn block (not transparent, not
+ * off screen), in block order, order = its supervoxel id; *subs and all their pixels are one
+ * allocation (free(*subs)). The steps are those of sv_render: the same on every rank. */
+sv_status sv_render_subimages(const sv_volume *v, const sv_transfer *tf, const sv_camera *cam,
+                              const sv_render_options *o, sv_subimage **subs, int *n, sv_render_stats *stats);
 
 /* The reference: rays marched straight through the mesh's cells with exact interpolation and
  * the exact transfer function, in double precision, with step h (world units); component comp

@@ -10,6 +10,7 @@ enum { TILE = 32, MAX_FRAGMENTS = 4096 };
 
 typedef struct fragment {
   float depth;
+  int order;
   const float *rgba;
 } fragment;
 
@@ -67,13 +68,16 @@ sv_status sv_composite(const sv_subimage *subs, int n, int width, int height, fl
             overflow = 1;
             break;
           }
-          /* insertion sort: a handful of fragments per pixel; ties (no overlap) keep input order */
+          /* insertion sort: a handful of fragments per pixel; ties (no overlap) by order, so
+           * the result does not depend on the order the sub-images came in */
+          const float z = u->depth[p];
           int k = nf++;
-          while (k > 0 && frag[k - 1].depth > u->depth[p]) {
+          while (k > 0 && (frag[k - 1].depth > z || (frag[k - 1].depth == z && frag[k - 1].order > u->order))) {
             frag[k] = frag[k - 1];
             --k;
           }
-          frag[k].depth = u->depth[p];
+          frag[k].depth = z;
+          frag[k].order = u->order;
           frag[k].rgba = &u->rgba[4 * p];
         }
         float c[4] = {0, 0, 0, 0};

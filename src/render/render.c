@@ -336,31 +336,54 @@ static cast_ctx ctx_of(const sv_view *view, const sv_transfer *tf, const sv_opac
   return cx;
 }
 
-sv_status sv_render(const sv_volume *v, const sv_transfer *tf, const sv_camera *cam, const sv_render_options *o,
-                    float *rgba, sv_render_stats *stats)
+/* What one frame needs before any ray: the view, the step, the tables, per-block node flags,
+ * per-supervoxel faces and spacings, and each block's screen rectangle (w 0: not drawn). */
+typedef struct frame {
+  sv_view view;
+  double step;
+  sv_opacity_table *table;
+  float *step_lut;
+  int (*closed)[3];
+  double (*inv_spacing)[3];
+  uint8_t **flags;
+  sv_subimage *rects; /* per block */
+  int64_t pixels;     /* in all rectangles */
+  int drawn;
+  sv_render_stats stats;
+} frame;
+
+static void frame_free(const sv_volume *v, frame *f)
 {
+  free(f->rects);
+  free(f->closed);
+  free(f->step_lut);
+  free(f->inv_spacing);
+  for (int b = 0; f->flags && b < v->nblocks; ++b)
+    free(f->flags[b]);
+  free(f->flags);
+  sv_opacity_table_destroy(&f->table);
+  memset(f, 0, sizeof *f);
+}
+
+static sv_status frame_setup(const sv_volume *v, const sv_transfer *tf, const sv_camera *cam, const sv_render_options *o,
+                             frame *f)
+{
+  memset(f, 0, sizeof *f);
   SV_CALL(sv_camera_check(cam));
-  sv_render_options def;
-  if (!o) {
-    sv_render_options_init(&def);
-    o = &def;
-  }
   SV_CHECK(o->step >= 0 && isfinite(o->step) && o->tile >= 1 && o->termination >= 0 && o->termination < 1,
            SV_ERR_ARG, "render options: step %g, tile %d, termination %g", o->step, o->tile, (double)o->termination);
   SV_CHECK(!o->shade || v->gradients, SV_ERR_ARG, "shading needs the volume's gradients (resample with --gradients)");
   SV_CHECK(!o->shade || (o->ambient >= 0 && o->diffuse >= 0 && o->specular >= 0 && o->shininess >= 0), SV_ERR_ARG,
            "negative shading coefficients");
-  sv_render_stats st0;
-  memset(&st0, 0, sizeof st0);
-  const double t_start = sv_time_now();
-  sv_view view;
-  sv_view_init(cam, &view);
+  sv_view_init(cam, &f->view);
   const sv_layout *l = v->layout;
   double step = o->step;
+  /* the finest spacing of the whole layout, not of this rank's blocks: every rank takes the
+   * same steps */
   double finest = INFINITY;
-  for (int b = 0; b < v->nblocks; ++b)
+  for (int i = 0; i < l->n; ++i)
     for (int k = 0; k < 3; ++k)
-      finest = fmin(finest, l->sv[v->blocks[b].supervoxel].spacing[k]);
+      finest = fmin(finest, l->sv[i].spacing[k]);
   if (step == 0)
     step = finest; /* as accurate as half of it here (docs/benchmarks.md), at half the cost */
   /* a bound on steps per ray, so an absurd step is an error and not a render that never ends */
@@ -369,43 +392,37 @@ sv_status sv_render(const sv_volume *v, const sv_transfer *tf, const sv_camera *
                            (lb[5] - lb[4]) * (lb[5] - lb[4]));
   SV_CHECK(!(step < 1e-3 * finest) && !(step < 1e-6 * diag), SV_ERR_ARG,
            "ray step %g is below a thousandth of the sample spacing %g (or a millionth of the diagonal)", step, finest);
-  sv_opacity_table *table = NULL;
+  f->step = step;
   const double vlo = isnan(v->range[0]) ? 0 : v->range[0], vhi = isnan(v->range[1]) ? 1 : v->range[1];
-  SV_CALL(sv_transfer_opacity_table(tf, vlo, vhi, &table));
-  sv_subimage *subs = NULL;
-  work *items = NULL;
-  float *pool = NULL, *step_lut = NULL;
-  int (*closed)[3] = NULL;
-  double (*inv_spacing)[3] = NULL;
-  uint8_t **flags = NULL;
-  int nitems = 0;
-  sv_status st = SV_CALLOC(subs, (size_t)(v->nblocks ? v->nblocks : 1), "sub-images");
+  sv_status st = sv_transfer_opacity_table(tf, vlo, vhi, &f->table);
   if (st == SV_OK)
-    st = SV_CALLOC(flags, (size_t)(v->nblocks ? v->nblocks : 1), "node flags");
+    st = SV_CALLOC(f->rects, (size_t)(v->nblocks ? v->nblocks : 1), "sub-images");
+  if (st == SV_OK)
+    st = SV_CALLOC(f->flags, (size_t)(v->nblocks ? v->nblocks : 1), "node flags");
   for (int b = 0; st == SV_OK && b < v->nblocks; ++b)
-    st = node_flags_of(v->blocks[b].tree, table, o, &flags[b]);
+    st = node_flags_of(v->blocks[b].tree, f->table, o, &f->flags[b]);
   if (st == SV_OK)
-    st = SV_ALLOC(step_lut, 4 * (size_t)tf->lut_n, "a step table");
+    st = SV_ALLOC(f->step_lut, 4 * (size_t)tf->lut_n, "a step table");
   for (int i = 0; st == SV_OK && i < tf->lut_n; ++i) {
     for (int k = 0; k < 3; ++k)
-      step_lut[4 * i + k] = tf->lut[4 * i + k];
-    step_lut[4 * i + 3] = (float)-expm1(-(double)tf->lut[4 * i + 3] * step);
+      f->step_lut[4 * i + k] = tf->lut[4 * i + k];
+    f->step_lut[4 * i + 3] = (float)-expm1(-(double)tf->lut[4 * i + 3] * step);
   }
   if (st == SV_OK)
-    st = SV_ALLOC(inv_spacing, (size_t)l->n, "supervoxel spacings");
+    st = SV_ALLOC(f->inv_spacing, (size_t)l->n, "supervoxel spacings");
   for (int i = 0; st == SV_OK && i < l->n; ++i)
     for (int k = 0; k < 3; ++k)
-      inv_spacing[i][k] = 1.0 / l->sv[i].spacing[k];
+      f->inv_spacing[i][k] = 1.0 / l->sv[i].spacing[k];
   if (st == SV_OK)
-    st = SV_ALLOC(closed, (size_t)l->n, "supervoxel faces");
+    st = SV_ALLOC(f->closed, (size_t)l->n, "supervoxel faces");
   for (int i = 0; st == SV_OK && i < l->n; ++i)
     for (int k = 0; k < 3; ++k) {
       /* a ray in the plane of an upper face belongs to the box above it; with no box above
        * (the layout's top, or an exposed face of user boxes) the face is the box's own */
-      closed[i][k] = l->sv[i].hi[k] >= l->bounds[2 * k + 1];
-      for (int j = 0; !l->uniform && !closed[i][k] && j <= l->n; ++j) {
+      f->closed[i][k] = l->sv[i].hi[k] >= l->bounds[2 * k + 1];
+      for (int j = 0; !l->uniform && !f->closed[i][k] && j <= l->n; ++j) {
         if (j == l->n) {
-          closed[i][k] = 1;
+          f->closed[i][k] = 1;
           break;
         }
         const sv_supervoxel *a = &l->sv[i], *c = &l->sv[j];
@@ -417,88 +434,167 @@ sv_status sv_render(const sv_volume *v, const sv_transfer *tf, const sv_camera *
           break;
       }
     }
-  /* rectangles and work items */
-  int64_t pixels = 0;
   for (int b = 0; st == SV_OK && b < v->nblocks; ++b) {
     const sv_block *blk = &v->blocks[b];
     const sv_supervoxel *s = &l->sv[blk->supervoxel];
     int r[4] = {0, 0, cam->width, cam->height};
-    if (!blk->active || (blk->tree && o->skip && sv_bono_transparent(blk->tree, 0, table))) {
-      ++st0.supervoxels_transparent;
+    if (!blk->active || (blk->tree && o->skip && sv_bono_transparent(blk->tree, 0, f->table))) {
+      ++f->stats.supervoxels_transparent;
       continue;
     }
-    if (o->cull && !screen_rect(&view, s->lo, s->hi, r)) {
-      ++st0.supervoxels_offscreen;
+    if (o->cull && !screen_rect(&f->view, s->lo, s->hi, r)) {
+      ++f->stats.supervoxels_offscreen;
       continue;
     }
-    ++st0.supervoxels_drawn;
-    subs[b] = (sv_subimage){r[0], r[1], r[2] - r[0], r[3] - r[1], NULL, NULL};
-    pixels += (int64_t)subs[b].w * subs[b].h;
-    nitems += ((subs[b].w + o->tile - 1) / o->tile) * ((subs[b].h + o->tile - 1) / o->tile);
+    ++f->stats.supervoxels_drawn;
+    ++f->drawn;
+    f->rects[b] = (sv_subimage){r[0], r[1], r[2] - r[0], r[3] - r[1], NULL, NULL, blk->supervoxel};
+    f->pixels += (int64_t)f->rects[b].w * f->rects[b].h;
   }
-  if (st == SV_OK && !o->subimages) {
-    const cast_ctx cx = ctx_of(&view, tf, table, o, step, l, closed, inv_spacing, step_lut, flags);
-    cast_counts c = {0, 0, 0, 0};
-    st = l->uniform ? render_grid(v, &cx, subs, rgba, &c) : render_tiles(v, &cx, subs, o->tile, rgba, &c);
-    st0.rays = c.rays;
-    st0.samples = c.samples;
-    st0.skipped = c.skipped;
-    st0.terminated = c.terminated;
-    st0.seconds_cast = sv_time_now() - t_start;
+  if (st != SV_OK)
+    frame_free(v, f);
+  return st;
+}
+
+static cast_ctx frame_ctx(const frame *f, const sv_volume *v, const sv_transfer *tf, const sv_render_options *o)
+{
+  return ctx_of(&f->view, tf, f->table, o, f->step, v->layout, f->closed, f->inv_spacing, f->step_lut, f->flags);
+}
+
+/* Every drawn block cast into its sub-image, tiles of o->tile pixels as OpenMP work items. The
+ * sub-images and their pixels are one allocation. */
+static sv_status cast_subimages(const sv_volume *v, const sv_transfer *tf, const sv_render_options *o, const frame *f,
+                                sv_subimage **out, int *nout, sv_render_stats *st0)
+{
+  *out = NULL;
+  *nout = 0;
+  const size_t head = sizeof(sv_subimage) * (size_t)(f->drawn ? f->drawn : 1);
+  const size_t bytes = head + sizeof(float) * 5 * (size_t)f->pixels;
+  char *mem = malloc(bytes);
+  SV_CHECK(mem, SV_ERR_NOMEM, "out of memory for %lld sub-image pixels", (long long)f->pixels);
+  sv_subimage *subs = (sv_subimage *)mem;
+  float *pool = (float *)(mem + head);
+  int nitems = 0, n = 0;
+  int64_t at = 0;
+  for (int b = 0; b < v->nblocks; ++b) {
+    const sv_subimage *r = &f->rects[b];
+    if (r->w <= 0)
+      continue;
+    sv_subimage *u = &subs[n++];
+    *u = *r;
+    u->rgba = pool + at;
+    u->depth = pool + at + 4 * (int64_t)u->w * u->h;
+    at += 5 * (int64_t)u->w * u->h;
+    nitems += ((u->w + o->tile - 1) / o->tile) * ((u->h + o->tile - 1) / o->tile);
   }
-  if (st == SV_OK && o->subimages)
-    st = SV_ALLOC(items, (size_t)nitems + 1, "work items");
-  if (st == SV_OK && o->subimages)
-    st = SV_ALLOC(pool, (size_t)pixels * 5 + 1, "sub-image pixels");
-  if (st == SV_OK && o->subimages) {
-    int64_t at = 0;
-    int k = 0;
-    for (int b = 0; b < v->nblocks; ++b) {
-      sv_subimage *u = &subs[b];
-      if (u->w <= 0)
-        continue;
-      u->rgba = pool + at;
-      u->depth = pool + at + 4 * (int64_t)u->w * u->h;
-      at += 5 * (int64_t)u->w * u->h;
-      for (int y = u->y0; y < u->y0 + u->h; y += o->tile)
-        for (int x = u->x0; x < u->x0 + u->w; x += o->tile)
-          items[k++] = (work){b, x, y, x + o->tile < u->x0 + u->w ? x + o->tile : u->x0 + u->w,
-                              y + o->tile < u->y0 + u->h ? y + o->tile : u->y0 + u->h};
-    }
-    const cast_ctx cx = ctx_of(&view, tf, table, o, step, l, closed, inv_spacing, step_lut, flags);
-    int64_t rays = 0, samples = 0, skipped = 0, terminated = 0;
+  work *items = malloc(sizeof *items * (size_t)(nitems + 1));
+  if (!items) {
+    free(mem);
+    return sv_error(SV_ERR_NOMEM, "out of memory for work items");
+  }
+  int k = 0;
+  for (int i = 0, b = 0; b < v->nblocks; ++b) {
+    if (f->rects[b].w <= 0)
+      continue;
+    const sv_subimage *u = &subs[i++];
+    for (int y = u->y0; y < u->y0 + u->h; y += o->tile)
+      for (int x = u->x0; x < u->x0 + u->w; x += o->tile)
+        items[k++] = (work){b, x, y, x + o->tile < u->x0 + u->w ? x + o->tile : u->x0 + u->w,
+                            y + o->tile < u->y0 + u->h ? y + o->tile : u->y0 + u->h};
+  }
+  /* block b's sub-image: the drawn blocks before it */
+  int *sub_of = malloc(sizeof *sub_of * (size_t)(v->nblocks + 1));
+  if (!sub_of) {
+    free(items);
+    free(mem);
+    return sv_error(SV_ERR_NOMEM, "out of memory for work items");
+  }
+  for (int i = 0, b = 0; b < v->nblocks; ++b)
+    sub_of[b] = f->rects[b].w > 0 ? i++ : -1;
+  const cast_ctx cx = frame_ctx(f, v, tf, o);
+  const sv_layout *l = v->layout;
+  int64_t rays = 0, samples = 0, skipped = 0, terminated = 0;
 #pragma omp parallel for schedule(dynamic, 1) reduction(+ : rays, samples, skipped, terminated)
-    for (int i = 0; i < nitems; ++i) {
-      const work *w = &items[i];
-      const sv_block *blk = &v->blocks[w->sub];
-      cast_counts c = {0, 0, 0, 0};
-      cast_tile(&cx, blk, flags[w->sub], &l->sv[blk->supervoxel], &subs[w->sub], w->x0, w->y0, w->x1, w->y1, &c);
-      rays += c.rays;
-      samples += c.samples;
-      skipped += c.skipped;
-      terminated += c.terminated;
-    }
-    st0.rays = rays;
-    st0.samples = samples;
-    st0.skipped = skipped;
-    st0.terminated = terminated;
-    st0.seconds_cast = sv_time_now() - t_start;
-    const double t_comp = sv_time_now();
-    st = sv_composite(subs, v->nblocks, cam->width, cam->height, rgba);
-    st0.seconds_composite = sv_time_now() - t_comp;
+  for (int i = 0; i < nitems; ++i) {
+    const work *w = &items[i];
+    const sv_block *blk = &v->blocks[w->sub];
+    cast_counts c = {0, 0, 0, 0};
+    cast_tile(&cx, blk, f->flags[w->sub], &l->sv[blk->supervoxel], &subs[sub_of[w->sub]], w->x0, w->y0, w->x1, w->y1,
+              &c);
+    rays += c.rays;
+    samples += c.samples;
+    skipped += c.skipped;
+    terminated += c.terminated;
   }
+  free(sub_of);
   free(items);
-  free(pool);
-  free(subs);
-  free(closed);
-  free(step_lut);
-  free(inv_spacing);
-  for (int b = 0; flags && b < v->nblocks; ++b)
-    free(flags[b]);
-  free(flags);
-  sv_opacity_table_destroy(&table);
+  st0->rays = rays;
+  st0->samples = samples;
+  st0->skipped = skipped;
+  st0->terminated = terminated;
+  *out = subs;
+  *nout = n;
+  return SV_OK;
+}
+
+static const sv_render_options *options_or_default(const sv_render_options *o, sv_render_options *def)
+{
+  if (o)
+    return o;
+  sv_render_options_init(def);
+  return def;
+}
+
+sv_status sv_render_subimages(const sv_volume *v, const sv_transfer *tf, const sv_camera *cam,
+                              const sv_render_options *o, sv_subimage **subs, int *n, sv_render_stats *stats)
+{
+  *subs = NULL;
+  *n = 0;
+  sv_render_options def;
+  o = options_or_default(o, &def);
+  const double t_start = sv_time_now();
+  frame f;
+  SV_CALL(frame_setup(v, tf, cam, o, &f));
+  sv_status st = cast_subimages(v, tf, o, &f, subs, n, &f.stats);
+  f.stats.seconds_cast = sv_time_now() - t_start;
   if (stats)
-    *stats = st0;
+    *stats = f.stats;
+  frame_free(v, &f);
+  return st;
+}
+
+sv_status sv_render(const sv_volume *v, const sv_transfer *tf, const sv_camera *cam, const sv_render_options *o,
+                    float *rgba, sv_render_stats *stats)
+{
+  sv_render_options def;
+  o = options_or_default(o, &def);
+  const double t_start = sv_time_now();
+  frame f;
+  SV_CALL(frame_setup(v, tf, cam, o, &f));
+  sv_status st = SV_OK;
+  if (!o->subimages) {
+    const cast_ctx cx = frame_ctx(&f, v, tf, o);
+    cast_counts c = {0, 0, 0, 0};
+    st = v->layout->uniform ? render_grid(v, &cx, f.rects, rgba, &c) : render_tiles(v, &cx, f.rects, o->tile, rgba, &c);
+    f.stats.rays = c.rays;
+    f.stats.samples = c.samples;
+    f.stats.skipped = c.skipped;
+    f.stats.terminated = c.terminated;
+    f.stats.seconds_cast = sv_time_now() - t_start;
+  } else {
+    sv_subimage *subs = NULL;
+    int n = 0;
+    st = cast_subimages(v, tf, o, &f, &subs, &n, &f.stats);
+    f.stats.seconds_cast = sv_time_now() - t_start;
+    const double t_comp = sv_time_now();
+    if (st == SV_OK)
+      st = sv_composite(subs, n, cam->width, cam->height, rgba);
+    f.stats.seconds_composite = sv_time_now() - t_comp;
+    free(subs);
+  }
+  if (stats)
+    *stats = f.stats;
+  frame_free(v, &f);
   return st;
 }
 

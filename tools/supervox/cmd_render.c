@@ -1,10 +1,12 @@
 /* supervox render: volume rendering of a field, through the store, into image files. */
 #include "core/select.h"
 #include "cli.h"
+#include "cli_mpi.h"
 #include "commands.h"
 
 #include "supervox/io.h"
 #include "supervox/log.h"
+#include "supervox/par.h"
 #include "supervox/render.h"
 #include "sv_image.h"
 #include "volume_source.h"
@@ -197,6 +199,17 @@ int cmd_render(int argc, char **argv)
   }
   if (shade && !strcmp(rq.gradients, "none"))
     rq.gradients = "auto";
+  const cli_mpi *mpi = cli_mpi_get();
+  if (reference && mpi->rank > 0)
+    return 0; /* the reference runs on rank 0 alone: it is the ground truth, not the fast path */
+  const int spread = mpi->size > 1 && !reference; /* the volume spread over the ranks */
+  rq.nranks = spread ? mpi->size : 1;
+  rq.comm = mpi->comm;
+  if (spread && !no_store) {
+    if (store_dir && mpi->rank == 0)
+      SV_WARN("the volume store is not used with more than one rank yet: resampling");
+    no_store = 1;
+  }
   sv_camera cam;
   memset(&cam, 0, sizeof cam);
   double bgd[3], rg[2] = {0, 0};
@@ -301,9 +314,12 @@ int cmd_render(int argc, char **argv)
     status = report_failure();
     goto done;
   }
-  rgba = malloc(sizeof(float) * 4 * (size_t)wh[0] * (size_t)wh[1]);
-  rgb = malloc(sizeof(float) * 3 * (size_t)wh[0] * (size_t)wh[1]);
-  if (!rgba || !rgb) {
+  const int writer = mpi->rank == 0; /* gathers the image, writes and reports */
+  if (writer) {
+    rgba = malloc(sizeof(float) * 4 * (size_t)wh[0] * (size_t)wh[1]);
+    rgb = malloc(sizeof(float) * 3 * (size_t)wh[0] * (size_t)wh[1]);
+  }
+  if (writer && (!rgba || !rgb)) {
     fprintf(stderr, "supervox: error: out of memory for a %dx%d image\n", wh[0], wh[1]);
     status = 1;
     goto done;
@@ -319,6 +335,8 @@ int cmd_render(int argc, char **argv)
   o.jitter = jitter;
   o.subimages = subimages;
   const double base_eye[3] = {cam.eye[0], cam.eye[1], cam.eye[2]}, base_up[3] = {cam.up[0], cam.up[1], cam.up[2]};
+  sv_par_composite_stats cs_total;
+  memset(&cs_total, 0, sizeof cs_total);
   sv_progress bar;
   sv_progress_begin(&bar, "render", frames);
   for (int f = 0; f < frames; ++f) {
@@ -330,9 +348,21 @@ int cmd_render(int argc, char **argv)
     double times[1000];
     for (int k = 0; k < repeat && st == SV_OK; ++k) {
       const double t = sv_time_now();
-      st = reference ? sv_render_reference(mesh, sv_mesh_find_array(mesh, field, -1), component, tf, &cam,
-                                           step > 0 ? step : unit / 50.0, rgba)
-                     : sv_render(vr.v, tf, &cam, &o, rgba, &rs);
+      sv_par_composite_stats cs;
+      memset(&cs, 0, sizeof cs);
+      if (reference)
+        st = sv_render_reference(mesh, sv_mesh_find_array(mesh, field, -1), component, tf, &cam,
+                                 step > 0 ? step : unit / 50.0, rgba);
+      else if (mpi->active)
+        st = sv_par_render(mpi->comm, vr.v, tf, &cam, &o, 0, rgba, &rs, &cs);
+      else
+        st = sv_render(vr.v, tf, &cam, &o, rgba, &rs);
+      if (k == 0) {
+        cs_total.bytes_sent += cs.bytes_sent;
+        cs_total.bytes_received += cs.bytes_received;
+        cs_total.seconds_exchange += cs.seconds_exchange;
+        cs_total.seconds += cs.seconds;
+      }
       times[k] = sv_time_now() - t;
     }
     t_first += times[0];
@@ -350,8 +380,10 @@ int cmd_render(int argc, char **argv)
     t = sv_time_now();
     if (st == SV_OK)
       st = frame_name(out, frames, f, name, sizeof name);
-    if (st == SV_OK)
+    if (st == SV_OK && writer)
       st = write_image(name, &cam, rgba, bg, rgb);
+    if (spread) /* a file rank 0 cannot write stops every rank */
+      st = sv_par_agree(mpi->comm, st);
     t_write += sv_time_now() - t;
     if (st != SV_OK) {
       sv_progress_end(&bar);
@@ -361,6 +393,8 @@ int cmd_render(int argc, char **argv)
     sv_progress_update(&bar, f + 1);
   }
   sv_progress_end(&bar);
+  if (!writer)
+    goto done;
   const double before = vr.t_fingerprint + vr.t_read + vr.t_hash + vr.t_load + vr.t_resample + vr.t_gradients +
                         vr.t_bono + vr.t_store;
   if (json) {
@@ -368,6 +402,8 @@ int cmd_render(int argc, char **argv)
     cJSON_AddStringToObject(j, "file", pos[0]);
     cJSON_AddStringToObject(j, "output", out);
     cJSON_AddNumberToObject(j, "frames", frames);
+    cJSON_AddNumberToObject(j, "ranks", spread ? mpi->size : 1);
+    cJSON_AddNumberToObject(j, "bytes_sent_rank0", (double)cs_total.bytes_sent);
     cJSON_AddBoolToObject(j, "reference", reference);
     if (!reference) {
       cJSON_AddBoolToObject(j, "from_store", vr.from_store);
@@ -391,7 +427,8 @@ int cmd_render(int argc, char **argv)
     cJSON_AddNumberToObject(tm, "render", t_render);
     cJSON_AddNumberToObject(tm, "render_first", t_first);
     cJSON_AddNumberToObject(tm, "cast", t_cast);
-    cJSON_AddNumberToObject(tm, "composite", t_comp);
+    cJSON_AddNumberToObject(tm, "composite", spread ? cs_total.seconds : t_comp);
+    cJSON_AddNumberToObject(tm, "exchange", cs_total.seconds_exchange);
     cJSON_AddNumberToObject(tm, "write", t_write);
     cJSON_AddNumberToObject(tm, "total", sv_time_now() - t0);
     char *text = cJSON_Print(j);

@@ -1,4 +1,5 @@
 /* supervox: one command, many subcommands. */
+#include "cli_mpi.h"
 #include "commands.h"
 
 #include "supervox/log.h"
@@ -12,22 +13,27 @@ typedef struct subcommand {
   const char *name;
   int (*run)(int argc, char **argv);
   const char *summary;
+  int parallel; /* runs on every rank under mpirun; else on rank 0 alone */
 } subcommand;
 
 static const subcommand subcommands[] = {
-  {"info", cmd_info, "describe a mesh: points, cells by type, arrays, bounds, time steps, quality"},
-  {"probe", cmd_probe, "interpolate a field at points, like ParaView's Probe filter"},
-  {"gen", cmd_gen, "generate a hybrid mesh with analytic fields (box, shell, fault)"},
-  {"resample", cmd_resample, "resample a field into supervoxels with BONO trees, kept in the volume store"},
-  {"render", cmd_render, "volume-render a field into images (PNG, EXR, TIFF), through the volume store"},
-  {"compare", cmd_compare, "RMSE, PSNR and largest difference between two images, and a difference image"},
-  {"export", cmd_export, "write a field as one OpenVDB grid (.vdb) for Blender, Houdini, ParaView"},
-  {"store", cmd_store, "list, describe, verify and evict what the volume store holds"},
+  {"info", cmd_info, "describe a mesh: points, cells by type, arrays, bounds, time steps, quality", 0},
+  {"probe", cmd_probe, "interpolate a field at points, like ParaView's Probe filter", 0},
+  {"gen", cmd_gen, "generate a hybrid mesh with analytic fields (box, shell, fault)", 0},
+  {"resample", cmd_resample, "resample a field into supervoxels with BONO trees, kept in the volume store", 0},
+  {"render", cmd_render, "volume-render a field into images (PNG, EXR, TIFF), through the volume store", 1},
+  {"compare", cmd_compare, "RMSE, PSNR and largest difference between two images, and a difference image", 0},
+  {"export", cmd_export, "write a field as one OpenVDB grid (.vdb) for Blender, Houdini, ParaView", 0},
+  {"store", cmd_store, "list, describe, verify and evict what the volume store holds", 0},
 };
 
 int report_failure(void)
 {
-  fprintf(stderr, "supervox: error: %s\n", sv_last_error());
+  /* under MPI rank 0 reports what the ranks agreed on ("rank R: ..."); a rank prints its own
+   * failure only when it was not agreed on */
+  const char *m = sv_last_error();
+  if (cli_mpi_get()->rank == 0 || strncmp(m, "rank ", 5) != 0)
+    fprintf(stderr, "supervox: error: %s\n", m);
   return 1;
 }
 
@@ -62,8 +68,21 @@ int main(int argc, char **argv)
   sv_progress_enable(isatty(STDERR_FILENO));
   sv_log_set_level(SV_LOG_WARN);
   for (size_t i = 0; i < sizeof subcommands / sizeof subcommands[0]; ++i)
-    if (!strcmp(argv[1], subcommands[i].name))
-      return subcommands[i].run(argc - 1, argv + 1);
+    if (!strcmp(argv[1], subcommands[i].name)) {
+      cli_mpi_start(&argc, &argv);
+      const cli_mpi *mpi = cli_mpi_get();
+      if (mpi->rank > 0) { /* rank 0 speaks for the job; the others' failures reach it */
+        sv_progress_enable(0);
+        sv_log_set_level(SV_LOG_ERROR);
+      }
+      int status = 0;
+      if (subcommands[i].parallel || mpi->rank == 0)
+        status = subcommands[i].run(argc - 1, argv + 1);
+      if (mpi->active && !subcommands[i].parallel) /* the others wait for rank 0, and share its status */
+        MPI_Bcast(&status, 1, MPI_INT, 0, mpi->comm);
+      cli_mpi_stop();
+      return status;
+    }
   fprintf(stderr, "supervox: unknown command '%s'\n\n", argv[1]);
   usage(stderr);
   return 2;

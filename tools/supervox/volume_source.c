@@ -4,6 +4,7 @@
 #include "supervox/gradient.h"
 #include "supervox/io.h"
 #include "supervox/log.h"
+#include "supervox/par.h"
 #include "sv_vdb.h"
 
 #include <limits.h>
@@ -37,6 +38,7 @@ void volume_result_free(volume_result *r)
 
 /* ---- meshes ---- */
 
+/* With several ranks and several pieces, each rank reads its own pieces; else the whole mesh. */
 static sv_status read_mesh(const volume_request *r, sv_dataset *ds, volume_result *out)
 {
   const char *names[1] = {r->field};
@@ -45,7 +47,14 @@ static sv_status read_mesh(const volume_request *r, sv_dataset *ds, volume_resul
   ro.arrays = names;
   ro.narrays = 1;
   const double t = sv_time_now();
-  SV_CALL(sv_dataset_read(ds, r->step, &ro, &out->mesh));
+  if (r->nranks > 1 && sv_dataset_pieces(ds, r->step) > 1) {
+    out->distributed = 1;
+    SV_CALL(sv_par_read(r->comm, r->path, r->step, &ro, &out->mesh));
+  } else if (r->nranks > 1) {
+    SV_CALL(sv_par_agree(r->comm, sv_dataset_read(ds, r->step, &ro, &out->mesh)));
+  } else {
+    SV_CALL(sv_dataset_read(ds, r->step, &ro, &out->mesh));
+  }
   out->t_read += sv_time_now() - t;
   return SV_OK;
 }
@@ -55,14 +64,22 @@ static sv_status resample_mesh(const volume_request *r, volume_result *out)
   const sv_mesh *m = out->mesh;
   sv_field fd = {r->field, -1, r->component};
   double t = sv_time_now();
-  SV_CALL(sv_resample_first(m, out->layout, NULL, 0, &fd, &out->map, &out->v));
-  out->stats = *sv_resample_map_stats(out->map);
+  if (r->nranks > 1) {
+    SV_CALL(sv_par_resample(r->comm, m, out->distributed, out->layout, &fd, out->distributed ? NULL : &out->map,
+                            &out->v, &out->stats));
+  } else {
+    SV_CALL(sv_resample_first(m, out->layout, NULL, 0, &fd, &out->map, &out->v));
+    out->stats = *sv_resample_map_stats(out->map);
+  }
   out->t_resample = sv_time_now() - t;
   t = sv_time_now();
   int mode = !strcmp(r->gradients, "vertex") ? 1 : !strcmp(r->gradients, "central") ? 2 : !strcmp(r->gradients, "auto") ? 3 : 0;
   const sv_array *a = sv_mesh_find_array(m, r->field, SV_POINT_DATA);
   if (mode == 3)
-    mode = sv_gradient_prefer_central(m, out->layout) || !a ? 2 : 1;
+    mode = out->distributed || sv_gradient_prefer_central(m, out->layout) || !a ? 2 : 1;
+  SV_CHECK(!(mode == 1 && out->distributed), SV_ERR_UNSUPPORTED,
+           "%s: vertex gradients of pieces spread over ranks are not supported yet; use --gradients central",
+           r->path);
   out->gradients_used = mode == 1 ? "vertex" : mode == 2 ? "central" : "none";
   if (mode == 1) {
     SV_CHECK(a, SV_ERR_ARG, "--gradients vertex needs point data; '%s' is cell data", r->field);
@@ -181,7 +198,17 @@ static sv_status import_grid(const volume_request *r, const int32_t lo[3], sv_vd
   SV_CHECK(sv_vdb_grid_type(g) == SV_VDB_FLOAT, SV_ERR_UNSUPPORTED, "%s: grid '%s' is not a float grid", r->path,
            r->field);
   double t = sv_time_now();
-  SV_CALL(sv_volume_create(out->layout, NULL, 0, 0, &out->v));
+  if (r->nranks > 1) { /* each rank its own supervoxels */
+    int rank, *owned = NULL, n = 0;
+    MPI_Comm_rank(r->comm, &rank);
+    sv_status st = sv_par_owned(out->layout, rank, r->nranks, &owned, &n);
+    if (st == SV_OK)
+      st = sv_volume_create(out->layout, owned, n, 0, &out->v);
+    free(owned);
+    SV_CALL(st);
+  } else {
+    SV_CALL(sv_volume_create(out->layout, NULL, 0, 0, &out->v));
+  }
   snprintf(out->v->field, sizeof out->v->field, "%s", r->field);
   sv_error_state err = {SV_OK, ""};
 #pragma omp parallel for schedule(dynamic, 1)
@@ -217,9 +244,13 @@ static sv_status import_grid(const volume_request *r, const int32_t lo[3], sv_vd
         sv_error_save(st, &err);
     }
   }
-  if (err.code != SV_OK)
-    return sv_error_restore(&err);
+  sv_status st = err.code != SV_OK ? sv_error_restore(&err) : SV_OK;
+  if (r->nranks > 1)
+    st = sv_par_agree(r->comm, st);
+  SV_CALL(st);
   sv_volume_finish(out->v);
+  if (r->nranks > 1)
+    SV_CALL(sv_par_volume_totals(r->comm, out->v));
   out->t_resample = sv_time_now() - t;
   t = sv_time_now();
   SV_CHECK(strcmp(r->gradients, "vertex") != 0, SV_ERR_ARG, "%s: a grid has no vertices: use --gradients central",
@@ -328,6 +359,14 @@ static void make_key(const volume_request *r, const sv_input_record *rec, const 
   sv_volume_key(&p, key);
 }
 
+/* Over several ranks every stage ends with all of them agreeing on its status, so a rank that
+ * fails (a missing piece, a field absent from one) stops the others instead of leaving them
+ * waiting in the next collective. */
+static sv_status agreed(const volume_request *r, sv_status st)
+{
+  return r->nranks > 1 ? sv_par_agree(r->comm, st) : st;
+}
+
 static sv_status get_grid(const volume_request *r, volume_result *out)
 {
   out->is_grid = 1;
@@ -346,10 +385,10 @@ static sv_status get_grid(const volume_request *r, volume_result *out)
   sv_vdb_grid *g = NULL;
   if (!have) {
     t = sv_time_now();
-    SV_CALL(sv_vdb_read(r->path, r->field, NULL, &g));
+    SV_CALL(agreed(r, sv_vdb_read(r->path, r->field, NULL, &g)));
     out->t_read = sv_time_now() - t;
     t = sv_time_now();
-    sv_status st = grid_record(r, g, &rec);
+    sv_status st = agreed(r, grid_record(r, g, &rec));
     out->t_hash = sv_time_now() - t;
     if (st == SV_OK && r->store && sv_store_input_put(r->store, &fp, &rec) != SV_OK)
       SV_WARN("%s", sv_last_error());
@@ -371,13 +410,13 @@ static sv_status get_grid(const volume_request *r, volume_result *out)
   if (st == SV_OK && !out->v) {
     if (out->from_store == 0 && !g) {
       t = sv_time_now();
-      st = sv_vdb_read(r->path, r->field, NULL, &g);
+      st = agreed(r, sv_vdb_read(r->path, r->field, NULL, &g));
       out->t_read += sv_time_now() - t;
     }
     if (st == SV_OK)
       st = import_grid(r, lo, g, out);
     if (st == SV_OK)
-      st = finish(r, out);
+      st = agreed(r, finish(r, out));
   }
   sv_vdb_grid_destroy(&g);
   return st;
@@ -386,7 +425,7 @@ static sv_status get_grid(const volume_request *r, volume_result *out)
 static sv_status get_mesh(const volume_request *r, volume_result *out)
 {
   sv_dataset *ds = NULL;
-  SV_CALL(sv_dataset_open(r->path, &ds));
+  SV_CALL(agreed(r, sv_dataset_open(r->path, &ds)));
   sv_status st = SV_OK;
   sv_input_record rec;
   memset(&rec, 0, sizeof rec);
@@ -409,13 +448,21 @@ static sv_status get_mesh(const volume_request *r, volume_result *out)
   if (!have) {
     SV_TRY(st, read_mesh(r, ds, out), done);
     t = sv_time_now();
-    SV_TRY(st, sv_input_record_of(out->mesh, r->field, &rec), done);
+    /* a rank left without pieces (more ranks than pieces) has no arrays to describe */
+    if (!(out->distributed && out->mesh->ncells == 0))
+      SV_TRY(st, agreed(r, sv_input_record_of(out->mesh, r->field, &rec)), done);
+    else
+      SV_TRY(st, agreed(r, SV_OK), done);
+    if (out->distributed)
+      rec.time = sv_dataset_time(ds, r->step);
     out->t_hash = sv_time_now() - t;
     if (r->store && sv_store_input_put(r->store, &fp, &rec) != SV_OK)
       SV_WARN("%s", sv_last_error());
   }
   out->time = rec.time;
-  SV_TRY(st, sv_layout_create(rec.bounds, &r->layout, &out->own_layout), done);
+  if (out->distributed) /* the layout covers every rank's pieces */
+    SV_TRY(st, sv_par_bounds(r->comm, out->mesh, rec.bounds), done);
+  SV_TRY(st, agreed(r, sv_layout_create(rec.bounds, &r->layout, &out->own_layout)), done);
   out->layout = out->own_layout;
   make_key(r, &rec, out->layout, &out->key);
   SV_TRY(st, try_store(r, out), done);
@@ -423,8 +470,8 @@ static sv_status get_mesh(const volume_request *r, volume_result *out)
     goto done;
   if (!out->mesh)
     SV_TRY(st, read_mesh(r, ds, out), done);
-  SV_TRY(st, resample_mesh(r, out), done);
-  SV_TRY(st, finish(r, out), done);
+  SV_TRY(st, agreed(r, resample_mesh(r, out)), done);
+  SV_TRY(st, agreed(r, finish(r, out)), done);
 done:
   free(files);
   sv_dataset_destroy(&ds);

@@ -7,6 +7,8 @@
 #include "supervox/resample.h"
 #include "supervox/store.h"
 
+#include <mpi.h>
+
 typedef struct volume_request {
   const char *path;          /* a mesh (.vtu, .pvtu, .pvd, .vtk) or a .vdb file */
   const char *field;         /* array name, or grid name in a .vdb */
@@ -18,6 +20,10 @@ typedef struct volume_request {
   double tol;
   sv_store *store;           /* NULL: no store */
   int half;                  /* the store writes 16-bit floats */
+  /* more than one rank: each gets the blocks of the supervoxels it owns (sv_par_owner), from
+   * its pieces of a .pvtu or from the whole file; comm is then the job's ranks */
+  int nranks;
+  MPI_Comm comm;
 } volume_request;
 
 typedef struct volume_result {
@@ -26,6 +32,7 @@ typedef struct volume_result {
   int from_store;            /* loaded from the store */
   int stored;                /* written to the store in this call */
   int is_grid;               /* the input was a .vdb grid */
+  int distributed;           /* each rank read only its pieces of the mesh */
   sv_key key;
   sv_resample_stats stats;   /* when resampled */
   double time;               /* of the step */

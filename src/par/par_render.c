@@ -1,0 +1,46 @@
+/* A frame over ranks: each casts its own blocks into sub-images, direct send composites them. */
+#include "supervox/par.h"
+
+#include "supervox/log.h"
+
+#include <stdlib.h>
+#include <string.h>
+
+sv_status sv_par_render(MPI_Comm user_comm, const sv_volume *v, const sv_transfer *tf, const sv_camera *cam,
+                        const sv_render_options *o, int root, float *rgba, sv_render_stats *stats,
+                        sv_par_composite_stats *cstats)
+{
+  int P, rank;
+  MPI_Comm_size(user_comm, &P);
+  MPI_Comm_rank(user_comm, &rank);
+  if (cstats)
+    memset(cstats, 0, sizeof *cstats);
+  if (P == 1) /* nothing to send: the walk through all supervoxels, with no sub-image memory */
+    return sv_render(v, tf, cam, o, rgba, stats);
+  MPI_Comm comm;
+  SV_CHECK(MPI_Comm_dup(user_comm, &comm) == MPI_SUCCESS, SV_ERR_MPI, "MPI_Comm_dup failed");
+  sv_subimage *subs = NULL;
+  int n = 0;
+  sv_render_stats rs;
+  memset(&rs, 0, sizeof rs);
+  sv_status st = sv_par_agree(comm, sv_render_subimages(v, tf, cam, o, &subs, &n, &rs));
+  sv_par_composite_stats cs;
+  memset(&cs, 0, sizeof cs);
+  if (st == SV_OK)
+    st = sv_par_composite(comm, subs, n, cam->width, cam->height, root, rgba, &cs);
+  free(subs);
+  /* the frame's counts over all ranks; times of the slowest */
+  int64_t c[4] = {rs.rays, rs.samples, rs.skipped, rs.terminated};
+  int s[3] = {rs.supervoxels_drawn, rs.supervoxels_transparent, rs.supervoxels_offscreen};
+  double t[2] = {rs.seconds_cast, cs.seconds};
+  if (st == SV_OK && (MPI_Allreduce(MPI_IN_PLACE, c, 4, MPI_INT64_T, MPI_SUM, comm) != MPI_SUCCESS ||
+                      MPI_Allreduce(MPI_IN_PLACE, s, 3, MPI_INT, MPI_SUM, comm) != MPI_SUCCESS ||
+                      MPI_Allreduce(MPI_IN_PLACE, t, 2, MPI_DOUBLE, MPI_MAX, comm) != MPI_SUCCESS))
+    st = sv_error(SV_ERR_MPI, "MPI_Allreduce of frame counts failed");
+  MPI_Comm_free(&comm);
+  if (stats)
+    *stats = (sv_render_stats){c[0], c[1], c[2], c[3], s[0], s[1], s[2], t[0], t[1]};
+  if (cstats)
+    *cstats = cs;
+  return st;
+}

@@ -1,0 +1,257 @@
+/* A volume spread over ranks: supervoxels owned round robin, resampled once each, from the
+ * cell that holds the sample. */
+#include "supervox/par.h"
+
+#include "core/alloc.h"
+#include "supervox/log.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+int sv_par_owner(int supervoxel, int nranks)
+{
+  return supervoxel % nranks;
+}
+
+sv_status sv_par_owned(const sv_layout *l, int rank, int nranks, int **ids, int *n)
+{
+  *ids = NULL;
+  *n = 0;
+  SV_CHECK(nranks >= 1 && rank >= 0 && rank < nranks, SV_ERR_ARG, "rank %d of %d", rank, nranks);
+  int *out = malloc(sizeof *out * (size_t)(l->n / nranks + 1));
+  SV_CHECK(out, SV_ERR_NOMEM, "out of memory for a supervoxel list");
+  int k = 0;
+  for (int i = 0; i < l->n; ++i)
+    if (sv_par_owner(i, nranks) == rank)
+      out[k++] = i;
+  *ids = out;
+  *n = k;
+  return SV_OK;
+}
+
+sv_status sv_par_bounds(MPI_Comm user_comm, const sv_mesh *m, double b[6])
+{
+  double lo[3], hi[3], mine[6];
+  sv_mesh_bounds(m, mine);
+  for (int d = 0; d < 3; ++d) {
+    lo[d] = -mine[2 * d]; /* one MPI_MAX for both ends */
+    hi[d] = mine[2 * d + 1];
+  }
+  double in[6] = {lo[0], lo[1], lo[2], hi[0], hi[1], hi[2]}, out[6];
+  MPI_Comm comm;
+  SV_CHECK(MPI_Comm_dup(user_comm, &comm) == MPI_SUCCESS, SV_ERR_MPI, "MPI_Comm_dup failed");
+  const int ok = MPI_Allreduce(in, out, 6, MPI_DOUBLE, MPI_MAX, comm) == MPI_SUCCESS;
+  MPI_Comm_free(&comm);
+  SV_CHECK(ok, SV_ERR_MPI, "MPI_Allreduce of mesh bounds failed");
+  for (int d = 0; d < 3; ++d) {
+    b[2 * d] = -out[d];
+    b[2 * d + 1] = out[3 + d];
+  }
+  return SV_OK;
+}
+
+/* The first value that is not NaN, in rank order: MPI applies a non-commutative operation to
+ * the ranks in order, so the merged sample is the one of the lowest rank that holds it, which
+ * is the one of the first cell by index in the single-process read of the same pieces. */
+static void first_known(void *in, void *inout, int *len, MPI_Datatype *type)
+{
+  (void)type;
+  const float *a = in;
+  float *b = inout;
+  for (int i = 0; i < *len; ++i)
+    b[i] = a[i] == a[i] ? a[i] : b[i];
+}
+
+/* Supervoxels whose box meets the box b (the rank's cells): the only ones its cells can fill. */
+static sv_status meeting(const sv_layout *l, const double b[6], int **ids, int *n)
+{
+  *ids = NULL;
+  *n = 0;
+  int *out = malloc(sizeof *out * (size_t)(l->n ? l->n : 1));
+  SV_CHECK(out, SV_ERR_NOMEM, "out of memory for a supervoxel list");
+  int k = 0;
+  for (int i = 0; i < l->n; ++i) {
+    int meets = 1;
+    for (int d = 0; d < 3 && meets; ++d)
+      meets = l->sv[i].lo[d] <= b[2 * d + 1] && l->sv[i].hi[d] >= b[2 * d];
+    if (meets)
+      out[k++] = i;
+  }
+  *ids = out;
+  *n = k;
+  return SV_OK;
+}
+
+/* Block statistics from merged values. */
+static void block_stats(sv_block *blk, int64_t n, int64_t nonfinite)
+{
+  int64_t active = 0;
+  float lo = INFINITY, hi = -INFINITY;
+  for (int64_t i = 0; i < n; ++i) {
+    const float x = blk->values[i];
+    if (x != x)
+      continue;
+    ++active;
+    lo = x < lo ? x : lo;
+    hi = x > hi ? x : hi;
+  }
+  blk->active = active;
+  blk->nonfinite = nonfinite;
+  blk->vmin = active ? lo : NAN;
+  blk->vmax = active ? hi : NAN;
+}
+
+/* Every rank's partial blocks (NaN where none of its cells holds the sample) merged at their
+ * owners. */
+static sv_status merge_partial(MPI_Comm comm, const sv_layout *l, const sv_volume *part, const int *owned, int nowned,
+                               sv_volume *v)
+{
+  int rank, P;
+  MPI_Comm_rank(comm, &rank);
+  MPI_Comm_size(comm, &P);
+  int64_t biggest = 1;
+  for (int i = 0; i < l->n; ++i) {
+    const int32_t *d = l->sv[i].dims;
+    const int64_t s = (int64_t)d[0] * d[1] * d[2];
+    biggest = s > biggest ? s : biggest;
+  }
+  SV_CHECK(biggest <= INT32_MAX, SV_ERR_RANGE, "a supervoxel of %lld samples (at most 2^31 under MPI)",
+           (long long)biggest);
+  int64_t *nonfinite = NULL;
+  float *nan_block = NULL;
+  sv_status st = SV_CALLOC(nonfinite, (size_t)(l->n ? l->n : 1), "per-supervoxel counts");
+  if (st == SV_OK)
+    st = SV_ALLOC(nan_block, (size_t)biggest, "an empty block");
+  for (int64_t i = 0; st == SV_OK && i < biggest; ++i)
+    nan_block[i] = NAN;
+  for (int b = 0; st == SV_OK && part && b < part->nblocks; ++b)
+    nonfinite[part->blocks[b].supervoxel] = part->blocks[b].nonfinite;
+  st = sv_par_agree(comm, st);
+  if (st == SV_OK &&
+      MPI_Allreduce(MPI_IN_PLACE, nonfinite, l->n, MPI_INT64_T, MPI_SUM, comm) != MPI_SUCCESS)
+    st = sv_error(SV_ERR_MPI, "MPI_Allreduce of non-finite counts failed");
+  MPI_Op op;
+  if (st == SV_OK && MPI_Op_create(first_known, 0, &op) != MPI_SUCCESS)
+    st = sv_error(SV_ERR_MPI, "MPI_Op_create failed");
+  for (int i = 0, k = 0; st == SV_OK && i < l->n; ++i) {
+    const int32_t *d = l->sv[i].dims;
+    const int count = (int)((int64_t)d[0] * d[1] * d[2]);
+    const int b = part ? sv_volume_block_of(part, i) : -1;
+    const float *send = b >= 0 ? part->blocks[b].values : nan_block;
+    const int owner = sv_par_owner(i, P);
+    float *recv = NULL;
+    if (owner == rank) {
+      while (k < nowned && owned[k] != i)
+        ++k;
+      recv = v->blocks[k].values;
+    }
+    if (MPI_Reduce(send, recv, count, MPI_FLOAT, op, owner, comm) != MPI_SUCCESS)
+      st = sv_error(SV_ERR_MPI, "MPI_Reduce of supervoxel %d failed", i);
+    else if (owner == rank)
+      block_stats(&v->blocks[k], count, nonfinite[i]);
+  }
+  if (st == SV_OK)
+    MPI_Op_free(&op);
+  free(nonfinite);
+  free(nan_block);
+  return st;
+}
+
+sv_status sv_par_volume_totals(MPI_Comm user_comm, sv_volume *v)
+{
+  MPI_Comm comm;
+  SV_CHECK(MPI_Comm_dup(user_comm, &comm) == MPI_SUCCESS, SV_ERR_MPI, "MPI_Comm_dup failed");
+  sv_volume_finish(v);
+  double r[2] = {v->active ? -v->range[0] : -INFINITY, v->active ? v->range[1] : -INFINITY};
+  int64_t c[2] = {v->active, v->nonfinite};
+  const int ok = MPI_Allreduce(MPI_IN_PLACE, r, 2, MPI_DOUBLE, MPI_MAX, comm) == MPI_SUCCESS &&
+                 MPI_Allreduce(MPI_IN_PLACE, c, 2, MPI_INT64_T, MPI_SUM, comm) == MPI_SUCCESS;
+  MPI_Comm_free(&comm);
+  SV_CHECK(ok, SV_ERR_MPI, "MPI_Allreduce of volume totals failed");
+  v->active = c[0];
+  v->nonfinite = c[1];
+  v->range[0] = c[0] ? -r[0] : NAN;
+  v->range[1] = c[0] ? r[1] : NAN;
+  return SV_OK;
+}
+
+static sv_status sum_stats(MPI_Comm comm, sv_resample_stats *s)
+{
+  int64_t c[8] = {s->cells_used, s->cells_degenerate, s->cells_inverted, s->cells_ghost,
+                  s->samples, s->active, s->tests, s->newton};
+  double t[2] = {s->seconds_bin, s->seconds_locate};
+  SV_CHECK(MPI_Allreduce(MPI_IN_PLACE, c, 8, MPI_INT64_T, MPI_SUM, comm) == MPI_SUCCESS &&
+               MPI_Allreduce(MPI_IN_PLACE, t, 2, MPI_DOUBLE, MPI_MAX, comm) == MPI_SUCCESS,
+           SV_ERR_MPI, "MPI_Allreduce of resampling counts failed");
+  *s = (sv_resample_stats){c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], t[0], t[1]};
+  return SV_OK;
+}
+
+sv_status sv_par_resample(MPI_Comm user_comm, const sv_mesh *m, int distributed, const sv_layout *l,
+                          const sv_field *f, sv_resample_map **map, sv_volume **out, sv_resample_stats *stats)
+{
+  *out = NULL;
+  if (map)
+    *map = NULL;
+  MPI_Comm comm;
+  SV_CHECK(MPI_Comm_dup(user_comm, &comm) == MPI_SUCCESS, SV_ERR_MPI, "MPI_Comm_dup failed");
+  int rank, P;
+  MPI_Comm_rank(comm, &rank);
+  MPI_Comm_size(comm, &P);
+  int *owned = NULL, *local = NULL, nowned = 0, nlocal = 0;
+  sv_resample_map *mp = NULL;
+  sv_volume *v = NULL, *part = NULL;
+  sv_resample_stats rs;
+  memset(&rs, 0, sizeof rs);
+  sv_status st = sv_par_owned(l, rank, P, &owned, &nowned);
+  if (!distributed) { /* every rank has every cell: each fills its own supervoxels */
+    if (st == SV_OK && nowned > 0)
+      st = sv_resample_first(m, l, owned, nowned, f, &mp, &v);
+    else if (st == SV_OK)
+      st = sv_volume_create(l, owned, 0, 0, &v);
+    if (st == SV_OK && mp)
+      rs = *sv_resample_map_stats(mp);
+  } else { /* each rank has its pieces: partial blocks where its cells are, merged at the owners */
+    double b[6];
+    sv_mesh_bounds(m, b);
+    if (st == SV_OK && m->ncells > 0)
+      st = meeting(l, b, &local, &nlocal);
+    if (st == SV_OK && nlocal > 0)
+      st = sv_resample_first(m, l, local, nlocal, f, &mp, &part);
+    if (st == SV_OK && mp)
+      rs = *sv_resample_map_stats(mp);
+    sv_resample_map_destroy(&mp);
+    if (st == SV_OK)
+      st = sv_volume_create(l, owned, nowned, 0, &v);
+    st = sv_par_agree(comm, st);
+    if (st == SV_OK)
+      st = merge_partial(comm, l, part, owned, nowned, v);
+    sv_volume_destroy(&part);
+  }
+  st = sv_par_agree(comm, st);
+  if (st == SV_OK) {
+    snprintf(v->field, sizeof v->field, "%s", f->name);
+    v->component = f->component;
+    st = sv_par_volume_totals(comm, v);
+  }
+  if (st == SV_OK)
+    st = sum_stats(comm, &rs);
+  free(owned);
+  free(local);
+  MPI_Comm_free(&comm);
+  if (st != SV_OK) {
+    sv_volume_destroy(&v);
+    sv_resample_map_destroy(&mp);
+    return st;
+  }
+  if (stats)
+    *stats = rs;
+  if (map)
+    *map = mp;
+  else
+    sv_resample_map_destroy(&mp);
+  *out = v;
+  return SV_OK;
+}

@@ -1,0 +1,111 @@
+#!/usr/bin/python3
+"""supervox render under mpirun as a user meets it: the same command at 1, 2, 3, 4 and 8 ranks
+(oversubscribed) x 1 and 2 threads gives the picture of a plain run within 1/255 per channel,
+for a .pvtu (each rank reads its pieces) and a .vtu (every rank reads it); an orbit's frames
+too; a failure on the ranks is reported once, by rank 0, with exit status 1; a serial command
+(gen) runs once.
+
+usage: test_mpi_cli.py SUPERVOX MPIEXEC WORKDIR
+"""
+import json
+import os
+import shutil
+import subprocess
+import sys
+
+failures = []
+
+
+def check(cond, msg):
+    if not cond:
+        failures.append(msg)
+        print('FAIL', msg, file=sys.stderr)
+
+
+def run(*args, env=None):
+    return subprocess.run([str(a) for a in args], capture_output=True, text=True, env=env, timeout=300)
+
+
+def mpi_env(threads):
+    e = dict(os.environ)
+    e.update({'OMPI_ALLOW_RUN_AS_ROOT': '1', 'OMPI_ALLOW_RUN_AS_ROOT_CONFIRM': '1', 'OMP_NUM_THREADS': str(threads)})
+    return e
+
+
+def max_difference(sv, a, b):
+    r = run(sv, 'compare', a, b, '--json')
+    if r.returncode != 0:
+        check(False, 'compare %s %s: %s' % (a, b, r.stderr))
+        return 1.0
+    return json.loads(r.stdout)['max']
+
+
+def main():
+    sv, mpiexec, work = sys.argv[1], sys.argv[2], os.path.abspath(sys.argv[3])
+    shutil.rmtree(work, ignore_errors=True)
+    os.makedirs(work)
+    os.chdir(work)
+    mpirun = [mpiexec, '--oversubscribe', '--bind-to', 'none', '-np']
+
+    # a serial command under mpirun: rank 0 alone writes the file, once
+    r = run(*mpirun, 3, sv, 'gen', '--shape', 'fault', '--cells', '8000', '--pieces', '5', '--overlap', '1',
+            '-o', 'fault.pvtu', env=mpi_env(1))
+    check(r.returncode == 0 and r.stderr.count('wrote fault.pvtu') + r.stdout.count('wrote fault.pvtu') == 1,
+          'gen under mpirun: %d, %r' % (r.returncode, r.stdout + r.stderr))
+    run(sv, 'gen', '--shape', 'shell', '--cells', '8000', '-o', 'shell.vtu')
+
+    # float images (EXR), so 1/255 is a bound on the render and not on 8-bit rounding
+    scenes = {
+        'fault.pvtu': ['-f', 'smooth', '-r', '40', '-s', '3x2x2', '--size', '83x61', '--azimuth', '40',
+                       '--opacity', '-1:0.05,1:0.8'],
+        'shell.vtu': ['-f', 'blob', '-r', '36', '--supervoxels', '3', '--size', '64x47', '--elevation', '35'],
+    }
+    for mesh, args in scenes.items():
+        stem = mesh.split('.')[0]
+        r = run(sv, 'render', mesh, *args, '--no-store', '-o', stem + '_plain.exr')
+        check(r.returncode == 0, 'plain render of %s: %s' % (mesh, r.stderr))
+        for ranks in (1, 2, 3, 4, 8):
+            for threads in (1, 2):
+                out = '%s_%dx%d.exr' % (stem, ranks, threads)
+                r = run(*mpirun, ranks, sv, 'render', mesh, *args, '--no-store', '-o', out, '--json',
+                        env=mpi_env(threads))
+                ok = r.returncode == 0
+                check(ok, '%s at %d ranks x %d threads: %s' % (mesh, ranks, threads, r.stderr))
+                if not ok:
+                    continue
+                j = json.loads(r.stdout)  # rank 0 alone prints
+                check(j['ranks'] == ranks, '%s: %s ranks reported, %d run' % (mesh, j['ranks'], ranks))
+                d = max_difference(sv, stem + '_plain.exr', out)
+                check(d <= 1 / 255, '%s at %d ranks x %d threads: %g from the plain run (at most 1/255)' %
+                      (mesh, ranks, threads, d))
+
+    # an orbit: every frame written once, each the plain run's
+    args = scenes['fault.pvtu']
+    r = run(sv, 'render', 'fault.pvtu', *args, '--no-store', '--frames', '3', '-o', 'orbit_plain.exr')
+    check(r.returncode == 0, 'plain orbit: ' + r.stderr)
+    r = run(*mpirun, 3, sv, 'render', 'fault.pvtu', *args, '--no-store', '--frames', '3', '-o', 'orbit.exr',
+            env=mpi_env(1))
+    check(r.returncode == 0, 'orbit at 3 ranks: ' + r.stderr)
+    for f in range(3):
+        name = 'orbit_%04d.exr' % f
+        check(os.path.exists(name), name + ' not written')
+        if os.path.exists(name):
+            d = max_difference(sv, 'orbit_plain_%04d.exr' % f, name)
+            check(d <= 1 / 255, 'orbit frame %d: %g from the plain run' % (f, d))
+
+    # failures: one clear message from rank 0, exit status 1, no hang (the timeout would say so)
+    r = run(*mpirun, 4, sv, 'render', 'fault.pvtu', '-f', 'no_such_field', '--no-store', '-o', 'x.png',
+            env=mpi_env(1))
+    check(r.returncode != 0 and r.stderr.count('supervox: error:') == 1 and 'no_such_field' in r.stderr,
+          'missing field at 4 ranks: %d, %r' % (r.returncode, r.stderr))
+    os.remove('fault/fault_2.vtu')
+    r = run(*mpirun, 3, sv, 'render', 'fault.pvtu', '-f', 'smooth', '--no-store', '-o', 'x.png', env=mpi_env(1))
+    check(r.returncode != 0 and 'fault_2.vtu' in r.stderr and r.stderr.count('supervox: error:') == 1,
+          'missing piece at 3 ranks: %d, %r' % (r.returncode, r.stderr))
+
+    print('%d failures' % len(failures))
+    return 1 if failures else 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,182 @@
+/* The distributed pipeline at any rank count: supervoxels owned by ranks and resampled once,
+ * from the cell a single process would use (bit for bit, whether each rank holds its pieces
+ * of a .pvtu or the whole mesh); frames composited by direct send equal the single-process
+ * sub-image composite bit for bit, and the single-process ray walk within 1/255; a failure on
+ * one rank reaches all of them. Run under mpiexec at 1, 2, 3, 4 and 8 ranks, each at 1 and 2
+ * OpenMP threads. */
+#include "supervox/gen.h"
+#include "supervox/log.h"
+#include "supervox/par.h"
+#include "supervox/render.h"
+
+#include "test_util.h"
+
+#include <omp.h>
+#include <string.h>
+#include <sys/stat.h>
+
+static int rank, size;
+
+/* Bit for bit, NaN (inactive) included. */
+static int64_t blocks_differ(const sv_volume *part, const sv_volume *whole)
+{
+  int64_t wrong = 0;
+  for (int b = 0; b < part->nblocks; ++b) {
+    const sv_block *x = &part->blocks[b];
+    const int w = sv_volume_block_of(whole, x->supervoxel);
+    if (w < 0)
+      return -1;
+    const int32_t *d = part->layout->sv[x->supervoxel].dims;
+    wrong += memcmp(x->values, whole->blocks[w].values, sizeof(float) * (size_t)d[0] * d[1] * d[2]) != 0;
+    wrong += x->active != whole->blocks[w].active;
+  }
+  return wrong;
+}
+
+static float max_difference(const float *a, const float *b, int64_t n)
+{
+  float m = 0;
+  for (int64_t i = 0; i < n; ++i)
+    m = fmaxf(m, fabsf(a[i] - b[i]));
+  return m;
+}
+
+int main(int argc, char **argv)
+{
+  int provided;
+  MPI_Init_thread(&argc, &argv, MPI_THREAD_FUNNELED, &provided);
+  MPI_Comm_rank(MPI_COMM_WORLD, &rank);
+  MPI_Comm_size(MPI_COMM_WORLD, &size);
+  sv_log_set_level(SV_LOG_ERROR);
+  char dir[256], path[512];
+  snprintf(dir, sizeof dir, "mpi_render_%d", size);
+  snprintf(path, sizeof path, "%s/pieces.pvtu", dir);
+  sv_gen_options go;
+  sv_gen_options_init(&go);
+  go.shape = SV_GEN_SHELL; /* a hole in the middle: inactive samples, empty supervoxels */
+  go.cells = 6000;
+  go.pieces = 5;
+  go.overlap = 1;
+  if (rank == 0) {
+    mkdir(dir, 0755);
+    REQUIRE_OK(sv_gen_write(&go, path, SV_VTU_APPENDED));
+  }
+  MPI_Barrier(MPI_COMM_WORLD);
+
+  /* every rank: all pieces in one process (the reference), and its own pieces */
+  sv_mesh *all = NULL, *mine = NULL;
+  sv_dataset *ds = NULL;
+  REQUIRE_OK(sv_dataset_open(path, &ds));
+  REQUIRE_OK(sv_dataset_read(ds, 0, NULL, &all));
+  sv_dataset_destroy(&ds);
+  REQUIRE_OK(sv_par_read(MPI_COMM_WORLD, path, 0, NULL, &mine));
+  double b[6], ball[6];
+  REQUIRE_OK(sv_par_bounds(MPI_COMM_WORLD, mine, b));
+  sv_mesh_bounds(all, ball);
+  CHECK(!memcmp(b, ball, sizeof b), "bounds over ranks [%g %g] x ... against [%g %g] x ...", b[0], b[1], ball[0],
+        ball[1]);
+  sv_layout_options lo;
+  sv_layout_options_init(&lo);
+  const int counts[3] = {3, 3, 2};
+  for (int d = 0; d < 3; ++d) {
+    lo.counts[d] = counts[d];
+    lo.resolution[d] = 25;
+  }
+  sv_layout *l = NULL;
+  REQUIRE_OK(sv_layout_create(ball, &lo, &l));
+  const sv_field f = {"smooth", -1, -1};
+  sv_resample_map *map = NULL;
+  sv_volume *ref = NULL, *spread = NULL, *replicated = NULL;
+  REQUIRE_OK(sv_resample_first(all, l, NULL, 0, &f, &map, &ref));
+  sv_resample_map_destroy(&map);
+  REQUIRE_OK(sv_par_resample(MPI_COMM_WORLD, mine, 1, l, &f, NULL, &spread, NULL));
+  REQUIRE_OK(sv_par_resample(MPI_COMM_WORLD, all, 0, l, &f, &map, &replicated, NULL));
+  CHECK(map != NULL, "no map for the replicated mesh");
+  sv_resample_map_destroy(&map);
+
+  /* ownership: every supervoxel on exactly one rank */
+  int held = spread->nblocks, total = 0;
+  MPI_Allreduce(&held, &total, 1, MPI_INT, MPI_SUM, MPI_COMM_WORLD);
+  CHECK(total == l->n, "%d blocks over %d ranks for %d supervoxels", total, size, l->n);
+  for (int k = 0; k < spread->nblocks; ++k)
+    CHECK(sv_par_owner(spread->blocks[k].supervoxel, size) == rank, "rank %d holds supervoxel %d", rank,
+          spread->blocks[k].supervoxel);
+  CHECK(blocks_differ(spread, ref) == 0, "rank %d: %lld blocks from its pieces differ from one process's", rank,
+        (long long)blocks_differ(spread, ref));
+  CHECK(blocks_differ(replicated, ref) == 0, "rank %d: %lld blocks from the whole mesh differ", rank,
+        (long long)blocks_differ(replicated, ref));
+  CHECK(spread->range[0] == ref->range[0] && spread->range[1] == ref->range[1] && spread->active == ref->active,
+        "whole-volume range [%g, %g] (%lld active) against [%g, %g] (%lld)", spread->range[0], spread->range[1],
+        (long long)spread->active, ref->range[0], ref->range[1], (long long)ref->active);
+
+  REQUIRE_OK(sv_volume_build_trees(spread, 4, 0));
+  REQUIRE_OK(sv_volume_build_trees(ref, 4, 0));
+  const double cx[3] = {-1, 0, 1};
+  const float rgb[9] = {0.23f, 0.30f, 0.75f, 0.87f, 0.87f, 0.87f, 0.71f, 0.02f, 0.15f};
+  const double ox[3] = {-1, 0, 1};
+  const float oa[3] = {0.1f, 0.6f, 0.9f};
+  sv_transfer *tf = NULL;
+  REQUIRE_OK(sv_transfer_create(cx, rgb, 3, ox, oa, 3, 0.1 * (b[1] - b[0]), ref->range[0], ref->range[1], &tf));
+  sv_camera cam;
+  sv_camera_fit(b, 35, 25, 30, 97, 61, &cam); /* odd sizes: 61 rows do not split evenly */
+  const int64_t np = 4 * (int64_t)cam.width * cam.height;
+  float *img = malloc(sizeof(float) * (size_t)np), *walk = malloc(sizeof(float) * (size_t)np),
+        *subs = malloc(sizeof(float) * (size_t)np);
+  sv_render_options o;
+  sv_render_options_init(&o);
+  if (rank == 0) {
+    REQUIRE_OK(sv_render(ref, tf, &cam, &o, walk, NULL));
+    o.subimages = 1;
+    REQUIRE_OK(sv_render(ref, tf, &cam, &o, subs, NULL));
+    o.subimages = 0;
+  }
+  for (int threads = 1; threads <= 2; ++threads) {
+    omp_set_num_threads(threads);
+    memset(img, 0xff, sizeof(float) * (size_t)np); /* NaN: every pixel must be written */
+    sv_render_stats rs;
+    sv_par_composite_stats cs;
+    REQUIRE_OK(sv_par_render(MPI_COMM_WORLD, spread, tf, &cam, &o, 0, img, &rs, &cs));
+    if (rank == 0) {
+      const float dw = max_difference(img, walk, np);
+      CHECK(dw <= 1.0f / 255, "%d ranks x %d threads: %g from the single-process walk (at most 1/255)", size, threads,
+            (double)dw);
+      if (size > 1)
+        CHECK(!memcmp(img, subs, sizeof(float) * (size_t)np), "%d ranks x %d threads: not the sub-image composite "
+              "bit for bit (max %g)", size, threads, (double)max_difference(img, subs, np));
+      else
+        CHECK(!memcmp(img, walk, sizeof(float) * (size_t)np), "1 rank: not sv_render bit for bit");
+      CHECK(rs.supervoxels_drawn + rs.supervoxels_transparent + rs.supervoxels_offscreen == l->n,
+            "frame counts over ranks: %d + %d + %d supervoxels of %d", rs.supervoxels_drawn,
+            rs.supervoxels_transparent, rs.supervoxels_offscreen, l->n);
+    }
+    if (size > 1 && spread->nblocks > 0 && rank > 0)
+      CHECK(cs.bytes_sent > 0, "rank %d sent nothing", rank);
+  }
+
+  /* a bad camera on one rank stops all of them with its message */
+  sv_camera bad = cam;
+  if (rank == size - 1)
+    bad.width = 0;
+  sv_status st = sv_par_render(MPI_COMM_WORLD, spread, tf, &bad, &o, 0, img, NULL, NULL);
+  char want[32];
+  snprintf(want, sizeof want, "rank %d:", size - 1);
+  CHECK(st != SV_OK && (size == 1 || strstr(sv_last_error(), want)), "rank %d: %s (%s)", rank, sv_status_name(st),
+        sv_last_error());
+
+  free(img);
+  free(walk);
+  free(subs);
+  sv_transfer_destroy(&tf);
+  sv_volume_destroy(&ref);
+  sv_volume_destroy(&spread);
+  sv_volume_destroy(&replicated);
+  sv_layout_destroy(&l);
+  sv_mesh_destroy(&all);
+  sv_mesh_destroy(&mine);
+  int failures = test_failures, sum = 0;
+  MPI_Allreduce(&failures, &sum, 1, MPI_INT, MPI_SUM, MPI_COMM_WORLD);
+  if (rank == 0)
+    fprintf(stderr, "%d ranks: %d checks on rank 0, %d failures on all ranks\n", size, test_checks, sum);
+  MPI_Finalize();
+  return sum ? 1 : 0;
+}
