@@ -2,7 +2,7 @@
 """supervox render under mpirun as a user meets it: the same command at 1, 2, 3, 4 and 8 ranks
 (oversubscribed) x 1 and 2 threads gives the picture of a plain run within 1/255 per channel,
 for a .pvtu (each rank reads its pieces) and a .vtu (every rank reads it); an orbit's frames
-too; a failure on the ranks is reported once, by rank 0, with exit status 1; a serial command
+too, with shading (gradients across ranks) and a time series; a failure on the ranks is reported once, by rank 0, with exit status 1; a serial command
 (gen) runs once.
 
 usage: test_mpi_cli.py SUPERVOX MPIEXEC WORKDIR
@@ -57,7 +57,7 @@ def main():
     # float images (EXR), so 1/255 is a bound on the render and not on 8-bit rounding
     scenes = {
         'fault.pvtu': ['-f', 'smooth', '-r', '40', '-s', '3x2x2', '--size', '83x61', '--azimuth', '40',
-                       '--opacity', '-1:0.05,1:0.8'],
+                       '--opacity', '-1:0.05,1:0.8', '--shade', '--gradients', 'central'],
         'shell.vtu': ['-f', 'blob', '-r', '36', '--supervoxels', '3', '--size', '64x47', '--elevation', '35'],
     }
     for mesh, args in scenes.items():
@@ -92,6 +92,19 @@ def main():
         if os.path.exists(name):
             d = max_difference(sv, 'orbit_plain_%04d.exr' % f, name)
             check(d <= 1 / 255, 'orbit frame %d: %g from the plain run' % (f, d))
+
+    # a time series over 3 ranks, each reading its pieces of every step: each step's picture
+    run(sv, 'gen', '--shape', 'box', '--cells', '6000', '--steps', '3', '--pieces', '4', '-o', 'series.pvd')
+    sargs = ['-f', 'blob', '-r', '30', '-s', '2', '--size', '60x50', '--range', '0,1', '--no-store']
+    r = run(*mpirun, 3, sv, 'render', 'series.pvd', *sargs, '--time-steps', 'all', '-o', 'series.exr',
+            env=mpi_env(1))
+    check(r.returncode == 0, 'series at 3 ranks: ' + r.stderr)
+    for t in range(3):
+        r = run(sv, 'render', 'series.pvd', *sargs, '--step', t, '-o', 'step_%d.exr' % t)
+        check(r.returncode == 0, 'plain step %d: %s' % (t, r.stderr))
+        d = max_difference(sv, 'step_%d.exr' % t, 'series_t%04d.exr' % t)
+        check(d <= 1 / 255, 'series step %d at 3 ranks: %g from the plain run' % (t, d))
+    check(max_difference(sv, 'step_0.exr', 'step_2.exr') > 0.01, 'the steps look alike: the test shows nothing')
 
     # failures: one clear message from rank 0, exit status 1, no hang (the timeout would say so)
     r = run(*mpirun, 4, sv, 'render', 'fault.pvtu', '-f', 'no_such_field', '--no-store', '-o', 'x.png',

@@ -5,6 +5,7 @@
  * one rank reaches all of them. Run under mpiexec at 1, 2, 3, 4 and 8 ranks, each at 1 and 2
  * OpenMP threads. */
 #include "supervox/gen.h"
+#include "supervox/gradient.h"
 #include "supervox/log.h"
 #include "supervox/par.h"
 #include "supervox/render.h"
@@ -89,10 +90,27 @@ int main(int argc, char **argv)
   sv_volume *ref = NULL, *spread = NULL, *replicated = NULL;
   REQUIRE_OK(sv_resample_first(all, l, NULL, 0, &f, &map, &ref));
   sv_resample_map_destroy(&map);
-  REQUIRE_OK(sv_par_resample(MPI_COMM_WORLD, mine, 1, l, &f, NULL, &spread, NULL));
+  sv_resample_map *spread_map = NULL;
+  REQUIRE_OK(sv_par_resample(MPI_COMM_WORLD, mine, 1, l, &f, &spread_map, &spread, NULL));
   REQUIRE_OK(sv_par_resample(MPI_COMM_WORLD, all, 0, l, &f, &map, &replicated, NULL));
-  CHECK(map != NULL, "no map for the replicated mesh");
+  CHECK(map != NULL || replicated->nblocks == 0, "no map for the replicated mesh");
+
+  /* another field (as another time step) through the maps: the same as resampling it anew */
+  const sv_field f2 = {"blob", -1, -1};
+  for (int distributed = 0; distributed < 2; ++distributed) {
+    sv_volume *again = NULL, *anew = NULL;
+    const sv_mesh *m = distributed ? mine : all;
+    REQUIRE_OK(sv_par_resample_again(MPI_COMM_WORLD, distributed ? spread_map : map, m, distributed, l, &f2, &again));
+    REQUIRE_OK(sv_par_resample(MPI_COMM_WORLD, m, distributed, l, &f2, NULL, &anew, NULL));
+    CHECK(again->nblocks == anew->nblocks && blocks_differ(again, anew) == 0 && again->range[0] == anew->range[0] &&
+              again->range[1] == anew->range[1],
+          "rank %d, distributed %d: through the map, %d blocks (%lld differ) against %d", rank, distributed,
+          again->nblocks, (long long)blocks_differ(again, anew), anew->nblocks);
+    sv_volume_destroy(&again);
+    sv_volume_destroy(&anew);
+  }
   sv_resample_map_destroy(&map);
+  sv_resample_map_destroy(&spread_map);
 
   /* ownership: every supervoxel on exactly one rank */
   int held = spread->nblocks, total = 0;
@@ -109,6 +127,19 @@ int main(int argc, char **argv)
         "whole-volume range [%g, %g] (%lld active) against [%g, %g] (%lld)", spread->range[0], spread->range[1],
         (long long)spread->active, ref->range[0], ref->range[1], (long long)ref->active);
 
+  /* central gradients across faces whose two sides are on different ranks: as in one process */
+  REQUIRE_OK(sv_par_gradients_central(MPI_COMM_WORLD, spread));
+  REQUIRE_OK(sv_volume_gradients_central(ref));
+  int64_t seams = 0;
+  for (int k = 0; k < spread->nblocks; ++k) {
+    const int w = sv_volume_block_of(ref, spread->blocks[k].supervoxel);
+    const int32_t *d = l->sv[spread->blocks[k].supervoxel].dims;
+    for (int64_t q = 0; q < 3 * (int64_t)d[0] * d[1] * d[2]; ++q) {
+      const float a = spread->blocks[k].gradient[q], c = ref->blocks[w].gradient[q];
+      seams += a != c && !(a != a && c != c);
+    }
+  }
+  CHECK(seams == 0, "rank %d: %lld gradient components differ from one process's", rank, (long long)seams);
   REQUIRE_OK(sv_volume_build_trees(spread, 4, 0));
   REQUIRE_OK(sv_volume_build_trees(ref, 4, 0));
   const double cx[3] = {-1, 0, 1};

@@ -89,6 +89,31 @@ def main():
     # shading takes gradients (auto when none are asked for) and changes the picture
     r = run(sv, *base, '-o', 'shaded.png', '--shade')
     check(r.returncode == 0 and compare(sv, 'a.png', 'shaded.png')['rmse'] > 0.001, 'shading: ' + r.stderr)
+    # a time series: each step of --time-steps is the picture of that step alone (the cells mapped
+    # once, vertex gradients colored once); a step with other cells is mapped anew
+    run(sv, 'gen', '--shape', 'fault', '--cells', '5000', '--steps', '3', '-o', 'series.pvd')
+    sargs = ['render', 'series.pvd', '-f', 'smooth', '-r', '24', '--size', '40x30', '--range', '-1,1',
+             '--shade', '--gradients', 'vertex', '--no-store']
+    r = run(sv, *sargs, '--time-steps', '1:2', '-o', 'series.exr', '--json')
+    check(r.returncode == 0 and not os.path.exists('series_t0000.exr'), 'series 1:2: ' + r.stderr)
+    for t in (1, 2):
+        run(sv, *sargs, '--step', t, '-o', 'alone_%d.exr' % t)
+        check(compare(sv, 'alone_%d.exr' % t, 'series_t%04d.exr' % t)['max'] == 0,
+              'series step %d differs from that step rendered alone' % t)
+    check(compare(sv, 'alone_1.exr', 'alone_2.exr')['max'] > 0.01, 'steps 1 and 2 look alike')
+    run(sv, 'gen', '--shape', 'fault', '--cells', '3000', '-o', 'other.vtu')
+    with open('moving.pvd', 'w') as f:
+        f.write('<?xml version="1.0"?>\n<VTKFile type="Collection" version="0.1"><Collection>\n'
+                '<DataSet timestep="0" file="series/series_t0000.vtu"/>\n<DataSet timestep="1" file="other.vtu"/>\n'
+                '</Collection></VTKFile>\n')
+    margs = ['render', 'moving.pvd', '-f', 'smooth', '-r', '24', '--size', '40x30', '--range', '-1,1', '--no-store']
+    r = run(sv, *margs, '--time-steps', 'all', '-o', 'moving.exr')
+    run(sv, *margs, '--step', '1', '-o', 'moving_alone.exr')
+    check(r.returncode == 0 and compare(sv, 'moving_alone.exr', 'moving_t0001.exr')['max'] == 0,
+          'a step with other cells: %s' % r.stderr)
+    r = run(sv, *margs, '--time-steps', '0:5', '-o', 'x.png')
+    check(r.returncode == 2 and 'time-steps' in r.stderr, '--time-steps beyond the series: %s' % r.stderr)
+
     # an orbit
     r = run(sv, *base, '-o', 'orbit.png', '--frames', '3', '--orbit', 'z')
     check(r.returncode == 0 and all(os.path.exists('orbit_%04d.png' % i) for i in range(3)), 'orbit frames')

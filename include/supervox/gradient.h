@@ -58,6 +58,8 @@ sv_status sv_vertex_gradients(const sv_mesh *m, const sv_array *a, int comp, sv_
 sv_status sv_volume_gradients_interpolated(sv_volume *v, const sv_resample_map *map, const sv_mesh *m,
                                            const double *vertex_grad);
 sv_status sv_volume_gradients_central(sv_volume *v);
+/* Room for 3 gradient floats per sample of every block (replacing any), uninitialized. */
+sv_status sv_volume_alloc_gradients(sv_volume *v);
 
 /* Which sample gradients are the more accurate here (docs/benchmarks.md): central
  * differences once the mesh's cells are no larger than 1.5 sample spacings (the samples then

@@ -38,18 +38,29 @@ sv_status sv_par_bounds(MPI_Comm comm, const sv_mesh *m, double b[6]);
 
 /* Collective. This rank's blocks (the supervoxels it owns) of field f resampled into layout l,
  * which is the same on every rank. distributed 0: every rank holds the whole mesh, and each
- * resamples its own supervoxels (*map, when asked, is their map, for vertex gradients);
+ * resamples its own supervoxels (*map is their map: vertex gradients can use it);
  * distributed 1: each holds its pieces (sv_par_read), resamples the supervoxels its cells
- * meet, and the owner of each takes every sample from the lowest rank that has it, so each
- * sample comes from one cell, the one a single process reading all pieces would use (*map is
- * NULL). The volume's range, active and non-finite counts are of the whole volume; stats
- * (may be NULL) are summed over ranks. */
+ * meet (*map: the map of those), and the owner of each takes every sample from the lowest rank
+ * that has it, so each sample comes from one cell, the one a single process reading all pieces
+ * would use. *map may come back NULL (a rank with nothing to fill); map NULL: not kept. The
+ * volume's range, active and non-finite counts are of the whole volume; stats (may be NULL)
+ * are summed over ranks. */
 sv_status sv_par_resample(MPI_Comm comm, const sv_mesh *m, int distributed, const sv_layout *l, const sv_field *f,
                           sv_resample_map **map, sv_volume **out, sv_resample_stats *stats);
+/* Collective: the same for another time step or field of the same mesh, through the map the
+ * first call gave this rank (NULL where it gave none): a gather and, when distributed, the
+ * merge. The same volume, bit for bit, as sv_par_resample of that step. */
+sv_status sv_par_resample_again(MPI_Comm comm, const sv_resample_map *map, const sv_mesh *m, int distributed,
+                                const sv_layout *l, const sv_field *f, sv_volume **out);
 
 /* Collective: sets v's range, active and non-finite counts (sv_volume_finish over its blocks)
  * to those of the union of every rank's blocks. */
 sv_status sv_par_volume_totals(MPI_Comm comm, sv_volume *v);
+
+/* Collective: central-difference gradients of this rank's blocks (sv_volume_gradients_central),
+ * with the neighbouring supervoxels that other ranks own brought over first, so a sample on a
+ * face sees its neighbour across it as in one process: the same gradients, bit for bit. */
+sv_status sv_par_gradients_central(MPI_Comm comm, sv_volume *v);
 
 /* ---- frames over ranks ---- */
 

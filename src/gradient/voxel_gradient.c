@@ -8,7 +8,7 @@
 #include <math.h>
 #include <string.h>
 
-static sv_status alloc_gradients(sv_volume *v)
+sv_status sv_volume_alloc_gradients(sv_volume *v)
 {
   int64_t total = 0;
   for (int b = 0; b < v->nblocks; ++b) {
@@ -30,7 +30,7 @@ sv_status sv_volume_gradients_interpolated(sv_volume *v, const sv_resample_map *
                                            const double *vg)
 {
   SV_CHECK(map->nblocks == v->nblocks, SV_ERR_ARG, "the volume was not resampled through this map");
-  SV_CALL(alloc_gradients(v));
+  SV_CALL(sv_volume_alloc_gradients(v));
 #pragma omp parallel for schedule(dynamic, 1)
   for (int b = 0; b < v->nblocks; ++b) {
     const map_block *mb = &map->blocks[b];
@@ -133,7 +133,7 @@ static float lattice_value(const lattice_index *L, const int64_t G[3])
 
 sv_status sv_volume_gradients_central(sv_volume *v)
 {
-  SV_CALL(alloc_gradients(v));
+  SV_CALL(sv_volume_alloc_gradients(v));
   lattice_index L;
   const int lattice = lattice_init(&L, v);
 #pragma omp parallel for schedule(dynamic, 1)

@@ -189,6 +189,45 @@ static sv_status sum_stats(MPI_Comm comm, sv_resample_stats *s)
   return SV_OK;
 }
 
+/* The rank's own blocks from what it resampled (local, taken over; NULL: nothing): local itself
+ * when every rank has the whole mesh, else the merge of every rank's partial blocks; then the
+ * whole volume's totals. st: how the local work went (agreed on first). */
+static sv_status assemble(MPI_Comm comm, int distributed, const sv_layout *l, const sv_field *f, sv_volume *local,
+                          sv_status st, sv_volume **out)
+{
+  int rank, P;
+  MPI_Comm_rank(comm, &rank);
+  MPI_Comm_size(comm, &P);
+  int *owned = NULL, nowned = 0;
+  sv_volume *v = NULL;
+  if (st == SV_OK)
+    st = sv_par_owned(l, rank, P, &owned, &nowned);
+  if (!distributed) {
+    v = local;
+    local = NULL;
+    if (st == SV_OK && !v)
+      st = sv_volume_create(l, owned, 0, 0, &v); /* owns no supervoxel */
+  } else {
+    if (st == SV_OK)
+      st = sv_volume_create(l, owned, nowned, 0, &v);
+    st = sv_par_agree(comm, st);
+    if (st == SV_OK)
+      st = merge_partial(comm, l, local, owned, nowned, v);
+  }
+  st = sv_par_agree(comm, st);
+  if (st == SV_OK) {
+    snprintf(v->field, sizeof v->field, "%s", f->name);
+    v->component = f->component;
+    st = sv_par_volume_totals(comm, v);
+  }
+  free(owned);
+  sv_volume_destroy(&local);
+  if (st != SV_OK)
+    sv_volume_destroy(&v);
+  *out = v;
+  return st;
+}
+
 sv_status sv_par_resample(MPI_Comm user_comm, const sv_mesh *m, int distributed, const sv_layout *l,
                           const sv_field *f, sv_resample_map **map, sv_volume **out, sv_resample_stats *stats)
 {
@@ -200,49 +239,31 @@ sv_status sv_par_resample(MPI_Comm user_comm, const sv_mesh *m, int distributed,
   int rank, P;
   MPI_Comm_rank(comm, &rank);
   MPI_Comm_size(comm, &P);
-  int *owned = NULL, *local = NULL, nowned = 0, nlocal = 0;
-  sv_resample_map *mp = NULL;
-  sv_volume *v = NULL, *part = NULL;
-  sv_resample_stats rs;
-  memset(&rs, 0, sizeof rs);
-  sv_status st = sv_par_owned(l, rank, P, &owned, &nowned);
-  if (!distributed) { /* every rank has every cell: each fills its own supervoxels */
-    if (st == SV_OK && nowned > 0)
-      st = sv_resample_first(m, l, owned, nowned, f, &mp, &v);
-    else if (st == SV_OK)
-      st = sv_volume_create(l, owned, 0, 0, &v);
-    if (st == SV_OK && mp)
-      rs = *sv_resample_map_stats(mp);
-  } else { /* each rank has its pieces: partial blocks where its cells are, merged at the owners */
+  /* the supervoxels this rank fills: its own, or (distributed) those its cells meet */
+  int *fill = NULL, nfill = 0;
+  sv_status st = SV_OK;
+  if (!distributed) {
+    st = sv_par_owned(l, rank, P, &fill, &nfill);
+  } else if (m->ncells > 0) {
     double b[6];
     sv_mesh_bounds(m, b);
-    if (st == SV_OK && m->ncells > 0)
-      st = meeting(l, b, &local, &nlocal);
-    if (st == SV_OK && nlocal > 0)
-      st = sv_resample_first(m, l, local, nlocal, f, &mp, &part);
-    if (st == SV_OK && mp)
-      rs = *sv_resample_map_stats(mp);
-    sv_resample_map_destroy(&mp);
-    if (st == SV_OK)
-      st = sv_volume_create(l, owned, nowned, 0, &v);
-    st = sv_par_agree(comm, st);
-    if (st == SV_OK)
-      st = merge_partial(comm, l, part, owned, nowned, v);
-    sv_volume_destroy(&part);
+    st = meeting(l, b, &fill, &nfill);
   }
-  st = sv_par_agree(comm, st);
-  if (st == SV_OK) {
-    snprintf(v->field, sizeof v->field, "%s", f->name);
-    v->component = f->component;
-    st = sv_par_volume_totals(comm, v);
-  }
+  sv_resample_map *mp = NULL;
+  sv_volume *local = NULL;
+  sv_resample_stats rs;
+  memset(&rs, 0, sizeof rs);
+  if (st == SV_OK && nfill > 0)
+    st = sv_resample_first(m, l, fill, nfill, f, &mp, &local);
+  if (st == SV_OK && mp)
+    rs = *sv_resample_map_stats(mp);
+  free(fill);
+  st = assemble(comm, distributed, l, f, local, st, out);
   if (st == SV_OK)
     st = sum_stats(comm, &rs);
-  free(owned);
-  free(local);
   MPI_Comm_free(&comm);
   if (st != SV_OK) {
-    sv_volume_destroy(&v);
+    sv_volume_destroy(out);
     sv_resample_map_destroy(&mp);
     return st;
   }
@@ -252,6 +273,18 @@ sv_status sv_par_resample(MPI_Comm user_comm, const sv_mesh *m, int distributed,
     *map = mp;
   else
     sv_resample_map_destroy(&mp);
-  *out = v;
   return SV_OK;
+}
+
+sv_status sv_par_resample_again(MPI_Comm user_comm, const sv_resample_map *map, const sv_mesh *m, int distributed,
+                                const sv_layout *l, const sv_field *f, sv_volume **out)
+{
+  *out = NULL;
+  MPI_Comm comm;
+  SV_CHECK(MPI_Comm_dup(user_comm, &comm) == MPI_SUCCESS, SV_ERR_MPI, "MPI_Comm_dup failed");
+  sv_volume *local = NULL;
+  const sv_status st = map ? sv_resample(map, m, f, &local) : SV_OK;
+  const sv_status as = assemble(comm, distributed, l, f, local, st, out);
+  MPI_Comm_free(&comm);
+  return as;
 }

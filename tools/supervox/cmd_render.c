@@ -109,15 +109,39 @@ static void orbit(sv_camera *c, const double base_eye[3], const double base_up[3
     c->eye[k] = c->at[k] + r[k];
 }
 
-static sv_status frame_name(const char *out, int frames, int f, char *buf, size_t cap)
+/* OUT, OUT_0000 (frames of an orbit), OUT_t0003 (time step 3 of a series), OUT_t0003_0000. */
+static sv_status frame_name(const char *out, int step, int frames, int f, char *buf, size_t cap)
 {
-  if (frames <= 1)
-    return snprintf(buf, cap, "%s", out) < (int)cap ? SV_OK : sv_error(SV_ERR_ARG, "output name too long");
   const char *dot = strrchr(out, '.');
   const int stem = dot ? (int)(dot - out) : (int)strlen(out);
-  return snprintf(buf, cap, "%.*s_%04d%s", stem, out, f, dot ? dot : "") < (int)cap
+  char st[32] = "", fr[32] = "";
+  if (step >= 0)
+    snprintf(st, sizeof st, "_t%04d", step);
+  if (frames > 1)
+    snprintf(fr, sizeof fr, "_%04d", f);
+  return snprintf(buf, cap, "%.*s%s%s%s", stem, out, st, fr, dot ? dot : "") < (int)cap
              ? SV_OK
              : sv_error(SV_ERR_ARG, "output name too long");
+}
+
+/* --time-steps: "all", "A:B" (inclusive) or "N", within the nsteps of the input. */
+static int parse_steps(const char *text, int nsteps, int *first, int *last)
+{
+  if (!strcmp(text, "all")) {
+    *first = 0;
+    *last = nsteps - 1;
+    return 1;
+  }
+  char *end;
+  const long a = strtol(text, &end, 10);
+  long b = a;
+  if (end != text && *end == ':')
+    b = strtol(end + 1, &end, 10);
+  if (end == text || *end || a < 0 || b < a || b >= nsteps)
+    return 0;
+  *first = (int)a;
+  *last = (int)b;
+  return 1;
 }
 
 /* PNG, TIFF, JPEG: the colour over the background; EXR: premultiplied RGBA of the volume. */
@@ -135,6 +159,7 @@ int cmd_render(int argc, char **argv)
   const char *field = NULL, *counts = NULL, *res = NULL, *clip = NULL, *out = NULL, *store_dir = NULL;
   const char *eye = NULL, *at = NULL, *up = NULL, *size = NULL, *colormap = NULL, *preset = NULL, *opacity = NULL;
   const char *range = NULL, *background = NULL, *orbit_axis = NULL, *gradients = "none", *store_max = NULL;
+  const char *time_steps = NULL;
   int step_n = 0, component = -1, no_store = 0, json = 0, no_cull = 0, no_skip = 0, no_adaptive = 0, reference = 0;
   int frames = 1, repeat = 1, shade = 0, jitter = 0, subimages = 0;
   double fov = 30, ortho = 0, azimuth = 30, elevation = 20, unit = 0, step = 0, termination = 1e-3, voxel_size = 0;
@@ -166,6 +191,7 @@ int cmd_render(int argc, char **argv)
     {"no-adaptive", 0, CLI_FLAG, &no_adaptive, NULL, NULL, "no long steps through homogeneous nodes", 1, 0},
     {"reference", 0, CLI_FLAG, &reference, NULL, NULL, "ray-cast straight through the cells, exactly, in double precision (slow; the ground truth)", 1, 0},
     {"frames", 0, CLI_INT, &frames, "1", "N", "N images turning once around --orbit (OUT_0000.png, ...)", 1, 100000},
+    {"time-steps", 0, CLI_STRING, &time_steps, NULL, "all|A:B", "render these steps of a series (OUT_t0000.png, ...), mapping the cells once; the colormap keeps the first step's range unless --range", 1, 0},
     {"orbit", 0, CLI_STRING, &orbit_axis, "z", "AXIS", "x, y or z: the axis through --at the frames turn about", 1, 0},
     {"repeat", 0, CLI_INT, &repeat, "1", "K", "render each frame K times and time the median (a warm process, as a server sees it)", 1, 1000},
     {"gradients", 'g', CLI_STRING, &gradients, "none", "HOW", "sample gradients kept with the volume (none, vertex, central, auto)", 1, 0},
@@ -193,9 +219,27 @@ int cmd_render(int argc, char **argv)
   const volume_args va = {field, counts, res, clip, gradients, component, step_n, voxel_size};
   if (volume_request_parse("render", pos[0], &va, &rq))
     return 2;
-  if (reference && (clip || shade || jitter)) {
-    fprintf(stderr, "supervox render: --reference takes neither --clip, --shade nor --jitter\n");
+  if (reference && (clip || shade || jitter || time_steps)) {
+    fprintf(stderr, "supervox render: --reference takes neither --clip, --shade, --jitter nor --time-steps\n");
     return 2;
+  }
+  int step_first = step_n, step_last = step_n, series = 0;
+  if (time_steps) {
+    int nsteps = 1;
+    if (!is_vdb_file(pos[0])) {
+      sv_dataset *ds = NULL;
+      if (sv_dataset_open(pos[0], &ds) != SV_OK)
+        return report_failure();
+      nsteps = sv_dataset_steps(ds);
+      sv_dataset_destroy(&ds);
+    }
+    if (!parse_steps(time_steps, nsteps, &step_first, &step_last)) {
+      fprintf(stderr, "supervox render: --time-steps '%s' is not all, A:B or N within the %d step(s) of %s\n",
+              time_steps, nsteps, pos[0]);
+      return 2;
+    }
+    series = 1;
+    rq.step = step_first;
   }
   if (shade && !strcmp(rq.gradients, "none"))
     rq.gradients = "auto";
@@ -338,65 +382,84 @@ int cmd_render(int argc, char **argv)
   sv_par_composite_stats cs_total;
   memset(&cs_total, 0, sizeof cs_total);
   sv_progress bar;
-  sv_progress_begin(&bar, "render", frames);
-  for (int f = 0; f < frames; ++f) {
-    orbit(&cam, base_eye, base_up, orbit_axis[0], 360.0 * f / frames);
-    char name[4096];
-    sv_render_stats rs;
-    memset(&rs, 0, sizeof rs);
-    sv_status st = SV_OK;
-    double times[1000];
-    for (int k = 0; k < repeat && st == SV_OK; ++k) {
-      const double t = sv_time_now();
-      sv_par_composite_stats cs;
-      memset(&cs, 0, sizeof cs);
-      if (reference)
-        st = sv_render_reference(mesh, sv_mesh_find_array(mesh, field, -1), component, tf, &cam,
-                                 step > 0 ? step : unit / 50.0, rgba);
-      else if (mpi->active)
-        st = sv_par_render(mpi->comm, vr.v, tf, &cam, &o, 0, rgba, &rs, &cs);
-      else
-        st = sv_render(vr.v, tf, &cam, &o, rgba, &rs);
-      if (k == 0) {
-        cs_total.bytes_sent += cs.bytes_sent;
-        cs_total.bytes_received += cs.bytes_received;
-        cs_total.seconds_exchange += cs.seconds_exchange;
-        cs_total.seconds += cs.seconds;
+  sv_progress_begin(&bar, "render", frames * (step_last - step_first + 1));
+  volume_result sum = vr; /* stage times over the steps */
+  for (int ts = step_first; ts <= step_last; ++ts) {
+    if (ts > step_first) {
+      rq.step = ts;
+      if (volume_next_step(&rq, &vr) != SV_OK) {
+        sv_progress_end(&bar);
+        status = report_failure();
+        goto done;
       }
-      times[k] = sv_time_now() - t;
+      sum.t_fingerprint += vr.t_fingerprint;
+      sum.t_read += vr.t_read;
+      sum.t_hash += vr.t_hash;
+      sum.t_load += vr.t_load;
+      sum.t_resample += vr.t_resample;
+      sum.t_gradients += vr.t_gradients;
+      sum.t_bono += vr.t_bono;
+      sum.t_store += vr.t_store;
     }
-    t_first += times[0];
-    t_render += sv_median(times, repeat);
-    double t;
-    t_cast += rs.seconds_cast;
-    t_comp += rs.seconds_composite;
-    total.rays += rs.rays;
-    total.samples += rs.samples;
-    total.skipped += rs.skipped;
-    total.terminated += rs.terminated;
-    total.supervoxels_drawn = rs.supervoxels_drawn;
-    total.supervoxels_transparent = rs.supervoxels_transparent;
-    total.supervoxels_offscreen = rs.supervoxels_offscreen;
-    t = sv_time_now();
-    if (st == SV_OK)
-      st = frame_name(out, frames, f, name, sizeof name);
-    if (st == SV_OK && writer)
-      st = write_image(name, &cam, rgba, bg, rgb);
-    if (spread) /* a file rank 0 cannot write stops every rank */
-      st = sv_par_agree(mpi->comm, st);
-    t_write += sv_time_now() - t;
-    if (st != SV_OK) {
-      sv_progress_end(&bar);
-      status = report_failure();
-      goto done;
+    for (int f = 0; f < frames; ++f) {
+      orbit(&cam, base_eye, base_up, orbit_axis[0], 360.0 * f / frames);
+      char name[4096];
+      sv_render_stats rs;
+      memset(&rs, 0, sizeof rs);
+      sv_status st = SV_OK;
+      double times[1000];
+      for (int k = 0; k < repeat && st == SV_OK; ++k) {
+        const double t = sv_time_now();
+        sv_par_composite_stats cs;
+        memset(&cs, 0, sizeof cs);
+        if (reference)
+          st = sv_render_reference(mesh, sv_mesh_find_array(mesh, field, -1), component, tf, &cam,
+                                   step > 0 ? step : unit / 50.0, rgba);
+        else if (mpi->active)
+          st = sv_par_render(mpi->comm, vr.v, tf, &cam, &o, 0, rgba, &rs, &cs);
+        else
+          st = sv_render(vr.v, tf, &cam, &o, rgba, &rs);
+        if (k == 0) {
+          cs_total.bytes_sent += cs.bytes_sent;
+          cs_total.bytes_received += cs.bytes_received;
+          cs_total.seconds_exchange += cs.seconds_exchange;
+          cs_total.seconds += cs.seconds;
+        }
+        times[k] = sv_time_now() - t;
+      }
+      t_first += times[0];
+      t_render += sv_median(times, repeat);
+      double t;
+      t_cast += rs.seconds_cast;
+      t_comp += rs.seconds_composite;
+      total.rays += rs.rays;
+      total.samples += rs.samples;
+      total.skipped += rs.skipped;
+      total.terminated += rs.terminated;
+      total.supervoxels_drawn = rs.supervoxels_drawn;
+      total.supervoxels_transparent = rs.supervoxels_transparent;
+      total.supervoxels_offscreen = rs.supervoxels_offscreen;
+      t = sv_time_now();
+      if (st == SV_OK)
+        st = frame_name(out, series ? ts : -1, frames, f, name, sizeof name);
+      if (st == SV_OK && writer)
+        st = write_image(name, &cam, rgba, bg, rgb);
+      if (spread) /* a file rank 0 cannot write stops every rank */
+        st = sv_par_agree(mpi->comm, st);
+      t_write += sv_time_now() - t;
+      if (st != SV_OK) {
+        sv_progress_end(&bar);
+        status = report_failure();
+        goto done;
+      }
+      sv_progress_update(&bar, (ts - step_first) * frames + f + 1);
     }
-    sv_progress_update(&bar, f + 1);
   }
   sv_progress_end(&bar);
   if (!writer)
     goto done;
-  const double before = vr.t_fingerprint + vr.t_read + vr.t_hash + vr.t_load + vr.t_resample + vr.t_gradients +
-                        vr.t_bono + vr.t_store;
+  const double before = sum.t_fingerprint + sum.t_read + sum.t_hash + sum.t_load + sum.t_resample + sum.t_gradients +
+                        sum.t_bono + sum.t_store;
   if (json) {
     cJSON *j = cJSON_CreateObject();
     cJSON_AddStringToObject(j, "file", pos[0]);
@@ -417,12 +480,12 @@ int cmd_render(int argc, char **argv)
     cJSON_AddNumberToObject(j, "skipped", (double)total.skipped);
     cJSON_AddNumberToObject(j, "terminated", (double)total.terminated);
     cJSON *tm = cJSON_AddObjectToObject(j, "seconds");
-    cJSON_AddNumberToObject(tm, "read", vr.t_read);
-    cJSON_AddNumberToObject(tm, "load", vr.t_fingerprint + vr.t_load);
-    cJSON_AddNumberToObject(tm, "resample", vr.t_resample);
-    cJSON_AddNumberToObject(tm, "gradients", vr.t_gradients);
-    cJSON_AddNumberToObject(tm, "bono", vr.t_bono);
-    cJSON_AddNumberToObject(tm, "store", vr.t_store);
+    cJSON_AddNumberToObject(tm, "read", sum.t_read);
+    cJSON_AddNumberToObject(tm, "load", sum.t_fingerprint + sum.t_load);
+    cJSON_AddNumberToObject(tm, "resample", sum.t_resample);
+    cJSON_AddNumberToObject(tm, "gradients", sum.t_gradients);
+    cJSON_AddNumberToObject(tm, "bono", sum.t_bono);
+    cJSON_AddNumberToObject(tm, "store", sum.t_store);
     cJSON_AddNumberToObject(tm, "before_render", before);
     cJSON_AddNumberToObject(tm, "render", t_render);
     cJSON_AddNumberToObject(tm, "render_first", t_first);

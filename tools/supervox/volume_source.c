@@ -28,6 +28,7 @@ int is_vdb_file(const char *path)
 
 void volume_result_free(volume_result *r)
 {
+  sv_coloring_destroy(&r->coloring);
   sv_volume_destroy(&r->v);
   sv_store_entry_close(&r->entry);
   sv_resample_map_destroy(&r->map);
@@ -59,20 +60,12 @@ static sv_status read_mesh(const volume_request *r, sv_dataset *ds, volume_resul
   return SV_OK;
 }
 
-static sv_status resample_mesh(const volume_request *r, volume_result *out)
+/* The gradients the request asks for, of out->v; vertex gradients color the mesh's elements
+ * once (out->coloring) and reuse the coloring for later time steps. */
+static sv_status gradients_of(const volume_request *r, volume_result *out)
 {
+  const double t = sv_time_now();
   const sv_mesh *m = out->mesh;
-  sv_field fd = {r->field, -1, r->component};
-  double t = sv_time_now();
-  if (r->nranks > 1) {
-    SV_CALL(sv_par_resample(r->comm, m, out->distributed, out->layout, &fd, out->distributed ? NULL : &out->map,
-                            &out->v, &out->stats));
-  } else {
-    SV_CALL(sv_resample_first(m, out->layout, NULL, 0, &fd, &out->map, &out->v));
-    out->stats = *sv_resample_map_stats(out->map);
-  }
-  out->t_resample = sv_time_now() - t;
-  t = sv_time_now();
   int mode = !strcmp(r->gradients, "vertex") ? 1 : !strcmp(r->gradients, "central") ? 2 : !strcmp(r->gradients, "auto") ? 3 : 0;
   const sv_array *a = sv_mesh_find_array(m, r->field, SV_POINT_DATA);
   if (mode == 3)
@@ -85,20 +78,33 @@ static sv_status resample_mesh(const volume_request *r, volume_result *out)
     SV_CHECK(a, SV_ERR_ARG, "--gradients vertex needs point data; '%s' is cell data", r->field);
     double *vg = malloc(sizeof(double) * 3 * (size_t)(m->npoints ? m->npoints : 1));
     SV_CHECK(vg, SV_ERR_NOMEM, "out of memory for vertex gradients");
-    sv_coloring *col = NULL;
-    sv_status st = sv_coloring_create(m, &col);
+    sv_status st = out->coloring ? SV_OK : sv_coloring_create(m, &out->coloring);
     if (st == SV_OK)
-      st = sv_vertex_gradients(m, a, r->component, SV_GRADIENT_COLORING, col, vg);
+      st = sv_vertex_gradients(m, a, r->component, SV_GRADIENT_COLORING, out->coloring, vg);
     if (st == SV_OK)
       st = sv_volume_gradients_interpolated(out->v, out->map, m, vg);
-    sv_coloring_destroy(&col);
     free(vg);
     SV_CALL(st);
   } else if (mode == 2) {
-    SV_CALL(sv_volume_gradients_central(out->v));
+    SV_CALL(r->nranks > 1 ? sv_par_gradients_central(r->comm, out->v) : sv_volume_gradients_central(out->v));
   }
-  out->t_gradients = sv_time_now() - t;
+  out->t_gradients += sv_time_now() - t;
   return SV_OK;
+}
+
+static sv_status resample_mesh(const volume_request *r, volume_result *out)
+{
+  const sv_mesh *m = out->mesh;
+  sv_field fd = {r->field, -1, r->component};
+  double t = sv_time_now();
+  if (r->nranks > 1) {
+    SV_CALL(sv_par_resample(r->comm, m, out->distributed, out->layout, &fd, &out->map, &out->v, &out->stats));
+  } else {
+    SV_CALL(sv_resample_first(m, out->layout, NULL, 0, &fd, &out->map, &out->v));
+    out->stats = *sv_resample_map_stats(out->map);
+  }
+  out->t_resample = sv_time_now() - t;
+  return gradients_of(r, out);
 }
 
 /* ---- .vdb grids ---- */
@@ -257,7 +263,7 @@ static sv_status import_grid(const volume_request *r, const int32_t lo[3], sv_vd
            r->path);
   out->gradients_used = "none";
   if (strcmp(r->gradients, "none") != 0) {
-    SV_CALL(sv_volume_gradients_central(out->v));
+    SV_CALL(r->nranks > 1 ? sv_par_gradients_central(r->comm, out->v) : sv_volume_gradients_central(out->v));
     out->gradients_used = "central";
   }
   out->t_gradients = sv_time_now() - t;
@@ -482,6 +488,74 @@ sv_status volume_get(const volume_request *r, volume_result *out)
 {
   memset(out, 0, sizeof *out);
   const sv_status st = is_vdb_file(r->path) ? get_grid(r, out) : get_mesh(r, out);
+  if (st != SV_OK)
+    volume_result_free(out);
+  return st;
+}
+
+/* 1 when b has a's points and cells, bit for bit: a's map holds for b. */
+static int same_geometry(const sv_mesh *a, const sv_mesh *b)
+{
+  if (a->npoints != b->npoints || a->ncells != b->ncells)
+    return 0;
+  if (a->ncells == 0)
+    return 1;
+  return !memcmp(a->points, b->points, sizeof(double) * 3 * (size_t)a->npoints) &&
+         !memcmp(a->cell_offsets, b->cell_offsets, sizeof(int64_t) * (size_t)(a->ncells + 1)) &&
+         !memcmp(a->cell_conn, b->cell_conn, sizeof(int64_t) * (size_t)a->cell_offsets[a->ncells]) &&
+         !memcmp(a->cell_types, b->cell_types, (size_t)a->ncells);
+}
+
+sv_status volume_next_step(const volume_request *r, volume_result *out)
+{
+  if (out->from_store || out->is_grid || !out->mesh) { /* nothing to reuse: the whole way */
+    volume_result_free(out);
+    return volume_get(r, out);
+  }
+  sv_dataset *ds = NULL;
+  SV_CALL(agreed(r, sv_dataset_open(r->path, &ds)));
+  volume_result next;
+  memset(&next, 0, sizeof next);
+  next.distributed = out->distributed;
+  sv_status st = read_mesh(r, ds, &next);
+  /* the same cells on every rank, or every rank maps again (a moving or adapted mesh) */
+  int same = st == SV_OK && same_geometry(out->mesh, next.mesh) && next.distributed == out->distributed;
+  if (st == SV_OK && r->nranks > 1)
+    MPI_Allreduce(MPI_IN_PLACE, &same, 1, MPI_INT, MPI_MIN, r->comm);
+  if (st == SV_OK && !same) {
+    SV_INFO("%s: step %d has other cells than the step before: resampling it from the start", r->path, r->step);
+    sv_mesh_destroy(&next.mesh);
+    sv_dataset_destroy(&ds);
+    volume_result_free(out);
+    return volume_get(r, out);
+  }
+  /* from here on out keeps its layout, map and coloring, and takes the new mesh and volume */
+  if (st == SV_OK) {
+    sv_mesh_destroy(&out->mesh);
+    out->mesh = next.mesh;
+    next.mesh = NULL;
+    out->t_read = next.t_read;
+    out->time = sv_dataset_steps(ds) > 1 ? sv_dataset_time(ds, r->step) : out->mesh->time;
+    sv_volume_destroy(&out->v);
+    out->t_fingerprint = out->t_hash = out->t_load = out->t_store = out->t_bono = out->t_gradients = 0;
+    out->stored = 0;
+    const sv_field fd = {r->field, -1, r->component};
+    const double t = sv_time_now();
+    st = r->nranks > 1 ? sv_par_resample_again(r->comm, out->map, out->mesh, out->distributed, out->layout, &fd, &out->v)
+                       : sv_resample(out->map, out->mesh, &fd, &out->v);
+    out->t_resample = sv_time_now() - t;
+  }
+  if (st == SV_OK && r->store) {
+    sv_input_record rec;
+    st = sv_input_record_of(out->mesh, r->field, &rec);
+    if (st == SV_OK)
+      make_key(r, &rec, out->layout, &out->key);
+  }
+  if (st == SV_OK)
+    st = agreed(r, gradients_of(r, out));
+  if (st == SV_OK)
+    st = agreed(r, finish(r, out));
+  sv_dataset_destroy(&ds);
   if (st != SV_OK)
     volume_result_free(out);
   return st;

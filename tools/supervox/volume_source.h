@@ -3,6 +3,7 @@
  * its trees and written to the store. Each stage's time is reported. */
 #pragma once
 
+#include "supervox/gradient.h"
 #include "supervox/layout.h"
 #include "supervox/resample.h"
 #include "supervox/store.h"
@@ -43,12 +44,17 @@ typedef struct volume_result {
   sv_store_entry *entry;
   sv_mesh *mesh;
   sv_resample_map *map;
+  sv_coloring *coloring;     /* of the mesh's elements, for vertex gradients */
 } volume_result;
 
 /* SV_OK with *out filled, or a failure with its message. A damaged store entry is reported
  * as a warning, removed, and rebuilt; a failure to write the store is a warning. */
 sv_status volume_get(const volume_request *r, volume_result *out);
 void volume_result_free(volume_result *r);
+/* The volume of another time step (r->step) of the same request: when out was resampled in
+ * this process, through its map (and coloring), after checking that the step has the same
+ * cells; else (from the store, a grid) the whole way. Collective under MPI. */
+sv_status volume_next_step(const volume_request *r, volume_result *out);
 
 /* 1 if path starts with OpenVDB's magic number. */
 int is_vdb_file(const char *path);

@@ -1,0 +1,110 @@
+/* Central-difference gradients of a volume spread over ranks: a sample on a supervoxel's face
+ * takes its neighbour across the face from a supervoxel around it, which another rank may own;
+ * those blocks come over first, so the gradients have no seams where ownership changes. */
+#include "supervox/gradient.h"
+#include "supervox/par.h"
+
+#include "core/alloc.h"
+
+#include <stdlib.h>
+#include <string.h>
+
+static int64_t samples_of(const sv_supervoxel *s)
+{
+  return (int64_t)s->dims[0] * s->dims[1] * s->dims[2];
+}
+
+/* The supervoxels around supervoxel id in a grid of counts n (up to 26): a sample on a shared
+ * face is also the first sample of the next supervoxel along that axis, so its neighbour along
+ * another axis can lie in a supervoxel that touches this one along an edge or at a corner. */
+static int neighbours(const int n[3], int id, int out[26])
+{
+  const int c[3] = {id % n[0], (id / n[0]) % n[1], id / (n[0] * n[1])};
+  int k = 0;
+  for (int dz = -1; dz <= 1; ++dz)
+    for (int dy = -1; dy <= 1; ++dy)
+      for (int dx = -1; dx <= 1; ++dx) {
+        const int e[3] = {c[0] + dx, c[1] + dy, c[2] + dz};
+        if ((dx || dy || dz) && e[0] >= 0 && e[0] < n[0] && e[1] >= 0 && e[1] < n[1] && e[2] >= 0 && e[2] < n[2])
+          out[k++] = e[0] + n[0] * (e[1] + n[1] * e[2]);
+      }
+  return k;
+}
+
+sv_status sv_par_gradients_central(MPI_Comm user_comm, sv_volume *v)
+{
+  const sv_layout *l = v->layout;
+  int P, rank;
+  MPI_Comm_size(user_comm, &P);
+  MPI_Comm_rank(user_comm, &rank);
+  const int lattice = l->uniform && (int64_t)l->counts[0] * l->counts[1] * l->counts[2] == l->n;
+  if (P == 1 || !lattice) /* no neighbours across ranks, or none looked at across faces */
+    return sv_par_agree(user_comm, sv_volume_gradients_central(v));
+  MPI_Comm comm;
+  SV_CHECK(MPI_Comm_dup(user_comm, &comm) == MPI_SUCCESS, SV_ERR_MPI, "MPI_Comm_dup failed");
+  /* wanted[s]: this rank needs supervoxel s (around one of its own, owned elsewhere) */
+  char *wanted = NULL;
+  int *which = NULL;
+  sv_volume *t = NULL;
+  MPI_Request *req = NULL;
+  int nreq = 0;
+  sv_status st = SV_CALLOC(wanted, (size_t)l->n, "supervoxel flags");
+  if (st == SV_OK)
+    st = SV_ALLOC(which, (size_t)l->n, "supervoxel list");
+  int nwhich = 0, nb[26];
+  for (int b = 0; st == SV_OK && b < v->nblocks; ++b) {
+    which[nwhich++] = v->blocks[b].supervoxel; /* own blocks first, in v's order */
+    const int k = neighbours(l->counts, v->blocks[b].supervoxel, nb);
+    for (int i = 0; i < k; ++i)
+      if (sv_par_owner(nb[i], P) != rank)
+        wanted[nb[i]] = 1;
+  }
+  for (int s = 0; st == SV_OK && s < l->n; ++s)
+    if (wanted[s])
+      which[nwhich++] = s;
+  if (st == SV_OK)
+    st = sv_volume_create(l, which, nwhich, 0, &t);
+  /* at most one message per (wanted supervoxel) and per (own supervoxel, neighbouring rank) */
+  if (st == SV_OK)
+    st = SV_ALLOC(req, (size_t)(l->n + 26 * v->nblocks + 1), "MPI requests");
+  st = sv_par_agree(comm, st);
+  if (st == SV_OK) {
+    for (int b = 0; b < v->nblocks; ++b)
+      memcpy(t->blocks[b].values, v->blocks[b].values,
+             sizeof(float) * (size_t)samples_of(&l->sv[v->blocks[b].supervoxel]));
+    /* one tag: messages between two ranks match in the order posted, ascending supervoxel ids */
+    for (int b = v->nblocks; b < t->nblocks; ++b) {
+      const int s = t->blocks[b].supervoxel;
+      MPI_Irecv(t->blocks[b].values, (int)samples_of(&l->sv[s]), MPI_FLOAT, sv_par_owner(s, P), 0, comm, &req[nreq++]);
+    }
+    for (int b = 0; b < v->nblocks; ++b) {
+      const int s = v->blocks[b].supervoxel;
+      const int k = neighbours(l->counts, s, nb);
+      for (int i = 0; i < k; ++i) {
+        const int q = sv_par_owner(nb[i], P);
+        int dup = q == rank; /* several neighbours may share an owner: send once */
+        for (int j = 0; j < i && !dup; ++j)
+          dup = sv_par_owner(nb[j], P) == q;
+        if (dup)
+          continue;
+        MPI_Isend(v->blocks[b].values, (int)samples_of(&l->sv[s]), MPI_FLOAT, q, 0, comm, &req[nreq++]);
+      }
+    }
+    if (MPI_Waitall(nreq, req, MPI_STATUSES_IGNORE) != MPI_SUCCESS)
+      st = sv_error(SV_ERR_MPI, "MPI_Waitall of neighbouring supervoxels failed");
+  }
+  if (st == SV_OK)
+    st = sv_volume_gradients_central(t);
+  if (st == SV_OK)
+    st = sv_volume_alloc_gradients(v);
+  for (int b = 0; st == SV_OK && b < v->nblocks; ++b)
+    memcpy(v->blocks[b].gradient, t->blocks[b].gradient,
+           sizeof(float) * 3 * (size_t)samples_of(&l->sv[v->blocks[b].supervoxel]));
+  st = sv_par_agree(comm, st);
+  sv_volume_destroy(&t);
+  free(wanted);
+  free(which);
+  free(req);
+  MPI_Comm_free(&comm);
+  return st;
+}
