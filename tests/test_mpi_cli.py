@@ -2,7 +2,7 @@
 """supervox render under mpirun as a user meets it: the same command at 1, 2, 3, 4 and 8 ranks
 (oversubscribed) x 1 and 2 threads gives the picture of a plain run within 1/255 per channel,
 for a .pvtu (each rank reads its pieces) and a .vtu (every rank reads it); an orbit's frames
-too, with shading (gradients across ranks) and a time series; a failure on the ranks is reported once, by rank 0, with exit status 1; a serial command
+too, with shading (gradients across ranks), binary swap, and a time series; a failure on the ranks is reported once, by rank 0, with exit status 1; a serial command
 (gen) runs once.
 
 usage: test_mpi_cli.py SUPERVOX MPIEXEC WORKDIR
@@ -78,6 +78,20 @@ def main():
                 d = max_difference(sv, stem + '_plain.exr', out)
                 check(d <= 1 / 255, '%s at %d ranks x %d threads: %g from the plain run (at most 1/255)' %
                       (mesh, ranks, threads, d))
+
+    # binary swap (supervoxels in k-d boxes per rank), including rank counts that are not powers of two
+    for ranks in (2, 3, 4, 8):
+        out = 'fault_bs_%d.exr' % ranks
+        r = run(*mpirun, ranks, sv, 'render', 'fault.pvtu', *scenes['fault.pvtu'], '--no-store', '--compositing',
+                'binary-swap', '-o', out, '--json', env=mpi_env(1))
+        check(r.returncode == 0 and json.loads(r.stdout)['compositing'] == 'binary-swap',
+              'binary swap at %d ranks: %s' % (ranks, r.stderr))
+        if r.returncode == 0:
+            d = max_difference(sv, 'fault_plain.exr', out)
+            check(d <= 1 / 255, 'binary swap at %d ranks: %g from the plain run' % (ranks, d))
+    r = run(*mpirun, 2, sv, 'render', 'fault.pvtu', '-f', 'smooth', '--compositing', 'radix', '-o', 'x.png',
+            env=mpi_env(1))
+    check(r.returncode == 2 and 'compositing' in r.stderr, '--compositing radix: %r' % r.stderr)
 
     # an orbit: every frame written once, each the plain run's
     args = scenes['fault.pvtu']

@@ -34,6 +34,26 @@ static int64_t blocks_differ(const sv_volume *part, const sv_volume *whole)
   return wrong;
 }
 
+/* Ranks whose supervoxels (owner[i] == rank) do not fill a box of the grid of counts c. */
+static int64_t parts_not_boxes(const int *owner, int n, const int c[3])
+{
+  int64_t wrong = 0;
+  for (int r = 0; r < size; ++r) {
+    int lo[3] = {1 << 30, 1 << 30, 1 << 30}, hi[3] = {-1, -1, -1}, count = 0;
+    for (int i = 0; i < n; ++i)
+      if (owner[i] == r) {
+        const int g[3] = {i % c[0], (i / c[0]) % c[1], i / (c[0] * c[1])};
+        for (int d = 0; d < 3; ++d) {
+          lo[d] = g[d] < lo[d] ? g[d] : lo[d];
+          hi[d] = g[d] > hi[d] ? g[d] : hi[d];
+        }
+        ++count;
+      }
+    wrong += count && (hi[0] - lo[0] + 1) * (hi[1] - lo[1] + 1) * (hi[2] - lo[2] + 1) != count;
+  }
+  return wrong;
+}
+
 static float max_difference(const float *a, const float *b, int64_t n)
 {
   float m = 0;
@@ -91,8 +111,11 @@ int main(int argc, char **argv)
   REQUIRE_OK(sv_resample_first(all, l, NULL, 0, &f, &map, &ref));
   sv_resample_map_destroy(&map);
   sv_resample_map *spread_map = NULL;
-  REQUIRE_OK(sv_par_resample(MPI_COMM_WORLD, mine, 1, l, &f, &spread_map, &spread, NULL));
-  REQUIRE_OK(sv_par_resample(MPI_COMM_WORLD, all, 0, l, &f, &map, &replicated, NULL));
+  int *rr = malloc(sizeof(int) * (size_t)l->n), *kd = malloc(sizeof(int) * (size_t)l->n);
+  REQUIRE_OK(sv_par_assign(l, size, SV_PAR_ROUND_ROBIN, rr));
+  REQUIRE_OK(sv_par_assign(l, size, SV_PAR_KD, kd));
+  REQUIRE_OK(sv_par_resample(MPI_COMM_WORLD, mine, 1, l, rr, &f, &spread_map, &spread, NULL));
+  REQUIRE_OK(sv_par_resample(MPI_COMM_WORLD, all, 0, l, rr, &f, &map, &replicated, NULL));
   CHECK(map != NULL || replicated->nblocks == 0, "no map for the replicated mesh");
 
   /* another field (as another time step) through the maps: the same as resampling it anew */
@@ -100,8 +123,9 @@ int main(int argc, char **argv)
   for (int distributed = 0; distributed < 2; ++distributed) {
     sv_volume *again = NULL, *anew = NULL;
     const sv_mesh *m = distributed ? mine : all;
-    REQUIRE_OK(sv_par_resample_again(MPI_COMM_WORLD, distributed ? spread_map : map, m, distributed, l, &f2, &again));
-    REQUIRE_OK(sv_par_resample(MPI_COMM_WORLD, m, distributed, l, &f2, NULL, &anew, NULL));
+    REQUIRE_OK(
+        sv_par_resample_again(MPI_COMM_WORLD, distributed ? spread_map : map, m, distributed, l, rr, &f2, &again));
+    REQUIRE_OK(sv_par_resample(MPI_COMM_WORLD, m, distributed, l, rr, &f2, NULL, &anew, NULL));
     CHECK(again->nblocks == anew->nblocks && blocks_differ(again, anew) == 0 && again->range[0] == anew->range[0] &&
               again->range[1] == anew->range[1],
           "rank %d, distributed %d: through the map, %d blocks (%lld differ) against %d", rank, distributed,
@@ -117,7 +141,7 @@ int main(int argc, char **argv)
   MPI_Allreduce(&held, &total, 1, MPI_INT, MPI_SUM, MPI_COMM_WORLD);
   CHECK(total == l->n, "%d blocks over %d ranks for %d supervoxels", total, size, l->n);
   for (int k = 0; k < spread->nblocks; ++k)
-    CHECK(sv_par_owner(spread->blocks[k].supervoxel, size) == rank, "rank %d holds supervoxel %d", rank,
+    CHECK(rr[spread->blocks[k].supervoxel] == rank, "rank %d holds supervoxel %d", rank,
           spread->blocks[k].supervoxel);
   CHECK(blocks_differ(spread, ref) == 0, "rank %d: %lld blocks from its pieces differ from one process's", rank,
         (long long)blocks_differ(spread, ref));
@@ -128,7 +152,7 @@ int main(int argc, char **argv)
         (long long)spread->active, ref->range[0], ref->range[1], (long long)ref->active);
 
   /* central gradients across faces whose two sides are on different ranks: as in one process */
-  REQUIRE_OK(sv_par_gradients_central(MPI_COMM_WORLD, spread));
+  REQUIRE_OK(sv_par_gradients_central(MPI_COMM_WORLD, spread, rr));
   REQUIRE_OK(sv_volume_gradients_central(ref));
   int64_t seams = 0;
   for (int k = 0; k < spread->nblocks; ++k) {
@@ -166,7 +190,7 @@ int main(int argc, char **argv)
     memset(img, 0xff, sizeof(float) * (size_t)np); /* NaN: every pixel must be written */
     sv_render_stats rs;
     sv_par_composite_stats cs;
-    REQUIRE_OK(sv_par_render(MPI_COMM_WORLD, spread, tf, &cam, &o, 0, img, &rs, &cs));
+    REQUIRE_OK(sv_par_render(MPI_COMM_WORLD, spread, tf, &cam, &o, SV_PAR_DIRECT_SEND, 0, img, &rs, &cs));
     if (rank == 0) {
       const float dw = max_difference(img, walk, np);
       CHECK(dw <= 1.0f / 255, "%d ranks x %d threads: %g from the single-process walk (at most 1/255)", size, threads,
@@ -184,16 +208,46 @@ int main(int argc, char **argv)
       CHECK(cs.bytes_sent > 0, "rank %d sent nothing", rank);
   }
 
+  /* k-d boxes per rank and binary swap: every box of supervoxels on one rank, the same samples,
+   * the picture within 1/255 */
+  const int64_t boxes_wrong = parts_not_boxes(kd, l->n, counts);
+  CHECK(boxes_wrong == 0, "%d ranks: %lld k-d parts are not boxes", size, (long long)boxes_wrong);
+  sv_volume *boxed = NULL;
+  REQUIRE_OK(sv_par_resample(MPI_COMM_WORLD, mine, 1, l, kd, &f, NULL, &boxed, NULL));
+  CHECK(blocks_differ(boxed, ref) == 0, "rank %d: k-d blocks differ from one process's", rank);
+  REQUIRE_OK(sv_volume_build_trees(boxed, 4, 0));
+  for (int threads = 1; threads <= 2; ++threads) {
+    omp_set_num_threads(threads);
+    memset(img, 0xff, sizeof(float) * (size_t)np);
+    sv_par_composite_stats cs;
+    REQUIRE_OK(sv_par_render(MPI_COMM_WORLD, boxed, tf, &cam, &o, SV_PAR_BINARY_SWAP, 0, img, NULL, &cs));
+    if (rank == 0) {
+      const float dw = max_difference(img, walk, np);
+      CHECK(dw <= 1.0f / 255, "binary swap, %d ranks x %d threads: %g from the single-process walk", size, threads,
+            (double)dw);
+    }
+    CHECK(size == 1 || cs.bytes_sent > 0, "binary swap: rank %d sent nothing", rank);
+  }
+  /* binary swap over ranks whose supervoxels are not boxes would be a wrong picture: an error */
+  if (parts_not_boxes(rr, l->n, counts) > 0) {
+    const sv_status bs = sv_par_render(MPI_COMM_WORLD, spread, tf, &cam, &o, SV_PAR_BINARY_SWAP, 0, img, NULL, NULL);
+    CHECK(bs == SV_ERR_ARG && strstr(sv_last_error(), "box"), "binary swap over round-robin owners: %s (%s)",
+          sv_status_name(bs), sv_last_error());
+  }
+  sv_volume_destroy(&boxed);
+
   /* a bad camera on one rank stops all of them with its message */
   sv_camera bad = cam;
   if (rank == size - 1)
     bad.width = 0;
-  sv_status st = sv_par_render(MPI_COMM_WORLD, spread, tf, &bad, &o, 0, img, NULL, NULL);
+  sv_status st = sv_par_render(MPI_COMM_WORLD, spread, tf, &bad, &o, SV_PAR_DIRECT_SEND, 0, img, NULL, NULL);
   char want[32];
   snprintf(want, sizeof want, "rank %d:", size - 1);
   CHECK(st != SV_OK && (size == 1 || strstr(sv_last_error(), want)), "rank %d: %s (%s)", rank, sv_status_name(st),
         sv_last_error());
 
+  free(rr);
+  free(kd);
   free(img);
   free(walk);
   free(subs);

@@ -27,16 +27,22 @@ sv_status sv_par_agree(MPI_Comm comm, sv_status local);
 
 /* ---- volumes over ranks ---- */
 
-/* The rank that owns supervoxel id (round robin over ids, so the visible ones of a view, which
- * sit together, spread over the ranks). Not collective. */
-int sv_par_owner(int supervoxel, int nranks);
+/* Which rank owns each supervoxel: an int per supervoxel of the layout, the same on every rank.
+ * Round robin over ids spreads the visible supervoxels of a view, which sit together, over the
+ * ranks (direct-send compositing); k-d gives each rank a box of supervoxels by recursive
+ * bisection of the grid, which binary-swap compositing needs (each rank's part of a ray is
+ * one interval). With P ranks not a power of two, the ranks from the largest power of two up
+ * each share a box with a partner (rank - that power). */
+typedef enum sv_par_ownership { SV_PAR_ROUND_ROBIN = 0, SV_PAR_KD = 1 } sv_par_ownership;
+/* owner: l->n ints. Not collective. k-d needs a grid of supervoxels. */
+sv_status sv_par_assign(const sv_layout *l, int nranks, sv_par_ownership how, int *owner);
 /* The supervoxels rank owns, ascending (malloc'ed). Not collective. */
-sv_status sv_par_owned(const sv_layout *l, int rank, int nranks, int **ids, int *n);
+sv_status sv_par_owned(const sv_layout *l, const int *owner, int rank, int **ids, int *n);
 
 /* Collective: the bounds of the union of every rank's mesh (a rank without cells adds none). */
 sv_status sv_par_bounds(MPI_Comm comm, const sv_mesh *m, double b[6]);
 
-/* Collective. This rank's blocks (the supervoxels it owns) of field f resampled into layout l,
+/* Collective. This rank's blocks (the supervoxels owner gives it) of field f resampled into layout l,
  * which is the same on every rank. distributed 0: every rank holds the whole mesh, and each
  * resamples its own supervoxels (*map is their map: vertex gradients can use it);
  * distributed 1: each holds its pieces (sv_par_read), resamples the supervoxels its cells
@@ -45,13 +51,13 @@ sv_status sv_par_bounds(MPI_Comm comm, const sv_mesh *m, double b[6]);
  * would use. *map may come back NULL (a rank with nothing to fill); map NULL: not kept. The
  * volume's range, active and non-finite counts are of the whole volume; stats (may be NULL)
  * are summed over ranks. */
-sv_status sv_par_resample(MPI_Comm comm, const sv_mesh *m, int distributed, const sv_layout *l, const sv_field *f,
-                          sv_resample_map **map, sv_volume **out, sv_resample_stats *stats);
+sv_status sv_par_resample(MPI_Comm comm, const sv_mesh *m, int distributed, const sv_layout *l, const int *owner,
+                          const sv_field *f, sv_resample_map **map, sv_volume **out, sv_resample_stats *stats);
 /* Collective: the same for another time step or field of the same mesh, through the map the
  * first call gave this rank (NULL where it gave none): a gather and, when distributed, the
  * merge. The same volume, bit for bit, as sv_par_resample of that step. */
 sv_status sv_par_resample_again(MPI_Comm comm, const sv_resample_map *map, const sv_mesh *m, int distributed,
-                                const sv_layout *l, const sv_field *f, sv_volume **out);
+                                const sv_layout *l, const int *owner, const sv_field *f, sv_volume **out);
 
 /* Collective: sets v's range, active and non-finite counts (sv_volume_finish over its blocks)
  * to those of the union of every rank's blocks. */
@@ -60,7 +66,7 @@ sv_status sv_par_volume_totals(MPI_Comm comm, sv_volume *v);
 /* Collective: central-difference gradients of this rank's blocks (sv_volume_gradients_central),
  * with the neighbouring supervoxels that other ranks own brought over first, so a sample on a
  * face sees its neighbour across it as in one process: the same gradients, bit for bit. */
-sv_status sv_par_gradients_central(MPI_Comm comm, sv_volume *v);
+sv_status sv_par_gradients_central(MPI_Comm comm, sv_volume *v, const int *owner);
 
 /* ---- frames over ranks ---- */
 
@@ -77,13 +83,26 @@ typedef struct sv_par_composite_stats {
 sv_status sv_par_composite(MPI_Comm comm, const sv_subimage *subs, int n, int width, int height, int root,
                            float *out, sv_par_composite_stats *stats);
 
+/* Collective: binary-swap compositing. Each rank composites its own sub-images into one image
+ * with the depth of its first fragment per pixel, which is exact only when its supervoxels (the
+ * nowned ids in owned) form a box of the grid (k-d ownership; checked, an error otherwise).
+ * Ranks from the largest power of two up hand their image to their partner; then in round k
+ * each rank swaps half of its rows with rank ^ 2^k and composites the two halves by depth.
+ * Rank root gathers the image. The same picture as direct send within rounding. */
+sv_status sv_par_composite_binary_swap(MPI_Comm comm, const sv_layout *l, const int *owned, int nowned,
+                                       const sv_subimage *subs, int n, int width, int height, int root,
+                                       float *out, sv_par_composite_stats *stats);
+
+typedef enum sv_par_compositing { SV_PAR_DIRECT_SEND = 0, SV_PAR_BINARY_SWAP = 1 } sv_par_compositing;
+
 /* Collective: one frame of the volume spread over ranks (each rank passes its blocks) into
  * rgba at rank root. One rank renders as sv_render does; more cast sub-images and composite
  * them by direct send (the same image within rounding: per-supervoxel compositing instead of
- * one accumulation per ray). stats: counts summed over ranks, times of the slowest rank. */
+ * one accumulation per ray), composited as `how` says. stats: counts summed over ranks, times of
+ * the slowest rank. */
 sv_status sv_par_render(MPI_Comm comm, const sv_volume *v, const sv_transfer *tf, const sv_camera *cam,
-                        const sv_render_options *o, int root, float *rgba, sv_render_stats *stats,
-                        sv_par_composite_stats *cstats);
+                        const sv_render_options *o, sv_par_compositing how, int root, float *rgba,
+                        sv_render_stats *stats, sv_par_composite_stats *cstats);
 
 #ifdef __cplusplus
 }

@@ -9,6 +9,7 @@
 #include "supervox/log.h"
 
 #include <limits.h>
+#include <math.h>
 #include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
@@ -34,6 +35,18 @@ static void rows_in_strip(const sv_subimage *u, int height, int nranks, int q, i
   const int s0 = strip_begin(height, nranks, q), s1 = strip_begin(height, nranks, q + 1);
   *a = u->y0 > s0 ? u->y0 : s0;
   *b = u->y0 + u->h < s1 ? u->y0 + u->h : s1;
+}
+
+static void fill_stats(sv_par_composite_stats *s, int64_t sent, int64_t received, double exchange, double composite,
+                       double t0)
+{
+  if (!s)
+    return;
+  s->bytes_sent = sent;
+  s->bytes_received = received;
+  s->seconds_exchange = exchange;
+  s->seconds_composite = composite;
+  s->seconds = MPI_Wtime() - t0;
 }
 
 static sv_status check_count(int64_t n, const char *what)
@@ -180,16 +193,10 @@ sv_status sv_par_composite(MPI_Comm user_comm, const sv_subimage *subs, int n, i
   if (st == SV_OK && MPI_Gatherv(strip, 4 * width * (s1 - s0), MPI_FLOAT, out, gc, gd, MPI_FLOAT, root, comm) !=
                          MPI_SUCCESS)
     st = sv_error(SV_ERR_MPI, "MPI_Gatherv of image strips failed");
-  if (stats) {
-    int64_t sent = 0;
-    for (int q = 0; sc && q < P; ++q)
-      sent += q == rank ? 0 : sc[q];
-    stats->bytes_sent = sent;
-    stats->bytes_received = received - (rc ? rc[rank] : 0);
-    stats->seconds_exchange = t2 - t1;
-    stats->seconds_composite = t3 - t2;
-    stats->seconds = MPI_Wtime() - t0;
-  }
+  int64_t sent = 0;
+  for (int q = 0; sc && q < P; ++q)
+    sent += q == rank ? 0 : sc[q];
+  fill_stats(stats, sent, received - (rc ? rc[rank] : 0), t2 - t1, t3 - t2, t0);
   free(sc);
   free(sd);
   free(rc);
@@ -200,6 +207,179 @@ sv_status sv_par_composite(MPI_Comm user_comm, const sv_subimage *subs, int n, i
   free(recvbuf);
   free(mine);
   free(strip);
+  MPI_Comm_free(&comm);
+  return st;
+}
+
+/* ---- binary swap ---- */
+
+/* The rows rank r composites at the end of binary swap among `leaves` ranks (a power of two):
+ * round k halves the rows, the rank with bit k clear keeping the upper half. Ranks from
+ * leaves up (folded into a partner) end with none. */
+static void swap_rows(int height, int leaves, int r, int *y0, int *y1)
+{
+  *y0 = 0;
+  *y1 = r < leaves ? height : 0;
+  for (int bit = 1; r < leaves && bit < leaves; bit <<= 1) {
+    const int mid = *y0 + (*y1 - *y0) / 2;
+    if (r & bit)
+      *y0 = mid;
+    else
+      *y1 = mid;
+  }
+}
+
+/* pixels [0, n) of (c, z) composited with those of (c2, z2) by depth: the nearer in front. */
+static void merge_by_depth(float *c, float *z, const float *c2, const float *z2, int64_t n)
+{
+#pragma omp parallel for schedule(static)
+  for (int64_t p = 0; p < n; ++p) {
+    float *a = &c[4 * p];
+    const float *b = &c2[4 * p];
+    float f[4], s[4];
+    const int other_first = z2[p] < z[p];
+    memcpy(f, other_first ? b : a, sizeof f);
+    memcpy(s, other_first ? a : b, sizeof s);
+    const float w = 1.0f - f[3];
+    for (int ch = 0; ch < 4; ++ch)
+      a[ch] = f[ch] + w * s[ch];
+    z[p] = other_first ? z2[p] : z[p];
+  }
+}
+
+/* Sends rows [a, b) of (c, z) to rank q and merges its rows [m0, m1) into ours, at once. */
+static sv_status swap_with(MPI_Comm comm, int q, int width, float *c, float *z, int a, int b, int m0, int m1,
+                           float *buf, int64_t *sent)
+{
+  const int64_t ns = (int64_t)(b - a) * width, nr = (int64_t)(m1 - m0) * width;
+  SV_CALL(check_count(4 * ns, "binary swap"));
+  SV_CALL(check_count(4 * nr, "binary swap"));
+  MPI_Request rq[4];
+  MPI_Irecv(buf, (int)(4 * nr), MPI_FLOAT, q, 1, comm, &rq[0]);
+  MPI_Irecv(buf + 4 * nr, (int)nr, MPI_FLOAT, q, 2, comm, &rq[1]);
+  MPI_Isend(c + 4 * (int64_t)a * width, (int)(4 * ns), MPI_FLOAT, q, 1, comm, &rq[2]);
+  MPI_Isend(z + (int64_t)a * width, (int)ns, MPI_FLOAT, q, 2, comm, &rq[3]);
+  SV_CHECK(MPI_Waitall(4, rq, MPI_STATUSES_IGNORE) == MPI_SUCCESS, SV_ERR_MPI, "binary swap with rank %d failed", q);
+  *sent += 5 * ns * (int64_t)sizeof(float);
+  merge_by_depth(c + 4 * (int64_t)m0 * width, z + (int64_t)m0 * width, buf, buf + 4 * nr, nr);
+  return SV_OK;
+}
+
+/* This rank's sub-images composited into one full image with, per pixel, the depth of its
+ * first fragment (+inf where none). */
+static sv_status local_image(const sv_subimage *subs, int n, int width, int height, float *c, float *z)
+{
+  SV_CALL(sv_composite(subs, n, width, height, c));
+  for (int64_t p = 0; p < (int64_t)width * height; ++p)
+    z[p] = INFINITY;
+  for (int i = 0; i < n; ++i) {
+    const sv_subimage *u = &subs[i];
+    for (int y = 0; y < u->h; ++y)
+      for (int x = 0; x < u->w; ++x) {
+        const int64_t q = (int64_t)y * u->w + x, p = (int64_t)(u->y0 + y) * width + (u->x0 + x);
+        if (u->rgba[4 * q + 3] > 0 && u->depth[q] < z[p])
+          z[p] = u->depth[q];
+      }
+  }
+  return SV_OK;
+}
+
+/* 1 when the rank's supervoxels fill a box of the grid: then this
+ * rank's fragments of any ray are one interval, and its image composites by depth. */
+static int one_box(const sv_layout *l, const int *ids, int nids)
+{
+  if (nids == 0)
+    return 1;
+  if (!l->uniform || (int64_t)l->counts[0] * l->counts[1] * l->counts[2] != l->n)
+    return 0;
+  int lo[3] = {INT_MAX, INT_MAX, INT_MAX}, hi[3] = {-1, -1, -1};
+  for (int i = 0; i < nids; ++i) {
+    const int c[3] = {ids[i] % l->counts[0], (ids[i] / l->counts[0]) % l->counts[1], ids[i] / (l->counts[0] * l->counts[1])};
+    for (int d = 0; d < 3; ++d) {
+      lo[d] = c[d] < lo[d] ? c[d] : lo[d];
+      hi[d] = c[d] > hi[d] ? c[d] : hi[d];
+    }
+  }
+  return (int64_t)(hi[0] - lo[0] + 1) * (hi[1] - lo[1] + 1) * (hi[2] - lo[2] + 1) == nids;
+}
+
+sv_status sv_par_composite_binary_swap(MPI_Comm user_comm, const sv_layout *l, const int *owned, int nowned,
+                                       const sv_subimage *subs, int n, int width, int height, int root, float *out,
+                                       sv_par_composite_stats *stats)
+{
+  SV_CHECK(width > 0 && height > 0, SV_ERR_ARG, "image of %d x %d pixels", width, height);
+  MPI_Comm comm;
+  SV_CHECK(MPI_Comm_dup(user_comm, &comm) == MPI_SUCCESS, SV_ERR_MPI, "MPI_Comm_dup failed");
+  int rank, P;
+  MPI_Comm_rank(comm, &rank);
+  MPI_Comm_size(comm, &P);
+  int leaves = 1;
+  while (2 * leaves <= P)
+    leaves *= 2;
+  const double t0 = MPI_Wtime();
+  const int64_t npx = (int64_t)width * height;
+  float *c = NULL, *z = NULL, *buf = NULL;
+  int *gc = NULL, *gd = NULL;
+  int64_t sent = 0;
+  sv_status st = one_box(l, owned, nowned)
+                     ? SV_OK
+                     : sv_error(SV_ERR_ARG, "binary swap needs each rank's supervoxels to form a box (k-d ownership)");
+  if (st == SV_OK)
+    st = SV_ALLOC(c, (size_t)(4 * npx), "an image");
+  if (st == SV_OK)
+    st = SV_ALLOC(z, (size_t)npx, "a depth image");
+  if (st == SV_OK)
+    st = SV_ALLOC(buf, (size_t)(5 * npx), "a receive buffer");
+  if (st == SV_OK)
+    st = local_image(subs, n, width, height, c, z);
+  if (st == SV_OK)
+    st = check_count(4 * npx, "binary swap");
+  st = sv_par_agree(comm, st);
+  const double t1 = MPI_Wtime();
+  /* the ranks beyond the power of two give their whole image to their partner first */
+  if (st == SV_OK && rank >= leaves) {
+    MPI_Send(c, (int)(4 * npx), MPI_FLOAT, rank - leaves, 1, comm);
+    MPI_Send(z, (int)npx, MPI_FLOAT, rank - leaves, 2, comm);
+    sent += 5 * npx * (int64_t)sizeof(float);
+  } else if (st == SV_OK && rank + leaves < P) {
+    MPI_Recv(buf, (int)(4 * npx), MPI_FLOAT, rank + leaves, 1, comm, MPI_STATUS_IGNORE);
+    MPI_Recv(buf + 4 * npx, (int)npx, MPI_FLOAT, rank + leaves, 2, comm, MPI_STATUS_IGNORE);
+    merge_by_depth(c, z, buf, buf + 4 * npx, npx);
+  }
+  int y0 = 0, y1 = height;
+  for (int bit = 1; st == SV_OK && rank < leaves && bit < leaves; bit <<= 1) {
+    const int mid = y0 + (y1 - y0) / 2, q = rank ^ bit;
+    if (rank & bit) { /* keep the lower half */
+      st = swap_with(comm, q, width, c, z, y0, mid, mid, y1, buf, &sent);
+      y0 = mid;
+    } else {
+      st = swap_with(comm, q, width, c, z, mid, y1, y0, mid, buf, &sent);
+      y1 = mid;
+    }
+  }
+  st = sv_par_agree(comm, st);
+  const double t2 = MPI_Wtime();
+  if (st == SV_OK && rank == root) {
+    st = SV_ALLOC(gc, (size_t)P, "gather counts");
+    if (st == SV_OK)
+      st = SV_ALLOC(gd, (size_t)P, "gather offsets");
+    for (int q = 0; st == SV_OK && q < P; ++q) {
+      int a, b;
+      swap_rows(height, leaves, q, &a, &b);
+      gd[q] = (int)(4 * (int64_t)a * width);
+      gc[q] = (int)(4 * (int64_t)(b - a) * width);
+    }
+  }
+  st = sv_par_agree(comm, st);
+  if (st == SV_OK && MPI_Gatherv(c + 4 * (int64_t)y0 * width, rank < leaves ? 4 * width * (y1 - y0) : 0, MPI_FLOAT,
+                                 out, gc, gd, MPI_FLOAT, root, comm) != MPI_SUCCESS)
+    st = sv_error(SV_ERR_MPI, "MPI_Gatherv of image parts failed");
+  fill_stats(stats, sent, 0, t2 - t1, t1 - t0, t0);
+  free(c);
+  free(z);
+  free(buf);
+  free(gc);
+  free(gd);
   MPI_Comm_free(&comm);
   return st;
 }

@@ -31,7 +31,7 @@ static int neighbours(const int n[3], int id, int out[26])
   return k;
 }
 
-sv_status sv_par_gradients_central(MPI_Comm user_comm, sv_volume *v)
+sv_status sv_par_gradients_central(MPI_Comm user_comm, sv_volume *v, const int *owner)
 {
   const sv_layout *l = v->layout;
   int P, rank;
@@ -56,7 +56,7 @@ sv_status sv_par_gradients_central(MPI_Comm user_comm, sv_volume *v)
     which[nwhich++] = v->blocks[b].supervoxel; /* own blocks first, in v's order */
     const int k = neighbours(l->counts, v->blocks[b].supervoxel, nb);
     for (int i = 0; i < k; ++i)
-      if (sv_par_owner(nb[i], P) != rank)
+      if (owner[nb[i]] != rank)
         wanted[nb[i]] = 1;
   }
   for (int s = 0; st == SV_OK && s < l->n; ++s)
@@ -75,16 +75,16 @@ sv_status sv_par_gradients_central(MPI_Comm user_comm, sv_volume *v)
     /* one tag: messages between two ranks match in the order posted, ascending supervoxel ids */
     for (int b = v->nblocks; b < t->nblocks; ++b) {
       const int s = t->blocks[b].supervoxel;
-      MPI_Irecv(t->blocks[b].values, (int)samples_of(&l->sv[s]), MPI_FLOAT, sv_par_owner(s, P), 0, comm, &req[nreq++]);
+      MPI_Irecv(t->blocks[b].values, (int)samples_of(&l->sv[s]), MPI_FLOAT, owner[s], 0, comm, &req[nreq++]);
     }
     for (int b = 0; b < v->nblocks; ++b) {
       const int s = v->blocks[b].supervoxel;
       const int k = neighbours(l->counts, s, nb);
       for (int i = 0; i < k; ++i) {
-        const int q = sv_par_owner(nb[i], P);
+        const int q = owner[nb[i]];
         int dup = q == rank; /* several neighbours may share an owner: send once */
         for (int j = 0; j < i && !dup; ++j)
-          dup = sv_par_owner(nb[j], P) == q;
+          dup = owner[nb[j]] == q;
         if (dup)
           continue;
         MPI_Isend(v->blocks[b].values, (int)samples_of(&l->sv[s]), MPI_FLOAT, q, 0, comm, &req[nreq++]);

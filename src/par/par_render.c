@@ -1,4 +1,5 @@
-/* A frame over ranks: each casts its own blocks into sub-images, direct send composites them. */
+/* A frame over ranks: each casts its own blocks into sub-images; direct send or binary swap
+ * composites them. */
 #include "supervox/par.h"
 
 #include "supervox/log.h"
@@ -7,8 +8,8 @@
 #include <string.h>
 
 sv_status sv_par_render(MPI_Comm user_comm, const sv_volume *v, const sv_transfer *tf, const sv_camera *cam,
-                        const sv_render_options *o, int root, float *rgba, sv_render_stats *stats,
-                        sv_par_composite_stats *cstats)
+                        const sv_render_options *o, sv_par_compositing how, int root, float *rgba,
+                        sv_render_stats *stats, sv_par_composite_stats *cstats)
 {
   int P, rank;
   MPI_Comm_size(user_comm, &P);
@@ -26,8 +27,19 @@ sv_status sv_par_render(MPI_Comm user_comm, const sv_volume *v, const sv_transfe
   sv_status st = sv_par_agree(comm, sv_render_subimages(v, tf, cam, o, &subs, &n, &rs));
   sv_par_composite_stats cs;
   memset(&cs, 0, sizeof cs);
-  if (st == SV_OK)
+  if (st == SV_OK && how == SV_PAR_BINARY_SWAP) {
+    int *ids = malloc(sizeof *ids * (size_t)(v->nblocks + 1));
+    st = ids ? SV_OK : sv_error(SV_ERR_NOMEM, "out of memory for a supervoxel list");
+    for (int b = 0; ids && b < v->nblocks; ++b)
+      ids[b] = v->blocks[b].supervoxel;
+    st = sv_par_agree(comm, st);
+    if (st == SV_OK)
+      st = sv_par_composite_binary_swap(comm, v->layout, ids, v->nblocks, subs, n, cam->width, cam->height, root,
+                                        rgba, &cs);
+    free(ids);
+  } else if (st == SV_OK) {
     st = sv_par_composite(comm, subs, n, cam->width, cam->height, root, rgba, &cs);
+  }
   free(subs);
   /* the frame's counts over all ranks; times of the slowest */
   int64_t c[4] = {rs.rays, rs.samples, rs.skipped, rs.terminated};

@@ -1,5 +1,5 @@
-/* A volume spread over ranks: supervoxels owned round robin, resampled once each, from the
- * cell that holds the sample. */
+/* A volume spread over ranks: supervoxels owned by ranks (round robin, or k-d boxes), resampled
+ * once each, from the cell that holds the sample. */
 #include "supervox/par.h"
 
 #include "core/alloc.h"
@@ -10,21 +10,64 @@
 #include <stdlib.h>
 #include <string.h>
 
-int sv_par_owner(int supervoxel, int nranks)
+/* Recursive bisection of the supervoxel index box [lo, hi) among leaves [a, a + n) (n a power
+ * of two); leaf i shares its box with rank i + leaves when that rank exists (the ranks beyond
+ * the power of two fold into their partner first when compositing). */
+static void kd_assign(const sv_layout *l, const int lo[3], const int hi[3], int a, int n, int leaves, int nranks,
+                      int *owner)
 {
-  return supervoxel % nranks;
+  int axis = 0;
+  for (int d = 1; d < 3; ++d)
+    axis = hi[d] - lo[d] > hi[axis] - lo[axis] ? d : axis;
+  const int extent = hi[axis] - lo[axis];
+  const int pair = n == 1 && a + leaves < nranks; /* a leaf with a folding partner */
+  if ((n == 1 && !pair) || extent < 2) {
+    for (int k = lo[2]; k < hi[2]; ++k)
+      for (int j = lo[1]; j < hi[1]; ++j)
+        for (int i = lo[0]; i < hi[0]; ++i)
+          owner[i + l->counts[0] * (j + l->counts[1] * k)] = a;
+    return;
+  }
+  int mid[3] = {hi[0], hi[1], hi[2]}, lo2[3] = {lo[0], lo[1], lo[2]};
+  mid[axis] = lo[axis] + extent / 2;
+  lo2[axis] = mid[axis];
+  if (pair) {
+    kd_assign(l, lo, mid, a, 1, leaves, a + 1, owner); /* nranks a + 1: no further pairing */
+    kd_assign(l, lo2, hi, a + leaves, 1, leaves, a + leaves + 1, owner);
+    return;
+  }
+  kd_assign(l, lo, mid, a, n / 2, leaves, nranks, owner);
+  kd_assign(l, lo2, hi, a + n / 2, n / 2, leaves, nranks, owner);
 }
 
-sv_status sv_par_owned(const sv_layout *l, int rank, int nranks, int **ids, int *n)
+sv_status sv_par_assign(const sv_layout *l, int nranks, sv_par_ownership how, int *owner)
+{
+  SV_CHECK(nranks >= 1, SV_ERR_ARG, "%d ranks", nranks);
+  if (how == SV_PAR_ROUND_ROBIN) {
+    for (int i = 0; i < l->n; ++i)
+      owner[i] = i % nranks;
+    return SV_OK;
+  }
+  SV_CHECK(how == SV_PAR_KD, SV_ERR_ARG, "unknown ownership %d", (int)how);
+  SV_CHECK(l->uniform && (int64_t)l->counts[0] * l->counts[1] * l->counts[2] == l->n, SV_ERR_UNSUPPORTED,
+           "k-d ownership needs a grid of supervoxels");
+  int leaves = 1;
+  while (2 * leaves <= nranks)
+    leaves *= 2;
+  const int lo[3] = {0, 0, 0}, hi[3] = {l->counts[0], l->counts[1], l->counts[2]};
+  kd_assign(l, lo, hi, 0, leaves, leaves, nranks, owner);
+  return SV_OK;
+}
+
+sv_status sv_par_owned(const sv_layout *l, const int *owner, int rank, int **ids, int *n)
 {
   *ids = NULL;
   *n = 0;
-  SV_CHECK(nranks >= 1 && rank >= 0 && rank < nranks, SV_ERR_ARG, "rank %d of %d", rank, nranks);
-  int *out = malloc(sizeof *out * (size_t)(l->n / nranks + 1));
+  int *out = malloc(sizeof *out * (size_t)(l->n ? l->n : 1));
   SV_CHECK(out, SV_ERR_NOMEM, "out of memory for a supervoxel list");
   int k = 0;
   for (int i = 0; i < l->n; ++i)
-    if (sv_par_owner(i, nranks) == rank)
+    if (owner[i] == rank)
       out[k++] = i;
   *ids = out;
   *n = k;
@@ -105,8 +148,8 @@ static void block_stats(sv_block *blk, int64_t n, int64_t nonfinite)
 
 /* Every rank's partial blocks (NaN where none of its cells holds the sample) merged at their
  * owners. */
-static sv_status merge_partial(MPI_Comm comm, const sv_layout *l, const sv_volume *part, const int *owned, int nowned,
-                               sv_volume *v)
+static sv_status merge_partial(MPI_Comm comm, const sv_layout *l, const int *owner_of, const sv_volume *part,
+                               const int *owned, int nowned, sv_volume *v)
 {
   int rank, P;
   MPI_Comm_rank(comm, &rank);
@@ -140,7 +183,7 @@ static sv_status merge_partial(MPI_Comm comm, const sv_layout *l, const sv_volum
     const int count = (int)((int64_t)d[0] * d[1] * d[2]);
     const int b = part ? sv_volume_block_of(part, i) : -1;
     const float *send = b >= 0 ? part->blocks[b].values : nan_block;
-    const int owner = sv_par_owner(i, P);
+    const int owner = owner_of[i];
     float *recv = NULL;
     if (owner == rank) {
       while (k < nowned && owned[k] != i)
@@ -192,8 +235,8 @@ static sv_status sum_stats(MPI_Comm comm, sv_resample_stats *s)
 /* The rank's own blocks from what it resampled (local, taken over; NULL: nothing): local itself
  * when every rank has the whole mesh, else the merge of every rank's partial blocks; then the
  * whole volume's totals. st: how the local work went (agreed on first). */
-static sv_status assemble(MPI_Comm comm, int distributed, const sv_layout *l, const sv_field *f, sv_volume *local,
-                          sv_status st, sv_volume **out)
+static sv_status assemble(MPI_Comm comm, int distributed, const sv_layout *l, const int *owner, const sv_field *f,
+                          sv_volume *local, sv_status st, sv_volume **out)
 {
   int rank, P;
   MPI_Comm_rank(comm, &rank);
@@ -201,7 +244,7 @@ static sv_status assemble(MPI_Comm comm, int distributed, const sv_layout *l, co
   int *owned = NULL, nowned = 0;
   sv_volume *v = NULL;
   if (st == SV_OK)
-    st = sv_par_owned(l, rank, P, &owned, &nowned);
+    st = sv_par_owned(l, owner, rank, &owned, &nowned);
   if (!distributed) {
     v = local;
     local = NULL;
@@ -212,7 +255,7 @@ static sv_status assemble(MPI_Comm comm, int distributed, const sv_layout *l, co
       st = sv_volume_create(l, owned, nowned, 0, &v);
     st = sv_par_agree(comm, st);
     if (st == SV_OK)
-      st = merge_partial(comm, l, local, owned, nowned, v);
+      st = merge_partial(comm, l, owner, local, owned, nowned, v);
   }
   st = sv_par_agree(comm, st);
   if (st == SV_OK) {
@@ -228,7 +271,7 @@ static sv_status assemble(MPI_Comm comm, int distributed, const sv_layout *l, co
   return st;
 }
 
-sv_status sv_par_resample(MPI_Comm user_comm, const sv_mesh *m, int distributed, const sv_layout *l,
+sv_status sv_par_resample(MPI_Comm user_comm, const sv_mesh *m, int distributed, const sv_layout *l, const int *owner,
                           const sv_field *f, sv_resample_map **map, sv_volume **out, sv_resample_stats *stats)
 {
   *out = NULL;
@@ -243,7 +286,7 @@ sv_status sv_par_resample(MPI_Comm user_comm, const sv_mesh *m, int distributed,
   int *fill = NULL, nfill = 0;
   sv_status st = SV_OK;
   if (!distributed) {
-    st = sv_par_owned(l, rank, P, &fill, &nfill);
+    st = sv_par_owned(l, owner, rank, &fill, &nfill);
   } else if (m->ncells > 0) {
     double b[6];
     sv_mesh_bounds(m, b);
@@ -258,7 +301,7 @@ sv_status sv_par_resample(MPI_Comm user_comm, const sv_mesh *m, int distributed,
   if (st == SV_OK && mp)
     rs = *sv_resample_map_stats(mp);
   free(fill);
-  st = assemble(comm, distributed, l, f, local, st, out);
+  st = assemble(comm, distributed, l, owner, f, local, st, out);
   if (st == SV_OK)
     st = sum_stats(comm, &rs);
   MPI_Comm_free(&comm);
@@ -277,14 +320,14 @@ sv_status sv_par_resample(MPI_Comm user_comm, const sv_mesh *m, int distributed,
 }
 
 sv_status sv_par_resample_again(MPI_Comm user_comm, const sv_resample_map *map, const sv_mesh *m, int distributed,
-                                const sv_layout *l, const sv_field *f, sv_volume **out)
+                                const sv_layout *l, const int *owner, const sv_field *f, sv_volume **out)
 {
   *out = NULL;
   MPI_Comm comm;
   SV_CHECK(MPI_Comm_dup(user_comm, &comm) == MPI_SUCCESS, SV_ERR_MPI, "MPI_Comm_dup failed");
   sv_volume *local = NULL;
   const sv_status st = map ? sv_resample(map, m, f, &local) : SV_OK;
-  const sv_status as = assemble(comm, distributed, l, f, local, st, out);
+  const sv_status as = assemble(comm, distributed, l, owner, f, local, st, out);
   MPI_Comm_free(&comm);
   return as;
 }

@@ -159,7 +159,7 @@ int cmd_render(int argc, char **argv)
   const char *field = NULL, *counts = NULL, *res = NULL, *clip = NULL, *out = NULL, *store_dir = NULL;
   const char *eye = NULL, *at = NULL, *up = NULL, *size = NULL, *colormap = NULL, *preset = NULL, *opacity = NULL;
   const char *range = NULL, *background = NULL, *orbit_axis = NULL, *gradients = "none", *store_max = NULL;
-  const char *time_steps = NULL;
+  const char *time_steps = NULL, *compositing = "direct";
   int step_n = 0, component = -1, no_store = 0, json = 0, no_cull = 0, no_skip = 0, no_adaptive = 0, reference = 0;
   int frames = 1, repeat = 1, shade = 0, jitter = 0, subimages = 0;
   double fov = 30, ortho = 0, azimuth = 30, elevation = 20, unit = 0, step = 0, termination = 1e-3, voxel_size = 0;
@@ -187,6 +187,7 @@ int cmd_render(int argc, char **argv)
     {"no-skip", 0, CLI_FLAG, &no_skip, NULL, NULL, "no BONO empty-space skipping (for timing)", 1, 0},
     {"jitter", 0, CLI_FLAG, &jitter, NULL, NULL, "sample each step at a per-pixel offset (against wood-grain rings)", 1, 0},
     {"shade", 0, CLI_FLAG, &shade, NULL, NULL, "Phong shading with a headlight (gradients: --gradients, else auto)", 1, 0},
+    {"compositing", 0, CLI_STRING, &compositing, "direct", "HOW", "with several MPI ranks: direct (each rank composites a strip; supervoxels dealt round robin) or binary-swap (supervoxels in k-d boxes per rank)", 1, 0},
     {"subimages", 0, CLI_FLAG, &subimages, NULL, NULL, "cast each supervoxel into a sub-image and composite them (as ranks will)", 1, 0},
     {"no-adaptive", 0, CLI_FLAG, &no_adaptive, NULL, NULL, "no long steps through homogeneous nodes", 1, 0},
     {"reference", 0, CLI_FLAG, &reference, NULL, NULL, "ray-cast straight through the cells, exactly, in double precision (slow; the ground truth)", 1, 0},
@@ -249,6 +250,12 @@ int cmd_render(int argc, char **argv)
   const int spread = mpi->size > 1 && !reference; /* the volume spread over the ranks */
   rq.nranks = spread ? mpi->size : 1;
   rq.comm = mpi->comm;
+  if (strcmp(compositing, "direct") && strcmp(compositing, "binary-swap")) {
+    fprintf(stderr, "supervox render: --compositing must be direct or binary-swap\n");
+    return 2;
+  }
+  const sv_par_compositing how = !strcmp(compositing, "binary-swap") ? SV_PAR_BINARY_SWAP : SV_PAR_DIRECT_SEND;
+  rq.ownership = how == SV_PAR_BINARY_SWAP ? SV_PAR_KD : SV_PAR_ROUND_ROBIN;
   if (spread && !no_store) {
     if (store_dir && mpi->rank == 0)
       SV_WARN("the volume store is not used with more than one rank yet: resampling");
@@ -416,7 +423,7 @@ int cmd_render(int argc, char **argv)
           st = sv_render_reference(mesh, sv_mesh_find_array(mesh, field, -1), component, tf, &cam,
                                    step > 0 ? step : unit / 50.0, rgba);
         else if (mpi->active)
-          st = sv_par_render(mpi->comm, vr.v, tf, &cam, &o, 0, rgba, &rs, &cs);
+          st = sv_par_render(mpi->comm, vr.v, tf, &cam, &o, how, 0, rgba, &rs, &cs);
         else
           st = sv_render(vr.v, tf, &cam, &o, rgba, &rs);
         if (k == 0) {
@@ -466,6 +473,7 @@ int cmd_render(int argc, char **argv)
     cJSON_AddStringToObject(j, "output", out);
     cJSON_AddNumberToObject(j, "frames", frames);
     cJSON_AddNumberToObject(j, "ranks", spread ? mpi->size : 1);
+    cJSON_AddStringToObject(j, "compositing", spread ? compositing : "none");
     cJSON_AddNumberToObject(j, "bytes_sent_rank0", (double)cs_total.bytes_sent);
     cJSON_AddBoolToObject(j, "reference", reference);
     if (!reference) {

@@ -1,6 +1,8 @@
 /* Volumes through the store: fingerprint the input, look up the entry, load it or make it. */
 #include "volume_source.h"
 
+#include "core/alloc.h"
+
 #include "supervox/gradient.h"
 #include "supervox/io.h"
 #include "supervox/log.h"
@@ -29,6 +31,7 @@ int is_vdb_file(const char *path)
 void volume_result_free(volume_result *r)
 {
   sv_coloring_destroy(&r->coloring);
+  free(r->owner);
   sv_volume_destroy(&r->v);
   sv_store_entry_close(&r->entry);
   sv_resample_map_destroy(&r->map);
@@ -86,7 +89,7 @@ static sv_status gradients_of(const volume_request *r, volume_result *out)
     free(vg);
     SV_CALL(st);
   } else if (mode == 2) {
-    SV_CALL(r->nranks > 1 ? sv_par_gradients_central(r->comm, out->v) : sv_volume_gradients_central(out->v));
+    SV_CALL(r->nranks > 1 ? sv_par_gradients_central(r->comm, out->v, out->owner) : sv_volume_gradients_central(out->v));
   }
   out->t_gradients += sv_time_now() - t;
   return SV_OK;
@@ -98,7 +101,7 @@ static sv_status resample_mesh(const volume_request *r, volume_result *out)
   sv_field fd = {r->field, -1, r->component};
   double t = sv_time_now();
   if (r->nranks > 1) {
-    SV_CALL(sv_par_resample(r->comm, m, out->distributed, out->layout, &fd, &out->map, &out->v, &out->stats));
+    SV_CALL(sv_par_resample(r->comm, m, out->distributed, out->layout, out->owner, &fd, &out->map, &out->v, &out->stats));
   } else {
     SV_CALL(sv_resample_first(m, out->layout, NULL, 0, &fd, &out->map, &out->v));
     out->stats = *sv_resample_map_stats(out->map);
@@ -207,7 +210,7 @@ static sv_status import_grid(const volume_request *r, const int32_t lo[3], sv_vd
   if (r->nranks > 1) { /* each rank its own supervoxels */
     int rank, *owned = NULL, n = 0;
     MPI_Comm_rank(r->comm, &rank);
-    sv_status st = sv_par_owned(out->layout, rank, r->nranks, &owned, &n);
+    sv_status st = sv_par_owned(out->layout, out->owner, rank, &owned, &n);
     if (st == SV_OK)
       st = sv_volume_create(out->layout, owned, n, 0, &out->v);
     free(owned);
@@ -263,7 +266,7 @@ static sv_status import_grid(const volume_request *r, const int32_t lo[3], sv_vd
            r->path);
   out->gradients_used = "none";
   if (strcmp(r->gradients, "none") != 0) {
-    SV_CALL(r->nranks > 1 ? sv_par_gradients_central(r->comm, out->v) : sv_volume_gradients_central(out->v));
+    SV_CALL(r->nranks > 1 ? sv_par_gradients_central(r->comm, out->v, out->owner) : sv_volume_gradients_central(out->v));
     out->gradients_used = "central";
   }
   out->t_gradients = sv_time_now() - t;
@@ -373,6 +376,15 @@ static sv_status agreed(const volume_request *r, sv_status st)
   return r->nranks > 1 ? sv_par_agree(r->comm, st) : st;
 }
 
+/* Over several ranks, which one owns each supervoxel of out->layout. */
+static sv_status assign_owners(const volume_request *r, volume_result *out)
+{
+  if (r->nranks <= 1)
+    return SV_OK;
+  SV_CALL(SV_ALLOC(out->owner, (size_t)(out->layout->n ? out->layout->n : 1), "supervoxel owners"));
+  return sv_par_assign(out->layout, r->nranks, r->ownership, out->owner);
+}
+
 static sv_status get_grid(const volume_request *r, volume_result *out)
 {
   out->is_grid = 1;
@@ -410,6 +422,9 @@ static sv_status get_grid(const volume_request *r, volume_result *out)
     st = grid_layout(r, lo, dims, &rec, &out->own_layout);
   if (st == SV_OK) {
     out->layout = out->own_layout;
+    st = agreed(r, assign_owners(r, out));
+  }
+  if (st == SV_OK) {
     make_key(r, &rec, out->layout, &out->key);
     st = try_store(r, out);
   }
@@ -470,6 +485,7 @@ static sv_status get_mesh(const volume_request *r, volume_result *out)
     SV_TRY(st, sv_par_bounds(r->comm, out->mesh, rec.bounds), done);
   SV_TRY(st, agreed(r, sv_layout_create(rec.bounds, &r->layout, &out->own_layout)), done);
   out->layout = out->own_layout;
+  SV_TRY(st, agreed(r, assign_owners(r, out)), done);
   make_key(r, &rec, out->layout, &out->key);
   SV_TRY(st, try_store(r, out), done);
   if (out->v)
@@ -541,7 +557,8 @@ sv_status volume_next_step(const volume_request *r, volume_result *out)
     out->stored = 0;
     const sv_field fd = {r->field, -1, r->component};
     const double t = sv_time_now();
-    st = r->nranks > 1 ? sv_par_resample_again(r->comm, out->map, out->mesh, out->distributed, out->layout, &fd, &out->v)
+    st = r->nranks > 1 ? sv_par_resample_again(r->comm, out->map, out->mesh, out->distributed, out->layout, out->owner, &fd,
+                                               &out->v)
                        : sv_resample(out->map, out->mesh, &fd, &out->v);
     out->t_resample = sv_time_now() - t;
   }

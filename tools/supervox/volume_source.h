@@ -8,6 +8,8 @@
 #include "supervox/resample.h"
 #include "supervox/store.h"
 
+#include "supervox/par.h"
+
 #include <mpi.h>
 
 typedef struct volume_request {
@@ -25,6 +27,7 @@ typedef struct volume_request {
    * its pieces of a .pvtu or from the whole file; comm is then the job's ranks */
   int nranks;
   MPI_Comm comm;
+  sv_par_ownership ownership;  /* which rank owns which supervoxel */
 } volume_request;
 
 typedef struct volume_result {
@@ -45,6 +48,7 @@ typedef struct volume_result {
   sv_mesh *mesh;
   sv_resample_map *map;
   sv_coloring *coloring;     /* of the mesh's elements, for vertex gradients */
+  int *owner;                /* more than one rank: the rank of each supervoxel */
 } volume_result;
 
 /* SV_OK with *out filled, or a failure with its message. A damaged store entry is reported
