@@ -29,7 +29,7 @@ set(SV_RESAMPLE_SOURCES layout/layout.c resample/map.c resample/cell_samples.c r
     bono/opacity.c bono/bono.c bono/bono_io.c)
 set(SV_RENDER_SOURCES render/camera.c render/transfer.c render/raycast.c render/render.c render/reference.c
     composite/composite.c)
-set(SV_STORE_SOURCES store/hash.c store/fingerprint.c store/store.c store/entry_write.c store/entry_read.c)
+set(SV_STORE_SOURCES store/hash.c store/fingerprint.c store/store.c store/entry_write.c store/entry_read.c store/block_codec.c)
 
 add_library(supervox_lib STATIC ${SV_MESH_SOURCES} ${SV_CELL_SOURCES} ${SV_LOCATE_SOURCES} ${SV_IO_SOURCES}
             ${SV_GEN_SOURCES} ${SV_QUALITY_SOURCES} ${SV_PAR_SOURCES}

@@ -121,6 +121,23 @@ sv_status sv_store_input_put(sv_store *s, const sv_key *fingerprint, const sv_in
  * the time go into the entry's provenance. SV_OK also when another process wrote it first. */
 sv_status sv_store_put(sv_store *s, const sv_key *key, const sv_volume *v, const char *source, double time);
 
+/* One block as bytes: its grid(s) as an OpenVDB stream ("values", and "gradient" when it has
+ * one) in the lattice's index space, and its BONO tree (tree_bytes 0: none). The store's data
+ * file holds these; a block moving between ranks travels as them. */
+typedef struct sv_block_bytes {
+  void *grid, *tree;
+  size_t grid_bytes, tree_bytes;
+} sv_block_bytes;
+/* compression: as sv_store_options.compression; half: 16-bit floats where every value fits. */
+sv_status sv_block_encode(const sv_volume *v, int b, int compression, int half, sv_block_bytes *out);
+void sv_block_bytes_free(sv_block_bytes *b);
+/* blk's values (and gradient, when blk->gradient is not NULL) from the grid bytes of supervoxel
+ * s; its tree from tree bytes. Damaged bytes: SV_ERR_CORRUPT, naming `what`; *active (may be
+ * NULL): the active voxels the grid holds. */
+sv_status sv_block_decode_grid(const void *grid, size_t bytes, const sv_supervoxel *s, const char *what, sv_block *blk,
+                               int64_t *active);
+sv_status sv_block_decode_tree(const void *tree, size_t bytes, const sv_supervoxel *s, const char *what, sv_block *blk);
+
 /* What an entry says about one supervoxel, read from its index alone. */
 typedef struct sv_store_block_info {
   sv_supervoxel sv;

@@ -3,7 +3,6 @@
 #include "store/store_impl.h"
 
 #include "core/alloc.h"
-#include "sv_vdb.h"
 
 #include <cjson/cJSON.h>
 #include <errno.h>
@@ -343,42 +342,22 @@ static sv_status read_range(int fd, const char *path, const byte_range *r, int i
 static sv_status load_block(const sv_store_entry *e, int fd, int b, scratch *sc, sv_block *blk)
 {
   const sv_supervoxel *s = &e->layout->sv[b];
-  const int32_t ijk0[3] = {(int32_t)s->offset[0], (int32_t)s->offset[1], (int32_t)s->offset[2]};
   void *buf = NULL;
-  sv_vdb_grid *g = NULL;
   int64_t active = -1;
   char what[PATH_MAX + 64];
   snprintf(what, sizeof what, "%s: supervoxel %d", e->data, s->id);
+  /* the grid first, then the tree: both are read into the same scratch buffer */
   SV_CALL(read_range(fd, e->data, &e->grid[b], s->id, "grid", sc, &buf));
-  sv_status st = sv_vdb_deserialize(buf, (size_t)e->grid[b].bytes, "values", what, &g);
-  if (st == SV_OK && sv_vdb_grid_type(g) != SV_VDB_FLOAT)
-    st = BAD("%s: grid 'values' is not a float grid", what);
-  if (st == SV_OK)
-    st = sv_vdb_grid_get_dense(g, ijk0, s->dims, blk->values, &active);
-  sv_vdb_grid_destroy(&g);
-  if (st == SV_OK && blk->gradient) {
-    st = sv_vdb_deserialize(buf, (size_t)e->grid[b].bytes, "gradient", what, &g);
-    if (st == SV_OK && sv_vdb_grid_type(g) != SV_VDB_VEC3)
-      st = BAD("%s: grid 'gradient' is not a vec3 grid", what);
-    if (st == SV_OK)
-      st = sv_vdb_grid_get_dense(g, ijk0, s->dims, blk->gradient, NULL);
-    sv_vdb_grid_destroy(&g);
-  }
-  if (st != SV_OK)
-    return st == SV_ERR_NOMEM ? st : sv_error_prefix(SV_ERR_CORRUPT, "%s", what);
+  SV_CALL(sv_block_decode_grid(buf, (size_t)e->grid[b].bytes, s, what, blk, &active));
   SV_CHECK(active == e->info[b].active, SV_ERR_CORRUPT, "%s: %lld active voxels, the index says %lld", what,
            (long long)active, (long long)e->info[b].active);
   blk->active = active;
   blk->nonfinite = e->info[b].nonfinite;
   blk->vmin = e->info[b].vmin;
   blk->vmax = e->info[b].vmax;
-  if (e->tree[b].bytes) {
+  if (e->tree[b].bytes) { /* any tree this store cannot read (another tree version included) is rebuilt */
     SV_CALL(read_range(fd, e->data, &e->tree[b], s->id, "tree", sc, &buf));
-    const sv_status r = sv_bono_deserialize(buf, (size_t)e->tree[b].bytes, what, &blk->tree);
-    if (r != SV_OK) /* any tree this store cannot read (another tree version included) is rebuilt */
-      return r == SV_ERR_NOMEM ? r : sv_error_prefix(SV_ERR_CORRUPT, "%s", what);
-    for (int d = 0; d < 3; ++d)
-      SV_CHECK(blk->tree->dims[d] == s->dims[d], SV_ERR_CORRUPT, "%s: the tree is for another grid", what);
+    SV_CALL(sv_block_decode_tree(buf, (size_t)e->tree[b].bytes, s, what, blk));
   }
   return SV_OK;
 }

@@ -5,7 +5,6 @@
 #include "core/alloc.h"
 #include "core/atomic_file.h"
 #include "supervox/log.h"
-#include "sv_vdb.h"
 
 #include <cjson/cJSON.h>
 #include <errno.h>
@@ -18,40 +17,7 @@
 #include <unistd.h>
 #include <xxhash.h>
 
-typedef struct chunk {
-  void *grid, *tree;
-  size_t grid_bytes, tree_bytes;
-} chunk;
-
-/* The grid of one block, in the layout lattice's index space (voxel = offset + sample), so the
- * grids of neighbouring supervoxels line up and could be merged voxel for voxel. */
-static sv_status serialize_block(const sv_volume *v, int b, const sv_vdb_write_options *wo, chunk *c)
-{
-  const sv_block *blk = &v->blocks[b];
-  const sv_supervoxel *s = &v->layout->sv[blk->supervoxel];
-  const int32_t ijk0[3] = {(int32_t)s->offset[0], (int32_t)s->offset[1], (int32_t)s->offset[2]};
-  sv_vdb_grid *g[2] = {NULL, NULL};
-  sv_status st = sv_vdb_grid_create("values", SV_VDB_FLOAT, s->spacing, s->origin, &g[0]);
-  if (st == SV_OK)
-    st = sv_vdb_grid_set_dense(g[0], ijk0, s->dims, blk->values, NULL);
-  if (st == SV_OK && blk->gradient) {
-    st = sv_vdb_grid_create("gradient", SV_VDB_VEC3, s->spacing, s->origin, &g[1]);
-    if (st == SV_OK)
-      st = sv_vdb_grid_set_dense(g[1], ijk0, s->dims, blk->gradient, NULL);
-  }
-  /* half floats only where every value fits: beyond ±65504 they would become Inf */
-  const size_t n = (size_t)s->dims[0] * (size_t)s->dims[1] * (size_t)s->dims[2];
-  sv_vdb_write_options o = *wo;
-  o.half = wo->half && sv_vdb_max_abs(blk->values, n) <= SV_VDB_HALF_MAX &&
-           (!blk->gradient || sv_vdb_max_abs(blk->gradient, 3 * n) <= SV_VDB_HALF_MAX);
-  if (st == SV_OK)
-    st = sv_vdb_serialize(g, blk->gradient ? 2 : 1, &o, &c->grid, &c->grid_bytes);
-  sv_vdb_grid_destroy(&g[0]);
-  sv_vdb_grid_destroy(&g[1]);
-  if (st == SV_OK && blk->tree)
-    st = sv_bono_serialize(blk->tree, &c->tree, &c->tree_bytes);
-  return st;
-}
+typedef sv_block_bytes chunk;
 
 static cJSON *numbers(const double *x, int n)
 {
@@ -206,10 +172,6 @@ sv_status sv_store_put(sv_store *s, const sv_key *key, const sv_volume *v, const
   SV_CALL(sv_format(tmp, sizeof tmp, "%s/tmp/%s", s->dir, name));
   SV_CHECK(mkdir(tmp, 0755) == 0, SV_ERR_IO, "%s: cannot create: %s", tmp, strerror(errno));
 
-  sv_vdb_write_options wo;
-  sv_vdb_write_options_init(&wo);
-  wo.compression = (sv_vdb_compression)s->o.compression;
-  wo.half = s->o.half;
   chunk *chunks = NULL;
   cJSON *index = NULL;
   sv_status st = SV_CALLOC(chunks, (size_t)(v->nblocks ? v->nblocks : 1), "store chunks");
@@ -217,7 +179,7 @@ sv_status sv_store_put(sv_store *s, const sv_key *key, const sv_volume *v, const
     sv_error_state err = {SV_OK, ""};
 #pragma omp parallel for schedule(dynamic, 1)
     for (int b = 0; b < v->nblocks; ++b) {
-      const sv_status r = serialize_block(v, b, &wo, &chunks[b]);
+      const sv_status r = sv_block_encode(v, b, s->o.compression, s->o.half, &chunks[b]);
       if (r != SV_OK) {
 #pragma omp critical(sv_store_put_error)
         if (err.code == SV_OK)
