@@ -2,7 +2,7 @@
 """supervox render under mpirun as a user meets it: the same command at 1, 2, 3, 4 and 8 ranks
 (oversubscribed) x 1 and 2 threads gives the picture of a plain run within 1/255 per channel,
 for a .pvtu (each rank reads its pieces) and a .vtu (every rank reads it); an orbit's frames
-too, with shading (gradients across ranks), binary swap, and a time series; a failure on the ranks is reported once, by rank 0, with exit status 1; a serial command
+too, with shading (gradients across ranks), binary swap, load repartition and a time series; a failure on the ranks is reported once, by rank 0, with exit status 1; a serial command
 (gen) runs once.
 
 usage: test_mpi_cli.py SUPERVOX MPIEXEC WORKDIR
@@ -92,6 +92,19 @@ def main():
     r = run(*mpirun, 2, sv, 'render', 'fault.pvtu', '-f', 'smooth', '--compositing', 'radix', '-o', 'x.png',
             env=mpi_env(1))
     check(r.returncode == 2 and 'compositing' in r.stderr, '--compositing radix: %r' % r.stderr)
+
+    # load repartition on a skewed scene (only the blob's core visible): supervoxels move off the
+    # loaded ranks, the picture stays the same
+    kargs = ['-f', 'blob', '-r', '48', '-s', '4', '--size', '64x48', '--opacity', '0:0,0.6:0,1:0.9', '--no-store']
+    r = run(*mpirun, 4, sv, 'render', 'fault.pvtu', *kargs, '-o', 'skew.exr', '--json', env=mpi_env(1))
+    check(r.returncode == 0, 'skewed scene at 4 ranks: ' + r.stderr)
+    lb = json.loads(r.stdout).get('rebalance', {}) if r.returncode == 0 else {}
+    check(lb.get('imbalance_before', 0) > 0.05 and lb.get('moved', 0) > 0 and
+          lb.get('imbalance_after', 9) < lb.get('imbalance_before', 0), 'no repartition: %r' % lb)
+    r = run(*mpirun, 4, sv, 'render', 'fault.pvtu', *kargs, '--no-rebalance', '-o', 'skew_fixed.exr', '--json',
+            env=mpi_env(1))
+    check(r.returncode == 0 and 'rebalance' not in json.loads(r.stdout), '--no-rebalance: ' + r.stderr)
+    check(max_difference(sv, 'skew.exr', 'skew_fixed.exr') == 0, 'the repartition changed the picture')
 
     # an orbit: every frame written once, each the plain run's
     args = scenes['fault.pvtu']

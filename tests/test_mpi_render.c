@@ -208,6 +208,52 @@ int main(int argc, char **argv)
       CHECK(cs.bytes_sent > 0, "rank %d sent nothing", rank);
   }
 
+  /* load repartition on a skewed transfer function (only the top of the range visible): loads
+   * as even as whole supervoxels allow, every supervoxel still on one rank, the same picture */
+  {
+    const double sx[3] = {ref->range[0], 0.7 * ref->range[1] + 0.3 * ref->range[0], ref->range[1]};
+    const float sa[3] = {0, 0, 0.9f};
+    sv_transfer *skew = NULL;
+    REQUIRE_OK(sv_transfer_create(cx, rgb, 3, sx, sa, 3, 0.1 * (b[1] - b[0]), ref->range[0], ref->range[1], &skew));
+    float *before = malloc(sizeof(float) * (size_t)np);
+    REQUIRE_OK(sv_par_render(MPI_COMM_WORLD, spread, skew, &cam, &o, SV_PAR_DIRECT_SEND, 0, before, NULL, NULL));
+    int64_t *cost = malloc(sizeof(int64_t) * (size_t)(spread->nblocks + 1));
+    REQUIRE_OK(sv_render_block_costs(spread, skew, &cam, &o, cost));
+    sv_par_balance_stats bs;
+    REQUIRE_OK(sv_par_rebalance(MPI_COMM_WORLD, &spread, rr, cost, 0.05, &bs));
+    free(cost);
+    CHECK(bs.imbalance_after <= bs.imbalance_before, "imbalance %g -> %g", bs.imbalance_before, bs.imbalance_after);
+    CHECK(size == 1 || bs.imbalance_before <= 0.05 || bs.moved > 0, "%d ranks, imbalance %g, nothing moved", size,
+          bs.imbalance_before);
+    held = spread->nblocks;
+    MPI_Allreduce(&held, &total, 1, MPI_INT, MPI_SUM, MPI_COMM_WORLD);
+    CHECK(total == l->n, "after repartition %d blocks for %d supervoxels", total, l->n);
+    for (int k = 0; k < spread->nblocks; ++k)
+      CHECK(rr[spread->blocks[k].supervoxel] == rank && spread->blocks[k].tree, "rank %d: supervoxel %d", rank,
+            spread->blocks[k].supervoxel);
+    CHECK(blocks_differ(spread, ref) == 0, "rank %d: moved blocks differ", rank);
+    /* the loads the moves promised are the loads the blocks now give */
+    cost = malloc(sizeof(int64_t) * (size_t)(spread->nblocks + 1));
+    REQUIRE_OK(sv_render_block_costs(spread, skew, &cam, &o, cost));
+    int64_t mine_load = 0, loads[2];
+    for (int k = 0; k < spread->nblocks; ++k)
+      mine_load += cost[k];
+    MPI_Allreduce(&mine_load, &loads[0], 1, MPI_INT64_T, MPI_MAX, MPI_COMM_WORLD);
+    MPI_Allreduce(&mine_load, &loads[1], 1, MPI_INT64_T, MPI_SUM, MPI_COMM_WORLD);
+    const double measured = loads[1] ? (double)loads[0] * size / (double)loads[1] - 1 : 0;
+    CHECK(fabs(measured - bs.imbalance_after) < 1e-9, "imbalance %g after, %g measured", bs.imbalance_after, measured);
+    free(cost);
+    REQUIRE_OK(sv_par_render(MPI_COMM_WORLD, spread, skew, &cam, &o, SV_PAR_DIRECT_SEND, 0, img, NULL, NULL));
+    if (rank == 0) {
+      CHECK(!memcmp(img, before, sizeof(float) * (size_t)np), "the picture changed with the repartition (max %g)",
+            (double)max_difference(img, before, np));
+      fprintf(stderr, "%d ranks: imbalance %.3f -> %.3f, %d supervoxels moved\n", size, bs.imbalance_before,
+              bs.imbalance_after, bs.moved);
+    }
+    free(before);
+    sv_transfer_destroy(&skew);
+  }
+
   /* k-d boxes per rank and binary swap: every box of supervoxels on one rank, the same samples,
    * the picture within 1/255 */
   const int64_t boxes_wrong = parts_not_boxes(kd, l->n, counts);

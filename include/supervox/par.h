@@ -68,6 +68,25 @@ sv_status sv_par_volume_totals(MPI_Comm comm, sv_volume *v);
  * face sees its neighbour across it as in one process: the same gradients, bit for bit. */
 sv_status sv_par_gradients_central(MPI_Comm comm, sv_volume *v, const int *owner);
 
+/* ---- load repartition ---- */
+
+typedef struct sv_par_balance_stats {
+  int moved;                 /* supervoxels that changed rank */
+  int64_t bytes_sent;        /* by this rank */
+  double imbalance_before;   /* the most loaded rank's load over the average, less 1 */
+  double imbalance_after;
+  double seconds;
+} sv_par_balance_stats;
+
+/* Collective: dynamic load repartition. cost: per block of *v, the samples this frame renders
+ * (sv_render_block_costs). When the most loaded rank is more than threshold (GeoFEM: 1/20)
+ * above the average, whole supervoxels move from the most to the least loaded rank, greedily,
+ * each as its serialized VDB grid with its BONO tree (sv_block_encode), until no move helps;
+ * *v is replaced by the rank's new set of blocks and owner (l->n entries, the same on every
+ * rank) updated. The picture does not change: compositing orders by depth and supervoxel id. */
+sv_status sv_par_rebalance(MPI_Comm comm, sv_volume **v, int *owner, const int64_t *cost, double threshold,
+                           sv_par_balance_stats *stats);
+
 /* ---- frames over ranks ---- */
 
 typedef struct sv_par_composite_stats {

@@ -563,6 +563,22 @@ sv_status sv_render_subimages(const sv_volume *v, const sv_transfer *tf, const s
   return st;
 }
 
+sv_status sv_render_block_costs(const sv_volume *v, const sv_transfer *tf, const sv_camera *cam,
+                                const sv_render_options *o, int64_t *cost)
+{
+  sv_render_options def;
+  o = options_or_default(o, &def);
+  frame f;
+  SV_CALL(frame_setup(v, tf, cam, o, &f));
+#pragma omp parallel for schedule(dynamic, 1)
+  for (int b = 0; b < v->nblocks; ++b) {
+    const sv_block *blk = &v->blocks[b];
+    cost[b] = f.rects[b].w <= 0 ? 0 : blk->tree ? sv_bono_rendered_samples(blk->tree, blk->values, f.table) : blk->active;
+  }
+  frame_free(v, &f);
+  return SV_OK;
+}
+
 sv_status sv_render(const sv_volume *v, const sv_transfer *tf, const sv_camera *cam, const sv_render_options *o,
                     float *rgba, sv_render_stats *stats)
 {

@@ -161,8 +161,8 @@ int cmd_render(int argc, char **argv)
   const char *range = NULL, *background = NULL, *orbit_axis = NULL, *gradients = "none", *store_max = NULL;
   const char *time_steps = NULL, *compositing = "direct";
   int step_n = 0, component = -1, no_store = 0, json = 0, no_cull = 0, no_skip = 0, no_adaptive = 0, reference = 0;
-  int frames = 1, repeat = 1, shade = 0, jitter = 0, subimages = 0;
-  double fov = 30, ortho = 0, azimuth = 30, elevation = 20, unit = 0, step = 0, termination = 1e-3, voxel_size = 0;
+  int frames = 1, repeat = 1, shade = 0, jitter = 0, subimages = 0, no_rebalance = 0;
+  double imbalance = 0.05, fov = 30, ortho = 0, azimuth = 30, elevation = 20, unit = 0, step = 0, termination = 1e-3, voxel_size = 0;
   cli_option opts[] = {
     {"field", 'f', CLI_STRING, &field, NULL, "NAME", "point or cell array (or grid of a .vdb) (required)", 1, 0},
     {"output", 'o', CLI_STRING, &out, NULL, "OUT", "image file: .png, .tif, .jpg (colour over the background) or .exr (premultiplied RGBA)", 1, 0},
@@ -188,6 +188,8 @@ int cmd_render(int argc, char **argv)
     {"jitter", 0, CLI_FLAG, &jitter, NULL, NULL, "sample each step at a per-pixel offset (against wood-grain rings)", 1, 0},
     {"shade", 0, CLI_FLAG, &shade, NULL, NULL, "Phong shading with a headlight (gradients: --gradients, else auto)", 1, 0},
     {"compositing", 0, CLI_STRING, &compositing, "direct", "HOW", "with several MPI ranks: direct (each rank composites a strip; supervoxels dealt round robin) or binary-swap (supervoxels in k-d boxes per rank)", 1, 0},
+    {"imbalance", 0, CLI_DOUBLE, &imbalance, "0.05", "T", "with several MPI ranks (direct compositing): before each frame, move supervoxels off ranks that render more than 1 + T times the average", 0, 1e6},
+    {"no-rebalance", 0, CLI_FLAG, &no_rebalance, NULL, NULL, "keep every supervoxel on the rank that resampled it", 1, 0},
     {"subimages", 0, CLI_FLAG, &subimages, NULL, NULL, "cast each supervoxel into a sub-image and composite them (as ranks will)", 1, 0},
     {"no-adaptive", 0, CLI_FLAG, &no_adaptive, NULL, NULL, "no long steps through homogeneous nodes", 1, 0},
     {"reference", 0, CLI_FLAG, &reference, NULL, NULL, "ray-cast straight through the cells, exactly, in double precision (slow; the ground truth)", 1, 0},
@@ -290,6 +292,7 @@ int cmd_render(int argc, char **argv)
   sv_transfer *tf = NULL;
   sv_mesh *mesh = NULL;
   float *rgba = NULL, *rgb = NULL;
+  int *frame_owner = NULL; /* where each supervoxel is rendered (load repartition) */
   int status = 0;
   double t_render = 0, t_first = 0, t_write = 0, t_cast = 0, t_comp = 0;
   sv_render_stats total;
@@ -388,10 +391,20 @@ int cmd_render(int argc, char **argv)
   const double base_eye[3] = {cam.eye[0], cam.eye[1], cam.eye[2]}, base_up[3] = {cam.up[0], cam.up[1], cam.up[2]};
   sv_par_composite_stats cs_total;
   memset(&cs_total, 0, sizeof cs_total);
+  /* load repartition: blocks move between ranks for rendering; resampling keeps vr.owner */
+  const int rebalance = spread && !no_rebalance && how == SV_PAR_DIRECT_SEND;
+  int moved = 0;
+  double imbalance_first = 0, imbalance_balanced = 0, t_balance = 0;
+  int64_t balance_bytes = 0;
   sv_progress bar;
   sv_progress_begin(&bar, "render", frames * (step_last - step_first + 1));
   volume_result sum = vr; /* stage times over the steps */
   for (int ts = step_first; ts <= step_last; ++ts) {
+    if (rebalance && ts == step_first && !(frame_owner = malloc(sizeof(int) * (size_t)(vr.layout->n + 1)))) {
+      fprintf(stderr, "supervox: error: out of memory for supervoxel owners\n");
+      status = 1;
+      goto done;
+    }
     if (ts > step_first) {
       rq.step = ts;
       if (volume_next_step(&rq, &vr) != SV_OK) {
@@ -408,8 +421,33 @@ int cmd_render(int argc, char **argv)
       sum.t_bono += vr.t_bono;
       sum.t_store += vr.t_store;
     }
+    if (rebalance) /* this step's blocks are where resampling put them */
+      memcpy(frame_owner, vr.owner, sizeof(int) * (size_t)vr.layout->n);
     for (int f = 0; f < frames; ++f) {
       orbit(&cam, base_eye, base_up, orbit_axis[0], 360.0 * f / frames);
+      if (rebalance) { /* for this view and transfer function, before the frame */
+        const double tb = sv_time_now();
+        int64_t *cost = malloc(sizeof(int64_t) * (size_t)(vr.v->nblocks + 1));
+        sv_status bst = cost ? sv_render_block_costs(vr.v, tf, &cam, &o, cost) : sv_error(SV_ERR_NOMEM, "out of memory");
+        sv_par_balance_stats bs;
+        memset(&bs, 0, sizeof bs);
+        bst = sv_par_agree(mpi->comm, bst);
+        if (bst == SV_OK)
+          bst = sv_par_rebalance(mpi->comm, &vr.v, frame_owner, cost, imbalance, &bs);
+        free(cost);
+        if (bst != SV_OK) {
+          sv_progress_end(&bar);
+          status = report_failure();
+          goto done;
+        }
+        if (ts == step_first && f == 0) {
+          imbalance_first = bs.imbalance_before;
+          imbalance_balanced = bs.imbalance_after;
+        }
+        moved += bs.moved;
+        balance_bytes += bs.bytes_sent;
+        t_balance += sv_time_now() - tb;
+      }
       char name[4096];
       sv_render_stats rs;
       memset(&rs, 0, sizeof rs);
@@ -474,6 +512,14 @@ int cmd_render(int argc, char **argv)
     cJSON_AddNumberToObject(j, "frames", frames);
     cJSON_AddNumberToObject(j, "ranks", spread ? mpi->size : 1);
     cJSON_AddStringToObject(j, "compositing", spread ? compositing : "none");
+    if (rebalance) {
+      cJSON *lb = cJSON_AddObjectToObject(j, "rebalance");
+      cJSON_AddNumberToObject(lb, "threshold", imbalance);
+      cJSON_AddNumberToObject(lb, "imbalance_before", imbalance_first); /* first frame */
+      cJSON_AddNumberToObject(lb, "imbalance_after", imbalance_balanced);
+      cJSON_AddNumberToObject(lb, "moved", moved);
+      cJSON_AddNumberToObject(lb, "bytes_sent_rank0", (double)balance_bytes);
+    }
     cJSON_AddNumberToObject(j, "bytes_sent_rank0", (double)cs_total.bytes_sent);
     cJSON_AddBoolToObject(j, "reference", reference);
     if (!reference) {
@@ -500,6 +546,7 @@ int cmd_render(int argc, char **argv)
     cJSON_AddNumberToObject(tm, "cast", t_cast);
     cJSON_AddNumberToObject(tm, "composite", spread ? cs_total.seconds : t_comp);
     cJSON_AddNumberToObject(tm, "exchange", cs_total.seconds_exchange);
+    cJSON_AddNumberToObject(tm, "rebalance", t_balance);
     cJSON_AddNumberToObject(tm, "write", t_write);
     cJSON_AddNumberToObject(tm, "total", sv_time_now() - t0);
     char *text = cJSON_Print(j);
@@ -517,6 +564,7 @@ int cmd_render(int argc, char **argv)
              (long long)total.samples, (long long)total.skipped, (long long)total.terminated);
   }
 done:
+  free(frame_owner);
   free(rgba);
   free(rgb);
   sv_transfer_destroy(&tf);

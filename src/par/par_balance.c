@@ -1,0 +1,279 @@
+/* Dynamic load repartition (section 5 of the GeoFEM paper): when the samples a frame renders
+ * pile up on a few ranks, whole supervoxels move from the most loaded rank to the least loaded,
+ * each as its serialized VDB grid with its BONO tree. The plan is computed from the same
+ * gathered numbers on every rank, so every rank knows every move without more messages. */
+#include "supervox/par.h"
+#include "supervox/store.h"
+
+#include "core/alloc.h"
+#include "supervox/log.h"
+
+#include <limits.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+/* What travels ahead of a block's bytes. */
+typedef struct block_header {
+  int64_t grid_bytes, tree_bytes, active, nonfinite;
+  float vmin, vmax;
+  int32_t supervoxel, pad;
+} block_header;
+
+static double imbalance(const int64_t *load, int P)
+{
+  int64_t total = 0, most = 0;
+  for (int r = 0; r < P; ++r) {
+    total += load[r];
+    most = load[r] > most ? load[r] : most;
+  }
+  return total > 0 ? (double)most * P / (double)total - 1.0 : 0.0;
+}
+
+/* Greedy moves until no rank is more than threshold above the average: each takes from the
+ * most loaded rank the block whose cost is nearest half the gap to the least loaded one, among
+ * those that make both of them lighter than the most loaded was. to[k] starts as from[k]. */
+static int plan(int nb, const int64_t *cost, int *to, int64_t *load, int P, double threshold)
+{
+  int64_t total = 0;
+  for (int r = 0; r < P; ++r)
+    total += load[r];
+  const double limit = (double)total / P * (1.0 + threshold);
+  int moves = 0;
+  for (int iter = 0; iter < nb; ++iter) {
+    int M = 0, m = 0;
+    for (int r = 1; r < P; ++r) {
+      M = load[r] > load[M] ? r : M;
+      m = load[r] < load[m] ? r : m;
+    }
+    if ((double)load[M] <= limit)
+      break;
+    const int64_t gap = load[M] - load[m];
+    int best = -1;
+    for (int k = 0; k < nb; ++k)
+      if (to[k] == M && cost[k] > 0 && cost[k] < gap &&
+          (best < 0 || llabs(2 * cost[k] - gap) < llabs(2 * cost[best] - gap)))
+        best = k;
+    if (best < 0)
+      break; /* every block of the heaviest rank would only move the peak: a finer layout would help */
+    to[best] = m;
+    load[M] -= cost[best];
+    load[m] += cost[best];
+    ++moves;
+  }
+  return moves;
+}
+
+/* The rank's blocks after the moves: those it keeps, in their order, then those it receives,
+ * by ascending global index; the kept ones hand over their samples and trees. */
+static sv_status rebuild(const sv_volume *v, const int *keep, int nkeep, const int *incoming, int nin, sv_volume **out)
+{
+  int *ids = malloc(sizeof *ids * (size_t)(nkeep + nin + 1));
+  SV_CHECK(ids, SV_ERR_NOMEM, "out of memory for a supervoxel list");
+  for (int i = 0; i < nkeep; ++i)
+    ids[i] = v->blocks[keep[i]].supervoxel;
+  for (int i = 0; i < nin; ++i)
+    ids[nkeep + i] = incoming[i];
+  sv_volume *nv = NULL;
+  const sv_status st = sv_volume_create(v->layout, ids, nkeep + nin, v->gradients != NULL, &nv);
+  free(ids);
+  SV_CALL(st);
+  for (int i = 0; i < nkeep; ++i) {
+    sv_block *a = &nv->blocks[i], *b = &v->blocks[keep[i]];
+    const int32_t *d = v->layout->sv[b->supervoxel].dims;
+    const size_t n = (size_t)d[0] * d[1] * d[2];
+    memcpy(a->values, b->values, sizeof(float) * n);
+    if (b->gradient)
+      memcpy(a->gradient, b->gradient, sizeof(float) * 3 * n);
+    a->active = b->active;
+    a->nonfinite = b->nonfinite;
+    a->vmin = b->vmin;
+    a->vmax = b->vmax;
+    a->tree = b->tree;
+    b->tree = NULL;
+  }
+  memcpy(nv->field, v->field, sizeof nv->field);
+  nv->component = v->component;
+  nv->range[0] = v->range[0]; /* the whole volume's, as before */
+  nv->range[1] = v->range[1];
+  nv->active = v->active;
+  nv->nonfinite = v->nonfinite;
+  *out = nv;
+  return SV_OK;
+}
+
+sv_status sv_par_rebalance(MPI_Comm user_comm, sv_volume **vp, int *owner, const int64_t *cost, double threshold,
+                           sv_par_balance_stats *stats)
+{
+  SV_CHECK(threshold >= 0 && isfinite(threshold), SV_ERR_ARG, "imbalance threshold %g", threshold);
+  sv_volume *v = *vp;
+  const int nold = v->nblocks; /* v goes when the moves are done */
+  MPI_Comm comm;
+  SV_CHECK(MPI_Comm_dup(user_comm, &comm) == MPI_SUCCESS, SV_ERR_MPI, "MPI_Comm_dup failed");
+  int rank, P;
+  MPI_Comm_rank(comm, &rank);
+  MPI_Comm_size(comm, &P);
+  const double t0 = MPI_Wtime();
+  int *counts = NULL, *displs = NULL, *from = NULL, *to = NULL, *keep = NULL, *incoming = NULL;
+  int64_t *mine = NULL, *all = NULL, *load = NULL, *costs = NULL;
+  sv_block_bytes *bytes = NULL;
+  block_header *heads = NULL;
+  MPI_Request *req = NULL;
+  sv_volume *nv = NULL;
+  int nb = 0, moves = 0, nkeep = 0, nin = 0, nreq = 0;
+  int64_t sent = 0;
+  double before = 0, after = 0;
+  /* every block's (supervoxel, cost), rank by rank */
+  sv_status st = SV_ALLOC(counts, (size_t)P, "block counts");
+  if (st == SV_OK)
+    st = SV_ALLOC(displs, (size_t)P, "block offsets");
+  if (st == SV_OK)
+    st = SV_ALLOC(mine, (size_t)(2 * v->nblocks + 1), "block costs");
+  for (int b = 0; st == SV_OK && b < v->nblocks; ++b) {
+    mine[2 * b] = v->blocks[b].supervoxel;
+    mine[2 * b + 1] = cost[b];
+  }
+  st = sv_par_agree(comm, st);
+  int n2 = 2 * v->nblocks;
+  if (st == SV_OK && MPI_Allgather(&n2, 1, MPI_INT, counts, 1, MPI_INT, comm) != MPI_SUCCESS)
+    st = sv_error(SV_ERR_MPI, "MPI_Allgather of block counts failed");
+  for (int r = 0; st == SV_OK && r < P; ++r) {
+    displs[r] = 2 * nb;
+    nb += counts[r] / 2;
+  }
+  if (st == SV_OK)
+    st = SV_ALLOC(all, (size_t)(2 * nb + 1), "all block costs");
+  if (st == SV_OK)
+    st = SV_ALLOC(from, (size_t)(nb + 1), "block ranks");
+  if (st == SV_OK)
+    st = SV_ALLOC(to, (size_t)(nb + 1), "block ranks");
+  if (st == SV_OK)
+    st = SV_ALLOC(costs, (size_t)(nb + 1), "block costs");
+  if (st == SV_OK)
+    st = SV_CALLOC(load, (size_t)P, "rank loads");
+  st = sv_par_agree(comm, st);
+  if (st == SV_OK && MPI_Allgatherv(mine, n2, MPI_INT64_T, all, counts, displs, MPI_INT64_T, comm) != MPI_SUCCESS)
+    st = sv_error(SV_ERR_MPI, "MPI_Allgatherv of block costs failed");
+  if (st == SV_OK) {
+    for (int r = 0, k = 0; r < P; ++r)
+      for (int i = 0; i < counts[r] / 2; ++i, ++k) {
+        from[k] = to[k] = r;
+        costs[k] = all[2 * k + 1];
+        load[r] += costs[k];
+      }
+    before = imbalance(load, P);
+    moves = plan(nb, costs, to, load, P, threshold);
+    after = imbalance(load, P);
+  }
+  /* the moves: senders post their blocks, receivers take them in ascending global index */
+  if (st == SV_OK && moves > 0) {
+    st = SV_ALLOC(keep, (size_t)(v->nblocks + 1), "kept blocks");
+    if (st == SV_OK)
+      st = SV_ALLOC(incoming, (size_t)(nb + 1), "incoming blocks");
+    if (st == SV_OK)
+      st = SV_CALLOC(bytes, (size_t)(v->nblocks + 1), "block bytes");
+    if (st == SV_OK)
+      st = SV_CALLOC(heads, (size_t)(nb + 1), "block headers");
+    if (st == SV_OK)
+      st = SV_ALLOC(req, (size_t)(3 * nb + 1), "MPI requests");
+    for (int b = 0, k = displs[rank] / 2; st == SV_OK && b < v->nblocks; ++b, ++k) {
+      if (to[k] == rank) {
+        keep[nkeep++] = b;
+        continue;
+      }
+      const sv_block *blk = &v->blocks[b];
+      st = sv_block_encode(v, b, 2 /* no compression: it crosses a fast network once */, 0, &bytes[b]);
+      if (st == SV_OK && (bytes[b].grid_bytes > INT_MAX || bytes[b].tree_bytes > INT_MAX))
+        st = sv_error(SV_ERR_RANGE, "supervoxel %d: more than 2 GB to move", blk->supervoxel);
+      heads[k] = (block_header){(int64_t)bytes[b].grid_bytes, (int64_t)bytes[b].tree_bytes, blk->active,
+                                blk->nonfinite, blk->vmin, blk->vmax, blk->supervoxel, 0};
+    }
+    for (int k = 0; st == SV_OK && k < nb; ++k)
+      if (to[k] == rank && from[k] != rank)
+        incoming[nin++] = (int)all[2 * k];
+    st = sv_par_agree(comm, st);
+    const int posted = st == SV_OK; /* every rank posts its blocks, or none does */
+    if (posted) {
+      for (int b = 0, k = displs[rank] / 2; b < v->nblocks; ++b, ++k) {
+        if (to[k] == rank)
+          continue;
+        MPI_Isend(&heads[k], (int)sizeof heads[k], MPI_BYTE, to[k], 3, comm, &req[nreq++]);
+        MPI_Isend(bytes[b].grid, (int)bytes[b].grid_bytes, MPI_BYTE, to[k], 4, comm, &req[nreq++]);
+        if (bytes[b].tree_bytes)
+          MPI_Isend(bytes[b].tree, (int)bytes[b].tree_bytes, MPI_BYTE, to[k], 5, comm, &req[nreq++]);
+        sent += (int64_t)(sizeof heads[k] + bytes[b].grid_bytes + bytes[b].tree_bytes);
+      }
+      st = rebuild(v, keep, nkeep, incoming, nin, &nv);
+    }
+    /* the blocks coming in, in the order their senders posted them (non-overtaking) */
+    for (int k = 0, i = 0; posted && k < nb; ++k) {
+      if (!(to[k] == rank && from[k] != rank))
+        continue;
+      block_header h;
+      MPI_Recv(&h, (int)sizeof h, MPI_BYTE, from[k], 3, comm, MPI_STATUS_IGNORE);
+      void *g = malloc((size_t)(h.grid_bytes > 0 ? h.grid_bytes : 1)), *t = malloc((size_t)(h.tree_bytes + 1));
+      if ((!g || !t) && st == SV_OK)
+        st = sv_error(SV_ERR_NOMEM, "out of memory for a moving supervoxel");
+      /* receive whatever comes, even after a failure, so no sender is left waiting */
+      MPI_Recv(g ? g : MPI_BOTTOM, g ? (int)h.grid_bytes : 0, MPI_BYTE, from[k], 4, comm, MPI_STATUS_IGNORE);
+      if (h.tree_bytes)
+        MPI_Recv(t ? t : MPI_BOTTOM, t ? (int)h.tree_bytes : 0, MPI_BYTE, from[k], 5, comm, MPI_STATUS_IGNORE);
+      if (st == SV_OK && nv) {
+        sv_block *blk = &nv->blocks[nkeep + i];
+        const sv_supervoxel *s = &v->layout->sv[blk->supervoxel];
+        char what[96];
+        snprintf(what, sizeof what, "supervoxel %d from rank %d", blk->supervoxel, from[k]);
+        int64_t active = -1;
+        st = sv_block_decode_grid(g, (size_t)h.grid_bytes, s, what, blk, &active);
+        if (st == SV_OK && h.tree_bytes)
+          st = sv_block_decode_tree(t, (size_t)h.tree_bytes, s, what, blk);
+        if (st == SV_OK && (active != h.active || blk->supervoxel != h.supervoxel))
+          st = sv_error(SV_ERR_CORRUPT, "%s: %lld active samples arrived, %lld were sent", what, (long long)active,
+                        (long long)h.active);
+        blk->active = h.active;
+        blk->nonfinite = h.nonfinite;
+        blk->vmin = h.vmin;
+        blk->vmax = h.vmax;
+      }
+      ++i;
+      free(g);
+      free(t);
+    }
+    if (nreq && MPI_Waitall(nreq, req, MPI_STATUSES_IGNORE) != MPI_SUCCESS && st == SV_OK)
+      st = sv_error(SV_ERR_MPI, "MPI_Waitall of moving supervoxels failed");
+    st = sv_par_agree(comm, st);
+  }
+  if (st == SV_OK && moves > 0) {
+    for (int k = 0; k < nb; ++k)
+      owner[all[2 * k]] = to[k];
+    sv_volume_destroy(vp);
+    *vp = nv;
+    nv = NULL;
+  }
+  if (stats) {
+    stats->moved = st == SV_OK ? moves : 0;
+    stats->bytes_sent = sent;
+    stats->imbalance_before = before;
+    stats->imbalance_after = st == SV_OK ? after : before;
+    stats->seconds = MPI_Wtime() - t0;
+  }
+  for (int b = 0; bytes && b < nold; ++b)
+    sv_block_bytes_free(&bytes[b]);
+  sv_volume_destroy(&nv);
+  free(counts);
+  free(displs);
+  free(from);
+  free(to);
+  free(keep);
+  free(incoming);
+  free(mine);
+  free(all);
+  free(load);
+  free(costs);
+  free(bytes);
+  free(heads);
+  free(req);
+  MPI_Comm_free(&comm);
+  return st;
+}
