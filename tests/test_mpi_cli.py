@@ -92,6 +92,13 @@ def main():
     r = run(*mpirun, 2, sv, 'render', 'fault.pvtu', '-f', 'smooth', '--compositing', 'radix', '-o', 'x.png',
             env=mpi_env(1))
     check(r.returncode == 2 and 'compositing' in r.stderr, '--compositing radix: %r' % r.stderr)
+    r = run(*mpirun, 2, sv, 'render', 'fault.pvtu', '-f', 'smooth', '--compositing', 'binary-swap', '--ownership',
+            'round-robin', '-o', 'x.png', env=mpi_env(1))
+    check(r.returncode == 2 and 'ownership kd' in r.stderr, 'binary swap over round robin: %r' % r.stderr)
+    r = run(*mpirun, 3, sv, 'render', 'fault.pvtu', *scenes['fault.pvtu'], '--no-store', '--ownership', 'kd',
+            '-o', 'fault_kd.exr', env=mpi_env(1))
+    check(r.returncode == 0 and max_difference(sv, 'fault_plain.exr', 'fault_kd.exr') <= 1 / 255,
+          'direct send over k-d owners: %s' % r.stderr)
 
     # load repartition on a skewed scene (only the blob's core visible): supervoxels move off the
     # loaded ranks, the picture stays the same

@@ -349,6 +349,32 @@ static void compositing(void)
         "tie: %g %g against %g %g", tie[0][0], tie[0][1], tie[1][0], tie[1][1]);
 }
 
+/* Cropping a sub-image to its visible pixels changes nothing composited. */
+static void cropping(void)
+{
+  enum { W = 7, H = 5 };
+  float rgba[4 * W * H], depth[W * H], before[4 * 9 * 8], after[4 * 9 * 8];
+  memset(rgba, 0, sizeof rgba);
+  for (int i = 0; i < W * H; ++i)
+    depth[i] = 1.0f + (float)i;
+  const int lit[3][2] = {{2, 1}, {5, 3}, {3, 2}}; /* (x, y) of the pixels with alpha */
+  for (int k = 0; k < 3; ++k) {
+    float *p = &rgba[4 * (lit[k][1] * W + lit[k][0])];
+    p[0] = 0.1f * (float)(k + 1), p[1] = 0.2f, p[3] = 0.5f;
+  }
+  sv_subimage u = {1, 2, W, H, rgba, depth, 0};
+  REQUIRE_OK(sv_composite(&u, 1, 9, 8, before));
+  sv_subimage_crop(&u);
+  CHECK(u.x0 == 3 && u.y0 == 3 && u.w == 4 && u.h == 3, "cropped to %d,%d %dx%d", u.x0, u.y0, u.w, u.h);
+  REQUIRE_OK(sv_composite(&u, 1, 9, 8, after));
+  CHECK(!memcmp(before, after, sizeof before), "cropping changed the composite");
+  CHECK(u.depth[(3 - 1) * 4 + (5 - 2)] == depth[3 * W + 5], "depth not moved with its pixel");
+  memset(rgba, 0, sizeof rgba);
+  sv_subimage e = {0, 0, W, H, rgba, depth, 0};
+  sv_subimage_crop(&e);
+  CHECK(e.w == 0 && e.h == 0, "an empty sub-image kept %dx%d", e.w, e.h);
+}
+
 /* The reference (through the cells) and the resampled renderer agree on a linear field. */
 static void reference(void)
 {
@@ -477,6 +503,7 @@ int main(void)
   shading();
   invariance();
   compositing();
+  cropping();
   user_boxes();
   reference();
   bad_input();

@@ -26,6 +26,10 @@ typedef struct sv_subimage {
  * OpenMP over screen tiles. */
 sv_status sv_composite(const sv_subimage *subs, int n, int width, int height, float *out);
 
+/* Shrinks u, in place, to the smallest rectangle holding its pixels of non-zero alpha (w = h = 0
+ * when it has none): what compositing needs of it, so what travels between ranks. */
+void sv_subimage_crop(sv_subimage *u);
+
 #ifdef __cplusplus
 }
 #endif

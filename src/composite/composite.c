@@ -95,3 +95,30 @@ sv_status sv_composite(const sv_subimage *subs, int n, int width, int height, fl
   SV_CHECK(!overflow, SV_ERR_RANGE, "more than %d fragments on one pixel", MAX_FRAGMENTS);
   return SV_OK;
 }
+
+void sv_subimage_crop(sv_subimage *u)
+{
+  int x0 = u->w, x1 = -1, y0 = u->h, y1 = -1;
+  for (int y = 0; y < u->h; ++y)
+    for (int x = 0; x < u->w; ++x)
+      if (u->rgba[4 * ((int64_t)y * u->w + x) + 3] > 0.0f) {
+        x0 = x < x0 ? x : x0;
+        x1 = x > x1 ? x : x1;
+        y0 = y < y0 ? y : y0;
+        y1 = y > y1 ? y : y1;
+      }
+  if (x1 < 0) { /* nothing to show */
+    u->w = u->h = 0;
+    return;
+  }
+  const int w = x1 - x0 + 1, h = y1 - y0 + 1;
+  /* in place, row by row: each row moves to an earlier place (or stays) */
+  for (int y = 0; y < h; ++y) {
+    memmove(&u->rgba[4 * (int64_t)y * w], &u->rgba[4 * ((int64_t)(y + y0) * u->w + x0)], sizeof(float) * 4 * (size_t)w);
+    memmove(&u->depth[(int64_t)y * w], &u->depth[(int64_t)(y + y0) * u->w + x0], sizeof(float) * (size_t)w);
+  }
+  u->x0 += x0;
+  u->y0 += y0;
+  u->w = w;
+  u->h = h;
+}

@@ -25,6 +25,10 @@ sv_status sv_par_render(MPI_Comm user_comm, const sv_volume *v, const sv_transfe
   sv_render_stats rs;
   memset(&rs, 0, sizeof rs);
   sv_status st = sv_par_agree(comm, sv_render_subimages(v, tf, cam, o, &subs, &n, &rs));
+  /* only the pixels that show anything travel */
+#pragma omp parallel for schedule(dynamic, 1)
+  for (int i = 0; i < n; ++i)
+    sv_subimage_crop(&subs[i]);
   sv_par_composite_stats cs;
   memset(&cs, 0, sizeof cs);
   if (st == SV_OK && how == SV_PAR_BINARY_SWAP) {

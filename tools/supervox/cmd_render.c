@@ -159,7 +159,7 @@ int cmd_render(int argc, char **argv)
   const char *field = NULL, *counts = NULL, *res = NULL, *clip = NULL, *out = NULL, *store_dir = NULL;
   const char *eye = NULL, *at = NULL, *up = NULL, *size = NULL, *colormap = NULL, *preset = NULL, *opacity = NULL;
   const char *range = NULL, *background = NULL, *orbit_axis = NULL, *gradients = "none", *store_max = NULL;
-  const char *time_steps = NULL, *compositing = "direct";
+  const char *time_steps = NULL, *compositing = "direct", *ownership = NULL;
   int step_n = 0, component = -1, no_store = 0, json = 0, no_cull = 0, no_skip = 0, no_adaptive = 0, reference = 0;
   int frames = 1, repeat = 1, shade = 0, jitter = 0, subimages = 0, no_rebalance = 0;
   double imbalance = 0.05, fov = 30, ortho = 0, azimuth = 30, elevation = 20, unit = 0, step = 0, termination = 1e-3, voxel_size = 0;
@@ -188,6 +188,7 @@ int cmd_render(int argc, char **argv)
     {"jitter", 0, CLI_FLAG, &jitter, NULL, NULL, "sample each step at a per-pixel offset (against wood-grain rings)", 1, 0},
     {"shade", 0, CLI_FLAG, &shade, NULL, NULL, "Phong shading with a headlight (gradients: --gradients, else auto)", 1, 0},
     {"compositing", 0, CLI_STRING, &compositing, "direct", "HOW", "with several MPI ranks: direct (each rank composites a strip; supervoxels dealt round robin) or binary-swap (supervoxels in k-d boxes per rank)", 1, 0},
+    {"ownership", 0, CLI_STRING, &ownership, NULL, "HOW", "with several MPI ranks: round-robin or kd (boxes of supervoxels per rank, as a spatial partition; binary-swap needs it) (default: round-robin for direct, kd for binary-swap)", 1, 0},
     {"imbalance", 0, CLI_DOUBLE, &imbalance, "0.05", "T", "with several MPI ranks (direct compositing): before each frame, move supervoxels off ranks that render more than 1 + T times the average", 0, 1e6},
     {"no-rebalance", 0, CLI_FLAG, &no_rebalance, NULL, NULL, "keep every supervoxel on the rank that resampled it", 1, 0},
     {"subimages", 0, CLI_FLAG, &subimages, NULL, NULL, "cast each supervoxel into a sub-image and composite them (as ranks will)", 1, 0},
@@ -258,6 +259,16 @@ int cmd_render(int argc, char **argv)
   }
   const sv_par_compositing how = !strcmp(compositing, "binary-swap") ? SV_PAR_BINARY_SWAP : SV_PAR_DIRECT_SEND;
   rq.ownership = how == SV_PAR_BINARY_SWAP ? SV_PAR_KD : SV_PAR_ROUND_ROBIN;
+  if (ownership && strcmp(ownership, "kd") && strcmp(ownership, "round-robin")) {
+    fprintf(stderr, "supervox render: --ownership must be kd or round-robin\n");
+    return 2;
+  }
+  if (ownership)
+    rq.ownership = !strcmp(ownership, "kd") ? SV_PAR_KD : SV_PAR_ROUND_ROBIN;
+  if (how == SV_PAR_BINARY_SWAP && rq.ownership != SV_PAR_KD) {
+    fprintf(stderr, "supervox render: binary-swap compositing needs --ownership kd\n");
+    return 2;
+  }
   if (spread && !no_store) {
     if (store_dir && mpi->rank == 0)
       SV_WARN("the volume store is not used with more than one rank yet: resampling");
@@ -464,7 +475,7 @@ int cmd_render(int argc, char **argv)
           st = sv_par_render(mpi->comm, vr.v, tf, &cam, &o, how, 0, rgba, &rs, &cs);
         else
           st = sv_render(vr.v, tf, &cam, &o, rgba, &rs);
-        if (k == 0) {
+        if (k == repeat - 1) { /* the last, warm render: the first one pays page faults on fresh buffers */
           cs_total.bytes_sent += cs.bytes_sent;
           cs_total.bytes_received += cs.bytes_received;
           cs_total.seconds_exchange += cs.seconds_exchange;
@@ -501,6 +512,12 @@ int cmd_render(int argc, char **argv)
     }
   }
   sv_progress_end(&bar);
+  /* bytes every rank sent, for the report */
+  int64_t bytes_max = cs_total.bytes_sent, bytes_sum = cs_total.bytes_sent;
+  if (spread) {
+    MPI_Allreduce(MPI_IN_PLACE, &bytes_max, 1, MPI_INT64_T, MPI_MAX, mpi->comm);
+    MPI_Allreduce(MPI_IN_PLACE, &bytes_sum, 1, MPI_INT64_T, MPI_SUM, mpi->comm);
+  }
   if (!writer)
     goto done;
   const double before = sum.t_fingerprint + sum.t_read + sum.t_hash + sum.t_load + sum.t_resample + sum.t_gradients +
@@ -520,7 +537,8 @@ int cmd_render(int argc, char **argv)
       cJSON_AddNumberToObject(lb, "moved", moved);
       cJSON_AddNumberToObject(lb, "bytes_sent_rank0", (double)balance_bytes);
     }
-    cJSON_AddNumberToObject(j, "bytes_sent_rank0", (double)cs_total.bytes_sent);
+    cJSON_AddNumberToObject(j, "bytes_sent_max", (double)bytes_max); /* compositing, first render of each frame */
+    cJSON_AddNumberToObject(j, "bytes_sent_mean", spread ? (double)bytes_sum / mpi->size : 0);
     cJSON_AddBoolToObject(j, "reference", reference);
     if (!reference) {
       cJSON_AddBoolToObject(j, "from_store", vr.from_store);
