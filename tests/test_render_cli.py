@@ -114,6 +114,48 @@ def main():
     r = run(sv, *margs, '--time-steps', '0:5', '-o', 'x.png')
     check(r.returncode == 2 and 'time-steps' in r.stderr, '--time-steps beyond the series: %s' % r.stderr)
 
+    # a control file: comments, defaults, two images of one dataset (paths relative to the file),
+    # each the picture of the same options on the command line
+    os.makedirs('ctl', exist_ok=True)
+    with open('ctl/run.json', 'w') as f:
+        f.write('''// two views of the series, as a batch
+{
+  "defaults": {"size": [40, 30], "range": [-1, 1], "no_store": true},  /* every image */
+  "datasets": [
+    {"file": "../series.pvd", "field": "smooth", "resolution": 24, "time_steps": "1:2",
+     "images": [
+       {"output": "front.exr", "azimuth": 0, "shade": true, "gradients": "central"},
+       {"output": "turn.exr", "frames": 2, "opacity": "-1:0,1:0.8", "eye": [2, -2, 1.5], "at": [0.5, 0.5, 0.5]}
+     ]}
+  ]
+}
+''')
+    r = run(sv, 'render', 'ctl/run.json')
+    check(r.returncode == 0, 'control file: ' + r.stderr)
+    same = ['render', 'series.pvd', '-f', 'smooth', '-r', '24', '--time-steps', '1:2', '--size', '40x30',
+            '--range', '-1,1', '--no-store']
+    run(sv, *same, '--azimuth', '0', '--shade', '--gradients', 'central', '-o', 'cli_front.exr')
+    run(sv, *same, '--frames', '2', '--opacity', '-1:0,1:0.8', '--eye', '2,-2,1.5', '--at', '0.5,0.5,0.5',
+        '-o', 'cli_turn.exr')
+    for name in ('front_t0001', 'front_t0002', 'turn_t0001_0000', 'turn_t0002_0001'):
+        cli = 'cli_' + name + '.exr'
+        ctl = 'ctl/' + name + '.exr'
+        check(os.path.exists(ctl) and compare(sv, cli, ctl)['max'] == 0, 'control file image %s' % name)
+    with open('ctl/broken.json', 'w') as f:
+        f.write('{\n  // fine so far\n  "datasets": [\n    {"file": "a.vtu",, }\n  ]\n}\n')
+    r = run(sv, 'render', 'ctl/broken.json')
+    check(r.returncode == 1 and 'broken.json: line 4' in r.stderr, 'malformed control file: %r' % r.stderr)
+    with open('ctl/unknown.json', 'w') as f:
+        f.write('{"datasets": [{"file": "../series.pvd", "images": [{"output": "x.png", "field": "smooth", '
+                '"sharpness": 3}]}]}')
+    r = run(sv, 'render', 'ctl/unknown.json')
+    check(r.returncode == 2 and 'sharpness' in r.stderr and 'datasets[0].images[0]' in r.stderr,
+          'unknown key in a control file: %r' % r.stderr)
+    with open('ctl/empty.json', 'w') as f:
+        f.write('{"datasets": []}')
+    r = run(sv, 'render', 'ctl/empty.json')
+    check(r.returncode == 1 and 'datasets' in r.stderr, 'no datasets: %r' % r.stderr)
+
     # an orbit
     r = run(sv, *base, '-o', 'orbit.png', '--frames', '3', '--orbit', 'z')
     check(r.returncode == 0 and all(os.path.exists('orbit_%04d.png' % i) for i in range(3)), 'orbit frames')

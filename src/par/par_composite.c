@@ -74,8 +74,8 @@ static sv_status pack(const sv_subimage *subs, int n, int height, int P, int *co
     displs[q] = (int)total;
     total += bytes;
   }
-  char *buf = malloc((size_t)(total ? total : 1));
-  SV_CHECK(buf, SV_ERR_NOMEM, "out of memory for %lld bytes of sub-images to send", (long long)total);
+  char *buf = NULL; /* sv_alloc: huge pages for big buffers, which page faults make slow otherwise */
+  SV_CALL(SV_ALLOC(buf, (size_t)(total ? total : 1), "sub-images to send"));
   char *p = buf;
   for (int q = 0; q < P; ++q)
     for (int i = 0; i < n; ++i) {
@@ -159,11 +159,11 @@ sv_status sv_par_composite(MPI_Comm user_comm, const sv_subimage *subs, int n, i
     received += rc[q];
     st = check_count(received, "direct-send compositing");
   }
-  if (st == SV_OK && !(recvbuf = malloc((size_t)(received ? received : 1))))
-    st = sv_error(SV_ERR_NOMEM, "out of memory for %lld bytes of received sub-images", (long long)received);
+  if (st == SV_OK)
+    st = SV_ALLOC(recvbuf, (size_t)(received ? received : 1), "received sub-images");
   const int s0 = strip_begin(height, P, rank), s1 = strip_begin(height, P, rank + 1);
-  if (st == SV_OK && !(strip = malloc(sizeof(float) * 4 * (size_t)width * (size_t)(s1 - s0 ? s1 - s0 : 1))))
-    st = sv_error(SV_ERR_NOMEM, "out of memory for an image strip");
+  if (st == SV_OK)
+    st = SV_ALLOC(strip, 4 * (size_t)width * (size_t)(s1 - s0 ? s1 - s0 : 1), "an image strip");
   st = sv_par_agree(comm, st);
   const double t1 = MPI_Wtime();
   if (st == SV_OK && MPI_Alltoallv(sendbuf, sc, sd, MPI_BYTE, recvbuf, rc, rd, MPI_BYTE, comm) != MPI_SUCCESS)

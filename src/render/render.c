@@ -470,8 +470,8 @@ static sv_status cast_subimages(const sv_volume *v, const sv_transfer *tf, const
   *nout = 0;
   const size_t head = sizeof(sv_subimage) * (size_t)(f->drawn ? f->drawn : 1);
   const size_t bytes = head + sizeof(float) * 5 * (size_t)f->pixels;
-  char *mem = malloc(bytes);
-  SV_CHECK(mem, SV_ERR_NOMEM, "out of memory for %lld sub-image pixels", (long long)f->pixels);
+  char *mem = NULL; /* sv_alloc: huge pages, as first touches of small ones are slow */
+  SV_CALL(SV_ALLOC(mem, bytes, "sub-image pixels"));
   sv_subimage *subs = (sv_subimage *)mem;
   float *pool = (float *)(mem + head);
   int nitems = 0, n = 0;

@@ -3,7 +3,8 @@
 
   stages:      pure MPI (2 ranks x 1 thread, each reading its piece of a 2-piece .pvtu) against
                hybrid (1 rank x 2 threads, the same .pvtu) on the 2M-cell box: read, resample,
-               gradients, BONO, render (cast + composite), as in Figure 8 of the GeoFEM paper;
+               gradients, BONO, render (the median of 3 renders; composite: the last one's), as in
+               Figure 8 of the GeoFEM paper;
   compositing: the time of compositing and the bytes each rank sends, against the rank count
                (1..8, oversubscribed beyond the 2 cores) and the image size (512..2048), direct
                send against binary swap, on a smaller mesh (the third of 3 renders in the process: the
@@ -51,7 +52,8 @@ def gen(name, *args):
 def stages(a):
     mesh = gen('box_2000000_2.pvtu', '--shape', 'box', '--cells', 2000000, '--pieces', 2)
     args = [mesh, '-f', 'smooth', '-r', 128, '--gradients', 'central', '--shade', '--size', '512x512',
-            '--opacity', '-1:0,0:0,0.5:0.3,1:0.8', '--range', '-1,1', '--no-rebalance', '-o', 'stages.png']
+            '--opacity', '-1:0,0:0,0.5:0.3,1:0.8', '--range', '-1,1', '--no-rebalance', '--repeat', 3, '-o',
+            'stages.png']
     runs = {'pure MPI, 2 ranks x 1 thread': (2, 1), 'hybrid, 1 rank x 2 threads': (1, 2)}
     got = {k: [] for k in runs}
     for _ in range(a.reps):
@@ -96,22 +98,24 @@ def repartition(a):
     steps = 12 if not a.quick else 3
     mesh = gen('blob_series.pvd', '--shape', 'box', '--cells', 400000, '--steps', steps, '--pieces', 2)
     args = [mesh, '-f', 'blob', '-r', 128, '--time-steps', 'all', '--ownership', 'kd', '--range', '0,1',
-            '--opacity', '0:0,0.5:0,1:0.9', '--opacity-unit', '0.05', '--size', '512x512', '-o', 'skew.png']
+            '--opacity', '0:0,0.02:0,1:0.3', '--opacity-unit', 1, '--ray-step', 0.002, '--size', '1024x1024',
+            '-o', 'skew.png']
     runs = {'without repartition': ['--no-rebalance'], 'with repartition (1/20)': []}
     got = {k: [] for k in runs}
     for _ in range(a.reps):
         for k, extra in runs.items():
             got[k].append(render(2, 1, *args, *extra))
-    print('\n| 2 ranks x 1 thread, %d time steps | render per frame (s) | imbalance, first frame | supervoxels moved |'
-          ' repartition per frame (s) |' % steps)
-    print('|---|---:|---:|---:|---:|')
+    print('\n| 2 ranks x 1 thread, %d time steps | cast, slowest rank (s) | render (s) | repartition (s) |'
+          ' per frame, all (s) | imbalance, first frame | supervoxels moved |' % steps)
+    print('|---|---:|---:|---:|---:|---:|---:|')
     for k, js in got.items():
-        per = statistics.median(j['seconds']['render'] / j['frames'] / steps for j in js)
-        lb = js[0].get('rebalance', {})
-        imb = ('%.2f → %.2f' % (lb['imbalance_before'], lb['imbalance_after'])) if lb else '—'
-        moved = lb.get('moved', 0) if lb else 0
+        cast = statistics.median(j['seconds']['cast'] / steps for j in js)
+        per = statistics.median(j['seconds']['render'] / steps for j in js)
         t_lb = statistics.median(j['seconds']['rebalance'] / steps for j in js)
-        print('| %s | %.4f | %s | %s | %.4f |' % (k, per, imb, moved, t_lb))
+        lb = js[0].get('rebalance', {})
+        imb = ('%.2f → %.3f' % (lb['imbalance_before'], lb['imbalance_after'])) if lb else '—'
+        moved = lb.get('moved', 0) if lb else 0
+        print('| %s | %.4f | %.4f | %.4f | %.4f | %s | %s |' % (k, cast, per, t_lb, per + t_lb, imb, moved))
     return got
 
 

@@ -203,13 +203,18 @@ int cmd_render(int argc, char **argv)
     {"json", 'j', CLI_FLAG, &json, NULL, NULL, "print a summary with stage times as JSON", 1, 0},
     {0},
   };
-  const cli_command cmd = {"render", "FILE --field NAME -o OUT [options]",
+  const cli_command cmd = {"render", "FILE --field NAME -o OUT [options]   or   supervox render CONTROL.json",
                            "Volume-render a field: resample it into supervoxels (or load them from the store), "
                            "ray-cast each into a sub-image and composite them front to back.",
                            "Emission-absorption: a slab of thickness L (--opacity-unit) at opacity a lets 1 - a "
                            "through. Outside the mesh nothing is emitted or absorbed. docs/rendering.md has the "
-                           "contract.",
+                           "contract.\n\nA control file (JSON, comments allowed) lists datasets and, for each, "
+                           "images; its keys are these options' long names (docs/control.md). Under mpirun every "
+                           "rank takes part: each resamples and casts its own supervoxels.",
                            opts, 1, 1};
+  const char *dot = argc == 2 ? strrchr(argv[1], '.') : NULL;
+  if (dot && (!strcmp(dot, ".json") || !strcmp(dot, ".jsonc")))
+    return run_control(argv[1]);
   char **pos;
   int npos;
   int r = cli_parse(&cmd, argc, argv, &pos, &npos);
@@ -384,9 +389,10 @@ int cmd_render(int argc, char **argv)
     rgba = malloc(sizeof(float) * 4 * (size_t)wh[0] * (size_t)wh[1]);
     rgb = malloc(sizeof(float) * 3 * (size_t)wh[0] * (size_t)wh[1]);
   }
-  if (writer && (!rgba || !rgb)) {
-    fprintf(stderr, "supervox: error: out of memory for a %dx%d image\n", wh[0], wh[1]);
-    status = 1;
+  sv_status ist = writer && (!rgba || !rgb) ? sv_error(SV_ERR_NOMEM, "out of memory for a %dx%d image", wh[0], wh[1])
+                                             : SV_OK;
+  if ((spread ? sv_par_agree(mpi->comm, ist) : ist) != SV_OK) { /* every rank stops, not only rank 0 */
+    status = report_failure();
     goto done;
   }
   sv_render_options o;
@@ -411,11 +417,6 @@ int cmd_render(int argc, char **argv)
   sv_progress_begin(&bar, "render", frames * (step_last - step_first + 1));
   volume_result sum = vr; /* stage times over the steps */
   for (int ts = step_first; ts <= step_last; ++ts) {
-    if (rebalance && ts == step_first && !(frame_owner = malloc(sizeof(int) * (size_t)(vr.layout->n + 1)))) {
-      fprintf(stderr, "supervox: error: out of memory for supervoxel owners\n");
-      status = 1;
-      goto done;
-    }
     if (ts > step_first) {
       rq.step = ts;
       if (volume_next_step(&rq, &vr) != SV_OK) {
@@ -432,8 +433,16 @@ int cmd_render(int argc, char **argv)
       sum.t_bono += vr.t_bono;
       sum.t_store += vr.t_store;
     }
-    if (rebalance) /* this step's blocks are where resampling put them */
+    if (rebalance) { /* this step's blocks are where resampling put them */
+      int *fo = realloc(frame_owner, sizeof(int) * (size_t)(vr.layout->n + 1));
+      if (sv_par_agree(mpi->comm, fo ? SV_OK : sv_error(SV_ERR_NOMEM, "out of memory for supervoxel owners")) != SV_OK) {
+        sv_progress_end(&bar);
+        status = report_failure();
+        goto done;
+      }
+      frame_owner = fo;
       memcpy(frame_owner, vr.owner, sizeof(int) * (size_t)vr.layout->n);
+    }
     for (int f = 0; f < frames; ++f) {
       orbit(&cam, base_eye, base_up, orbit_axis[0], 360.0 * f / frames);
       if (rebalance) { /* for this view and transfer function, before the frame */
@@ -510,6 +519,10 @@ int cmd_render(int argc, char **argv)
       }
       sv_progress_update(&bar, (ts - step_first) * frames + f + 1);
     }
+    /* pieces spread over ranks merge into any owners: the next step resamples straight into the
+     * balance this one found (each rank's whole-mesh map covers only its own supervoxels) */
+    if (rebalance && vr.distributed)
+      memcpy(vr.owner, frame_owner, sizeof(int) * (size_t)vr.layout->n);
   }
   sv_progress_end(&bar);
   /* bytes every rank sent, for the report */

@@ -11,5 +11,8 @@ int cmd_export(int argc, char **argv);
 int cmd_render(int argc, char **argv);
 int cmd_compare(int argc, char **argv);
 
+/* supervox render CONTROL.json: every image a control file lists (tools/supervox/control.c). */
+int run_control(const char *path);
+
 /* Prints "supervox: error: <last error>" and returns 1. */
 int report_failure(void);
