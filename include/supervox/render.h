@@ -142,9 +142,10 @@ sv_status sv_render(const sv_volume *v, const sv_transfer *tf, const sv_camera *
 sv_status sv_render_subimages(const sv_volume *v, const sv_transfer *tf, const sv_camera *cam,
                               const sv_render_options *o, sv_subimage **subs, int *n, sv_render_stats *stats);
 
-/* Per block of v, the samples a frame of this view and transfer function renders: its active
- * samples of non-zero opacity (sv_bono_rendered_samples), 0 for a block off screen or
- * transparent. What load repartition balances. cost: v->nblocks entries. */
+/* Per block of v, the work a frame of this view and transfer function gives it: the cells of
+ * its BONO leaves that are not transparent (rays march through those, and jump the others), 0
+ * for a block off screen or transparent. What load repartition balances; O(tree nodes), no
+ * sample is read. cost: v->nblocks entries. */
 sv_status sv_render_block_costs(const sv_volume *v, const sv_transfer *tf, const sv_camera *cam,
                                 const sv_render_options *o, int64_t *cost);
 

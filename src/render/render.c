@@ -573,7 +573,19 @@ sv_status sv_render_block_costs(const sv_volume *v, const sv_transfer *tf, const
 #pragma omp parallel for schedule(dynamic, 1)
   for (int b = 0; b < v->nblocks; ++b) {
     const sv_block *blk = &v->blocks[b];
-    cost[b] = f.rects[b].w <= 0 ? 0 : blk->tree ? sv_bono_rendered_samples(blk->tree, blk->values, f.table) : blk->active;
+    const int32_t *d = v->layout->sv[blk->supervoxel].dims;
+    int64_t c = (int64_t)(d[0] - 1) * (d[1] - 1) * (d[2] - 1);
+    if (f.rects[b].w <= 0) {
+      c = 0;
+    } else if (f.flags[b]) { /* the cells of the leaves rays do not jump */
+      c = 0;
+      for (int32_t n = 0; n < blk->tree->nnodes; ++n) {
+        const sv_bono_node *x = &blk->tree->nodes[n];
+        if (x->first_child < 0 && !(f.flags[b][n] & NODE_SKIP))
+          c += (int64_t)(x->hi[0] - x->lo[0]) * (x->hi[1] - x->lo[1]) * (x->hi[2] - x->lo[2]);
+      }
+    }
+    cost[b] = c;
   }
   frame_free(v, &f);
   return SV_OK;
