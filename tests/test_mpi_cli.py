@@ -100,6 +100,20 @@ def main():
     check(r.returncode == 0 and max_difference(sv, 'fault_plain.exr', 'fault_kd.exr') <= 1 / 255,
           'direct send over k-d owners: %s' % r.stderr)
 
+    # vertex gradients across pieces (the overlap gives every boundary vertex its whole star; a
+    # rank holding several pieces keeps each cell once): no seams
+    vargs = scenes['fault.pvtu'][:-1] + ['vertex']
+    check(vargs[-2] == '--gradients', 'the fault scene changed: %r' % vargs)
+    r = run(sv, 'render', 'fault.pvtu', *vargs, '--no-store', '-o', 'vertex_plain.exr')
+    check(r.returncode == 0, 'plain vertex gradients: ' + r.stderr)
+    for ranks in (2, 3, 5):
+        out = 'vertex_%d.exr' % ranks
+        r = run(*mpirun, ranks, sv, 'render', 'fault.pvtu', *vargs, '--no-store', '-o', out, env=mpi_env(1))
+        check(r.returncode == 0, 'vertex gradients at %d ranks: %s' % (ranks, r.stderr))
+        if r.returncode == 0:
+            d = max_difference(sv, 'vertex_plain.exr', out)
+            check(d <= 1 / 255, 'vertex gradients at %d ranks: %g from the plain run' % (ranks, d))
+
     # load repartition on a skewed scene (only the blob's core visible): supervoxels move off the
     # loaded ranks, the picture stays the same
     kargs = ['-f', 'blob', '-r', '48', '-s', '4', '--size', '64x48', '--opacity', '0:0,0.6:0,1:0.9', '--no-store']

@@ -134,7 +134,6 @@ int main(int argc, char **argv)
     sv_volume_destroy(&anew);
   }
   sv_resample_map_destroy(&map);
-  sv_resample_map_destroy(&spread_map);
 
   /* ownership: every supervoxel on exactly one rank */
   int held = spread->nblocks, total = 0;
@@ -164,6 +163,45 @@ int main(int argc, char **argv)
     }
   }
   CHECK(seams == 0, "rank %d: %lld gradient components differ from one process's", rank, (long long)seams);
+  /* vertex gradients through the pieces' overlap: the single-process ones up to the order of
+   * the sums (each vertex's star is whole on the rank whose cells use it) */
+  {
+    const sv_array *fa = sv_mesh_find_array(all, "smooth", SV_POINT_DATA);
+    double *vg_all = malloc(sizeof(double) * 3 * (size_t)all->npoints);
+    double *vg_mine = malloc(sizeof(double) * 3 * (size_t)(mine->npoints + 1));
+    REQUIRE_OK(sv_vertex_gradients(all, fa, -1, SV_GRADIENT_ATOMIC, NULL, vg_all));
+    if (mine->ncells)
+      REQUIRE_OK(sv_vertex_gradients(mine, sv_mesh_find_array(mine, "smooth", SV_POINT_DATA), -1, SV_GRADIENT_ATOMIC,
+                                     NULL, vg_mine));
+    sv_volume *vref = NULL, *vpar = NULL;
+    sv_resample_map *rmap = NULL;
+    REQUIRE_OK(sv_resample_first(all, l, NULL, 0, &f, &rmap, &vref));
+    REQUIRE_OK(sv_volume_gradients_interpolated(vref, rmap, all, vg_all));
+    REQUIRE_OK(sv_par_resample(MPI_COMM_WORLD, mine, 1, l, rr, &f, NULL, &vpar, NULL));
+    REQUIRE_OK(sv_par_vertex_gradients(MPI_COMM_WORLD, spread_map, mine, 1, &f, vg_mine, vpar, rr));
+    double worst = 0, gmax = 0;
+    int64_t nan_mismatch = 0;
+    for (int k = 0; k < vpar->nblocks; ++k) {
+      const int w = sv_volume_block_of(vref, vpar->blocks[k].supervoxel);
+      const int32_t *d = l->sv[vpar->blocks[k].supervoxel].dims;
+      for (int64_t q = 0; q < 3 * (int64_t)d[0] * d[1] * d[2]; ++q) {
+        const float a = vpar->blocks[k].gradient[q], c = vref->blocks[w].gradient[q];
+        nan_mismatch += (a != a) != (c != c);
+        if (a == a && c == c) {
+          worst = fmax(worst, fabs((double)a - c));
+          gmax = fmax(gmax, fabs((double)c));
+        }
+      }
+    }
+    CHECK(nan_mismatch == 0 && worst <= 1e-5 * gmax, "rank %d: vertex gradients %g off (largest %g), %lld NaN apart",
+          rank, worst, gmax, (long long)nan_mismatch);
+    sv_volume_destroy(&vref);
+    sv_volume_destroy(&vpar);
+    sv_resample_map_destroy(&rmap);
+    free(vg_all);
+    free(vg_mine);
+  }
+  sv_resample_map_destroy(&spread_map);
   REQUIRE_OK(sv_volume_build_trees(spread, 4, 0));
   REQUIRE_OK(sv_volume_build_trees(ref, 4, 0));
   const double cx[3] = {-1, 0, 1};

@@ -68,6 +68,15 @@ sv_status sv_par_volume_totals(MPI_Comm comm, sv_volume *v);
  * face sees its neighbour across it as in one process: the same gradients, bit for bit. */
 sv_status sv_par_gradients_central(MPI_Comm comm, sv_volume *v, const int *owner);
 
+/* Collective: sample gradients interpolated from vertex gradients vg (sv_vertex_gradients of
+ * this rank's mesh m, field f), through the map sv_par_resample gave this rank. Distributed
+ * pieces keep one layer of overlapping cells, so a vertex on a piece's boundary sees every cell
+ * around it and its gradient has no seam; each sample's gradient then comes, like its value,
+ * from the lowest rank whose cells hold it. v: this rank's blocks, which get the gradients.
+ * Blocks must be where owner says (v's supervoxels ascending). */
+sv_status sv_par_vertex_gradients(MPI_Comm comm, const sv_resample_map *map, const sv_mesh *m, int distributed,
+                                  const sv_field *f, const double *vg, sv_volume *v, const int *owner);
+
 /* ---- load repartition ---- */
 
 typedef struct sv_par_balance_stats {

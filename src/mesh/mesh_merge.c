@@ -96,6 +96,89 @@ static void copy_tuple(sv_array *dst, int64_t di, const sv_array *src, int64_t s
   memcpy((char *)dst->data + (size_t)di * w, (const char *)src->data + (size_t)si * w, w);
 }
 
+/* Cell c's points, sorted: the same cell from two pieces gives the same list. */
+static int sorted_points(const sv_mesh *m, int64_t c, int64_t *ids)
+{
+  const int64_t a = m->cell_offsets[c], n = m->cell_offsets[c + 1] - a;
+  if (n > 64)
+    return -1;
+  for (int64_t i = 0; i < n; ++i) {
+    int64_t x = m->cell_conn[a + i], j = i;
+    for (; j > 0 && ids[j - 1] > x; --j)
+      ids[j] = ids[j - 1];
+    ids[j] = x;
+  }
+  return (int)n;
+}
+
+static uint64_t hash_points(const int64_t *ids, int n)
+{
+  uint64_t h = 0x9E3779B97F4A7C15u ^ (uint64_t)n;
+  for (int i = 0; i < n; ++i) {
+    h ^= (uint64_t)ids[i] + 0x9E3779B97F4A7C15u + (h << 6) + (h >> 2);
+    h *= 0xBF58476D1CE4E5B9u;
+  }
+  return h ^ (h >> 31);
+}
+
+/* A duplicate ghost cell whose twin (the same points: the owned cell, or another piece's ghost
+ * copy) is among the merged pieces is one cell twice: it goes, or a vertex's star would count
+ * the cell twice (vertex gradients at the seams between the pieces a rank holds). */
+static sv_status drop_twins(sv_mesh *m, int64_t *dropped)
+{
+  const uint8_t *g = sv_mesh_cell_ghosts(m);
+  *dropped = 0;
+  if (!g || m->ncells == 0)
+    return SV_OK;
+  size_t cap = 2;
+  while (cap < 2 * (size_t)m->ncells)
+    cap <<= 1;
+  int64_t *slot = NULL;
+  uint8_t *keep = NULL;
+  sv_status st = SV_ALLOC(slot, cap, "a cell table");
+  if (st == SV_OK)
+    st = SV_ALLOC(keep, (size_t)m->ncells, "a cell mask");
+  if (st != SV_OK) {
+    free(slot);
+    return st;
+  }
+  for (size_t i = 0; i < cap; ++i)
+    slot[i] = -1;
+  int64_t ids[64], other[64];
+  for (int64_t c = 0; c < m->ncells; ++c) {
+    keep[c] = 1;
+    const int n = g[c] & SV_GHOST_DUPLICATE_CELL ? -1 : sorted_points(m, c, ids);
+    if (n < 0)
+      continue;
+    size_t h = (size_t)hash_points(ids, n) & (cap - 1);
+    while (slot[h] >= 0)
+      h = (h + 1) & (cap - 1);
+    slot[h] = c;
+  }
+  /* then the ghosts: each goes if an owned cell or an earlier ghost (two pieces can hold a copy
+   * of the same cell of a third) has its points, else it joins the table */
+  for (int64_t c = 0; c < m->ncells; ++c) {
+    const int n = g[c] & SV_GHOST_DUPLICATE_CELL ? sorted_points(m, c, ids) : -1;
+    if (n < 0)
+      continue;
+    size_t h = (size_t)hash_points(ids, n) & (cap - 1);
+    for (; slot[h] >= 0; h = (h + 1) & (cap - 1))
+      if (m->cell_types[slot[h]] == m->cell_types[c] && sorted_points(m, slot[h], other) == n &&
+          !memcmp(ids, other, sizeof(int64_t) * (size_t)n)) {
+        keep[c] = 0;
+        ++*dropped;
+        break;
+      }
+    if (keep[c])
+      slot[h] = c;
+  }
+  free(slot);
+  if (*dropped)
+    st = sv_mesh_extract_cells(m, keep);
+  free(keep);
+  return st;
+}
+
 sv_status sv_mesh_merge(const sv_mesh *const *pieces, int n, int drop_ghosts, const char *name,
                         sv_mesh **out)
 {
@@ -224,6 +307,11 @@ sv_status sv_mesh_merge(const sv_mesh *const *pieces, int n, int drop_ghosts, co
     free(keep);
     if (st != SV_OK)
       goto done;
+  }
+  if (!drop_ghosts && by_gid && n > 1) { /* some pieces, not all: keep the overlap, once */
+    int64_t twins = 0;
+    SV_TRY(st, drop_twins(m, &twins), done);
+    m->skipped.ghost_duplicates += twins;
   }
   *out = m;
   m = NULL;

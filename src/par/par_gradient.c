@@ -2,10 +2,11 @@
  * takes its neighbour across the face from a supervoxel around it, which another rank may own;
  * those blocks come over first, so the gradients have no seams where ownership changes. */
 #include "supervox/gradient.h"
-#include "supervox/par.h"
+#include "par/par_impl.h"
 
 #include "core/alloc.h"
 
+#include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -105,6 +106,60 @@ sv_status sv_par_gradients_central(MPI_Comm user_comm, sv_volume *v, const int *
   free(wanted);
   free(which);
   free(req);
+  MPI_Comm_free(&comm);
+  return st;
+}
+
+sv_status sv_par_vertex_gradients(MPI_Comm user_comm, const sv_resample_map *map, const sv_mesh *m, int distributed,
+                                  const sv_field *f, const double *vg, sv_volume *v, const int *owner)
+{
+  if (!distributed) /* the map is of this rank's own supervoxels */
+    return sv_par_agree(user_comm, map ? sv_volume_gradients_interpolated(v, map, m, vg)
+                                       : sv_volume_alloc_gradients(v));
+  MPI_Comm comm;
+  SV_CHECK(MPI_Comm_dup(user_comm, &comm) == MPI_SUCCESS, SV_ERR_MPI, "MPI_Comm_dup failed");
+  int rank;
+  MPI_Comm_rank(comm, &rank);
+  const sv_layout *l = v->layout;
+  /* this rank's partial blocks (those its cells meet) with their gradients; NaN elsewhere */
+  sv_volume *part = NULL;
+  float *none = NULL;
+  int64_t biggest = 1;
+  for (int i = 0; i < l->n; ++i)
+    biggest = samples_of(&l->sv[i]) > biggest ? samples_of(&l->sv[i]) : biggest;
+  sv_status st = map ? sv_resample(map, m, f, &part) : SV_OK;
+  if (st == SV_OK && part)
+    st = sv_volume_gradients_interpolated(part, map, m, vg);
+  if (st == SV_OK)
+    st = sv_volume_alloc_gradients(v);
+  if (st == SV_OK)
+    st = SV_ALLOC(none, (size_t)(3 * biggest), "an empty block");
+  for (int64_t i = 0; st == SV_OK && i < 3 * biggest; ++i)
+    none[i] = NAN;
+  st = sv_par_agree(comm, st);
+  MPI_Op op;
+  if (st == SV_OK)
+    st = par_first_known_op(&op);
+  st = sv_par_agree(comm, st);
+  /* each sample's gradient from the lowest rank whose cells hold it, as its value came */
+  for (int i = 0, k = 0; st == SV_OK && i < l->n; ++i) {
+    if (owner[i] < 0)
+      continue;
+    const int b = part ? sv_volume_block_of(part, i) : -1;
+    float *recv = NULL;
+    if (owner[i] == rank) {
+      while (k < v->nblocks && v->blocks[k].supervoxel != i)
+        ++k;
+      recv = v->blocks[k].gradient;
+    }
+    if (MPI_Reduce(b >= 0 ? part->blocks[b].gradient : none, recv, (int)(3 * samples_of(&l->sv[i])), MPI_FLOAT, op,
+                   owner[i], comm) != MPI_SUCCESS)
+      st = sv_error(SV_ERR_MPI, "MPI_Reduce of the gradients of supervoxel %d failed", i);
+  }
+  if (st == SV_OK)
+    MPI_Op_free(&op);
+  sv_volume_destroy(&part);
+  free(none);
   MPI_Comm_free(&comm);
   return st;
 }

@@ -1,6 +1,6 @@
 /* A volume spread over ranks: supervoxels owned by ranks (round robin, or k-d boxes), resampled
  * once each, from the cell that holds the sample. */
-#include "supervox/par.h"
+#include "par/par_impl.h"
 
 #include "core/alloc.h"
 #include "supervox/log.h"
@@ -95,9 +95,6 @@ sv_status sv_par_bounds(MPI_Comm user_comm, const sv_mesh *m, double b[6])
   return SV_OK;
 }
 
-/* The first value that is not NaN, in rank order: MPI applies a non-commutative operation to
- * the ranks in order, so the merged sample is the one of the lowest rank that holds it, which
- * is the one of the first cell by index in the single-process read of the same pieces. */
 static void first_known(void *in, void *inout, int *len, MPI_Datatype *type)
 {
   (void)type;
@@ -105,6 +102,12 @@ static void first_known(void *in, void *inout, int *len, MPI_Datatype *type)
   float *b = inout;
   for (int i = 0; i < *len; ++i)
     b[i] = a[i] == a[i] ? a[i] : b[i];
+}
+
+sv_status par_first_known_op(MPI_Op *op)
+{
+  SV_CHECK(MPI_Op_create(first_known, 0, op) == MPI_SUCCESS, SV_ERR_MPI, "MPI_Op_create failed");
+  return SV_OK;
 }
 
 /* Supervoxels whose box meets the box b (the rank's cells): the only ones its cells can fill. */
@@ -176,8 +179,8 @@ static sv_status merge_partial(MPI_Comm comm, const sv_layout *l, const int *own
       MPI_Allreduce(MPI_IN_PLACE, nonfinite, l->n, MPI_INT64_T, MPI_SUM, comm) != MPI_SUCCESS)
     st = sv_error(SV_ERR_MPI, "MPI_Allreduce of non-finite counts failed");
   MPI_Op op;
-  if (st == SV_OK && MPI_Op_create(first_known, 0, &op) != MPI_SUCCESS)
-    st = sv_error(SV_ERR_MPI, "MPI_Op_create failed");
+  if (st == SV_OK)
+    st = par_first_known_op(&op);
   for (int i = 0, k = 0; st == SV_OK && i < l->n; ++i) {
     const int32_t *d = l->sv[i].dims;
     const int count = (int)((int64_t)d[0] * d[1] * d[2]);

@@ -71,21 +71,28 @@ static sv_status gradients_of(const volume_request *r, volume_result *out)
   const sv_mesh *m = out->mesh;
   int mode = !strcmp(r->gradients, "vertex") ? 1 : !strcmp(r->gradients, "central") ? 2 : !strcmp(r->gradients, "auto") ? 3 : 0;
   const sv_array *a = sv_mesh_find_array(m, r->field, SV_POINT_DATA);
-  if (mode == 3)
+  if (mode == 3) /* with pieces each rank would judge its own: central, the same everywhere */
     mode = out->distributed || sv_gradient_prefer_central(m, out->layout) || !a ? 2 : 1;
-  SV_CHECK(!(mode == 1 && out->distributed), SV_ERR_UNSUPPORTED,
-           "%s: vertex gradients of pieces spread over ranks are not supported yet; use --gradients central",
-           r->path);
   out->gradients_used = mode == 1 ? "vertex" : mode == 2 ? "central" : "none";
   if (mode == 1) {
-    SV_CHECK(a, SV_ERR_ARG, "--gradients vertex needs point data; '%s' is cell data", r->field);
-    double *vg = malloc(sizeof(double) * 3 * (size_t)(m->npoints ? m->npoints : 1));
-    SV_CHECK(vg, SV_ERR_NOMEM, "out of memory for vertex gradients");
-    sv_status st = out->coloring ? SV_OK : sv_coloring_create(m, &out->coloring);
-    if (st == SV_OK)
+    const int empty = out->distributed && m->ncells == 0; /* a rank left without pieces */
+    sv_status st = empty || a ? SV_OK : sv_error(SV_ERR_ARG, "--gradients vertex needs point data; '%s' is cell data",
+                                                  r->field);
+    double *vg = NULL;
+    if (st == SV_OK && !empty && !(vg = malloc(sizeof(double) * 3 * (size_t)(m->npoints ? m->npoints : 1))))
+      st = sv_error(SV_ERR_NOMEM, "out of memory for vertex gradients");
+    if (st == SV_OK && !empty && !out->coloring)
+      st = sv_coloring_create(m, &out->coloring);
+    if (st == SV_OK && !empty)
       st = sv_vertex_gradients(m, a, r->component, SV_GRADIENT_COLORING, out->coloring, vg);
-    if (st == SV_OK)
+    const sv_field fd = {r->field, -1, r->component};
+    if (r->nranks > 1) { /* every rank reaches the exchange, or learns why one did not */
+      st = sv_par_agree(r->comm, st);
+      if (st == SV_OK)
+        st = sv_par_vertex_gradients(r->comm, out->map, m, out->distributed, &fd, vg, out->v, out->owner);
+    } else if (st == SV_OK) {
       st = sv_volume_gradients_interpolated(out->v, out->map, m, vg);
+    }
     free(vg);
     SV_CALL(st);
   } else if (mode == 2) {

@@ -1,0 +1,10 @@
+/* What the MPI files share. */
+#pragma once
+
+#include "supervox/par.h"
+
+/* MPI_Op "the first value that is not NaN, in rank order" (non-commutative: MPI applies it to
+ * the ranks in order), for merging partial blocks: each sample from the lowest rank that has
+ * it, which is the first cell by index in the single-process read of the same pieces. Free it
+ * with MPI_Op_free. */
+sv_status par_first_known_op(MPI_Op *op);
