@@ -2,7 +2,7 @@
 """supervox render under mpirun as a user meets it: the same command at 1, 2, 3, 4 and 8 ranks
 (oversubscribed) x 1 and 2 threads gives the picture of a plain run within 1/255 per channel,
 for a .pvtu (each rank reads its pieces) and a .vtu (every rank reads it); an orbit's frames
-too, with shading (gradients across ranks), binary swap, load repartition and a time series; a failure on the ranks is reported once, by rank 0, with exit status 1; a serial command
+too, with shading (gradients across ranks), binary swap, load repartition, the volume store and a time series; a failure on the ranks is reported once, by rank 0, with exit status 1; a serial command
 (gen) runs once.
 
 usage: test_mpi_cli.py SUPERVOX MPIEXEC WORKDIR
@@ -113,6 +113,23 @@ def main():
         if r.returncode == 0:
             d = max_difference(sv, 'vertex_plain.exr', out)
             check(d <= 1 / 255, 'vertex gradients at %d ranks: %g from the plain run' % (ranks, d))
+
+    # the volume store: a plain run writes it, ranks each load the blocks they own (no reading,
+    # no resampling); a run over ranks that misses it writes nothing (each rank has a part)
+    stargs = scenes['fault.pvtu'] + ['--store', 'st_mpi', '--json']
+    r = run(sv, 'render', 'fault.pvtu', *stargs, '-o', 'store_plain.exr')
+    check(r.returncode == 0 and json.loads(r.stdout)['from_store'] is False, 'plain run into the store: ' + r.stderr)
+    r = run(*mpirun, 3, sv, 'render', 'fault.pvtu', *stargs, '-o', 'store_3.exr', env=mpi_env(1))
+    j = json.loads(r.stdout) if r.returncode == 0 else {}
+    check(j.get('from_store') is True and j['seconds']['read'] == 0 and j['seconds']['resample'] == 0,
+          'ranks from the store: %s %s' % (j.get('from_store'), r.stderr))
+    if j:
+        d = max_difference(sv, 'store_plain.exr', 'store_3.exr')
+        check(d <= 1 / 255, 'ranks from the store: %g from the plain run' % d)
+    r = run(*mpirun, 2, sv, 'render', 'fault.pvtu', *scenes['fault.pvtu'], '--store', 'st_empty', '-o', 'x.exr',
+            env=mpi_env(1))
+    ls = run(sv, 'store', 'ls', '--store', 'st_empty')
+    check(r.returncode == 0 and '0 entries' in ls.stdout, 'a run over ranks wrote the store: %r' % ls.stdout)
 
     # load repartition on a skewed scene (only the blob's core visible): supervoxels move off the
     # loaded ranks, the picture stays the same

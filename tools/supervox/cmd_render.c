@@ -274,11 +274,7 @@ int cmd_render(int argc, char **argv)
     fprintf(stderr, "supervox render: binary-swap compositing needs --ownership kd\n");
     return 2;
   }
-  if (spread && !no_store) {
-    if (store_dir && mpi->rank == 0)
-      SV_WARN("the volume store is not used with more than one rank yet: resampling");
-    no_store = 1;
-  }
+
   sv_camera cam;
   memset(&cam, 0, sizeof cam);
   double bgd[3], rg[2] = {0, 0};

@@ -322,7 +322,7 @@ static sv_status finish(const volume_request *r, volume_result *out)
   double t = sv_time_now();
   SV_CALL(sv_volume_build_trees(out->v, r->leaf, (float)r->tol));
   out->t_bono = sv_time_now() - t;
-  if (r->store) {
+  if (r->store && r->nranks <= 1) { /* over ranks each holds a part: the store is read, not written */
     t = sv_time_now();
     char real[4096];
     if (sv_store_put(r->store, &out->key, out->v, realpath(r->path, real) ? real : r->path, out->time) == SV_OK)
@@ -335,10 +335,42 @@ static sv_status finish(const volume_request *r, volume_result *out)
 }
 
 /* Loads the entry when the store has it; 0 with out->v NULL when not (or when it was damaged). */
+/* Over several ranks each loads the blocks it owns; the entry counts only if every rank got its
+ * blocks (a damaged copy is then left to a single process to rebuild). */
+static sv_status try_store_ranks(const volume_request *r, volume_result *out)
+{
+  const double t = sv_time_now();
+  int rank, *owned = NULL, n = 0;
+  MPI_Comm_rank(r->comm, &rank);
+  sv_status st = sv_store_open_entry(r->store, &out->key, &out->entry);
+  if (st == SV_OK)
+    st = sv_par_owned(out->layout, out->owner, rank, &owned, &n);
+  if (st == SV_OK)
+    st = sv_store_load(out->entry, owned, n, &out->v);
+  free(owned);
+  int loaded = st == SV_OK;
+  MPI_Allreduce(MPI_IN_PLACE, &loaded, 1, MPI_INT, MPI_MIN, r->comm);
+  out->t_load = sv_time_now() - t;
+  if (!loaded) {
+    if (st != SV_OK && st != SV_ERR_NOT_FOUND)
+      SV_WARN("the store entry cannot be used on every rank, resampling: %s", sv_last_error());
+    sv_volume_destroy(&out->v);
+    sv_store_entry_close(&out->entry);
+    sv_error_clear();
+    return SV_OK;
+  }
+  out->layout = sv_store_entry_layout(out->entry);
+  out->from_store = 1;
+  out->gradients_used = r->gradients;
+  return sv_par_volume_totals(r->comm, out->v); /* the whole volume's range on every rank */
+}
+
 static sv_status try_store(const volume_request *r, volume_result *out)
 {
   if (!r->store)
     return SV_OK;
+  if (r->nranks > 1)
+    return try_store_ranks(r, out);
   const double t = sv_time_now();
   sv_status st = sv_store_open_entry(r->store, &out->key, &out->entry);
   if (st == SV_OK)
@@ -415,7 +447,7 @@ static sv_status get_grid(const volume_request *r, volume_result *out)
     t = sv_time_now();
     sv_status st = agreed(r, grid_record(r, g, &rec));
     out->t_hash = sv_time_now() - t;
-    if (st == SV_OK && r->store && sv_store_input_put(r->store, &fp, &rec) != SV_OK)
+    if (st == SV_OK && r->store && r->nranks <= 1 && sv_store_input_put(r->store, &fp, &rec) != SV_OK)
       SV_WARN("%s", sv_last_error());
     if (st != SV_OK) {
       sv_vdb_grid_destroy(&g);
@@ -468,9 +500,19 @@ static sv_status get_mesh(const volume_request *r, volume_result *out)
     files[0] = r->path;
     for (int i = 0; i < np; ++i)
       files[i + 1] = sv_dataset_piece_path(ds, r->step, i);
-    SV_TRY(st, sv_input_fingerprint(files, np + 1, r->field, r->step, &fp), done);
-    have = sv_store_input_get(r->store, &fp, &rec) == SV_OK && rec.kind == 0;
+    int rank = 0;
+    if (r->nranks > 1)
+      MPI_Comm_rank(r->comm, &rank);
+    if (rank == 0) { /* one rank asks: the files' identity may differ between nodes */
+      st = sv_input_fingerprint(files, np + 1, r->field, r->step, &fp);
+      have = st == SV_OK && sv_store_input_get(r->store, &fp, &rec) == SV_OK && rec.kind == 0;
+    }
+    SV_TRY(st, agreed(r, st), done);
     sv_error_clear();
+    if (r->nranks > 1) {
+      MPI_Bcast(&have, 1, MPI_INT, 0, r->comm);
+      MPI_Bcast(&rec, (int)sizeof rec, MPI_BYTE, 0, r->comm);
+    }
   }
   out->t_fingerprint = sv_time_now() - t;
   if (!have) {
@@ -484,11 +526,11 @@ static sv_status get_mesh(const volume_request *r, volume_result *out)
     if (out->distributed)
       rec.time = sv_dataset_time(ds, r->step);
     out->t_hash = sv_time_now() - t;
-    if (r->store && sv_store_input_put(r->store, &fp, &rec) != SV_OK)
+    if (r->store && r->nranks <= 1 && sv_store_input_put(r->store, &fp, &rec) != SV_OK)
       SV_WARN("%s", sv_last_error());
   }
   out->time = rec.time;
-  if (out->distributed) /* the layout covers every rank's pieces */
+  if (out->distributed && !have) /* the layout covers every rank's pieces */
     SV_TRY(st, sv_par_bounds(r->comm, out->mesh, rec.bounds), done);
   SV_TRY(st, agreed(r, sv_layout_create(rec.bounds, &r->layout, &out->own_layout)), done);
   out->layout = out->own_layout;
