@@ -121,10 +121,11 @@ def main():
         f.write('''// two views of the series, as a batch
 {
   "defaults": {"size": [40, 30], "range": [-1, 1], "no_store": true},  /* every image */
+  /*/ a comment that starts with a slash, and "a // string" in it */
   "datasets": [
     {"file": "../series.pvd", "field": "smooth", "resolution": 24, "time_steps": "1:2",
      "images": [
-       {"output": "front.exr", "azimuth": 0, "shade": true, "gradients": "central"},
+       {"output": "front.exr", "azimuth": 0, "shade": true, "gradients": "central", "colormap": "cool-to-warm"},
        {"output": "turn.exr", "frames": 2, "opacity": "-1:0,1:0.8", "eye": [2, -2, 1.5], "at": [0.5, 0.5, 0.5]}
      ]}
   ]

@@ -140,6 +140,7 @@ sv_status sv_par_vertex_gradients(MPI_Comm user_comm, const sv_resample_map *map
   MPI_Op op;
   if (st == SV_OK)
     st = par_first_known_op(&op);
+  const int have_op = st == SV_OK;
   st = sv_par_agree(comm, st);
   /* each sample's gradient from the lowest rank whose cells hold it, as its value came */
   for (int i = 0, k = 0; st == SV_OK && i < l->n; ++i) {
@@ -156,7 +157,7 @@ sv_status sv_par_vertex_gradients(MPI_Comm user_comm, const sv_resample_map *map
                    owner[i], comm) != MPI_SUCCESS)
       st = sv_error(SV_ERR_MPI, "MPI_Reduce of the gradients of supervoxel %d failed", i);
   }
-  if (st == SV_OK)
+  if (have_op)
     MPI_Op_free(&op);
   sv_volume_destroy(&part);
   free(none);

@@ -181,6 +181,7 @@ static sv_status merge_partial(MPI_Comm comm, const sv_layout *l, const int *own
   MPI_Op op;
   if (st == SV_OK)
     st = par_first_known_op(&op);
+  const int have_op = st == SV_OK;
   for (int i = 0, k = 0; st == SV_OK && i < l->n; ++i) {
     const int32_t *d = l->sv[i].dims;
     const int count = (int)((int64_t)d[0] * d[1] * d[2]);
@@ -198,7 +199,7 @@ static sv_status merge_partial(MPI_Comm comm, const sv_layout *l, const int *own
     else if (owner == rank)
       block_stats(&v->blocks[k], count, nonfinite[i]);
   }
-  if (st == SV_OK)
+  if (have_op)
     MPI_Op_free(&op);
   free(nonfinite);
   free(nan_block);

@@ -134,7 +134,8 @@ static void blank_comments(char *t)
       if (!*p)
         break;
     } else if (p[0] == '/' && p[1] == '*') {
-      for (; *p && !(p[0] == '*' && p[1] == '/'); ++p)
+      p[0] = p[1] = ' '; /* the opening pair first: in slash-star-slash the star opens, it does not close */
+      for (p += 2; *p && !(p[0] == '*' && p[1] == '/'); ++p)
         *p = *p == '\n' ? '\n' : ' ';
       if (!*p)
         break;

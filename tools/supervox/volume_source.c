@@ -221,7 +221,7 @@ static sv_status import_grid(const volume_request *r, const int32_t lo[3], sv_vd
     if (st == SV_OK)
       st = sv_volume_create(out->layout, owned, n, 0, &out->v);
     free(owned);
-    SV_CALL(st);
+    SV_CALL(sv_par_agree(r->comm, st)); /* before the ranks part ways */
   } else {
     SV_CALL(sv_volume_create(out->layout, NULL, 0, 0, &out->v));
   }
@@ -496,7 +496,7 @@ static sv_status get_mesh(const volume_request *r, volume_result *out)
   if (r->store) {
     const int np = sv_dataset_pieces(ds, r->step);
     files = malloc(sizeof *files * (size_t)(np + 1));
-    SV_TRY_CHECK(st, files, done, SV_ERR_NOMEM, "out of memory");
+    SV_TRY(st, agreed(r, files ? SV_OK : sv_error(SV_ERR_NOMEM, "out of memory")), done);
     files[0] = r->path;
     for (int i = 0; i < np; ++i)
       files[i + 1] = sv_dataset_piece_path(ds, r->step, i);
@@ -611,7 +611,7 @@ sv_status volume_next_step(const volume_request *r, volume_result *out)
                        : sv_resample(out->map, out->mesh, &fd, &out->v);
     out->t_resample = sv_time_now() - t;
   }
-  if (st == SV_OK && r->store) {
+  if (st == SV_OK && r->store && r->nranks <= 1) { /* over ranks the store is read, not written */
     sv_input_record rec;
     st = sv_input_record_of(out->mesh, r->field, &rec);
     if (st == SV_OK)
