@@ -56,6 +56,46 @@ static sv_status check_count(int64_t n, const char *what)
   return SV_OK;
 }
 
+/* The rows [a, b) of the image rank q holds at the end of compositing. */
+typedef void (*rows_fn)(int height, int param, int q, int *a, int *b);
+
+static void strip_rows(int height, int nranks, int q, int *a, int *b)
+{
+  *a = strip_begin(height, nranks, q);
+  *b = strip_begin(height, nranks, q + 1);
+}
+
+/* Collective: rank root gathers every rank's rows (rows(height, param, q)) into out; mine is
+ * this rank's first row. */
+static sv_status gather_rows(MPI_Comm comm, int root, int width, int height, rows_fn rows, int param,
+                             const float *mine, float *out)
+{
+  int rank, P, a, b;
+  MPI_Comm_rank(comm, &rank);
+  MPI_Comm_size(comm, &P);
+  rows(height, param, rank, &a, &b);
+  int *gc = NULL, *gd = NULL;
+  sv_status st = check_count(4 * (int64_t)width * height, "gathering the image");
+  if (st == SV_OK && rank == root) {
+    st = SV_ALLOC(gc, (size_t)P, "gather counts");
+    if (st == SV_OK)
+      st = SV_ALLOC(gd, (size_t)P, "gather offsets");
+    for (int q = 0; st == SV_OK && q < P; ++q) {
+      int qa, qb;
+      rows(height, param, q, &qa, &qb);
+      gd[q] = (int)(4 * (int64_t)qa * width);
+      gc[q] = (int)(4 * (int64_t)(qb - qa) * width);
+    }
+  }
+  st = sv_par_agree(comm, st);
+  if (st == SV_OK &&
+      MPI_Gatherv(mine, 4 * width * (b - a), MPI_FLOAT, out, gc, gd, MPI_FLOAT, root, comm) != MPI_SUCCESS)
+    st = sv_error(SV_ERR_MPI, "MPI_Gatherv of the image failed");
+  free(gc);
+  free(gd);
+  return st;
+}
+
 /* Packs the rows of every sub-image that fall in each rank's strip, rank by rank. */
 static sv_status pack(const sv_subimage *subs, int n, int height, int P, int *counts, int *displs, char **out)
 {
@@ -135,7 +175,7 @@ sv_status sv_par_composite(MPI_Comm user_comm, const sv_subimage *subs, int n, i
   MPI_Comm_rank(comm, &rank);
   MPI_Comm_size(comm, &P);
   const double t0 = MPI_Wtime();
-  int *sc = NULL, *sd = NULL, *rc = NULL, *rd = NULL, *gc = NULL, *gd = NULL;
+  int *sc = NULL, *sd = NULL, *rc = NULL, *rd = NULL;
   char *sendbuf = NULL, *recvbuf = NULL;
   sv_subimage *mine = NULL;
   float *strip = NULL;
@@ -175,24 +215,8 @@ sv_status sv_par_composite(MPI_Comm user_comm, const sv_subimage *subs, int n, i
     st = sv_composite(mine, nmine, width, s1 - s0, strip);
   st = sv_par_agree(comm, st);
   const double t3 = MPI_Wtime();
-  if (st == SV_OK && rank == root) {
-    st = SV_ALLOC(gc, (size_t)P, "gather counts");
-    if (st == SV_OK)
-      st = SV_ALLOC(gd, (size_t)P, "gather offsets");
-    for (int q = 0; st == SV_OK && q < P; ++q) {
-      const int64_t a = 4 * (int64_t)width * strip_begin(height, P, q),
-                    b = 4 * (int64_t)width * strip_begin(height, P, q + 1);
-      st = check_count(b, "gathering the image");
-      if (st == SV_OK) {
-        gd[q] = (int)a;
-        gc[q] = (int)(b - a);
-      }
-    }
-  }
-  st = sv_par_agree(comm, st);
-  if (st == SV_OK && MPI_Gatherv(strip, 4 * width * (s1 - s0), MPI_FLOAT, out, gc, gd, MPI_FLOAT, root, comm) !=
-                         MPI_SUCCESS)
-    st = sv_error(SV_ERR_MPI, "MPI_Gatherv of image strips failed");
+  if (st == SV_OK)
+    st = gather_rows(comm, root, width, height, strip_rows, P, strip, out);
   int64_t sent = 0;
   for (int q = 0; sc && q < P; ++q)
     sent += q == rank ? 0 : sc[q];
@@ -201,8 +225,6 @@ sv_status sv_par_composite(MPI_Comm user_comm, const sv_subimage *subs, int n, i
   free(sd);
   free(rc);
   free(rd);
-  free(gc);
-  free(gd);
   free(sendbuf);
   free(recvbuf);
   free(mine);
@@ -319,7 +341,6 @@ sv_status sv_par_composite_binary_swap(MPI_Comm user_comm, const sv_layout *l, c
   const double t0 = MPI_Wtime();
   const int64_t npx = (int64_t)width * height;
   float *c = NULL, *z = NULL, *buf = NULL;
-  int *gc = NULL, *gd = NULL;
   int64_t sent = 0;
   sv_status st = one_box(l, owned, nowned)
                      ? SV_OK
@@ -359,27 +380,12 @@ sv_status sv_par_composite_binary_swap(MPI_Comm user_comm, const sv_layout *l, c
   }
   st = sv_par_agree(comm, st);
   const double t2 = MPI_Wtime();
-  if (st == SV_OK && rank == root) {
-    st = SV_ALLOC(gc, (size_t)P, "gather counts");
-    if (st == SV_OK)
-      st = SV_ALLOC(gd, (size_t)P, "gather offsets");
-    for (int q = 0; st == SV_OK && q < P; ++q) {
-      int a, b;
-      swap_rows(height, leaves, q, &a, &b);
-      gd[q] = (int)(4 * (int64_t)a * width);
-      gc[q] = (int)(4 * (int64_t)(b - a) * width);
-    }
-  }
-  st = sv_par_agree(comm, st);
-  if (st == SV_OK && MPI_Gatherv(c + 4 * (int64_t)y0 * width, rank < leaves ? 4 * width * (y1 - y0) : 0, MPI_FLOAT,
-                                 out, gc, gd, MPI_FLOAT, root, comm) != MPI_SUCCESS)
-    st = sv_error(SV_ERR_MPI, "MPI_Gatherv of image parts failed");
+  if (st == SV_OK)
+    st = gather_rows(comm, root, width, height, swap_rows, leaves, c + 4 * (int64_t)y0 * width, out);
   fill_stats(stats, sent, 0, t2 - t1, t1 - t0, t0);
   free(c);
   free(z);
   free(buf);
-  free(gc);
-  free(gd);
   MPI_Comm_free(&comm);
   return st;
 }
