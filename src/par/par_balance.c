@@ -2,7 +2,7 @@
  * pile up on a few ranks, whole supervoxels move from the most loaded rank to the least loaded,
  * each as its serialized VDB grid with its BONO tree. The plan is computed from the same
  * gathered numbers on every rank, so every rank knows every move without more messages. */
-#include "supervox/par.h"
+#include "par/par_impl.h"
 #include "supervox/store.h"
 
 #include "core/alloc.h"
@@ -110,10 +110,8 @@ sv_status sv_par_rebalance(MPI_Comm user_comm, sv_volume **vp, int *owner, const
   sv_volume *v = *vp;
   const int nold = v->nblocks; /* v goes when the moves are done */
   MPI_Comm comm;
-  SV_CHECK(MPI_Comm_dup(user_comm, &comm) == MPI_SUCCESS, SV_ERR_MPI, "MPI_Comm_dup failed");
   int rank, P;
-  MPI_Comm_rank(comm, &rank);
-  MPI_Comm_size(comm, &P);
+  SV_CALL(par_dup(user_comm, &comm, &rank, &P));
   const double t0 = MPI_Wtime();
   int *counts = NULL, *displs = NULL, *from = NULL, *to = NULL, *keep = NULL, *incoming = NULL;
   int64_t *mine = NULL, *all = NULL, *load = NULL, *costs = NULL;

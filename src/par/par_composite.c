@@ -3,7 +3,7 @@
  * strip's rank, which composites what it got front to back (src/composite), and rank root
  * gathers the strips. Sub-images are sorted per pixel by depth and supervoxel id, so which
  * rank cast which supervoxel, and the order messages arrive in, change nothing. */
-#include "supervox/par.h"
+#include "par/par_impl.h"
 
 #include "core/alloc.h"
 #include "supervox/log.h"
@@ -170,10 +170,8 @@ sv_status sv_par_composite(MPI_Comm user_comm, const sv_subimage *subs, int n, i
 {
   SV_CHECK(width > 0 && height > 0, SV_ERR_ARG, "image of %d x %d pixels", width, height);
   MPI_Comm comm;
-  SV_CHECK(MPI_Comm_dup(user_comm, &comm) == MPI_SUCCESS, SV_ERR_MPI, "MPI_Comm_dup failed");
   int rank, P;
-  MPI_Comm_rank(comm, &rank);
-  MPI_Comm_size(comm, &P);
+  SV_CALL(par_dup(user_comm, &comm, &rank, &P));
   const double t0 = MPI_Wtime();
   int *sc = NULL, *sd = NULL, *rc = NULL, *rd = NULL;
   char *sendbuf = NULL, *recvbuf = NULL;
@@ -331,10 +329,8 @@ sv_status sv_par_composite_binary_swap(MPI_Comm user_comm, const sv_layout *l, c
 {
   SV_CHECK(width > 0 && height > 0, SV_ERR_ARG, "image of %d x %d pixels", width, height);
   MPI_Comm comm;
-  SV_CHECK(MPI_Comm_dup(user_comm, &comm) == MPI_SUCCESS, SV_ERR_MPI, "MPI_Comm_dup failed");
   int rank, P;
-  MPI_Comm_rank(comm, &rank);
-  MPI_Comm_size(comm, &P);
+  SV_CALL(par_dup(user_comm, &comm, &rank, &P));
   int leaves = 1;
   while (2 * leaves <= P)
     leaves *= 2;

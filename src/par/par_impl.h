@@ -8,3 +8,7 @@
  * it, which is the first cell by index in the single-process read of the same pieces. Free it
  * with MPI_Op_free. */
 sv_status par_first_known_op(MPI_Op *op);
+
+/* The caller's communicator duplicated for supervox's own messages, with this rank and the
+ * rank count: every collective here starts with it and frees comm at the end. */
+sv_status par_dup(MPI_Comm user_comm, MPI_Comm *comm, int *rank, int *size);

@@ -104,6 +104,14 @@ static void first_known(void *in, void *inout, int *len, MPI_Datatype *type)
     b[i] = a[i] == a[i] ? a[i] : b[i];
 }
 
+sv_status par_dup(MPI_Comm user_comm, MPI_Comm *comm, int *rank, int *size)
+{
+  SV_CHECK(MPI_Comm_dup(user_comm, comm) == MPI_SUCCESS, SV_ERR_MPI, "MPI_Comm_dup failed");
+  MPI_Comm_rank(*comm, rank);
+  MPI_Comm_size(*comm, size);
+  return SV_OK;
+}
+
 sv_status par_first_known_op(MPI_Op *op)
 {
   SV_CHECK(MPI_Op_create(first_known, 0, op) == MPI_SUCCESS, SV_ERR_MPI, "MPI_Op_create failed");
@@ -282,10 +290,8 @@ sv_status sv_par_resample(MPI_Comm user_comm, const sv_mesh *m, int distributed,
   if (map)
     *map = NULL;
   MPI_Comm comm;
-  SV_CHECK(MPI_Comm_dup(user_comm, &comm) == MPI_SUCCESS, SV_ERR_MPI, "MPI_Comm_dup failed");
   int rank, P;
-  MPI_Comm_rank(comm, &rank);
-  MPI_Comm_size(comm, &P);
+  SV_CALL(par_dup(user_comm, &comm, &rank, &P));
   /* the supervoxels this rank fills: its own, or (distributed) those its cells meet */
   int *fill = NULL, nfill = 0;
   sv_status st = SV_OK;
