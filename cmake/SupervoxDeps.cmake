@@ -13,6 +13,13 @@ pkg_check_modules(XXHASH REQUIRED IMPORTED_TARGET libxxhash)
 if(NOT SV_FUZZ)
   find_package(MPI REQUIRED COMPONENTS C)
 
+  # Debian's libmetis-dev ships neither a pkg-config file nor a CMake package.
+  find_path(METIS_INCLUDE_DIR metis.h REQUIRED)
+  find_library(METIS_LIBRARY metis REQUIRED)
+  add_library(METIS::METIS UNKNOWN IMPORTED)
+  set_target_properties(METIS::METIS PROPERTIES IMPORTED_LOCATION "${METIS_LIBRARY}"
+                        INTERFACE_INCLUDE_DIRECTORIES "${METIS_INCLUDE_DIR}")
+
   # OpenVDB ships a find module, not a config package.
   list(APPEND CMAKE_MODULE_PATH "/usr/lib/x86_64-linux-gnu/cmake/OpenVDB")
   find_package(OpenVDB REQUIRED)

@@ -22,8 +22,9 @@ endif()
 
 set(SV_GEN_SOURCES gen/rng.c gen/lattice.c gen/fields.c gen/shape_box.c gen/shape_shell.c
     gen/shape_fault.c gen/partition.c gen/gen.c)
+set(SV_PARTITION_SOURCES partition/cells.c partition/piece.c)
 set(SV_QUALITY_SOURCES mesh/quality.c)
-set(SV_PAR_SOURCES par/par_read.c par/par_volume.c par/par_composite.c par/par_render.c par/par_gradient.c par/par_balance.c)
+set(SV_PAR_SOURCES par/par_read.c par/par_volume.c par/par_composite.c par/par_render.c par/par_gradient.c par/par_balance.c par/par_split.c par/par_mesh_bytes.c)
 set(SV_RESAMPLE_SOURCES layout/layout.c resample/map.c resample/cell_samples.c resample/gather.c
     gradient/coloring.c gradient/vertex_gradient.c gradient/voxel_gradient.c
     bono/opacity.c bono/bono.c bono/bono_io.c)
@@ -32,11 +33,11 @@ set(SV_RENDER_SOURCES render/camera.c render/transfer.c render/raycast.c render/
 set(SV_STORE_SOURCES store/hash.c store/fingerprint.c store/store.c store/entry_write.c store/entry_read.c store/block_codec.c)
 
 add_library(supervox_lib STATIC ${SV_MESH_SOURCES} ${SV_CELL_SOURCES} ${SV_LOCATE_SOURCES} ${SV_IO_SOURCES}
-            ${SV_GEN_SOURCES} ${SV_QUALITY_SOURCES} ${SV_PAR_SOURCES}
+            ${SV_GEN_SOURCES} ${SV_PARTITION_SOURCES} ${SV_QUALITY_SOURCES} ${SV_PAR_SOURCES}
             ${SV_RESAMPLE_SOURCES} ${SV_STORE_SOURCES} ${SV_RENDER_SOURCES})
 target_include_directories(supervox_lib PUBLIC ${PROJECT_SOURCE_DIR}/include ${CMAKE_CURRENT_SOURCE_DIR}
                            ${PROJECT_SOURCE_DIR}/vdbwrap)
 target_compile_options(supervox_lib PRIVATE ${SV_WARNINGS} ${SV_ARCH_FLAGS})
-target_link_libraries(supervox_lib PUBLIC sv_core sv_vdbwrap ${SV_IO_LIBS} OpenMP::OpenMP_C MPI::MPI_C
+target_link_libraries(supervox_lib PUBLIC sv_core sv_vdbwrap ${SV_IO_LIBS} OpenMP::OpenMP_C MPI::MPI_C METIS::METIS
                       PkgConfig::CJSON PkgConfig::XXHASH m)
 set_target_properties(supervox_lib PROPERTIES OUTPUT_NAME supervox)

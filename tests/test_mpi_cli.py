@@ -1,7 +1,8 @@
 #!/usr/bin/python3
 """supervox render under mpirun as a user meets it: the same command at 1, 2, 3, 4 and 8 ranks
 (oversubscribed) x 1 and 2 threads gives the picture of a plain run within 1/255 per channel,
-for a .pvtu (each rank reads its pieces) and a .vtu (every rank reads it); an orbit's frames
+for a .pvtu (each rank reads its pieces) and a .vtu (rank 0 cuts it into METIS pieces; or
+coordinate bisection, or every rank reads it whole); an orbit's frames
 too, with shading (gradients across ranks), binary swap, load repartition, the volume store and a time series; a failure on the ranks is reported once, by rank 0, with exit status 1; a serial command
 (gen) runs once.
 
@@ -40,6 +41,19 @@ def max_difference(sv, a, b):
     return json.loads(r.stdout)['max']
 
 
+def same_as_plain(sv, mpirun, mesh, args, rank_counts, stem, what):
+    """The command at each rank count gives the plain run's picture within 1/255."""
+    r = run(sv, 'render', mesh, *args, '--no-store', '-o', stem + '_plain.exr')
+    check(r.returncode == 0, 'plain run, %s: %s' % (what, r.stderr))
+    for ranks in rank_counts:
+        out = '%s_%d.exr' % (stem, ranks)
+        r = run(*mpirun, ranks, sv, 'render', mesh, *args, '--no-store', '-o', out, env=mpi_env(1))
+        check(r.returncode == 0, '%s at %d ranks: %s' % (what, ranks, r.stderr))
+        if r.returncode == 0:
+            d = max_difference(sv, stem + '_plain.exr', out)
+            check(d <= 1 / 255, '%s at %d ranks: %g from the plain run' % (what, ranks, d))
+
+
 def main():
     sv, mpiexec, work = sys.argv[1], sys.argv[2], os.path.abspath(sys.argv[3])
     shutil.rmtree(work, ignore_errors=True)
@@ -75,6 +89,8 @@ def main():
                     continue
                 j = json.loads(r.stdout)  # rank 0 alone prints
                 check(j['ranks'] == ranks, '%s: %s ranks reported, %d run' % (mesh, j['ranks'], ranks))
+                want = 'none' if ranks == 1 else 'pieces' if mesh.endswith('.pvtu') else 'metis'
+                check(j['partition'] == want, '%s at %d ranks: partition %s, not %s' % (mesh, ranks, j['partition'], want))
                 d = max_difference(sv, stem + '_plain.exr', out)
                 check(d <= 1 / 255, '%s at %d ranks x %d threads: %g from the plain run (at most 1/255)' %
                       (mesh, ranks, threads, d))
@@ -104,15 +120,22 @@ def main():
     # rank holding several pieces keeps each cell once): no seams
     vargs = scenes['fault.pvtu'][:-1] + ['vertex']
     check(vargs[-2] == '--gradients', 'the fault scene changed: %r' % vargs)
-    r = run(sv, 'render', 'fault.pvtu', *vargs, '--no-store', '-o', 'vertex_plain.exr')
-    check(r.returncode == 0, 'plain vertex gradients: ' + r.stderr)
-    for ranks in (2, 3, 5):
-        out = 'vertex_%d.exr' % ranks
-        r = run(*mpirun, ranks, sv, 'render', 'fault.pvtu', *vargs, '--no-store', '-o', out, env=mpi_env(1))
-        check(r.returncode == 0, 'vertex gradients at %d ranks: %s' % (ranks, r.stderr))
+    same_as_plain(sv, mpirun, 'fault.pvtu', vargs, (2, 3, 5), 'vertex', 'vertex gradients')
+
+    # a single file cut at rank 0 by coordinate bisection, or read whole by every rank: the same
+    # picture; vertex gradients through the METIS pieces' overlap: no seams
+    for how in ('rcb', 'replicate'):
+        out = 'shell_%s.exr' % how
+        r = run(*mpirun, 3, sv, 'render', 'shell.vtu', *scenes['shell.vtu'], '--no-store', '--partition', how, '-o',
+                out, '--json', env=mpi_env(1))
+        check(r.returncode == 0 and json.loads(r.stdout)['partition'] == how, '--partition %s: %s' % (how, r.stderr))
         if r.returncode == 0:
-            d = max_difference(sv, 'vertex_plain.exr', out)
-            check(d <= 1 / 255, 'vertex gradients at %d ranks: %g from the plain run' % (ranks, d))
+            d = max_difference(sv, 'shell_plain.exr', out)
+            check(d <= 1 / 255, '--partition %s at 3 ranks: %g from the plain run' % (how, d))
+    r = run(*mpirun, 2, sv, 'render', 'shell.vtu', '-f', 'blob', '--partition', 'scotch', '-o', 'x.png', env=mpi_env(1))
+    check(r.returncode == 2 and r.stderr.count('--partition must be') == 1, '--partition scotch: %r' % r.stderr)
+    same_as_plain(sv, mpirun, 'shell.vtu', scenes['shell.vtu'] + ['--shade', '--gradients', 'vertex'], (2, 4),
+                  'shell_vertex', 'METIS pieces, vertex gradients')
 
     # the volume store: a plain run writes it, ranks each load the blocks they own (no reading,
     # no resampling); a run over ranks that misses it writes nothing (each rank has a part)
@@ -170,6 +193,18 @@ def main():
         d = max_difference(sv, 'step_%d.exr' % t, 'series_t%04d.exr' % t)
         check(d <= 1 / 255, 'series step %d at 3 ranks: %g from the plain run' % (t, d))
     check(max_difference(sv, 'step_0.exr', 'step_2.exr') > 0.01, 'the steps look alike: the test shows nothing')
+
+    # a series of single files: each step cut the same way at rank 0, mapped once
+    run(sv, 'gen', '--shape', 'box', '--cells', '6000', '--steps', '3', '-o', 'single.pvd')
+    r = run(*mpirun, 3, sv, 'render', 'single.pvd', *sargs, '--time-steps', 'all', '-o', 'single.exr', '--json',
+            env=mpi_env(1))
+    check(r.returncode == 0 and json.loads(r.stdout)['partition'] == 'metis', 'single-file series at 3 ranks: ' + r.stderr)
+    check('other cells' not in r.stderr, 'a step of the single-file series was mapped anew: ' + r.stderr)
+    for t in range(3):
+        r = run(sv, 'render', 'single.pvd', *sargs, '--step', t, '-o', 'single_step_%d.exr' % t)
+        check(r.returncode == 0, 'plain single-file step %d: %s' % (t, r.stderr))
+        d = max_difference(sv, 'single_step_%d.exr' % t, 'single_t%04d.exr' % t)
+        check(d <= 1 / 255, 'single-file series step %d at 3 ranks: %g from the plain run' % (t, d))
 
     # failures: one clear message from rank 0, exit status 1, no hang (the timeout would say so)
     r = run(*mpirun, 4, sv, 'render', 'fault.pvtu', '-f', 'no_such_field', '--no-store', '-o', 'x.png',

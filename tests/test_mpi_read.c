@@ -5,7 +5,7 @@
 #include "supervox/log.h"
 #include "supervox/par.h"
 
-#include "test_util.h"
+#include "test_mpi_util.h"
 
 #include <string.h>
 #include <sys/stat.h>
@@ -13,11 +13,7 @@
 
 int main(int argc, char **argv)
 {
-  MPI_Init(&argc, &argv);
-  int rank, size;
-  MPI_Comm_rank(MPI_COMM_WORLD, &rank);
-  MPI_Comm_size(MPI_COMM_WORLD, &size);
-  sv_log_set_level(SV_LOG_ERROR);
+  mpi_test_start(&argc, &argv);
   sv_log_set_rank(rank, 0);
   char dir[256], path[512];
   snprintf(dir, sizeof dir, "mpi_read_%d", size);
@@ -78,10 +74,5 @@ int main(int argc, char **argv)
   CHECK(none == NULL, "a mesh came back from a failed read");
   sv_mesh_destroy(&mine);
   sv_mesh_destroy(&whole);
-  int failures = test_failures, all = 0;
-  MPI_Allreduce(&failures, &all, 1, MPI_INT, MPI_SUM, MPI_COMM_WORLD);
-  if (rank == 0)
-    fprintf(stderr, "%d ranks: %d checks on rank 0, %d failures on all ranks\n", size, test_checks, all);
-  MPI_Finalize();
-  return all ? 1 : 0;
+  return mpi_test_end();
 }

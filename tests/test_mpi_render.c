@@ -10,13 +10,11 @@
 #include "supervox/par.h"
 #include "supervox/render.h"
 
-#include "test_util.h"
+#include "test_mpi_util.h"
 
 #include <omp.h>
 #include <string.h>
 #include <sys/stat.h>
-
-static int rank, size;
 
 /* Bit for bit, NaN (inactive) included. */
 static int64_t blocks_differ(const sv_volume *part, const sv_volume *whole)
@@ -64,11 +62,7 @@ static float max_difference(const float *a, const float *b, int64_t n)
 
 int main(int argc, char **argv)
 {
-  int provided;
-  MPI_Init_thread(&argc, &argv, MPI_THREAD_FUNNELED, &provided);
-  MPI_Comm_rank(MPI_COMM_WORLD, &rank);
-  MPI_Comm_size(MPI_COMM_WORLD, &size);
-  sv_log_set_level(SV_LOG_ERROR);
+  mpi_test_start(&argc, &argv);
   char dir[256], path[512];
   snprintf(dir, sizeof dir, "mpi_render_%d", size);
   snprintf(path, sizeof path, "%s/pieces.pvtu", dir);
@@ -179,20 +173,8 @@ int main(int argc, char **argv)
     REQUIRE_OK(sv_volume_gradients_interpolated(vref, rmap, all, vg_all));
     REQUIRE_OK(sv_par_resample(MPI_COMM_WORLD, mine, 1, l, rr, &f, NULL, &vpar, NULL));
     REQUIRE_OK(sv_par_vertex_gradients(MPI_COMM_WORLD, spread_map, mine, 1, &f, vg_mine, vpar, rr));
-    double worst = 0, gmax = 0;
-    int64_t nan_mismatch = 0;
-    for (int k = 0; k < vpar->nblocks; ++k) {
-      const int w = sv_volume_block_of(vref, vpar->blocks[k].supervoxel);
-      const int32_t *d = l->sv[vpar->blocks[k].supervoxel].dims;
-      for (int64_t q = 0; q < 3 * (int64_t)d[0] * d[1] * d[2]; ++q) {
-        const float a = vpar->blocks[k].gradient[q], c = vref->blocks[w].gradient[q];
-        nan_mismatch += (a != a) != (c != c);
-        if (a == a && c == c) {
-          worst = fmax(worst, fabs((double)a - c));
-          gmax = fmax(gmax, fabs((double)c));
-        }
-      }
-    }
+    double worst, gmax;
+    const int64_t nan_mismatch = gradient_error(vpar, vref, &worst, &gmax);
     CHECK(nan_mismatch == 0 && worst <= 1e-5 * gmax, "rank %d: vertex gradients %g off (largest %g), %lld NaN apart",
           rank, worst, gmax, (long long)nan_mismatch);
     sv_volume_destroy(&vref);
@@ -342,10 +324,5 @@ int main(int argc, char **argv)
   sv_layout_destroy(&l);
   sv_mesh_destroy(&all);
   sv_mesh_destroy(&mine);
-  int failures = test_failures, sum = 0;
-  MPI_Allreduce(&failures, &sum, 1, MPI_INT, MPI_SUM, MPI_COMM_WORLD);
-  if (rank == 0)
-    fprintf(stderr, "%d ranks: %d checks on rank 0, %d failures on all ranks\n", size, test_checks, sum);
-  MPI_Finalize();
-  return sum ? 1 : 0;
+  return mpi_test_end();
 }

@@ -5,6 +5,7 @@
 #pragma once
 
 #include "supervox/io.h"
+#include "supervox/partition.h"
 #include "supervox/render.h"
 #include "supervox/resample.h"
 
@@ -19,6 +20,19 @@ extern "C" {
  * ghost cells as overlap; a rank without pieces gets an empty mesh. If any rank fails, every
  * rank returns that rank's status with a message "rank R: ..." (the lowest failing rank). */
 sv_status sv_par_read(MPI_Comm comm, const char *path, int step, const sv_read_options *o, sv_mesh **out);
+
+/* A single mesh file over ranks. Collective over comm: rank 0 reads the step whole (o as for
+ * sv_dataset_read), cuts its cells into one part per rank (sv_partition_cells by `how`: METIS's
+ * vertex-based partition, or coordinate bisection), and sends each rank its piece: its cells
+ * and one layer of overlapping cells flagged as duplicate ghosts, with global point ids
+ * (sv_partition_piece). Only rank 0 ever holds the whole mesh. *split (NULL at first) keeps
+ * rank 0's cell owners: passed back for a later step of a series with as many cells and points,
+ * it cuts that step the same way, so maps made for the last step still fit. Free it with
+ * sv_par_split_destroy. Failures are agreed on as in sv_par_read. */
+typedef struct sv_par_split sv_par_split;
+sv_status sv_par_read_split(MPI_Comm comm, const char *path, int step, const sv_read_options *o,
+                            sv_partition_method how, sv_par_split **split, sv_mesh **out);
+void sv_par_split_destroy(sv_par_split **split);
 
 /* Collective over comm: the status every rank returns after a step that may fail on some.
  * Returns SV_OK if all ranks passed SV_OK; otherwise the lowest failing rank's code, and its

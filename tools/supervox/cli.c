@@ -1,8 +1,10 @@
 #include "cli.h"
+#include "cli_mpi.h"
 
 #include <errno.h>
 #include <getopt.h>
 #include <math.h>
+#include <stdarg.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -24,13 +26,13 @@ static int set_value(const cli_command *cmd, const cli_option *o, const char *te
       /* Allow "2e6" for counts: exact integers written in floating form. */
       double d = strtod(text, &end);
       if (end == text || *end != '\0' || d != floor(d) || fabs(d) > 9e18) {
-        fprintf(stderr, "supervox %s: --%s expects an integer, not '%s'\n", cmd->name, o->name, text);
+        cli_say("supervox %s: --%s expects an integer, not '%s'\n", cmd->name, o->name, text);
         return -1;
       }
       v = (long long)d;
     }
     if (o->min <= o->max && (v < o->min || v > o->max)) {
-      fprintf(stderr, "supervox %s: --%s %lld is outside [%.15g, %.15g]\n", cmd->name, o->name, v, o->min, o->max);
+      cli_say("supervox %s: --%s %lld is outside [%.15g, %.15g]\n", cmd->name, o->name, v, o->min, o->max);
       return -1;
     }
     if (o->kind == CLI_INT)
@@ -42,11 +44,11 @@ static int set_value(const cli_command *cmd, const cli_option *o, const char *te
   case CLI_DOUBLE: {
     double v = strtod(text, &end);
     if (end == text || *end != '\0' || !isfinite(v)) {
-      fprintf(stderr, "supervox %s: --%s expects a finite number, not '%s'\n", cmd->name, o->name, text);
+      cli_say("supervox %s: --%s expects a finite number, not '%s'\n", cmd->name, o->name, text);
       return -1;
     }
     if (o->min <= o->max && (v < o->min || v > o->max)) {
-      fprintf(stderr, "supervox %s: --%s %g is outside [%g, %g]\n", cmd->name, o->name, v, o->min, o->max);
+      cli_say("supervox %s: --%s %g is outside [%g, %g]\n", cmd->name, o->name, v, o->min, o->max);
       return -1;
     }
     *(double *)o->target = v;
@@ -108,7 +110,8 @@ int cli_parse(const cli_command *cmd, int argc, char **argv, char ***pos, int *n
     if (c == -1)
       break;
     if (c == 'h') {
-      cli_print_help(cmd, stdout);
+      if (cli_mpi_get()->rank == 0)
+        cli_print_help(cmd, stdout);
       result = 1;
       break;
     }
@@ -120,9 +123,9 @@ int cli_parse(const cli_command *cmd, int argc, char **argv, char ***pos, int *n
         o = &cmd->options[i];
     if (!o) {
       if (optopt && optopt < 256)
-        fprintf(stderr, "supervox %s: unknown or incomplete option '-%c' (see --help)\n", cmd->name, optopt);
+        cli_say("supervox %s: unknown or incomplete option '-%c' (see --help)\n", cmd->name, optopt);
       else
-        fprintf(stderr, "supervox %s: unknown or incomplete option '%s' (see --help)\n", cmd->name, argv[optind - 1]);
+        cli_say("supervox %s: unknown or incomplete option '%s' (see --help)\n", cmd->name, argv[optind - 1]);
       result = -1;
       break;
     }
@@ -137,8 +140,18 @@ int cli_parse(const cli_command *cmd, int argc, char **argv, char ***pos, int *n
   *pos = argv + optind;
   *npos = argc - optind;
   if (*npos < cmd->min_args || *npos > cmd->max_args) {
-    fprintf(stderr, "supervox %s: expected %s (see --help)\n", cmd->name, cmd->usage);
+    cli_say("supervox %s: expected %s (see --help)\n", cmd->name, cmd->usage);
     return -1;
   }
   return 0;
+}
+
+void cli_say(const char *fmt, ...)
+{
+  if (cli_mpi_get()->rank != 0)
+    return;
+  va_list ap;
+  va_start(ap, fmt);
+  vfprintf(stderr, fmt, ap);
+  va_end(ap);
 }

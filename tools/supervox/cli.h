@@ -32,3 +32,7 @@ typedef struct cli_command {
  * error (printed). */
 int cli_parse(const cli_command *cmd, int argc, char **argv, char ***pos, int *npos);
 void cli_print_help(const cli_command *cmd, FILE *out);
+
+/* Prints to stderr on rank 0 only: usage errors, which every rank of an MPI job finds alike,
+ * are said once. */
+void cli_say(const char *fmt, ...) __attribute__((format(printf, 1, 2)));

@@ -159,7 +159,7 @@ int cmd_render(int argc, char **argv)
   const char *field = NULL, *counts = NULL, *res = NULL, *clip = NULL, *out = NULL, *store_dir = NULL;
   const char *eye = NULL, *at = NULL, *up = NULL, *size = NULL, *colormap = NULL, *preset = NULL, *opacity = NULL;
   const char *range = NULL, *background = NULL, *orbit_axis = NULL, *gradients = "none", *store_max = NULL;
-  const char *time_steps = NULL, *compositing = "direct", *ownership = NULL;
+  const char *time_steps = NULL, *compositing = "direct", *ownership = NULL, *partition = "metis";
   int step_n = 0, component = -1, no_store = 0, json = 0, no_cull = 0, no_skip = 0, no_adaptive = 0, reference = 0;
   int frames = 1, repeat = 1, shade = 0, jitter = 0, subimages = 0, no_rebalance = 0;
   double imbalance = 0.05, fov = 30, ortho = 0, azimuth = 30, elevation = 20, unit = 0, step = 0, termination = 1e-3, voxel_size = 0;
@@ -189,6 +189,7 @@ int cmd_render(int argc, char **argv)
     {"shade", 0, CLI_FLAG, &shade, NULL, NULL, "Phong shading with a headlight (gradients: --gradients, else auto)", 1, 0},
     {"compositing", 0, CLI_STRING, &compositing, "direct", "HOW", "with several MPI ranks: direct (each rank composites a strip; supervoxels dealt round robin) or binary-swap (supervoxels in k-d boxes per rank)", 1, 0},
     {"ownership", 0, CLI_STRING, &ownership, NULL, "HOW", "with several MPI ranks: round-robin or kd (boxes of supervoxels per rank, as a spatial partition; binary-swap needs it) (default: round-robin for direct, kd for binary-swap)", 1, 0},
+    {"partition", 0, CLI_STRING, &partition, "metis", "HOW", "with several MPI ranks and a single mesh file: metis (rank 0 reads it and sends each rank a METIS piece with one layer of overlapping cells), rcb (the same by coordinate bisection) or replicate (every rank reads the whole file)", 1, 0},
     {"imbalance", 0, CLI_DOUBLE, &imbalance, "0.05", "T", "with several MPI ranks (direct compositing): before each frame, move supervoxels off ranks that render more than 1 + T times the average", 0, 1e6},
     {"no-rebalance", 0, CLI_FLAG, &no_rebalance, NULL, NULL, "keep every supervoxel on the rank that resampled it", 1, 0},
     {"subimages", 0, CLI_FLAG, &subimages, NULL, NULL, "cast each supervoxel into a sub-image and composite them (as ranks will)", 1, 0},
@@ -221,7 +222,7 @@ int cmd_render(int argc, char **argv)
   if (r != 0)
     return r > 0 ? 0 : 2;
   if (!field || !out) {
-    fprintf(stderr, "supervox render: --field and -o are required (see --help)\n");
+    cli_say("supervox render: --field and -o are required (see --help)\n");
     return 2;
   }
   volume_request rq;
@@ -229,7 +230,7 @@ int cmd_render(int argc, char **argv)
   if (volume_request_parse("render", pos[0], &va, &rq))
     return 2;
   if (reference && (clip || shade || jitter || time_steps)) {
-    fprintf(stderr, "supervox render: --reference takes neither --clip, --shade, --jitter nor --time-steps\n");
+    cli_say("supervox render: --reference takes neither --clip, --shade, --jitter nor --time-steps\n");
     return 2;
   }
   int step_first = step_n, step_last = step_n, series = 0;
@@ -243,7 +244,7 @@ int cmd_render(int argc, char **argv)
       sv_dataset_destroy(&ds);
     }
     if (!parse_steps(time_steps, nsteps, &step_first, &step_last)) {
-      fprintf(stderr, "supervox render: --time-steps '%s' is not all, A:B or N within the %d step(s) of %s\n",
+      cli_say("supervox render: --time-steps '%s' is not all, A:B or N within the %d step(s) of %s\n",
               time_steps, nsteps, pos[0]);
       return 2;
     }
@@ -259,19 +260,27 @@ int cmd_render(int argc, char **argv)
   rq.nranks = spread ? mpi->size : 1;
   rq.comm = mpi->comm;
   if (strcmp(compositing, "direct") && strcmp(compositing, "binary-swap")) {
-    fprintf(stderr, "supervox render: --compositing must be direct or binary-swap\n");
+    cli_say("supervox render: --compositing must be direct or binary-swap\n");
     return 2;
   }
   const sv_par_compositing how = !strcmp(compositing, "binary-swap") ? SV_PAR_BINARY_SWAP : SV_PAR_DIRECT_SEND;
   rq.ownership = how == SV_PAR_BINARY_SWAP ? SV_PAR_KD : SV_PAR_ROUND_ROBIN;
   if (ownership && strcmp(ownership, "kd") && strcmp(ownership, "round-robin")) {
-    fprintf(stderr, "supervox render: --ownership must be kd or round-robin\n");
+    cli_say("supervox render: --ownership must be kd or round-robin\n");
     return 2;
   }
   if (ownership)
     rq.ownership = !strcmp(ownership, "kd") ? SV_PAR_KD : SV_PAR_ROUND_ROBIN;
+  if (!strcmp(partition, "replicate"))
+    rq.partition = -1;
+  else if (!strcmp(partition, "metis") || !strcmp(partition, "rcb"))
+    rq.partition = !strcmp(partition, "rcb") ? SV_PARTITION_RCB : SV_PARTITION_METIS;
+  else {
+    cli_say("supervox render: --partition must be metis, rcb or replicate\n");
+    return 2;
+  }
   if (how == SV_PAR_BINARY_SWAP && rq.ownership != SV_PAR_KD) {
-    fprintf(stderr, "supervox render: binary-swap compositing needs --ownership kd\n");
+    cli_say("supervox render: binary-swap compositing needs --ownership kd\n");
     return 2;
   }
 
@@ -282,7 +291,7 @@ int cmd_render(int argc, char **argv)
   if (parse_vec(background, bgd, 3, "--background") != SV_OK || (range && parse_vec(range, rg, 2, "--range") != SV_OK) ||
       (eye && parse_vec(eye, cam.eye, 3, "--eye") != SV_OK) || (at && parse_vec(at, cam.at, 3, "--at") != SV_OK) ||
       parse_vec(up, cam.up, 3, "--up") != SV_OK) {
-    fprintf(stderr, "supervox render: %s\n", sv_last_error());
+    cli_say("supervox render: %s\n", sv_last_error());
     return 2;
   }
   char *xend = NULL, *yend = NULL;
@@ -290,11 +299,11 @@ int cmd_render(int argc, char **argv)
   wh[0] = sw >= 1 && sw <= 32768 ? (int)sw : 0;
   wh[1] = sh >= 1 && sh <= 32768 ? (int)sh : 0;
   if (!wh[0] || !wh[1] || !yend || *yend) {
-    fprintf(stderr, "supervox render: --size '%s' is not WxH with sides in 1..32768\n", size);
+    cli_say("supervox render: --size '%s' is not WxH with sides in 1..32768\n", size);
     return 2;
   }
   if ((eye != NULL) != (at != NULL) || strlen(orbit_axis) != 1 || !strchr("xyz", orbit_axis[0])) {
-    fprintf(stderr, "supervox render: give --eye with --at; --orbit is x, y or z\n");
+    cli_say("supervox render: give --eye with --at; --orbit is x, y or z\n");
     return 2;
   }
   const float bg[3] = {(float)bgd[0], (float)bgd[1], (float)bgd[2]};
@@ -330,7 +339,7 @@ int cmd_render(int argc, char **argv)
     int64_t nf = 0;
     const sv_array *fa = sv_mesh_find_array(mesh, field, -1);
     if (!fa) {
-      fprintf(stderr, "supervox: error: %s: no array '%s'\n", pos[0], field);
+      cli_say("supervox: error: %s: no array '%s'\n", pos[0], field);
       status = 1;
       goto done;
     }
@@ -355,7 +364,7 @@ int cmd_render(int argc, char **argv)
     hi = rg[1];
   }
   if (!isfinite(lo) || !isfinite(hi)) {
-    fprintf(stderr, "supervox: error: '%s' has no finite values to render\n", field);
+    cli_say("supervox: error: '%s' has no finite values to render\n", field);
     status = 1;
     goto done;
   }
@@ -538,6 +547,7 @@ int cmd_render(int argc, char **argv)
     cJSON_AddNumberToObject(j, "frames", frames);
     cJSON_AddNumberToObject(j, "ranks", spread ? mpi->size : 1);
     cJSON_AddStringToObject(j, "compositing", spread ? compositing : "none");
+    cJSON_AddStringToObject(j, "partition", !spread || vr.is_grid || vr.from_store ? "none" : vr.split ? partition : vr.distributed ? "pieces" : "replicate");
     if (rebalance) {
       cJSON *lb = cJSON_AddObjectToObject(j, "rebalance");
       cJSON_AddNumberToObject(lb, "threshold", imbalance);

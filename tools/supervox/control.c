@@ -17,6 +17,7 @@
  * leaves it out; a relative file or output is relative to the control file's folder. Each
  * image is one `supervox render` run; a dataset's volume reaches its later images through the
  * volume store. */
+#include "cli.h"
 #include "commands.h"
 
 #include "core/alloc.h"
@@ -247,7 +248,7 @@ int run_control(const char *path)
         sv_progress_enable(0); /* each run's bar would overwrite the last */
         status = cmd_render(b.argc, b.argv);
         if (status)
-          fprintf(stderr, "supervox: stopped at %s\n", where);
+          cli_say("supervox: stopped at %s\n", where);
       }
       builder_free(&b);
     }

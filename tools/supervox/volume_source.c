@@ -1,5 +1,6 @@
 /* Volumes through the store: fingerprint the input, look up the entry, load it or make it. */
 #include "volume_source.h"
+#include "cli.h"
 
 #include "core/alloc.h"
 
@@ -37,12 +38,14 @@ void volume_result_free(volume_result *r)
   sv_resample_map_destroy(&r->map);
   sv_layout_destroy(&r->own_layout);
   sv_mesh_destroy(&r->mesh);
+  sv_par_split_destroy(&r->split);
   memset(r, 0, sizeof *r);
 }
 
 /* ---- meshes ---- */
 
-/* With several ranks and several pieces, each rank reads its own pieces; else the whole mesh. */
+/* With several ranks and several pieces, each rank reads its own pieces; a single file is cut
+ * into pieces at rank 0 (or read whole by every rank); one rank reads the whole mesh. */
 static sv_status read_mesh(const volume_request *r, sv_dataset *ds, volume_result *out)
 {
   const char *names[1] = {r->field};
@@ -54,6 +57,10 @@ static sv_status read_mesh(const volume_request *r, sv_dataset *ds, volume_resul
   if (r->nranks > 1 && sv_dataset_pieces(ds, r->step) > 1) {
     out->distributed = 1;
     SV_CALL(sv_par_read(r->comm, r->path, r->step, &ro, &out->mesh));
+  } else if (r->nranks > 1 && r->partition >= 0) {
+    out->distributed = 1;
+    SV_CALL(sv_par_read_split(r->comm, r->path, r->step, &ro, (sv_partition_method)r->partition, &out->split,
+                              &out->mesh));
   } else if (r->nranks > 1) {
     SV_CALL(sv_par_agree(r->comm, sv_dataset_read(ds, r->step, &ro, &out->mesh)));
   } else {
@@ -582,7 +589,11 @@ sv_status volume_next_step(const volume_request *r, volume_result *out)
   volume_result next;
   memset(&next, 0, sizeof next);
   next.distributed = out->distributed;
+  next.split = out->split; /* cut the same way as the step before */
+  out->split = NULL;
   sv_status st = read_mesh(r, ds, &next);
+  out->split = next.split;
+  next.split = NULL;
   /* the same cells on every rank, or every rank maps again (a moving or adapted mesh) */
   int same = st == SV_OK && same_geometry(out->mesh, next.mesh) && next.distributed == out->distributed;
   if (st == SV_OK && r->nranks > 1)
@@ -650,17 +661,18 @@ sv_status volume_open_store(const char *dir, int no_store, const char *max, cons
 int volume_request_parse(const char *cmd, const char *path, const volume_args *a, volume_request *rq)
 {
   memset(rq, 0, sizeof *rq);
+  rq->partition = SV_PARTITION_METIS;
   sv_layout_options_init(&rq->layout);
   rq->layout.voxel_size = a->voxel_size;
   if ((strcmp(a->counts, "auto") && sv_parse_triple(a->counts, rq->layout.counts, "--supervoxels") != SV_OK) ||
       sv_parse_triple(a->resolution, rq->layout.resolution, "--resolution") != SV_OK ||
       (a->clip && sv_parse_box(a->clip, rq->layout.clip, "--clip") != SV_OK)) {
-    fprintf(stderr, "supervox %s: %s\n", cmd, sv_last_error());
+    cli_say("supervox %s: %s\n", cmd, sv_last_error());
     return 2;
   }
   if (strcmp(a->gradients, "vertex") && strcmp(a->gradients, "central") && strcmp(a->gradients, "auto") &&
       strcmp(a->gradients, "none")) {
-    fprintf(stderr, "supervox %s: --gradients must be none, vertex, central or auto\n", cmd);
+    cli_say("supervox %s: --gradients must be none, vertex, central or auto\n", cmd);
     return 2;
   }
   rq->layout.has_clip = a->clip != NULL;

@@ -28,6 +28,8 @@ typedef struct volume_request {
   int nranks;
   MPI_Comm comm;
   sv_par_ownership ownership;  /* which rank owns which supervoxel */
+  int partition;               /* a single mesh file over ranks: rank 0 cuts it into pieces by this
+                                  sv_partition_method (sv_par_read_split), or -1: every rank reads it */
 } volume_request;
 
 typedef struct volume_result {
@@ -36,7 +38,7 @@ typedef struct volume_result {
   int from_store;            /* loaded from the store */
   int stored;                /* written to the store in this call */
   int is_grid;               /* the input was a .vdb grid */
-  int distributed;           /* each rank read only its pieces of the mesh */
+  int distributed;           /* each rank holds only its pieces of the mesh */
   sv_key key;
   sv_resample_stats stats;   /* when resampled */
   double time;               /* of the step */
@@ -49,6 +51,7 @@ typedef struct volume_result {
   sv_resample_map *map;
   sv_coloring *coloring;     /* of the mesh's elements, for vertex gradients */
   int *owner;                /* more than one rank: the rank of each supervoxel */
+  sv_par_split *split;       /* a single file cut over ranks: how, for the next step */
 } volume_result;
 
 /* SV_OK with *out filled, or a failure with its message. A damaged store entry is reported
