@@ -2,9 +2,10 @@
 """supervox render under mpirun as a user meets it: the same command at 1, 2, 3, 4 and 8 ranks
 (oversubscribed) x 1 and 2 threads gives the picture of a plain run within 1/255 per channel,
 for a .pvtu (each rank reads its pieces) and a .vtu (rank 0 cuts it into METIS pieces; or
-coordinate bisection, or every rank reads it whole); an orbit's frames
-too, with shading (gradients across ranks), binary swap, load repartition, the volume store and a time series; a failure on the ranks is reported once, by rank 0, with exit status 1; a serial command
-(gen) runs once.
+coordinate bisection, or every rank reads it whole); an orbit's frames too, with shading
+(gradients across ranks), binary swap, load repartition (blocks sent, or read from the volume
+store), the volume store and time series; a failure on the ranks is reported once, by rank 0,
+with exit status 1; a serial command (gen) runs once.
 
 usage: test_mpi_cli.py SUPERVOX MPIEXEC WORKDIR
 """
@@ -166,6 +167,17 @@ def main():
             env=mpi_env(1))
     check(r.returncode == 0 and 'rebalance' not in json.loads(r.stdout), '--no-rebalance: ' + r.stderr)
     check(max_difference(sv, 'skew.exr', 'skew_fixed.exr') == 0, 'the repartition changed the picture')
+    # with the volume from the store, each moved supervoxel is read there by its new rank
+    check(kargs[-1] == '--no-store', 'the skewed scene changed: %r' % kargs)
+    r = run(sv, 'render', 'fault.pvtu', *kargs[:-1], '--store', 'st_skew', '-o', 'skew_into_store.exr')
+    check(r.returncode == 0, 'plain skewed run into the store: ' + r.stderr)
+    r = run(*mpirun, 4, sv, 'render', 'fault.pvtu', *kargs[:-1], '--store', 'st_skew', '-o', 'skew_store.exr', '--json',
+            env=mpi_env(1))
+    j = json.loads(r.stdout) if r.returncode == 0 else {}
+    lb = j.get('rebalance', {})
+    check(j.get('from_store') is True and lb.get('moved', 0) > 0 and lb.get('loaded_from_store') == lb.get('moved'),
+          'repartition from the store: %r %s' % (lb, r.stderr))
+    check(max_difference(sv, 'skew.exr', 'skew_store.exr') == 0, 'the repartition from the store changed the picture')
 
     # an orbit: every frame written once, each the plain run's
     args = scenes['fault.pvtu']

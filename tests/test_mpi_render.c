@@ -240,7 +240,7 @@ int main(int argc, char **argv)
     int64_t *cost = malloc(sizeof(int64_t) * (size_t)(spread->nblocks + 1));
     REQUIRE_OK(sv_render_block_costs(spread, skew, &cam, &o, cost));
     sv_par_balance_stats bs;
-    REQUIRE_OK(sv_par_rebalance(MPI_COMM_WORLD, &spread, rr, cost, 0.05, &bs));
+    REQUIRE_OK(sv_par_rebalance(MPI_COMM_WORLD, &spread, rr, cost, 0.05, NULL, &bs));
     free(cost);
     CHECK(bs.imbalance_after <= bs.imbalance_before, "imbalance %g -> %g", bs.imbalance_before, bs.imbalance_after);
     CHECK(size == 1 || bs.imbalance_before <= 0.05 || bs.moved > 0, "%d ranks, imbalance %g, nothing moved", size,

@@ -8,6 +8,7 @@
 #include "supervox/partition.h"
 #include "supervox/render.h"
 #include "supervox/resample.h"
+#include "supervox/store.h"
 
 #include <mpi.h>
 
@@ -95,6 +96,7 @@ sv_status sv_par_vertex_gradients(MPI_Comm comm, const sv_resample_map *map, con
 
 typedef struct sv_par_balance_stats {
   int moved;                 /* supervoxels that changed rank */
+  int loaded;                /* of those, read by this rank from the store instead of sent */
   int64_t bytes_sent;        /* by this rank */
   double imbalance_before;   /* the most loaded rank's load over the average, less 1 */
   double imbalance_after;
@@ -105,10 +107,12 @@ typedef struct sv_par_balance_stats {
  * (sv_render_block_costs). When the most loaded rank is more than threshold (GeoFEM: 1/20)
  * above the average, whole supervoxels move from the most to the least loaded rank, greedily,
  * each as its serialized VDB grid with its BONO tree (sv_block_encode), until no move helps;
+ * when every rank passes the store entry its volume was loaded from (entry; NULL: none), each
+ * rank reads the supervoxels it takes from there instead, and nothing is sent;
  * *v is replaced by the rank's new set of blocks and owner (l->n entries, the same on every
  * rank) updated. The picture does not change: compositing orders by depth and supervoxel id. */
 sv_status sv_par_rebalance(MPI_Comm comm, sv_volume **v, int *owner, const int64_t *cost, double threshold,
-                           sv_par_balance_stats *stats);
+                           const sv_store_entry *entry, sv_par_balance_stats *stats);
 
 /* ---- frames over ranks ---- */
 

@@ -1,6 +1,7 @@
 /* Dynamic load repartition (section 5 of the GeoFEM paper): when the samples a frame renders
  * pile up on a few ranks, whole supervoxels move from the most loaded rank to the least loaded,
- * each as its serialized VDB grid with its BONO tree. The plan is computed from the same
+ * each as its serialized VDB grid with its BONO tree, or read by its new rank from the volume
+ * store when the volume came from there. The plan is computed from the same
  * gathered numbers on every rank, so every rank knows every move without more messages. */
 #include "par/par_impl.h"
 #include "supervox/store.h"
@@ -65,8 +66,23 @@ static int plan(int nb, const int64_t *cost, int *to, int64_t *load, int P, doub
   return moves;
 }
 
+/* b's samples, gradients (when a has room for them) and counts into a, of the same supervoxel. */
+static void copy_samples(sv_block *a, const sv_block *b, const sv_layout *l)
+{
+  const int32_t *d = l->sv[b->supervoxel].dims;
+  const size_t n = (size_t)d[0] * d[1] * d[2];
+  memcpy(a->values, b->values, sizeof(float) * n);
+  if (a->gradient && b->gradient)
+    memcpy(a->gradient, b->gradient, sizeof(float) * 3 * n);
+  a->active = b->active;
+  a->nonfinite = b->nonfinite;
+  a->vmin = b->vmin;
+  a->vmax = b->vmax;
+}
+
 /* The rank's blocks after the moves: those it keeps, in their order, then those it receives,
- * by ascending global index; the kept ones hand over their samples and trees. */
+ * by ascending global index. The kept ones' samples are copied; their trees move only once
+ * every move has worked (adopt_trees), so a failure leaves v as it was. */
 static sv_status rebuild(const sv_volume *v, const int *keep, int nkeep, const int *incoming, int nin, sv_volume **out)
 {
   int *ids = malloc(sizeof *ids * (size_t)(nkeep + nin + 1));
@@ -79,20 +95,8 @@ static sv_status rebuild(const sv_volume *v, const int *keep, int nkeep, const i
   const sv_status st = sv_volume_create(v->layout, ids, nkeep + nin, v->gradients != NULL, &nv);
   free(ids);
   SV_CALL(st);
-  for (int i = 0; i < nkeep; ++i) {
-    sv_block *a = &nv->blocks[i], *b = &v->blocks[keep[i]];
-    const int32_t *d = v->layout->sv[b->supervoxel].dims;
-    const size_t n = (size_t)d[0] * d[1] * d[2];
-    memcpy(a->values, b->values, sizeof(float) * n);
-    if (b->gradient)
-      memcpy(a->gradient, b->gradient, sizeof(float) * 3 * n);
-    a->active = b->active;
-    a->nonfinite = b->nonfinite;
-    a->vmin = b->vmin;
-    a->vmax = b->vmax;
-    a->tree = b->tree;
-    b->tree = NULL;
-  }
+  for (int i = 0; i < nkeep; ++i)
+    copy_samples(&nv->blocks[i], &v->blocks[keep[i]], v->layout);
   memcpy(nv->field, v->field, sizeof nv->field);
   nv->component = v->component;
   nv->range[0] = v->range[0]; /* the whole volume's, as before */
@@ -103,8 +107,46 @@ static sv_status rebuild(const sv_volume *v, const int *keep, int nkeep, const i
   return SV_OK;
 }
 
+static void adopt_trees(sv_volume *nv, sv_volume *v, const int *keep, int nkeep)
+{
+  for (int i = 0; i < nkeep; ++i) {
+    nv->blocks[i].tree = v->blocks[keep[i]].tree;
+    v->blocks[keep[i]].tree = NULL;
+  }
+}
+
+/* A block coming in: its header, then room for its bytes. */
+typedef struct arrival {
+  block_header h;
+  void *grid, *tree;
+} arrival;
+
+/* The incoming blocks read from the store entry into nv's blocks after the kept ones. */
+static sv_status load_incoming(const sv_store_entry *from, const int *incoming, int nin, sv_volume *nv, int nkeep)
+{
+  if (nin == 0)
+    return SV_OK;
+  sv_volume *got = NULL;
+  SV_CALL(sv_store_load(from, incoming, nin, &got));
+  sv_status st = SV_OK;
+  for (int i = 0; st == SV_OK && i < nin; ++i) {
+    sv_block *a = &nv->blocks[nkeep + i];
+    const int g = sv_volume_block_of(got, a->supervoxel);
+    if (g < 0 || (nv->gradients && !got->blocks[g].gradient)) {
+      st = sv_error(SV_ERR_CORRUPT, "the store entry lacks supervoxel %d (or its gradients)", a->supervoxel);
+      break;
+    }
+    sv_block *b = &got->blocks[g];
+    copy_samples(a, b, nv->layout);
+    a->tree = b->tree;
+    b->tree = NULL;
+  }
+  sv_volume_destroy(&got);
+  return st;
+}
+
 sv_status sv_par_rebalance(MPI_Comm user_comm, sv_volume **vp, int *owner, const int64_t *cost, double threshold,
-                           sv_par_balance_stats *stats)
+                           const sv_store_entry *entry, sv_par_balance_stats *stats)
 {
   SV_CHECK(threshold >= 0 && isfinite(threshold), SV_ERR_ARG, "imbalance threshold %g", threshold);
   sv_volume *v = *vp;
@@ -118,6 +160,7 @@ sv_status sv_par_rebalance(MPI_Comm user_comm, sv_volume **vp, int *owner, const
   sv_block_bytes *bytes = NULL;
   block_header *heads = NULL;
   MPI_Request *req = NULL;
+  arrival *arrivals = NULL;
   sv_volume *nv = NULL;
   int nb = 0, moves = 0, nkeep = 0, nin = 0, nreq = 0;
   int64_t sent = 0;
@@ -164,6 +207,10 @@ sv_status sv_par_rebalance(MPI_Comm user_comm, sv_volume **vp, int *owner, const
     moves = plan(nb, costs, to, load, P, threshold);
     after = imbalance(load, P);
   }
+  /* every rank reads from the store, or none does */
+  int use_store = entry != NULL;
+  if (st == SV_OK && moves > 0 && MPI_Allreduce(MPI_IN_PLACE, &use_store, 1, MPI_INT, MPI_MIN, comm) != MPI_SUCCESS)
+    st = sv_error(SV_ERR_MPI, "MPI_Allreduce failed");
   /* the moves: senders post their blocks, receivers take them in ascending global index */
   if (st == SV_OK && moves > 0) {
     st = SV_ALLOC(keep, (size_t)(v->nblocks + 1), "kept blocks");
@@ -175,11 +222,15 @@ sv_status sv_par_rebalance(MPI_Comm user_comm, sv_volume **vp, int *owner, const
       st = SV_CALLOC(heads, (size_t)(nb + 1), "block headers");
     if (st == SV_OK)
       st = SV_ALLOC(req, (size_t)(3 * nb + 1), "MPI requests");
+    if (st == SV_OK)
+      st = SV_CALLOC(arrivals, (size_t)(nb + 1), "incoming blocks");
     for (int b = 0, k = displs[rank] / 2; st == SV_OK && b < v->nblocks; ++b, ++k) {
       if (to[k] == rank) {
         keep[nkeep++] = b;
         continue;
       }
+      if (use_store)
+        continue; /* its new rank reads it */
       const sv_block *blk = &v->blocks[b];
       st = sv_block_encode(v, b, 2 /* no compression: it crosses a fast network once */, 0, &bytes[b]);
       if (st == SV_OK && (bytes[b].grid_bytes > INT_MAX || bytes[b].tree_bytes > INT_MAX))
@@ -191,66 +242,85 @@ sv_status sv_par_rebalance(MPI_Comm user_comm, sv_volume **vp, int *owner, const
       if (to[k] == rank && from[k] != rank)
         incoming[nin++] = (int)all[2 * k];
     st = sv_par_agree(comm, st);
-    const int posted = st == SV_OK; /* every rank posts its blocks, or none does */
-    if (posted) {
+    if (st == SV_OK && use_store) {
+      st = rebuild(v, keep, nkeep, incoming, nin, &nv);
+      if (st == SV_OK)
+        st = load_incoming(entry, incoming, nin, nv, nkeep);
+      st = sv_par_agree(comm, st);
+    }
+    /* two rounds, so no rank receives what it has no room for: the headers, an agreement that
+     * every receiver could allocate its blocks' bytes, then the bytes */
+    if (st == SV_OK && !use_store) {
+      for (int b = 0, k = displs[rank] / 2; b < v->nblocks; ++b, ++k)
+        if (to[k] != rank)
+          MPI_Isend(&heads[k], (int)sizeof heads[k], MPI_BYTE, to[k], 3, comm, &req[nreq++]);
+      for (int k = 0, i = 0; k < nb; ++k) /* in the order their senders post them (non-overtaking) */
+        if (to[k] == rank && from[k] != rank)
+          MPI_Recv(&arrivals[i++].h, (int)sizeof(block_header), MPI_BYTE, from[k], 3, comm, MPI_STATUS_IGNORE);
+      if (nreq && MPI_Waitall(nreq, req, MPI_STATUSES_IGNORE) != MPI_SUCCESS)
+        st = sv_error(SV_ERR_MPI, "MPI_Waitall of block headers failed");
+      nreq = 0;
+      for (int i = 0; st == SV_OK && i < nin; ++i) {
+        arrivals[i].grid = malloc((size_t)(arrivals[i].h.grid_bytes > 0 ? arrivals[i].h.grid_bytes : 1));
+        arrivals[i].tree = malloc((size_t)(arrivals[i].h.tree_bytes + 1));
+        if (!arrivals[i].grid || !arrivals[i].tree)
+          st = sv_error(SV_ERR_NOMEM, "out of memory for supervoxel %d coming from another rank",
+                        arrivals[i].h.supervoxel);
+      }
+      if (st == SV_OK)
+        st = rebuild(v, keep, nkeep, incoming, nin, &nv);
+      st = sv_par_agree(comm, st);
+    }
+    if (st == SV_OK && !use_store) {
       for (int b = 0, k = displs[rank] / 2; b < v->nblocks; ++b, ++k) {
         if (to[k] == rank)
           continue;
-        MPI_Isend(&heads[k], (int)sizeof heads[k], MPI_BYTE, to[k], 3, comm, &req[nreq++]);
         MPI_Isend(bytes[b].grid, (int)bytes[b].grid_bytes, MPI_BYTE, to[k], 4, comm, &req[nreq++]);
         if (bytes[b].tree_bytes)
           MPI_Isend(bytes[b].tree, (int)bytes[b].tree_bytes, MPI_BYTE, to[k], 5, comm, &req[nreq++]);
         sent += (int64_t)(sizeof heads[k] + bytes[b].grid_bytes + bytes[b].tree_bytes);
       }
-      st = rebuild(v, keep, nkeep, incoming, nin, &nv);
-    }
-    /* the blocks coming in, in the order their senders posted them (non-overtaking) */
-    for (int k = 0, i = 0; posted && k < nb; ++k) {
-      if (!(to[k] == rank && from[k] != rank))
-        continue;
-      block_header h;
-      MPI_Recv(&h, (int)sizeof h, MPI_BYTE, from[k], 3, comm, MPI_STATUS_IGNORE);
-      void *g = malloc((size_t)(h.grid_bytes > 0 ? h.grid_bytes : 1)), *t = malloc((size_t)(h.tree_bytes + 1));
-      if ((!g || !t) && st == SV_OK)
-        st = sv_error(SV_ERR_NOMEM, "out of memory for a moving supervoxel");
-      /* receive whatever comes, even after a failure, so no sender is left waiting */
-      MPI_Recv(g ? g : MPI_BOTTOM, g ? (int)h.grid_bytes : 0, MPI_BYTE, from[k], 4, comm, MPI_STATUS_IGNORE);
-      if (h.tree_bytes)
-        MPI_Recv(t ? t : MPI_BOTTOM, t ? (int)h.tree_bytes : 0, MPI_BYTE, from[k], 5, comm, MPI_STATUS_IGNORE);
-      if (st == SV_OK && nv) {
-        sv_block *blk = &nv->blocks[nkeep + i];
-        const sv_supervoxel *s = &v->layout->sv[blk->supervoxel];
+      for (int k = 0, i = 0; k < nb; ++k) {
+        if (!(to[k] == rank && from[k] != rank))
+          continue;
+        arrival *a = &arrivals[i];
+        MPI_Recv(a->grid, (int)a->h.grid_bytes, MPI_BYTE, from[k], 4, comm, MPI_STATUS_IGNORE);
+        if (a->h.tree_bytes)
+          MPI_Recv(a->tree, (int)a->h.tree_bytes, MPI_BYTE, from[k], 5, comm, MPI_STATUS_IGNORE);
+        sv_block *blk = &nv->blocks[nkeep + i++];
+        if (st != SV_OK) /* receive the rest all the same, so no sender is left waiting */
+          continue;
+        const sv_supervoxel *sv = &v->layout->sv[blk->supervoxel];
         char what[96];
         snprintf(what, sizeof what, "supervoxel %d from rank %d", blk->supervoxel, from[k]);
         int64_t active = -1;
-        st = sv_block_decode_grid(g, (size_t)h.grid_bytes, s, what, blk, &active);
-        if (st == SV_OK && h.tree_bytes)
-          st = sv_block_decode_tree(t, (size_t)h.tree_bytes, s, what, blk);
-        if (st == SV_OK && (active != h.active || blk->supervoxel != h.supervoxel))
+        st = sv_block_decode_grid(a->grid, (size_t)a->h.grid_bytes, sv, what, blk, &active);
+        if (st == SV_OK && a->h.tree_bytes)
+          st = sv_block_decode_tree(a->tree, (size_t)a->h.tree_bytes, sv, what, blk);
+        if (st == SV_OK && (active != a->h.active || blk->supervoxel != a->h.supervoxel))
           st = sv_error(SV_ERR_CORRUPT, "%s: %lld active samples arrived, %lld were sent", what, (long long)active,
-                        (long long)h.active);
-        blk->active = h.active;
-        blk->nonfinite = h.nonfinite;
-        blk->vmin = h.vmin;
-        blk->vmax = h.vmax;
+                        (long long)a->h.active);
+        blk->active = a->h.active;
+        blk->nonfinite = a->h.nonfinite;
+        blk->vmin = a->h.vmin;
+        blk->vmax = a->h.vmax;
       }
-      ++i;
-      free(g);
-      free(t);
+      if (nreq && MPI_Waitall(nreq, req, MPI_STATUSES_IGNORE) != MPI_SUCCESS && st == SV_OK)
+        st = sv_error(SV_ERR_MPI, "MPI_Waitall of moving supervoxels failed");
+      st = sv_par_agree(comm, st);
     }
-    if (nreq && MPI_Waitall(nreq, req, MPI_STATUSES_IGNORE) != MPI_SUCCESS && st == SV_OK)
-      st = sv_error(SV_ERR_MPI, "MPI_Waitall of moving supervoxels failed");
-    st = sv_par_agree(comm, st);
   }
   if (st == SV_OK && moves > 0) {
     for (int k = 0; k < nb; ++k)
       owner[all[2 * k]] = to[k];
+    adopt_trees(nv, v, keep, nkeep);
     sv_volume_destroy(vp);
     *vp = nv;
     nv = NULL;
   }
   if (stats) {
     stats->moved = st == SV_OK ? moves : 0;
+    stats->loaded = st == SV_OK && use_store ? nin : 0;
     stats->bytes_sent = sent;
     stats->imbalance_before = before;
     stats->imbalance_after = st == SV_OK ? after : before;
@@ -272,6 +342,11 @@ sv_status sv_par_rebalance(MPI_Comm user_comm, sv_volume **vp, int *owner, const
   free(bytes);
   free(heads);
   free(req);
+  for (int i = 0; arrivals && i < nin; ++i) {
+    free(arrivals[i].grid);
+    free(arrivals[i].tree);
+  }
+  free(arrivals);
   MPI_Comm_free(&comm);
   return st;
 }

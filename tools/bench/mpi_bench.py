@@ -5,6 +5,10 @@
                hybrid (1 rank x 2 threads, the same .pvtu) on the 2M-cell box: read, resample,
                gradients, BONO, render (the median of 3 renders; composite: the last one's), as in
                Figure 8 of the GeoFEM paper;
+  partition:   a single 2M-cell .vtu over 2 ranks x 1 thread: cut at rank 0 by METIS or by
+               coordinate bisection and sent as pieces, or read whole by both ranks, against 1 rank x 2
+               threads: read (with the cut and the sends), resample, vertex gradients, the whole run,
+               and the largest and smallest resident set of a rank;
   compositing: the time of compositing and the bytes each rank sends, against the rank count
                (1..8, oversubscribed beyond the 2 cores) and the image size (512..2048), direct
                send against binary swap, on a smaller mesh (the third of 3 renders in the process: the
@@ -15,10 +19,12 @@
 
 Medians of interleaved repetitions. Prints markdown for docs/benchmarks.md and writes the plot.
 usage: tools/bench/mpi_bench.py [--reps 3] [--out docs/img/mpi_compositing.png] [--quick]
+                                [--only stages|partition|compositing|repartition]
 """
 import argparse
 import json
 import os
+import re
 import statistics
 import subprocess
 import sys
@@ -34,12 +40,22 @@ def env(threads):
     return e
 
 
-def render(ranks, threads, *args):
-    cmd = ['mpirun', '--oversubscribe', '--bind-to', 'none', '-np', str(ranks), SV, 'render'] + [str(a) for a in args]
+def render(ranks, threads, *args, rss=False):
+    """The run's --json; with rss, also the largest resident set of any rank in MiB (GNU time)."""
+    timer = ['/usr/bin/time', '-f', 'maxrss_kib=%M'] if rss else []
+    cmd = ['mpirun', '--oversubscribe', '--bind-to', 'none', '-np', str(ranks)] + timer + [SV, 'render'] + \
+          [str(a) for a in args]
     r = subprocess.run(cmd + ['--json', '--no-store'], capture_output=True, text=True, env=env(threads))
     if r.returncode != 0:
         sys.exit('failed: %s\n%s' % (' '.join(cmd), r.stderr))
-    return json.loads(r.stdout)
+    j = json.loads(r.stdout)
+    if rss:
+        kib = [int(k) for k in re.findall(r'maxrss_kib=(\d+)', r.stderr)]
+        if not kib:
+            sys.exit('no resident set size from %s:\n%s' % (' '.join(cmd), r.stderr))
+        j['maxrss_mib'] = max(kib) / 1024
+        j['minrss_mib'] = min(kib) / 1024
+    return j
 
 
 def gen(name, *args):
@@ -65,6 +81,29 @@ def stages(a):
     for k, js in got.items():
         med = {x: statistics.median(j['seconds'][x] for j in js) for x in keys}
         print('| %s | %s |' % (k, ' | '.join('%.3f' % med[x] for x in keys)))
+    return got
+
+
+def partition(a):
+    mesh = gen('box_2000000.vtu', '--shape', 'box', '--cells', 2000000)
+    args = [mesh, '-f', 'smooth', '-r', 128, '--gradients', 'vertex', '--size', '512x512', '--range', '-1,1',
+            '--opacity', '-1:0,0:0,0.5:0.3,1:0.8', '--no-rebalance', '-o', 'partition.png']
+    runs = {'2 ranks x 1 thread, METIS pieces (default)': (2, 1, ['--partition', 'metis']),
+            '2 ranks x 1 thread, coordinate bisection': (2, 1, ['--partition', 'rcb']),
+            '2 ranks x 1 thread, whole file on each rank': (2, 1, ['--partition', 'replicate']),
+            '1 rank x 2 threads': (1, 2, [])}
+    got = {k: [] for k in runs}
+    for _ in range(a.reps):
+        for k, (ranks, threads, extra) in runs.items():
+            got[k].append(render(ranks, threads, *args, *extra, rss=True))
+    keys = ['read', 'resample', 'gradients', 'total']
+    print('\n| single .vtu, 2M cells, 128^3 | ' + ' | '.join(keys) + ' | RSS, largest rank (MiB) | smallest (MiB) |')
+    print('|---|' + '---:|' * (len(keys) + 2))
+    for k, js in got.items():
+        med = {x: statistics.median(j['seconds'][x] for j in js) for x in keys}
+        print('| %s | %s | %.0f | %.0f |' % (k, ' | '.join('%.2f' % med[x] for x in keys),
+                                           statistics.median(j['maxrss_mib'] for j in js),
+                                           statistics.median(j['minrss_mib'] for j in js)))
     return got
 
 
@@ -146,12 +185,14 @@ def main():
     ap.add_argument('--reps', type=int, default=3)
     ap.add_argument('--out', default=os.path.join(ROOT, 'docs', 'img', 'mpi_compositing.png'))
     ap.add_argument('--quick', action='store_true', help='fewer sizes, ranks and steps (a smoke run)')
-    ap.add_argument('--only', choices=['stages', 'compositing', 'repartition'])
+    ap.add_argument('--only', choices=['stages', 'partition', 'compositing', 'repartition'])
     a = ap.parse_args()
     os.makedirs(WORK, exist_ok=True)
     os.chdir(WORK)
     if a.only in (None, 'stages'):
         stages(a)
+    if a.only in (None, 'partition'):
+        partition(a)
     if a.only in (None, 'compositing'):
         plot(compositing(a), a.out)
     if a.only in (None, 'repartition'):

@@ -418,6 +418,7 @@ int cmd_render(int argc, char **argv)
   int moved = 0;
   double imbalance_first = 0, imbalance_balanced = 0, t_balance = 0;
   int64_t balance_bytes = 0;
+  int loaded = 0; /* supervoxels this rank took from the store in repartitions */
   sv_progress bar;
   sv_progress_begin(&bar, "render", frames * (step_last - step_first + 1));
   volume_result sum = vr; /* stage times over the steps */
@@ -458,7 +459,7 @@ int cmd_render(int argc, char **argv)
         memset(&bs, 0, sizeof bs);
         bst = sv_par_agree(mpi->comm, bst);
         if (bst == SV_OK)
-          bst = sv_par_rebalance(mpi->comm, &vr.v, frame_owner, cost, imbalance, &bs);
+          bst = sv_par_rebalance(mpi->comm, &vr.v, frame_owner, cost, imbalance, vr.from_store ? vr.entry : NULL, &bs);
         free(cost);
         if (bst != SV_OK) {
           sv_progress_end(&bar);
@@ -470,6 +471,7 @@ int cmd_render(int argc, char **argv)
           imbalance_balanced = bs.imbalance_after;
         }
         moved += bs.moved;
+        loaded += bs.loaded;
         balance_bytes += bs.bytes_sent;
         t_balance += sv_time_now() - tb;
       }
@@ -532,7 +534,9 @@ int cmd_render(int argc, char **argv)
   sv_progress_end(&bar);
   /* bytes every rank sent, for the report */
   int64_t bytes_max = cs_total.bytes_sent, bytes_sum = cs_total.bytes_sent;
+  int loaded_all = loaded;
   if (spread) {
+    MPI_Allreduce(MPI_IN_PLACE, &loaded_all, 1, MPI_INT, MPI_SUM, mpi->comm);
     MPI_Allreduce(MPI_IN_PLACE, &bytes_max, 1, MPI_INT64_T, MPI_MAX, mpi->comm);
     MPI_Allreduce(MPI_IN_PLACE, &bytes_sum, 1, MPI_INT64_T, MPI_SUM, mpi->comm);
   }
@@ -555,6 +559,7 @@ int cmd_render(int argc, char **argv)
       cJSON_AddNumberToObject(lb, "imbalance_after", imbalance_balanced);
       cJSON_AddNumberToObject(lb, "moved", moved);
       cJSON_AddNumberToObject(lb, "bytes_sent_rank0", (double)balance_bytes);
+      cJSON_AddNumberToObject(lb, "loaded_from_store", loaded_all);
     }
     cJSON_AddNumberToObject(j, "bytes_sent_max", (double)bytes_max); /* compositing, first render of each frame */
     cJSON_AddNumberToObject(j, "bytes_sent_mean", spread ? (double)bytes_sum / mpi->size : 0);
