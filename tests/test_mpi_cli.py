@@ -5,7 +5,8 @@ for a .pvtu (each rank reads its pieces) and a .vtu (rank 0 cuts it into METIS p
 coordinate bisection, or every rank reads it whole); an orbit's frames too, with shading
 (gradients across ranks), binary swap, load repartition (blocks sent, or read from the volume
 store), the volume store and time series; a failure on the ranks is reported once, by rank 0,
-with exit status 1; a serial command (gen) runs once.
+with exit status 1; a serial command (gen) runs once; `supervox partition` writes pieces
+that give the same picture.
 
 usage: test_mpi_cli.py SUPERVOX MPIEXEC WORKDIR
 """
@@ -138,6 +139,30 @@ def main():
     same_as_plain(sv, mpirun, 'shell.vtu', scenes['shell.vtu'] + ['--shade', '--gradients', 'vertex'], (2, 4),
                   'shell_vertex', 'METIS pieces, vertex gradients')
 
+    # the cut written ahead (`supervox partition`, GeoFEM's preprocessing): each rank reads only its
+    # pieces; the same picture; vertex gradients through the written overlap
+    r = run(sv, 'partition', 'shell.vtu', '-o', 'shell_parts.pvtu', '--pieces', 4)
+    check(r.returncode == 0 and '4 pieces by metis' in r.stderr, 'partition: %r' % r.stderr)
+    for ranks in (2, 4):
+        out = 'shell_parts_%d.exr' % ranks
+        r = run(*mpirun, ranks, sv, 'render', 'shell_parts.pvtu', *scenes['shell.vtu'], '--no-store', '-o', out,
+                '--json', env=mpi_env(1))
+        check(r.returncode == 0 and json.loads(r.stdout)['partition'] == 'pieces', 'partitioned file: ' + r.stderr)
+        if r.returncode == 0:
+            d = max_difference(sv, 'shell_plain.exr', out)
+            check(d <= 1 / 255, 'partitioned file at %d ranks: %g from the plain run' % (ranks, d))
+    r = run(*mpirun, 4, sv, 'render', 'shell_parts.pvtu', *scenes['shell.vtu'], '--shade', '--gradients', 'vertex',
+            '--no-store', '-o', 'shell_parts_vertex.exr', env=mpi_env(1))
+    check(r.returncode == 0 and max_difference(sv, 'shell_vertex_plain.exr', 'shell_parts_vertex.exr') <= 1 / 255,
+          'partitioned file, vertex gradients: ' + r.stderr)
+    for bad, why in ((['--pieces', 1], '--pieces'), (['--pieces', 3, '-o', 'x.vtu'], '.pvtu'),
+                     (['--pieces', 3, '--method', 'scotch'], '--method')):
+        argv = ['partition', 'shell.vtu', '-o', 'bad.pvtu'] + [str(x) for x in bad]
+        r = run(sv, *argv)
+        check(r.returncode == 2 and why in r.stderr, '%s: %d %r' % (' '.join(argv), r.returncode, r.stderr))
+    r = run(sv, 'partition', 'no_such.vtu', '-o', 'bad.pvtu', '--pieces', 2)
+    check(r.returncode == 1 and 'no_such.vtu' in r.stderr, 'partition of a missing file: %r' % r.stderr)
+
     # the volume store: a plain run writes it, ranks each load the blocks they own (no reading,
     # no resampling); a run over ranks that misses it writes nothing (each rank has a part)
     stargs = scenes['fault.pvtu'] + ['--store', 'st_mpi', '--json']
@@ -166,7 +191,16 @@ def main():
     r = run(*mpirun, 4, sv, 'render', 'fault.pvtu', *kargs, '--no-rebalance', '-o', 'skew_fixed.exr', '--json',
             env=mpi_env(1))
     check(r.returncode == 0 and 'rebalance' not in json.loads(r.stdout), '--no-rebalance: ' + r.stderr)
-    check(max_difference(sv, 'skew.exr', 'skew_fixed.exr') == 0, 'the repartition changed the picture')
+    check(lb.get('cuts', 0) > 0, 'no supervoxel cut on the skewed scene: %r' % lb)
+    # the cuts change the picture only by rounding (one more compositing step); whole moves not at all
+    check(max_difference(sv, 'skew.exr', 'skew_fixed.exr') <= 1e-5, 'the repartition changed the picture')
+    r = run(*mpirun, 4, sv, 'render', 'fault.pvtu', *kargs, '--cuts', '0', '-o', 'skew_whole.exr', '--json',
+            env=mpi_env(1))
+    j = json.loads(r.stdout) if r.returncode == 0 else {}
+    lw = j.get('rebalance', {})
+    check(lw.get('cuts') == 0 and lw.get('moved', 0) > 0 and lw.get('imbalance_after', 0) >= lb.get('imbalance_after', 9),
+          '--cuts 0: %r against %r (%s)' % (lw, lb, r.stderr))
+    check(max_difference(sv, 'skew_whole.exr', 'skew_fixed.exr') == 0, 'moving whole supervoxels changed the picture')
     # with the volume from the store, each moved supervoxel is read there by its new rank
     check(kargs[-1] == '--no-store', 'the skewed scene changed: %r' % kargs)
     r = run(sv, 'render', 'fault.pvtu', *kargs[:-1], '--store', 'st_skew', '-o', 'skew_into_store.exr')
@@ -175,7 +209,7 @@ def main():
             env=mpi_env(1))
     j = json.loads(r.stdout) if r.returncode == 0 else {}
     lb = j.get('rebalance', {})
-    check(j.get('from_store') is True and lb.get('moved', 0) > 0 and lb.get('loaded_from_store') == lb.get('moved'),
+    check(j.get('from_store') is True and lb.get('moved', 0) > 0 and lb.get('loaded_from_store', 0) > 0,
           'repartition from the store: %r %s' % (lb, r.stderr))
     check(max_difference(sv, 'skew.exr', 'skew_store.exr') == 0, 'the repartition from the store changed the picture')
 

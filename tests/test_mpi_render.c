@@ -270,6 +270,68 @@ int main(int argc, char **argv)
       fprintf(stderr, "%d ranks: imbalance %.3f -> %.3f, %d supervoxels moved\n", size, bs.imbalance_before,
               bs.imbalance_after, bs.moved);
     }
+    /* cutting heavy supervoxels when whole moves cannot balance: a fresh volume on the owners
+     * the moves left; the cut halves hold the very samples, and the loads get closer still */
+    int *cut_owner = malloc(sizeof(int) * (size_t)l->n);
+    memcpy(cut_owner, rr, sizeof(int) * (size_t)l->n);
+    sv_volume *cutv = NULL;
+    REQUIRE_OK(sv_par_resample(MPI_COMM_WORLD, mine, 1, l, cut_owner, &f, NULL, &cutv, NULL));
+    REQUIRE_OK(sv_volume_build_trees(cutv, 4, 0));
+    cost = malloc(sizeof(int64_t) * (size_t)(cutv->nblocks + 1));
+    REQUIRE_OK(sv_render_block_costs(cutv, skew, &cam, &o, cost));
+    sv_layout *cl = NULL;
+    int ncuts = 0;
+    REQUIRE_OK(sv_par_split_heavy(MPI_COMM_WORLD, &cutv, &cut_owner, &cost, 0.05, 2 * size, skew, &cam, &o, &cl,
+                                  &ncuts));
+    sv_par_balance_stats cb;
+    REQUIRE_OK(sv_par_rebalance(MPI_COMM_WORLD, &cutv, cut_owner, cost, 0.05, NULL, &cb));
+    free(cost);
+    CHECK((ncuts > 0) == (cl != NULL) && (cl == NULL || cutv->layout == cl), "%d cuts, layout %p", ncuts, (void *)cl);
+    CHECK(size == 1 || bs.imbalance_after <= 0.05 || ncuts > 0, "%d ranks: imbalance %g left and nothing cut", size,
+          bs.imbalance_after);
+    CHECK(cb.imbalance_after <= bs.imbalance_after + 1e-9, "%d ranks: with cuts imbalance %g, with whole moves %g",
+          size, cb.imbalance_after, bs.imbalance_after);
+    const sv_layout *lc = cutv->layout;
+    held = cutv->nblocks;
+    MPI_Allreduce(&held, &total, 1, MPI_INT, MPI_SUM, MPI_COMM_WORLD);
+    CHECK(total == lc->n && lc->n == l->n + ncuts, "after cuts %d blocks for %d supervoxels (%d cut)", total, lc->n,
+          ncuts);
+    int64_t cut_wrong = 0;
+    for (int k = 0; k < cutv->nblocks; ++k) { /* each sample against the one-process sample at its lattice place */
+      const sv_supervoxel *s = &lc->sv[cutv->blocks[k].supervoxel];
+      CHECK(cut_owner[s->id] == rank && cutv->blocks[k].tree, "rank %d: cut supervoxel %d", rank, s->id);
+      for (int32_t z = 0; z < s->dims[2]; ++z)
+        for (int32_t y = 0; y < s->dims[1]; ++y)
+          for (int32_t x = 0; x < s->dims[0]; ++x) {
+            const int64_t g[3] = {s->offset[0] + x, s->offset[1] + y, s->offset[2] + z};
+            int w = -1;
+            for (int i = 0; i < l->n && w < 0; ++i) {
+              const sv_supervoxel *t = &l->sv[i];
+              int in = 1;
+              for (int d = 0; d < 3; ++d)
+                in = in && g[d] >= t->offset[d] && g[d] < t->offset[d] + t->dims[d];
+              w = in ? i : -1;
+            }
+            const sv_supervoxel *t = &l->sv[w];
+            const float a = cutv->blocks[k].values[x + (int64_t)s->dims[0] * (y + (int64_t)s->dims[1] * z)];
+            const float c = ref->blocks[sv_volume_block_of(ref, w)]
+                                .values[(g[0] - t->offset[0]) +
+                                        t->dims[0] * ((g[1] - t->offset[1]) + t->dims[1] * (g[2] - t->offset[2]))];
+            cut_wrong += memcmp(&a, &c, sizeof a) != 0;
+          }
+    }
+    CHECK(cut_wrong == 0, "rank %d: %lld samples of cut supervoxels differ from one process's", rank,
+          (long long)cut_wrong);
+    REQUIRE_OK(sv_par_render(MPI_COMM_WORLD, cutv, skew, &cam, &o, SV_PAR_DIRECT_SEND, 0, img, NULL, NULL));
+    if (rank == 0) {
+      const float dc = max_difference(img, before, np);
+      CHECK(dc <= 1e-5f, "%d cuts changed the picture by %g", ncuts, (double)dc);
+      fprintf(stderr, "%d ranks: with %d cuts, imbalance %.3f -> %.3f\n", size, ncuts, cb.imbalance_before,
+              cb.imbalance_after);
+    }
+    sv_volume_destroy(&cutv);
+    sv_layout_destroy(&cl);
+    free(cut_owner);
     free(before);
     sv_transfer_destroy(&skew);
   }

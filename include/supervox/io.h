@@ -74,6 +74,11 @@ sv_status sv_vtu_write(const sv_mesh *m, const char *path, sv_vtu_encoding enc);
 sv_status sv_pvtu_write(const char *path, const sv_mesh *example, int npieces,
                         const char *const *piece_files, int ghost_level);
 
+/* Pieces and their .pvtu: pieces[p] written to data_dir/stem_p.vtu (data_dir must exist), and
+ * the .pvtu at path naming them as data_rel/stem_p.vtu (relative to path's directory). */
+sv_status sv_pvtu_write_pieces(const char *path, const char *data_dir, const char *data_rel, const char *stem,
+                               const sv_mesh *const *pieces, int npieces, int ghost_level, sv_vtu_encoding enc);
+
 /* A .pvd listing files (relative to the .pvd's directory) with their times. */
 sv_status sv_pvd_write(const char *path, int nsteps, const double *times, const char *const *files);
 

@@ -46,7 +46,8 @@ typedef struct sv_layout {
   double bounds[6];      /* of all supervoxels: xmin, xmax, ymin, ymax, zmin, zmax */
   int uniform;           /* 1 when all supervoxels sit on one global lattice */
   int64_t global_dims[3];/* that lattice's samples per axis (uniform layouts) */
-  int counts[3];         /* its supervoxels per axis, ids running x fastest (uniform layouts) */
+  int counts[3];         /* its supervoxels per axis, ids running x fastest (uniform layouts;
+                            0 after a split: see sv_layout_is_grid) */
 } sv_layout;
 
 enum { SV_LAYOUT_AUTO_SIDE = 32 };
@@ -77,6 +78,14 @@ sv_status sv_layout_create_from(int n, const sv_supervoxel *sv, int uniform, con
                                 const int counts[3], sv_layout **out);
 
 void sv_layout_destroy(sv_layout **layout);
+
+/* 1 when the supervoxels are the counts[0] x counts[1] x counts[2] grid of one lattice. */
+int sv_layout_is_grid(const sv_layout *l);
+/* A copy of l with supervoxel s cut along axis at its sample plane `at` (1 <= at < dims - 1):
+ * s keeps samples [0, at], a new supervoxel l->n gets [at, dims - 1] (the plane is shared, as
+ * between any two neighbours), on the same lattice, so every sample stays where it was, to
+ * the bit. Load repartition uses it; the layout is no longer a grid (counts are 0). */
+sv_status sv_layout_split(const sv_layout *l, int s, int axis, int32_t at, sv_layout **out);
 
 /* Total samples, counting shared boundary samples once per supervoxel. */
 int64_t sv_layout_samples(const sv_layout *l);

@@ -108,13 +108,31 @@ typedef struct sv_par_balance_stats {
  * above the average, whole supervoxels move from the most to the least loaded rank, greedily,
  * each as its serialized VDB grid with its BONO tree (sv_block_encode), until no move helps;
  * when every rank passes the store entry its volume was loaded from (entry; NULL: none), each
- * rank reads the supervoxels it takes from there instead, and nothing is sent;
+ * rank reads the supervoxels it takes from there instead (all but those cut since), and only
+ * the rest is sent;
  * *v is replaced by the rank's new set of blocks and owner (l->n entries, the same on every
- * rank) updated. The picture does not change: compositing orders by depth and supervoxel id. */
+ * rank) updated. Moves do not change the picture: compositing orders by depth and supervoxel id. */
 sv_status sv_par_rebalance(MPI_Comm comm, sv_volume **v, int *owner, const int64_t *cost, double threshold,
                            const sv_store_entry *entry, sv_par_balance_stats *stats);
 
 /* ---- frames over ranks ---- */
+
+/* Collective: cuts supervoxels in two before a repartition, when whole moves cannot balance.
+ * Simulates the repartition's greedy plan (the same on every rank, from the gathered costs);
+ * while the most loaded rank stays more than threshold above the average, the heaviest
+ * supervoxel planned for it is cut across its longest side (sv_layout_split; only if each half
+ * keeps 4 cells) by the rank holding it, which counts both halves' costs for this view and
+ * transfer function (sv_render_block_costs; tf, cam, o as for the frame) and tells the others;
+ * at most max_cuts cuts (a half may be cut again). With a cut, *layout is the new
+ * layout (the caller's to free, after every volume on it), *v is replaced by this rank's blocks
+ * on it (the first half of a cut block in its place, second halves after them), *owner and
+ * *cost (realloc'ed) grow to match, the new supervoxels owned by their holders: then
+ * sv_par_rebalance moves the halves. Without one nothing changes and *layout is NULL. The
+ * samples are the same, to the bit; the picture changes within rounding (one more
+ * compositing step where a ray crosses a cut). */
+sv_status sv_par_split_heavy(MPI_Comm comm, sv_volume **v, int **owner, int64_t **cost, double threshold,
+                             int max_cuts, const sv_transfer *tf, const sv_camera *cam, const sv_render_options *o,
+                             sv_layout **layout, int *ncuts);
 
 typedef struct sv_par_composite_stats {
   int64_t bytes_sent, bytes_received; /* by this rank, to and from other ranks */

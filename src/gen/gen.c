@@ -102,25 +102,8 @@ static sv_status write_step(const sv_gen_options *o, const sv_mesh *m, sv_mesh *
 {
   if (o->pieces == 1)
     return sv_vtu_write(m, path, enc);
-  char file[4096], rel[4096];
-  const char **names = NULL;
-  SV_CALL(SV_CALLOC(names, (size_t)o->pieces, "piece names"));
-  sv_status st = SV_OK;
-  for (int p = 0; p < o->pieces && st == SV_OK; ++p) {
-    st = sv_format(file, sizeof file, "%s/%s_%d.vtu", data_dir, piece_stem, p);
-    if (st == SV_OK)
-      st = sv_format(rel, sizeof rel, "%s/%s_%d.vtu", data_rel, piece_stem, p);
-    if (st == SV_OK)
-      st = sv_strdup((char **)&names[p], rel);
-    if (st == SV_OK)
-      st = sv_vtu_write(pieces[p], file, enc);
-  }
-  if (st == SV_OK)
-    st = sv_pvtu_write(path, pieces[0], o->pieces, names, o->overlap);
-  for (int p = 0; p < o->pieces; ++p)
-    free((char *)names[p]);
-  free(names);
-  return st;
+  return sv_pvtu_write_pieces(path, data_dir, data_rel, piece_stem, (const sv_mesh *const *)pieces, o->pieces,
+                              o->overlap, enc);
 }
 
 /* Copies the fields of the whole mesh into the pieces (through their global point ids and

@@ -317,3 +317,28 @@ fail:
   sv_atomic_abort(&f);
   return st;
 }
+
+sv_status sv_pvtu_write_pieces(const char *path, const char *data_dir, const char *data_rel, const char *stem,
+                               const sv_mesh *const *pieces, int npieces, int ghost_level, sv_vtu_encoding enc)
+{
+  SV_CHECK(npieces >= 1, SV_ERR_ARG, "%s: %d pieces", path, npieces);
+  char file[4096], rel[4096];
+  const char **names = NULL;
+  SV_CALL(SV_CALLOC(names, (size_t)npieces, "piece names"));
+  sv_status st = SV_OK;
+  for (int p = 0; p < npieces && st == SV_OK; ++p) {
+    st = sv_format(file, sizeof file, "%s/%s_%d.vtu", data_dir, stem, p);
+    if (st == SV_OK)
+      st = sv_format(rel, sizeof rel, "%s/%s_%d.vtu", data_rel, stem, p);
+    if (st == SV_OK)
+      st = sv_strdup((char **)&names[p], rel);
+    if (st == SV_OK)
+      st = sv_vtu_write(pieces[p], file, enc);
+  }
+  if (st == SV_OK)
+    st = sv_pvtu_write(path, pieces[0], npieces, names, ghost_level);
+  for (int p = 0; p < npieces; ++p)
+    free((char *)names[p]);
+  free(names);
+  return st;
+}

@@ -302,3 +302,37 @@ sv_status sv_layout_create_from(int n, const sv_supervoxel *sv, int uniform, con
   *out = l;
   return SV_OK;
 }
+
+int sv_layout_is_grid(const sv_layout *l)
+{
+  return l->uniform && l->n >= 1 && (int64_t)l->counts[0] * l->counts[1] * l->counts[2] == l->n;
+}
+
+sv_status sv_layout_split(const sv_layout *l, int s, int axis, int32_t at, sv_layout **out)
+{
+  *out = NULL;
+  SV_CHECK(s >= 0 && s < l->n && axis >= 0 && axis < 3, SV_ERR_ARG, "no supervoxel %d, axis %d, to split", s, axis);
+  const sv_supervoxel *a = &l->sv[s];
+  SV_CHECK(at >= 1 && at < a->dims[axis] - 1, SV_ERR_ARG, "supervoxel %d: cannot split its %d samples along %c at %d",
+           s, a->dims[axis], "xyz"[axis], at);
+  SV_CHECK(l->n < (1 << 24), SV_ERR_ARG, "%d supervoxels: too many to split more", l->n);
+  sv_layout *n = NULL;
+  SV_CALL(layout_alloc(l->n + 1, &n));
+  memcpy(n->sv, l->sv, sizeof *l->sv * (size_t)l->n);
+  sv_supervoxel *lower = &n->sv[s], *upper = &n->sv[l->n];
+  *upper = *lower;
+  upper->id = l->n;
+  lower->dims[axis] = at + 1; /* both keep sample plane `at` */
+  upper->dims[axis] -= at;
+  upper->offset[axis] += at;
+  finish_box(lower);
+  finish_box(upper);
+  n->uniform = l->uniform;
+  for (int d = 0; d < 3; ++d) {
+    n->global_dims[d] = l->global_dims[d];
+    n->counts[d] = 0; /* one lattice still, but no longer a grid of supervoxels */
+  }
+  layout_bounds(n);
+  *out = n;
+  return SV_OK;
+}

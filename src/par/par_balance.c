@@ -22,52 +22,7 @@ typedef struct block_header {
   int32_t supervoxel, pad;
 } block_header;
 
-static double imbalance(const int64_t *load, int P)
-{
-  int64_t total = 0, most = 0;
-  for (int r = 0; r < P; ++r) {
-    total += load[r];
-    most = load[r] > most ? load[r] : most;
-  }
-  return total > 0 ? (double)most * P / (double)total - 1.0 : 0.0;
-}
-
-/* Greedy moves until no rank is more than threshold above the average: each takes from the
- * most loaded rank the block whose cost is nearest half the gap to the least loaded one, among
- * those that make both of them lighter than the most loaded was. to[k] starts as from[k]. */
-static int plan(int nb, const int64_t *cost, int *to, int64_t *load, int P, double threshold)
-{
-  int64_t total = 0;
-  for (int r = 0; r < P; ++r)
-    total += load[r];
-  const double limit = (double)total / P * (1.0 + threshold);
-  int moves = 0;
-  for (int iter = 0; iter < nb; ++iter) {
-    int M = 0, m = 0;
-    for (int r = 1; r < P; ++r) {
-      M = load[r] > load[M] ? r : M;
-      m = load[r] < load[m] ? r : m;
-    }
-    if ((double)load[M] <= limit)
-      break;
-    const int64_t gap = load[M] - load[m];
-    int best = -1;
-    for (int k = 0; k < nb; ++k)
-      if (to[k] == M && cost[k] > 0 && cost[k] < gap &&
-          (best < 0 || llabs(2 * cost[k] - gap) < llabs(2 * cost[best] - gap)))
-        best = k;
-    if (best < 0)
-      break; /* every block of the heaviest rank would only move the peak: a finer layout would help */
-    to[best] = m;
-    load[M] -= cost[best];
-    load[m] += cost[best];
-    ++moves;
-  }
-  return moves;
-}
-
-/* b's samples, gradients (when a has room for them) and counts into a, of the same supervoxel. */
-static void copy_samples(sv_block *a, const sv_block *b, const sv_layout *l)
+void par_copy_samples(sv_block *a, const sv_block *b, const sv_layout *l)
 {
   const int32_t *d = l->sv[b->supervoxel].dims;
   const size_t n = (size_t)d[0] * d[1] * d[2];
@@ -96,7 +51,7 @@ static sv_status rebuild(const sv_volume *v, const int *keep, int nkeep, const i
   free(ids);
   SV_CALL(st);
   for (int i = 0; i < nkeep; ++i)
-    copy_samples(&nv->blocks[i], &v->blocks[keep[i]], v->layout);
+    par_copy_samples(&nv->blocks[i], &v->blocks[keep[i]], v->layout);
   memcpy(nv->field, v->field, sizeof nv->field);
   nv->component = v->component;
   nv->range[0] = v->range[0]; /* the whole volume's, as before */
@@ -121,25 +76,33 @@ typedef struct arrival {
   void *grid, *tree;
 } arrival;
 
-/* The incoming blocks read from the store entry into nv's blocks after the kept ones. */
-static sv_status load_incoming(const sv_store_entry *from, const int *incoming, int nin, sv_volume *nv, int nkeep)
+/* 1 when supervoxel id of l is in the store entry as it is in l (not cut since it was loaded). */
+static int in_store(const sv_store_entry *e, const sv_layout *l, int id)
 {
-  if (nin == 0)
+  const sv_layout *el = e ? sv_store_entry_layout(e) : NULL;
+  if (!el || id >= el->n)
+    return 0;
+  const sv_supervoxel *a = &el->sv[id], *b = &l->sv[id];
+  return !memcmp(a->dims, b->dims, sizeof a->dims) && !memcmp(a->offset, b->offset, sizeof a->offset);
+}
+
+/* Supervoxels ids (n) read from the store entry into their blocks of nv. */
+static sv_status load_from_store(const sv_store_entry *e, const int *ids, int n, sv_volume *nv)
+{
+  if (n == 0)
     return SV_OK;
   sv_volume *got = NULL;
-  SV_CALL(sv_store_load(from, incoming, nin, &got));
+  SV_CALL(sv_store_load(e, ids, n, &got));
   sv_status st = SV_OK;
-  for (int i = 0; st == SV_OK && i < nin; ++i) {
-    sv_block *a = &nv->blocks[nkeep + i];
-    const int g = sv_volume_block_of(got, a->supervoxel);
-    if (g < 0 || (nv->gradients && !got->blocks[g].gradient)) {
-      st = sv_error(SV_ERR_CORRUPT, "the store entry lacks supervoxel %d (or its gradients)", a->supervoxel);
+  for (int i = 0; st == SV_OK && i < n; ++i) {
+    const int g = sv_volume_block_of(got, ids[i]), a = sv_volume_block_of(nv, ids[i]);
+    if (g < 0 || a < 0 || (nv->gradients && !got->blocks[g].gradient)) {
+      st = sv_error(SV_ERR_CORRUPT, "the store entry lacks supervoxel %d (or its gradients)", ids[i]);
       break;
     }
-    sv_block *b = &got->blocks[g];
-    copy_samples(a, b, nv->layout);
-    a->tree = b->tree;
-    b->tree = NULL;
+    par_copy_samples(&nv->blocks[a], &got->blocks[g], nv->layout);
+    nv->blocks[a].tree = got->blocks[g].tree;
+    got->blocks[g].tree = NULL;
   }
   sv_volume_destroy(&got);
   return st;
@@ -155,67 +118,35 @@ sv_status sv_par_rebalance(MPI_Comm user_comm, sv_volume **vp, int *owner, const
   int rank, P;
   SV_CALL(par_dup(user_comm, &comm, &rank, &P));
   const double t0 = MPI_Wtime();
-  int *counts = NULL, *displs = NULL, *from = NULL, *to = NULL, *keep = NULL, *incoming = NULL;
-  int64_t *mine = NULL, *all = NULL, *load = NULL, *costs = NULL;
+  int *keep = NULL, *incoming = NULL;
+  par_blocks pb;
   sv_block_bytes *bytes = NULL;
   block_header *heads = NULL;
   MPI_Request *req = NULL;
   arrival *arrivals = NULL;
   sv_volume *nv = NULL;
-  int nb = 0, moves = 0, nkeep = 0, nin = 0, nreq = 0;
+  int moves = 0, nkeep = 0, nin = 0, nreq = 0;
   int64_t sent = 0;
   double before = 0, after = 0;
-  /* every block's (supervoxel, cost), rank by rank */
-  sv_status st = SV_ALLOC(counts, (size_t)P, "block counts");
-  if (st == SV_OK)
-    st = SV_ALLOC(displs, (size_t)P, "block offsets");
-  if (st == SV_OK)
-    st = SV_ALLOC(mine, (size_t)(2 * v->nblocks + 1), "block costs");
-  for (int b = 0; st == SV_OK && b < v->nblocks; ++b) {
-    mine[2 * b] = v->blocks[b].supervoxel;
-    mine[2 * b + 1] = cost[b];
-  }
-  st = sv_par_agree(comm, st);
-  int n2 = 2 * v->nblocks;
-  if (st == SV_OK && MPI_Allgather(&n2, 1, MPI_INT, counts, 1, MPI_INT, comm) != MPI_SUCCESS)
-    st = sv_error(SV_ERR_MPI, "MPI_Allgather of block counts failed");
-  for (int r = 0; st == SV_OK && r < P; ++r) {
-    displs[r] = 2 * nb;
-    nb += counts[r] / 2;
-  }
-  if (st == SV_OK)
-    st = SV_ALLOC(all, (size_t)(2 * nb + 1), "all block costs");
-  if (st == SV_OK)
-    st = SV_ALLOC(from, (size_t)(nb + 1), "block ranks");
-  if (st == SV_OK)
-    st = SV_ALLOC(to, (size_t)(nb + 1), "block ranks");
-  if (st == SV_OK)
-    st = SV_ALLOC(costs, (size_t)(nb + 1), "block costs");
-  if (st == SV_OK)
-    st = SV_CALLOC(load, (size_t)P, "rank loads");
-  st = sv_par_agree(comm, st);
-  if (st == SV_OK && MPI_Allgatherv(mine, n2, MPI_INT64_T, all, counts, displs, MPI_INT64_T, comm) != MPI_SUCCESS)
-    st = sv_error(SV_ERR_MPI, "MPI_Allgatherv of block costs failed");
+  sv_status st = par_gather_costs(comm, rank, P, v, cost, 0, &pb);
+  const int nb = pb.nb, *from = pb.from, *to = pb.to, *ids = pb.id;
   if (st == SV_OK) {
-    for (int r = 0, k = 0; r < P; ++r)
-      for (int i = 0; i < counts[r] / 2; ++i, ++k) {
-        from[k] = to[k] = r;
-        costs[k] = all[2 * k + 1];
-        load[r] += costs[k];
-      }
-    before = imbalance(load, P);
-    moves = plan(nb, costs, to, load, P, threshold);
-    after = imbalance(load, P);
+    before = par_imbalance(pb.load, P);
+    moves = par_plan(&pb, threshold);
+    after = par_imbalance(pb.load, P);
   }
-  /* every rank reads from the store, or none does */
+  /* every rank can read from the store, or none does; then the supervoxels it holds as loaded
+   * are read there by their new ranks, and only the others (cut since) are sent */
   int use_store = entry != NULL;
   if (st == SV_OK && moves > 0 && MPI_Allreduce(MPI_IN_PLACE, &use_store, 1, MPI_INT, MPI_MIN, comm) != MPI_SUCCESS)
     st = sv_error(SV_ERR_MPI, "MPI_Allreduce failed");
+#define STORED(k) (use_store && in_store(entry, v->layout, ids[k]))
+  int nstored = 0;
   /* the moves: senders post their blocks, receivers take them in ascending global index */
   if (st == SV_OK && moves > 0) {
     st = SV_ALLOC(keep, (size_t)(v->nblocks + 1), "kept blocks");
     if (st == SV_OK)
-      st = SV_ALLOC(incoming, (size_t)(nb + 1), "incoming blocks");
+      st = SV_ALLOC(incoming, (size_t)(2 * nb + 1), "incoming blocks");
     if (st == SV_OK)
       st = SV_CALLOC(bytes, (size_t)(v->nblocks + 1), "block bytes");
     if (st == SV_OK)
@@ -224,12 +155,12 @@ sv_status sv_par_rebalance(MPI_Comm user_comm, sv_volume **vp, int *owner, const
       st = SV_ALLOC(req, (size_t)(3 * nb + 1), "MPI requests");
     if (st == SV_OK)
       st = SV_CALLOC(arrivals, (size_t)(nb + 1), "incoming blocks");
-    for (int b = 0, k = displs[rank] / 2; st == SV_OK && b < v->nblocks; ++b, ++k) {
+    for (int b = 0, k = pb.first; st == SV_OK && b < v->nblocks; ++b, ++k) {
       if (to[k] == rank) {
         keep[nkeep++] = b;
         continue;
       }
-      if (use_store)
+      if (STORED(k))
         continue; /* its new rank reads it */
       const sv_block *blk = &v->blocks[b];
       st = sv_block_encode(v, b, 2 /* no compression: it crosses a fast network once */, 0, &bytes[b]);
@@ -238,42 +169,44 @@ sv_status sv_par_rebalance(MPI_Comm user_comm, sv_volume **vp, int *owner, const
       heads[k] = (block_header){(int64_t)bytes[b].grid_bytes, (int64_t)bytes[b].tree_bytes, blk->active,
                                 blk->nonfinite, blk->vmin, blk->vmax, blk->supervoxel, 0};
     }
+    int *stored = incoming + nb; /* the incoming ones read from the store */
     for (int k = 0; st == SV_OK && k < nb; ++k)
-      if (to[k] == rank && from[k] != rank)
-        incoming[nin++] = (int)all[2 * k];
+      if (to[k] == rank && from[k] != rank) {
+        incoming[nin++] = ids[k];
+        if (STORED(k))
+          stored[nstored++] = ids[k];
+      }
     st = sv_par_agree(comm, st);
-    if (st == SV_OK && use_store) {
+    if (st == SV_OK)
       st = rebuild(v, keep, nkeep, incoming, nin, &nv);
-      if (st == SV_OK)
-        st = load_incoming(entry, incoming, nin, nv, nkeep);
-      st = sv_par_agree(comm, st);
-    }
-    /* two rounds, so no rank receives what it has no room for: the headers, an agreement that
-     * every receiver could allocate its blocks' bytes, then the bytes */
-    if (st == SV_OK && !use_store) {
-      for (int b = 0, k = displs[rank] / 2; b < v->nblocks; ++b, ++k)
-        if (to[k] != rank)
+    if (st == SV_OK)
+      st = load_from_store(entry, stored, nstored, nv);
+    st = sv_par_agree(comm, st);
+    /* two rounds for the rest, so no rank receives what it has no room for: the headers, an
+     * agreement that every receiver could allocate its blocks' bytes, then the bytes */
+    int narrive = 0;
+    if (st == SV_OK) {
+      for (int b = 0, k = pb.first; b < v->nblocks; ++b, ++k)
+        if (to[k] != rank && !STORED(k))
           MPI_Isend(&heads[k], (int)sizeof heads[k], MPI_BYTE, to[k], 3, comm, &req[nreq++]);
-      for (int k = 0, i = 0; k < nb; ++k) /* in the order their senders post them (non-overtaking) */
-        if (to[k] == rank && from[k] != rank)
-          MPI_Recv(&arrivals[i++].h, (int)sizeof(block_header), MPI_BYTE, from[k], 3, comm, MPI_STATUS_IGNORE);
+      for (int k = 0; k < nb; ++k) /* in the order their senders post them (non-overtaking) */
+        if (to[k] == rank && from[k] != rank && !STORED(k))
+          MPI_Recv(&arrivals[narrive++].h, (int)sizeof(block_header), MPI_BYTE, from[k], 3, comm, MPI_STATUS_IGNORE);
       if (nreq && MPI_Waitall(nreq, req, MPI_STATUSES_IGNORE) != MPI_SUCCESS)
         st = sv_error(SV_ERR_MPI, "MPI_Waitall of block headers failed");
       nreq = 0;
-      for (int i = 0; st == SV_OK && i < nin; ++i) {
+      for (int i = 0; st == SV_OK && i < narrive; ++i) {
         arrivals[i].grid = malloc((size_t)(arrivals[i].h.grid_bytes > 0 ? arrivals[i].h.grid_bytes : 1));
         arrivals[i].tree = malloc((size_t)(arrivals[i].h.tree_bytes + 1));
         if (!arrivals[i].grid || !arrivals[i].tree)
           st = sv_error(SV_ERR_NOMEM, "out of memory for supervoxel %d coming from another rank",
                         arrivals[i].h.supervoxel);
       }
-      if (st == SV_OK)
-        st = rebuild(v, keep, nkeep, incoming, nin, &nv);
       st = sv_par_agree(comm, st);
     }
-    if (st == SV_OK && !use_store) {
-      for (int b = 0, k = displs[rank] / 2; b < v->nblocks; ++b, ++k) {
-        if (to[k] == rank)
+    if (st == SV_OK) {
+      for (int b = 0, k = pb.first; b < v->nblocks; ++b, ++k) {
+        if (to[k] == rank || STORED(k))
           continue;
         MPI_Isend(bytes[b].grid, (int)bytes[b].grid_bytes, MPI_BYTE, to[k], 4, comm, &req[nreq++]);
         if (bytes[b].tree_bytes)
@@ -281,15 +214,15 @@ sv_status sv_par_rebalance(MPI_Comm user_comm, sv_volume **vp, int *owner, const
         sent += (int64_t)(sizeof heads[k] + bytes[b].grid_bytes + bytes[b].tree_bytes);
       }
       for (int k = 0, i = 0; k < nb; ++k) {
-        if (!(to[k] == rank && from[k] != rank))
+        if (!(to[k] == rank && from[k] != rank) || STORED(k))
           continue;
-        arrival *a = &arrivals[i];
+        arrival *a = &arrivals[i++];
         MPI_Recv(a->grid, (int)a->h.grid_bytes, MPI_BYTE, from[k], 4, comm, MPI_STATUS_IGNORE);
         if (a->h.tree_bytes)
           MPI_Recv(a->tree, (int)a->h.tree_bytes, MPI_BYTE, from[k], 5, comm, MPI_STATUS_IGNORE);
-        sv_block *blk = &nv->blocks[nkeep + i++];
         if (st != SV_OK) /* receive the rest all the same, so no sender is left waiting */
           continue;
+        sv_block *blk = &nv->blocks[sv_volume_block_of(nv, ids[k])];
         const sv_supervoxel *sv = &v->layout->sv[blk->supervoxel];
         char what[96];
         snprintf(what, sizeof what, "supervoxel %d from rank %d", blk->supervoxel, from[k]);
@@ -309,10 +242,12 @@ sv_status sv_par_rebalance(MPI_Comm user_comm, sv_volume **vp, int *owner, const
         st = sv_error(SV_ERR_MPI, "MPI_Waitall of moving supervoxels failed");
       st = sv_par_agree(comm, st);
     }
+    nin = narrive; /* what the arrivals hold, to free */
   }
+#undef STORED
   if (st == SV_OK && moves > 0) {
     for (int k = 0; k < nb; ++k)
-      owner[all[2 * k]] = to[k];
+      owner[ids[k]] = to[k];
     adopt_trees(nv, v, keep, nkeep);
     sv_volume_destroy(vp);
     *vp = nv;
@@ -320,7 +255,7 @@ sv_status sv_par_rebalance(MPI_Comm user_comm, sv_volume **vp, int *owner, const
   }
   if (stats) {
     stats->moved = st == SV_OK ? moves : 0;
-    stats->loaded = st == SV_OK && use_store ? nin : 0;
+    stats->loaded = st == SV_OK ? nstored : 0;
     stats->bytes_sent = sent;
     stats->imbalance_before = before;
     stats->imbalance_after = st == SV_OK ? after : before;
@@ -329,16 +264,9 @@ sv_status sv_par_rebalance(MPI_Comm user_comm, sv_volume **vp, int *owner, const
   for (int b = 0; bytes && b < nold; ++b)
     sv_block_bytes_free(&bytes[b]);
   sv_volume_destroy(&nv);
-  free(counts);
-  free(displs);
-  free(from);
-  free(to);
+  par_blocks_free(&pb);
   free(keep);
   free(incoming);
-  free(mine);
-  free(all);
-  free(load);
-  free(costs);
   free(bytes);
   free(heads);
   free(req);

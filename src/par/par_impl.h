@@ -17,3 +17,27 @@ sv_status par_dup(MPI_Comm user_comm, MPI_Comm *comm, int *rank, int *size);
  * validated; name goes into messages). */
 sv_status par_mesh_pack(const sv_mesh *m, void **bytes, size_t *size);
 sv_status par_mesh_unpack(const void *bytes, size_t size, const char *name, sv_mesh **out);
+
+/* Every rank's blocks, in rank order, for planning a repartition: supervoxel, cost, the rank
+ * holding it and the rank planned for it, and the load that gives each rank. */
+typedef struct par_blocks {
+  int nb, room;        /* blocks, and room for that many (splits append) */
+  int first;           /* this rank's first block */
+  int P;
+  int *id, *from, *to;
+  int64_t *cost, *load;
+} par_blocks;
+/* Collective: gathers (supervoxel, cost) of every rank's blocks of v; room for `extra` more. */
+sv_status par_gather_costs(MPI_Comm comm, int rank, int P, const sv_volume *v, const int64_t *cost, int extra,
+                           par_blocks *out);
+void par_blocks_free(par_blocks *b);
+/* The most loaded rank's load over the average, less 1; and which rank that is. */
+double par_imbalance(const int64_t *load, int P);
+int par_most_loaded(const int64_t *load, int P);
+/* Greedy whole-block moves (to and load change) until no rank is above the average by more than
+ * threshold or no move helps; returns the moves. */
+int par_plan(par_blocks *b, double threshold);
+
+/* b's samples, gradients (when both have them) and counts into a, blocks of the same supervoxel
+ * (of the same size in l); not the tree. */
+void par_copy_samples(sv_block *a, const sv_block *b, const sv_layout *l);

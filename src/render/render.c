@@ -603,7 +603,7 @@ sv_status sv_render(const sv_volume *v, const sv_transfer *tf, const sv_camera *
   if (!o->subimages) {
     const cast_ctx cx = frame_ctx(&f, v, tf, o);
     cast_counts c = {0, 0, 0, 0};
-    st = v->layout->uniform ? render_grid(v, &cx, f.rects, rgba, &c) : render_tiles(v, &cx, f.rects, o->tile, rgba, &c);
+    st = sv_layout_is_grid(v->layout) ? render_grid(v, &cx, f.rects, rgba, &c) : render_tiles(v, &cx, f.rects, o->tile, rgba, &c);
     f.stats.rays = c.rays;
     f.stats.samples = c.samples;
     f.stats.skipped = c.skipped;

@@ -139,22 +139,33 @@ def repartition(a):
     args = [mesh, '-f', 'blob', '-r', 128, '--time-steps', 'all', '--ownership', 'kd', '--range', '0,1',
             '--opacity', '0:0,0.02:0,1:0.3', '--opacity-unit', 1, '--ray-step', 0.002, '--size', '1024x1024',
             '-o', 'skew.png']
-    runs = {'without repartition': ['--no-rebalance'], 'with repartition (1/20)': []}
+    runs = {'without repartition': ['--no-rebalance'], 'whole supervoxels moved (1/20)': ['--cuts', 0],
+            'supervoxels cut and moved (1/20, the default)': []}
     got = {k: [] for k in runs}
     for _ in range(a.reps):
         for k, extra in runs.items():
             got[k].append(render(2, 1, *args, *extra))
     print('\n| 2 ranks x 1 thread, %d time steps | cast, slowest rank (s) | render (s) | repartition (s) |'
-          ' per frame, all (s) | imbalance, first frame | supervoxels moved |' % steps)
-    print('|---|---:|---:|---:|---:|---:|---:|')
+          ' per frame, all (s) | imbalance, first frame | supervoxels moved | cut |' % steps)
+    print('|---|---:|---:|---:|---:|---:|---:|---:|')
     for k, js in got.items():
         cast = statistics.median(j['seconds']['cast'] / steps for j in js)
         per = statistics.median(j['seconds']['render'] / steps for j in js)
         t_lb = statistics.median(j['seconds']['rebalance'] / steps for j in js)
         lb = js[0].get('rebalance', {})
         imb = ('%.2f → %.3f' % (lb['imbalance_before'], lb['imbalance_after'])) if lb else '—'
-        moved = lb.get('moved', 0) if lb else 0
-        print('| %s | %.4f | %.4f | %.4f | %.4f | %s | %s |' % (k, cast, per, t_lb, per + t_lb, imb, moved))
+        print('| %s | %.4f | %.4f | %.4f | %.4f | %s | %s | %s |' % (k, cast, per, t_lb, per + t_lb, imb,
+                                                               lb.get('moved', 0), lb.get('cuts', 0)))
+    # the imbalance alone (exact, whatever the cores) at more ranks, one frame: whole moves against cuts
+    print('\n| ranks (oversubscribed), first frame | imbalance before | whole moves | with cuts | cuts |')
+    print('|---:|---:|---:|---:|---:|')
+    one = args[:args.index('--time-steps')] + \
+        args[args.index('--time-steps') + 2:]
+    for ranks in (2, 4, 8) if not a.quick else (4,):
+        whole = render(ranks, 1, *one, '--cuts', 0)['rebalance']
+        cut = render(ranks, 1, *one)['rebalance']
+        print('| %d | %.3f | %.3f | %.3f | %d |' % (ranks, whole['imbalance_before'], whole['imbalance_after'],
+                                                 cut['imbalance_after'], cut['cuts']))
     return got
 
 

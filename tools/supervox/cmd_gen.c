@@ -9,6 +9,21 @@
 #include <stdio.h>
 #include <string.h>
 
+int parse_encoding(const char *cmd, const char *text, sv_vtu_encoding *enc)
+{
+  if (!strcmp(text, "raw"))
+    *enc = SV_VTU_APPENDED;
+  else if (!strcmp(text, "zlib"))
+    *enc = SV_VTU_ZLIB;
+  else if (!strcmp(text, "ascii"))
+    *enc = SV_VTU_ASCII;
+  else {
+    fprintf(stderr, "supervox %s: --encoding must be raw, zlib or ascii, not '%s'\n", cmd, text);
+    return 0;
+  }
+  return 1;
+}
+
 int cmd_gen(int argc, char **argv)
 {
   sv_gen_options o;
@@ -50,16 +65,8 @@ int cmd_gen(int argc, char **argv)
   }
   o.seed = (uint64_t)seed;
   sv_vtu_encoding enc;
-  if (!strcmp(encoding, "raw"))
-    enc = SV_VTU_APPENDED;
-  else if (!strcmp(encoding, "zlib"))
-    enc = SV_VTU_ZLIB;
-  else if (!strcmp(encoding, "ascii"))
-    enc = SV_VTU_ASCII;
-  else {
-    fprintf(stderr, "supervox gen: --encoding must be raw, zlib or ascii, not '%s'\n", encoding);
+  if (!parse_encoding("gen", encoding, &enc))
     return 2;
-  }
   double t0 = sv_time_now();
   if (sv_gen_write(&o, out, enc) != SV_OK)
     return report_failure();

@@ -161,7 +161,7 @@ int cmd_render(int argc, char **argv)
   const char *range = NULL, *background = NULL, *orbit_axis = NULL, *gradients = "none", *store_max = NULL;
   const char *time_steps = NULL, *compositing = "direct", *ownership = NULL, *partition = "metis";
   int step_n = 0, component = -1, no_store = 0, json = 0, no_cull = 0, no_skip = 0, no_adaptive = 0, reference = 0;
-  int frames = 1, repeat = 1, shade = 0, jitter = 0, subimages = 0, no_rebalance = 0;
+  int frames = 1, repeat = 1, shade = 0, jitter = 0, subimages = 0, no_rebalance = 0, max_cuts = -1;
   double imbalance = 0.05, fov = 30, ortho = 0, azimuth = 30, elevation = 20, unit = 0, step = 0, termination = 1e-3, voxel_size = 0;
   cli_option opts[] = {
     {"field", 'f', CLI_STRING, &field, NULL, "NAME", "point or cell array (or grid of a .vdb) (required)", 1, 0},
@@ -191,6 +191,7 @@ int cmd_render(int argc, char **argv)
     {"ownership", 0, CLI_STRING, &ownership, NULL, "HOW", "with several MPI ranks: round-robin or kd (boxes of supervoxels per rank, as a spatial partition; binary-swap needs it) (default: round-robin for direct, kd for binary-swap)", 1, 0},
     {"partition", 0, CLI_STRING, &partition, "metis", "HOW", "with several MPI ranks and a single mesh file: metis (rank 0 reads it and sends each rank a METIS piece with one layer of overlapping cells), rcb (the same by coordinate bisection) or replicate (every rank reads the whole file)", 1, 0},
     {"imbalance", 0, CLI_DOUBLE, &imbalance, "0.05", "T", "with several MPI ranks (direct compositing): before each frame, move supervoxels off ranks that render more than 1 + T times the average", 0, 1e6},
+    {"cuts", 0, CLI_INT, &max_cuts, "-1", "N", "with several MPI ranks: supervoxels a repartition may cut in two per frame when moving whole ones cannot balance (-1: twice the ranks; 0: none)", -1, 1 << 20},
     {"no-rebalance", 0, CLI_FLAG, &no_rebalance, NULL, NULL, "keep every supervoxel on the rank that resampled it", 1, 0},
     {"subimages", 0, CLI_FLAG, &subimages, NULL, NULL, "cast each supervoxel into a sub-image and composite them (as ranks will)", 1, 0},
     {"no-adaptive", 0, CLI_FLAG, &no_adaptive, NULL, NULL, "no long steps through homogeneous nodes", 1, 0},
@@ -314,6 +315,7 @@ int cmd_render(int argc, char **argv)
   sv_mesh *mesh = NULL;
   float *rgba = NULL, *rgb = NULL;
   int *frame_owner = NULL; /* where each supervoxel is rendered (load repartition) */
+  sv_layout *frame_layout = NULL; /* the layout with the supervoxels repartitions cut, if any */
   int status = 0;
   double t_render = 0, t_first = 0, t_write = 0, t_cast = 0, t_comp = 0;
   sv_render_stats total;
@@ -419,13 +421,17 @@ int cmd_render(int argc, char **argv)
   double imbalance_first = 0, imbalance_balanced = 0, t_balance = 0;
   int64_t balance_bytes = 0;
   int loaded = 0; /* supervoxels this rank took from the store in repartitions */
+  int cuts = 0;    /* supervoxels cut in two by repartitions */
   sv_progress bar;
   sv_progress_begin(&bar, "render", frames * (step_last - step_first + 1));
   volume_result sum = vr; /* stage times over the steps */
   for (int ts = step_first; ts <= step_last; ++ts) {
     if (ts > step_first) {
       rq.step = ts;
-      if (volume_next_step(&rq, &vr) != SV_OK) {
+      const sv_status nst = volume_next_step(&rq, &vr);
+      if (nst == SV_OK) /* no volume is on the cut layout of the last step any more */
+        sv_layout_destroy(&frame_layout);
+      if (nst != SV_OK) {
         sv_progress_end(&bar);
         status = report_failure();
         goto done;
@@ -458,6 +464,17 @@ int cmd_render(int argc, char **argv)
         sv_par_balance_stats bs;
         memset(&bs, 0, sizeof bs);
         bst = sv_par_agree(mpi->comm, bst);
+        if (bst == SV_OK && max_cuts != 0) { /* cut heavy supervoxels first, when whole moves cannot balance */
+          sv_layout *cut_layout = NULL;
+          int nc = 0;
+          bst = sv_par_split_heavy(mpi->comm, &vr.v, &frame_owner, &cost, imbalance, max_cuts < 0 ? 2 * mpi->size : max_cuts,
+                                   tf, &cam, &o, &cut_layout, &nc);
+          if (cut_layout) { /* the old volume, on the last cut layout, is gone */
+            sv_layout_destroy(&frame_layout);
+            frame_layout = cut_layout;
+          }
+          cuts += nc;
+        }
         if (bst == SV_OK)
           bst = sv_par_rebalance(mpi->comm, &vr.v, frame_owner, cost, imbalance, vr.from_store ? vr.entry : NULL, &bs);
         free(cost);
@@ -560,6 +577,7 @@ int cmd_render(int argc, char **argv)
       cJSON_AddNumberToObject(lb, "moved", moved);
       cJSON_AddNumberToObject(lb, "bytes_sent_rank0", (double)balance_bytes);
       cJSON_AddNumberToObject(lb, "loaded_from_store", loaded_all);
+      cJSON_AddNumberToObject(lb, "cuts", cuts);
     }
     cJSON_AddNumberToObject(j, "bytes_sent_max", (double)bytes_max); /* compositing, first render of each frame */
     cJSON_AddNumberToObject(j, "bytes_sent_mean", spread ? (double)bytes_sum / mpi->size : 0);
@@ -612,6 +630,7 @@ done:
   sv_transfer_destroy(&tf);
   sv_mesh_destroy(&mesh);
   volume_result_free(&vr);
+  sv_layout_destroy(&frame_layout); /* after the volume on it */
   sv_store_close(&store);
   return status;
 }

@@ -20,6 +20,7 @@ static const subcommand subcommands[] = {
   {"info", cmd_info, "describe a mesh: points, cells by type, arrays, bounds, time steps, quality", 0},
   {"probe", cmd_probe, "interpolate a field at points, like ParaView's Probe filter", 0},
   {"gen", cmd_gen, "generate a hybrid mesh with analytic fields (box, shell, fault)", 0},
+  {"partition", cmd_partition, "cut a mesh into pieces with overlap (METIS) for MPI runs, as a .pvtu", 0},
   {"resample", cmd_resample, "resample a field into supervoxels with BONO trees, kept in the volume store", 0},
   {"render", cmd_render, "volume-render a field into images (PNG, EXR, TIFF), through the volume store", 1},
   {"compare", cmd_compare, "RMSE, PSNR and largest difference between two images, and a difference image", 0},
