@@ -4,7 +4,8 @@
 for a .pvtu (each rank reads its pieces) and a .vtu (rank 0 cuts it into METIS pieces; or
 coordinate bisection, or every rank reads it whole); an orbit's frames too, with shading
 (gradients across ranks), binary swap, load repartition (blocks sent, or read from the volume
-store), the volume store and time series; a failure on the ranks is reported once, by rank 0,
+store), the volume store (read by each rank, written by rank 0 when the key is a single
+process's) and time series; a failure on the ranks is reported once, by rank 0,
 with exit status 1; a serial command (gen) runs once; `supervox partition` writes pieces
 that give the same picture.
 
@@ -164,7 +165,7 @@ def main():
     check(r.returncode == 1 and 'no_such.vtu' in r.stderr, 'partition of a missing file: %r' % r.stderr)
 
     # the volume store: a plain run writes it, ranks each load the blocks they own (no reading,
-    # no resampling); a run over ranks that misses it writes nothing (each rank has a part)
+    # no resampling)
     stargs = scenes['fault.pvtu'] + ['--store', 'st_mpi', '--json']
     r = run(sv, 'render', 'fault.pvtu', *stargs, '-o', 'store_plain.exr')
     check(r.returncode == 0 and json.loads(r.stdout)['from_store'] is False, 'plain run into the store: ' + r.stderr)
@@ -175,10 +176,31 @@ def main():
     if j:
         d = max_difference(sv, 'store_plain.exr', 'store_3.exr')
         check(d <= 1 / 255, 'ranks from the store: %g from the plain run' % d)
+    # a run over ranks that misses the store writes it when its key is the one a single process
+    # would make (rank 0 gathers the blocks): with the whole mesh on every rank, or pieces whose
+    # record the store knows from an earlier run; pieces never seen (each rank knows only its
+    # own) are not written
     r = run(*mpirun, 2, sv, 'render', 'fault.pvtu', *scenes['fault.pvtu'], '--store', 'st_empty', '-o', 'x.exr',
             env=mpi_env(1))
     ls = run(sv, 'store', 'ls', '--store', 'st_empty')
-    check(r.returncode == 0 and '0 entries' in ls.stdout, 'a run over ranks wrote the store: %r' % ls.stdout)
+    check(r.returncode == 0 and '0 entries' in ls.stdout, 'unseen pieces over ranks were stored: %r' % ls.stdout)
+    rep = scenes['shell.vtu']
+    r = run(*mpirun, 3, sv, 'render', 'shell.vtu', *rep, '--partition', 'replicate', '--store', 'st_rep', '-o',
+            'rep_3.exr', '--json', env=mpi_env(1))
+    check(r.returncode == 0 and json.loads(r.stdout)['from_store'] is False, 'replicated run into the store: ' + r.stderr)
+    r = run(sv, 'render', 'shell.vtu', *rep, '--store', 'st_rep', '-o', 'rep_plain.exr', '--json')
+    check(r.returncode == 0 and json.loads(r.stdout)['from_store'] is True, 'the ranks\' entry not found: ' + r.stderr)
+    check(max_difference(sv, 'shell_plain.exr', 'rep_plain.exr') == 0, 'the ranks\' entry is not the plain volume')
+    kargs2 = ['-f', 'smooth', '-r', '44', '-s', '3', '--size', '64x48']
+    run(sv, 'render', 'fault.pvtu', '-f', 'smooth', '-r', '30', '--store', 'st_known', '-o', 'x.exr')
+    r = run(*mpirun, 3, sv, 'render', 'fault.pvtu', *kargs2, '--store', 'st_known', '-o', 'known_3.exr', env=mpi_env(1))
+    check(r.returncode == 0, 'pieces with a known record: ' + r.stderr)
+    r = run(sv, 'render', 'fault.pvtu', *kargs2, '--store', 'st_known', '-o', 'known_plain.exr', '--json')
+    check(r.returncode == 0 and json.loads(r.stdout)['from_store'] is True, 'pieces\' entry not found: ' + r.stderr)
+    r = run(sv, 'render', 'fault.pvtu', *kargs2, '--no-store', '-o', 'known_fresh.exr')
+    check(max_difference(sv, 'known_fresh.exr', 'known_plain.exr') == 0, 'the pieces\' entry is not the plain volume')
+    v = run(sv, 'store', 'verify', '--store', 'st_known')
+    check(v.returncode == 0 and '0 damaged' in v.stdout, 'store verify after ranks wrote: %r' % v.stdout)
 
     # load repartition on a skewed scene (only the blob's core visible): supervoxels move off the
     # loaded ranks, the picture stays the same

@@ -186,6 +186,30 @@ int main(int argc, char **argv)
   sv_resample_map_destroy(&spread_map);
   REQUIRE_OK(sv_volume_build_trees(spread, 4, 0));
   REQUIRE_OK(sv_volume_build_trees(ref, 4, 0));
+  /* the whole volume gathered at one rank (what the store writes): the single process's, with
+   * gradients and trees */
+  {
+    sv_volume *whole = NULL;
+    const int root = size - 1;
+    REQUIRE_OK(sv_par_gather_volume(MPI_COMM_WORLD, spread, root, &whole));
+    CHECK((rank == root) == (whole != NULL), "rank %d: a gathered volume %p", rank, (void *)whole);
+    if (whole) {
+      int64_t trees_wrong = 0, grads_wrong = 0;
+      for (int k = 0; k < whole->nblocks; ++k) {
+        const sv_block *a = &whole->blocks[k], *c = &ref->blocks[sv_volume_block_of(ref, a->supervoxel)];
+        const int32_t *d = l->sv[a->supervoxel].dims;
+        trees_wrong += !a->tree || a->tree->nnodes != c->tree->nnodes;
+        for (int64_t q = 0; q < 3 * (int64_t)d[0] * d[1] * d[2]; ++q)
+          grads_wrong += memcmp(&a->gradient[q], &c->gradient[q], sizeof(float)) != 0;
+      }
+      CHECK(whole->nblocks == l->n && blocks_differ(whole, ref) == 0 && trees_wrong == 0 && grads_wrong == 0,
+            "gathered %d blocks of %d: %lld differ, %lld trees, %lld gradients wrong", whole->nblocks, l->n,
+            (long long)blocks_differ(whole, ref), (long long)trees_wrong, (long long)grads_wrong);
+      CHECK(whole->range[0] == ref->range[0] && whole->range[1] == ref->range[1] && whole->active == ref->active,
+            "gathered range [%g, %g]", whole->range[0], whole->range[1]);
+    }
+    sv_volume_destroy(&whole);
+  }
   const double cx[3] = {-1, 0, 1};
   const float rgb[9] = {0.23f, 0.30f, 0.75f, 0.87f, 0.87f, 0.87f, 0.71f, 0.02f, 0.15f};
   const double ox[3] = {-1, 0, 1};

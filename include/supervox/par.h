@@ -92,6 +92,12 @@ sv_status sv_par_gradients_central(MPI_Comm comm, sv_volume *v, const int *owner
 sv_status sv_par_vertex_gradients(MPI_Comm comm, const sv_resample_map *map, const sv_mesh *m, int distributed,
                                   const sv_field *f, const double *vg, sv_volume *v, const int *owner);
 
+/* Collective: the whole volume at rank root (*out there, a new volume on v's layout with every
+ * supervoxel, trees and gradients included; NULL elsewhere), every rank sending its blocks
+ * (each supervoxel on exactly one rank, as owners give them) as the store encodes them, after
+ * root has made room for all. For what needs the whole volume in one place: a store entry. */
+sv_status sv_par_gather_volume(MPI_Comm comm, const sv_volume *v, int root, sv_volume **out);
+
 /* ---- load repartition ---- */
 
 typedef struct sv_par_balance_stats {

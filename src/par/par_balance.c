@@ -15,13 +15,6 @@
 #include <stdlib.h>
 #include <string.h>
 
-/* What travels ahead of a block's bytes. */
-typedef struct block_header {
-  int64_t grid_bytes, tree_bytes, active, nonfinite;
-  float vmin, vmax;
-  int32_t supervoxel, pad;
-} block_header;
-
 void par_copy_samples(sv_block *a, const sv_block *b, const sv_layout *l)
 {
   const int32_t *d = l->sv[b->supervoxel].dims;
@@ -69,12 +62,6 @@ static void adopt_trees(sv_volume *nv, sv_volume *v, const int *keep, int nkeep)
     v->blocks[keep[i]].tree = NULL;
   }
 }
-
-/* A block coming in: its header, then room for its bytes. */
-typedef struct arrival {
-  block_header h;
-  void *grid, *tree;
-} arrival;
 
 /* 1 when supervoxel id of l is in the store entry as it is in l (not cut since it was loaded). */
 static int in_store(const sv_store_entry *e, const sv_layout *l, int id)
@@ -162,12 +149,7 @@ sv_status sv_par_rebalance(MPI_Comm user_comm, sv_volume **vp, int *owner, const
       }
       if (STORED(k))
         continue; /* its new rank reads it */
-      const sv_block *blk = &v->blocks[b];
-      st = sv_block_encode(v, b, 2 /* no compression: it crosses a fast network once */, 0, &bytes[b]);
-      if (st == SV_OK && (bytes[b].grid_bytes > INT_MAX || bytes[b].tree_bytes > INT_MAX))
-        st = sv_error(SV_ERR_RANGE, "supervoxel %d: more than 2 GB to move", blk->supervoxel);
-      heads[k] = (block_header){(int64_t)bytes[b].grid_bytes, (int64_t)bytes[b].tree_bytes, blk->active,
-                                blk->nonfinite, blk->vmin, blk->vmax, blk->supervoxel, 0};
+      st = par_block_encode(v, b, &bytes[b], &heads[k]);
     }
     int *stored = incoming + nb; /* the incoming ones read from the store */
     for (int k = 0; st == SV_OK && k < nb; ++k)
@@ -222,21 +204,7 @@ sv_status sv_par_rebalance(MPI_Comm user_comm, sv_volume **vp, int *owner, const
           MPI_Recv(a->tree, (int)a->h.tree_bytes, MPI_BYTE, from[k], 5, comm, MPI_STATUS_IGNORE);
         if (st != SV_OK) /* receive the rest all the same, so no sender is left waiting */
           continue;
-        sv_block *blk = &nv->blocks[sv_volume_block_of(nv, ids[k])];
-        const sv_supervoxel *sv = &v->layout->sv[blk->supervoxel];
-        char what[96];
-        snprintf(what, sizeof what, "supervoxel %d from rank %d", blk->supervoxel, from[k]);
-        int64_t active = -1;
-        st = sv_block_decode_grid(a->grid, (size_t)a->h.grid_bytes, sv, what, blk, &active);
-        if (st == SV_OK && a->h.tree_bytes)
-          st = sv_block_decode_tree(a->tree, (size_t)a->h.tree_bytes, sv, what, blk);
-        if (st == SV_OK && (active != a->h.active || blk->supervoxel != a->h.supervoxel))
-          st = sv_error(SV_ERR_CORRUPT, "%s: %lld active samples arrived, %lld were sent", what, (long long)active,
-                        (long long)a->h.active);
-        blk->active = a->h.active;
-        blk->nonfinite = a->h.nonfinite;
-        blk->vmin = a->h.vmin;
-        blk->vmax = a->h.vmax;
+        st = par_block_decode(a, from[k], &nv->blocks[sv_volume_block_of(nv, ids[k])], v->layout);
       }
       if (nreq && MPI_Waitall(nreq, req, MPI_STATUSES_IGNORE) != MPI_SUCCESS && st == SV_OK)
         st = sv_error(SV_ERR_MPI, "MPI_Waitall of moving supervoxels failed");

@@ -2,6 +2,7 @@
 #pragma once
 
 #include "supervox/par.h"
+#include "supervox/store.h"
 
 /* MPI_Op "the first value that is not NaN, in rank order" (non-commutative: MPI applies it to
  * the ranks in order), for merging partial blocks: each sample from the lowest rank that has
@@ -41,3 +42,19 @@ int par_plan(par_blocks *b, double threshold);
 /* b's samples, gradients (when both have them) and counts into a, blocks of the same supervoxel
  * (of the same size in l); not the tree. */
 void par_copy_samples(sv_block *a, const sv_block *b, const sv_layout *l);
+
+/* A block on the wire: a header, then its grid bytes and tree bytes (sv_block_encode). */
+typedef struct block_header {
+  int64_t grid_bytes, tree_bytes, active, nonfinite;
+  float vmin, vmax;
+  int32_t supervoxel, pad;
+} block_header;
+/* A block coming in: its header, then room for its bytes. */
+typedef struct arrival {
+  block_header h;
+  void *grid, *tree;
+} arrival;
+/* Block b of v as bytes (uncompressed: they cross a fast network once) and its header. */
+sv_status par_block_encode(const sv_volume *v, int b, sv_block_bytes *bytes, block_header *h);
+/* An arrival from rank `from` decoded into blk (of the same supervoxel, room made on l). */
+sv_status par_block_decode(const arrival *a, int from, sv_block *blk, const sv_layout *l);

@@ -348,7 +348,8 @@ int cmd_render(int argc, char **argv)
     /* the value itself for scalars (as the renderers take it), the magnitude for vectors */
     sv_array_range(fa, fa->ncomp == 1 ? 0 : component, &lo, &hi, &nf);
   } else {
-    if (volume_open_store(store_dir, no_store, store_max, "blosc", 0, &store) != SV_OK) {
+    const sv_status ost = volume_open_store(store_dir, no_store, store_max, "blosc", 0, &store);
+    if ((spread ? sv_par_agree(mpi->comm, ost) : ost) != SV_OK) { /* every rank has the store, or none goes on */
       status = report_failure();
       goto done;
     }

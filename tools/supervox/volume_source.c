@@ -29,6 +29,14 @@ int is_vdb_file(const char *path)
   return n == 8 && m[0] == 0x20 && m[1] == 0x42 && m[2] == 0x44 && m[3] == 0x56 && !m[4] && !m[5] && !m[6] && !m[7];
 }
 
+static int rank_of(const volume_request *r)
+{
+  int rank = 0;
+  if (r->nranks > 1)
+    MPI_Comm_rank(r->comm, &rank);
+  return rank;
+}
+
 void volume_result_free(volume_result *r)
 {
   sv_coloring_destroy(&r->coloring);
@@ -329,13 +337,20 @@ static sv_status finish(const volume_request *r, volume_result *out)
   double t = sv_time_now();
   SV_CALL(sv_volume_build_trees(out->v, r->leaf, (float)r->tol));
   out->t_bono = sv_time_now() - t;
-  if (r->store && r->nranks <= 1) { /* over ranks each holds a part: the store is read, not written */
+  if (r->store && (r->nranks <= 1 || out->key_global)) {
+    /* over ranks the blocks come together at rank 0, which writes the entry a single process would */
     t = sv_time_now();
-    char real[4096];
-    if (sv_store_put(r->store, &out->key, out->v, realpath(r->path, real) ? real : r->path, out->time) == SV_OK)
-      out->stored = 1;
-    else
+    sv_volume *whole = NULL;
+    sv_status st = r->nranks > 1 ? sv_par_gather_volume(r->comm, out->v, 0, &whole) : SV_OK;
+    if (st == SV_OK && rank_of(r) == 0) {
+      char real[4096];
+      st = sv_store_put(r->store, &out->key, whole ? whole : out->v, realpath(r->path, real) ? real : r->path,
+                        out->time);
+      out->stored = st == SV_OK;
+    }
+    if (st != SV_OK)
       SV_WARN("the volume was not stored: %s", sv_last_error());
+    sv_volume_destroy(&whole);
     out->t_store = sv_time_now() - t;
   }
   return SV_OK;
@@ -454,7 +469,7 @@ static sv_status get_grid(const volume_request *r, volume_result *out)
     t = sv_time_now();
     sv_status st = agreed(r, grid_record(r, g, &rec));
     out->t_hash = sv_time_now() - t;
-    if (st == SV_OK && r->store && r->nranks <= 1 && sv_store_input_put(r->store, &fp, &rec) != SV_OK)
+    if (st == SV_OK && r->store && rank_of(r) == 0 && sv_store_input_put(r->store, &fp, &rec) != SV_OK)
       SV_WARN("%s", sv_last_error());
     if (st != SV_OK) {
       sv_vdb_grid_destroy(&g);
@@ -472,6 +487,7 @@ static sv_status get_grid(const volume_request *r, volume_result *out)
   }
   if (st == SV_OK) {
     make_key(r, &rec, out->layout, &out->key);
+    out->key_global = 1; /* from the file's bytes, the same on every rank */
     st = try_store(r, out);
   }
   if (st == SV_OK && !out->v) {
@@ -533,9 +549,11 @@ static sv_status get_mesh(const volume_request *r, volume_result *out)
     if (out->distributed)
       rec.time = sv_dataset_time(ds, r->step);
     out->t_hash = sv_time_now() - t;
-    if (r->store && r->nranks <= 1 && sv_store_input_put(r->store, &fp, &rec) != SV_OK)
+    /* pieces over ranks give each rank a record of its own pieces: only a whole mesh's is kept */
+    if (r->store && !out->distributed && rank_of(r) == 0 && sv_store_input_put(r->store, &fp, &rec) != SV_OK)
       SV_WARN("%s", sv_last_error());
   }
+  out->key_global = have || !out->distributed;
   out->time = rec.time;
   if (out->distributed && !have) /* the layout covers every rank's pieces */
     SV_TRY(st, sv_par_bounds(r->comm, out->mesh, rec.bounds), done);
@@ -622,7 +640,9 @@ sv_status volume_next_step(const volume_request *r, volume_result *out)
                        : sv_resample(out->map, out->mesh, &fd, &out->v);
     out->t_resample = sv_time_now() - t;
   }
-  if (st == SV_OK && r->store && r->nranks <= 1) { /* over ranks the store is read, not written */
+  /* the key of this step: from the whole mesh, which pieces over ranks do not have */
+  out->key_global = r->nranks <= 1 || !out->distributed;
+  if (st == SV_OK && r->store && out->key_global) {
     sv_input_record rec;
     st = sv_input_record_of(out->mesh, r->field, &rec);
     if (st == SV_OK)

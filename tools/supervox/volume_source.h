@@ -39,6 +39,7 @@ typedef struct volume_result {
   int stored;                /* written to the store in this call */
   int is_grid;               /* the input was a .vdb grid */
   int distributed;           /* each rank holds only its pieces of the mesh */
+  int key_global;            /* key names the volume as a single process would: the store may take it */
   sv_key key;
   sv_resample_stats stats;   /* when resampled */
   double time;               /* of the step */
