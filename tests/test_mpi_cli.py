@@ -177,9 +177,9 @@ def main():
         d = max_difference(sv, 'store_plain.exr', 'store_3.exr')
         check(d <= 1 / 255, 'ranks from the store: %g from the plain run' % d)
     # a run over ranks that misses the store writes it when its key is the one a single process
-    # would make (rank 0 gathers the blocks): with the whole mesh on every rank or at rank 0 (a
-    # cut file), or pieces whose record the store knows from an earlier run; pieces never seen
-    # (each rank knows only its own) are not written
+    # would make (rank 0 gathers the blocks): with the whole mesh on every rank, or pieces whose
+    # record the store knows from an earlier run; pieces never seen (each rank knows only its
+    # own) are not written
     r = run(*mpirun, 2, sv, 'render', 'fault.pvtu', *scenes['fault.pvtu'], '--store', 'st_empty', '-o', 'x.exr',
             env=mpi_env(1))
     ls = run(sv, 'store', 'ls', '--store', 'st_empty')
@@ -191,13 +191,6 @@ def main():
     r = run(sv, 'render', 'shell.vtu', *rep, '--store', 'st_rep', '-o', 'rep_plain.exr', '--json')
     check(r.returncode == 0 and json.loads(r.stdout)['from_store'] is True, 'the ranks\' entry not found: ' + r.stderr)
     check(max_difference(sv, 'shell_plain.exr', 'rep_plain.exr') == 0, 'the ranks\' entry is not the plain volume')
-    # a file cut at rank 0: rank 0 had the whole mesh, so the entry is a single process's too
-    r = run(*mpirun, 3, sv, 'render', 'shell.vtu', *rep, '--store', 'st_cut', '-o', 'cut_3.exr', '--json',
-            env=mpi_env(1))
-    check(r.returncode == 0 and json.loads(r.stdout)['partition'] == 'metis', 'cut file into the store: ' + r.stderr)
-    r = run(sv, 'render', 'shell.vtu', *rep, '--store', 'st_cut', '-o', 'cut_plain.exr', '--json')
-    check(r.returncode == 0 and json.loads(r.stdout)['from_store'] is True, 'the cut file\'s entry not found: ' + r.stderr)
-    check(max_difference(sv, 'shell_plain.exr', 'cut_plain.exr') <= 1e-5, 'the cut file\'s entry is not the plain volume')
     kargs2 = ['-f', 'smooth', '-r', '44', '-s', '3', '--size', '64x48']
     run(sv, 'render', 'fault.pvtu', '-f', 'smooth', '-r', '30', '--store', 'st_known', '-o', 'x.exr')
     r = run(*mpirun, 3, sv, 'render', 'fault.pvtu', *kargs2, '--store', 'st_known', '-o', 'known_3.exr', env=mpi_env(1))

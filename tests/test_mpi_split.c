@@ -9,7 +9,6 @@
 #include "supervox/gradient.h"
 #include "supervox/log.h"
 #include "supervox/par.h"
-#include "supervox/store.h"
 
 #include "test_mpi_util.h"
 
@@ -109,7 +108,7 @@ int main(int argc, char **argv)
     const char *name = sv_partition_method_name((sv_partition_method)how);
     sv_par_split *s = NULL;
     sv_mesh *m = NULL;
-    REQUIRE_OK(sv_par_read_split(MPI_COMM_WORLD, path, 0, NULL, (sv_partition_method)how, NULL, NULL, &s, &m));
+    REQUIRE_OK(sv_par_read_split(MPI_COMM_WORLD, path, 0, NULL, (sv_partition_method)how, &s, &m));
     long long owned = check_piece(whole, m, name), total = 0;
     MPI_Allreduce(&owned, &total, 1, MPI_LONG_LONG, MPI_SUM, MPI_COMM_WORLD);
     CHECK(total == whole->ncells, "%s, %d ranks: owned cells add up to %lld of %lld", name, size, total,
@@ -178,8 +177,8 @@ int main(int argc, char **argv)
   /* a series: every step cut as the first, so the first step's map fits the next */
   sv_par_split *ss = NULL;
   sv_mesh *s0 = NULL, *s1 = NULL;
-  REQUIRE_OK(sv_par_read_split(MPI_COMM_WORLD, series, 0, NULL, SV_PARTITION_METIS, NULL, NULL, &ss, &s0));
-  REQUIRE_OK(sv_par_read_split(MPI_COMM_WORLD, series, 1, NULL, SV_PARTITION_METIS, NULL, NULL, &ss, &s1));
+  REQUIRE_OK(sv_par_read_split(MPI_COMM_WORLD, series, 0, NULL, SV_PARTITION_METIS, &ss, &s0));
+  REQUIRE_OK(sv_par_read_split(MPI_COMM_WORLD, series, 1, NULL, SV_PARTITION_METIS, &ss, &s1));
   const int same = s0->ncells == s1->ncells && s0->npoints == s1->npoints &&
                    !memcmp(s0->points, s1->points, 24 * (size_t)s0->npoints) &&
                    !memcmp(s0->cell_conn, s1->cell_conn, 8 * (size_t)s0->cell_offsets[s0->ncells]);
@@ -192,26 +191,13 @@ int main(int argc, char **argv)
   sv_mesh_destroy(&s1);
   sv_par_split_destroy(&ss);
 
-  /* the whole mesh's record, as a single process keys the store by, on every rank */
-  {
-    sv_input_record want, got;
-    memset(&got, 0, sizeof got);
-    REQUIRE_OK(sv_input_record_of(whole, "smooth", &want));
-    sv_par_split *rs = NULL;
-    sv_mesh *rm = NULL;
-    REQUIRE_OK(sv_par_read_split(MPI_COMM_WORLD, path, 0, NULL, SV_PARTITION_RCB, "smooth", &got, &rs, &rm));
-    CHECK(!memcmp(&want, &got, sizeof want), "rank %d: the record of the cut file is not the whole mesh's", rank);
-    sv_mesh_destroy(&rm);
-    sv_par_split_destroy(&rs);
-  }
-
   /* failures: every rank returns rank 0's message */
   sv_mesh *none = NULL;
   sv_par_split *ns = NULL;
-  sv_status st = sv_par_read_split(MPI_COMM_WORLD, "does_not_exist.vtu", 0, NULL, SV_PARTITION_METIS, NULL, NULL, &ns, &none);
+  sv_status st = sv_par_read_split(MPI_COMM_WORLD, "does_not_exist.vtu", 0, NULL, SV_PARTITION_METIS, &ns, &none);
   CHECK(st == SV_ERR_IO && strstr(sv_last_error(), "rank 0: does_not_exist.vtu") && !none, "rank %d: %s", rank,
         sv_last_error());
-  st = sv_par_read_split(MPI_COMM_WORLD, broken, 0, NULL, SV_PARTITION_METIS, NULL, NULL, &ns, &none);
+  st = sv_par_read_split(MPI_COMM_WORLD, broken, 0, NULL, SV_PARTITION_METIS, &ns, &none);
   CHECK(st != SV_OK && strstr(sv_last_error(), "broken.vtu") && !none, "rank %d: %s (%s)", rank, sv_status_name(st),
         sv_last_error());
   sv_par_split_destroy(&ns);

@@ -29,13 +29,10 @@ sv_status sv_par_read(MPI_Comm comm, const char *path, int step, const sv_read_o
  * (sv_partition_piece). Only rank 0 ever holds the whole mesh. *split (NULL at first) keeps
  * rank 0's cell owners: passed back for a later step of a series with as many cells and points,
  * it cuts that step the same way, so maps made for the last step still fit. Free it with
- * sv_par_split_destroy. With record_field, *record is rank 0's sv_input_record_of the whole
- * mesh and that field (what a single process keys the volume store by), on every rank.
- * Failures are agreed on as in sv_par_read. */
+ * sv_par_split_destroy. Failures are agreed on as in sv_par_read. */
 typedef struct sv_par_split sv_par_split;
 sv_status sv_par_read_split(MPI_Comm comm, const char *path, int step, const sv_read_options *o,
-                            sv_partition_method how, const char *record_field, sv_input_record *record,
-                            sv_par_split **split, sv_mesh **out);
+                            sv_partition_method how, sv_par_split **split, sv_mesh **out);
 void sv_par_split_destroy(sv_par_split **split);
 
 /* Collective over comm: the status every rank returns after a step that may fail on some.

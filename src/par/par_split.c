@@ -4,7 +4,6 @@
 #include "par/par_impl.h"
 #include "supervox/log.h"
 #include "supervox/partition.h"
-#include "supervox/store.h"
 
 #include "core/alloc.h"
 
@@ -112,8 +111,7 @@ static sv_status send_piece(MPI_Comm comm, const sv_mesh *whole, const int32_t *
 }
 
 sv_status sv_par_read_split(MPI_Comm user_comm, const char *path, int step, const sv_read_options *o,
-                            sv_partition_method how, const char *record_field, sv_input_record *record,
-                            sv_par_split **split, sv_mesh **out)
+                            sv_partition_method how, sv_par_split **split, sv_mesh **out)
 {
   *out = NULL;
   MPI_Comm comm;
@@ -129,12 +127,8 @@ sv_status sv_par_read_split(MPI_Comm user_comm, const char *path, int step, cons
     sv_dataset_destroy(&ds);
     if (st == SV_OK)
       st = owners_for(whole, size, how, split);
-    if (st == SV_OK && record_field)
-      st = sv_input_record_of(whole, record_field, record);
   }
   st = sv_par_agree(comm, st);
-  if (st == SV_OK && record_field && MPI_Bcast(record, (int)sizeof *record, MPI_BYTE, 0, comm) != MPI_SUCCESS)
-    st = sv_error(SV_ERR_MPI, "MPI_Bcast of the mesh's record failed");
   if (st == SV_OK && rank == 0) {
     int p = 1;
     for (; p < size && st == SV_OK; ++p)

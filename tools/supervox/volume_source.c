@@ -67,10 +67,8 @@ static sv_status read_mesh(const volume_request *r, sv_dataset *ds, volume_resul
     SV_CALL(sv_par_read(r->comm, r->path, r->step, &ro, &out->mesh));
   } else if (r->nranks > 1 && r->partition >= 0) {
     out->distributed = 1;
-    /* rank 0 holds the whole mesh for a moment: the store's record of it comes from there */
-    SV_CALL(sv_par_read_split(r->comm, r->path, r->step, &ro, (sv_partition_method)r->partition,
-                              r->store ? r->field : NULL, &out->whole_record, &out->split, &out->mesh));
-    out->has_whole_record = r->store != NULL;
+    SV_CALL(sv_par_read_split(r->comm, r->path, r->step, &ro, (sv_partition_method)r->partition, &out->split,
+                              &out->mesh));
   } else if (r->nranks > 1) {
     SV_CALL(sv_par_agree(r->comm, sv_dataset_read(ds, r->step, &ro, &out->mesh)));
   } else {
@@ -544,21 +542,18 @@ static sv_status get_mesh(const volume_request *r, volume_result *out)
     SV_TRY(st, read_mesh(r, ds, out), done);
     t = sv_time_now();
     /* a rank left without pieces (more ranks than pieces) has no arrays to describe */
-    if (out->has_whole_record)
-      rec = out->whole_record;
-    else if (!(out->distributed && out->mesh->ncells == 0))
+    if (!(out->distributed && out->mesh->ncells == 0))
       SV_TRY(st, agreed(r, sv_input_record_of(out->mesh, r->field, &rec)), done);
     else
       SV_TRY(st, agreed(r, SV_OK), done);
-    if (out->distributed && !out->has_whole_record)
+    if (out->distributed)
       rec.time = sv_dataset_time(ds, r->step);
     out->t_hash = sv_time_now() - t;
     /* pieces over ranks give each rank a record of its own pieces: only a whole mesh's is kept */
-    if (r->store && (!out->distributed || out->has_whole_record) && rank_of(r) == 0 &&
-        sv_store_input_put(r->store, &fp, &rec) != SV_OK)
+    if (r->store && !out->distributed && rank_of(r) == 0 && sv_store_input_put(r->store, &fp, &rec) != SV_OK)
       SV_WARN("%s", sv_last_error());
   }
-  out->key_global = have || !out->distributed || out->has_whole_record;
+  out->key_global = have || !out->distributed;
   out->time = rec.time;
   if (out->distributed && !have) /* the layout covers every rank's pieces */
     SV_TRY(st, sv_par_bounds(r->comm, out->mesh, rec.bounds), done);
@@ -617,8 +612,6 @@ sv_status volume_next_step(const volume_request *r, volume_result *out)
   sv_status st = read_mesh(r, ds, &next);
   out->split = next.split;
   next.split = NULL;
-  out->has_whole_record = next.has_whole_record;
-  out->whole_record = next.whole_record;
   /* the same cells on every rank, or every rank maps again (a moving or adapted mesh) */
   int same = st == SV_OK && same_geometry(out->mesh, next.mesh) && next.distributed == out->distributed;
   if (st == SV_OK && r->nranks > 1)
@@ -647,13 +640,11 @@ sv_status volume_next_step(const volume_request *r, volume_result *out)
                        : sv_resample(out->map, out->mesh, &fd, &out->v);
     out->t_resample = sv_time_now() - t;
   }
-  /* the key of this step: from the whole mesh, which pieces over ranks do not have (a cut
-   * file's rank 0 had it) */
-  out->key_global = r->nranks <= 1 || !out->distributed || out->has_whole_record;
+  /* the key of this step: from the whole mesh, which pieces over ranks do not have */
+  out->key_global = r->nranks <= 1 || !out->distributed;
   if (st == SV_OK && r->store && out->key_global) {
-    sv_input_record rec = out->whole_record;
-    if (!out->has_whole_record)
-      st = sv_input_record_of(out->mesh, r->field, &rec);
+    sv_input_record rec;
+    st = sv_input_record_of(out->mesh, r->field, &rec);
     if (st == SV_OK)
       make_key(r, &rec, out->layout, &out->key);
   }

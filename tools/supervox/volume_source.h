@@ -53,8 +53,6 @@ typedef struct volume_result {
   sv_coloring *coloring;     /* of the mesh's elements, for vertex gradients */
   int *owner;                /* more than one rank: the rank of each supervoxel */
   sv_par_split *split;       /* a single file cut over ranks: how, for the next step */
-  sv_input_record whole_record; /* and the whole mesh's record from rank 0 (with a store) */
-  int has_whole_record;
 } volume_result;
 
 /* SV_OK with *out filled, or a failure with its message. A damaged store entry is reported
