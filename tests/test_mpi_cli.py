@@ -191,6 +191,11 @@ def main():
     r = run(sv, 'render', 'shell.vtu', *rep, '--store', 'st_rep', '-o', 'rep_plain.exr', '--json')
     check(r.returncode == 0 and json.loads(r.stdout)['from_store'] is True, 'the ranks\' entry not found: ' + r.stderr)
     check(max_difference(sv, 'shell_plain.exr', 'rep_plain.exr') == 0, 'the ranks\' entry is not the plain volume')
+    # a file cut at rank 0 is not stored: on faces between cells of different ranks the merge
+    # picks by rank, a single process by cell
+    r = run(*mpirun, 3, sv, 'render', 'shell.vtu', *rep, '--store', 'st_cut', '-o', 'cut_3.exr', env=mpi_env(1))
+    ls = run(sv, 'store', 'ls', '--store', 'st_cut')
+    check(r.returncode == 0 and '0 entries' in ls.stdout, 'a cut file was stored: %r %s' % (ls.stdout, r.stderr))
     kargs2 = ['-f', 'smooth', '-r', '44', '-s', '3', '--size', '64x48']
     run(sv, 'render', 'fault.pvtu', '-f', 'smooth', '-r', '30', '--store', 'st_known', '-o', 'x.exr')
     r = run(*mpirun, 3, sv, 'render', 'fault.pvtu', *kargs2, '--store', 'st_known', '-o', 'known_3.exr', env=mpi_env(1))

@@ -346,6 +346,18 @@ int main(int argc, char **argv)
     }
     CHECK(cut_wrong == 0, "rank %d: %lld samples of cut supervoxels differ from one process's", rank,
           (long long)cut_wrong);
+    /* the halves were costed as the final volume's blocks are: the promised balance is the real one */
+    cost = malloc(sizeof(int64_t) * (size_t)(cutv->nblocks + 1));
+    REQUIRE_OK(sv_render_block_costs(cutv, skew, &cam, &o, cost));
+    int64_t cut_load = 0, cut_loads[2];
+    for (int k = 0; k < cutv->nblocks; ++k)
+      cut_load += cost[k];
+    free(cost);
+    MPI_Allreduce(&cut_load, &cut_loads[0], 1, MPI_INT64_T, MPI_MAX, MPI_COMM_WORLD);
+    MPI_Allreduce(&cut_load, &cut_loads[1], 1, MPI_INT64_T, MPI_SUM, MPI_COMM_WORLD);
+    const double cut_measured = cut_loads[1] ? (double)cut_loads[0] * size / (double)cut_loads[1] - 1 : 0;
+    CHECK(fabs(cut_measured - cb.imbalance_after) < 1e-9, "with cuts: imbalance %g promised, %g measured",
+          cb.imbalance_after, cut_measured);
     REQUIRE_OK(sv_par_render(MPI_COMM_WORLD, cutv, skew, &cam, &o, SV_PAR_DIRECT_SEND, 0, img, NULL, NULL));
     if (rank == 0) {
       const float dc = max_difference(img, before, np);

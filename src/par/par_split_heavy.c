@@ -39,14 +39,20 @@ static void block_stats(sv_block *b, const int32_t d[3])
   }
 }
 
-/* The two halves of src (supervoxel id of `from`, cut into id and l->n - 1 of l), with trees
- * like src's. */
-static sv_status make_halves(const sv_layout *from, const sv_block *src, const sv_layout *l, int with_gradients,
+/* The two halves of src (a block of v's, supervoxel id of `from`, cut into id and l->n - 1 of l),
+ * with trees like src's and v's range, so they are costed as v's blocks are. */
+static sv_status make_halves(const sv_volume *v, const sv_layout *from, const sv_block *src, const sv_layout *l,
                              sv_volume **out)
 {
   const int ids[2] = {src->supervoxel, l->n - 1};
-  SV_CALL(sv_volume_create(l, ids, 2, with_gradients, out));
+  SV_CALL(sv_volume_create(l, ids, 2, v->gradients != NULL, out));
   sv_volume *h = *out;
+  const int with_gradients = v->gradients != NULL;
+  h->range[0] = v->range[0]; /* the transfer function's table spans the whole volume's range */
+  h->range[1] = v->range[1];
+  h->active = v->active;
+  memcpy(h->field, v->field, sizeof h->field);
+  h->component = v->component;
   const sv_supervoxel *whole = &from->sv[src->supervoxel];
   for (int i = 0; i < 2; ++i) {
     sv_block *b = &h->blocks[i];
@@ -76,7 +82,7 @@ static int cut_axis(const sv_supervoxel *s, int leaf)
 }
 
 /* This rank's volume on the final layout from its current blocks (local: some in v, some
- * halves of cuts), in their order; samples copied, trees moved. */
+ * halves of cuts), in their order; samples copied (trees move once every rank has it). */
 static sv_status assemble(const sv_volume *v, const sv_layout *l, sv_block **local, int nlocal, sv_volume **out)
 {
   int *ids = malloc(sizeof(int) * (size_t)(nlocal + 1));
@@ -87,11 +93,8 @@ static sv_status assemble(const sv_volume *v, const sv_layout *l, sv_block **loc
   free(ids);
   SV_CALL(st);
   sv_volume *nv = *out;
-  for (int i = 0; i < nlocal; ++i) {
+  for (int i = 0; i < nlocal; ++i)
     par_copy_samples(&nv->blocks[i], local[i], l);
-    nv->blocks[i].tree = local[i]->tree;
-    local[i]->tree = NULL;
-  }
   memcpy(nv->field, v->field, sizeof nv->field);
   nv->component = v->component;
   nv->range[0] = v->range[0];
@@ -160,7 +163,7 @@ sv_status sv_par_split_heavy(MPI_Comm user_comm, sv_volume **vp, int **owner, in
     int64_t c2[2] = {0, 0};
     if (st == SV_OK && rank == holder) { /* the holder cuts and counts */
       const int li = local_of[k];
-      st = make_halves(cur, local[li], layouts[nc], v->gradients != NULL, &halves[nc]);
+      st = make_halves(v, cur, local[li], layouts[nc], &halves[nc]);
       if (st == SV_OK)
         st = sv_render_block_costs(halves[nc], tf, cam, o, c2);
       if (st == SV_OK) {
@@ -200,6 +203,10 @@ sv_status sv_par_split_heavy(MPI_Comm user_comm, sv_volume **vp, int **owner, in
     st = sv_par_agree(comm, st);
   }
   if (st == SV_OK && nc > 0) {
+    for (int i = 0; i < nlocal; ++i) { /* from v or the halves, which go below */
+      nv->blocks[i].tree = local[i]->tree;
+      local[i]->tree = NULL;
+    }
     sv_volume_destroy(vp);
     *vp = nv;
     free(*cost);
@@ -211,9 +218,9 @@ sv_status sv_par_split_heavy(MPI_Comm user_comm, sv_volume **vp, int **owner, in
   } else {
     sv_volume_destroy(&nv);
   }
-  for (int c = 0; halves && c < nc; ++c)
+  for (int c = 0; halves && c <= nc && c <= max_cuts; ++c) /* and a failed cut's */
     sv_volume_destroy(&halves[c]); /* before the layouts they are on */
-  for (int c = 0; layouts && c < nc; ++c)
+  for (int c = 0; layouts && c <= nc && c <= max_cuts; ++c)
     sv_layout_destroy(&layouts[c]);
   free(layouts);
   free(halves);

@@ -553,7 +553,11 @@ static sv_status get_mesh(const volume_request *r, volume_result *out)
     if (r->store && !out->distributed && rank_of(r) == 0 && sv_store_input_put(r->store, &fp, &rec) != SV_OK)
       SV_WARN("%s", sv_last_error());
   }
-  out->key_global = have || !out->distributed;
+  /* a single process's key: the whole mesh here, or pieces read as one process merges them (each
+   * sample from the lowest rank is from the lowest cell). A cut file's merge breaks ties between
+   * cells on a shared face by rank, not by cell: its volume is not quite a single process's. */
+  const int cut = r->nranks > 1 && r->partition >= 0 && sv_dataset_pieces(ds, r->step) == 1;
+  out->key_global = !cut && (have || !out->distributed);
   out->time = rec.time;
   if (out->distributed && !have) /* the layout covers every rank's pieces */
     SV_TRY(st, sv_par_bounds(r->comm, out->mesh, rec.bounds), done);
