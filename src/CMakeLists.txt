@@ -1,6 +1,6 @@
 # sv_core: errors, logging, allocation, byte sources, atomic files (no dependencies).
 # supervox: the library, one folder per module.
-set(SV_CORE_SOURCES core/status.c core/log.c core/alloc.c core/source.c core/atomic_file.c core/select.c)
+set(SV_CORE_SOURCES core/status.c core/log.c core/alloc.c core/source.c core/atomic_file.c core/files.c core/select.c)
 set(SV_MESH_SOURCES mesh/scalar.c mesh/mesh.c mesh/mesh_merge.c)
 set(SV_CELL_SOURCES cell/shape.c cell/faces.c cell/locate.c)
 set(SV_LOCATE_SOURCES locate/bvh.c locate/locator.c)
@@ -30,7 +30,7 @@ set(SV_RESAMPLE_SOURCES layout/layout.c resample/map.c resample/cell_samples.c r
     bono/opacity.c bono/bono.c bono/bono_io.c)
 set(SV_RENDER_SOURCES render/camera.c render/transfer.c render/raycast.c render/render.c render/reference.c
     composite/composite.c)
-set(SV_STORE_SOURCES store/hash.c store/fingerprint.c store/store.c store/entry_write.c store/entry_read.c store/block_codec.c)
+set(SV_STORE_SOURCES store/hash.c store/fingerprint.c store/store.c store/cleanup.c store/entry_write.c store/entry_read.c store/block_codec.c)
 
 add_library(supervox_lib STATIC ${SV_MESH_SOURCES} ${SV_CELL_SOURCES} ${SV_LOCATE_SOURCES} ${SV_IO_SOURCES}
             ${SV_GEN_SOURCES} ${SV_PARTITION_SOURCES} ${SV_QUALITY_SOURCES} ${SV_PAR_SOURCES}

@@ -17,13 +17,14 @@ function(sv_test name)
   set_tests_properties(${name} PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
 endfunction()
 
+sv_test(test_files)
 sv_test(test_cell)
 sv_test(test_readers)
 sv_test(test_gen)
 sv_test(test_probe)
 
 # The fuzz targets, replayed over the fixtures and the saved findings.
-foreach(t fuzz_vtu fuzz_legacy)
+foreach(t fuzz_vtu fuzz_legacy fuzz_dataset)
   add_executable(replay_${t} fuzz/${t}.c fuzz/replay_main.c)
   target_link_libraries(replay_${t} PRIVATE supervox_lib)
   add_test(NAME replay_${t} COMMAND replay_${t} ${SV_FIXTURES} ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/regressions)
@@ -80,3 +81,12 @@ set_tests_properties(test_render_cli PROPERTIES TIMEOUT 600)
 add_test(NAME test_mpi_cli COMMAND ${SV_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_mpi_cli.py $<TARGET_FILE:supervox>
          ${MPIEXEC_EXECUTABLE} ${CMAKE_CURRENT_BINARY_DIR}/mpi_cli_work)
 set_tests_properties(test_mpi_cli PROPERTIES TIMEOUT 600 PROCESSORS 2)
+
+# What the hostile review found (issue 13): outputs over inputs and non-regular files, pieces
+# outside a .pvtu's folder, FIFO inputs, store entries of another key and debris, killed writers,
+# a big preset, messages; and a full disk on a small tmpfs (skipped where none can be mounted).
+add_test(NAME test_safety_cli COMMAND ${SV_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_safety_cli.py $<TARGET_FILE:supervox>
+         ${CMAKE_CURRENT_BINARY_DIR}/safety_cli_work)
+add_test(NAME test_full_disk COMMAND ${SV_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_full_disk.py $<TARGET_FILE:supervox>
+         ${CMAKE_CURRENT_BINARY_DIR}/full_disk_work)
+set_tests_properties(test_safety_cli test_full_disk PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)

@@ -238,12 +238,12 @@ static void files(void)
   fputs("<VTKFile type=\"Collection\"><Collection><DataSet timestep=\"soon\" file=\"x.vtu\"/></Collection></VTKFile>", f);
   fclose(f);
   sv_dataset *ds = NULL;
-  CHECK(sv_dataset_open("bad_time.pvd", &ds) == SV_ERR_FORMAT && strstr(sv_last_error(), "soon"),
+  CHECK(sv_dataset_open("bad_time.pvd", NULL, &ds) == SV_ERR_FORMAT && strstr(sv_last_error(), "soon"),
         "bad timestep: %s", sv_last_error());
   f = fopen("empty.pvd", "w");
   fputs("<VTKFile type=\"Collection\"><Collection></Collection></VTKFile>", f);
   fclose(f);
-  CHECK(sv_dataset_open("empty.pvd", &ds) == SV_ERR_FORMAT && strstr(sv_last_error(), "DataSet"),
+  CHECK(sv_dataset_open("empty.pvd", NULL, &ds) == SV_ERR_FORMAT && strstr(sv_last_error(), "DataSet"),
         "empty collection: %s", sv_last_error());
   CHECK(ds == NULL && m == NULL, "objects came back from failures");
   remove("missing_piece.pvtu");

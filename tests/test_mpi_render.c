@@ -81,7 +81,7 @@ int main(int argc, char **argv)
   /* every rank: all pieces in one process (the reference), and its own pieces */
   sv_mesh *all = NULL, *mine = NULL;
   sv_dataset *ds = NULL;
-  REQUIRE_OK(sv_dataset_open(path, &ds));
+  REQUIRE_OK(sv_dataset_open(path, NULL, &ds));
   REQUIRE_OK(sv_dataset_read(ds, 0, NULL, &all));
   sv_dataset_destroy(&ds);
   REQUIRE_OK(sv_par_read(MPI_COMM_WORLD, path, 0, NULL, &mine));

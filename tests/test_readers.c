@@ -204,7 +204,7 @@ static void test_skipped_kinds(void)
 static void test_pvtu(void)
 {
   sv_dataset *ds = NULL;
-  REQUIRE_OK(sv_dataset_open(path_of("mixed_pieces.pvtu"), &ds));
+  REQUIRE_OK(sv_dataset_open(path_of("mixed_pieces.pvtu"), NULL, &ds));
   CHECK(!strcmp(sv_dataset_kind(ds), "pvtu"), "kind %s", sv_dataset_kind(ds));
   CHECK(sv_dataset_pieces(ds, 0) == 3, "%d pieces", sv_dataset_pieces(ds, 0));
   sv_mesh *all = NULL;
@@ -246,7 +246,7 @@ static void test_pvtu(void)
 static void test_pvd(void)
 {
   sv_dataset *ds = NULL;
-  REQUIRE_OK(sv_dataset_open(path_of("mixed_series.pvd"), &ds));
+  REQUIRE_OK(sv_dataset_open(path_of("mixed_series.pvd"), NULL, &ds));
   CHECK(sv_dataset_steps(ds) == 2, "%d steps", sv_dataset_steps(ds));
   CHECK(sv_dataset_time(ds, 1) == 0.5, "time %g", sv_dataset_time(ds, 1));
   for (int s = 0; s < 2; ++s) {

@@ -202,6 +202,63 @@ static void shading(void)
   sv_layout_destroy(&l);
 }
 
+/* s * bump, for magnitudes() */
+static double bump_scale = 1;
+static double scaled_bump(const double x[3]) { return bump_scale * bump(x); }
+
+static double psnr(const float *a, const float *b, int64_t n)
+{
+  double s = 0;
+  for (int64_t i = 0; i < n; ++i)
+    s += ((double)a[i] - b[i]) * ((double)a[i] - b[i]);
+  return s > 0 ? 10 * log10((double)n / s) : INFINITY;
+}
+
+/* The picture does not depend on the field's unit: values, transfer points and range scaled by
+ * s from 1e-30 to 1e30 give the unscaled image (PSNR >= 60 dB), shaded or not. An absolute
+ * floor on the table's width once flattened fields of 1e-15 to a constant picture. */
+static void magnitudes(void)
+{
+  const double scales[] = {1, 1e-30, 1e-20, 1e-15, 1e-10, 1e-5, 1e10, 1e20, 1e30};
+  const sv_camera c = oblique(48, 40);
+  const int64_t npx = 4 * 48 * 40;
+  float *ref[2] = {NULL, NULL};
+  for (size_t i = 0; i < sizeof scales / sizeof scales[0]; ++i) {
+    const double s = scales[i];
+    bump_scale = s;
+    sv_layout *l;
+    sv_volume *v = volume_of(2, 20, scaled_bump, &l);
+    REQUIRE_OK(sv_volume_gradients_central(v));
+    const double cx[3] = {0, 0.5 * s, s}, ox[3] = {0, 0.3 * s, s};
+    const float rgb[9] = {0.1f, 0.2f, 0.9f, 0.9f, 0.9f, 0.9f, 0.9f, 0.2f, 0.1f}, oa[3] = {0, 0.1f, 0.8f};
+    sv_transfer *tf = NULL;
+    REQUIRE_OK(sv_transfer_create(cx, rgb, 3, ox, oa, 3, 0.3, 0, s, &tf));
+    for (int shade = 0; shade < 2; ++shade) {
+      sv_render_options o;
+      sv_render_options_init(&o);
+      o.shade = shade;
+      float *img = render(v, tf, &c, &o);
+      if (s == 1) {
+        ref[shade] = img;
+        double sum = 0;
+        for (int64_t k = 3; k < npx; k += 4)
+          sum += img[k];
+        CHECK(sum > 0.05 * 48 * 40, "the reference picture is nearly empty (%g)", sum);
+        continue;
+      }
+      const double db = psnr(img, ref[shade], npx);
+      CHECK(db >= 60, "scale %g%s: %.1f dB from the unscaled picture", s, shade ? " (shaded)" : "", db);
+      free(img);
+    }
+    sv_transfer_destroy(&tf);
+    sv_volume_destroy(&v);
+    sv_layout_destroy(&l);
+  }
+  free(ref[0]);
+  free(ref[1]);
+  bump_scale = 1;
+}
+
 static void invariance(void)
 {
   sv_layout *l1, *l3;
@@ -461,6 +518,38 @@ static void bad_input(void)
   const double y[2] = {0, 1};
   CHECK(sv_transfer_create(y, rgb, 2, y, bad, 2, 1, 0, 1, &t) == SV_ERR_ARG, "opacity 1.5 accepted");
   CHECK(sv_transfer_create(y, rgb, 2, y, a, 2, 0, 0, 1, &t) == SV_ERR_ARG, "unit 0 accepted");
+  /* messages that name the real problem */
+  CHECK(sv_transfer_create(y, rgb, 2, y, a, 2, 1e-300, 0, 1, &t) == SV_ERR_ARG && strstr(sv_last_error(), "unit") &&
+            strstr(sv_last_error(), "too small"),
+        "unit 1e-300: %s", sv_last_error());
+  const double huge[2] = {-1e308, 1e308};
+  CHECK(sv_transfer_create(huge, rgb, 2, y, a, 2, 1, -1e308, 1e308, &t) == SV_ERR_RANGE &&
+            strstr(sv_last_error(), "value range") && strstr(sv_last_error(), "32-bit"),
+        "range of 1e308: %s", sv_last_error());
+  CHECK(sv_transfer_create(y, rgb, 2, y, a, 2, 1, 0, 1e-36, &t) == SV_ERR_RANGE && strstr(sv_last_error(), "narrower"),
+        "range 1e-36 wide: %s", sv_last_error());
+  REQUIRE_OK(sv_transfer_create(y, rgb, 2, y, a, 2, 1, 1e-37, 1e-37, &t)); /* a constant field of any magnitude */
+  sv_transfer_destroy(&t);
+  {
+    sv_layout *lf;
+    sv_volume *vf = volume_of(1, 9, constant, &lf);
+    sv_transfer *tf1 = flat_tf(1, 1, 1, 0.5f, 1);
+    sv_render_options of;
+    sv_render_options_init(&of);
+    float pf[16];
+    sv_camera far = {{1e200, 0.5, 0.5}, {0.5, 0.5, 0.5}, {0, 0, 1}, 30, 0, 2, 2};
+    CHECK(sv_camera_check(&far) == SV_OK, "a far eye refused by the camera: %s", sv_last_error());
+    CHECK(sv_render(vf, tf1, &far, &of, pf, NULL) == SV_ERR_ARG && strstr(sv_last_error(), "diagonal"),
+          "an eye 1e200 away: %s", sv_last_error());
+    sv_camera over = {{1e308, -1e308, 0.5}, {-1e308, 0.5, 0.5}, {0, 0, 1}, 30, 0, 2, 2};
+    CHECK(sv_camera_check(&over) == SV_ERR_ARG && strstr(sv_last_error(), "overflows"), "eye to look-at overflow: %s",
+          sv_last_error());
+    sv_camera near = {{1e15 + 3, 1e15, 1e15}, {1e15, 1e15, 1e15}, {0, 0, 1}, 30, 0, 2, 2};
+    CHECK(sv_camera_check(&near) == SV_OK, "an eye 3 units from the look-at point far from 0: %s", sv_last_error());
+    sv_transfer_destroy(&tf1);
+    sv_volume_destroy(&vf);
+    sv_layout_destroy(&lf);
+  }
   double *ox;
   float *oa;
   int n;
@@ -502,6 +591,7 @@ int main(void)
   linear_field();
   shading();
   invariance();
+  magnitudes();
   compositing();
   cropping();
   user_boxes();

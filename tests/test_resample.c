@@ -375,6 +375,81 @@ static void bad_cells_and_values(void)
   sv_mesh_destroy(&m);
 }
 
+/* The mesh moved by off along every axis, and its volume of `field` on a 2x2x2, 40^3 layout;
+ * the status of resampling it. */
+static sv_status moved_volume(double off, const char *field, sv_layout **l, sv_volume **v)
+{
+  sv_mesh *m = make(SV_GEN_BOX, 20000, 0.0, NULL);
+  for (int64_t i = 0; i < 3 * m->npoints; ++i)
+    m->points[i] += off;
+  *l = auto_layout(m, 2, 2, 2, 40, 40, 40);
+  sv_field fd = {field, -1, -1};
+  sv_resample_map *map = NULL;
+  *v = NULL;
+  const sv_status st = sv_resample_first(m, *l, NULL, 0, &fd, &map, v);
+  sv_resample_map_destroy(&map);
+  sv_mesh_destroy(&m);
+  return st;
+}
+
+/* Far from the origin (coordinates of 1e7, 1e12) every sample of the mesh at 0 is still found,
+ * with its value (as far as the file's own rounding of the points allows); where doubles no
+ * longer resolve the cells (1e15), the mesh is refused, naming why. Sample positions once
+ * rounded to the coordinates' precision: 5 % of them fell outside the mesh at 1e12. */
+static void far_offsets(void)
+{
+  sv_layout *l0, *l;
+  sv_volume *v0, *v;
+  REQUIRE_OK(moved_volume(0, "smooth", &l0, &v0));
+  const double offs[2] = {1e7, 1e12}, tol[2] = {1e-6, 2e-3};
+  for (int c = 0; c < 2; ++c) {
+    REQUIRE_OK(moved_volume(offs[c], "smooth", &l, &v));
+    int64_t lost = 0;
+    double worst = 0;
+    for (int b = 0; b < v->nblocks && v->nblocks == v0->nblocks; ++b)
+      for (int64_t q = 0; q < (int64_t)sv_of(v, b)->dims[0] * sv_of(v, b)->dims[1] * sv_of(v, b)->dims[2]; ++q) {
+        const float x = v->blocks[b].values[q], y = v0->blocks[b].values[q];
+        lost += isnan(x) != isnan(y);
+        if (!isnan(x) && !isnan(y))
+          worst = fmax(worst, fabs((double)x - y));
+      }
+    CHECK(v->active == v0->active && lost == 0, "offset %g: %lld of %lld samples lost", offs[c],
+          (long long)(v0->active - v->active), (long long)v0->active);
+    CHECK(worst <= tol[c], "offset %g: values %g off", offs[c], worst);
+    sv_volume_destroy(&v);
+    sv_layout_destroy(&l);
+  }
+  CHECK(moved_volume(1e15, "smooth", &l, &v) == SV_ERR_RANGE && strstr(sv_last_error(), "subtract an origin") && !v,
+        "coordinates of 1e15: %s", sv_last_error());
+  sv_layout_destroy(&l);
+  sv_volume_destroy(&v0);
+  sv_layout_destroy(&l0);
+}
+
+/* Finite values beyond float range are refused by name, never dropped as "NaN or Inf". */
+static void beyond_float(void)
+{
+  const double scales[3] = {1e39, 1e308, -1e300};
+  for (int c = 0; c < 4; ++c) {
+    sv_mesh *m = make(SV_GEN_BOX, 2000, 0.0, NULL);
+    const char *name = c < 3 ? "smooth" : "tensor";
+    sv_array *a = sv_mesh_find_array(m, name, SV_POINT_DATA);
+    for (int64_t i = 0; i < a->ntuples * a->ncomp; ++i)
+      ((double *)a->data)[i] = c < 3 ? ((double *)a->data)[i] * scales[c] : 3e38; /* a magnitude of 9e38 */
+    sv_layout *l = auto_layout(m, 1, 1, 1, 12, 12, 12);
+    sv_field fd = {name, -1, -1};
+    sv_resample_map *map = NULL;
+    sv_volume *v = NULL;
+    CHECK(sv_resample_first(m, l, NULL, 0, &fd, &map, &v) == SV_ERR_RANGE && strstr(sv_last_error(), "32-bit") &&
+              strstr(sv_last_error(), name) && !v,
+          "case %d: %s", c, sv_last_error());
+    sv_resample_map_destroy(&map);
+    sv_volume_destroy(&v);
+    sv_layout_destroy(&l);
+    sv_mesh_destroy(&m);
+  }
+}
+
 static void layouts(void)
 {
   const double b[6] = {0, 1, 0, 2, 0, 3};
@@ -673,6 +748,8 @@ int main(void)
   shell_hole();
   fields_steps_clip();
   bad_cells_and_values();
+  far_offsets();
+  beyond_float();
   convergence();
   warped_cells();
   clipped_box();

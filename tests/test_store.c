@@ -13,9 +13,11 @@
 #include <fcntl.h>
 #include <signal.h>
 #include <string.h>
+#include <sys/file.h>
 #include <sys/resource.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
+#include <time.h>
 #include <unistd.h>
 
 static const char *ROOT = "store_test";
@@ -728,6 +730,172 @@ static void full_disk(void)
   sv_mesh_destroy(&mb);
 }
 
+/* The item of key k in a listing (NULL: not listed); items is freed by the caller. */
+static const sv_store_item *listed(sv_store *s, const sv_key *k, sv_store_item **items)
+{
+  int n = 0;
+  REQUIRE_OK(sv_store_list(s, items, &n));
+  for (int i = 0; i < n; ++i)
+    if (!memcmp((*items)[i].key.bytes, k->bytes, 16))
+      return &(*items)[i];
+  return NULL;
+}
+
+static int loads_as(sv_store *s, const sv_key *k, const sv_volume *v)
+{
+  sv_store_entry *e = NULL;
+  sv_volume *w = NULL;
+  int ok = sv_store_open_entry(s, k, &e) == SV_OK && sv_store_load(e, NULL, 0, &w) == SV_OK && differing(w, v) == 0;
+  sv_volume_destroy(&w);
+  sv_store_entry_close(&e);
+  return ok;
+}
+
+/* An entry directory replaced by another entry's (moved or copied under its name) is not
+ * served: its index names the other key. */
+static void swapped_entry(void)
+{
+  sv_mesh *m = make(4000, 0.0);
+  sv_layout *l = layout_of(m, 2, 20);
+  sv_volume *va = resample(m, l, "smooth", 0), *vb = resample(m, l, "linear", 0);
+  sv_key ka, kb;
+  key_of(m, l, "smooth", -1, "none", &ka);
+  key_of(m, l, "linear", -1, "none", &kb);
+  sv_store *s = open_store("store_test/swap", 0, 0);
+  REQUIRE_OK(sv_store_put(s, &ka, va, "m.vtu", 0));
+  REQUIRE_OK(sv_store_put(s, &kb, vb, "m.vtu", 0));
+  char a[PATH_MAX], b[PATH_MAX], cmd[3 * PATH_MAX + 32];
+  entry_path(s, &ka, "", a, sizeof a);
+  entry_path(s, &kb, "", b, sizeof b);
+  snprintf(cmd, sizeof cmd, "rm -rf %s && cp -r %s %s", a, b, a);
+  REQUIRE_OK(system(cmd) == 0 ? SV_OK : SV_ERR_IO);
+  sv_store_entry *e = NULL;
+  CHECK(sv_store_open_entry(s, &ka, &e) == SV_ERR_CORRUPT && strstr(sv_last_error(), "not"),
+        "another key's entry opened: %s", sv_last_error());
+  sv_store_entry_close(&e);
+  CHECK(loads_as(s, &kb, vb), "the original entry stopped loading");
+  /* removed and written again, it is the right field */
+  REQUIRE_OK(sv_store_remove(s, &ka));
+  REQUIRE_OK(sv_store_put(s, &ka, va, "m.vtu", 0));
+  CHECK(loads_as(s, &ka, va), "the rewritten entry is not the field's");
+  sv_store_close(&s);
+  sv_volume_destroy(&va);
+  sv_volume_destroy(&vb);
+  sv_layout_destroy(&l);
+  sv_mesh_destroy(&m);
+}
+
+/* Debris under an entry's name (a directory without its index, a plain file) is listed,
+ * counted, never served, taken over by the next write of that key, and removed by gc, with
+ * names that are no key at all; a link there is removed itself, not what it points to. */
+static void debris(void)
+{
+  sv_mesh *m = make(4000, 0.0);
+  sv_layout *l = layout_of(m, 2, 20);
+  sv_volume *v = resample(m, l, "smooth", 0);
+  sv_key k;
+  key_of(m, l, "smooth", -1, "none", &k);
+  sv_store *s = open_store("store_test/debris", 0, 0);
+  REQUIRE_OK(sv_store_put(s, &k, v, "m.vtu", 0));
+  char index[PATH_MAX], dir[PATH_MAX];
+  entry_path(s, &k, "index", index, sizeof index);
+  entry_path(s, &k, "", dir, sizeof dir);
+  dir[strlen(dir) - 1] = '\0';
+  for (int kind = 0; kind < 2; ++kind) {
+    if (kind == 0) {
+      REQUIRE_OK(unlink(index) == 0 ? SV_OK : SV_ERR_IO); /* a write cut short, a damaged disk */
+    } else {
+      char cmd[PATH_MAX + 32];
+      snprintf(cmd, sizeof cmd, "rm -rf %s && echo junk > %s", dir, dir);
+      REQUIRE_OK(system(cmd) == 0 ? SV_OK : SV_ERR_IO);
+    }
+    sv_store_item *items = NULL;
+    const sv_store_item *it = listed(s, &k, &items);
+    CHECK(it && it->no_index && it->bytes > 0, "debris %d not listed (%p)", kind, (void *)it);
+    free(items);
+    sv_store_entry *e = NULL;
+    CHECK(sv_store_open_entry(s, &k, &e) == SV_ERR_CORRUPT, "debris %d opened: %s", kind, sv_last_error());
+    sv_store_entry_close(&e);
+    /* the next write takes the name back and says so only when it did */
+    CHECK(sv_store_put(s, &k, v, "m.vtu", 0) == SV_OK, "debris %d blocks the write: %s", kind, sv_last_error());
+    CHECK(loads_as(s, &k, v), "debris %d: the entry written over it does not load", kind);
+    it = listed(s, &k, &items);
+    CHECK(it && !it->no_index, "debris %d: still listed as debris", kind);
+    free(items);
+  }
+  /* gc: a directory without an index, names that are no key, a link to a folder outside */
+  REQUIRE_OK(system("mkdir -p store_test/outside && echo keep > store_test/outside/file") == 0 ? SV_OK : SV_ERR_IO);
+  char cmd[4 * PATH_MAX];
+  snprintf(cmd, sizeof cmd,
+           "cd %s/entries && mkdir -p 0123456789abcdef0123456789abcdef/sub && echo x > "
+           "0123456789abcdef0123456789abcdef/sub/y && mkdir stray && echo z > stray/z && ln -s ../../outside "
+           "fedcba9876543210fedcba9876543210",
+           sv_store_dir(s));
+  REQUIRE_OK(system(cmd) == 0 ? SV_OK : SV_ERR_IO);
+  int removed = 0;
+  int64_t freed = 0;
+  REQUIRE_OK(sv_store_gc(s, INT64_MAX, &removed, &freed));
+  CHECK(removed == 3, "gc removed %d, not the 3 pieces of debris", removed);
+  snprintf(cmd, sizeof cmd, "%s/entries", sv_store_dir(s));
+  CHECK(count_files(cmd) == 1, "%d names left in entries/", count_files(cmd));
+  CHECK(loads_as(s, &k, v), "gc removed the entry");
+  struct stat sb;
+  CHECK(stat("store_test/outside/file", &sb) == 0, "gc followed a link out of the store");
+  sv_store_close(&s);
+  sv_volume_destroy(&v);
+  sv_layout_destroy(&l);
+  sv_mesh_destroy(&m);
+}
+
+/* A writer killed mid-write leaves its directory in tmp/: the next writer removes it once its
+ * lock is free and its process gone, and leaves alone what a live writer holds. */
+static void dead_writers(void)
+{
+  sv_mesh *m = make(4000, 0.0);
+  sv_layout *l = layout_of(m, 2, 20);
+  sv_volume *v = resample(m, l, "smooth", 0);
+  sv_key k;
+  key_of(m, l, "smooth", -1, "none", &k);
+  sv_store *s = open_store("store_test/dead", 0, 0);
+  pid_t dead = fork();
+  if (dead == 0)
+    _exit(0);
+  waitpid(dead, NULL, 0);
+  char host[64];
+  if (gethostname(host, sizeof host) != 0 || !host[0])
+    snprintf(host, sizeof host, "localhost");
+  host[sizeof host - 1] = '\0';
+  for (char *p = host; *p; ++p)
+    if (*p == '.' || *p == '@' || *p == '/')
+      *p = '_';
+  char gone[PATH_MAX], held[PATH_MAX], young[PATH_MAX], cmd[4 * PATH_MAX + 64];
+  snprintf(gone, sizeof gone, "%s/tmp/0123.%ld.0.1@%s", sv_store_dir(s), (long)dead, host);
+  snprintf(held, sizeof held, "%s/tmp/4567.%ld.0.2@%s", sv_store_dir(s), (long)getpid(), host);
+  snprintf(young, sizeof young, "%s/tmp/89ab.%ld.0.3@otherhost", sv_store_dir(s), (long)getpid());
+  snprintf(cmd, sizeof cmd, "mkdir %s %s %s && head -c 3000000 /dev/zero > %s/volume.svs", gone, held, young, gone);
+  REQUIRE_OK(system(cmd) == 0 ? SV_OK : SV_ERR_IO);
+  const int hold = open(held, O_RDONLY | O_DIRECTORY);
+  CHECK(hold >= 0 && flock(hold, LOCK_EX | LOCK_NB) == 0, "cannot lock %s", held);
+  REQUIRE_OK(sv_store_put(s, &k, v, "m.vtu", 0));
+  struct stat sb;
+  CHECK(stat(gone, &sb) != 0, "a dead writer's temporaries survived the next write");
+  CHECK(stat(held, &sb) == 0, "a live writer's directory was removed");
+  CHECK(stat(young, &sb) == 0, "an unknown writer's fresh directory was removed");
+  /* let go and age them: then they are leftovers too */
+  close(hold);
+  const struct timespec old[2] = {{time(NULL) - 600, 0}, {time(NULL) - 600, 0}};
+  utimensat(AT_FDCWD, held, old, 0);
+  utimensat(AT_FDCWD, young, old, 0);
+  REQUIRE_OK(sv_store_remove(s, &k));
+  REQUIRE_OK(sv_store_put(s, &k, v, "m.vtu", 0));
+  CHECK(stat(held, &sb) != 0 && stat(young, &sb) != 0, "old unlocked leftovers survived");
+  CHECK(loads_as(s, &k, v), "the entry written meanwhile does not load");
+  sv_store_close(&s);
+  sv_volume_destroy(&v);
+  sv_layout_destroy(&l);
+  sv_mesh_destroy(&m);
+}
+
 int main(int argc, char **argv)
 {
   if (argc == 3 && !strcmp(argv[1], "writer"))
@@ -745,5 +913,8 @@ int main(int argc, char **argv)
   eviction();
   concurrent_writers();
   full_disk();
+  swapped_entry();
+  debris();
+  dead_writers();
   TEST_END();
 }

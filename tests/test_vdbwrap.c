@@ -158,7 +158,9 @@ static void grid_roundtrip(void)
   CHECK(sv_vdb_read("roundtrip.vdb", "temperature", NULL, &missing) == SV_ERR_NOT_FOUND &&
             strstr(sv_last_error(), "temperature"),
         "missing grid: %s", sv_last_error());
-  CHECK(sv_vdb_read("no_such_file.vdb", "density", NULL, &missing) == SV_ERR_EXTERNAL, "missing file: %s", sv_last_error());
+  CHECK(sv_vdb_read("no_such_file.vdb", "density", NULL, &missing) == SV_ERR_IO &&
+            strstr(sv_last_error(), "no_such_file.vdb"),
+        "missing file: %s", sv_last_error());
   FILE *f = fopen("garbage.vdb", "wb");
   fputs("this is not a vdb file", f);
   fclose(f);

@@ -1,14 +1,16 @@
 // Image files through OpenImageIO behind the C API of sv_image.h.
 #include "sv_image.h"
 
+#include "core/atomic_file.h"
+#include "core/files.h"
+
+#include <OpenImageIO/filesystem.h>
 #include <OpenImageIO/imageio.h>
 
-#include <cerrno>
 #include <cstdlib>
 #include <cstring>
-#include <fcntl.h>
 #include <string>
-#include <unistd.h>
+#include <vector>
 
 namespace {
 
@@ -31,57 +33,85 @@ std::string extension_of(const std::string &path)
   return dot == std::string::npos ? std::string() : path.substr(dot);
 }
 
+// OpenImageIO's writers write through this into sv_core's atomic file: every byte checked
+// there, so a full disk fails the commit even where a format's writer ignores a short write.
+struct atomic_proxy : OIIO::Filesystem::IOProxy {
+  atomic_proxy(const char *path, sv_atomic_file *f) : IOProxy(path, Write), f(f) {}
+  const char *proxytype() const override { return "supervox-atomic"; }
+  size_t write(const void *buf, size_t size) override
+  {
+    const size_t n = pwrite(buf, size, m_pos);
+    m_pos += (int64_t)n;
+    return n;
+  }
+  size_t pwrite(const void *buf, size_t size, int64_t offset) override
+  {
+    return sv_atomic_pwrite(f, buf, size, offset) == SV_OK ? size : 0;
+  }
+  size_t size() const override { return (size_t)sv_atomic_size(f); }
+  sv_atomic_file *f;
+};
+
+// The pixels as the format stores them: its writer, through the proxy when it takes one, else
+// into the temporary file by name (then read back whole, since nothing checked its writes).
+sv_status write_pixels(const char *path, sv_atomic_file *f, int width, int height, int channels, const float *pixels)
+{
+  const std::string ext = extension_of(path);
+  atomic_proxy proxy(path, f);
+  auto out = OIIO::ImageOutput::create(path);
+  if (!out)
+    return sv_error(SV_ERR_UNSUPPORTED, "%s: no image format for '%s' (%s)", path, ext.c_str(),
+                    OIIO::geterror().c_str());
+  const bool by_proxy = out->supports("ioproxy");
+  const bool is_float = ext == ".exr" || ext == ".EXR" || ext == ".hdr";
+  OIIO::ImageSpec spec(width, height, channels, is_float ? OIIO::TypeDesc::FLOAT : OIIO::TypeDesc::UINT8);
+  if (channels == 4) {
+    spec.alpha_channel = 3;
+    if (!is_float)
+      spec.attribute("oiio:UnassociatedAlpha", 1); // PNG: straight alpha as given
+  }
+  // zlib level 3 for PNG: on a rendered 512x512 image 20 % larger than the default 6, 20 ms faster
+  spec.attribute("png:compressionLevel", 3);
+  if (by_proxy && !out->set_ioproxy(&proxy))
+    return sv_error(SV_ERR_EXTERNAL, "%s: OpenImageIO refused its output proxy", path);
+  const std::string name = by_proxy ? std::string(path) : std::string(sv_atomic_temp_path(f));
+  if (!out->open(name, spec))
+    return sv_error(SV_ERR_IO, "%s: cannot open for writing: %s", path, out->geterror().c_str());
+  const bool wrote = out->write_image(OIIO::TypeDesc::FLOAT, pixels);
+  std::string e = out->geterror();
+  const bool closed = out->close();
+  if (!wrote || !closed)
+    return sv_error(SV_ERR_IO, "%s: %s failed: %s", path, wrote ? "close" : "write",
+                    (e.empty() ? out->geterror() : e).c_str());
+  if (by_proxy)
+    return SV_OK;
+  auto in = OIIO::ImageInput::open(name);
+  std::vector<float> back((size_t)width * height * channels);
+  const bool ok = in && in->spec().width == width && in->spec().height == height &&
+                  in->read_image(0, 0, 0, channels, OIIO::TypeDesc::FLOAT, back.data());
+  if (in)
+    in->close();
+  return ok ? SV_OK : sv_error(SV_ERR_IO, "%s: the file written does not read back (disk full?)", path);
+}
+
 } // namespace
 
 extern "C" sv_status sv_image_write(const char *path, int width, int height, int channels, const float *pixels)
 {
   if (width <= 0 || height <= 0 || channels < 1 || channels > 4)
     return sv_error(SV_ERR_ARG, "%s: bad image shape %dx%d with %d channels", path, width, height, channels);
-  return guarded(path, [&] {
-    // Same extension on the temporary name so OpenImageIO picks the format from it.
-    const std::string ext = extension_of(path);
-    const std::string tmp = std::string(path) + ".tmp" + std::to_string(getpid()) + ext;
-    auto out = OIIO::ImageOutput::create(tmp);
-    if (!out)
-      return sv_error(SV_ERR_UNSUPPORTED, "%s: no image format for '%s' (%s)", path, ext.c_str(),
-                      OIIO::geterror().c_str());
-    const bool is_float = ext == ".exr" || ext == ".EXR" || ext == ".hdr";
-    OIIO::ImageSpec spec(width, height, channels, is_float ? OIIO::TypeDesc::FLOAT : OIIO::TypeDesc::UINT8);
-    if (channels == 4) {
-      spec.alpha_channel = 3;
-      if (!is_float)
-        spec.attribute("oiio:UnassociatedAlpha", 1); // PNG: straight alpha as given
-    }
-    // zlib level 3 for PNG: on a rendered 512x512 image 20 % larger than the default 6, 20 ms faster
-    spec.attribute("png:compressionLevel", 3);
-    if (!out->open(tmp, spec))
-      return sv_error(SV_ERR_IO, "%s: cannot open for writing: %s", path, out->geterror().c_str());
-    if (!out->write_image(OIIO::TypeDesc::FLOAT, pixels)) {
-      std::string e = out->geterror();
-      out->close();
-      unlink(tmp.c_str());
-      return sv_error(SV_ERR_IO, "%s: write failed: %s", path, e.c_str());
-    }
-    if (!out->close()) {
-      unlink(tmp.c_str());
-      return sv_error(SV_ERR_IO, "%s: close failed: %s", path, out->geterror().c_str());
-    }
-    int fd = open(tmp.c_str(), O_RDONLY | O_CLOEXEC);
-    if (fd >= 0) {
-      fsync(fd);
-      close(fd);
-    }
-    if (rename(tmp.c_str(), path) != 0) {
-      unlink(tmp.c_str());
-      return sv_error(SV_ERR_IO, "%s: rename failed: %s", path, strerror(errno));
-    }
-    return SV_OK;
-  });
+  sv_atomic_file *f = nullptr;
+  SV_CALL(sv_atomic_open(&f, path));
+  const sv_status st = guarded(path, [&] { return write_pixels(path, f, width, height, channels, pixels); });
+  if (st != SV_OK)
+    sv_atomic_fail(f, st, sv_last_error());
+  return sv_atomic_commit(&f); // fails with the first failure: a write's own ("no space") before the format's
 }
 
 extern "C" sv_status sv_image_read(const char *path, int *width, int *height, int *channels, float **pixels)
 {
   *pixels = nullptr;
+  SV_CALL(sv_check_input(path)); // OpenImageIO would block on a FIFO
   return guarded(path, [&] {
     auto in = OIIO::ImageInput::open(path);
     if (!in)

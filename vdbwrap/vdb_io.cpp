@@ -1,20 +1,20 @@
-// .vdb files and in-memory streams behind the C API of sv_vdb.h. Files are written atomically;
-// streams read with delayed loading off (see TOOLCHAIN.md: lazily loaded grids read from a
-// stream that goes away leave garbage).
+// .vdb files and in-memory streams behind the C API of sv_vdb.h. Files are written through
+// sv_core's atomic files (OpenVDB's own io::File writes through an ofstream it never checks, so
+// a full disk gave a truncated file and no error); streams read with delayed loading off (see
+// TOOLCHAIN.md: lazily loaded grids read from a stream that goes away leave garbage).
 #include "vdb_impl.h"
+
+#include "core/atomic_file.h"
+#include "core/files.h"
 
 #include <openvdb/io/File.h>
 #include <openvdb/io/Stream.h>
 
-#include <cerrno>
 #include <cstdlib>
 #include <cstring>
-#include <fcntl.h>
 #include <istream>
-#include <libgen.h>
 #include <sstream>
 #include <streambuf>
-#include <unistd.h>
 #include <vector>
 
 using namespace openvdb;
@@ -45,21 +45,39 @@ GridCPtrVec prepared(sv_vdb_grid *const *grids, int n, const sv_vdb_write_option
   return vec;
 }
 
-sv_status fsync_path(const std::string &path, bool directory)
-{
-  int fd = open(path.c_str(), (directory ? O_DIRECTORY : 0) | O_RDONLY | O_CLOEXEC);
-  if (fd < 0)
-    return sv_error(SV_ERR_IO, "%s: cannot reopen to sync: %s", path.c_str(), strerror(errno));
-  int r = fsync(fd);
-  close(fd);
-  return r == 0 ? SV_OK : sv_error(SV_ERR_IO, "%s: fsync failed: %s", path.c_str(), strerror(errno));
-}
+// An ostream's bytes into an atomic file: every write checked there, seeks (for the offsets
+// OpenVDB fills in after each grid) through its position.
+struct atomic_buf : std::streambuf {
+  explicit atomic_buf(sv_atomic_file *f) : f(f) {}
+  std::streamsize xsputn(const char *s, std::streamsize n) override
+  {
+    return sv_atomic_write(f, s, (size_t)n) == SV_OK ? n : 0;
+  }
+  int_type overflow(int_type c) override
+  {
+    if (traits_type::eq_int_type(c, traits_type::eof()))
+      return traits_type::not_eof(c);
+    const char ch = traits_type::to_char_type(c);
+    return sv_atomic_write(f, &ch, 1) == SV_OK ? c : traits_type::eof();
+  }
+  pos_type seekoff(off_type off, std::ios_base::seekdir dir, std::ios_base::openmode) override
+  {
+    const int64_t base = dir == std::ios_base::beg ? 0 : dir == std::ios_base::cur ? sv_atomic_tell(f) : sv_atomic_size(f);
+    const int64_t to = base + off;
+    const bool tell_only = dir == std::ios_base::cur && off == 0; // tellp(): no flush
+    if (to < 0 || (!tell_only && sv_atomic_seek(f, to) != SV_OK))
+      return pos_type(off_type(-1));
+    return pos_type(to);
+  }
+  pos_type seekpos(pos_type pos, std::ios_base::openmode m) override { return seekoff(off_type(pos), std::ios_base::beg, m); }
+  sv_atomic_file *f;
+};
 
-std::string directory_of(const char *path)
-{
-  std::vector<char> copy(path, path + strlen(path) + 1);
-  return dirname(copy.data());
-}
+// io::File's way of writing (a seekable archive: grid offsets, so readers can read one grid),
+// onto any stream.
+struct archive_writer : io::Archive {
+  void write_to(std::ostream &os, const GridCPtrVec &grids) const { io::Archive::write(os, grids, /*seekable=*/true); }
+};
 
 // A read-only streambuf over caller memory: no copy of a buffer that may be 100 MB.
 struct memory_buf : std::streambuf {
@@ -107,34 +125,27 @@ extern "C" sv_status sv_vdb_write(const char *path, sv_vdb_grid *const *grids, i
                                   const sv_vdb_write_options *o)
 {
   SV_CALL(sv_vdb_initialize());
-  std::string tmp, dir;
-  SV_CALL(svvdb::guarded(path, [&] {
-    tmp = std::string(path) + ".tmp." + std::to_string(getpid());
-    dir = directory_of(path);
-    return SV_OK;
-  }));
+  sv_atomic_file *f = nullptr;
+  SV_CALL(sv_atomic_open(&f, path));
   sv_status st = svvdb::guarded(path, [&] {
-    io::File file(tmp);
-    file.setCompression(compression_flags(o));
-    file.write(prepared(grids, ngrids, o));
-    file.close();
-    return SV_OK;
+    atomic_buf buf(f);
+    std::ostream os(&buf);
+    archive_writer w;
+    w.setCompression(compression_flags(o));
+    w.write_to(os, prepared(grids, ngrids, o));
+    os.flush();
+    return os.good() ? SV_OK : sv_error(SV_ERR_IO, "%s: OpenVDB's stream failed", path);
   });
-  if (st == SV_OK)
-    st = fsync_path(tmp, false);
-  if (st == SV_OK && rename(tmp.c_str(), path) != 0)
-    st = sv_error(SV_ERR_IO, "%s: rename failed: %s", path, strerror(errno));
   if (st != SV_OK)
-    unlink(tmp.c_str());
-  else
-    st = fsync_path(dir, true);
-  return st;
+    sv_atomic_fail(f, st, sv_last_error());
+  return sv_atomic_commit(&f); // fails with the first failure: a write's own ("no space") before OpenVDB's
 }
 
 extern "C" sv_status sv_vdb_read(const char *path, const char *name, const double *box, sv_vdb_grid **out)
 {
   *out = nullptr;
   SV_CALL(sv_vdb_initialize());
+  SV_CALL(sv_check_input(path)); // io::File would block on a FIFO
   return svvdb::guarded(path, [&] {
     io::File file(path);
     file.open(false); // no delayed loading: the file may be replaced while we hold the grid
@@ -155,6 +166,7 @@ extern "C" sv_status sv_vdb_list(const char *path, char ***names, sv_vdb_type **
   *types = nullptr;
   *n = 0;
   SV_CALL(sv_vdb_initialize());
+  SV_CALL(sv_check_input(path));
   return svvdb::guarded(path, [&] {
     io::File file(path);
     file.open(false);

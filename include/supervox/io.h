@@ -27,15 +27,20 @@ typedef struct sv_read_options {
   /* Arrays to read by name, or NULL for all. Ghost and global-id arrays are always read. */
   const char *const *arrays;
   int narrays;
+  /* A collection's pieces and steps may be absolute paths or lie outside its folder (else such
+   * entries are refused when the dataset is opened). */
+  int allow_outside_pieces;
 } sv_read_options;
 
 void sv_read_options_init(sv_read_options *o);
 
 /* A dataset: one file, a .pvtu of pieces, or a .pvd series of either. Opening reads only the
- * collection files, not the meshes. */
+ * collection files, not the meshes. Entries of a collection are relative to its folder; one
+ * that is an absolute path or climbs out of the folder is refused (SV_ERR_FORMAT) unless
+ * o->allow_outside_pieces (o may be NULL), and so is a .pvtu listing a piece twice. */
 typedef struct sv_dataset sv_dataset;
 
-sv_status sv_dataset_open(const char *path, sv_dataset **out);
+sv_status sv_dataset_open(const char *path, const sv_read_options *o, sv_dataset **out);
 void sv_dataset_destroy(sv_dataset **ds);
 
 /* "vtu", "pvtu", "pvd" or "vtk". */
@@ -46,6 +51,9 @@ int sv_dataset_steps(const sv_dataset *ds);
 double sv_dataset_time(const sv_dataset *ds, int step);
 int sv_dataset_pieces(const sv_dataset *ds, int step);
 const char *sv_dataset_piece_path(const sv_dataset *ds, int step, int piece);
+/* 1 when path names the same file (device and inode, links followed) as the dataset's own file
+ * or a piece of any step: an output there would replace an input. */
+int sv_dataset_uses_file(const sv_dataset *ds, const char *path);
 
 /* Reads one step (the pieces o->pieces, or all; o may be NULL) merged into one new mesh.
  * Duplicate ghost cells are dropped only when every piece is read, since each is then owned,

@@ -42,7 +42,7 @@ extern "C" {
 #endif
 
 /* Bumped whenever the resampler's output for the same input could change. */
-#define SV_RESAMPLER_VERSION 3
+#define SV_RESAMPLER_VERSION 4
 #define SV_STORE_FORMAT_VERSION 1
 
 typedef struct sv_key {
@@ -183,11 +183,14 @@ typedef struct sv_store_item {
   sv_key key;
   int64_t bytes;       /* on disk */
   double last_used;    /* seconds since the epoch */
+  int no_index;        /* debris under the key's name: no index (a broken write), or a plain file */
 } sv_store_item;
-/* Every entry, least recently used first. *items is malloc'ed. */
+/* Every entry, least recently used first, debris under an entry's name included (no_index).
+ * *items is malloc'ed. */
 sv_status sv_store_list(sv_store *s, sv_store_item **items, int *n);
-/* Removes least recently used entries until the rest take at most max_bytes, and leftovers of
- * interrupted writes older than an hour. Reports what went. */
+/* Removes debris (what is in entries/ but is no entry, see sv_store_item.no_index), leftovers of
+ * writers that are gone, then least recently used entries until the rest take at most
+ * max_bytes. Reports what went (entries and debris). */
 sv_status sv_store_gc(sv_store *s, int64_t max_bytes, int *removed, int64_t *freed);
 
 #ifdef __cplusplus

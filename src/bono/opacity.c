@@ -50,7 +50,7 @@ sv_status sv_opacity_table_create(const double *v, const double *a, int n, doubl
   }
   SV_CHECK(isfinite(vmax - vmin), SV_ERR_ARG, "value range [%g, %g] is too wide", vmin, vmax);
   if (vmax == vmin) /* one value: any bin width will do, if it is not lost in vmin's rounding */
-    vmax = vmin + fmax(1.0, fabs(vmin) * 1e-6);
+    vmax = vmin + fmax(1.0, fabs(vmin)) * 1e-6;
   sv_opacity_table *t;
   SV_CALL(SV_CALLOC(t, 1, "an opacity table"));
   t->vmin = vmin;

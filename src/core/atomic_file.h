@@ -1,6 +1,17 @@
-/* Atomic file writes: data goes to a temporary file beside the target, is fsynced, then
- * renamed over the target (and the directory fsynced). A failure or a crash at any point
- * leaves the old file, if any, untouched. */
+/* The one way supervox writes a file (images, .vdb, raw volumes, meshes, store entries).
+ *
+ * sv_atomic_open refuses a target that exists and is not a regular file (a symbolic link, a
+ * directory, a device, a FIFO, a socket), then creates a temporary file beside it,
+ * "TARGET.tmp-XXXXXX.EXT", exclusively (O_CREAT | O_EXCL: a planted symbolic link is never
+ * followed, and two threads or processes writing one target never share a temporary). Writes
+ * are buffered and checked; the first failure (a short write, a full disk) is kept, so a
+ * commit after it fails even when the caller, or a library writing through this file, ignored
+ * it. sv_atomic_commit flushes, fsyncs the file, closes it, checks the target again, renames
+ * the temporary over it and fsyncs the directory, every step checked: a failure at any point
+ * leaves the earlier file, if any, as it was, and removes the temporary.
+ *
+ * Writers that need a file name of their own (a library that opens files itself) write to
+ * sv_atomic_temp_path() and must check what they wrote (read it back) before committing. */
 #pragma once
 
 #include "supervox/status.h"
@@ -8,13 +19,41 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 typedef struct sv_atomic_file sv_atomic_file;
 
+/* The temporary file beside path; its mode is that of the file it will replace, else 0666
+ * less the umask. Not collective; thread safe (each handle is for one thread). */
 sv_status sv_atomic_open(sv_atomic_file **out, const char *path);
+/* Appends n bytes at the current position. */
 sv_status sv_atomic_write(sv_atomic_file *f, const void *data, size_t n);
 sv_status sv_atomic_printf(sv_atomic_file *f, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
+/* Writes n bytes at offset without moving the current position (for writers that go back to
+ * fill in offsets). */
+sv_status sv_atomic_pwrite(sv_atomic_file *f, const void *data, size_t n, int64_t offset);
+/* Moves the current position (>= 0; beyond the end leaves a hole of zeros). */
+sv_status sv_atomic_seek(sv_atomic_file *f, int64_t offset);
 int64_t sv_atomic_tell(const sv_atomic_file *f);
-/* Flushes, fsyncs and renames into place; frees f in every case. */
+/* Bytes written so far (the largest offset reached). */
+int64_t sv_atomic_size(const sv_atomic_file *f);
+/* The target and the temporary file's names. */
+const char *sv_atomic_path(const sv_atomic_file *f);
+const char *sv_atomic_temp_path(const sv_atomic_file *f);
+/* Makes a failure found outside (a library's own error) the file's, so commit refuses. */
+void sv_atomic_fail(sv_atomic_file *f, sv_status code, const char *message);
+/* Flushes, fsyncs and renames into place; frees *f in every case. */
 sv_status sv_atomic_commit(sv_atomic_file **f);
-/* Removes the temporary file; frees f. Accepts NULL. */
+/* Removes the temporary file; frees *f. Accepts NULL. */
 void sv_atomic_abort(sv_atomic_file **f);
+
+/* SV_OK when path does not exist or is a regular file (not followed if a symbolic link): what
+ * sv_atomic_open may replace; else SV_ERR_IO naming what it is. For checking outputs before
+ * long work. */
+sv_status sv_check_replaceable(const char *path);
+
+#ifdef __cplusplus
+}
+#endif

@@ -1,5 +1,7 @@
 #include "core/source.h"
 
+#include "core/files.h"
+
 #include <errno.h>
 #include <fcntl.h>
 #include <stdio.h>
@@ -12,16 +14,11 @@ sv_status sv_source_open_file(sv_source *src, const char *path)
   memset(src, 0, sizeof *src);
   src->fd = -1;
   snprintf(src->name, sizeof src->name, "%s", path);
-  int fd = open(path, O_RDONLY | O_CLOEXEC);
-  SV_CHECK(fd >= 0, SV_ERR_IO, "%s: cannot open: %s", path, strerror(errno));
-  struct stat st;
-  if (fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) {
-    int e = errno;
-    close(fd);
-    return sv_error(SV_ERR_IO, "%s: not a regular file%s%s", path, e ? ": " : "", e ? strerror(e) : "");
-  }
+  int fd;
+  int64_t size;
+  SV_CALL(sv_open_input(path, &fd, &size));
   src->fd = fd;
-  src->size = (int64_t)st.st_size;
+  src->size = size;
   return SV_OK;
 }
 

@@ -3,6 +3,7 @@
 #include "io/readers.h"
 
 #include "core/alloc.h"
+#include "core/files.h"
 
 #include <expat.h>
 #include <libgen.h>
@@ -22,6 +23,8 @@ struct sv_dataset {
   char *path;
   int nsteps;
   ds_step *steps;
+  int ncollections;    /* the .pvtu files a .pvd's steps are */
+  char **collections;
 };
 
 void sv_read_options_init(sv_read_options *o) { memset(o, 0, sizeof *o); }
@@ -224,17 +227,93 @@ static sv_status parse_collection(const sv_source *src, int pvd, coll_entry **en
   return SV_OK;
 }
 
-static sv_status join_path(const char *base_file, const char *rel, char **out)
+/* rel with "." and "x/.." taken out, into buf; -1 when it climbs above its start (or does
+ * not fit), else the depth it ends at. */
+static int normalize_relative(const char *rel, char *buf, size_t cap)
 {
+  size_t at = 0;
+  int depth = 0;
+  buf[0] = '\0';
+  for (const char *p = rel; *p;) {
+    const char *q = strchr(p, '/');
+    const size_t n = q ? (size_t)(q - p) : strlen(p);
+    if (n == 2 && p[0] == '.' && p[1] == '.') {
+      if (--depth < 0)
+        return -1;
+      while (at > 0 && buf[at - 1] != '/')
+        --at;
+      if (at > 0)
+        --at; /* the slash before the dropped component */
+      buf[at] = '\0';
+    } else if (n > 0 && !(n == 1 && p[0] == '.')) {
+      if (at + n + 2 > cap)
+        return -1;
+      if (at > 0)
+        buf[at++] = '/';
+      memcpy(buf + at, p, n);
+      at += n;
+      buf[at] = '\0';
+      ++depth;
+    }
+    p += n + (q != NULL);
+  }
+  return depth;
+}
+
+/* A collection's entry, relative to the collection's folder. Absolute names and names that
+ * climb out of that folder are refused unless allowed: a .pvtu from elsewhere must not make
+ * supervox open any file on the machine, nor tell by its errors whether one exists. */
+static sv_status entry_path(const char *collection, const char *what, const char *rel, int allow, char **out)
+{
+  char norm[4096];
+  if (!allow) {
+    SV_CHECK(rel[0] != '/', SV_ERR_FORMAT,
+             "%s: %s '%s' is an absolute path; supervox reads only files inside the folder of %s "
+             "(--allow-outside-pieces to read it anyway)",
+             collection, what, rel, collection);
+    SV_CHECK(normalize_relative(rel, norm, sizeof norm) > 0, SV_ERR_FORMAT,
+             "%s: %s '%s' lies outside the folder of %s (--allow-outside-pieces to read it anyway)", collection,
+             what, rel, collection);
+  }
   if (rel[0] == '/')
     return sv_strdup(out, rel);
   char copy[4096];
-  snprintf(copy, sizeof copy, "%s", base_file);
+  snprintf(copy, sizeof copy, "%s", collection);
   const char *dir = dirname(copy);
   size_t n = strlen(dir) + strlen(rel) + 2;
   SV_CALL(sv_alloc((void **)out, n, 1, "a path"));
   snprintf(*out, n, "%s/%s", dir, rel);
   return SV_OK;
+}
+
+static int by_name(const void *a, const void *b) { return strcmp(*(char *const *)a, *(char *const *)b); }
+
+/* A .pvtu listing one piece twice would read its cells twice: refused, naming it. */
+static sv_status check_unique_pieces(const char *path, const coll_entry *e, int n)
+{
+  char **names = NULL;
+  SV_CALL(SV_CALLOC(names, (size_t)(n ? n : 1), "piece names"));
+  sv_status st = SV_OK;
+  for (int i = 0; i < n && st == SV_OK; ++i) {
+    char norm[4096];
+    const int ok = e[i].file[0] == '/' ? snprintf(norm, sizeof norm, "%s", e[i].file) < (int)sizeof norm
+                                         : normalize_relative(e[i].file, norm, sizeof norm) >= 0;
+    st = sv_strdup(&names[i], ok ? norm : e[i].file);
+  }
+  if (st == SV_OK) {
+    qsort(names, (size_t)n, sizeof *names, by_name);
+    for (int i = 1; i < n && st == SV_OK; ++i)
+      if (!strcmp(names[i], names[i - 1])) {
+        int times = 2;
+        while (i + times - 1 < n && !strcmp(names[i + times - 1], names[i]))
+          ++times;
+        st = sv_error(SV_ERR_FORMAT, "%s: piece '%s' is listed %d times", path, names[i], times);
+      }
+  }
+  for (int i = 0; i < n; ++i)
+    free(names[i]);
+  free(names);
+  return st;
 }
 
 static int entry_cmp(const void *a, const void *b)
@@ -255,7 +334,7 @@ static sv_status step_add_path(ds_step *s, char *path)
 }
 
 /* Adds the pieces of one file to a step: a .pvtu's pieces, or the file itself. */
-static sv_status add_file_pieces(ds_step *s, const char *path, int depth)
+static sv_status add_file_pieces(sv_dataset *ds, ds_step *s, const char *path, int depth, int allow)
 {
   sv_source src;
   SV_CALL(sv_source_open_file(&src, path));
@@ -268,10 +347,18 @@ static sv_status add_file_pieces(ds_step *s, const char *path, int depth)
     int n = 0;
     st = depth > 0 ? sv_error(SV_ERR_FORMAT, "%s: collections nested too deep", path)
                    : parse_collection(&src, 0, &e, &n);
+    if (st == SV_OK && strcmp(ds->path, path)) { /* a step of a .pvd: remembered as an input */
+      char *copy = NULL;
+      st = SV_REALLOC(ds->collections, (size_t)ds->ncollections + 1, "collection names");
+      if (st == SV_OK && (st = sv_strdup(&copy, path)) == SV_OK)
+        ds->collections[ds->ncollections++] = copy;
+    }
+    if (st == SV_OK)
+      st = check_unique_pieces(path, e, n);
     for (int i = 0; i < n; ++i) {
       char *p = NULL;
       if (st == SV_OK)
-        st = join_path(path, e[i].file, &p);
+        st = entry_path(path, "piece", e[i].file, allow, &p);
       if (st == SV_OK && (st = step_add_path(s, p)) != SV_OK)
         free(p);
       free(e[i].file);
@@ -287,8 +374,9 @@ static sv_status add_file_pieces(ds_step *s, const char *path, int depth)
   return st;
 }
 
-sv_status sv_dataset_open(const char *path, sv_dataset **out)
+sv_status sv_dataset_open(const char *path, const sv_read_options *o, sv_dataset **out)
 {
+  const int allow = o && o->allow_outside_pieces;
   *out = NULL;
   sv_dataset *ds;
   SV_CALL(SV_CALLOC(ds, 1, "a dataset"));
@@ -315,9 +403,9 @@ sv_status sv_dataset_open(const char *path, sv_dataset **out)
           ds->steps[ds->nsteps++] = (ds_step){.time = e[i].time};
         }
         char *p = NULL;
-        st = join_path(path, e[i].file, &p);
+        st = entry_path(path, "time step", e[i].file, allow, &p);
         if (st == SV_OK)
-          st = add_file_pieces(&ds->steps[ds->nsteps - 1], p, 0);
+          st = add_file_pieces(ds, &ds->steps[ds->nsteps - 1], p, 0, allow);
         free(p);
       }
     }
@@ -329,7 +417,7 @@ sv_status sv_dataset_open(const char *path, sv_dataset **out)
     st = SV_CALLOC(ds->steps, 1, "a time step");
     if (st == SV_OK) {
       ds->nsteps = 1;
-      st = add_file_pieces(&ds->steps[0], path, 0);
+      st = add_file_pieces(ds, &ds->steps[0], path, 0, allow);
     }
   }
   if (src_open)
@@ -353,6 +441,9 @@ void sv_dataset_destroy(sv_dataset **dp)
     free(ds->steps[s].paths);
   }
   free(ds->steps);
+  for (int i = 0; i < ds->ncollections; ++i)
+    free(ds->collections[i]);
+  free(ds->collections);
   free(ds->path);
   free(ds);
   *dp = NULL;
@@ -373,6 +464,20 @@ const char *sv_dataset_piece_path(const sv_dataset *ds, int step, int piece)
   if (step < 0 || step >= ds->nsteps || piece < 0 || piece >= ds->steps[step].npieces)
     return NULL;
   return ds->steps[step].paths[piece];
+}
+
+int sv_dataset_uses_file(const sv_dataset *ds, const char *path)
+{
+  if (sv_same_file(ds->path, path))
+    return 1;
+  for (int i = 0; i < ds->ncollections; ++i)
+    if (sv_same_file(ds->collections[i], path))
+      return 1;
+  for (int s = 0; s < ds->nsteps; ++s)
+    for (int i = 0; i < ds->steps[s].npieces; ++i)
+      if (sv_same_file(ds->steps[s].paths[i], path))
+        return 1;
+  return 0;
 }
 
 static sv_status read_piece_file(const char *path, const sv_read_options *o, sv_mesh **out)
@@ -455,7 +560,7 @@ sv_status sv_mesh_read(const char *path, const sv_read_options *o, sv_mesh **out
 {
   sv_dataset *ds;
   *out = NULL;
-  SV_CALL(sv_dataset_open(path, &ds));
+  SV_CALL(sv_dataset_open(path, o, &ds));
   sv_status st = sv_dataset_read(ds, 0, o, out);
   sv_dataset_destroy(&ds);
   return st;

@@ -45,7 +45,7 @@ sv_status sv_par_read(MPI_Comm comm, const char *path, int step, const sv_read_o
   MPI_Comm_size(comm, &size);
   sv_dataset *ds = NULL;
   sv_mesh *m = NULL;
-  sv_status st = sv_dataset_open(path, &ds);
+  sv_status st = sv_dataset_open(path, o, &ds);
   if (st == SV_OK) {
     int first, count;
     sv_pieces_of_rank(sv_dataset_pieces(ds, step), rank, size, &first, &count);

@@ -121,7 +121,7 @@ sv_status sv_par_read_split(MPI_Comm user_comm, const char *path, int step, cons
   sv_status st = SV_OK;
   if (rank == 0) {
     sv_dataset *ds = NULL;
-    st = sv_dataset_open(path, &ds);
+    st = sv_dataset_open(path, o, &ds);
     if (st == SV_OK)
       st = sv_dataset_read(ds, step, o, &whole);
     sv_dataset_destroy(&ds);

@@ -1,6 +1,7 @@
 /* Cameras: the frame, rays through pixel centres, fitting a view to data bounds. */
 #include "supervox/render.h"
 
+#include <float.h>
 #include <math.h>
 
 static double dot(const double a[3], const double b[3]) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
@@ -12,13 +13,19 @@ static void cross(const double a[3], const double b[3], double c[3])
   c[2] = a[0] * b[1] - a[1] * b[0];
 }
 
+/* Scaled by the largest component first, so that neither 1e200 nor 1e-200 squared leaves
+ * double range. Returns the length. */
 static double normalize(double a[3])
 {
+  const double m = fmax(fmax(fabs(a[0]), fabs(a[1])), fabs(a[2]));
+  if (!(m > 0) || !isfinite(m))
+    return m > 0 ? INFINITY : 0;
+  for (int d = 0; d < 3; ++d)
+    a[d] /= m;
   const double n = sqrt(dot(a, a));
-  if (n > 0)
-    for (int d = 0; d < 3; ++d)
-      a[d] /= n;
-  return n;
+  for (int d = 0; d < 3; ++d)
+    a[d] /= n;
+  return n * m;
 }
 
 sv_status sv_camera_check(const sv_camera *c)
@@ -28,8 +35,14 @@ sv_status sv_camera_check(const sv_camera *c)
   for (int d = 0; d < 3; ++d)
     SV_CHECK(isfinite(c->eye[d]) && isfinite(c->at[d]) && isfinite(c->up[d]), SV_ERR_ARG, "camera has a non-finite coordinate");
   double f[3] = {c->at[0] - c->eye[0], c->at[1] - c->eye[1], c->at[2] - c->eye[2]}, u[3] = {c->up[0], c->up[1], c->up[2]};
-  const double scale = fmax(fmax(fabs(c->eye[0]), fabs(c->eye[1])), fmax(fabs(c->eye[2]), 1e-300));
-  SV_CHECK(normalize(f) > 1e-12 * scale, SV_ERR_ARG, "the eye is at the look-at point");
+  SV_CHECK(isfinite(f[0]) && isfinite(f[1]) && isfinite(f[2]), SV_ERR_ARG,
+           "the eye is too far from the look-at point: their distance overflows double precision");
+  /* apart by more than their coordinates' rounding, or the direction is noise */
+  double scale = 0;
+  for (int d = 0; d < 3; ++d)
+    scale = fmax(scale, fmax(fabs(c->eye[d]), fabs(c->at[d])));
+  SV_CHECK(normalize(f) > 4 * DBL_EPSILON * scale, SV_ERR_ARG,
+           "the eye is at the look-at point (closer than their coordinates resolve)");
   SV_CHECK(normalize(u) > 0, SV_ERR_ARG, "the up vector is zero");
   double r[3];
   cross(f, u, r);

@@ -392,6 +392,15 @@ static sv_status frame_setup(const sv_volume *v, const sv_transfer *tf, const sv
                            (lb[5] - lb[4]) * (lb[5] - lb[4]));
   SV_CHECK(!(step < 1e-3 * finest) && !(step < 1e-6 * diag), SV_ERR_ARG,
            "ray step %g is below a thousandth of the sample spacing %g (or a millionth of the diagonal)", step, finest);
+  /* Steps are counted from the eye in int64 and placed in double: an eye beyond a billion
+   * diagonals would need steps no integer holds, at positions no double resolves. */
+  double far = 0;
+  for (int k = 0; k < 3; ++k)
+    far = fmax(far, fabs(cam->eye[k] - 0.5 * (lb[2 * k] + lb[2 * k + 1])));
+  SV_CHECK(!(far > 1e9 * fmax(diag, finest)), SV_ERR_ARG,
+           "the eye is %.3g times the volume's diagonal (%g) away from it; more than 1e9 is beyond what rays can "
+           "resolve",
+           far / fmax(diag, finest), diag);
   f->step = step;
   const double vlo = isnan(v->range[0]) ? 0 : v->range[0], vhi = isnan(v->range[1]) ? 1 : v->range[1];
   sv_status st = sv_transfer_opacity_table(tf, vlo, vhi, &f->table);

@@ -3,8 +3,10 @@
 #include "supervox/render.h"
 
 #include "core/alloc.h"
+#include "core/files.h"
 
 #include <cjson/cJSON.h>
+#include <float.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -14,6 +16,10 @@ enum { LUT_SIZE = 4096 };
 
 /* The largest opacity used: a = 1 would be infinite extinction. */
 static const double MAX_OPACITY = 1.0 - 1e-7;
+
+/* The ray caster finds a value's table entry in float, (v - lo) * (LUT_SIZE - 1) / (hi - lo):
+ * the table's width must keep that factor finite in float, and its ends float values. */
+static const double MIN_TABLE_WIDTH = 1e-34;
 
 static double pwl(const double *x, const float *y, int stride, int n, double v, int ch)
 {
@@ -62,7 +68,16 @@ sv_status sv_transfer_create(const double *cx, const float *rgb, int nc, const d
   *out = NULL;
   SV_CHECK(nc >= 0 && no >= 1, SV_ERR_ARG, "a transfer function needs opacity points");
   SV_CHECK(unit > 0 && isfinite(unit), SV_ERR_ARG, "opacity unit distance %g must be positive", unit);
-  SV_CHECK(isfinite(lo) && isfinite(hi) && lo <= hi, SV_ERR_ARG, "value range [%g, %g]", lo, hi);
+  /* sigma = -ln(1 - a) / unit goes into a float table: at most 16.2 / unit */
+  SV_CHECK(unit >= 1e-37, SV_ERR_ARG,
+           "opacity unit distance %g is too small: the extinction of an opaque value, -ln(1 - a)/unit, overflows "
+           "32-bit floats (the unit must be at least 1e-37)",
+           unit);
+  SV_CHECK(isfinite(lo) && isfinite(hi) && lo <= hi, SV_ERR_ARG, "value range [%g, %g] is not finite and ascending",
+           lo, hi);
+  SV_CHECK(fabs(lo) <= FLT_MAX && fabs(hi) <= FLT_MAX && hi - lo <= FLT_MAX, SV_ERR_RANGE,
+           "value range [%g, %g] reaches beyond 32-bit floats (3.4e38), which the volume and its tables hold", lo,
+           hi);
   SV_CALL(check_points(cx, rgb, 3, nc, "colour"));
   SV_CALL(check_points(ox, a, 1, no, "opacity"));
   sv_transfer *t;
@@ -81,9 +96,18 @@ sv_status sv_transfer_create(const double *cx, const float *rgb, int nc, const d
   t->nopacity = no;
   t->unit = unit;
   t->lut_lo = lo;
-  /* a range too narrow for float table indices is widened, as for a constant field */
-  const double width = fmax(fmax(fabs(lo), fabs(hi)), 1.0) * 1e-6;
-  t->lut_hi = hi - lo >= width ? hi : lo + width;
+  /* A range narrower than floats resolve around its values (a millionth of their magnitude;
+   * never an absolute width, which flattened fields of small magnitude) is widened to that; a
+   * single value (a constant field) to any width that its rounding does not swallow. */
+  const double mag = fmax(fabs(lo), fabs(hi));
+  t->lut_hi = hi == lo ? lo + fmax(mag, 1.0) * 1e-6 : fmax(hi, lo + mag * 1e-6);
+  if (t->lut_hi - t->lut_lo < MIN_TABLE_WIDTH) {
+    sv_transfer_destroy(&t);
+    return sv_error(SV_ERR_RANGE,
+                    "value range [%g, %g] is narrower than 32-bit rendering resolves (at least %g wide): rescale the "
+                    "field (another unit)",
+                    lo, hi, MIN_TABLE_WIDTH);
+  }
   t->lut_n = LUT_SIZE;
   for (int i = 0; i < LUT_SIZE; ++i) {
     const double v = t->lut_lo + (t->lut_hi - t->lut_lo) * i / (LUT_SIZE - 1);
@@ -186,18 +210,22 @@ static sv_status numbers_of(const cJSON *arr, int stride, const char *path, cons
   const int count = cJSON_GetArraySize(arr) / stride;
   SV_CALL(SV_ALLOC(*x, (size_t)count + 1, "transfer points"));
   sv_status st = SV_ALLOC(*y, (size_t)count * (size_t)ycols + 1, "transfer points");
-  for (int i = 0; st == SV_OK && i < count; ++i)
-    for (int k = 0; k < stride; ++k) {
-      const cJSON *v = cJSON_GetArrayItem(arr, stride * i + k);
-      if (!cJSON_IsNumber(v)) {
-        st = sv_error(SV_ERR_FORMAT, "%s: %s entry %d is not a number", path, what, stride * i + k);
-        break;
-      }
-      if (k == 0)
-        (*x)[i] = v->valuedouble;
-      else if (k <= ycols)
-        (*y)[ycols * i + k - 1] = (float)v->valuedouble;
-    }
+  /* walked along the list: cJSON_GetArrayItem(i) counts from the start, quadratic over a list */
+  int e = 0;
+  const cJSON *v;
+  cJSON_ArrayForEach(v, arr)
+  {
+    if (st != SV_OK)
+      break;
+    const int i = e / stride, k = e % stride;
+    if (!cJSON_IsNumber(v))
+      st = sv_error(SV_ERR_FORMAT, "%s: %s entry %d is not a number", path, what, e);
+    else if (k == 0)
+      (*x)[i] = v->valuedouble;
+    else if (k <= ycols)
+      (*y)[ycols * i + k - 1] = (float)v->valuedouble;
+    ++e;
+  }
   if (st != SV_OK) {
     free(*x);
     free(*y);
@@ -215,20 +243,9 @@ sv_status sv_transfer_read_paraview(const char *path, double **cx, float **rgb, 
   *cx = *ox = NULL;
   *rgb = *a = NULL;
   *nc = *no = 0;
-  FILE *f = fopen(path, "rb");
-  SV_CHECK(f, SV_ERR_IO, "%s: cannot open", path);
-  fseek(f, 0, SEEK_END);
-  const long size = ftell(f);
-  fseek(f, 0, SEEK_SET);
-  if (size < 0 || size > (64 << 20)) {
-    fclose(f);
-    return sv_error(SV_ERR_FORMAT, "%s: not a transfer function preset (size %ld)", path, size);
-  }
-  char *text = malloc((size_t)size + 1);
-  const size_t got = text ? fread(text, 1, (size_t)size, f) : 0;
-  fclose(f);
-  SV_CHECK(text, SV_ERR_NOMEM, "out of memory reading %s", path);
-  text[got] = 0;
+  char *text = NULL;
+  size_t size = 0;
+  SV_CALL(sv_read_whole_file(path, (size_t)1 << 30, &text, &size));
   cJSON *root = cJSON_Parse(text);
   free(text);
   SV_CHECK(root, SV_ERR_FORMAT, "%s: not JSON", path);

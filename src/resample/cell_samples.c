@@ -183,12 +183,16 @@ static int row_span(int type, const double P[3], const double S[3], double slack
   return *lo <= *hi;
 }
 
-/* sv_supervoxel_sample, inlined (the same arithmetic, so the same bits). */
-static inline void sample_at(const sv_supervoxel *s, int64_t i, int64_t j, int64_t k, double x[3])
+/* Sample (i, j, k) of the block less the cell's corner, the origin less the corner first: a mesh
+ * far from 0 (coordinates of 1e12) has both large, and their difference is exact, where the
+ * sample's own position would round to 1e-4 and boundary samples fall outside the mesh. Blocks
+ * sharing a sample have its global index, the origin and the corner alike: the same bits. */
+static inline void sample_local(const sv_supervoxel *s, int64_t i, int64_t j, int64_t k, const double *corner,
+                                double p[3])
 {
-  x[0] = s->origin[0] + (double)(s->offset[0] + i) * s->spacing[0];
-  x[1] = s->origin[1] + (double)(s->offset[1] + j) * s->spacing[1];
-  x[2] = s->origin[2] + (double)(s->offset[2] + k) * s->spacing[2];
+  p[0] = (s->origin[0] - corner[0]) + (double)(s->offset[0] + i) * s->spacing[0];
+  p[1] = (s->origin[1] - corner[1]) + (double)(s->offset[1] + j) * s->spacing[1];
+  p[2] = (s->origin[2] - corner[2]) + (double)(s->offset[2] + k) * s->spacing[2];
 }
 
 typedef enum { POLY_INSIDE, POLY_OUTSIDE, POLY_UNSURE } poly_result;
@@ -246,10 +250,8 @@ void cell_samples(cell_scan *w, int64_t c, const double (*X)[3], const cell_affi
   const double slack = w->tol + a->margin;
   /* The model's pc steps by a constant along each axis: a cheap filter (with room for the
    * stepping's rounding); samples that pass are decided from their own position, exactly. */
-  double x[3], p[3], base[3], step[3][3];
-  sv_supervoxel_sample(sv, r[0][0], r[1][0], r[2][0], x);
-  for (int q = 0; q < 3; ++q)
-    p[q] = x[q] - corner[q];
+  double p[3], base[3], step[3][3];
+  sample_local(sv, r[0][0], r[1][0], r[2][0], corner, p);
   model_pc(a, p, base);
   for (int d = 0; d < 3; ++d)
     for (int q = 0; q < 3; ++q)
@@ -281,9 +283,7 @@ void cell_samples(cell_scan *w, int64_t c, const double (*X)[3], const cell_affi
         if (w->cell[s] >= 0)
           continue; /* the first cell holding a sample keeps it */
         double pc[3];
-        sample_at(sv, i, j, k, x);
-        for (int q = 0; q < 3; ++q)
-          p[q] = x[q] - corner[q];
+        sample_local(sv, i, j, k, corner, p);
         model_pc(a, p, pc);
         const double out = outside(a->type, pc);
         if (out > slack)

@@ -6,6 +6,7 @@
 #include "core/alloc.h"
 #include "resample/map_impl.h"
 
+#include <float.h>
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
@@ -112,7 +113,10 @@ int sv_volume_block_of(const sv_volume *v, int supervoxel)
 }
 
 /* The field as contiguous doubles: one value per tuple (a component, or a scalar), or all
- * components when the magnitude is wanted. Converted once, so the gather reads plain arrays. */
+ * components when the magnitude is wanted. Converted once, so the gather reads plain arrays.
+ * Samples are floats: a finite value (or magnitude) beyond float range is refused here, by
+ * name, rather than becoming a hole labelled NaN. Interpolation cannot leave the range of the
+ * nodes' values (the weights are convex), so checking the nodes is enough. */
 static sv_status field_values(const sv_array *a, int comp, double **out, int *k)
 {
   const int all = comp < 0 && a->ncomp > 1;
@@ -121,10 +125,25 @@ static sv_status field_values(const sv_array *a, int comp, double **out, int *k)
   double *v;
   SV_CALL(SV_ALLOC(v, (size_t)a->ntuples * (size_t)*k, "field values"));
   const int kk = *k;
-#pragma omp parallel for schedule(static)
-  for (int64_t i = 0; i < a->ntuples; ++i)
-    for (int c = 0; c < kk; ++c)
-      v[i * kk + c] = sv_array_get(a, i, all ? c : c0);
+  double largest = 0;
+#pragma omp parallel for schedule(static) reduction(max : largest)
+  for (int64_t i = 0; i < a->ntuples; ++i) {
+    double s2 = 0, m = 0;
+    for (int c = 0; c < kk; ++c) {
+      const double x = sv_array_get(a, i, all ? c : c0);
+      v[i * kk + c] = x;
+      m = fmax(m, isfinite(x) ? fabs(x) : 0);
+      s2 += isfinite(x) ? (x / FLT_MAX) * (x / FLT_MAX) : 0; /* scaled: the sum of squares of 1e300s overflows */
+    }
+    largest = fmax(largest, kk > 1 ? fmax(m, sqrt(s2) * FLT_MAX) : m);
+  }
+  if (largest > FLT_MAX) {
+    free(v);
+    return sv_error(SV_ERR_RANGE,
+                    "array '%s': finite values up to %g%s are beyond 32-bit floats (3.4e38), which resampled "
+                    "volumes hold: rescale the field (another unit)",
+                    a->name, largest, kk > 1 ? " (magnitude)" : "");
+  }
   *out = v;
   return SV_OK;
 }
@@ -234,7 +253,7 @@ void gather_block(const gather_ctx *g, const map_block *mb, sv_block *blk)
       val = sqrt(s2);
     }
     const float x = (float)val;
-    if (!isfinite(val) || !isfinite(x)) { /* NaN, Inf, or beyond float range */
+    if (!isfinite(val) || !isfinite(x)) { /* NaN or Inf in (field_values refused finite values beyond float) */
       blk->values[s] = NAN;
       bbad++;
       continue;

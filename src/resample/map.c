@@ -8,6 +8,7 @@
 #include "resample/cell_samples.h"
 #include "resample/map_impl.h"
 
+#include <float.h>
 #include <math.h>
 #include <omp.h>
 #include <string.h>
@@ -191,10 +192,14 @@ static void pairs_free(bin_pairs *p, int n)
   free(p);
 }
 
-static void sample_range(const sv_supervoxel *sv, int d, double lo, double hi, int64_t *a, int64_t *b)
+/* From the lattice's origin, which is near lo and hi: their difference is exact even far from 0
+ * (coordinates of 1e12), where origin + offset * spacing would round to a hundredth of a
+ * spacing and lose the samples on a block's first face. */
+static void sample_range(const sv_supervoxel *sv, int d, double lo, double hi, double pad, int64_t *a, int64_t *b)
 {
-  const double base = sv->origin[d] + (double)sv->offset[d] * sv->spacing[d];
-  double fa = ceil((lo - base) / sv->spacing[d] - 1e-9), fb = floor((hi - base) / sv->spacing[d] + 1e-9);
+  const double off = (double)sv->offset[d];
+  double fa = ceil((lo - sv->origin[d] - pad) / sv->spacing[d] - off - 1e-9),
+         fb = floor((hi - sv->origin[d] + pad) / sv->spacing[d] - off + 1e-9);
   *a = fa < 0 ? 0 : (int64_t)fa;
   *b = fb > sv->dims[d] - 1 ? sv->dims[d] - 1 : (int64_t)fb;
 }
@@ -209,7 +214,7 @@ static void bin_visit(int blk, void *ctx)
   for (int d = 0; d < 3; ++d) {
     const double pad = 1e-7 * (c->hi[d] - c->lo[d]) + 1e-11 * sv->spacing[d];
     int64_t i0, i1;
-    sample_range(sv, d, c->lo[d] - pad, c->hi[d] + pad, &i0, &i1);
+    sample_range(sv, d, c->lo[d], c->hi[d], pad, &i0, &i1);
     if (i0 > i1)
       return;
   }
@@ -255,7 +260,7 @@ static void fill_block(const sv_mesh *m, cell_scan *w, const int64_t *cells, int
     for (int d = 0; d < 3; ++d) {
       /* pad by the tolerance so samples on the cell's faces are tested */
       const double pad = 1e-7 * (hi[d] - lo[d]) + 1e-12 * w->sv->spacing[d];
-      sample_range(w->sv, d, lo[d] - pad, hi[d] + pad, &r[d][0], &r[d][1]);
+      sample_range(w->sv, d, lo[d], hi[d], pad, &r[d][0], &r[d][1]);
       empty |= r[d][0] > r[d][1];
     }
     cell_affine a;
@@ -263,6 +268,35 @@ static void fill_block(const sv_mesh *m, cell_scan *w, const int64_t *cells, int
       continue;
     cell_samples(w, c, (const double(*)[3])X, &a, corner, (const int64_t(*)[2])r);
   }
+}
+
+/* Far from the origin a double resolves coordinates to |x| 2^-52: the file's points are already
+ * rounded so, and cells of a size near that lose their shape. Resampling itself keeps full
+ * precision there (local origins, cell_samples.c); the mesh must still be resolved. */
+enum { RESOLUTION_WARN_PPM = 1000, RESOLUTION_REFUSE_PPM = 100000 };
+static sv_status check_resolution(const sv_mesh *m)
+{
+  if (m->ncells == 0)
+    return SV_OK;
+  double b[6], far = 0, extent = 0;
+  sv_mesh_bounds(m, b);
+  for (int d = 0; d < 3; ++d) {
+    far = MAX2(far, MAX2(fabs(b[2 * d]), fabs(b[2 * d + 1])));
+    extent = MAX2(extent, b[2 * d + 1] - b[2 * d]);
+  }
+  const double cell = extent / cbrt((double)m->ncells), resolved = far * DBL_EPSILON;
+  if (!(cell > 0))
+    return SV_OK; /* a flat or empty extent: the cells' own checks speak */
+  const double ratio = resolved / cell;
+  SV_CHECK(ratio <= RESOLUTION_REFUSE_PPM * 1e-6, SV_ERR_RANGE,
+           "points lie up to %g from the origin, where double precision resolves only %.2g, %.0f%% of a typical cell "
+           "(%.3g): the cells lose their shape (the bound is %d%%); subtract an origin from the coordinates",
+           far, resolved, 100 * ratio, cell, RESOLUTION_REFUSE_PPM / 10000);
+  if (ratio > RESOLUTION_WARN_PPM * 1e-6)
+    SV_WARN("points lie up to %g from the origin, where double precision resolves only %.2g, %.2f%% of a typical "
+            "cell (%.3g): the cells are rounded that much (in the input itself)",
+            far, resolved, 100 * ratio, cell);
+  return SV_OK;
 }
 
 sv_status sv_resample_map_build(const sv_mesh *m, const sv_layout *l, const int *which, int n,
@@ -282,6 +316,7 @@ sv_status map_build(const sv_mesh *m, const sv_layout *l, const int *which, int 
   /* Cell indices are kept in 32 bits (16 bytes a sample): a rank's piece stays below 2^31 cells. */
   SV_CHECK(m->ncells < INT32_MAX, SV_ERR_UNSUPPORTED,
            "%lld cells in one piece; resampling takes pieces of up to 2^31 - 1 cells (split it)", (long long)m->ncells);
+  SV_CALL(check_resolution(m));
   sv_status st = SV_OK;
   sv_resample_map *map = NULL;
   int *block_of_sv = NULL;

@@ -165,9 +165,9 @@ static sv_status parse_block(const char *path, const cJSON *o, int b, sv_supervo
   return SV_OK;
 }
 
-static sv_status parse_index(sv_store_entry *e, const char *path, const cJSON *root)
+static sv_status parse_index(sv_store_entry *e, const char *path, const cJSON *root, const sv_key *key)
 {
-  char format[32] = "";
+  char format[32] = "", named[40] = "", want[33];
   double version = 0, uniform = 0, gd[3] = {0, 0, 0}, cn[3] = {0, 0, 0};
   int64_t comp = 0, nblocks = 0, data_bytes = 0;
   const cJSON *lo = cJSON_GetObjectItemCaseSensitive(root, "layout");
@@ -179,6 +179,12 @@ static sv_status parse_index(sv_store_entry *e, const char *path, const cJSON *r
     return BAD("%s: not a supervox store index", path);
   SV_CHECK(version == SV_STORE_FORMAT_VERSION, SV_ERR_CORRUPT, "%s: index format version %g, expected %d", path,
            version, SV_STORE_FORMAT_VERSION);
+  /* The entry must be the one asked for: a directory moved or copied under another key's name
+   * would otherwise serve another field's voxels. The key is inside the checksummed text. */
+  sv_key_hex(key, want);
+  SV_CHECK(get_string(root, "key", named, sizeof named) && !strcmp(named, want), SV_ERR_CORRUPT,
+           "%s: the index is entry %s's, not %s's (moved or copied under another name)", path,
+           named[0] ? named : "(none)", want);
   if (!get_string(root, "field", e->field, sizeof e->field) || !get_string(root, "source", e->source, sizeof e->source) ||
       !get_int(root, "component", -1, 8, &comp) || !get_int(root, "data_bytes", 1, ldexp(1.0, MAX_BYTES_EXP), &data_bytes) ||
       !cJSON_IsBool(grad) || !lo || !cJSON_IsBool(uni) || !get_int(lo, "supervoxels", 1, 1 << 24, &nblocks) ||
@@ -239,13 +245,21 @@ static sv_status open_entry(sv_store *s, const sv_key *key, int touch, sv_store_
     st = sv_format(path, sizeof path, "%s/index", e->dir);
   if (st == SV_OK)
     st = sv_format(e->data, sizeof e->data, "%s/volume.svs", e->dir);
-  if (st == SV_OK)
+  struct stat ds;
+  if (st == SV_OK && lstat(e->dir, &ds) != 0)
+    st = sv_error(SV_ERR_NOT_FOUND, "%s: no such entry", e->dir);
+  else if (st == SV_OK && !S_ISDIR(ds.st_mode))
+    st = BAD("%s: not an entry directory", e->dir);
+  if (st == SV_OK) {
     st = store_read_file(path, (size_t)1 << 30, &text, &n);
+    if (st == SV_ERR_NOT_FOUND && lstat(e->dir, &ds) == 0) /* still there: debris of a broken write */
+      st = BAD("%s: the entry has no index", e->dir);
+  }
   if (st == SV_OK)
     st = check_index(path, text, n);
   if (st == SV_OK) {
     root = cJSON_Parse(text);
-    st = root ? parse_index(e, path, root) : BAD("%s: store index is not JSON", path);
+    st = root ? parse_index(e, path, root, key) : BAD("%s: store index is not JSON", path);
   }
   if (st == SV_OK) {
     struct stat sb, db;

@@ -1,5 +1,6 @@
-/* Writing an entry: every supervoxel's grid and tree into tmp/, checksummed and fsynced, then
- * one rename into entries/. Whoever renames first wins; a failure leaves nothing behind. */
+/* Writing an entry: every supervoxel's grid and tree into tmp/ (held by a lock while written),
+ * checksummed and fsynced, then one rename into entries/. Whoever renames first wins; debris
+ * under the entry's name is cleared first; a failure leaves nothing behind and says so. */
 #include "store/store_impl.h"
 
 #include "core/alloc.h"
@@ -160,17 +161,58 @@ static sv_status sync_dir(const char *dir)
   return SV_OK;
 }
 
+/* 1 when entries/KEY is a whole entry of this key (a valid index naming it, its data file of
+ * the right size): another process wrote it. */
+static int entry_is_whole(sv_store *s, const sv_key *key)
+{
+  sv_store_entry *e = NULL;
+  const int ok = sv_store_peek_entry(s, key, &e) == SV_OK;
+  sv_store_entry_close(&e);
+  sv_error_clear();
+  return ok;
+}
+
+/* tmp/NAME into entries/KEY. What sits there already is a whole entry (written meanwhile by
+ * another process: ours is dropped) or debris (removed, and the rename tried once more). */
+static sv_status publish(sv_store *s, const sv_key *key, const char *tmp, const char *final_dir)
+{
+  for (int attempt = 0; attempt < 2; ++attempt) {
+    if (rename(tmp, final_dir) == 0) {
+      char entries[PATH_MAX];
+      SV_CALL(sv_format(entries, sizeof entries, "%s/entries", s->dir));
+      return sync_dir(entries);
+    }
+    const int e = errno;
+    if (e != EEXIST && e != ENOTEMPTY && e != ENOTDIR && e != EISDIR)
+      return sv_error(SV_ERR_IO, "%s: cannot rename to %s: %s", tmp, final_dir, strerror(e));
+    if (entry_is_whole(s, key)) {
+      store_remove_tree(tmp); /* another process got there first with the same voxels */
+      return SV_OK;
+    }
+    SV_WARN("store %s: %s is damaged or incomplete; replacing it", s->dir, final_dir);
+    SV_CALL(store_remove_dir(s, final_dir));
+  }
+  return sv_error(SV_ERR_IO, "%s: cannot publish the entry: something keeps taking its place", final_dir);
+}
+
 sv_status sv_store_put(sv_store *s, const sv_key *key, const sv_volume *v, const char *source, double time_value)
 {
   char final_dir[PATH_MAX], hex[33], name[128], tmp[PATH_MAX], path[PATH_MAX];
+  store_remove_leftovers(s); /* of writers that died, before adding more */
   SV_CALL(store_entry_dir(s, key, final_dir, sizeof final_dir));
-  SV_CALL(sv_format(path, sizeof path, "%s/index", final_dir));
-  if (access(path, F_OK) == 0)
+  if (entry_is_whole(s, key))
     return SV_OK; /* written before, by us or another process */
   sv_key_hex(key, hex);
   store_unique_name(hex, name, sizeof name);
   SV_CALL(sv_format(tmp, sizeof tmp, "%s/tmp/%s", s->dir, name));
   SV_CHECK(mkdir(tmp, 0755) == 0, SV_ERR_IO, "%s: cannot create: %s", tmp, strerror(errno));
+  const int hold = store_tmp_hold(tmp);
+  if (hold < 0) {
+    sv_error_state keep;
+    sv_error_save(SV_ERR_IO, &keep);
+    store_remove_tree(tmp);
+    return sv_error_restore(&keep);
+  }
 
   chunk *chunks = NULL;
   cJSON *index = NULL;
@@ -201,17 +243,9 @@ sv_status sv_store_put(sv_store *s, const sv_key *key, const sv_volume *v, const
     st = write_index(path, index);
   if (st == SV_OK)
     st = sync_dir(tmp);
-  if (st == SV_OK) {
-    if (rename(tmp, final_dir) == 0) {
-      char entries[PATH_MAX];
-      if (sv_format(entries, sizeof entries, "%s/entries", s->dir) == SV_OK)
-        st = sync_dir(entries);
-    } else if (errno == EEXIST || errno == ENOTEMPTY) {
-      store_remove_tree(tmp); /* another process got there first with the same voxels */
-    } else {
-      st = sv_error(SV_ERR_IO, "%s: cannot rename to %s: %s", tmp, final_dir, strerror(errno));
-    }
-  }
+  if (st == SV_OK)
+    st = publish(s, key, tmp, final_dir);
+  close(hold); /* after the rename: a cleaner never takes a directory being published */
   if (st != SV_OK) {
     sv_error_state keep;
     sv_error_save(st, &keep);

@@ -3,6 +3,7 @@
 
 #include "core/alloc.h"
 #include "core/atomic_file.h"
+#include "core/files.h"
 #include "supervox/log.h"
 
 #include <dirent.h>
@@ -80,57 +81,48 @@ static sv_status make_dirs(const char *path)
 
 sv_status store_read_file(const char *path, size_t max, char **buf, size_t *size)
 {
-  *buf = NULL;
-  *size = 0;
-  int fd = open(path, O_RDONLY | O_CLOEXEC);
-  if (fd < 0)
-    return sv_error(errno == ENOENT ? SV_ERR_NOT_FOUND : SV_ERR_IO, "%s: cannot open: %s", path, strerror(errno));
-  struct stat st;
-  sv_status status = SV_OK;
-  char *p = NULL;
-  SV_TRY_CHECK(status, fstat(fd, &st) == 0, done, SV_ERR_IO, "%s: cannot stat: %s", path, strerror(errno));
-  SV_TRY_CHECK(status, (uint64_t)st.st_size <= max, done, SV_ERR_CORRUPT, "%s: %lld bytes, more than a store file of its kind holds",
-               path, (long long)st.st_size);
-  SV_TRY(status, SV_ALLOC(p, (size_t)st.st_size + 1, "a store file"), done);
-  size_t got = 0;
-  while (got < (size_t)st.st_size) {
-    ssize_t r = read(fd, p + got, (size_t)st.st_size - got);
-    if (r < 0 && errno == EINTR)
-      continue;
-    SV_TRY_CHECK(status, r > 0, done, r == 0 ? SV_ERR_CORRUPT : SV_ERR_IO, "%s: %s", path,
-                 r == 0 ? "shorter than its size" : strerror(errno));
-    got += (size_t)r;
-  }
-  p[got] = 0;
-  *buf = p;
-  *size = got;
-  p = NULL;
-done:
-  free(p);
-  close(fd);
-  return status;
+  const sv_status st = sv_read_whole_file(path, max, buf, size);
+  return st == SV_ERR_RANGE || st == SV_ERR_FORMAT ? SV_ERR_CORRUPT : st; /* too large or shrinking: damage */
 }
 
-sv_status store_remove_tree(const char *dir)
+/* Depth-limited, never following a symbolic link: what a store holds is one level deep, but
+ * debris may be anything. */
+static sv_status remove_tree(const char *dir, int depth)
 {
-  DIR *d = opendir(dir);
-  if (!d)
-    return errno == ENOENT ? SV_OK : sv_error(SV_ERR_IO, "%s: cannot open: %s", dir, strerror(errno));
+  /* O_NOFOLLOW: a link is removed itself, never what it points to */
+  const int fd = open(dir, O_RDONLY | O_DIRECTORY | O_NOFOLLOW | O_CLOEXEC);
+  if (fd < 0 && (errno == ENOTDIR || errno == ELOOP)) /* a plain file (or a link) where a directory belongs */
+    return unlink(dir) == 0 || errno == ENOENT ? SV_OK : sv_error(SV_ERR_IO, "%s: cannot remove: %s", dir, strerror(errno));
+  DIR *d = fd >= 0 ? fdopendir(fd) : NULL;
+  if (!d) {
+    const int e = errno;
+    if (fd >= 0)
+      close(fd);
+    return e == ENOENT ? SV_OK : sv_error(SV_ERR_IO, "%s: cannot open: %s", dir, strerror(e));
+  }
   struct dirent *e;
   char path[PATH_MAX];
   sv_status st = SV_OK;
   while ((e = readdir(d)) != NULL) {
-    if (!strcmp(e->d_name, ".") || !strcmp(e->d_name, ".."))
+    struct stat sb;
+    if (!strcmp(e->d_name, ".") || !strcmp(e->d_name, "..") ||
+        sv_format(path, sizeof path, "%s/%s", dir, e->d_name) != SV_OK || lstat(path, &sb) != 0)
       continue;
-    if (sv_format(path, sizeof path, "%s/%s", dir, e->d_name) == SV_OK && unlink(path) != 0 && errno != ENOENT &&
-        st == SV_OK)
-      st = sv_error(SV_ERR_IO, "%s: cannot remove: %s", path, strerror(errno));
+    sv_status r = SV_OK;
+    if (S_ISDIR(sb.st_mode))
+      r = depth < 8 ? remove_tree(path, depth + 1) : sv_error(SV_ERR_IO, "%s: nested too deep to remove", path);
+    else if (unlink(path) != 0 && errno != ENOENT)
+      r = sv_error(SV_ERR_IO, "%s: cannot remove: %s", path, strerror(errno));
+    if (st == SV_OK)
+      st = r;
   }
   closedir(d);
   if (rmdir(dir) != 0 && errno != ENOENT && st == SV_OK)
     st = sv_error(SV_ERR_IO, "%s: cannot remove: %s", dir, strerror(errno));
   return st;
 }
+
+sv_status store_remove_tree(const char *dir) { return remove_tree(dir, 0); }
 
 int64_t store_dir_bytes(const char *dir)
 {
@@ -142,7 +134,7 @@ int64_t store_dir_bytes(const char *dir)
   char path[PATH_MAX];
   struct stat st;
   while ((e = readdir(d)) != NULL)
-    if (sv_format(path, sizeof path, "%s/%s", dir, e->d_name) == SV_OK && stat(path, &st) == 0 && S_ISREG(st.st_mode))
+    if (sv_format(path, sizeof path, "%s/%s", dir, e->d_name) == SV_OK && lstat(path, &st) == 0 && S_ISREG(st.st_mode))
       total += (int64_t)st.st_blocks * 512 > st.st_size ? (int64_t)st.st_blocks * 512 : (int64_t)st.st_size;
   closedir(d);
   return total;
@@ -153,7 +145,9 @@ void store_unique_name(const char *stem, char *buf, size_t cap)
   static _Atomic unsigned counter;
   struct timespec t;
   clock_gettime(CLOCK_REALTIME, &t);
-  snprintf(buf, cap, "%s.%ld.%u.%ld", stem, (long)getpid(), counter++, (long)t.tv_nsec);
+  char host[64];
+  store_host_name(host, sizeof host);
+  snprintf(buf, cap, "%s.%ld.%u.%ld@%s", stem, (long)getpid(), counter++, (long)t.tv_nsec, host);
 }
 
 sv_status store_entry_dir(const sv_store *s, const sv_key *key, char *buf, size_t cap)
@@ -347,17 +341,22 @@ sv_status sv_store_list(sv_store *s, sv_store_item **items, int *n)
       continue;
     }
     char edir[PATH_MAX], index[PATH_MAX];
-    struct stat sb;
+    struct stat sb, db;
     if (sv_format(edir, sizeof edir, "%s/%s", dir, e->d_name) != SV_OK ||
-        sv_format(index, sizeof index, "%s/index", edir) != SV_OK || stat(index, &sb) != 0)
-      continue; /* being removed */
+        sv_format(index, sizeof index, "%s/index", edir) != SV_OK || lstat(edir, &db) != 0)
+      continue; /* removed meanwhile */
+    /* Entries arrive whole (renamed from tmp/) and leave whole (renamed into trash/): one here
+     * without its index is debris of a broken write or a damaged disk, not one in progress. */
+    const int no_index = !S_ISDIR(db.st_mode) || stat(index, &sb) != 0;
     if (count == cap) {
       cap = cap ? 2 * cap : 64;
       SV_TRY(st, SV_REALLOC(list, (size_t)cap, "a store listing"), done);
     }
     list[count].key = key;
-    list[count].bytes = store_dir_bytes(edir);
-    list[count].last_used = (double)sb.st_mtim.tv_sec + 1e-9 * (double)sb.st_mtim.tv_nsec;
+    list[count].bytes = S_ISDIR(db.st_mode) ? store_dir_bytes(edir) : (int64_t)db.st_size;
+    const struct timespec *m = no_index ? &db.st_mtim : &sb.st_mtim;
+    list[count].last_used = (double)m->tv_sec + 1e-9 * (double)m->tv_nsec;
+    list[count].no_index = no_index;
     ++count;
   }
   qsort(list, (size_t)count, sizeof *list, by_last_use);
@@ -370,40 +369,12 @@ done:
   return st;
 }
 
-/* tmp/ and trash/ leftovers of processes that died mid-write. */
-static void remove_leftovers(sv_store *s, const char *sub, double min_age, const char *only)
-{
-  char dir[PATH_MAX];
-  if (sv_format(dir, sizeof dir, "%s/%s", s->dir, sub) != SV_OK)
-    return;
-  DIR *d = opendir(dir);
-  if (!d)
-    return;
-  struct dirent *e;
-  const time_t now = time(NULL);
-  while ((e = readdir(d)) != NULL) {
-    char path[PATH_MAX];
-    struct stat sb;
-    if (e->d_name[0] == '.' || (only && !strstr(e->d_name, only)) ||
-        sv_format(path, sizeof path, "%s/%s", dir, e->d_name) != SV_OK ||
-        stat(path, &sb) != 0 || difftime(now, sb.st_mtime) < min_age)
-      continue;
-    if (S_ISDIR(sb.st_mode))
-      store_remove_tree(path);
-    else
-      unlink(path);
-  }
-  closedir(d);
-  sv_error_clear();
-}
-
 sv_status store_gc_except(sv_store *s, int64_t max_bytes, const sv_key *keep, int *removed, int64_t *freed)
 {
   *removed = 0;
   *freed = 0;
-  remove_leftovers(s, "tmp", 3600, NULL);
-  remove_leftovers(s, "trash", 0, NULL);
-  remove_leftovers(s, "inputs", 3600, ".tmp."); /* records whose writer died */
+  store_remove_leftovers(s);
+  SV_CALL(store_remove_debris(s, removed, freed));
   sv_store_item *items = NULL;
   int n = 0;
   SV_CALL(sv_store_list(s, &items, &n));

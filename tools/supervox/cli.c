@@ -85,12 +85,21 @@ int cli_parse(const cli_command *cmd, int argc, char **argv, char ***pos, int *n
   for (const cli_option *o = cmd->options; o && o->name; ++o)
     ++n;
   struct option *lo = calloc((size_t)n + 2, sizeof *lo);
+  char **given = malloc(sizeof(char *) * ((size_t)argc + 1)); /* argv as given: getopt permutes it */
+  if (!lo || !given) {
+    free(lo);
+    free(given);
+    cli_say("supervox %s: out of memory\n", cmd->name);
+    return -1;
+  }
+  memcpy(given, argv, sizeof(char *) * (size_t)argc);
   char shorts[128] = "h";
   size_t ns = 1;
   for (int i = 0; i < n; ++i) {
     const cli_option *o = &cmd->options[i];
     if (o->def && set_value(cmd, o, o->def) != 0) {
       free(lo);
+      free(given);
       return -1;
     }
     lo[i] = (struct option){o->name, o->kind == CLI_FLAG ? no_argument : required_argument, NULL, 256 + i};
@@ -135,11 +144,32 @@ int cli_parse(const cli_command *cmd, int argc, char **argv, char ***pos, int *n
     }
   }
   free(lo);
-  if (result != 0)
+  if (result != 0) {
+    free(given);
     return result;
+  }
   *pos = argv + optind;
   *npos = argc - optind;
-  if (*npos < cmd->min_args || *npos > cmd->max_args) {
+  if (*npos > cmd->max_args) {
+    /* getopt moved the arguments; in the order given, what came before the first extra one */
+    const char *extra = (*pos)[cmd->max_args], *before = NULL;
+    for (int i = 1; i < argc; ++i)
+      if (given[i] == extra)
+        before = given[i - 1];
+    const cli_option *flag = NULL;
+    for (const cli_option *o = cmd->options; before && !strncmp(before, "--", 2) && o->name; ++o)
+      if (o->kind == CLI_FLAG && !strcmp(before + 2, o->name))
+        flag = o;
+    if (flag)
+      cli_say("supervox %s: %s takes no value, but '%s' follows it (a flag: give it alone, or true in a control "
+              "file)\n", cmd->name, before, extra);
+    else
+      cli_say("supervox %s: unexpected argument '%s'; expected %s (see --help)\n", cmd->name, extra, cmd->usage);
+    free(given);
+    return -1;
+  }
+  free(given);
+  if (*npos < cmd->min_args) {
     cli_say("supervox %s: expected %s (see --help)\n", cmd->name, cmd->usage);
     return -1;
   }

@@ -1,6 +1,7 @@
 /* supervox compare: how far apart two images are. */
 #include "cli.h"
 #include "commands.h"
+#include "outputs.h"
 
 #include "supervox/log.h"
 #include "sv_image.h"
@@ -28,6 +29,13 @@ int cmd_compare(int argc, char **argv)
   int r = cli_parse(&cmd, argc, argv, &pos, &npos);
   if (r != 0)
     return r > 0 ? 0 : 2;
+  if (diff) {
+    cli_inputs in = {0};
+    cli_inputs_add(&in, pos[0]);
+    cli_inputs_add(&in, pos[1]);
+    if (cli_output_check(&in, diff) != SV_OK)
+      return report_failure();
+  }
   int w[2], h[2], c[2];
   float *px[2] = {NULL, NULL};
   int status = 0;

@@ -1,6 +1,7 @@
 /* supervox export: a field as one world-space OpenVDB grid, for Blender, Houdini, ParaView. */
 #include "cli.h"
 #include "commands.h"
+#include "outputs.h"
 
 #include "supervox/log.h"
 #include "sv_vdb.h"
@@ -58,13 +59,13 @@ int cmd_export(int argc, char **argv)
 {
   const char *field = NULL, *counts = NULL, *res = NULL, *clip = NULL, *gradients = NULL, *out = NULL;
   const char *store_dir = NULL, *store_max = NULL, *compression = NULL, *grid_name = NULL, *units = NULL;
-  int step = 0, component = -1, no_store = 0, half = 0;
+  int step = 0, component = -1, outside = 0, no_store = 0, half = 0;
   double voxel_size = 0;
   cli_option opts[] = {
     {"field", 'f', CLI_STRING, &field, NULL, "NAME", "point or cell array (required)", 1, 0},
     {"output", 'o', CLI_STRING, &out, NULL, "OUT.vdb", "the file to write (required)", 1, 0},
     {"grid-name", 0, CLI_STRING, &grid_name, NULL, "NAME", "name of the grid (default: the field's; Blender: density)", 1, 0},
-    VOLUME_LATTICE_OPTIONS(component, step, res, voxel_size, counts, clip),
+    VOLUME_LATTICE_OPTIONS(component, step, res, voxel_size, counts, clip, outside),
     {"gradients", 'g', CLI_STRING, &gradients, "none", "HOW",
      "also write a vec3 grid NAME_gradient: vertex, central or auto; none for no gradient grid", 1, 0},
     {"units", 0, CLI_STRING, &units, NULL, "U", "units of the values, written as the grid's 'units' metadata", 1, 0},
@@ -91,9 +92,11 @@ int cmd_export(int argc, char **argv)
     return 2;
   }
   volume_request rq;
-  const volume_args va = {field, counts, res, clip, gradients, component, step, voxel_size};
+  const volume_args va = {field, counts, res, clip, gradients, component, step, voxel_size, outside};
   if (volume_request_parse("export", pos[0], &va, &rq))
     return 2;
+  if (cli_output_check_of(pos[0], outside, out) != SV_OK)
+    return report_failure();
   sv_vdb_write_options wo;
   sv_vdb_write_options_init(&wo);
   wo.half = half;

@@ -221,12 +221,13 @@ static void print_text(const char *file, const sv_dataset *ds, const sv_mesh *m,
 
 int cmd_info(int argc, char **argv)
 {
-  int json = 0, no_quality = 0;
+  int json = 0, no_quality = 0, outside = 0;
   double warp_tol = 1.0;
   cli_option opts[] = {
     {"json", 'j', CLI_FLAG, &json, NULL, NULL, "print JSON (fields documented in docs/commands.md)", 1, 0},
     {"no-quality", 0, CLI_FLAG, &no_quality, NULL, NULL, "skip the quality checks (faster on big meshes)", 1, 0},
     {"warp-tol", 0, CLI_DOUBLE, &warp_tol, "1", "DEG", "a quad face bent more than this is warped", 0, 180},
+    CLI_OUTSIDE_PIECES_OPTION(outside),
     {0},
   };
   const cli_command cmd = {"info", "FILE [options]",
@@ -245,7 +246,10 @@ int cmd_info(int argc, char **argv)
   sv_mesh *first = NULL;
   array_summary *arr = NULL;
   int narr = 0, status = 0;
-  if (sv_dataset_open(file, &ds) != SV_OK || sv_dataset_read(ds, 0, NULL, &first) != SV_OK)
+  sv_read_options ro;
+  sv_read_options_init(&ro);
+  ro.allow_outside_pieces = outside;
+  if (sv_dataset_open(file, &ro, &ds) != SV_OK || sv_dataset_read(ds, 0, &ro, &first) != SV_OK)
     return report_failure();
   summarize(first, &arr, &narr);
   sv_progress bar;

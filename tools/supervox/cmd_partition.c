@@ -3,6 +3,7 @@
  * rank reads only its own pieces from disk. */
 #include "cli.h"
 #include "commands.h"
+#include "outputs.h"
 
 #include "supervox/io.h"
 #include "supervox/log.h"
@@ -13,6 +14,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
+#include <unistd.h>
 
 static int usage_error(const char *what)
 {
@@ -36,7 +38,7 @@ static int piece_folder(const char *out, char *dir, size_t cap, const char **lea
 int cmd_partition(int argc, char **argv)
 {
   const char *out = NULL, *method = "metis", *encoding = "raw";
-  int pieces = 0, overlap = 1, step = 0;
+  int pieces = 0, overlap = 1, step = 0, outside = 0;
   cli_option opts[] = {
     {"pieces", 'p', CLI_INT, &pieces, NULL, "P", "pieces to cut the mesh into (required), one per MPI rank or more", 2, 65536},
     {"method", 'm', CLI_STRING, &method, "metis", "HOW", "metis (METIS's vertex-based partition) or rcb (coordinate bisection of cell centres)", 1, 0},
@@ -44,6 +46,7 @@ int cmd_partition(int argc, char **argv)
     {"step", 't', CLI_INT, &step, "0", "N", "time step of a .pvd series", 0, 1e9},
     {"encoding", 'e', CLI_STRING, &encoding, "raw", "ENC", "raw (appended binary), zlib, or ascii", 1, 0},
     {"output", 'o', CLI_STRING, &out, NULL, "OUT", "output .vtu pieces in a folder beside OUT.pvtu (required)", 1, 0},
+    CLI_OUTSIDE_PIECES_OPTION(outside),
     {0},
   };
   const cli_command cmd = {"partition", "FILE -o OUT.pvtu --pieces P [options]",
@@ -74,15 +77,32 @@ int cmd_partition(int argc, char **argv)
   if (!parse_encoding("partition", encoding, &enc))
     return 2;
 
+  /* the .pvtu and its pieces (DIR/LEAF_p.vtu), none over the input */
+  cli_inputs in = {0};
+  cli_inputs_add_dataset(&in, pos[0], &(sv_read_options){.allow_outside_pieces = outside});
+  sv_status cst = cli_output_check(&in, out);
+  for (int p = 0; cst == SV_OK && access(dir, F_OK) == 0 && p < pieces; ++p) { /* a new folder holds no input */
+    char piece[4200];
+    cst = snprintf(piece, sizeof piece, "%s/%s_%d.vtu", dir, leaf, p) < (int)sizeof piece
+              ? cli_output_check(&in, piece)
+              : sv_error(SV_ERR_ARG, "%s: output name too long", out);
+  }
+  cli_inputs_free(&in);
+  if (cst != SV_OK)
+    return report_failure();
+
   const double t0 = sv_time_now();
   sv_dataset *ds = NULL;
   sv_mesh *m = NULL, **parts = NULL;
   int32_t *owner = NULL;
   int status = 0;
   int64_t ghosts = 0;
-  sv_status st = sv_dataset_open(pos[0], &ds);
+  sv_read_options ro;
+  sv_read_options_init(&ro);
+  ro.allow_outside_pieces = outside;
+  sv_status st = sv_dataset_open(pos[0], &ro, &ds);
   if (st == SV_OK)
-    st = sv_dataset_read(ds, step, NULL, &m);
+    st = sv_dataset_read(ds, step, &ro, &m);
   if (st == SV_OK && m->ncells < pieces)
     st = sv_error(SV_ERR_ARG, "%s: %lld cells cannot make %d pieces", pos[0], (long long)m->ncells, pieces);
   if (st == SV_OK && !(owner = malloc(sizeof(int32_t) * (size_t)m->ncells)))

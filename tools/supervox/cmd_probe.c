@@ -1,5 +1,6 @@
 /* supervox probe: field values at points, like ParaView's Probe filter. */
 #include "cli.h"
+#include "core/files.h"
 #include "commands.h"
 
 #include "supervox/io.h"
@@ -14,11 +15,9 @@
 /* Reads "x y z" lines; blank lines and lines starting with '#' are skipped. */
 static int read_points(const char *path, double **pts, int64_t *n)
 {
-  FILE *f = strcmp(path, "-") == 0 ? stdin : fopen(path, "r");
-  if (!f) {
-    fprintf(stderr, "supervox: error: %s: cannot open: %s\n", path, strerror(errno));
-    return 1;
-  }
+  FILE *f = stdin;
+  if (strcmp(path, "-") && sv_fopen_input(path, &f) != SV_OK) /* a FIFO is refused, not waited on */
+    return report_failure();
   int64_t cap = 1024, count = 0;
   double *p = malloc(sizeof(double) * 3 * (size_t)cap);
   char *line = NULL;
@@ -83,11 +82,12 @@ static int read_points(const char *path, double **pts, int64_t *n)
 int cmd_probe(int argc, char **argv)
 {
   const char *field = NULL, *points = NULL;
-  int step = 0;
+  int step = 0, outside = 0;
   cli_option opts[] = {
     {"field", 'f', CLI_STRING, &field, NULL, "NAME", "the point or cell array to probe (required)", 1, 0},
     {"points", 'p', CLI_STRING, &points, NULL, "PTS", "file of 'x y z' lines, or - for standard input (required)", 1, 0},
     {"step", 0, CLI_INT, &step, "0", "N", "time step of a .pvd series", 0, 1e9},
+    CLI_OUTSIDE_PIECES_OPTION(outside),
     {0},
   };
   const cli_command cmd = {"probe", "FILE --field NAME --points PTS [options]",
@@ -119,8 +119,9 @@ int cmd_probe(int argc, char **argv)
   sv_read_options_init(&ro);
   ro.arrays = want;
   ro.narrays = 1;
+  ro.allow_outside_pieces = outside;
   int status = 0;
-  if (sv_dataset_open(pos[0], &ds) != SV_OK || sv_dataset_read(ds, step, &ro, &m) != SV_OK ||
+  if (sv_dataset_open(pos[0], &ro, &ds) != SV_OK || sv_dataset_read(ds, step, &ro, &m) != SV_OK ||
       sv_mesh_get_array(m, field, -1, &a) != SV_OK || sv_locator_create(m, &loc) != SV_OK) {
     status = report_failure();
   } else if (!(values = malloc(sizeof(double) * (size_t)(n ? n : 1) * (size_t)a->ncomp))) {

@@ -3,6 +3,7 @@
 #include "cli.h"
 #include "cli_mpi.h"
 #include "commands.h"
+#include "outputs.h"
 
 #include "supervox/io.h"
 #include "supervox/log.h"
@@ -160,13 +161,13 @@ int cmd_render(int argc, char **argv)
   const char *eye = NULL, *at = NULL, *up = NULL, *size = NULL, *colormap = NULL, *preset = NULL, *opacity = NULL;
   const char *range = NULL, *background = NULL, *orbit_axis = NULL, *gradients = "none", *store_max = NULL;
   const char *time_steps = NULL, *compositing = "direct", *ownership = NULL, *partition = "metis";
-  int step_n = 0, component = -1, no_store = 0, json = 0, no_cull = 0, no_skip = 0, no_adaptive = 0, reference = 0;
+  int step_n = 0, component = -1, outside = 0, no_store = 0, json = 0, no_cull = 0, no_skip = 0, no_adaptive = 0, reference = 0;
   int frames = 1, repeat = 1, shade = 0, jitter = 0, subimages = 0, no_rebalance = 0, max_cuts = -1;
   double imbalance = 0.05, fov = 30, ortho = 0, azimuth = 30, elevation = 20, unit = 0, step = 0, termination = 1e-3, voxel_size = 0;
   cli_option opts[] = {
     {"field", 'f', CLI_STRING, &field, NULL, "NAME", "point or cell array (or grid of a .vdb) (required)", 1, 0},
     {"output", 'o', CLI_STRING, &out, NULL, "OUT", "image file: .png, .tif, .jpg (colour over the background) or .exr (premultiplied RGBA)", 1, 0},
-    VOLUME_LATTICE_OPTIONS(component, step_n, res, voxel_size, counts, clip),
+    VOLUME_LATTICE_OPTIONS(component, step_n, res, voxel_size, counts, clip, outside),
     {"size", 0, CLI_STRING, &size, "512x512", "WxH", "image size in pixels", 1, 0},
     {"eye", 0, CLI_STRING, &eye, NULL, "X,Y,Z", "camera position (with --at; default: fitted to the data)", 1, 0},
     {"at", 0, CLI_STRING, &at, NULL, "X,Y,Z", "the point looked at", 1, 0},
@@ -227,7 +228,7 @@ int cmd_render(int argc, char **argv)
     return 2;
   }
   volume_request rq;
-  const volume_args va = {field, counts, res, clip, gradients, component, step_n, voxel_size};
+  const volume_args va = {field, counts, res, clip, gradients, component, step_n, voxel_size, outside};
   if (volume_request_parse("render", pos[0], &va, &rq))
     return 2;
   if (reference && (clip || shade || jitter || time_steps)) {
@@ -239,7 +240,7 @@ int cmd_render(int argc, char **argv)
     int nsteps = 1;
     if (!is_vdb_file(pos[0])) {
       sv_dataset *ds = NULL;
-      if (sv_dataset_open(pos[0], &ds) != SV_OK)
+      if (sv_dataset_open(pos[0], &(sv_read_options){.allow_outside_pieces = outside}, &ds) != SV_OK)
         return report_failure();
       nsteps = sv_dataset_steps(ds);
       sv_dataset_destroy(&ds);
@@ -295,6 +296,15 @@ int cmd_render(int argc, char **argv)
     cli_say("supervox render: %s\n", sv_last_error());
     return 2;
   }
+  for (int k = 0; k < 3; ++k)
+    if (!(bgd[k] >= 0 && bgd[k] <= 1)) {
+      cli_say("supervox render: --background %s: each of R, G, B must be in [0, 1]\n", background);
+      return 2;
+    }
+  if (range && !(rg[0] <= rg[1])) {
+    cli_say("supervox render: --range %s: LO must not exceed HI\n", range);
+    return 2;
+  }
   char *xend = NULL, *yend = NULL;
   const long sw = strtol(size, &xend, 10), sh = xend && *xend == 'x' ? strtol(xend + 1, &yend, 10) : -1;
   wh[0] = sw >= 1 && sw <= 32768 ? (int)sw : 0;
@@ -308,6 +318,20 @@ int cmd_render(int argc, char **argv)
     return 2;
   }
   const float bg[3] = {(float)bgd[0], (float)bgd[1], (float)bgd[2]};
+  /* the outputs are checked before any work, and each again when it is written */
+  cli_inputs in = {0};
+  cli_inputs_add_dataset(&in, pos[0], &(sv_read_options){.allow_outside_pieces = outside});
+  cli_inputs_add(&in, preset);
+  char first_name[4096];
+  sv_status ost = frame_name(out, series ? step_first : -1, frames, 0, first_name, sizeof first_name);
+  if (ost == SV_OK && mpi->rank == 0)
+    ost = cli_output_check(&in, first_name);
+  if (spread)
+    ost = sv_par_agree(mpi->comm, ost);
+  if (ost != SV_OK) {
+    cli_inputs_free(&in);
+    return report_failure();
+  }
   sv_store *store = NULL;
   volume_result vr;
   memset(&vr, 0, sizeof vr);
@@ -328,8 +352,9 @@ int cmd_render(int argc, char **argv)
     sv_read_options_init(&ro);
     ro.arrays = names;
     ro.narrays = 1;
+    ro.allow_outside_pieces = outside;
     sv_dataset *ds = NULL;
-    sv_status st = sv_dataset_open(pos[0], &ds);
+    sv_status st = sv_dataset_open(pos[0], &ro, &ds);
     if (st == SV_OK)
       st = sv_dataset_read(ds, step_n, &ro, &mesh);
     sv_dataset_destroy(&ds);
@@ -533,6 +558,8 @@ int cmd_render(int argc, char **argv)
       if (st == SV_OK)
         st = frame_name(out, series ? ts : -1, frames, f, name, sizeof name);
       if (st == SV_OK && writer)
+        st = cli_output_check(&in, name);
+      if (st == SV_OK && writer)
         st = write_image(name, &cam, rgba, bg, rgb);
       if (spread) /* a file rank 0 cannot write stops every rank */
         st = sv_par_agree(mpi->comm, st);
@@ -625,6 +652,7 @@ int cmd_render(int argc, char **argv)
              (long long)total.samples, (long long)total.skipped, (long long)total.terminated);
   }
 done:
+  cli_inputs_free(&in);
   free(frame_owner);
   free(rgba);
   free(rgb);

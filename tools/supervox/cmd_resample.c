@@ -1,6 +1,7 @@
 /* supervox resample: a mesh into supervoxels with BONO trees, and what it took. */
 #include "cli.h"
 #include "commands.h"
+#include "outputs.h"
 
 #include "supervox/gradient.h"
 #include "supervox/io.h"
@@ -186,11 +187,11 @@ int cmd_resample(int argc, char **argv)
 {
   const char *field = NULL, *counts = NULL, *res = NULL, *clip = NULL, *gradients = NULL, *raw = NULL;
   const char *store_dir = NULL, *store_max = NULL, *compression = NULL;
-  int step = 0, component = -1, leaf = 8, json = 0, no_store = 0, half = 0;
+  int step = 0, component = -1, outside = 0, leaf = 8, json = 0, no_store = 0, half = 0;
   double voxel_size = 0, tol = 0;
   cli_option opts[] = {
     {"field", 'f', CLI_STRING, &field, NULL, "NAME", "point or cell array to resample, or grid of a .vdb (required)", 1, 0},
-    VOLUME_LATTICE_OPTIONS(component, step, res, voxel_size, counts, clip),
+    VOLUME_LATTICE_OPTIONS(component, step, res, voxel_size, counts, clip, outside),
     {"gradients", 'g', CLI_STRING, &gradients, "none", "HOW",
      "none, vertex (interpolated vertex gradients), central, or auto (the more accurate of the two here)", 1, 0},
     {"leaf", 0, CLI_INT, &leaf, "8", "L", "BONO leaf size in cells (a power of two)", 2, 64},
@@ -220,9 +221,11 @@ int cmd_resample(int argc, char **argv)
     return 2;
   }
   volume_request rq;
-  const volume_args va = {field, counts, res, clip, gradients, component, step, voxel_size};
+  const volume_args va = {field, counts, res, clip, gradients, component, step, voxel_size, outside};
   if (volume_request_parse("resample", pos[0], &va, &rq))
     return 2;
+  if (raw && cli_output_check_of(pos[0], outside, raw) != SV_OK)
+    return report_failure();
   rq.leaf = leaf;
   rq.tol = tol;
   sv_store *store = NULL;

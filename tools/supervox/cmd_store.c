@@ -44,7 +44,9 @@ static int do_ls(sv_store *s, int json)
     when(items[i].last_used, t, sizeof t);
     total += items[i].bytes;
     sv_store_entry *e = NULL;
-    const int ok = sv_store_peek_entry(s, &items[i].key, &e) == SV_OK;
+    const int ok = !items[i].no_index && sv_store_peek_entry(s, &items[i].key, &e) == SV_OK;
+    if (items[i].no_index)
+      sv_error(SV_ERR_CORRUPT, "no index: debris of a broken write (supervox store gc removes it)");
     if (json) {
       cJSON *o = cJSON_CreateObject();
       cJSON_AddStringToObject(o, "key", hex);
@@ -117,23 +119,27 @@ static int do_verify(sv_store *s, const char *hex, int remove_bad)
 {
   sv_store_item *items = NULL;
   int n = 0, bad = 0;
-  if (hex) {
-    items = calloc(1, sizeof *items);
-    if (!items)
-      return 1;
-    if (sv_key_parse(hex, &items[0].key) != SV_OK) {
-      free(items);
-      return report_failure();
-    }
-    n = 1;
-  } else if (sv_store_list(s, &items, &n) != SV_OK) {
+  sv_key only;
+  if ((hex && sv_key_parse(hex, &only) != SV_OK) || sv_store_list(s, &items, &n) != SV_OK)
     return report_failure();
+  if (hex) { /* that one, debris under its name included */
+    int k = 0;
+    for (int i = 0; i < n; ++i)
+      if (!memcmp(items[i].key.bytes, only.bytes, 16))
+        items[k++] = items[i];
+    n = k;
+    if (n == 0) {
+      free(items);
+      fprintf(stderr, "supervox: error: store %s has no entry %s\n", sv_store_dir(s), hex);
+      return 1;
+    }
   }
   for (int i = 0; i < n; ++i) {
     char k[33];
     sv_key_hex(&items[i].key, k);
     sv_store_entry *e = NULL;
-    sv_status st = sv_store_peek_entry(s, &items[i].key, &e);
+    sv_status st = items[i].no_index ? sv_error(SV_ERR_CORRUPT, "no index: debris of a broken write")
+                                     : sv_store_peek_entry(s, &items[i].key, &e);
     if (st == SV_OK)
       st = sv_store_entry_verify(e);
     sv_store_entry_close(&e);
@@ -212,7 +218,7 @@ int cmd_store(int argc, char **argv)
     if (sv_store_gc(s, limit, &removed, &freed) != SV_OK)
       status = report_failure();
     else
-      printf("removed %d entries, %.2f MB\n", removed, (double)freed / 1e6);
+      printf("removed %d entries (debris included), %.2f MB\n", removed, (double)freed / 1e6);
   }
   sv_store_close(&s);
   return status;

@@ -21,6 +21,7 @@
 #include "commands.h"
 
 #include "core/alloc.h"
+#include "core/files.h"
 #include "supervox/log.h"
 
 #include <cjson/cJSON.h>
@@ -148,33 +149,9 @@ static void blank_comments(char *t)
 
 static sv_status read_control(const char *path, cJSON **out)
 {
-  FILE *f = fopen(path, "rb");
-  SV_CHECK(f, SV_ERR_IO, "%s: cannot open", path);
   char *text = NULL;
-  size_t n = 0, cap = 0;
-  for (;;) {
-    if (n + 4096 + 1 > cap) {
-      cap = 2 * cap + 8192;
-      char *t = realloc(text, cap);
-      if (!t) {
-        free(text);
-        fclose(f);
-        return sv_error(SV_ERR_NOMEM, "%s: out of memory", path);
-      }
-      text = t;
-    }
-    const size_t k = fread(text + n, 1, 4096, f);
-    n += k;
-    if (k < 4096)
-      break;
-  }
-  const int bad = ferror(f);
-  fclose(f);
-  if (bad) {
-    free(text);
-    return sv_error(SV_ERR_IO, "%s: read failed", path);
-  }
-  text[n] = '\0';
+  size_t n = 0;
+  SV_CALL(sv_read_whole_file(path, (size_t)64 << 20, &text, &n));
   blank_comments(text);
   cJSON *root = cJSON_Parse(text);
   if (!root) {
@@ -235,6 +212,9 @@ int run_control(const char *path)
       if (st == SV_OK && !(push(&b, "render") && push_path(&b, dir, file->valuestring) && push(&b, "-o") &&
                            push_path(&b, dir, output->valuestring)))
         st = sv_error(SV_ERR_RANGE, "%s: too many options", where);
+      if (st == SV_OK && sv_same_file(path, b.argv[3]))
+        st = sv_error(SV_ERR_ARG, "%s: \"output\" %s would replace the control file itself; not written", where,
+                      b.argv[3]);
       /* later objects override earlier ones: the command line takes the last of an option */
       if (st == SV_OK && defaults)
         st = push_options(&b, defaults, where);

@@ -3,6 +3,7 @@
 #include "cli.h"
 
 #include "core/alloc.h"
+#include "core/files.h"
 
 #include "supervox/gradient.h"
 #include "supervox/io.h"
@@ -19,9 +20,11 @@
 
 int is_vdb_file(const char *path)
 {
-  FILE *f = fopen(path, "rb");
-  if (!f)
+  FILE *f = NULL;
+  if (sv_fopen_input(path, &f) != SV_OK) { /* reading it as a mesh says what is wrong */
+    sv_error_clear();
     return 0;
+  }
   unsigned char m[8] = {0};
   const size_t n = fread(m, 1, 8, f);
   fclose(f);
@@ -61,6 +64,7 @@ static sv_status read_mesh(const volume_request *r, sv_dataset *ds, volume_resul
   sv_read_options_init(&ro);
   ro.arrays = names;
   ro.narrays = 1;
+  ro.allow_outside_pieces = r->allow_outside_pieces;
   const double t = sv_time_now();
   if (r->nranks > 1 && sv_dataset_pieces(ds, r->step) > 1) {
     out->distributed = 1;
@@ -75,6 +79,16 @@ static sv_status read_mesh(const volume_request *r, sv_dataset *ds, volume_resul
     SV_CALL(sv_dataset_read(ds, r->step, &ro, &out->mesh));
   }
   out->t_read += sv_time_now() - t;
+  /* nothing to resample is said as such, not later as a field without finite values */
+  int64_t cells[2] = {out->mesh->ncells, out->mesh->skipped.lower_dimensional + out->mesh->skipped.polyhedra};
+  if (r->nranks > 1 && out->distributed)
+    SV_CHECK(MPI_Allreduce(MPI_IN_PLACE, cells, 2, MPI_INT64_T, MPI_SUM, r->comm) == MPI_SUCCESS, SV_ERR_MPI,
+             "counting cells over the ranks failed");
+  SV_CHECK(cells[0] > 0 || cells[1] == 0, SV_ERR_ARG,
+           "%s: no volume cells to resample: its %lld cells are all lower-dimensional (triangles, lines, ...) or "
+           "polyhedra, which supervox skips",
+           r->path, (long long)cells[1]);
+  SV_CHECK(cells[0] > 0, SV_ERR_ARG, "%s: the mesh has no cells to resample", r->path);
   return SV_OK;
 }
 
@@ -136,8 +150,8 @@ static sv_status resample_mesh(const volume_request *r, volume_result *out)
 
 static sv_status hash_file(const char *path, sv_key *out)
 {
-  FILE *f = fopen(path, "rb");
-  SV_CHECK(f, SV_ERR_IO, "%s: cannot open", path);
+  FILE *f = NULL;
+  SV_CALL(sv_fopen_input(path, &f));
   XXH3_state_t *s = XXH3_createState();
   static char buf[1 << 20];
   size_t n;
@@ -437,6 +451,14 @@ static sv_status agreed(const volume_request *r, sv_status st)
   return r->nranks > 1 ? sv_par_agree(r->comm, st) : st;
 }
 
+/* A failure about the mesh's content (a field out of range), named by the input's file. */
+static sv_status of_input(const volume_request *r, sv_status st)
+{
+  if (st != SV_OK && strncmp(sv_last_error(), r->path, strlen(r->path)))
+    return sv_error_prefix(st, "%s", r->path);
+  return st;
+}
+
 /* Over several ranks, which one owns each supervoxel of out->layout. */
 static sv_status assign_owners(const volume_request *r, volume_result *out)
 {
@@ -508,7 +530,7 @@ static sv_status get_grid(const volume_request *r, volume_result *out)
 static sv_status get_mesh(const volume_request *r, volume_result *out)
 {
   sv_dataset *ds = NULL;
-  SV_CALL(agreed(r, sv_dataset_open(r->path, &ds)));
+  SV_CALL(agreed(r, sv_dataset_open(r->path, &(sv_read_options){.allow_outside_pieces = r->allow_outside_pieces}, &ds)));
   sv_status st = SV_OK;
   sv_input_record rec;
   memset(&rec, 0, sizeof rec);
@@ -570,7 +592,7 @@ static sv_status get_mesh(const volume_request *r, volume_result *out)
     goto done;
   if (!out->mesh)
     SV_TRY(st, read_mesh(r, ds, out), done);
-  SV_TRY(st, agreed(r, resample_mesh(r, out)), done);
+  SV_TRY(st, agreed(r, of_input(r, resample_mesh(r, out))), done);
   SV_TRY(st, agreed(r, finish(r, out)), done);
 done:
   free(files);
@@ -607,7 +629,7 @@ sv_status volume_next_step(const volume_request *r, volume_result *out)
     return volume_get(r, out);
   }
   sv_dataset *ds = NULL;
-  SV_CALL(agreed(r, sv_dataset_open(r->path, &ds)));
+  SV_CALL(agreed(r, sv_dataset_open(r->path, &(sv_read_options){.allow_outside_pieces = r->allow_outside_pieces}, &ds)));
   volume_result next;
   memset(&next, 0, sizeof next);
   next.distributed = out->distributed;
@@ -642,6 +664,7 @@ sv_status volume_next_step(const volume_request *r, volume_result *out)
     st = r->nranks > 1 ? sv_par_resample_again(r->comm, out->map, out->mesh, out->distributed, out->layout, out->owner, &fd,
                                                &out->v)
                        : sv_resample(out->map, out->mesh, &fd, &out->v);
+    st = of_input(r, st);
     out->t_resample = sv_time_now() - t;
   }
   /* the key of this step: from the whole mesh, which pieces over ranks do not have */
@@ -702,6 +725,7 @@ int volume_request_parse(const char *cmd, const char *path, const volume_args *a
   rq->layout.has_clip = a->clip != NULL;
   rq->path = path;
   rq->field = a->field;
+  rq->allow_outside_pieces = a->allow_outside_pieces;
   rq->component = a->component;
   rq->step = a->step;
   rq->gradients = a->gradients;

@@ -30,6 +30,7 @@ typedef struct volume_request {
   sv_par_ownership ownership;  /* which rank owns which supervoxel */
   int partition;               /* a single mesh file over ranks: rank 0 cuts it into pieces by this
                                   sv_partition_method (sv_par_read_split), or -1: every rank reads it */
+  int allow_outside_pieces;    /* sv_read_options.allow_outside_pieces */
 } volume_request;
 
 typedef struct volume_result {
@@ -77,6 +78,7 @@ typedef struct volume_args {
   const char *field, *counts, *resolution, *clip, *gradients;
   int component, step;
   double voxel_size;
+  int allow_outside_pieces;
 } volume_args;
 /* Checks them and fills rq (store, half, leaf and tolerance are left to the caller). On a
  * usage error prints "supervox CMD: ..." and returns 2; else 0. */
@@ -92,7 +94,7 @@ int volume_request_parse(const char *cmd, const char *path, const volume_args *a
 
 /* The options that say which volume (field component, time step, lattice, supervoxels, clip):
  * the same for every command that makes one. */
-#define VOLUME_LATTICE_OPTIONS(component, step, res, voxel_size, counts, clip)                              \
+#define VOLUME_LATTICE_OPTIONS(component, step, res, voxel_size, counts, clip, outside)                     \
   {"component", 'c', CLI_INT, &(component), "-1", "C", "component of a vector or tensor; -1 for the magnitude", -1, 8}, \
       {"step", 't', CLI_INT, &(step), "0", "N", "time step of a .pvd series", 0, 1e9},                     \
       {"resolution", 'r', CLI_STRING, &(res), "128", "NxNxN", "samples per axis of the whole lattice (N for all axes)", \
@@ -101,7 +103,8 @@ int volume_request_parse(const char *cmd, const char *path, const volume_args *a
        1e300},                                                                                            \
       {"supervoxels", 's', CLI_STRING, &(counts), "auto", "NxNxN",                                         \
        "supervoxels per axis (N for all axes; auto: blocks of about 32 samples a side)", 1, 0},           \
-      {"clip", 0, CLI_STRING, &(clip), NULL, "BOX", "only xmin,xmax,ymin,ymax,zmin,zmax is resampled (and drawn)", 1, 0}
+      {"clip", 0, CLI_STRING, &(clip), NULL, "BOX", "only xmin,xmax,ymin,ymax,zmin,zmax is resampled (and drawn)", 1, 0}, \
+      CLI_OUTSIDE_PIECES_OPTION(outside)
 
 /* Samples in the volume's blocks (shared boundary samples once per block). */
 int64_t volume_samples(const sv_volume *v);

@@ -1,0 +1,155 @@
+/* What interrupted writers and removals leave in a store, and how it goes away.
+ *
+ * A writer makes its entry in tmp/NAME and holds an exclusive flock on that directory while it
+ * writes; NAME says which process on which machine (store_unique_name). Whoever writes next
+ * removes the tmp/ directories whose lock is free and whose writer has ended (or that are older
+ * than a minute: the lock is taken right after mkdir, and a process on another machine cannot
+ * be asked), so a killed writer's hundreds of megabytes do not wait for an hourly sweep. */
+#include "store/store_impl.h"
+
+#include "core/alloc.h"
+#include "supervox/log.h"
+
+#include <dirent.h>
+#include <errno.h>
+#include <fcntl.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/file.h>
+#include <sys/stat.h>
+#include <time.h>
+#include <unistd.h>
+
+enum { TMP_GRACE_SECONDS = 60, INPUT_TMP_SECONDS = 3600 };
+
+void store_host_name(char *buf, size_t cap)
+{
+  if (gethostname(buf, cap) != 0 || !buf[0])
+    snprintf(buf, cap, "localhost");
+  buf[cap - 1] = '\0';
+  for (char *p = buf; *p; ++p)
+    if (*p == '.' || *p == '@' || *p == '/')
+      *p = '_';
+}
+
+int store_tmp_hold(const char *dir)
+{
+  const int fd = open(dir, O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (fd < 0 || flock(fd, LOCK_EX | LOCK_NB) != 0) {
+    sv_error(SV_ERR_IO, "%s: cannot lock: %s", dir, strerror(errno));
+    if (fd >= 0)
+      close(fd);
+    return -1;
+  }
+  return fd;
+}
+
+/* 1 when NAME (STEM.PID.N.NSEC@HOST) was made by a process of this machine that has ended. */
+static int writer_ended(const char *name)
+{
+  const char *at = strrchr(name, '@');
+  if (!at)
+    return 0;
+  char host[64];
+  store_host_name(host, sizeof host);
+  if (strcmp(at + 1, host))
+    return 0;
+  /* PID is the third field from the right of the part before '@' */
+  const char *p = at;
+  for (int dots = 0; p > name && dots < 3;)
+    if (*--p == '.')
+      ++dots;
+  char *end;
+  const long pid = strtol(p + 1, &end, 10);
+  return *p == '.' && *end == '.' && pid > 0 && kill((pid_t)pid, 0) != 0 && errno == ESRCH;
+}
+
+/* Removes what in sub/ the test says is left over (with its name, its lstat, the time). */
+typedef int (*left_over_fn)(const char *path, const char *name, const struct stat *sb, time_t now, const void *ctx);
+static void sweep(sv_store *s, const char *sub, left_over_fn left_over, const void *ctx)
+{
+  char dir[PATH_MAX];
+  if (sv_format(dir, sizeof dir, "%s/%s", s->dir, sub) != SV_OK)
+    return;
+  DIR *d = opendir(dir);
+  if (!d)
+    return;
+  const time_t now = time(NULL);
+  struct dirent *e;
+  while ((e = readdir(d)) != NULL) {
+    char path[PATH_MAX];
+    struct stat sb;
+    if (e->d_name[0] != '.' && sv_format(path, sizeof path, "%s/%s", dir, e->d_name) == SV_OK &&
+        lstat(path, &sb) == 0 && left_over(path, e->d_name, &sb, now, ctx))
+      store_remove_tree(path);
+  }
+  closedir(d);
+}
+
+/* tmp/: its lock free (tried, then let go: the directory goes right after) and its writer gone */
+static int writer_gone(const char *path, const char *name, const struct stat *sb, time_t now, const void *ctx)
+{
+  (void)ctx;
+  const int fd = open(path, O_RDONLY | O_CLOEXEC | O_NOFOLLOW | O_NONBLOCK);
+  const int gone = fd >= 0 && flock(fd, LOCK_EX | LOCK_NB) == 0 &&
+                   (writer_ended(name) || difftime(now, sb->st_mtime) > TMP_GRACE_SECONDS);
+  if (fd >= 0)
+    close(fd);
+  return gone;
+}
+
+/* what is older than min_age seconds and (when `only` is set) has it in its name */
+typedef struct age_rule {
+  double min_age;
+  const char *only;
+} age_rule;
+static int older_than(const char *path, const char *name, const struct stat *sb, time_t now, const void *ctx)
+{
+  (void)path;
+  const age_rule *r = ctx;
+  return (!r->only || strstr(name, r->only)) && difftime(now, sb->st_mtime) >= r->min_age;
+}
+
+void store_remove_leftovers(sv_store *s)
+{
+  static const age_rule anything = {0, NULL}, records = {INPUT_TMP_SECONDS, ".tmp-"};
+  sweep(s, "tmp", writer_gone, NULL);
+  sweep(s, "trash", older_than, &anything);
+  sweep(s, "inputs", older_than, &records); /* temporaries of input records whose writer died */
+  sv_error_clear();
+}
+
+sv_status store_remove_debris(sv_store *s, int *removed, int64_t *freed)
+{
+  char dir[PATH_MAX];
+  SV_CALL(sv_format(dir, sizeof dir, "%s/entries", s->dir));
+  DIR *d = opendir(dir);
+  SV_CHECK(d, SV_ERR_IO, "%s: cannot open: %s", dir, strerror(errno));
+  sv_status st = SV_OK;
+  struct dirent *e;
+  while ((e = readdir(d)) != NULL && st == SV_OK) {
+    char path[PATH_MAX], index[PATH_MAX];
+    struct stat sb, ib;
+    sv_key key;
+    if (!strcmp(e->d_name, ".") || !strcmp(e->d_name, "..") ||
+        sv_format(path, sizeof path, "%s/%s", dir, e->d_name) != SV_OK ||
+        sv_format(index, sizeof index, "%s/index", path) != SV_OK || lstat(path, &sb) != 0)
+      continue;
+    const int is_key = strlen(e->d_name) == 32 && sv_key_parse(e->d_name, &key) == SV_OK;
+    sv_error_clear();
+    if (is_key && S_ISDIR(sb.st_mode) && stat(index, &ib) == 0)
+      continue; /* an entry (damaged or not: verify's business) */
+    const int64_t bytes = S_ISDIR(sb.st_mode) ? store_dir_bytes(path) : (int64_t)sb.st_size;
+    SV_WARN("store %s: removing entries/%s: %s", s->dir, e->d_name,
+            !is_key ? "not an entry's name" : S_ISDIR(sb.st_mode) ? "an entry without its index" : "not a directory");
+    st = store_remove_dir(s, path);
+    if (st == SV_OK) {
+      ++*removed;
+      *freed += bytes;
+    }
+  }
+  closedir(d);
+  return st;
+}
