@@ -105,13 +105,18 @@ static inline void sample_gradient(const float *grad, const int32_t dims[3], int
 /* Phong with a headlight: l is the direction to the eye. */
 static inline void shade(const sv_render_options *o, const float grad[3], const double d[3], float c[3])
 {
-  /* scaled by its largest component first: the squares of a field's gradient of 1e-30 or 1e30
-   * would underflow or overflow floats, and the picture must not depend on the field's unit */
-  const float m = fmaxf(fmaxf(fabsf(grad[0]), fabsf(grad[1])), fabsf(grad[2]));
-  if (!(m > 0 && m <= FLT_MAX))
-    return;
-  const float inv = 1.0f / m, g[3] = {grad[0] * inv, grad[1] * inv, grad[2] * inv};
-  const float n2 = g[0] * g[0] + g[1] * g[1] + g[2] * g[2];
+  float g[3] = {grad[0], grad[1], grad[2]};
+  float n2 = g[0] * g[0] + g[1] * g[1] + g[2] * g[2];
+  if (!(n2 > 1e-30f && n2 < 1e30f)) {
+    /* rare: scaled by its largest component first, since the squares of a field's gradient of
+     * 1e-30 or 1e30 underflow or overflow floats, and the picture must not depend on the unit */
+    const float m = fmaxf(fmaxf(fabsf(g[0]), fabsf(g[1])), fabsf(g[2]));
+    if (!(m > 0 && m <= FLT_MAX))
+      return;
+    for (int k = 0; k < 3; ++k)
+      g[k] /= m;
+    n2 = g[0] * g[0] + g[1] * g[1] + g[2] * g[2];
+  }
   const float nl = fabsf((float)(g[0] * d[0] + g[1] * d[1] + g[2] * d[2])) / sqrtf(n2);
   const float lit = o->ambient + o->diffuse * nl, spec = o->specular * powf(nl, o->shininess);
   for (int k = 0; k < 3; ++k) {
