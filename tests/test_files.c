@@ -121,6 +121,11 @@ static void test_refusals(void)
         "sv_check_replaceable");
   CHECK(!write_text("files_test/no_such_dir/x.txt", "x") && strstr(sv_last_error(), "no_such_dir"),
         "a missing folder: %s", sv_last_error());
+  /* a name as long as a file name may be: its temporary's name is cut to fit */
+  char longname[300];
+  snprintf(longname, sizeof longname, "files_test/%0250d.png", 7);
+  CHECK(write_text(longname, "long") && has_text(longname, "long"), "a 254-byte name: %s", sv_last_error());
+  CHECK(unlink(longname) == 0, "unlink");
 }
 
 /* A write that runs out of room (a file size limit, as a full disk would) fails the commit, even

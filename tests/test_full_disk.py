@@ -39,6 +39,11 @@ def fill(folder):
     return path
 
 
+def free_bytes(folder):
+    s = os.statvfs(folder)
+    return s.f_bavail * s.f_frsize
+
+
 def main():
     sv, work = os.path.abspath(sys.argv[1]), sys.argv[2]
     shutil.rmtree(work, ignore_errors=True)
@@ -76,6 +81,18 @@ def main():
                                                                                          r.stderr.strip()))
         for p, data in before.items():
             check(os.path.exists(p) and open(p, 'rb').read() == data, '%s changed on a full disk' % p)
+        # room for about one piece of three: pieces and their .pvtu appear together, or none does
+        os.remove(filler)
+        piece = os.path.getsize(os.path.join(disk, 'p', 'p_0.vtu'))
+        with open(filler, 'wb') as f:
+            f.write(b'\0' * max(0, free_bytes(disk) - int(1.5 * piece)))
+        r = run(sv, 'partition', 'box.vtu', '--pieces', '3', '-o', os.path.join(disk, 'p.pvtu'))
+        check(r.returncode != 0, 'a partition with room for one piece of three: exit %d' % r.returncode)
+        for p, data in before.items():
+            check(os.path.exists(p) and open(p, 'rb').read() == data, '%s changed by a partition cut short' % p)
+        check(not os.path.exists(os.path.join(disk, 'p', 'p_2.vtu')), 'a piece of the failed partition appeared')
+        os.remove(filler)
+        filler = fill(disk)
         left = [f for f in os.listdir(disk) if '.tmp' in f]
         check(not left, 'temporaries left on the full disk: %s' % left)
         # the store on a full disk: the volume is made, not stored, and the JSON says so
@@ -84,8 +101,9 @@ def main():
         check(r.returncode == 0, 'a store with room: %s' % r.stderr)
         fill(disk)
         r = run(sv, 'resample', 'box.vtu', '-f', 'smooth', '-r', '40', '--store', os.path.join(disk, 'st'), '--json')
-        stored = json.loads(r.stdout)['store']['written'] if r.returncode == 0 else None
-        check(stored is False and 'not stored' in r.stderr, 'store on a full disk: written=%s, %s' % (stored, r.stderr))
+        stored = json.loads(r.stdout)['store']['written'] if r.stdout.strip() else None
+        check(r.returncode == 1 and stored is False and 'not stored' in r.stderr,
+              'store on a full disk: exit %d, written=%s, %s' % (r.returncode, stored, r.stderr))
         r = run(sv, 'store', 'verify', '--store', os.path.join(disk, 'st'))
         check(r.returncode == 0 and '1 entries checked, 0 damaged' in r.stdout, 'the store after a full disk: %s' % r.stdout)
     finally:

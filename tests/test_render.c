@@ -202,9 +202,13 @@ static void shading(void)
   sv_layout_destroy(&l);
 }
 
-/* s * bump, for magnitudes() */
-static double bump_scale = 1;
-static double scaled_bump(const double x[3]) { return bump_scale * bump(x); }
+/* s (2 bump(x / L) - 1), for magnitudes() */
+static double bump_scale = 1, space_scale = 1;
+static double scaled_bump(const double x[3])
+{
+  const double y[3] = {x[0] / space_scale, x[1] / space_scale, x[2] / space_scale};
+  return bump_scale * (2 * bump(y) - 1);
+}
 
 static double psnr(const float *a, const float *b, int64_t n)
 {
@@ -214,31 +218,46 @@ static double psnr(const float *a, const float *b, int64_t n)
   return s > 0 ? 10 * log10((double)n / s) : INFINITY;
 }
 
-/* The picture does not depend on the field's unit: values, transfer points and range scaled by
- * s from 1e-30 to 1e30 give the unscaled image (PSNR >= 60 dB), shaded or not. An absolute
- * floor on the table's width once flattened fields of 1e-15 to a constant picture. */
+/* The picture does not depend on the units: values, transfer points and range scaled by s from
+ * 1e-30 to 1e30 (and to 3e38, a range wider than a float), and space by L with the camera and
+ * the opacity unit, give the picture at s = L = 1 (PSNR >= 60 dB), shaded or not (gradients
+ * s / L down to 1e-40, subnormal). An absolute floor on the table's width once flattened fields
+ * of 1e-15 to a constant picture. */
 static void magnitudes(void)
 {
-  const double scales[] = {1, 1e-30, 1e-20, 1e-15, 1e-10, 1e-5, 1e10, 1e20, 1e30};
-  const sv_camera c = oblique(48, 40);
+  const struct { double s, L; int shaded; } cases[] = {
+    {1, 1, 1}, {1e-30, 1, 1}, {1e-20, 1, 1}, {1e-15, 1, 1}, {1e-10, 1, 1}, {1e-5, 1, 1}, {1e10, 1, 1},
+    {1e20, 1, 1}, {1e30, 1, 1}, {3e38, 1, 0}, {1e-30, 1e10, 1}, {1, 1e10, 1}, {1, 1e-10, 1}};
   const int64_t npx = 4 * 48 * 40;
   float *ref[2] = {NULL, NULL};
-  for (size_t i = 0; i < sizeof scales / sizeof scales[0]; ++i) {
-    const double s = scales[i];
+  for (size_t i = 0; i < sizeof cases / sizeof cases[0]; ++i) {
+    const double s = cases[i].s, L = cases[i].L;
     bump_scale = s;
+    space_scale = L;
+    const double bounds[6] = {0, L, 0, L, 0, L};
+    sv_layout_options lo;
+    sv_layout_options_init(&lo);
+    lo.counts[0] = lo.counts[1] = lo.counts[2] = 2;
+    lo.resolution[0] = lo.resolution[1] = lo.resolution[2] = 20;
     sv_layout *l;
-    sv_volume *v = volume_of(2, 20, scaled_bump, &l);
+    REQUIRE_OK(sv_layout_create(bounds, &lo, &l));
+    sv_volume *v = fill(l, scaled_bump);
     REQUIRE_OK(sv_volume_gradients_central(v));
-    const double cx[3] = {0, 0.5 * s, s}, ox[3] = {0, 0.3 * s, s};
-    const float rgb[9] = {0.1f, 0.2f, 0.9f, 0.9f, 0.9f, 0.9f, 0.9f, 0.2f, 0.1f}, oa[3] = {0, 0.1f, 0.8f};
+    const double cx[3] = {-s, 0, s}, ox[3] = {-s, 0, s};
+    const float rgb[9] = {0.1f, 0.2f, 0.9f, 0.9f, 0.9f, 0.9f, 0.9f, 0.2f, 0.1f}, oa[3] = {0.05f, 0.2f, 0.8f};
     sv_transfer *tf = NULL;
-    REQUIRE_OK(sv_transfer_create(cx, rgb, 3, ox, oa, 3, 0.3, 0, s, &tf));
-    for (int shade = 0; shade < 2; ++shade) {
+    REQUIRE_OK(sv_transfer_create(cx, rgb, 3, ox, oa, 3, 0.3 * L, -s, s, &tf));
+    sv_camera c = oblique(48, 40);
+    for (int k = 0; k < 3; ++k) {
+      c.eye[k] *= L;
+      c.at[k] *= L;
+    }
+    for (int shade = 0; shade <= cases[i].shaded; ++shade) {
       sv_render_options o;
       sv_render_options_init(&o);
       o.shade = shade;
       float *img = render(v, tf, &c, &o);
-      if (s == 1) {
+      if (i == 0) {
         ref[shade] = img;
         double sum = 0;
         for (int64_t k = 3; k < npx; k += 4)
@@ -247,7 +266,8 @@ static void magnitudes(void)
         continue;
       }
       const double db = psnr(img, ref[shade], npx);
-      CHECK(db >= 60, "scale %g%s: %.1f dB from the unscaled picture", s, shade ? " (shaded)" : "", db);
+      CHECK(db >= 60, "values x %g, space x %g%s: %.1f dB from the unscaled picture", s, L, shade ? " (shaded)" : "",
+            db);
       free(img);
     }
     sv_transfer_destroy(&tf);
@@ -256,7 +276,7 @@ static void magnitudes(void)
   }
   free(ref[0]);
   free(ref[1]);
-  bump_scale = 1;
+  bump_scale = space_scale = 1;
 }
 
 static void invariance(void)

@@ -426,16 +426,17 @@ static void far_offsets(void)
   sv_layout_destroy(&l0);
 }
 
-/* Finite values beyond float range are refused by name, never dropped as "NaN or Inf". */
+/* Finite values beyond float range are refused by name, never dropped as "NaN or Inf", and
+ * values all below it (1e-300, that would resample to zeros) alike. */
 static void beyond_float(void)
 {
-  const double scales[3] = {1e39, 1e308, -1e300};
-  for (int c = 0; c < 4; ++c) {
+  const double scales[4] = {1e39, 1e308, -1e300, 1e-300};
+  for (int c = 0; c < 5; ++c) {
     sv_mesh *m = make(SV_GEN_BOX, 2000, 0.0, NULL);
-    const char *name = c < 3 ? "smooth" : "tensor";
+    const char *name = c < 4 ? "smooth" : "tensor";
     sv_array *a = sv_mesh_find_array(m, name, SV_POINT_DATA);
     for (int64_t i = 0; i < a->ntuples * a->ncomp; ++i)
-      ((double *)a->data)[i] = c < 3 ? ((double *)a->data)[i] * scales[c] : 3e38; /* a magnitude of 9e38 */
+      ((double *)a->data)[i] = c < 4 ? ((double *)a->data)[i] * scales[c] : 3e38; /* a magnitude of 9e38 */
     sv_layout *l = auto_layout(m, 1, 1, 1, 12, 12, 12);
     sv_field fd = {name, -1, -1};
     sv_resample_map *map = NULL;

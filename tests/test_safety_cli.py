@@ -96,6 +96,10 @@ def non_regular_targets(sv):
     check(content('victim.txt') == b'precious', 'a link target was written through')
     check(stat.S_ISFIFO(os.lstat('pipe.png').st_mode), 'the FIFO was replaced')
     check(stat.S_ISCHR(os.lstat('/dev/full').st_mode), '/dev/full was replaced')
+    # frames into a folder with a dot in its name: numbered in the file's name, not the folder's
+    os.makedirs('out.d')
+    r = run(sv, *base, 'out.d/frame.png', '--frames', '2')
+    check(r.returncode == 0 and os.path.exists('out.d/frame_0001.png'), 'frames in out.d/: %s' % os.listdir('out.d'))
     r = run(sv, *base, 'no_such_folder/x.png')
     check(refused(r, 'no_such_folder') and 'time ' not in r.stdout, 'a missing folder found after the work: %s' % r.stderr)
     # nothing but the outputs asked for is left beside them
@@ -131,15 +135,35 @@ def outside_pieces(sv):
     for name in ('up.pvtu', 'abs.pvtu'):
         r = run(sv, 'info', 'esc/' + name, '--allow-outside-pieces')
         check(r.returncode == 0 and 'pvtu, 2 piece(s)' in r.stdout, '%s allowed: %s' % (name, r.stderr))
+    # links inside the folder lead out of it: refused alike, whether what they reach exists or not
+    os.symlink('/', 'esc/root')
+    os.makedirs('outside/deep')
+    shutil.copy('esc/p/p_0.vtu', 'outside/box.vtu')
+    os.symlink('../outside/deep', 'esc/lnk')
+    os.symlink('p', 'esc/p2')
+    os.link('esc/p/p_1.vtu', 'esc/p/p_1_hard.vtu')
+    for source, word in (('root' + secret, 'outside the folder'), ('root/etc/no_such_file', 'outside the folder'),
+                         ('lnk/../box.vtu', 'outside the folder'), ('p2/p_1.vtu', 'same file'),
+                         ('p/p_1_hard.vtu', 'same file')):
+        with open('esc/link.pvtu', 'w') as f:
+            f.write(text.replace('p/p_0.vtu', source))
+        r = run(sv, 'info', 'esc/link.pvtu')
+        check(refused(r, word), 'piece %s: exit %d: %s' % (source, r.returncode, r.stderr))
 
 
 def fifo_inputs(sv):
     os.mkfifo('in.fifo')
     for args in (['info', 'in.fifo'], ['render', 'in.fifo', '-f', 'smooth', '-o', 'f.png', '--no-store'],
-                 ['probe', 'box.vtu', '-f', 'smooth', '--points', 'in.fifo'],
                  ['render', 'box.vtu', '-f', 'smooth', '-r', '12', '--no-store', '--preset', 'in.fifo', '-o', 'f.png']):
         r = run(sv, *args, timeout=60)
         check(refused(r, 'FIFO'), '%s: exit %d: %s' % (' '.join(args), r.returncode, r.stderr))
+    # points are a stream: a pipe is read (--points <(...)), a FIFO nobody writes reads as empty
+    r = run(sv, 'probe', 'box.vtu', '-f', 'smooth', '--points', 'in.fifo', timeout=60)
+    check(r.returncode == 0 and r.stdout == '', 'probe of a FIFO nobody writes: exit %d: %s' % (r.returncode, r.stderr))
+    r = subprocess.run(['bash', '-c', '"$0" probe box.vtu -f smooth --points <(echo 0.5 0.5 0.5; echo 0.2 0.3 0.4)', sv],
+                       capture_output=True, text=True, timeout=60)
+    check(r.returncode == 0 and len(r.stdout.split()) == 2, 'probe of a pipe: exit %d: %r %s' % (r.returncode, r.stdout,
+                                                                                           r.stderr))
 
 
 def big_preset(sv):
@@ -227,6 +251,14 @@ def store_defects(sv):
     c = json.loads(run(sv, 'resample', *base, '-f', 'linear').stdout)
     check(c['store']['written'] is True and run(sv, 'store', 'verify', '--store', store).returncode == 0,
           'debris blocked the next write: %s' % c.get('store'))
+    # a FIFO planted as an entry's data: never waited on, the entry rebuilt
+    data = '%s/entries/%s/volume.svs' % (store, ka)
+    run(sv, *rargs, '--store', store, '-o', 'stored.png')
+    os.remove(data)
+    os.mkfifo(data)
+    r = run(sv, *rargs, '--store', store, '-o', 'stored.png', timeout=60)
+    check(r.returncode == 0 and 'not a regular file' in r.stderr and content('fresh.png') == content('stored.png'),
+          'a FIFO as entry data: exit %d: %s' % (r.returncode, r.stderr))
     os.makedirs('%s/entries/%s' % (store, '0' * 32))
     with open('%s/entries/%s/volume.svs' % (store, '0' * 32), 'wb') as f:
         f.write(b'\0' * 100000)

@@ -5,6 +5,8 @@
 #include "supervox/io.h"
 #include "supervox/store.h"
 
+#include "store/store_impl.h"
+
 #include "test_util.h"
 
 #include <xxhash.h>
@@ -730,6 +732,31 @@ static void full_disk(void)
   sv_mesh_destroy(&mb);
 }
 
+/* A small entry's makings: a shell, a 2x2x2 layout of 20^3, its smooth field, the key. */
+typedef struct small {
+  sv_mesh *m;
+  sv_layout *l;
+  sv_volume *v;
+  sv_key k;
+} small;
+
+static small small_make(void)
+{
+  small e;
+  e.m = make(4000, 0.0);
+  e.l = layout_of(e.m, 2, 20);
+  e.v = resample(e.m, e.l, "smooth", 0);
+  key_of(e.m, e.l, "smooth", -1, "none", &e.k);
+  return e;
+}
+
+static void small_free(small *e)
+{
+  sv_volume_destroy(&e->v);
+  sv_layout_destroy(&e->l);
+  sv_mesh_destroy(&e->m);
+}
+
 /* The item of key k in a listing (NULL: not listed); items is freed by the caller. */
 static const sv_store_item *listed(sv_store *s, const sv_key *k, sv_store_item **items)
 {
@@ -790,11 +817,9 @@ static void swapped_entry(void)
  * names that are no key at all; a link there is removed itself, not what it points to. */
 static void debris(void)
 {
-  sv_mesh *m = make(4000, 0.0);
-  sv_layout *l = layout_of(m, 2, 20);
-  sv_volume *v = resample(m, l, "smooth", 0);
-  sv_key k;
-  key_of(m, l, "smooth", -1, "none", &k);
+  small e = small_make();
+  const sv_volume *v = e.v;
+  const sv_key k = e.k;
   sv_store *s = open_store("store_test/debris", 0, 0);
   REQUIRE_OK(sv_store_put(s, &k, v, "m.vtu", 0));
   char index[PATH_MAX], dir[PATH_MAX];
@@ -842,20 +867,16 @@ static void debris(void)
   struct stat sb;
   CHECK(stat("store_test/outside/file", &sb) == 0, "gc followed a link out of the store");
   sv_store_close(&s);
-  sv_volume_destroy(&v);
-  sv_layout_destroy(&l);
-  sv_mesh_destroy(&m);
+  small_free(&e);
 }
 
 /* A writer killed mid-write leaves its directory in tmp/: the next writer removes it once its
  * lock is free and its process gone, and leaves alone what a live writer holds. */
 static void dead_writers(void)
 {
-  sv_mesh *m = make(4000, 0.0);
-  sv_layout *l = layout_of(m, 2, 20);
-  sv_volume *v = resample(m, l, "smooth", 0);
-  sv_key k;
-  key_of(m, l, "smooth", -1, "none", &k);
+  small e = small_make();
+  const sv_volume *v = e.v;
+  const sv_key k = e.k;
   sv_store *s = open_store("store_test/dead", 0, 0);
   pid_t dead = fork();
   if (dead == 0)
@@ -891,9 +912,52 @@ static void dead_writers(void)
   CHECK(stat(held, &sb) != 0 && stat(young, &sb) != 0, "old unlocked leftovers survived");
   CHECK(loads_as(s, &k, v), "the entry written meanwhile does not load");
   sv_store_close(&s);
-  sv_volume_destroy(&v);
-  sv_layout_destroy(&l);
-  sv_mesh_destroy(&m);
+  small_free(&e);
+}
+
+/* An entry judged broken that is whole by the time it is removed (a writer published it in
+ * between) is kept; a writer waits for a sweeper's moment on its lock instead of failing. */
+static void broken_but_whole(void)
+{
+  small e = small_make();
+  const sv_volume *v = e.v;
+  const sv_key k = e.k;
+  sv_store *s = open_store("store_test/whole", 0, 0);
+  REQUIRE_OK(sv_store_put(s, &k, v, "m.vtu", 0));
+  REQUIRE_OK(sv_store_discard_broken(s, &k));
+  CHECK(loads_as(s, &k, v), "a whole entry was discarded as broken");
+  char index[PATH_MAX];
+  entry_path(s, &k, "index", index, sizeof index);
+  REQUIRE_OK(unlink(index) == 0 ? SV_OK : SV_ERR_IO);
+  REQUIRE_OK(sv_store_discard_broken(s, &k));
+  sv_store_item *items = NULL;
+  CHECK(!listed(s, &k, &items), "a broken entry was kept");
+  free(items);
+  /* the writer's lock: held by another process for a moment, then free */
+  char dir[PATH_MAX];
+  snprintf(dir, sizeof dir, "%s/tmp/held", sv_store_dir(s));
+  mkdir(dir, 0755);
+  int ready[2];
+  REQUIRE_OK(pipe(ready) == 0 ? SV_OK : SV_ERR_IO);
+  const pid_t sweeper = fork();
+  if (sweeper == 0) {
+    const int fd = open(dir, O_RDONLY | O_DIRECTORY);
+    flock(fd, LOCK_EX);
+    if (write(ready[1], "x", 1) != 1)
+      _exit(1);
+    usleep(300000);
+    _exit(0);
+  }
+  char c;
+  REQUIRE_OK(read(ready[0], &c, 1) == 1 ? SV_OK : SV_ERR_IO);
+  const int hold = store_tmp_hold(dir);
+  CHECK(hold >= 0, "a writer failed while its lock was held for a moment: %s", sv_last_error());
+  close(hold);
+  waitpid(sweeper, NULL, 0);
+  close(ready[0]);
+  close(ready[1]);
+  sv_store_close(&s);
+  small_free(&e);
 }
 
 int main(int argc, char **argv)
@@ -916,5 +980,6 @@ int main(int argc, char **argv)
   swapped_entry();
   debris();
   dead_writers();
+  broken_but_whole();
   TEST_END();
 }

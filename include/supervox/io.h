@@ -83,7 +83,9 @@ sv_status sv_pvtu_write(const char *path, const sv_mesh *example, int npieces,
                         const char *const *piece_files, int ghost_level);
 
 /* Pieces and their .pvtu: pieces[p] written to data_dir/stem_p.vtu (data_dir must exist), and
- * the .pvtu at path naming them as data_rel/stem_p.vtu (relative to path's directory). */
+ * the .pvtu at path naming them as data_rel/stem_p.vtu (relative to path's directory). They
+ * appear together: none is renamed into place before every one is written, so a failure (a
+ * full disk) leaves an earlier .pvtu and its pieces as they were. */
 sv_status sv_pvtu_write_pieces(const char *path, const char *data_dir, const char *data_rel, const char *stem,
                                const sv_mesh *const *pieces, int npieces, int ghost_level, sv_vtu_encoding enc);
 

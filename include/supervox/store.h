@@ -176,6 +176,10 @@ sv_status sv_store_entry_verify(const sv_store_entry *e);
 /* Removes the copy of an entry that e was opened from, if it is still there (not one another
  * process has written since): for an entry found damaged. */
 sv_status sv_store_discard(sv_store *s, const sv_store_entry *e);
+/* Removes entries/KEY when it is no whole entry of that key (damaged, debris, another key's), and
+ * leaves it when it is (a writer may have published it since it was found broken): for an
+ * entry that could not even be opened. */
+sv_status sv_store_discard_broken(sv_store *s, const sv_key *key);
 /* Removes an entry (atomically: readers holding files open keep reading them). */
 sv_status sv_store_remove(sv_store *s, const sv_key *key);
 

@@ -5,6 +5,7 @@
 #include <errno.h>
 #include <fcntl.h>
 #include <libgen.h>
+#include <limits.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -19,9 +20,12 @@ struct sv_atomic_file {
   int64_t pos;          /* file offset of buf[0] */
   int64_t end;          /* the largest offset written */
   size_t used;
+  int prepared;         /* written, fsynced and closed: only the rename is left */
   sv_error_state failure; /* the first failed write */
-  unsigned char buf[1 << 20];
+  unsigned char *buf;
 };
+
+enum { BUF_SIZE = 1 << 20 };
 
 static const char *kind_of(mode_t m)
 {
@@ -106,10 +110,14 @@ sv_status sv_atomic_open(sv_atomic_file **out, const char *path)
   f->fd = -1;
   const char *ext = extension_of(path);
   const size_t n = strlen(path) + 12 + strlen(ext);
+  /* the temporary's name, TARGET.tmp-XXXXXX.EXT, cut to fit a file name of NAME_MAX bytes */
+  const char *slash = strrchr(path, '/'), *base = slash ? slash + 1 : path;
+  const size_t extra = 11 + strlen(ext), keep = strlen(base) + extra > NAME_MAX ? NAME_MAX - extra : strlen(base);
   sv_status st = SV_OK;
   SV_TRY(st, sv_strdup(&f->path, path), fail);
+  SV_TRY(st, sv_alloc((void **)&f->buf, BUF_SIZE, 1, "an output buffer"), fail);
   SV_TRY(st, sv_alloc((void **)&f->tmp_path, n, 1, "a file name"), fail);
-  snprintf(f->tmp_path, n, "%s.tmp-XXXXXX%s", path, ext);
+  snprintf(f->tmp_path, n, "%.*s.tmp-XXXXXX%s", (int)(base - path + keep), path, ext);
   f->fd = mkstemps(f->tmp_path, (int)strlen(ext)); /* O_CREAT | O_EXCL, mode 0600 */
   SV_TRY_CHECK(st, f->fd >= 0, fail, SV_ERR_IO, "%s: cannot create a temporary file beside it: %s", path,
                strerror(errno));
@@ -126,6 +134,7 @@ fail:
   }
   free(f->path);
   free(f->tmp_path);
+  free(f->buf);
   free(f);
   return st;
 }
@@ -166,20 +175,21 @@ sv_status sv_atomic_write(sv_atomic_file *f, const void *data, size_t n)
 {
   if (f->failure.code != SV_OK)
     return sv_error_restore(&f->failure);
+  SV_CHECK(!f->prepared, SV_ERR_INTERNAL, "%s: written after it was prepared", f->path);
   const unsigned char *p = data;
-  if (n >= sizeof f->buf) { /* large writes go straight to the file */
+  if (n >= BUF_SIZE) { /* large writes go straight to the file */
     SV_CALL(flush_buffer(f));
     SV_CALL(write_at(f, p, n, f->pos));
     f->pos += (int64_t)n;
     return SV_OK;
   }
   while (n > 0) {
-    const size_t room = sizeof f->buf - f->used, k = n < room ? n : room;
+    const size_t room = BUF_SIZE - f->used, k = n < room ? n : room;
     memcpy(f->buf + f->used, p, k);
     f->used += k;
     p += k;
     n -= k;
-    if (f->used == sizeof f->buf)
+    if (f->used == BUF_SIZE)
       SV_CALL(flush_buffer(f));
   }
   return SV_OK;
@@ -187,7 +197,7 @@ sv_status sv_atomic_write(sv_atomic_file *f, const void *data, size_t n)
 
 sv_status sv_atomic_pwrite(sv_atomic_file *f, const void *data, size_t n, int64_t offset)
 {
-  SV_CHECK(offset >= 0, SV_ERR_INTERNAL, "%s: write at a negative offset", f->path);
+  SV_CHECK(offset >= 0 && !f->prepared, SV_ERR_INTERNAL, "%s: write at a negative offset or after preparing", f->path);
   if (offset == f->pos + (int64_t)f->used) /* appending: buffered */
     return sv_atomic_write(f, data, n);
   SV_CALL(flush_buffer(f));
@@ -196,7 +206,7 @@ sv_status sv_atomic_pwrite(sv_atomic_file *f, const void *data, size_t n, int64_
 
 sv_status sv_atomic_seek(sv_atomic_file *f, int64_t offset)
 {
-  SV_CHECK(offset >= 0, SV_ERR_INTERNAL, "%s: seek to a negative offset", f->path);
+  SV_CHECK(offset >= 0 && !f->prepared, SV_ERR_INTERNAL, "%s: seek to a negative offset or after preparing", f->path);
   SV_CALL(flush_buffer(f));
   f->pos = offset;
   return SV_OK;
@@ -241,31 +251,47 @@ static sv_status sync_parent_dir(const char *path)
   return SV_OK;
 }
 
+sv_status sv_atomic_prepare(sv_atomic_file *f)
+{
+  if (f->prepared)
+    return SV_OK;
+  struct stat mine, there;
+  SV_CALL(flush_buffer(f));
+  SV_CHECK(fsync(f->fd) == 0, SV_ERR_IO, "%s: fsync failed: %s", f->path, strerror(errno));
+  /* The temporary must still be the file this handle created (a writer that opened it by name
+   * wrote into the same inode). */
+  SV_CHECK(fstat(f->fd, &mine) == 0 && lstat(f->tmp_path, &there) == 0 && mine.st_dev == there.st_dev &&
+               mine.st_ino == there.st_ino,
+           SV_ERR_IO, "%s: the temporary file %s was replaced or removed while it was written", f->path, f->tmp_path);
+  const int fd = f->fd;
+  f->fd = -1;
+  SV_CHECK(close(fd) == 0, SV_ERR_IO, "%s: close failed: %s", f->path, strerror(errno));
+  free(f->buf);
+  f->buf = NULL;
+  f->prepared = 1;
+  return SV_OK;
+}
+
+static void atomic_free(sv_atomic_file *f)
+{
+  free(f->path);
+  free(f->tmp_path);
+  free(f->buf);
+  free(f);
+}
+
 sv_status sv_atomic_commit(sv_atomic_file **fp)
 {
   sv_atomic_file *f = *fp;
   sv_status st = SV_OK;
-  struct stat mine, there;
   int exists;
   mode_t mode;
-  SV_TRY(st, flush_buffer(f), fail);
-  SV_TRY_CHECK(st, fsync(f->fd) == 0, fail, SV_ERR_IO, "%s: fsync failed: %s", f->path, strerror(errno));
-  /* The temporary must still be the file this handle created (a writer that opened it by name
-   * wrote into the same inode). */
-  SV_TRY_CHECK(st, fstat(f->fd, &mine) == 0 && lstat(f->tmp_path, &there) == 0 && mine.st_dev == there.st_dev &&
-                       mine.st_ino == there.st_ino,
-               fail, SV_ERR_IO, "%s: the temporary file %s was replaced or removed while it was written", f->path,
-               f->tmp_path);
-  const int fd = f->fd;
-  f->fd = -1;
-  SV_TRY_CHECK(st, close(fd) == 0, fail, SV_ERR_IO, "%s: close failed: %s", f->path, strerror(errno));
+  SV_TRY(st, sv_atomic_prepare(f), fail);
   SV_TRY(st, target_state(f->path, &exists, &mode), fail); /* again: it may have changed meanwhile */
   SV_TRY_CHECK(st, rename(f->tmp_path, f->path) == 0, fail, SV_ERR_IO, "%s: rename failed: %s", f->path,
                strerror(errno));
   st = sync_parent_dir(f->path);
-  free(f->path);
-  free(f->tmp_path);
-  free(f);
+  atomic_free(f);
   *fp = NULL;
   return st;
 fail:
@@ -281,8 +307,64 @@ void sv_atomic_abort(sv_atomic_file **fp)
   if (f->fd >= 0)
     close(f->fd);
   unlink(f->tmp_path);
-  free(f->path);
-  free(f->tmp_path);
-  free(f);
+  atomic_free(f);
   *fp = NULL;
+}
+
+struct sv_atomic_set {
+  sv_atomic_file **files;
+  int n, cap;
+};
+
+sv_status sv_atomic_set_create(sv_atomic_set **out)
+{
+  return SV_CALLOC(*out, 1, "a set of output files");
+}
+
+sv_status sv_atomic_set_add(sv_atomic_set *s, sv_atomic_file **fp)
+{
+  sv_status st = sv_atomic_prepare(*fp);
+  if (st == SV_OK && s->n == s->cap) {
+    const int cap = s->cap ? 2 * s->cap : 16;
+    st = SV_REALLOC(s->files, (size_t)cap, "a set of output files");
+    if (st == SV_OK)
+      s->cap = cap;
+  }
+  if (st != SV_OK) {
+    sv_atomic_abort(fp);
+    return st;
+  }
+  s->files[s->n++] = *fp;
+  *fp = NULL;
+  return SV_OK;
+}
+
+sv_status sv_atomic_set_commit(sv_atomic_set **sp)
+{
+  sv_atomic_set *s = *sp;
+  sv_status st = SV_OK;
+  for (int i = 0; i < s->n; ++i) {
+    const sv_status r = st == SV_OK ? sv_atomic_commit(&s->files[i]) : SV_OK;
+    if (st == SV_OK)
+      st = r;
+  }
+  sv_atomic_set_abort(sp); /* what a failed rename left */
+  return st;
+}
+
+void sv_atomic_set_abort(sv_atomic_set **sp)
+{
+  sv_atomic_set *s = sp ? *sp : NULL;
+  if (!s)
+    return;
+  for (int i = 0; i < s->n; ++i)
+    sv_atomic_abort(&s->files[i]);
+  free(s->files);
+  free(s);
+  *sp = NULL;
+}
+
+sv_status sv_atomic_finish(sv_atomic_file **f, sv_atomic_set *set)
+{
+  return set ? sv_atomic_set_add(set, f) : sv_atomic_commit(f);
 }

@@ -44,10 +44,27 @@ const char *sv_atomic_path(const sv_atomic_file *f);
 const char *sv_atomic_temp_path(const sv_atomic_file *f);
 /* Makes a failure found outside (a library's own error) the file's, so commit refuses. */
 void sv_atomic_fail(sv_atomic_file *f, sv_status code, const char *message);
-/* Flushes, fsyncs and renames into place; frees *f in every case. */
+/* Flushes, fsyncs, closes: everything but the rename (no more writes). */
+sv_status sv_atomic_prepare(sv_atomic_file *f);
+/* Prepares (if not yet) and renames into place; frees *f in every case. */
 sv_status sv_atomic_commit(sv_atomic_file **f);
 /* Removes the temporary file; frees *f. Accepts NULL. */
 void sv_atomic_abort(sv_atomic_file **f);
+
+/* Several files that appear together (a .pvtu and its pieces, a .pvd and its steps): each is
+ * prepared when added, and only once all are does the commit rename them, in the order added
+ * (the collection file last). A failure before that - a full disk while writing any of them -
+ * leaves every earlier file as it was. */
+typedef struct sv_atomic_set sv_atomic_set;
+sv_status sv_atomic_set_create(sv_atomic_set **out);
+/* Prepares *f and takes it, in every case (*f becomes NULL; on failure the set holds nothing new). */
+sv_status sv_atomic_set_add(sv_atomic_set *s, sv_atomic_file **f);
+/* Renames every file into place, in order; frees the set in every case. */
+sv_status sv_atomic_set_commit(sv_atomic_set **s);
+/* Removes every temporary; accepts NULL. */
+void sv_atomic_set_abort(sv_atomic_set **s);
+/* For writers that may be part of a set: into set when it is not NULL, else committed. */
+sv_status sv_atomic_finish(sv_atomic_file **f, sv_atomic_set *set);
 
 /* SV_OK when path does not exist or is a regular file (not followed if a symbolic link): what
  * sv_atomic_open may replace; else SV_ERR_IO naming what it is. For checking outputs before

@@ -15,8 +15,8 @@ static const char *kind_of(mode_t m)
        : S_ISSOCK(m) ? "a socket" : "a special file";
 }
 
-/* missing: set when the file does not exist (SV_ERR_IO still) */
-static sv_status open_input(const char *path, int *fd, int64_t *size, int *missing)
+/* missing: set when the file does not exist (SV_ERR_IO still); pipes: FIFOs accepted */
+static sv_status open_any(const char *path, int *fd, int64_t *size, int *missing, int pipes)
 {
   *fd = -1;
   *size = 0;
@@ -32,7 +32,7 @@ static sv_status open_input(const char *path, int *fd, int64_t *size, int *missi
     close(f);
     return sv_error(SV_ERR_IO, "%s: cannot stat: %s", path, strerror(e));
   }
-  if (!S_ISREG(sb.st_mode)) {
+  if (!S_ISREG(sb.st_mode) && !(pipes && S_ISFIFO(sb.st_mode))) {
     close(f);
     return sv_error(SV_ERR_IO, "%s: not a regular file (%s)", path, kind_of(sb.st_mode));
   }
@@ -46,10 +46,29 @@ static sv_status open_input(const char *path, int *fd, int64_t *size, int *missi
   return SV_OK;
 }
 
+static sv_status open_input(const char *path, int *fd, int64_t *size, int *missing)
+{
+  return open_any(path, fd, size, missing, 0);
+}
+
 sv_status sv_open_input(const char *path, int *fd, int64_t *size)
 {
   int missing = 0;
   return open_input(path, fd, size, &missing);
+}
+
+sv_status sv_fopen_stream(const char *path, FILE **out)
+{
+  *out = NULL;
+  int fd, missing = 0;
+  int64_t size;
+  SV_CALL(open_any(path, &fd, &size, &missing, 1));
+  *out = fdopen(fd, "rb");
+  if (!*out) {
+    close(fd);
+    return sv_error(SV_ERR_NOMEM, "%s: cannot open a stream: %s", path, strerror(errno));
+  }
+  return SV_OK;
 }
 
 sv_status sv_fopen_input(const char *path, FILE **out)

@@ -19,6 +19,9 @@ extern "C" {
 sv_status sv_open_input(const char *path, int *fd, int64_t *size);
 /* The same as a stdio stream ("rb"). */
 sv_status sv_fopen_input(const char *path, FILE **out);
+/* A stream read from start to end once (points to probe): a regular file, or a pipe or FIFO
+ * (`--points <(...)`). The open never waits for a writer; a FIFO nobody writes reads as empty. */
+sv_status sv_fopen_stream(const char *path, FILE **out);
 /* Checks, without opening it, that path is a regular file: for libraries that open files by
  * name themselves (OpenVDB, OpenImageIO). */
 sv_status sv_check_input(const char *path);

@@ -1,5 +1,6 @@
 /* The generator's driver: shape -> lattice -> cells -> fields -> files. */
 #include "gen/gen_impl.h"
+#include "io/writers.h"
 
 #include "supervox/io.h"
 #include "supervox/log.h"
@@ -98,12 +99,12 @@ static sv_status ensure_dir(const char *dir)
 /* Writes one step: path is a .vtu, or a .pvtu with pieces in data_dir. */
 static sv_status write_step(const sv_gen_options *o, const sv_mesh *m, sv_mesh **pieces, const char *path,
                             const char *data_dir, const char *data_rel, const char *piece_stem,
-                            sv_vtu_encoding enc)
+                            sv_vtu_encoding enc, sv_atomic_set *set)
 {
   if (o->pieces == 1)
-    return sv_vtu_write(m, path, enc);
-  return sv_pvtu_write_pieces(path, data_dir, data_rel, piece_stem, (const sv_mesh *const *)pieces, o->pieces,
-                              o->overlap, enc);
+    return vtu_write_into(m, path, enc, set);
+  return pvtu_pieces_into(path, data_dir, data_rel, piece_stem, (const sv_mesh *const *)pieces, o->pieces, o->overlap,
+                          enc, set);
 }
 
 /* Copies the fields of the whole mesh into the pieces (through their global point ids and
@@ -144,7 +145,10 @@ sv_status sv_gen_write(const sv_gen_options *o, const char *path, sv_vtu_encodin
   sv_mesh *m = NULL, **pieces = NULL;
   char **files = NULL;
   double *times = NULL;
-  sv_status st = sv_gen_mesh(o, 0.0, &m);
+  sv_atomic_set *set = NULL; /* every file of the output appears at once, or none */
+  sv_status st = sv_atomic_set_create(&set);
+  if (st == SV_OK)
+    st = sv_gen_mesh(o, 0.0, &m);
   if (st == SV_OK && o->pieces > 1)
     st = sv_gen_partition(m, o->pieces, o->overlap, &pieces);
   if (st == SV_OK) {
@@ -166,7 +170,7 @@ sv_status sv_gen_write(const sv_gen_options *o, const char *path, sv_vtu_encodin
     char step_path[4096], step_rel[4096], step_stem[4096];
     if (o->steps == 1) {
       if (st == SV_OK)
-        st = write_step(o, m, pieces, path, dir, leaf, leaf, enc);
+        st = write_step(o, m, pieces, path, dir, leaf, leaf, enc, set);
     } else {
       const char *ext = o->pieces > 1 ? ".pvtu" : ".vtu";
       if (st == SV_OK)
@@ -177,7 +181,7 @@ sv_status sv_gen_write(const sv_gen_options *o, const char *path, sv_vtu_encodin
         st = sv_format(step_path, sizeof step_path, "%s/%s%s", dir, step_stem, ext);
       /* Pieces of a step sit beside the step's .pvtu: relative to it, in "." */
       if (st == SV_OK)
-        st = write_step(o, m, pieces, step_path, dir, ".", step_stem, enc);
+        st = write_step(o, m, pieces, step_path, dir, ".", step_stem, enc, set);
       if (st == SV_OK)
         st = sv_strdup(&files[s], step_rel);
     }
@@ -185,7 +189,10 @@ sv_status sv_gen_write(const sv_gen_options *o, const char *path, sv_vtu_encodin
   }
   sv_progress_end(&bar);
   if (st == SV_OK && o->steps > 1)
-    st = sv_pvd_write(path, o->steps, times, (const char *const *)files);
+    st = pvd_write_into(path, o->steps, times, (const char *const *)files, set);
+  if (st == SV_OK)
+    st = sv_atomic_set_commit(&set);
+  sv_atomic_set_abort(&set);
   for (int s = 0; files && s < o->steps; ++s)
     free(files[s]);
   free(files);

@@ -7,10 +7,12 @@
 
 #include <expat.h>
 #include <libgen.h>
+#include <limits.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 
 typedef struct ds_step {
   double time;
@@ -263,6 +265,31 @@ static int normalize_relative(const char *rel, char *buf, size_t cap)
 /* A collection's entry, relative to the collection's folder. Absolute names and names that
  * climb out of that folder are refused unless allowed: a .pvtu from elsewhere must not make
  * supervox open any file on the machine, nor tell by its errors whether one exists. */
+/* 1 when path, its links resolved, lies inside the folder whose real path is root. A path that
+ * does not exist is judged by its deepest existing ancestor, so that a link out of the folder
+ * is caught whether or not the file behind it exists (and the answer tells nothing about that). */
+static int resolves_inside(const char *root, const char *path)
+{
+  char probe[PATH_MAX], real[PATH_MAX];
+  if (snprintf(probe, sizeof probe, "%s", path) >= (int)sizeof probe)
+    return 0;
+  while (!realpath(probe, real)) {
+    char *slash = strrchr(probe, '/');
+    if (!slash || slash == probe)
+      return 0;
+    *slash = '\0';
+  }
+  const size_t n = strlen(root);
+  /* the folder itself is where a missing piece's search stops; root "/" holds everything */
+  return n == 1 || (!strncmp(real, root, n) && (real[n] == '/' || real[n] == '\0'));
+}
+
+static sv_status outside(const char *collection, const char *what, const char *rel)
+{
+  return sv_error(SV_ERR_FORMAT, "%s: %s '%s' lies outside the folder of %s (--allow-outside-pieces to read it anyway)",
+                  collection, what, rel, collection);
+}
+
 static sv_status entry_path(const char *collection, const char *what, const char *rel, int allow, char **out)
 {
   char norm[4096];
@@ -271,19 +298,57 @@ static sv_status entry_path(const char *collection, const char *what, const char
              "%s: %s '%s' is an absolute path; supervox reads only files inside the folder of %s "
              "(--allow-outside-pieces to read it anyway)",
              collection, what, rel, collection);
-    SV_CHECK(normalize_relative(rel, norm, sizeof norm) > 0, SV_ERR_FORMAT,
-             "%s: %s '%s' lies outside the folder of %s (--allow-outside-pieces to read it anyway)", collection,
-             what, rel, collection);
+    if (normalize_relative(rel, norm, sizeof norm) <= 0)
+      return outside(collection, what, rel);
   }
   if (rel[0] == '/')
     return sv_strdup(out, rel);
-  char copy[4096];
+  char copy[4096], root[PATH_MAX];
   snprintf(copy, sizeof copy, "%s", collection);
   const char *dir = dirname(copy);
   size_t n = strlen(dir) + strlen(rel) + 2;
   SV_CALL(sv_alloc((void **)out, n, 1, "a path"));
   snprintf(*out, n, "%s/%s", dir, rel);
+  /* the text stays inside; links in the folder must not lead out of it either */
+  if (!allow && (!realpath(dir, root) || !resolves_inside(root, *out))) {
+    free(*out);
+    *out = NULL;
+    return outside(collection, what, rel);
+  }
   return SV_OK;
+}
+
+typedef struct file_id {
+  dev_t dev;
+  ino_t ino;
+  int index;
+} file_id;
+
+static int by_id(const void *a, const void *b)
+{
+  const file_id *x = a, *y = b;
+  return x->dev != y->dev ? (x->dev < y->dev ? -1 : 1) : x->ino != y->ino ? (x->ino < y->ino ? -1 : 1) : x->index - y->index;
+}
+
+/* The same piece by another name (a link, a hard link): the same device and inode. */
+static sv_status check_distinct_files(const char *path, char *const *paths, int n)
+{
+  file_id *ids = NULL;
+  SV_CALL(SV_CALLOC(ids, (size_t)(n ? n : 1), "piece identities"));
+  int k = 0;
+  for (int i = 0; i < n; ++i) {
+    struct stat sb;
+    if (stat(paths[i], &sb) == 0) /* a missing piece is said when it is read */
+      ids[k++] = (file_id){sb.st_dev, sb.st_ino, i};
+  }
+  qsort(ids, (size_t)k, sizeof *ids, by_id);
+  sv_status st = SV_OK;
+  for (int i = 1; i < k && st == SV_OK; ++i)
+    if (ids[i].dev == ids[i - 1].dev && ids[i].ino == ids[i - 1].ino)
+      st = sv_error(SV_ERR_FORMAT, "%s: pieces %d and %d are the same file (%s)", path, ids[i - 1].index,
+                    ids[i].index, paths[ids[i].index]);
+  free(ids);
+  return st;
 }
 
 static int by_name(const void *a, const void *b) { return strcmp(*(char *const *)a, *(char *const *)b); }
@@ -355,6 +420,7 @@ static sv_status add_file_pieces(sv_dataset *ds, ds_step *s, const char *path, i
     }
     if (st == SV_OK)
       st = check_unique_pieces(path, e, n);
+    const int first = s->npieces;
     for (int i = 0; i < n; ++i) {
       char *p = NULL;
       if (st == SV_OK)
@@ -364,6 +430,8 @@ static sv_status add_file_pieces(sv_dataset *ds, ds_step *s, const char *path, i
       free(e[i].file);
     }
     free(e);
+    if (st == SV_OK)
+      st = check_distinct_files(path, s->paths + first, s->npieces - first);
   } else if (st == SV_OK) {
     char *p;
     st = sv_strdup(&p, path);

@@ -5,6 +5,7 @@
 
 #include "core/alloc.h"
 #include "core/atomic_file.h"
+#include "io/writers.h"
 
 #include <libgen.h>
 #include <stdio.h>
@@ -183,6 +184,11 @@ static sv_status write_appended(sv_atomic_file *f, const payload *p, sv_vtu_enco
 
 sv_status sv_vtu_write(const sv_mesh *m, const char *path, sv_vtu_encoding enc)
 {
+  return vtu_write_into(m, path, enc, NULL);
+}
+
+sv_status vtu_write_into(const sv_mesh *m, const char *path, sv_vtu_encoding enc, sv_atomic_set *set)
+{
   sv_status st = SV_OK;
   sv_atomic_file *f = NULL;
   payload *pl = NULL;
@@ -248,7 +254,7 @@ sv_status sv_vtu_write(const sv_mesh *m, const char *path, sv_vtu_encoding enc)
     SV_TRY(st, sv_atomic_printf(f, "\n  </AppendedData>\n"), done);
   }
   SV_TRY(st, sv_atomic_printf(f, "</VTKFile>\n"), done);
-  SV_TRY(st, sv_atomic_commit(&f), done);
+  SV_TRY(st, sv_atomic_finish(&f, set), done);
 done:
   if (st != SV_OK)
     sv_error_prefix(st, "writing %s", path);
@@ -260,6 +266,12 @@ done:
 }
 
 sv_status sv_pvtu_write(const char *path, const sv_mesh *ex, int npieces, const char *const *files, int ghost_level)
+{
+  return pvtu_write_into(path, ex, npieces, files, ghost_level, NULL);
+}
+
+sv_status pvtu_write_into(const char *path, const sv_mesh *ex, int npieces, const char *const *files, int ghost_level,
+                          sv_atomic_set *set)
 {
   sv_atomic_file *f;
   SV_CALL(sv_atomic_open(&f, path));
@@ -293,13 +305,18 @@ sv_status sv_pvtu_write(const char *path, const sv_mesh *ex, int npieces, const 
     SV_TRY(st, sv_atomic_printf(f, "    <Piece Source=\"%s\"/>\n", name), fail);
   }
   SV_TRY(st, sv_atomic_printf(f, "  </PUnstructuredGrid>\n</VTKFile>\n"), fail);
-  return sv_atomic_commit(&f);
+  return sv_atomic_finish(&f, set);
 fail:
   sv_atomic_abort(&f);
   return st;
 }
 
 sv_status sv_pvd_write(const char *path, int nsteps, const double *times, const char *const *files)
+{
+  return pvd_write_into(path, nsteps, times, files, NULL);
+}
+
+sv_status pvd_write_into(const char *path, int nsteps, const double *times, const char *const *files, sv_atomic_set *set)
 {
   sv_atomic_file *f;
   SV_CALL(sv_atomic_open(&f, path));
@@ -312,7 +329,7 @@ sv_status sv_pvd_write(const char *path, int nsteps, const double *times, const 
     SV_TRY(st, sv_atomic_printf(f, "    <DataSet timestep=\"%.17g\" part=\"0\" file=\"%s\"/>\n", times[i], name), fail);
   }
   SV_TRY(st, sv_atomic_printf(f, "  </Collection>\n</VTKFile>\n"), fail);
-  return sv_atomic_commit(&f);
+  return sv_atomic_finish(&f, set);
 fail:
   sv_atomic_abort(&f);
   return st;
@@ -320,6 +337,20 @@ fail:
 
 sv_status sv_pvtu_write_pieces(const char *path, const char *data_dir, const char *data_rel, const char *stem,
                                const sv_mesh *const *pieces, int npieces, int ghost_level, sv_vtu_encoding enc)
+{
+  sv_atomic_set *set = NULL;
+  SV_CALL(sv_atomic_set_create(&set));
+  const sv_status st = pvtu_pieces_into(path, data_dir, data_rel, stem, pieces, npieces, ghost_level, enc, set);
+  if (st != SV_OK) {
+    sv_atomic_set_abort(&set);
+    return st;
+  }
+  return sv_atomic_set_commit(&set); /* the pieces, then the .pvtu: none appears before all are written */
+}
+
+sv_status pvtu_pieces_into(const char *path, const char *data_dir, const char *data_rel, const char *stem,
+                           const sv_mesh *const *pieces, int npieces, int ghost_level, sv_vtu_encoding enc,
+                           sv_atomic_set *set)
 {
   SV_CHECK(npieces >= 1, SV_ERR_ARG, "%s: %d pieces", path, npieces);
   char file[4096], rel[4096];
@@ -333,10 +364,10 @@ sv_status sv_pvtu_write_pieces(const char *path, const char *data_dir, const cha
     if (st == SV_OK)
       st = sv_strdup((char **)&names[p], rel);
     if (st == SV_OK)
-      st = sv_vtu_write(pieces[p], file, enc);
+      st = vtu_write_into(pieces[p], file, enc, set);
   }
   if (st == SV_OK)
-    st = sv_pvtu_write(path, pieces[0], npieces, names, ghost_level);
+    st = pvtu_write_into(path, pieces[0], npieces, names, ghost_level, set);
   for (int p = 0; p < npieces; ++p)
     free((char *)names[p]);
   free(names);

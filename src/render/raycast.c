@@ -105,19 +105,18 @@ static inline void sample_gradient(const float *grad, const int32_t dims[3], int
 /* Phong with a headlight: l is the direction to the eye. */
 static inline void shade(const sv_render_options *o, const float grad[3], const double d[3], float c[3])
 {
-  float g[3] = {grad[0], grad[1], grad[2]};
-  float n2 = g[0] * g[0] + g[1] * g[1] + g[2] * g[2];
-  if (!(n2 > 1e-30f && n2 < 1e30f)) {
-    /* rare: scaled by its largest component first, since the squares of a field's gradient of
-     * 1e-30 or 1e30 underflow or overflow floats, and the picture must not depend on the unit */
-    const float m = fmaxf(fmaxf(fabsf(g[0]), fabsf(g[1])), fabsf(g[2]));
-    if (!(m > 0 && m <= FLT_MAX))
+  const float n2 = grad[0] * grad[0] + grad[1] * grad[1] + grad[2] * grad[2];
+  float nl;
+  if (n2 > 1e-30f && n2 < 1e30f) {
+    nl = fabsf((float)(grad[0] * d[0] + grad[1] * d[1] + grad[2] * d[2])) / sqrtf(n2);
+  } else {
+    /* rare: in double, whose range holds the squares of any float (a field's gradient of 1e-40,
+     * subnormal, or of 1e30): the picture must not depend on the field's unit */
+    const double g[3] = {grad[0], grad[1], grad[2]}, s2 = g[0] * g[0] + g[1] * g[1] + g[2] * g[2];
+    if (!(s2 > 0 && s2 < INFINITY))
       return;
-    for (int k = 0; k < 3; ++k)
-      g[k] /= m;
-    n2 = g[0] * g[0] + g[1] * g[1] + g[2] * g[2];
+    nl = (float)(fabs(g[0] * d[0] + g[1] * d[1] + g[2] * d[2]) / sqrt(s2));
   }
-  const float nl = fabsf((float)(g[0] * d[0] + g[1] * d[1] + g[2] * d[2])) / sqrtf(n2);
   const float lit = o->ambient + o->diffuse * nl, spec = o->specular * powf(nl, o->shininess);
   for (int k = 0; k < 3; ++k) {
     const float x = c[k] * lit + spec;
@@ -212,7 +211,7 @@ static inline int64_t cell_at(float gx, float gy, float gz, int mx, int my, int 
  * pointers into the context would be reloaded after every store to the colour). */
 typedef struct march {
   const float *lut, *sigma_lut; /* the frame's step table; the transfer function's (for sigma) */
-  float lut_lo, scale, top;     /* value at entry 0, entries per unit, last entry */
+  float lut_lo, scale, top;     /* half the value at entry 0, entries per half unit, last entry */
   int last_entry;               /* the last entry an interpolation may start at */
   float step, termination;
   const float *gradient;        /* NULL: unshaded */
@@ -223,7 +222,9 @@ typedef struct march {
 /* Table entry and weight of value v. */
 static inline const float *march_entry(const march *m, const float *table, float v, float *w)
 {
-  float x = (v - m->lut_lo) * m->scale;
+  /* in halves: v - lo can exceed float range when the range spans more than 3.4e38 (values of
+   * both signs near the float limit); halving is exact, so the index is the same to the bit */
+  float x = (0.5f * v - m->lut_lo) * m->scale;
   x = x < 0 ? 0 : x > m->top ? m->top : x;
   int i = (int)x;
   i = i > m->last_entry ? m->last_entry : i;
@@ -293,7 +294,7 @@ int march_segment(const cast_ctx *cx, const sv_block *blk, const uint8_t *flags,
   const float *vals = blk->values;
   const float last_shift = (float)(r->u * r->last - r->u); /* the last step's sample, before its whole-step place */
   const sv_transfer *tf = cx->tf;
-  march m = {cx->step_lut, tf->lut, (float)tf->lut_lo, cx->lut_scale, (float)(tf->lut_n - 1), tf->lut_n - 2,
+  march m = {cx->step_lut, tf->lut, (float)(0.5 * tf->lut_lo), 2.0f * cx->lut_scale, (float)(tf->lut_n - 1), tf->lut_n - 2,
              (float)cx->step, cx->o->termination, cx->o->shade ? blk->gradient : NULL, cx->o, *Tp, {C[0], C[1], C[2]}};
   int64_t samples = 0, skipped = 0;
   int64_t node_end = tree ? k0 : INT64_MAX; /* steps before this need no tree query */

@@ -75,7 +75,7 @@ sv_status sv_transfer_create(const double *cx, const float *rgb, int nc, const d
            unit);
   SV_CHECK(isfinite(lo) && isfinite(hi) && lo <= hi, SV_ERR_ARG, "value range [%g, %g] is not finite and ascending",
            lo, hi);
-  SV_CHECK(fabs(lo) <= FLT_MAX && fabs(hi) <= FLT_MAX && hi - lo <= FLT_MAX, SV_ERR_RANGE,
+  SV_CHECK(fabs(lo) <= FLT_MAX && fabs(hi) <= FLT_MAX, SV_ERR_RANGE,
            "value range [%g, %g] reaches beyond 32-bit floats (3.4e38), which the volume and its tables hold", lo,
            hi);
   SV_CALL(check_points(cx, rgb, 3, nc, "colour"));

@@ -137,12 +137,13 @@ static sv_status field_values(const sv_array *a, int comp, double **out, int *k)
     }
     largest = fmax(largest, kk > 1 ? fmax(m, sqrt(s2) * FLT_MAX) : m);
   }
-  if (largest > FLT_MAX) {
+  if (largest > FLT_MAX || (largest > 0 && largest < FLT_MIN)) {
     free(v);
     return sv_error(SV_ERR_RANGE,
-                    "array '%s': finite values up to %g%s are beyond 32-bit floats (3.4e38), which resampled "
-                    "volumes hold: rescale the field (another unit)",
-                    a->name, largest, kk > 1 ? " (magnitude)" : "");
+                    "array '%s': finite values up to %g%s are %s 32-bit floats (%s), which resampled volumes hold: "
+                    "rescale the field (another unit)",
+                    a->name, largest, kk > 1 ? " (magnitude)" : "", largest > FLT_MAX ? "beyond" : "below the range of",
+                    largest > FLT_MAX ? "3.4e38" : "their smallest normal value is 1.2e-38");
   }
   *out = v;
   return SV_OK;

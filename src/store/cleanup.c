@@ -5,6 +5,7 @@
  * removes the tmp/ directories whose lock is free and whose writer has ended (or that are older
  * than a minute: the lock is taken right after mkdir, and a process on another machine cannot
  * be asked), so a killed writer's hundreds of megabytes do not wait for an hourly sweep. */
+#define _GNU_SOURCE /* renameat2 */
 #include "store/store_impl.h"
 
 #include "core/alloc.h"
@@ -36,8 +37,9 @@ void store_host_name(char *buf, size_t cap)
 
 int store_tmp_hold(const char *dir)
 {
+  /* blocking: a sweeper holds any directory's lock for a moment only, to see whether it is free */
   const int fd = open(dir, O_RDONLY | O_DIRECTORY | O_CLOEXEC);
-  if (fd < 0 || flock(fd, LOCK_EX | LOCK_NB) != 0) {
+  if (fd < 0 || flock(fd, LOCK_EX) != 0) {
     sv_error(SV_ERR_IO, "%s: cannot lock: %s", dir, strerror(errno));
     if (fd >= 0)
       close(fd);
@@ -121,6 +123,38 @@ void store_remove_leftovers(sv_store *s)
   sv_error_clear();
 }
 
+sv_status store_remove_broken(sv_store *s, const char *name, const sv_key *key, int *gone, int64_t *bytes)
+{
+  char from[PATH_MAX], to[PATH_MAX], moved[160];
+  *gone = 0;
+  if (bytes)
+    *bytes = 0;
+  store_unique_name("broken", moved, sizeof moved);
+  SV_CALL(sv_format(from, sizeof from, "%s/entries/%s", s->dir, name));
+  SV_CALL(sv_format(to, sizeof to, "%s/trash/%s", s->dir, moved));
+  if (rename(from, to) != 0)
+    return errno == ENOENT ? SV_OK : sv_error(SV_ERR_IO, "%s: cannot move to %s: %s", from, to, strerror(errno));
+  if (key && store_entry_whole_at(to, key)) {
+    /* a writer published it whole after it was judged broken: back it goes, unless yet another
+     * whole copy has taken the name since (RENAME_NOREPLACE) */
+    if (renameat2(AT_FDCWD, to, AT_FDCWD, from, RENAME_NOREPLACE) == 0)
+      return SV_OK;
+  }
+  struct stat sb;
+  if (bytes && lstat(to, &sb) == 0)
+    *bytes = S_ISDIR(sb.st_mode) ? store_dir_bytes(to) : (int64_t)sb.st_size;
+  *gone = 1; /* out of entries/ already; what remains in trash/ goes with the next sweep */
+  return store_remove_tree(to);
+}
+
+sv_status sv_store_discard_broken(sv_store *s, const sv_key *key)
+{
+  char hex[33];
+  int gone;
+  sv_key_hex(key, hex);
+  return store_remove_broken(s, hex, key, &gone, NULL);
+}
+
 sv_status store_remove_debris(sv_store *s, int *removed, int64_t *freed)
 {
   char dir[PATH_MAX];
@@ -141,11 +175,12 @@ sv_status store_remove_debris(sv_store *s, int *removed, int64_t *freed)
     sv_error_clear();
     if (is_key && S_ISDIR(sb.st_mode) && stat(index, &ib) == 0)
       continue; /* an entry (damaged or not: verify's business) */
-    const int64_t bytes = S_ISDIR(sb.st_mode) ? store_dir_bytes(path) : (int64_t)sb.st_size;
-    SV_WARN("store %s: removing entries/%s: %s", s->dir, e->d_name,
-            !is_key ? "not an entry's name" : S_ISDIR(sb.st_mode) ? "an entry without its index" : "not a directory");
-    st = store_remove_dir(s, path);
-    if (st == SV_OK) {
+    int64_t bytes = 0;
+    int gone = 0;
+    st = store_remove_broken(s, e->d_name, is_key ? &key : NULL, &gone, &bytes);
+    if (gone) {
+      SV_WARN("store %s: removed entries/%s: %s", s->dir, e->d_name,
+              !is_key ? "not an entry's name" : S_ISDIR(sb.st_mode) ? "an entry without its index" : "not a directory");
       ++*removed;
       *freed += bytes;
     }

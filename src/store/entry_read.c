@@ -3,6 +3,7 @@
 #include "store/store_impl.h"
 
 #include "core/alloc.h"
+#include "core/files.h"
 
 #include <cjson/cJSON.h>
 #include <errno.h>
@@ -230,7 +231,8 @@ done:
   return st;
 }
 
-static sv_status open_entry(sv_store *s, const sv_key *key, int touch, sv_store_entry **out)
+/* The entry of key kept in dir (entries/KEY, or where it was moved to). */
+static sv_status open_entry_at(const char *dir, const sv_key *key, int touch, sv_store_entry **out)
 {
   *out = NULL;
   sv_store_entry *e;
@@ -240,7 +242,7 @@ static sv_status open_entry(sv_store *s, const sv_key *key, int touch, sv_store_
   char *text = NULL;
   size_t n = 0;
   cJSON *root = NULL;
-  sv_status st = store_entry_dir(s, key, e->dir, sizeof e->dir);
+  sv_status st = sv_format(e->dir, sizeof e->dir, "%s", dir);
   if (st == SV_OK)
     st = sv_format(path, sizeof path, "%s/index", e->dir);
   if (st == SV_OK)
@@ -262,15 +264,19 @@ static sv_status open_entry(sv_store *s, const sv_key *key, int touch, sv_store_
     st = root ? parse_index(e, path, root, key) : BAD("%s: store index is not JSON", path);
   }
   if (st == SV_OK) {
-    struct stat sb, db;
-    e->fd = open(e->data, O_RDONLY | O_CLOEXEC);
-    if (e->fd < 0 || fstat(e->fd, &sb) != 0)
+    struct stat db, ds_data;
+    int64_t size = 0;
+    /* a regular file or damage: a FIFO planted there must not block every reader */
+    if (lstat(e->data, &ds_data) != 0)
       st = errno == ENOENT ? BAD("%s: data file missing", e->data) : sv_error(SV_ERR_IO, "%s: %s", e->data, strerror(errno));
+    else if (!S_ISREG(ds_data.st_mode))
+      st = BAD("%s: the entry's data is not a regular file", e->data);
+    else if (sv_open_input(e->data, &e->fd, &size) != SV_OK) /* replaced meanwhile */
+      st = sv_error_prefix(SV_ERR_CORRUPT, "store entry");
     else if (stat(e->dir, &db) != 0)
       st = sv_error(SV_ERR_NOT_FOUND, "%s: entry removed while opening it", e->dir);
-    else if ((e->dir_dev = db.st_dev, e->dir_ino = db.st_ino, (int64_t)sb.st_size != e->data_bytes))
-      st = BAD("%s: %lld bytes, the index says %lld (truncated?)", e->data, (long long)sb.st_size,
-               (long long)e->data_bytes);
+    else if ((e->dir_dev = db.st_dev, e->dir_ino = db.st_ino, size != e->data_bytes))
+      st = BAD("%s: %lld bytes, the index says %lld (truncated?)", e->data, (long long)size, (long long)e->data_bytes);
   }
   if (st == SV_OK && touch)
     utimensat(AT_FDCWD, path, NULL, 0); /* last use, for eviction */
@@ -284,14 +290,27 @@ static sv_status open_entry(sv_store *s, const sv_key *key, int touch, sv_store_
   return SV_OK;
 }
 
+int store_entry_whole_at(const char *dir, const sv_key *key)
+{
+  sv_store_entry *e = NULL;
+  const int ok = open_entry_at(dir, key, 0, &e) == SV_OK;
+  sv_store_entry_close(&e);
+  sv_error_clear();
+  return ok;
+}
+
 sv_status sv_store_open_entry(sv_store *s, const sv_key *key, sv_store_entry **out)
 {
-  return open_entry(s, key, 1, out);
+  char dir[PATH_MAX];
+  SV_CALL(store_entry_dir(s, key, dir, sizeof dir));
+  return open_entry_at(dir, key, 1, out);
 }
 
 sv_status sv_store_peek_entry(sv_store *s, const sv_key *key, sv_store_entry **out)
 {
-  return open_entry(s, key, 0, out);
+  char dir[PATH_MAX];
+  SV_CALL(store_entry_dir(s, key, dir, sizeof dir));
+  return open_entry_at(dir, key, 0, out);
 }
 
 void sv_store_entry_close(sv_store_entry **ep)

@@ -190,7 +190,7 @@ static sv_status publish(sv_store *s, const sv_key *key, const char *tmp, const 
       return SV_OK;
     }
     SV_WARN("store %s: %s is damaged or incomplete; replacing it", s->dir, final_dir);
-    SV_CALL(store_remove_dir(s, final_dir));
+    SV_CALL(sv_store_discard_broken(s, key));
   }
   return sv_error(SV_ERR_IO, "%s: cannot publish the entry: something keeps taking its place", final_dir);
 }

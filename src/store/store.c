@@ -85,44 +85,76 @@ sv_status store_read_file(const char *path, size_t max, char **buf, size_t *size
   return st == SV_ERR_RANGE || st == SV_ERR_FORMAT ? SV_ERR_CORRUPT : st; /* too large or shrinking: damage */
 }
 
-/* Depth-limited, never following a symbolic link: what a store holds is one level deep, but
- * debris may be anything. */
-static sv_status remove_tree(const char *dir, int depth)
+/* Removing trees, debris included, which may be anything: every step is relative to the open
+ * directory above it (openat, unlinkat, O_NOFOLLOW), so a link swapped in anywhere, at any
+ * time, is removed itself and never followed out of the store. Directories deeper than
+ * REMOVE_DEPTH are moved up into the top one and removed by a later pass: any depth, with a
+ * bounded number of open files. */
+enum { REMOVE_DEPTH = 16, REMOVE_PASSES = 10000 };
+
+/* Empties the directory open as dfd (taken over); 1 when something could not be removed. */
+static int empty_dir(int top, int dfd, int depth, int *moved)
 {
-  /* O_NOFOLLOW: a link is removed itself, never what it points to */
-  const int fd = open(dir, O_RDONLY | O_DIRECTORY | O_NOFOLLOW | O_CLOEXEC);
-  if (fd < 0 && (errno == ENOTDIR || errno == ELOOP)) /* a plain file (or a link) where a directory belongs */
-    return unlink(dir) == 0 || errno == ENOENT ? SV_OK : sv_error(SV_ERR_IO, "%s: cannot remove: %s", dir, strerror(errno));
-  DIR *d = fd >= 0 ? fdopendir(fd) : NULL;
+  DIR *d = fdopendir(dfd);
   if (!d) {
-    const int e = errno;
-    if (fd >= 0)
-      close(fd);
-    return e == ENOENT ? SV_OK : sv_error(SV_ERR_IO, "%s: cannot open: %s", dir, strerror(e));
+    close(dfd);
+    return 1;
   }
+  const int at = dirfd(d);
+  int failed = 0;
   struct dirent *e;
-  char path[PATH_MAX];
-  sv_status st = SV_OK;
   while ((e = readdir(d)) != NULL) {
     struct stat sb;
-    if (!strcmp(e->d_name, ".") || !strcmp(e->d_name, "..") ||
-        sv_format(path, sizeof path, "%s/%s", dir, e->d_name) != SV_OK || lstat(path, &sb) != 0)
+    if (!strcmp(e->d_name, ".") || !strcmp(e->d_name, "..") || fstatat(at, e->d_name, &sb, AT_SYMLINK_NOFOLLOW) != 0)
       continue;
-    sv_status r = SV_OK;
-    if (S_ISDIR(sb.st_mode))
-      r = depth < 8 ? remove_tree(path, depth + 1) : sv_error(SV_ERR_IO, "%s: nested too deep to remove", path);
-    else if (unlink(path) != 0 && errno != ENOENT)
-      r = sv_error(SV_ERR_IO, "%s: cannot remove: %s", path, strerror(errno));
-    if (st == SV_OK)
-      st = r;
+    if (S_ISDIR(sb.st_mode) && depth >= REMOVE_DEPTH) {
+      char name[160];
+      store_unique_name("deep", name, sizeof name);
+      if (renameat(at, e->d_name, top, name) == 0)
+        ++*moved;
+      else
+        failed = 1;
+      continue;
+    }
+    if (S_ISDIR(sb.st_mode)) {
+      const int sub = openat(at, e->d_name, O_RDONLY | O_DIRECTORY | O_NOFOLLOW | O_CLOEXEC);
+      if (sub >= 0)
+        failed |= empty_dir(top, sub, depth + 1, moved);
+      if (unlinkat(at, e->d_name, AT_REMOVEDIR) == 0 || errno == ENOENT)
+        continue;
+      if (errno != ENOTDIR) { /* ENOTDIR: replaced meanwhile by a file or a link, removed below */
+        failed = 1;
+        continue;
+      }
+    }
+    if (unlinkat(at, e->d_name, 0) != 0 && errno != ENOENT)
+      failed = 1;
   }
   closedir(d);
-  if (rmdir(dir) != 0 && errno != ENOENT && st == SV_OK)
-    st = sv_error(SV_ERR_IO, "%s: cannot remove: %s", dir, strerror(errno));
-  return st;
+  return failed;
 }
 
-sv_status store_remove_tree(const char *dir) { return remove_tree(dir, 0); }
+sv_status store_remove_tree(const char *dir)
+{
+  const int top = open(dir, O_RDONLY | O_DIRECTORY | O_NOFOLLOW | O_CLOEXEC);
+  if (top < 0 && (errno == ENOTDIR || errno == ELOOP)) /* a plain file (or a link) where a directory belongs */
+    return unlink(dir) == 0 || errno == ENOENT ? SV_OK : sv_error(SV_ERR_IO, "%s: cannot remove: %s", dir, strerror(errno));
+  if (top < 0)
+    return errno == ENOENT ? SV_OK : sv_error(SV_ERR_IO, "%s: cannot open: %s", dir, strerror(errno));
+  int failed = 0;
+  for (int pass = 0; pass < REMOVE_PASSES; ++pass) {
+    int moved = 0;
+    const int fd = openat(top, ".", O_RDONLY | O_DIRECTORY | O_CLOEXEC); /* a stream from the start */
+    failed = fd < 0 || empty_dir(top, fd, 0, &moved);
+    if (!moved)
+      break;
+  }
+  close(top);
+  if (failed || (rmdir(dir) != 0 && errno != ENOENT))
+    return sv_error(SV_ERR_IO, "%s: cannot remove%s%s", dir, failed ? " everything in it" : ": ",
+                    failed ? "" : strerror(errno));
+  return SV_OK;
+}
 
 int64_t store_dir_bytes(const char *dir)
 {
@@ -359,7 +391,8 @@ sv_status sv_store_list(sv_store *s, sv_store_item **items, int *n)
     list[count].no_index = no_index;
     ++count;
   }
-  qsort(list, (size_t)count, sizeof *list, by_last_use);
+  if (count > 1)
+    qsort(list, (size_t)count, sizeof *list, by_last_use);
   *items = list;
   *n = count;
   list = NULL;

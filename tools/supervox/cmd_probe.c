@@ -16,7 +16,7 @@
 static int read_points(const char *path, double **pts, int64_t *n)
 {
   FILE *f = stdin;
-  if (strcmp(path, "-") && sv_fopen_input(path, &f) != SV_OK) /* a FIFO is refused, not waited on */
+  if (strcmp(path, "-") && sv_fopen_stream(path, &f) != SV_OK) /* a pipe is read, never waited on to open */
     return report_failure();
   int64_t cap = 1024, count = 0;
   double *p = malloc(sizeof(double) * 3 * (size_t)cap);

@@ -113,7 +113,7 @@ static void orbit(sv_camera *c, const double base_eye[3], const double base_up[3
 /* OUT, OUT_0000 (frames of an orbit), OUT_t0003 (time step 3 of a series), OUT_t0003_0000. */
 static sv_status frame_name(const char *out, int step, int frames, int f, char *buf, size_t cap)
 {
-  const char *dot = strrchr(out, '.');
+  const char *slash = strrchr(out, '/'), *dot = strrchr(slash ? slash + 1 : out, '.');
   const int stem = dot ? (int)(dot - out) : (int)strlen(out);
   char st[32] = "", fr[32] = "";
   if (step >= 0)

@@ -246,6 +246,10 @@ int cmd_resample(int argc, char **argv)
     print_json(pos[0], &rq, &out, store);
   else
     print_text(pos[0], &rq, &out, store);
+  if (out.store_failed) { /* the store is this command's output: not writing it is a failure */
+    fprintf(stderr, "supervox: error: the volume was resampled but not stored (see the warning above)\n");
+    status = 1;
+  }
 done:
   volume_result_free(&out);
   sv_store_close(&store);

@@ -92,6 +92,24 @@ static sv_status read_mesh(const volume_request *r, sv_dataset *ds, volume_resul
   return SV_OK;
 }
 
+/* A field that changes by more than 3.4e38 per unit length has gradients no float holds: they
+ * are infinite, and shading leaves those samples unshaded. Said, not hidden. */
+static void warn_gradient_overflow(const sv_volume *v)
+{
+  int64_t over = 0;
+  for (int b = 0; v->gradients && b < v->nblocks; ++b) {
+    const int32_t *d = v->layout->sv[v->blocks[b].supervoxel].dims;
+    const int64_t n = (int64_t)d[0] * d[1] * d[2];
+    const float *g = v->blocks[b].gradient, *x = v->blocks[b].values;
+    for (int64_t i = 0; i < n; ++i)
+      over += !isnan(x[i]) && (isinf(g[3 * i]) || isinf(g[3 * i + 1]) || isinf(g[3 * i + 2]));
+  }
+  if (over)
+    SV_WARN("%lld samples have gradients beyond 32-bit floats (the field changes by more than 3.4e38 per unit "
+            "length): shading leaves them unshaded",
+            (long long)over);
+}
+
 /* The gradients the request asks for, of out->v; vertex gradients color the mesh's elements
  * once (out->coloring) and reuse the coloring for later time steps. */
 static sv_status gradients_of(const volume_request *r, volume_result *out)
@@ -127,6 +145,7 @@ static sv_status gradients_of(const volume_request *r, volume_result *out)
   } else if (mode == 2) {
     SV_CALL(r->nranks > 1 ? sv_par_gradients_central(r->comm, out->v, out->owner) : sv_volume_gradients_central(out->v));
   }
+  warn_gradient_overflow(out->v);
   out->t_gradients += sv_time_now() - t;
   return SV_OK;
 }
@@ -362,8 +381,10 @@ static sv_status finish(const volume_request *r, volume_result *out)
                         out->time);
       out->stored = st == SV_OK;
     }
-    if (st != SV_OK)
+    if (st != SV_OK) {
       SV_WARN("the volume was not stored: %s", sv_last_error());
+      out->store_failed = 1;
+    }
     sv_volume_destroy(&whole);
     out->t_store = sv_time_now() - t;
   }
@@ -428,7 +449,7 @@ static sv_status try_store(const volume_request *r, volume_result *out)
     if (out->entry)
       sv_store_discard(r->store, out->entry); /* this copy only: another process may have written a good one */
     else
-      sv_store_remove(r->store, &out->key);   /* the index itself is unreadable */
+      sv_store_discard_broken(r->store, &out->key); /* the index itself is unreadable, or another key's */
     sv_store_entry_close(&out->entry);
     sv_error_clear();
     return SV_OK;

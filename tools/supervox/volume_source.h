@@ -38,6 +38,7 @@ typedef struct volume_result {
   const sv_layout *layout;
   int from_store;            /* loaded from the store */
   int stored;                /* written to the store in this call */
+  int store_failed;          /* the store was to be written and could not be (a warning said why) */
   int is_grid;               /* the input was a .vdb grid */
   int distributed;           /* each rank holds only its pieces of the mesh */
   int key_global;            /* key names the volume as a single process would: the store may take it */
