@@ -102,21 +102,25 @@ static inline void sample_gradient(const float *grad, const int32_t dims[3], int
     out[k] = acc[k] == acc[k] ? acc[k] : 0;
 }
 
+/* |n.l| of a gradient whose squares leave float range (a field's gradient of 1e-40, subnormal,
+ * or of 1e30), in double, which holds the squares of any float: the picture must not depend on
+ * the field's unit. -1 when there is no direction. Out of line: the common path stays small. */
+static __attribute__((noinline)) float facing_wide(const float grad[3], const double d[3])
+{
+  const double g[3] = {grad[0], grad[1], grad[2]}, s2 = g[0] * g[0] + g[1] * g[1] + g[2] * g[2];
+  if (!(s2 > 0 && s2 < INFINITY))
+    return -1;
+  return (float)(fabs(g[0] * d[0] + g[1] * d[1] + g[2] * d[2]) / sqrt(s2));
+}
+
 /* Phong with a headlight: l is the direction to the eye. */
 static inline void shade(const sv_render_options *o, const float grad[3], const double d[3], float c[3])
 {
   const float n2 = grad[0] * grad[0] + grad[1] * grad[1] + grad[2] * grad[2];
-  float nl;
-  if (n2 > 1e-30f && n2 < 1e30f) {
-    nl = fabsf((float)(grad[0] * d[0] + grad[1] * d[1] + grad[2] * d[2])) / sqrtf(n2);
-  } else {
-    /* rare: in double, whose range holds the squares of any float (a field's gradient of 1e-40,
-     * subnormal, or of 1e30): the picture must not depend on the field's unit */
-    const double g[3] = {grad[0], grad[1], grad[2]}, s2 = g[0] * g[0] + g[1] * g[1] + g[2] * g[2];
-    if (!(s2 > 0 && s2 < INFINITY))
-      return;
-    nl = (float)(fabs(g[0] * d[0] + g[1] * d[1] + g[2] * d[2]) / sqrt(s2));
-  }
+  const float nl = n2 > 1e-30f && n2 < 1e30f ? fabsf((float)(grad[0] * d[0] + grad[1] * d[1] + grad[2] * d[2])) / sqrtf(n2)
+                                              : facing_wide(grad, d);
+  if (nl < 0)
+    return;
   const float lit = o->ambient + o->diffuse * nl, spec = o->specular * powf(nl, o->shininess);
   for (int k = 0; k < 3; ++k) {
     const float x = c[k] * lit + spec;
@@ -211,7 +215,7 @@ static inline int64_t cell_at(float gx, float gy, float gz, int mx, int my, int 
  * pointers into the context would be reloaded after every store to the colour). */
 typedef struct march {
   const float *lut, *sigma_lut; /* the frame's step table; the transfer function's (for sigma) */
-  float lut_lo, scale, top;     /* half the value at entry 0, entries per half unit, last entry */
+  float lut_lo, scale, top;     /* value at entry 0, entries per unit, last entry (wide: of halves) */
   int last_entry;               /* the last entry an interpolation may start at */
   float step, termination;
   const float *gradient;        /* NULL: unshaded */
@@ -219,12 +223,12 @@ typedef struct march {
   float T, C[3];
 } march;
 
-/* Table entry and weight of value v. */
-static inline const float *march_entry(const march *m, const float *table, float v, float *w)
+/* Table entry and weight of value v. wide (a constant of each copy of march_segment): the range
+ * spans more than a float holds, so v - lo could overflow; then in halves, which is exact, so
+ * the index is the same to the bit. A constant, so the common copy pays nothing. */
+static inline const float *march_entry(const march *m, const float *table, float v, float *w, const int wide)
 {
-  /* in halves: v - lo can exceed float range when the range spans more than 3.4e38 (values of
-   * both signs near the float limit); halving is exact, so the index is the same to the bit */
-  float x = (0.5f * v - m->lut_lo) * m->scale;
+  float x = wide ? (0.5f * v - m->lut_lo) * m->scale : (v - m->lut_lo) * m->scale;
   x = x < 0 ? 0 : x > m->top ? m->top : x;
   int i = (int)x;
   i = i > m->last_entry ? m->last_entry : i;
@@ -235,16 +239,16 @@ static inline const float *march_entry(const march *m, const float *table, float
 /* One step of len steps (1: a whole one) at value v composited behind what the ray holds; the
  * cell (at, f) for the gradient. Returns 1 when the ray is opaque enough to stop. */
 static inline int emit(march *m, const int32_t dims[3], float v, float len, int64_t at, const float f[3],
-                       const double d[3])
+                       const double d[3], const int wide)
 {
   float w;
-  const float *e = march_entry(m, m->lut, v, &w);
+  const float *e = march_entry(m, m->lut, v, &w, wide);
   float alpha = e[3] + w * (e[7] - e[3]);
   if (!(alpha > 0))
     return 0;
   float c[3] = {e[0] + w * (e[4] - e[0]), e[1] + w * (e[5] - e[1]), e[2] + w * (e[6] - e[2])};
   if (len != 1.0f) {
-    const float *q = march_entry(m, m->sigma_lut, v, &w);
+    const float *q = march_entry(m, m->sigma_lut, v, &w, wide);
     alpha = -expm1f(-(q[3] + w * (q[7] - q[3])) * len * m->step);
   }
   if (m->gradient) {
@@ -260,8 +264,10 @@ static inline int emit(march *m, const int32_t dims[3], float v, float len, int6
   return m->T < m->termination;
 }
 
-int march_segment(const cast_ctx *cx, const sv_block *blk, const uint8_t *flags, const sv_supervoxel *s,
-                  const ray_steps *r, double ta, double tb, float *Tp, float C[3], cast_counts *cnt)
+static inline __attribute__((always_inline)) int march_any(const cast_ctx *cx, const sv_block *blk,
+                                                            const uint8_t *flags, const sv_supervoxel *s,
+                                                            const ray_steps *r, double ta, double tb, float *Tp,
+                                                            float C[3], cast_counts *cnt, const int wide)
 {
   const double ih = cx->inv_step;
   const int64_t k0 = first_step_from(r, (ta - r->t0) * ih), k1 = first_step_from(r, (tb - r->t0) * ih);
@@ -294,7 +300,8 @@ int march_segment(const cast_ctx *cx, const sv_block *blk, const uint8_t *flags,
   const float *vals = blk->values;
   const float last_shift = (float)(r->u * r->last - r->u); /* the last step's sample, before its whole-step place */
   const sv_transfer *tf = cx->tf;
-  march m = {cx->step_lut, tf->lut, (float)(0.5 * tf->lut_lo), 2.0f * cx->lut_scale, (float)(tf->lut_n - 1), tf->lut_n - 2,
+  march m = {cx->step_lut, tf->lut, (float)(wide ? 0.5 * tf->lut_lo : tf->lut_lo), wide ? 2.0f * cx->lut_scale : cx->lut_scale,
+             (float)(tf->lut_n - 1), tf->lut_n - 2,
              (float)cx->step, cx->o->termination, cx->o->shade ? blk->gradient : NULL, cx->o, *Tp, {C[0], C[1], C[2]}};
   int64_t samples = 0, skipped = 0;
   int64_t node_end = tree ? k0 : INT64_MAX; /* steps before this need no tree query */
@@ -331,7 +338,7 @@ int march_segment(const cast_ctx *cx, const sv_block *blk, const uint8_t *flags,
         float f[3];
         const int64_t at = cell_at(bx + jm * dx, by + jm * dy, bz + jm * dz, mx, my, mz, sy, sz, f);
         ++samples;
-        done = emit(&m, dims, 0.5f * (nd->vmin + nd->vmax), len, at, f, r->d);
+        done = emit(&m, dims, 0.5f * (nd->vmin + nd->vmax), len, at, f, r->d, wide);
         k = next;
         continue;
       }
@@ -353,7 +360,7 @@ int march_segment(const cast_ctx *cx, const sv_block *blk, const uint8_t *flags,
       if (v != v)
         continue;
     }
-    done = emit(&m, dims, v, is_last ? (float)r->last : 1.0f, at, f, r->d);
+    done = emit(&m, dims, v, is_last ? (float)r->last : 1.0f, at, f, r->d, wide);
   }
   cnt->terminated += done;
   *Tp = m.T;
@@ -363,6 +370,13 @@ int march_segment(const cast_ctx *cx, const sv_block *blk, const uint8_t *flags,
   cnt->samples += samples;
   cnt->skipped += skipped;
   return done;
+}
+
+int march_segment(const cast_ctx *cx, const sv_block *blk, const uint8_t *flags, const sv_supervoxel *s,
+                  const ray_steps *r, double ta, double tb, float *Tp, float C[3], cast_counts *cnt)
+{
+  return cx->tf->lut_hi - cx->tf->lut_lo > FLT_MAX ? march_any(cx, blk, flags, s, r, ta, tb, Tp, C, cnt, 1)
+                                                   : march_any(cx, blk, flags, s, r, ta, tb, Tp, C, cnt, 0);
 }
 
 double pixel_offset(const sv_render_options *o, int x, int y)
