@@ -46,23 +46,15 @@ static sv_status open_any(const char *path, int *fd, int64_t *size, int *missing
   return SV_OK;
 }
 
-static sv_status open_input(const char *path, int *fd, int64_t *size, int *missing)
-{
-  return open_any(path, fd, size, missing, 0);
-}
-
 sv_status sv_open_input(const char *path, int *fd, int64_t *size)
 {
   int missing = 0;
-  return open_input(path, fd, size, &missing);
+  return open_any(path, fd, size, &missing, 0);
 }
 
-sv_status sv_fopen_stream(const char *path, FILE **out)
+/* fd as a stdio stream, or closed */
+static sv_status stream_of(const char *path, int fd, FILE **out)
 {
-  *out = NULL;
-  int fd, missing = 0;
-  int64_t size;
-  SV_CALL(open_any(path, &fd, &size, &missing, 1));
   *out = fdopen(fd, "rb");
   if (!*out) {
     close(fd);
@@ -74,15 +66,19 @@ sv_status sv_fopen_stream(const char *path, FILE **out)
 sv_status sv_fopen_input(const char *path, FILE **out)
 {
   *out = NULL;
-  int fd;
+  int fd, missing = 0;
   int64_t size;
-  SV_CALL(sv_open_input(path, &fd, &size));
-  *out = fdopen(fd, "rb");
-  if (!*out) {
-    close(fd);
-    return sv_error(SV_ERR_NOMEM, "%s: cannot open a stream: %s", path, strerror(errno));
-  }
-  return SV_OK;
+  SV_CALL(open_any(path, &fd, &size, &missing, 0));
+  return stream_of(path, fd, out);
+}
+
+sv_status sv_fopen_stream(const char *path, FILE **out)
+{
+  *out = NULL;
+  int fd, missing = 0;
+  int64_t size;
+  SV_CALL(open_any(path, &fd, &size, &missing, 1));
+  return stream_of(path, fd, out);
 }
 
 sv_status sv_check_input(const char *path)
@@ -100,7 +96,7 @@ sv_status sv_read_whole_file(const char *path, size_t max, char **buf, size_t *s
   *size = 0;
   int fd, missing = 0;
   int64_t n;
-  const sv_status ost = open_input(path, &fd, &n, &missing);
+  const sv_status ost = open_any(path, &fd, &n, &missing, 0);
   if (ost != SV_OK)
     return missing ? SV_ERR_NOT_FOUND : ost;
   sv_status st = SV_OK;

@@ -68,9 +68,10 @@ static int writer_ended(const char *name)
   return *p == '.' && *end == '.' && pid > 0 && kill((pid_t)pid, 0) != 0 && errno == ESRCH;
 }
 
-/* Removes what in sub/ the test says is left over (with its name, its lstat, the time). */
+/* Removes what in sub/ the test says is left over (with its name, its lstat, the time); only
+ * names holding `only` (NULL: all) are looked at, so a folder of many records costs no stat each. */
 typedef int (*left_over_fn)(const char *path, const char *name, const struct stat *sb, time_t now, const void *ctx);
-static void sweep(sv_store *s, const char *sub, left_over_fn left_over, const void *ctx)
+static void sweep(sv_store *s, const char *sub, const char *only, left_over_fn left_over, const void *ctx)
 {
   char dir[PATH_MAX];
   if (sv_format(dir, sizeof dir, "%s/%s", s->dir, sub) != SV_OK)
@@ -83,7 +84,7 @@ static void sweep(sv_store *s, const char *sub, left_over_fn left_over, const vo
   while ((e = readdir(d)) != NULL) {
     char path[PATH_MAX];
     struct stat sb;
-    if (e->d_name[0] != '.' && sv_format(path, sizeof path, "%s/%s", dir, e->d_name) == SV_OK &&
+    if (e->d_name[0] != '.' && (!only || strstr(e->d_name, only)) && sv_format(path, sizeof path, "%s/%s", dir, e->d_name) == SV_OK &&
         lstat(path, &sb) == 0 && left_over(path, e->d_name, &sb, now, ctx))
       store_remove_tree(path);
   }
@@ -102,24 +103,20 @@ static int writer_gone(const char *path, const char *name, const struct stat *sb
   return gone;
 }
 
-/* what is older than min_age seconds and (when `only` is set) has it in its name */
-typedef struct age_rule {
-  double min_age;
-  const char *only;
-} age_rule;
+/* what is older than *(double *)ctx seconds */
 static int older_than(const char *path, const char *name, const struct stat *sb, time_t now, const void *ctx)
 {
   (void)path;
-  const age_rule *r = ctx;
-  return (!r->only || strstr(name, r->only)) && difftime(now, sb->st_mtime) >= r->min_age;
+  (void)name;
+  return difftime(now, sb->st_mtime) >= *(const double *)ctx;
 }
 
 void store_remove_leftovers(sv_store *s)
 {
-  static const age_rule anything = {0, NULL}, records = {INPUT_TMP_SECONDS, ".tmp-"};
-  sweep(s, "tmp", writer_gone, NULL);
-  sweep(s, "trash", older_than, &anything);
-  sweep(s, "inputs", older_than, &records); /* temporaries of input records whose writer died */
+  static const double at_once = 0, an_hour = INPUT_TMP_SECONDS;
+  sweep(s, "tmp", NULL, writer_gone, NULL);
+  sweep(s, "trash", NULL, older_than, &at_once);
+  sweep(s, "inputs", ".tmp-", older_than, &an_hour); /* temporaries of input records whose writer died */
   sv_error_clear();
 }
 
