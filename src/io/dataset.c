@@ -42,11 +42,11 @@ void sv_pieces_of_rank(int npieces, int rank, int nranks, int *first, int *count
 
 typedef enum file_kind { KIND_VTU, KIND_PVTU, KIND_PVD, KIND_LEGACY } file_kind;
 
-static sv_status sniff(const sv_source *src, file_kind *kind)
+static sv_status sniff(const sv_bytes *src, file_kind *kind)
 {
   char head[4097];
   size_t got;
-  SV_CALL(sv_source_read_some(src, 0, head, sizeof head - 1, &got));
+  SV_CALL(sv_bytes_read_some(src, 0, head, sizeof head - 1, &got));
   head[got] = '\0';
   for (size_t i = 0; i < got; ++i)
     if (head[i] == '\0')
@@ -82,7 +82,7 @@ static sv_status sniff(const sv_source *src, file_kind *kind)
   return SV_OK;
 }
 
-sv_status sv_read_mesh_source(const sv_source *src, const sv_read_options *o, sv_mesh **out)
+sv_status sv_read_mesh_source(const sv_bytes *src, const sv_read_options *o, sv_mesh **out)
 {
   file_kind k;
   SV_CALL(sniff(src, &k));
@@ -95,8 +95,8 @@ sv_status sv_read_mesh_source(const sv_source *src, const sv_read_options *o, sv
 sv_status sv_mesh_read_memory(const void *data, size_t size, const char *name, const sv_read_options *o,
                               sv_mesh **out)
 {
-  sv_source src;
-  sv_source_open_memory(&src, data, size, name);
+  sv_bytes src;
+  sv_bytes_open_memory(&src, data, size, name);
   return sv_read_mesh_source(&src, o, out);
 }
 
@@ -188,7 +188,7 @@ static void XMLCALL coll_end(void *user, const XML_Char *name)
   ((coll_parser *)user)->depth--;
 }
 
-static sv_status parse_collection(const sv_source *src, int pvd, coll_entry **entries, int *n)
+static sv_status parse_collection(const sv_bytes *src, int pvd, coll_entry **entries, int *n)
 {
   coll_parser c = {.file = src->name, .want_pvd = pvd};
   c.xp = XML_ParserCreate(NULL);
@@ -200,7 +200,7 @@ static sv_status parse_collection(const sv_source *src, int pvd, coll_entry **en
   sv_status st = SV_OK;
   for (;;) {
     size_t got;
-    st = sv_source_read_some(src, pos, buf, sizeof buf, &got);
+    st = sv_bytes_read_some(src, pos, buf, sizeof buf, &got);
     if (st != SV_OK)
       break;
     pos += (int64_t)got;
@@ -401,8 +401,8 @@ static sv_status step_add_path(ds_step *s, char *path)
 /* Adds the pieces of one file to a step: a .pvtu's pieces, or the file itself. */
 static sv_status add_file_pieces(sv_dataset *ds, ds_step *s, const char *path, int depth, int allow)
 {
-  sv_source src;
-  SV_CALL(sv_source_open_file(&src, path));
+  sv_bytes src;
+  SV_CALL(sv_bytes_open_file(&src, path));
   file_kind k;
   sv_status st = sniff(&src, &k);
   if (st == SV_OK && k == KIND_PVD)
@@ -438,7 +438,7 @@ static sv_status add_file_pieces(sv_dataset *ds, ds_step *s, const char *path, i
     if (st == SV_OK && (st = step_add_path(s, p)) != SV_OK)
       free(p);
   }
-  sv_source_close(&src);
+  sv_bytes_close(&src);
   return st;
 }
 
@@ -449,10 +449,10 @@ sv_status sv_dataset_open(const char *path, const sv_read_options *o, sv_dataset
   sv_dataset *ds;
   SV_CALL(SV_CALLOC(ds, 1, "a dataset"));
   sv_status st = sv_strdup(&ds->path, path);
-  sv_source src;
+  sv_bytes src;
   int src_open = 0;
   file_kind k = KIND_VTU;
-  if (st == SV_OK && (st = sv_source_open_file(&src, path)) == SV_OK)
+  if (st == SV_OK && (st = sv_bytes_open_file(&src, path)) == SV_OK)
     src_open = 1;
   if (st == SV_OK)
     st = sniff(&src, &k);
@@ -489,7 +489,7 @@ sv_status sv_dataset_open(const char *path, const sv_read_options *o, sv_dataset
     }
   }
   if (src_open)
-    sv_source_close(&src);
+    sv_bytes_close(&src);
   if (st != SV_OK) {
     sv_dataset_destroy(&ds);
     return st;
@@ -550,10 +550,10 @@ int sv_dataset_uses_file(const sv_dataset *ds, const char *path)
 
 static sv_status read_piece_file(const char *path, const sv_read_options *o, sv_mesh **out)
 {
-  sv_source src;
-  SV_CALL(sv_source_open_file(&src, path));
+  sv_bytes src;
+  SV_CALL(sv_bytes_open_file(&src, path));
   sv_status st = sv_read_mesh_source(&src, o, out);
-  sv_source_close(&src);
+  sv_bytes_close(&src);
   return st;
 }
 

@@ -8,7 +8,7 @@
 
 #include "supervox/mesh.h"
 
-#include "core/source.h"
+#include "core/bytes.h"
 
 #include <stddef.h>
 #include <stdint.h>

@@ -20,7 +20,7 @@
 enum { LEX_BUF = 1 << 16 };
 
 typedef struct lexer {
-  const sv_source *src;
+  const sv_bytes *src;
   const char *file;
   int64_t pos;          /* next byte to deliver */
   int64_t buf_start;
@@ -32,7 +32,7 @@ static int lex_getc(lexer *lx)
 {
   if (lx->pos < lx->buf_start || lx->pos >= lx->buf_start + (int64_t)lx->buf_len) {
     size_t got = 0;
-    if (sv_source_read_some(lx->src, lx->pos, lx->buf, sizeof lx->buf, &got) != SV_OK || got == 0)
+    if (sv_bytes_read_some(lx->src, lx->pos, lx->buf, sizeof lx->buf, &got) != SV_OK || got == 0)
       return EOF;
     lx->buf_start = lx->pos;
     lx->buf_len = got;
@@ -184,7 +184,7 @@ static sv_status read_values(legacy *L, sv_scalar_type t, sv_scalar_type dst_typ
     unsigned char chunk[1 << 15];
     while (bytes > 0) {
       size_t k = bytes < sizeof chunk ? (size_t)bytes : sizeof chunk;
-      SV_TRY(st, sv_source_read(lx->src, lx->pos, chunk, k), done);
+      SV_TRY(st, sv_bytes_read(lx->src, lx->pos, chunk, k), done);
       lx->pos += (int64_t)k;
       SV_TRY(st, sink_bytes(&s, chunk, k), done);
       bytes -= k;
@@ -520,7 +520,7 @@ static sv_status parse(legacy *L)
   return SV_OK;
 }
 
-sv_status sv_read_legacy(const sv_source *src, const sv_read_options *o, sv_mesh **out)
+sv_status sv_read_legacy(const sv_bytes *src, const sv_read_options *o, sv_mesh **out)
 {
   *out = NULL;
   legacy *L;

@@ -51,7 +51,7 @@ typedef struct vtu_piece {
 } vtu_piece;
 
 typedef struct vtu_parser {
-  const sv_source *src;
+  const sv_bytes *src;
   const char *file;
   const sv_read_options *opts;
   XML_Parser xp;
@@ -498,7 +498,7 @@ static sv_status read_appended(vtu_parser *p, da_decl *d, int64_t data_start)
     if (!p->appended_base64 && raw > 0 && !s.swap && s.src == s.dst && s.ncarry == 0) {
       /* Straight into the destination: no copy. */
       size_t w = sv_scalar_size(s.src);
-      SV_TRY(st, sv_source_read(p->src, pos, (char *)s.data + (size_t)s.count * w, (size_t)raw), done);
+      SV_TRY(st, sv_bytes_read(p->src, pos, (char *)s.data + (size_t)s.count * w, (size_t)raw), done);
       s.count += (int64_t)(raw / w);
       pos += (int64_t)raw;
       bb.remaining = 0;
@@ -506,7 +506,7 @@ static sv_status read_appended(vtu_parser *p, da_decl *d, int64_t data_start)
       break;
     }
     size_t got;
-    SV_TRY(st, sv_source_read_some(p->src, pos, chunk, CHUNK, &got), done);
+    SV_TRY(st, sv_bytes_read_some(p->src, pos, chunk, CHUNK, &got), done);
     SV_TRY_CHECK(st, got > 0, done, SV_ERR_FORMAT, "%s: %s: the file ends inside the data (truncated)",
                  p->file, d->what);
     if (!p->appended_base64) {
@@ -631,7 +631,7 @@ static sv_status parse_xml(vtu_parser *p)
   int64_t pos = 0;
   for (;;) {
     size_t got;
-    SV_TRY(st, sv_source_read_some(p->src, pos, chunk, CHUNK, &got), done);
+    SV_TRY(st, sv_bytes_read_some(p->src, pos, chunk, CHUNK, &got), done);
     pos += (int64_t)got;
     const int last = got == 0;
     if (XML_Parse(p->xp, chunk, (int)got, last) != XML_STATUS_OK) {
@@ -674,7 +674,7 @@ static sv_status find_appended_start(vtu_parser *p, int64_t *start)
 {
   unsigned char buf[256];
   size_t got;
-  SV_CALL(sv_source_read_some(p->src, p->appended_start, buf, sizeof buf, &got));
+  SV_CALL(sv_bytes_read_some(p->src, p->appended_start, buf, sizeof buf, &got));
   for (size_t i = 0; i < got; ++i) {
     if (buf[i] == '_') {
       *start = p->appended_start + (int64_t)i + 1;
@@ -692,7 +692,7 @@ static sv_status check_tail(vtu_parser *p)
   char buf[512];
   int64_t from = p->src->size > (int64_t)sizeof buf - 1 ? p->src->size - (int64_t)sizeof buf + 1 : 0;
   size_t got;
-  SV_CALL(sv_source_read_some(p->src, from, buf, sizeof buf - 1, &got));
+  SV_CALL(sv_bytes_read_some(p->src, from, buf, sizeof buf - 1, &got));
   buf[got] = '\0';
   for (size_t i = 0; i < got; ++i)
     if (buf[i] == '\0')
@@ -711,7 +711,7 @@ static void parser_free(vtu_parser *p)
   sv_name_list_free(&p->seen);
 }
 
-sv_status sv_read_vtu(const sv_source *src, const sv_read_options *o, sv_mesh **out)
+sv_status sv_read_vtu(const sv_bytes *src, const sv_read_options *o, sv_mesh **out)
 {
   *out = NULL;
   vtu_parser p;

@@ -11,8 +11,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
   sv_log_set_level(SV_LOG_QUIET);
-  sv_source src;
-  sv_source_open_memory(&src, data, size, "fuzz.vtk");
+  sv_bytes src;
+  sv_bytes_open_memory(&src, data, size, "fuzz.vtk");
   sv_mesh *m = NULL;
   if (sv_read_legacy(&src, NULL, &m) == SV_OK) {
     if (sv_mesh_validate(m, "fuzz.vtk") != SV_OK)

@@ -12,8 +12,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
   sv_log_set_level(SV_LOG_QUIET);
-  sv_source src;
-  sv_source_open_memory(&src, data, size, "fuzz.vtu");
+  sv_bytes src;
+  sv_bytes_open_memory(&src, data, size, "fuzz.vtu");
   sv_mesh *m = NULL;
   if (sv_read_vtu(&src, NULL, &m) == SV_OK) {
     if (sv_mesh_validate(m, "fuzz.vtu") != SV_OK)

@@ -1,4 +1,4 @@
-#include "core/source.h"
+#include "core/bytes.h"
 
 #include "core/files.h"
 
@@ -9,7 +9,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
-sv_status sv_source_open_file(sv_source *src, const char *path)
+sv_status sv_bytes_open_file(sv_bytes *src, const char *path)
 {
   memset(src, 0, sizeof *src);
   src->fd = -1;
@@ -22,7 +22,7 @@ sv_status sv_source_open_file(sv_source *src, const char *path)
   return SV_OK;
 }
 
-void sv_source_open_memory(sv_source *src, const void *data, size_t size, const char *name)
+void sv_bytes_open_memory(sv_bytes *src, const void *data, size_t size, const char *name)
 {
   memset(src, 0, sizeof *src);
   src->fd = -1;
@@ -31,7 +31,7 @@ void sv_source_open_memory(sv_source *src, const void *data, size_t size, const 
   snprintf(src->name, sizeof src->name, "%s", name ? name : "(memory)");
 }
 
-void sv_source_close(sv_source *src)
+void sv_bytes_close(sv_bytes *src)
 {
   if (src->fd >= 0)
     close(src->fd);
@@ -39,7 +39,7 @@ void sv_source_close(sv_source *src)
   src->mem = NULL;
 }
 
-sv_status sv_source_read_some(const sv_source *src, int64_t offset, void *buf, size_t n, size_t *got)
+sv_status sv_bytes_read_some(const sv_bytes *src, int64_t offset, void *buf, size_t n, size_t *got)
 {
   *got = 0;
   if (offset < 0 || offset >= src->size || n == 0)
@@ -67,11 +67,11 @@ sv_status sv_source_read_some(const sv_source *src, int64_t offset, void *buf, s
   return SV_OK;
 }
 
-sv_status sv_source_read(const sv_source *src, int64_t offset, void *buf, size_t n)
+sv_status sv_bytes_read(const sv_bytes *src, int64_t offset, void *buf, size_t n)
 {
   size_t got;
   SV_CHECK(offset >= 0, SV_ERR_FORMAT, "%s: negative offset %lld", src->name, (long long)offset);
-  SV_CALL(sv_source_read_some(src, offset, buf, n, &got));
+  SV_CALL(sv_bytes_read_some(src, offset, buf, n, &got));
   SV_CHECK(got == n, SV_ERR_FORMAT,
            "%s: truncated: needed %zu bytes at byte %lld but the file has %lld bytes", src->name, n,
            (long long)offset, (long long)src->size);
