@@ -1,5 +1,5 @@
 /* The toolchain end to end: a sparse OpenVDB grid and images through vdbwrap's C API. */
-#include "sv_image.h"
+#include "supervox/image.h"
 #include "sv_vdb.h"
 
 #include "test_util.h"

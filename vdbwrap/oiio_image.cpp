@@ -1,5 +1,5 @@
 // Image files through OpenImageIO behind the C API of sv_image.h.
-#include "sv_image.h"
+#include "supervox/image.h"
 
 #include "core/atomic_file.h"
 #include "core/files.h"

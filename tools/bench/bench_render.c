@@ -13,7 +13,7 @@
 #include "supervox/log.h"
 #include "supervox/render.h"
 #include "supervox/resample.h"
-#include "sv_image.h"
+#include "supervox/image.h"
 
 #include <stdio.h>
 #include <stdlib.h>

@@ -4,7 +4,7 @@
 #include "outputs.h"
 
 #include "supervox/log.h"
-#include "sv_image.h"
+#include "supervox/image.h"
 
 #include <math.h>
 #include <stdio.h>

@@ -9,7 +9,7 @@
 #include "supervox/log.h"
 #include "supervox/par.h"
 #include "supervox/render.h"
-#include "sv_image.h"
+#include "supervox/image.h"
 #include "volume_source.h"
 
 #include <cjson/cJSON.h>

@@ -1,4 +1,4 @@
-/* vdbwrap: image files through OpenImageIO, as a plain C API.
+/* supervox: image files (PNG, EXR, TIFF, JPEG, ...), written atomically.
  *
  * Pixels are float, row by row from the top, channels interleaved (1 to 4). 8-bit formats
  * store round(255 * clamp(v, 0, 1)); float formats (EXR, float TIFF) store the floats.
