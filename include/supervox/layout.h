@@ -48,6 +48,7 @@ typedef struct sv_layout {
   int64_t global_dims[3];/* that lattice's samples per axis (uniform layouts) */
   int counts[3];         /* its supervoxels per axis, ids running x fastest (uniform layouts;
                             0 after a split: see sv_layout_is_grid) */
+  int refs_;             /* private: references held (sv_layout_retain) */
 } sv_layout;
 
 enum { SV_LAYOUT_AUTO_SIDE = 32 };
@@ -77,6 +78,12 @@ sv_status sv_layout_create_boxes(int nboxes, const double *boxes, const int32_t 
 sv_status sv_layout_create_from(int n, const sv_supervoxel *sv, int uniform, const int64_t global_dims[3],
                                 const int counts[3], sv_layout **out);
 
+/* A layout is immutable once made and reference counted: whoever keeps one (a volume, a map, a
+ * store entry) retains it, and each holder lets go with sv_layout_release; the last frees it.
+ * Retain and release are atomic (any thread). */
+const sv_layout *sv_layout_retain(const sv_layout *l);
+void sv_layout_release(const sv_layout *l);
+/* The creator's release: drops the reference *layout holds and sets it to NULL. */
 void sv_layout_destroy(sv_layout **layout);
 
 /* 1 when the supervoxels are the counts[0] x counts[1] x counts[2] grid of one lattice. */

@@ -7,7 +7,8 @@
 #include "supervox/io.h"
 #include "supervox/partition.h"
 #include "supervox/render.h"
-#include "supervox/resample.h"
+#include "supervox/mesh.h"
+#include "supervox/volume.h"
 #include "supervox/store.h"
 
 #include <mpi.h>
@@ -15,6 +16,10 @@
 #ifdef __cplusplus
 extern "C" {
 #endif
+
+/* The resampler's map and statistics (resample.h), by reference only. */
+typedef struct sv_resample_map sv_resample_map;
+typedef struct sv_resample_stats sv_resample_stats;
 
 /* Collective over comm. Each rank reads its own contiguous block of the step's pieces (rank r
  * of n reads pieces [P r / n, P (r + 1) / n)), merged into one mesh that keeps its duplicate

@@ -32,7 +32,8 @@
 #include "supervox/composite.h"
 
 #include "supervox/bono.h"
-#include "supervox/resample.h"
+#include "supervox/mesh.h"
+#include "supervox/volume.h"
 
 #ifdef __cplusplus
 extern "C" {

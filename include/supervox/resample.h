@@ -19,9 +19,9 @@
  */
 #pragma once
 
-#include "supervox/bono.h"
 #include "supervox/layout.h"
 #include "supervox/mesh.h"
+#include "supervox/volume.h"
 
 #ifdef __cplusplus
 extern "C" {
@@ -41,8 +41,8 @@ typedef struct sv_resample_stats {
 
 typedef struct sv_resample_map sv_resample_map;
 
-/* Maps the supervoxels listed in `which` (n of them; NULL for all) of layout l, which must
- * outlive the map, to cells of m. */
+/* Maps the supervoxels listed in `which` (n of them; NULL for all) of layout l (the map keeps a
+ * reference to it) to cells of m. */
 sv_status sv_resample_map_build(const sv_mesh *m, const sv_layout *l, const int *which, int n,
                                 sv_resample_map **out);
 void sv_resample_map_destroy(sv_resample_map **map);
@@ -55,36 +55,6 @@ int64_t sv_resample_map_cell(const sv_resample_map *map, int b, int64_t s, float
 /* Bytes the map holds (a 32-bit cell index and three float parametric coordinates per sample). */
 size_t sv_resample_map_bytes(const sv_resample_map *map);
 
-typedef struct sv_field {
-  const char *name;
-  int assoc;      /* SV_POINT_DATA, SV_CELL_DATA, or -1 for whichever has the name */
-  int component;  /* -1: the magnitude of a vector (the value itself for scalars); else a component */
-} sv_field;
-
-/* One resampled supervoxel. Sample (i, j, k) is values[i + dims[0] * (j + dims[1] * k)]. */
-typedef struct sv_block {
-  int supervoxel;       /* id in the layout */
-  float *values;        /* NaN where inactive (points into the volume's values) */
-  float *gradient;      /* NULL, or 3 per sample (world units), NaN where inactive */
-  int64_t active;
-  int64_t nonfinite;    /* samples left inactive because an input value was NaN or Inf */
-  float vmin, vmax;     /* over active samples (NaN if none) */
-  sv_bono *tree;        /* NULL until sv_volume_build_trees */
-} sv_block;
-
-typedef struct sv_volume {
-  const sv_layout *layout; /* not owned */
-  int nblocks;
-  sv_block *blocks;
-  float *values;           /* every block's samples, one after the other (blocks point in) */
-  float *gradients;        /* likewise for gradients, or NULL */
-  char field[256];
-  int component;
-  double range[2];         /* over all active samples */
-  int64_t active;
-  int64_t nonfinite;       /* samples left inactive because an input value was NaN or Inf */
-} sv_volume;
-
 /* Resamples field f of m (the mesh the map was built on, at any time step) into a new volume. */
 sv_status sv_resample(const sv_resample_map *map, const sv_mesh *m, const sv_field *f, sv_volume **out);
 
@@ -93,20 +63,6 @@ sv_status sv_resample(const sv_resample_map *map, const sv_mesh *m, const sv_fie
  * as the two calls; a field that is missing or wrong fails before any work. */
 sv_status sv_resample_first(const sv_mesh *m, const sv_layout *l, const int *which, int n, const sv_field *f,
                             sv_resample_map **map, sv_volume **out);
-void sv_volume_destroy(sv_volume **v);
-
-/* An empty volume of the supervoxels listed (n ids; NULL: all of l) with room for their values
- * (and gradients when asked), uninitialized, for a loader to fill. Block stats are zero. */
-sv_status sv_volume_create(const sv_layout *l, const int *which, int n, int with_gradients, sv_volume **out);
-/* Sums the blocks' active and nonfinite counts and value ranges into the volume's. */
-void sv_volume_finish(sv_volume *v);
-
-/* Builds every block's BONO tree (OpenMP over blocks). Not collective. */
-sv_status sv_volume_build_trees(sv_volume *v, int leaf, float tol);
-
-/* Index of the block holding supervoxel id, or -1. */
-int sv_volume_block_of(const sv_volume *v, int supervoxel);
-
 #ifdef __cplusplus
 }
 #endif

@@ -33,7 +33,7 @@
 
 #include "supervox/layout.h"
 #include "supervox/mesh.h"
-#include "supervox/resample.h"
+#include "supervox/volume.h"
 
 #include <stdint.h>
 

@@ -17,12 +17,27 @@ void sv_layout_options_init(sv_layout_options *o)
   o->resolution[0] = o->resolution[1] = o->resolution[2] = 128;
 }
 
+const sv_layout *sv_layout_retain(const sv_layout *l)
+{
+  if (l) /* the count is not part of the layout's value: a const layout may be retained */
+    __atomic_fetch_add(&((sv_layout *)l)->refs_, 1, __ATOMIC_RELAXED);
+  return l;
+}
+
+void sv_layout_release(const sv_layout *l)
+{
+  sv_layout *m = (sv_layout *)l;
+  if (m && __atomic_sub_fetch(&m->refs_, 1, __ATOMIC_ACQ_REL) == 0) {
+    free(m->sv);
+    free(m);
+  }
+}
+
 void sv_layout_destroy(sv_layout **lp)
 {
   if (!lp || !*lp)
     return;
-  free((*lp)->sv);
-  free(*lp);
+  sv_layout_release(*lp);
   *lp = NULL;
 }
 
@@ -75,6 +90,7 @@ static sv_status layout_alloc(int64_t n, sv_layout **out)
     return st;
   }
   l->n = (int)n;
+  l->refs_ = 1;
   *out = l;
   return SV_OK;
 }

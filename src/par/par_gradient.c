@@ -3,6 +3,7 @@
  * those blocks come over first, so the gradients have no seams where ownership changes. */
 #include "supervox/gradient.h"
 #include "par/par_impl.h"
+#include "supervox/resample.h"
 
 #include "core/alloc.h"
 

@@ -1,6 +1,7 @@
 /* A volume spread over ranks: supervoxels owned by ranks (round robin, or k-d boxes), resampled
  * once each, from the cell that holds the sample. */
 #include "par/par_impl.h"
+#include "supervox/resample.h"
 
 #include "core/alloc.h"
 #include "supervox/log.h"

@@ -49,6 +49,7 @@ void sv_resample_map_destroy(sv_resample_map **mp)
   free(m->cells);
   free(m->pcs);
   free(m->blocks);
+  sv_layout_release(m->layout);
   free(m);
   *mp = NULL;
 }
@@ -326,7 +327,7 @@ sv_status map_build(const sv_mesh *m, const sv_layout *l, const int *which, int 
   uint8_t *used = NULL;
   binner bn = {0};
   SV_TRY(st, SV_CALLOC(map, 1, "a resampling map"), fail);
-  map->layout = l;
+  map->layout = sv_layout_retain(l);
   SV_TRY(st, SV_CALLOC(map->blocks, (size_t)(n ? n : 1), "map blocks"), fail);
   map->nblocks = n;
   SV_TRY(st, SV_ALLOC(block_of_sv, (size_t)l->n, "a block index"), fail);

@@ -81,7 +81,7 @@ static void print_json(const char *file, const volume_request *rq, const volume_
   const tree_counts tc = count_trees(v);
   struct rusage ru;
   getrusage(RUSAGE_SELF, &ru);
-  const int64_t samples = volume_samples(v);
+  const int64_t samples = sv_volume_samples(v);
   cJSON *o = cJSON_CreateObject();
   cJSON_AddStringToObject(o, "file", file);
   cJSON_AddStringToObject(o, "field", rq->field);
@@ -148,7 +148,7 @@ static void print_text(const char *file, const volume_request *rq, const volume_
   const tree_counts tc = count_trees(v);
   struct rusage ru;
   getrusage(RUSAGE_SELF, &ru);
-  const int64_t samples = volume_samples(v);
+  const int64_t samples = sv_volume_samples(v);
   printf("%s: field '%s'%s, step %d\n", file, rq->field, rq->component >= 0 ? " (one component)" : "", rq->step);
   printf("supervoxels  %d, lattice %lld x %lld x %lld over [%.6g, %.6g] x [%.6g, %.6g] x [%.6g, %.6g]\n", l->n,
          (long long)l->global_dims[0], (long long)l->global_dims[1], (long long)l->global_dims[2], l->bounds[0],

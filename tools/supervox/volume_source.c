@@ -753,13 +753,3 @@ int volume_request_parse(const char *cmd, const char *path, const volume_args *a
   rq->leaf = 8;
   return 0;
 }
-
-int64_t volume_samples(const sv_volume *v)
-{
-  int64_t n = 0;
-  for (int b = 0; b < v->nblocks; ++b) {
-    const int32_t *d = v->layout->sv[v->blocks[b].supervoxel].dims;
-    n += (int64_t)d[0] * d[1] * d[2];
-  }
-  return n;
-}

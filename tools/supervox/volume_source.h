@@ -107,5 +107,3 @@ int volume_request_parse(const char *cmd, const char *path, const volume_args *a
       {"clip", 0, CLI_STRING, &(clip), NULL, "BOX", "only xmin,xmax,ymin,ymax,zmin,zmax is resampled (and drawn)", 1, 0}, \
       CLI_OUTSIDE_PIECES_OPTION(outside)
 
-/* Samples in the volume's blocks (shared boundary samples once per block). */
-int64_t volume_samples(const sv_volume *v);
