@@ -79,7 +79,9 @@ static void key_half(const sv_mesh *m, const sv_layout *l, const char *field, in
 {
   sv_input_record rec;
   REQUIRE_OK(sv_input_record_of(m, field, &rec));
-  sv_volume_params p = {&rec, field, comp, l, grad, 8, 0.0f, half};
+  sv_gradients g;
+  REQUIRE_OK(sv_gradients_parse(grad, &g));
+  sv_volume_params p = {&rec, field, comp, l, g, 8, 0.0f, half};
   sv_volume_key(&p, k);
 }
 
@@ -87,7 +89,9 @@ static void key_of(const sv_mesh *m, const sv_layout *l, const char *field, int 
 {
   sv_input_record rec;
   REQUIRE_OK(sv_input_record_of(m, field, &rec));
-  sv_volume_params p = {&rec, field, comp, l, grad, 8, 0.0f, 0};
+  sv_gradients g;
+  REQUIRE_OK(sv_gradients_parse(grad, &g));
+  sv_volume_params p = {&rec, field, comp, l, g, 8, 0.0f, 0};
   sv_volume_key(&p, k);
 }
 

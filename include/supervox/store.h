@@ -83,7 +83,7 @@ typedef struct sv_volume_params {
   const char *field;
   int component;
   const sv_layout *layout;
-  const char *gradients;  /* "none", "vertex", "central", "auto" */
+  sv_gradients gradients;
   int leaf;
   float tol;
   int half;               /* stored as 16-bit floats: other voxels, another key */
@@ -97,7 +97,7 @@ typedef struct sv_store sv_store;
 typedef struct sv_store_options {
   const char *dir;        /* NULL: $SUPERVOX_STORE, else $XDG_CACHE_HOME/supervox, else ~/.cache/supervox */
   int64_t max_bytes;      /* > 0: after each write, least recently used entries go until the rest fit */
-  int compression;        /* sv_vdb_compression of vdbwrap/sv_vdb.h: 0 Blosc, 1 zip, 2 none */
+  sv_compression compression;
   int half;               /* write values as 16-bit floats (lossy: key such volumes with sv_volume_params.half) */
 } sv_store_options;
 void sv_store_options_init(sv_store_options *o);
@@ -105,8 +105,12 @@ void sv_store_options_init(sv_store_options *o);
 /* Opens (creating it and its manifest if needed) a store. SV_ERR_UNSUPPORTED for a directory
  * with another format version, SV_ERR_CORRUPT for a manifest that is not one. */
 sv_status sv_store_open(const sv_store_options *o, sv_store **out);
+/* Another reference (a source keeps one); sv_store_close drops one, the last closes the store. */
+sv_store *sv_store_retain(sv_store *s);
 void sv_store_close(sv_store **s);
 const char *sv_store_dir(const sv_store *s);
+/* 1 when the store writes 16-bit floats (sv_store_options.half). */
+int sv_store_half(const sv_store *s);
 /* The directory sv_store_open uses when o->dir is NULL, into buf. */
 sv_status sv_store_default_dir(char *buf, size_t cap);
 /* Parses "500M", "2G", "1.5T", "4096" (bytes) into bytes. */
@@ -128,8 +132,8 @@ typedef struct sv_block_bytes {
   void *grid, *tree;
   size_t grid_bytes, tree_bytes;
 } sv_block_bytes;
-/* compression: as sv_store_options.compression; half: 16-bit floats where every value fits. */
-sv_status sv_block_encode(const sv_volume *v, int b, int compression, int half, sv_block_bytes *out);
+/* half: 16-bit floats where every value fits. */
+sv_status sv_block_encode(const sv_volume *v, int b, sv_compression compression, int half, sv_block_bytes *out);
 void sv_block_bytes_free(sv_block_bytes *b);
 /* blk's values (and gradient, when blk->gradient is not NULL) from the grid bytes of supervoxel
  * s; its tree from tree bytes. Damaged bytes: SV_ERR_CORRUPT, naming `what`; *active (may be
@@ -162,7 +166,7 @@ const char *sv_store_entry_field(const sv_store_entry *e);
 const char *sv_store_entry_source(const sv_store_entry *e);
 int64_t sv_store_entry_bytes(const sv_store_entry *e);
 /* Reads the supervoxels listed (ids; NULL and 0: all the entry has) into a new volume on the
- * entry's layout (so the volume must not outlive the entry), with their trees and gradients,
+ * entry's layout (the volume holds a reference to it), with their trees and gradients,
  * verifying every checksum: SV_ERR_CORRUPT names the file and the supervoxel. OpenMP over
  * supervoxels. */
 sv_status sv_store_load(const sv_store_entry *e, const int *which, int n, sv_volume **out);

@@ -5,9 +5,12 @@
  * the value range, and once built, the block's BONO tree. Resampling (resample.h), the store
  * (store.h), a .vdb import and the ranks' exchanges (par.h) make volumes; rendering reads them.
  *
- * Lifetime: a volume holds a reference to its layout (sv_layout_retain), so the layout may be
- * destroyed by its creator at any time; the last of them frees it. Not thread safe for writing;
- * any number of threads may read one volume.
+ * Lifetime: volumes are reference counted. sv_volume_create gives the first reference,
+ * sv_volume_retain another (a resident-volume cache, a frame, a caller keeping a volume the
+ * pipeline returned), sv_volume_destroy drops one and the last frees it. A volume with more than
+ * one holder is never changed: what changes blocks (a repartition) makes a new volume. A volume
+ * holds a reference to its layout (sv_layout_retain), so the layout's creator may destroy it at
+ * any time. Any number of threads may read one volume.
  */
 #pragma once
 
@@ -24,6 +27,22 @@ typedef struct sv_field {
   int assoc;      /* SV_POINT_DATA, SV_CELL_DATA, or -1 for whichever has the name */
   int component;  /* -1: the magnitude of a vector (the value itself for scalars); else a component */
 } sv_field;
+
+/* Gradients kept with a volume (for shading). */
+typedef enum sv_gradients {
+  SV_GRADIENTS_NONE = 0,
+  SV_GRADIENTS_VERTEX,  /* least-squares gradients at the mesh's vertices, interpolated (point data) */
+  SV_GRADIENTS_CENTRAL, /* central differences on the lattice */
+  SV_GRADIENTS_AUTO     /* vertex where the mesh is finer than the lattice and the field is point data */
+} sv_gradients;
+/* "none", "vertex", "central", "auto"; SV_ERR_ARG naming the text otherwise. */
+sv_status sv_gradients_parse(const char *text, sv_gradients *out);
+const char *sv_gradients_name(sv_gradients g);
+
+/* How grids are compressed in .vdb files (exports, store entries). */
+typedef enum sv_compression { SV_COMPRESSION_BLOSC = 0, SV_COMPRESSION_ZIP = 1, SV_COMPRESSION_NONE = 2 } sv_compression;
+/* "blosc", "zip", "none". */
+sv_status sv_compression_parse(const char *text, sv_compression *out);
 
 /* One supervoxel's samples. Sample (i, j, k) is values[i + dims[0] * (j + dims[1] * k)]. */
 typedef struct sv_block {
@@ -47,14 +66,22 @@ typedef struct sv_volume {
   double range[2];         /* over all active samples */
   int64_t active;
   int64_t nonfinite;       /* samples left inactive because an input value was NaN or Inf */
+  int refs_;               /* private: references held */
 } sv_volume;
 
 /* An empty volume of the supervoxels listed (n ids; NULL: all of l) with room for their values
  * (and gradients when asked), uninitialized, for a loader to fill. Block stats are zero. The
  * volume takes a reference to l. */
 sv_status sv_volume_create(const sv_layout *l, const int *which, int n, int with_gradients, sv_volume **out);
-/* Frees the volume and its trees, and drops its reference to the layout. NULL is fine. */
+/* Another reference to v (atomic). */
+sv_volume *sv_volume_retain(const sv_volume *v);
+/* Drops the reference *v holds and sets it to NULL; the last one frees the volume, its trees and
+ * its reference to the layout. NULL is fine. */
 void sv_volume_destroy(sv_volume **v);
+/* 1 when the caller's reference is the only one: the volume may be changed in place. */
+int sv_volume_unshared(const sv_volume *v);
+/* Block b's tree for a new volume: moved out of v when v is unshared, else copied. */
+sv_status sv_volume_take_tree(sv_volume *v, int b, sv_bono **out);
 /* Sums the blocks' active and nonfinite counts and value ranges into the volume's. */
 void sv_volume_finish(sv_volume *v);
 
@@ -67,6 +94,24 @@ int sv_volume_block_of(const sv_volume *v, int supervoxel);
 int64_t sv_volume_samples(const sv_volume *v);
 /* Bytes the volume holds: values, gradients and trees. */
 size_t sv_volume_bytes(const sv_volume *v);
+/* The volume of an automatic layout (one lattice) as raw float32 samples, x fastest, NaN where
+ * no block has them or outside the mesh; written atomically. */
+sv_status sv_volume_write_raw(const sv_volume *v, const char *path);
+
+typedef struct sv_export_options {
+  const char *grid_name;      /* NULL: the field's name */
+  const char *units;          /* NULL: none (metadata "units") */
+  const char *source;         /* the input's path, for the provenance metadata (may be NULL) */
+  int step;
+  double time;
+  sv_compression compression;
+  int half;                   /* 16-bit floats */
+} sv_export_options;
+/* The volume of an automatic layout as one world-space OpenVDB float grid (voxel ijk at origin +
+ * spacing * ijk, OpenVDB's indexToWorld), and its gradient as a vec3 grid "NAME_gradient" when it
+ * has one, with supervox's provenance metadata; written atomically. *active (may be NULL): the
+ * grid's active voxels. */
+sv_status sv_volume_export_vdb(const sv_volume *v, const char *path, const sv_export_options *o, int64_t *active);
 
 #ifdef __cplusplus
 }

@@ -55,12 +55,12 @@ static sv_status rebuild(const sv_volume *v, const int *keep, int nkeep, const i
   return SV_OK;
 }
 
-static void adopt_trees(sv_volume *nv, sv_volume *v, const int *keep, int nkeep)
+/* Moved out of v, or copied when v has other holders (a cache, a caller), who keep theirs. */
+static sv_status adopt_trees(sv_volume *nv, sv_volume *v, const int *keep, int nkeep)
 {
-  for (int i = 0; i < nkeep; ++i) {
-    nv->blocks[i].tree = v->blocks[keep[i]].tree;
-    v->blocks[keep[i]].tree = NULL;
-  }
+  for (int i = 0; i < nkeep; ++i)
+    SV_CALL(sv_volume_take_tree(v, keep[i], &nv->blocks[i].tree));
+  return SV_OK;
 }
 
 /* 1 when supervoxel id of l is in the store entry as it is in l (not cut since it was loaded). */
@@ -213,10 +213,11 @@ sv_status sv_par_rebalance(MPI_Comm user_comm, sv_volume **vp, int *owner, const
     nin = narrive; /* what the arrivals hold, to free */
   }
 #undef STORED
+  if (st == SV_OK && moves > 0)
+    st = sv_par_agree(comm, adopt_trees(nv, v, keep, nkeep));
   if (st == SV_OK && moves > 0) {
     for (int k = 0; k < nb; ++k)
       owner[ids[k]] = to[k];
-    adopt_trees(nv, v, keep, nkeep);
     sv_volume_destroy(vp);
     *vp = nv;
     nv = NULL;

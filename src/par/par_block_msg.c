@@ -8,7 +8,7 @@
 sv_status par_block_encode(const sv_volume *v, int b, sv_block_bytes *bytes, block_header *h)
 {
   const sv_block *blk = &v->blocks[b];
-  SV_CALL(sv_block_encode(v, b, 2 /* no compression */, 0, bytes));
+  SV_CALL(sv_block_encode(v, b, SV_COMPRESSION_NONE, 0, bytes));
   SV_CHECK(bytes->grid_bytes <= INT_MAX && bytes->tree_bytes <= INT_MAX, SV_ERR_RANGE,
            "supervoxel %d: more than 2 GB to send", blk->supervoxel);
   *h = (block_header){(int64_t)bytes->grid_bytes, (int64_t)bytes->tree_bytes, blk->active, blk->nonfinite,

@@ -202,11 +202,18 @@ sv_status sv_par_split_heavy(MPI_Comm user_comm, sv_volume **vp, int **owner, in
       st = assemble(v, cur, local, nlocal, &nv);
     st = sv_par_agree(comm, st);
   }
-  if (st == SV_OK && nc > 0) {
-    for (int i = 0; i < nlocal; ++i) { /* from v or the halves, which go below */
+  for (int i = 0; st == SV_OK && nc > 0 && i < nlocal; ++i) { /* from v (copied if shared) or the halves */
+    const sv_block *in_v = local[i] >= v->blocks && local[i] < v->blocks + v->nblocks ? local[i] : NULL;
+    if (in_v) {
+      st = sv_volume_take_tree(v, (int)(in_v - v->blocks), &nv->blocks[i].tree);
+    } else {
       nv->blocks[i].tree = local[i]->tree;
       local[i]->tree = NULL;
     }
+  }
+  if (nc > 0)
+    st = sv_par_agree(comm, st);
+  if (st == SV_OK && nc > 0) {
     sv_volume_destroy(vp);
     *vp = nv;
     free(*cost);

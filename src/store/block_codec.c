@@ -9,7 +9,7 @@
 
 /* The grid is in the layout lattice's index space (voxel = offset + sample), so the grids of
  * neighbouring supervoxels line up and could be merged voxel for voxel. */
-sv_status sv_block_encode(const sv_volume *v, int b, int compression, int half, sv_block_bytes *out)
+sv_status sv_block_encode(const sv_volume *v, int b, sv_compression compression, int half, sv_block_bytes *out)
 {
   sv_vdb_write_options wo;
   sv_vdb_write_options_init(&wo);

@@ -105,7 +105,7 @@ void sv_volume_key(const sv_volume_params *p, sv_key *out)
   add_str(&s, p->field);
   add_i64(&s, p->input->assoc);
   add_i64(&s, p->input->ncomp == 1 ? 0 : p->component); /* a scalar's "magnitude" is itself */
-  add_str(&s, p->gradients);
+  add_str(&s, sv_gradients_name(p->gradients)); /* by name: keys stay as they were */
   add_i64(&s, p->leaf);
   add_f64(&s, (double)p->tol);
   add_i64(&s, p->half != 0);

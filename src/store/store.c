@@ -223,6 +223,7 @@ sv_status sv_store_open(const sv_store_options *o, sv_store **out)
   *out = NULL;
   sv_store *s;
   SV_CALL(SV_CALLOC(s, 1, "a store"));
+  s->refs = 1;
   sv_status st = SV_OK;
   if (o)
     s->o = *o;
@@ -245,15 +246,23 @@ fail:
   return st;
 }
 
+sv_store *sv_store_retain(sv_store *s)
+{
+  if (s)
+    __atomic_fetch_add(&s->refs, 1, __ATOMIC_RELAXED);
+  return s;
+}
+
 void sv_store_close(sv_store **s)
 {
-  if (s) {
+  if (s && *s && __atomic_sub_fetch(&(*s)->refs, 1, __ATOMIC_ACQ_REL) == 0)
     free(*s);
+  if (s)
     *s = NULL;
-  }
 }
 
 const char *sv_store_dir(const sv_store *s) { return s->dir; }
+int sv_store_half(const sv_store *s) { return s->o.half; }
 
 /* ---- input records: the record's bytes, then a version and an XXH64 of both ---- */
 

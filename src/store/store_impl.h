@@ -9,6 +9,7 @@
 struct sv_store {
   char dir[PATH_MAX];
   sv_store_options o;
+  int refs; /* sv_store_retain */
 };
 
 /* entries/HEX */

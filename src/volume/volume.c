@@ -5,11 +5,51 @@
 
 #include <math.h>
 #include <stdlib.h>
+#include <string.h>
+
+sv_volume *sv_volume_retain(const sv_volume *v)
+{
+  if (v) /* the count is not part of the volume's value: a const volume may be retained */
+    __atomic_fetch_add(&((sv_volume *)v)->refs_, 1, __ATOMIC_RELAXED);
+  return (sv_volume *)v;
+}
+
+int sv_volume_unshared(const sv_volume *v)
+{
+  return __atomic_load_n(&v->refs_, __ATOMIC_ACQUIRE) == 1;
+}
+
+sv_status sv_volume_take_tree(sv_volume *v, int b, sv_bono **out)
+{
+  sv_bono *t = v->blocks[b].tree;
+  *out = NULL;
+  if (!t)
+    return SV_OK;
+  if (sv_volume_unshared(v)) {
+    v->blocks[b].tree = NULL;
+    *out = t;
+    return SV_OK;
+  }
+  sv_bono *c = NULL;
+  SV_CALL(SV_CALLOC(c, 1, "a tree"));
+  *c = *t;
+  c->nodes = NULL;
+  if (SV_ALLOC(c->nodes, (size_t)(t->nnodes ? t->nnodes : 1), "tree nodes") != SV_OK) {
+    free(c);
+    return SV_ERR_NOMEM;
+  }
+  memcpy(c->nodes, t->nodes, sizeof *t->nodes * (size_t)t->nnodes);
+  *out = c;
+  return SV_OK;
+}
 
 void sv_volume_destroy(sv_volume **vp)
 {
   sv_volume *v = vp ? *vp : NULL;
   if (!v)
+    return;
+  *vp = NULL;
+  if (__atomic_sub_fetch(&v->refs_, 1, __ATOMIC_ACQ_REL) != 0)
     return;
   for (int b = 0; b < v->nblocks; ++b)
     sv_bono_destroy(&v->blocks[b].tree);
@@ -18,7 +58,6 @@ void sv_volume_destroy(sv_volume **vp)
   free(v->blocks);
   sv_layout_release(v->layout);
   free(v);
-  *vp = NULL;
 }
 
 sv_status sv_volume_build_trees(sv_volume *v, int leaf, float tol)
@@ -48,6 +87,7 @@ sv_status sv_volume_create(const sv_layout *l, const int *which, int n, int with
              which[b], l->n - 1);
   sv_volume *v;
   SV_CALL(SV_CALLOC(v, 1, "a volume"));
+  v->refs_ = 1;
   v->layout = sv_layout_retain(l);
   int64_t total = 0;
   for (int b = 0; b < n; ++b) {
@@ -126,4 +166,32 @@ size_t sv_volume_bytes(const sv_volume *v)
     if (v->blocks[b].tree)
       bytes += sizeof(sv_bono) + sizeof(sv_bono_node) * (size_t)v->blocks[b].tree->nnodes;
   return bytes;
+}
+
+static const char *const gradient_names[] = {"none", "vertex", "central", "auto"};
+
+sv_status sv_gradients_parse(const char *text, sv_gradients *out)
+{
+  for (int g = 0; g < 4; ++g)
+    if (text && !strcmp(text, gradient_names[g])) {
+      *out = (sv_gradients)g;
+      return SV_OK;
+    }
+  return sv_error(SV_ERR_ARG, "gradients '%s' are not none, vertex, central or auto", text ? text : "(null)");
+}
+
+const char *sv_gradients_name(sv_gradients g)
+{
+  return (unsigned)g < 4 ? gradient_names[g] : "?";
+}
+
+sv_status sv_compression_parse(const char *text, sv_compression *out)
+{
+  static const char *const names[] = {"blosc", "zip", "none"};
+  for (int i = 0; i < 3; ++i)
+    if (text && !strcmp(text, names[i])) {
+      *out = (sv_compression)i;
+      return SV_OK;
+    }
+  return sv_error(SV_ERR_ARG, "compression '%s' is none of blosc, zip, none", text ? text : "(null)");
 }

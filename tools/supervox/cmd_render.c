@@ -5,12 +5,11 @@
 #include "commands.h"
 #include "outputs.h"
 
+#include "supervox/image.h"
 #include "supervox/io.h"
 #include "supervox/log.h"
-#include "supervox/par.h"
-#include "supervox/render.h"
-#include "supervox/image.h"
-#include "volume_source.h"
+#include "supervox/pipeline.h"
+#include "volume_args.h"
 
 #include <cjson/cJSON.h>
 #include <math.h>
@@ -227,9 +226,9 @@ int cmd_render(int argc, char **argv)
     cli_say("supervox render: --field and -o are required (see --help)\n");
     return 2;
   }
-  volume_request rq;
+  sv_source_options rq;
   const volume_args va = {field, counts, res, clip, gradients, component, step_n, voxel_size, outside};
-  if (volume_request_parse("render", pos[0], &va, &rq))
+  if (volume_options_parse("render", &va, &rq))
     return 2;
   if (reference && (clip || shade || jitter || time_steps)) {
     cli_say("supervox render: --reference takes neither --clip, --shade, --jitter nor --time-steps\n");
@@ -238,7 +237,7 @@ int cmd_render(int argc, char **argv)
   int step_first = step_n, step_last = step_n, series = 0;
   if (time_steps) {
     int nsteps = 1;
-    if (!is_vdb_file(pos[0])) {
+    if (!sv_file_is_vdb(pos[0])) {
       sv_dataset *ds = NULL;
       if (sv_dataset_open(pos[0], &(sv_read_options){.allow_outside_pieces = outside}, &ds) != SV_OK)
         return report_failure();
@@ -253,31 +252,24 @@ int cmd_render(int argc, char **argv)
     series = 1;
     rq.step = step_first;
   }
-  if (shade && !strcmp(rq.gradients, "none"))
-    rq.gradients = "auto";
+  if (shade && rq.gradients == SV_GRADIENTS_NONE)
+    rq.gradients = SV_GRADIENTS_AUTO;
   const cli_mpi *mpi = cli_mpi_get();
   if (reference && mpi->rank > 0)
     return 0; /* the reference runs on rank 0 alone: it is the ground truth, not the fast path */
   const int spread = mpi->size > 1 && !reference; /* the volume spread over the ranks */
-  rq.nranks = spread ? mpi->size : 1;
-  rq.comm = mpi->comm;
-  if (strcmp(compositing, "direct") && strcmp(compositing, "binary-swap")) {
+  const MPI_Comm comm = spread ? mpi->comm : MPI_COMM_NULL;
+  sv_par_compositing how;
+  if (sv_compositing_parse(compositing, &how) != SV_OK) {
     cli_say("supervox render: --compositing must be direct or binary-swap\n");
     return 2;
   }
-  const sv_par_compositing how = !strcmp(compositing, "binary-swap") ? SV_PAR_BINARY_SWAP : SV_PAR_DIRECT_SEND;
   rq.ownership = how == SV_PAR_BINARY_SWAP ? SV_PAR_KD : SV_PAR_ROUND_ROBIN;
-  if (ownership && strcmp(ownership, "kd") && strcmp(ownership, "round-robin")) {
+  if (ownership && sv_ownership_parse(ownership, &rq.ownership) != SV_OK) {
     cli_say("supervox render: --ownership must be kd or round-robin\n");
     return 2;
   }
-  if (ownership)
-    rq.ownership = !strcmp(ownership, "kd") ? SV_PAR_KD : SV_PAR_ROUND_ROBIN;
-  if (!strcmp(partition, "replicate"))
-    rq.partition = -1;
-  else if (!strcmp(partition, "metis") || !strcmp(partition, "rcb"))
-    rq.partition = !strcmp(partition, "rcb") ? SV_PARTITION_RCB : SV_PARTITION_METIS;
-  else {
+  if (sv_distribution_parse(partition, &rq.distribution) != SV_OK) {
     cli_say("supervox render: --partition must be metis, rcb or replicate\n");
     return 2;
   }
@@ -333,13 +325,12 @@ int cmd_render(int argc, char **argv)
     return report_failure();
   }
   sv_store *store = NULL;
-  volume_result vr;
-  memset(&vr, 0, sizeof vr);
+  sv_source *src = NULL;
+  sv_frame *frame = NULL;
+  const sv_volume *vol = NULL;
   sv_transfer *tf = NULL;
   sv_mesh *mesh = NULL;
   float *rgba = NULL, *rgb = NULL;
-  int *frame_owner = NULL; /* where each supervoxel is rendered (load repartition) */
-  sv_layout *frame_layout = NULL; /* the layout with the supervoxels repartitions cut, if any */
   int status = 0;
   double t_render = 0, t_first = 0, t_write = 0, t_cast = 0, t_comp = 0;
   sv_render_stats total;
@@ -379,13 +370,14 @@ int cmd_render(int argc, char **argv)
       goto done;
     }
     rq.store = store;
-    if (volume_get(&rq, &vr) != SV_OK) {
+    rq.step = step_first;
+    if (sv_source_create_file(comm, pos[0], &rq, &src) != SV_OK || sv_source_volume(src, step_first, &vol) != SV_OK) {
       status = report_failure();
       goto done;
     }
-    memcpy(bounds, vr.layout->bounds, sizeof bounds);
-    lo = vr.v->range[0];
-    hi = vr.v->range[1];
+    memcpy(bounds, vol->layout->bounds, sizeof bounds);
+    lo = vol->range[0];
+    hi = vol->range[1];
   }
   if (range) {
     lo = rg[0];
@@ -441,8 +433,19 @@ int cmd_render(int argc, char **argv)
   const double base_eye[3] = {cam.eye[0], cam.eye[1], cam.eye[2]}, base_up[3] = {cam.up[0], cam.up[1], cam.up[2]};
   sv_par_composite_stats cs_total;
   memset(&cs_total, 0, sizeof cs_total);
-  /* load repartition: blocks move between ranks for rendering; resampling keeps vr.owner */
+  /* load repartition: blocks move between ranks for rendering; resampling keeps its owners */
   const int rebalance = spread && !no_rebalance && how == SV_PAR_DIRECT_SEND;
+  sv_frame_options fo;
+  sv_frame_options_init(&fo);
+  fo.render = o;
+  fo.compositing = how;
+  fo.rebalance = rebalance;
+  fo.imbalance = imbalance;
+  fo.max_cuts = max_cuts;
+  if (!reference && sv_frame_create(mpi->active ? mpi->comm : MPI_COMM_NULL, &fo, &frame) != SV_OK) {
+    status = report_failure();
+    goto done;
+  }
   int moved = 0;
   double imbalance_first = 0, imbalance_balanced = 0, t_balance = 0;
   int64_t balance_bytes = 0;
@@ -450,74 +453,29 @@ int cmd_render(int argc, char **argv)
   int cuts = 0;    /* supervoxels cut in two by repartitions */
   sv_progress bar;
   sv_progress_begin(&bar, "render", frames * (step_last - step_first + 1));
-  volume_result sum = vr; /* stage times over the steps */
+  sv_source_report sum; /* stage times over the steps */
+  memset(&sum, 0, sizeof sum);
+  if (src)
+    sum = *sv_source_last(src);
   for (int ts = step_first; ts <= step_last; ++ts) {
     if (ts > step_first) {
-      rq.step = ts;
-      const sv_status nst = volume_next_step(&rq, &vr);
-      if (nst == SV_OK) /* no volume is on the cut layout of the last step any more */
-        sv_layout_destroy(&frame_layout);
-      if (nst != SV_OK) {
+      if (sv_source_volume(src, ts, &vol) != SV_OK) {
         sv_progress_end(&bar);
         status = report_failure();
         goto done;
       }
-      sum.t_fingerprint += vr.t_fingerprint;
-      sum.t_read += vr.t_read;
-      sum.t_hash += vr.t_hash;
-      sum.t_load += vr.t_load;
-      sum.t_resample += vr.t_resample;
-      sum.t_gradients += vr.t_gradients;
-      sum.t_bono += vr.t_bono;
-      sum.t_store += vr.t_store;
-    }
-    if (rebalance) { /* this step's blocks are where resampling put them */
-      int *fo = realloc(frame_owner, sizeof(int) * (size_t)(vr.layout->n + 1));
-      if (sv_par_agree(mpi->comm, fo ? SV_OK : sv_error(SV_ERR_NOMEM, "out of memory for supervoxel owners")) != SV_OK) {
-        sv_progress_end(&bar);
-        status = report_failure();
-        goto done;
-      }
-      frame_owner = fo;
-      memcpy(frame_owner, vr.owner, sizeof(int) * (size_t)vr.layout->n);
+      const sv_source_report *p = sv_source_last(src);
+      sum.t_fingerprint += p->t_fingerprint;
+      sum.t_read += p->t_read;
+      sum.t_hash += p->t_hash;
+      sum.t_load += p->t_load;
+      sum.t_resample += p->t_resample;
+      sum.t_gradients += p->t_gradients;
+      sum.t_bono += p->t_bono;
+      sum.t_store += p->t_store;
     }
     for (int f = 0; f < frames; ++f) {
       orbit(&cam, base_eye, base_up, orbit_axis[0], 360.0 * f / frames);
-      if (rebalance) { /* for this view and transfer function, before the frame */
-        const double tb = sv_time_now();
-        int64_t *cost = malloc(sizeof(int64_t) * (size_t)(vr.v->nblocks + 1));
-        sv_status bst = cost ? sv_render_block_costs(vr.v, tf, &cam, &o, cost) : sv_error(SV_ERR_NOMEM, "out of memory");
-        sv_par_balance_stats bs;
-        memset(&bs, 0, sizeof bs);
-        bst = sv_par_agree(mpi->comm, bst);
-        if (bst == SV_OK && max_cuts != 0) { /* cut heavy supervoxels first, when whole moves cannot balance */
-          sv_layout *cut_layout = NULL;
-          int nc = 0;
-          bst = sv_par_split_heavy(mpi->comm, &vr.v, &frame_owner, &cost, imbalance, max_cuts < 0 ? 2 * mpi->size : max_cuts,
-                                   tf, &cam, &o, &cut_layout, &nc);
-          if (cut_layout) { /* the old volume, on the last cut layout, is gone */
-            sv_layout_destroy(&frame_layout);
-            frame_layout = cut_layout;
-          }
-          cuts += nc;
-        }
-        if (bst == SV_OK)
-          bst = sv_par_rebalance(mpi->comm, &vr.v, frame_owner, cost, imbalance, vr.from_store ? vr.entry : NULL, &bs);
-        free(cost);
-        if (bst != SV_OK) {
-          sv_progress_end(&bar);
-          status = report_failure();
-          goto done;
-        }
-        if (ts == step_first && f == 0) {
-          imbalance_first = bs.imbalance_before;
-          imbalance_balanced = bs.imbalance_after;
-        }
-        moved += bs.moved;
-        loaded += bs.loaded;
-        balance_bytes += bs.bytes_sent;
-        t_balance += sv_time_now() - tb;
-      }
       char name[4096];
       sv_render_stats rs;
       memset(&rs, 0, sizeof rs);
@@ -525,22 +483,32 @@ int cmd_render(int argc, char **argv)
       double times[1000];
       for (int k = 0; k < repeat && st == SV_OK; ++k) {
         const double t = sv_time_now();
-        sv_par_composite_stats cs;
-        memset(&cs, 0, sizeof cs);
+        sv_frame_stats fs;
+        memset(&fs, 0, sizeof fs);
         if (reference)
           st = sv_render_reference(mesh, sv_mesh_find_array(mesh, field, -1), component, tf, &cam,
                                    step > 0 ? step : unit / 50.0, rgba);
-        else if (mpi->active)
-          st = sv_par_render(mpi->comm, vr.v, tf, &cam, &o, how, 0, rgba, &rs, &cs);
         else
-          st = sv_render(vr.v, tf, &cam, &o, rgba, &rs);
-        if (k == repeat - 1) { /* the last, warm render: the first one pays page faults on fresh buffers */
-          cs_total.bytes_sent += cs.bytes_sent;
-          cs_total.bytes_received += cs.bytes_received;
-          cs_total.seconds_exchange += cs.seconds_exchange;
-          cs_total.seconds += cs.seconds;
+          st = sv_frame_render(frame, src, tf, &cam, rgba, &fs);
+        rs = fs.render;
+        if (k == 0 && rebalance) { /* the repartition of this view (repeats find it balanced) */
+          if (ts == step_first && f == 0) {
+            imbalance_first = fs.balance.imbalance_before;
+            imbalance_balanced = fs.balance.imbalance_after;
+          }
+          moved += fs.balance.moved;
+          loaded += fs.balance.loaded;
+          balance_bytes += fs.balance.bytes_sent;
+          cuts += fs.cuts;
+          t_balance += fs.seconds_balance;
         }
-        times[k] = sv_time_now() - t;
+        if (k == repeat - 1) { /* the last, warm render: the first one pays page faults on fresh buffers */
+          cs_total.bytes_sent += fs.composite.bytes_sent;
+          cs_total.bytes_received += fs.composite.bytes_received;
+          cs_total.seconds_exchange += fs.composite.seconds_exchange;
+          cs_total.seconds += fs.composite.seconds;
+        }
+        times[k] = sv_time_now() - t - (k == 0 ? fs.seconds_balance : 0);
       }
       t_first += times[0];
       t_render += sv_median(times, repeat);
@@ -571,10 +539,6 @@ int cmd_render(int argc, char **argv)
       }
       sv_progress_update(&bar, (ts - step_first) * frames + f + 1);
     }
-    /* pieces spread over ranks merge into any owners: the next step resamples straight into the
-     * balance this one found (each rank's whole-mesh map covers only its own supervoxels) */
-    if (rebalance && vr.distributed)
-      memcpy(vr.owner, frame_owner, sizeof(int) * (size_t)vr.layout->n);
   }
   sv_progress_end(&bar);
   /* bytes every rank sent, for the report */
@@ -596,7 +560,9 @@ int cmd_render(int argc, char **argv)
     cJSON_AddNumberToObject(j, "frames", frames);
     cJSON_AddNumberToObject(j, "ranks", spread ? mpi->size : 1);
     cJSON_AddStringToObject(j, "compositing", spread ? compositing : "none");
-    cJSON_AddStringToObject(j, "partition", !spread || vr.is_grid || vr.from_store ? "none" : vr.split ? partition : vr.distributed ? "pieces" : "replicate");
+    const sv_source_report *rp = src ? sv_source_last(src) : NULL;
+    const int from_store = rp && rp->origin == SV_ORIGIN_STORE;
+    cJSON_AddStringToObject(j, "partition", !spread || rp->is_grid || from_store ? "none" : rp->split ? partition : rp->distributed ? "pieces" : "replicate");
     if (rebalance) {
       cJSON *lb = cJSON_AddObjectToObject(j, "rebalance");
       cJSON_AddNumberToObject(lb, "threshold", imbalance);
@@ -611,8 +577,8 @@ int cmd_render(int argc, char **argv)
     cJSON_AddNumberToObject(j, "bytes_sent_mean", spread ? (double)bytes_sum / mpi->size : 0);
     cJSON_AddBoolToObject(j, "reference", reference);
     if (!reference) {
-      cJSON_AddBoolToObject(j, "from_store", vr.from_store);
-      cJSON_AddNumberToObject(j, "supervoxels", vr.layout->n);
+      cJSON_AddBoolToObject(j, "from_store", from_store);
+      cJSON_AddNumberToObject(j, "supervoxels", sv_source_layout(src)->n);
     }
     cJSON_AddNumberToObject(j, "supervoxels_drawn", total.supervoxels_drawn);
     cJSON_AddNumberToObject(j, "supervoxels_transparent", total.supervoxels_transparent);
@@ -643,7 +609,9 @@ int cmd_render(int argc, char **argv)
     cJSON_Delete(j);
   } else {
     printf("%s: %d frame(s) of %dx%d, field '%s' over [%.6g, %.6g]%s\n", out, frames, wh[0], wh[1], field, lo, hi,
-           reference ? ", reference (through the cells)" : vr.from_store ? ", volume from the store" : "");
+           reference                                                   ? ", reference (through the cells)"
+           : sv_source_last(src)->origin == SV_ORIGIN_STORE ? ", volume from the store"
+                                                                       : "");
     printf("time         before rendering %.3f s, render %.3f s (%.1f ms per frame), write %.3f s\n", before,
            t_render, 1e3 * t_render / frames, t_write);
     if (!reference)
@@ -653,13 +621,12 @@ int cmd_render(int argc, char **argv)
   }
 done:
   cli_inputs_free(&in);
-  free(frame_owner);
   free(rgba);
   free(rgb);
   sv_transfer_destroy(&tf);
   sv_mesh_destroy(&mesh);
-  volume_result_free(&vr);
-  sv_layout_destroy(&frame_layout); /* after the volume on it */
+  sv_frame_destroy(&frame);
+  sv_source_destroy(&src);
   sv_store_close(&store);
   return status;
 }

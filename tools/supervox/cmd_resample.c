@@ -3,16 +3,9 @@
 #include "commands.h"
 #include "outputs.h"
 
-#include "supervox/gradient.h"
-#include "supervox/io.h"
-#include "supervox/layout.h"
 #include "supervox/log.h"
-#include "supervox/resample.h"
-
-#include "core/atomic_file.h"
-#include "supervox/store.h"
-#include "sv_vdb.h"
-#include "volume_source.h"
+#include "supervox/pipeline.h"
+#include "volume_args.h"
 
 #include <cjson/cJSON.h>
 #include <math.h>
@@ -20,35 +13,6 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/resource.h>
-
-/* The global lattice as float32, x fastest, NaN outside the mesh (one lattice only). */
-static sv_status write_raw(const sv_volume *v, const char *path)
-{
-  const sv_layout *l = v->layout;
-  SV_CHECK(l->uniform, SV_ERR_ARG, "--raw needs an automatic layout (one lattice)");
-  const int64_t nx = l->global_dims[0], ny = l->global_dims[1], nz = l->global_dims[2];
-  float *all = malloc(sizeof(float) * (size_t)(nx * ny * nz));
-  SV_CHECK(all, SV_ERR_NOMEM, "out of memory for a %lldx%lldx%lld lattice", (long long)nx, (long long)ny, (long long)nz);
-  for (int64_t i = 0; i < nx * ny * nz; ++i)
-    all[i] = NAN;
-  for (int b = 0; b < v->nblocks; ++b) {
-    const sv_supervoxel *s = &l->sv[v->blocks[b].supervoxel];
-    for (int64_t k = 0; k < s->dims[2]; ++k)
-      for (int64_t j = 0; j < s->dims[1]; ++j)
-        for (int64_t i = 0; i < s->dims[0]; ++i)
-          all[(s->offset[0] + i) + nx * ((s->offset[1] + j) + ny * (s->offset[2] + k))] =
-              v->blocks[b].values[i + s->dims[0] * (j + s->dims[1] * k)];
-  }
-  sv_atomic_file *f = NULL;
-  sv_status st = sv_atomic_open(&f, path);
-  if (st == SV_OK)
-    st = sv_atomic_write(f, all, sizeof(float) * (size_t)(nx * ny * nz));
-  if (st == SV_OK)
-    st = sv_atomic_commit(&f);
-  sv_atomic_abort(&f);
-  free(all);
-  return st;
-}
 
 typedef struct tree_counts {
   int64_t nodes, leaves, homogeneous, empty;
@@ -73,10 +37,11 @@ static tree_counts count_trees(const sv_volume *v)
   return c;
 }
 
-static void print_json(const char *file, const volume_request *rq, const volume_result *res, const sv_store *store)
+static void print_json(const char *file, const sv_source_options *rq, const sv_volume *v, const sv_source_report *res,
+                       const sv_store *store)
 {
-  const sv_volume *v = res->v;
-  const sv_layout *l = res->layout;
+  const sv_layout *l = v->layout;
+  const int from_store = res->origin == SV_ORIGIN_STORE;
   const sv_resample_stats *s = &res->stats;
   const tree_counts tc = count_trees(v);
   struct rusage ru;
@@ -98,14 +63,14 @@ static void print_json(const char *file, const volume_request *rq, const volume_
   cJSON *rg = cJSON_AddArrayToObject(o, "range");
   cJSON_AddItemToArray(rg, cJSON_CreateNumber(v->range[0]));
   cJSON_AddItemToArray(rg, cJSON_CreateNumber(v->range[1]));
-  if (!res->from_store && !res->is_grid) {
+  if (!from_store && !res->is_grid) {
     cJSON_AddNumberToObject(o, "cells_used", (double)s->cells_used);
     cJSON_AddNumberToObject(o, "cells_degenerate", (double)s->cells_degenerate);
     cJSON_AddNumberToObject(o, "cells_inverted", (double)s->cells_inverted);
     cJSON_AddNumberToObject(o, "cells_ghost", (double)s->cells_ghost);
-    cJSON_AddNumberToObject(o, "map_bytes", (double)sv_resample_map_bytes(res->map));
+    cJSON_AddNumberToObject(o, "map_bytes", (double)res->map_bytes);
   }
-  cJSON_AddStringToObject(o, "gradients", res->gradients_used);
+  cJSON_AddStringToObject(o, "gradients", sv_gradients_name(res->gradients));
   cJSON_AddNumberToObject(o, "bono_nodes", (double)tc.nodes);
   cJSON_AddNumberToObject(o, "bono_leaves", (double)tc.leaves);
   cJSON_AddNumberToObject(o, "bono_homogeneous", (double)tc.homogeneous);
@@ -117,7 +82,7 @@ static void print_json(const char *file, const volume_request *rq, const volume_
     cJSON *so = cJSON_AddObjectToObject(o, "store");
     cJSON_AddStringToObject(so, "dir", sv_store_dir(store));
     cJSON_AddStringToObject(so, "key", hex);
-    cJSON_AddBoolToObject(so, "hit", res->from_store);
+    cJSON_AddBoolToObject(so, "hit", from_store);
     cJSON_AddBoolToObject(so, "written", res->stored);
   }
   cJSON *tm = cJSON_AddObjectToObject(o, "seconds");
@@ -140,10 +105,11 @@ static void print_json(const char *file, const volume_request *rq, const volume_
   cJSON_Delete(o);
 }
 
-static void print_text(const char *file, const volume_request *rq, const volume_result *res, const sv_store *store)
+static void print_text(const char *file, const sv_source_options *rq, const sv_volume *v, const sv_source_report *res,
+                       const sv_store *store)
 {
-  const sv_volume *v = res->v;
-  const sv_layout *l = res->layout;
+  const sv_layout *l = v->layout;
+  const int from_store = res->origin == SV_ORIGIN_STORE;
   const sv_resample_stats *s = &res->stats;
   const tree_counts tc = count_trees(v);
   struct rusage ru;
@@ -155,7 +121,7 @@ static void print_text(const char *file, const volume_request *rq, const volume_
          l->bounds[1], l->bounds[2], l->bounds[3], l->bounds[4], l->bounds[5]);
   printf("samples      %lld, active %lld (%.1f%%), value range [%.6g, %.6g]\n", (long long)samples,
          (long long)v->active, 100.0 * (double)v->active / (double)(samples ? samples : 1), v->range[0], v->range[1]);
-  if (!res->from_store && !res->is_grid)
+  if (!from_store && !res->is_grid)
     printf("cells        %lld used, %lld degenerate (skipped), %lld inverted, %lld ghost (not used)\n",
            (long long)s->cells_used, (long long)s->cells_degenerate, (long long)s->cells_inverted,
            (long long)s->cells_ghost);
@@ -168,19 +134,18 @@ static void print_text(const char *file, const volume_request *rq, const volume_
     char hex[33];
     sv_key_hex(&res->key, hex);
     printf("store        %s: entry %s %s\n", sv_store_dir(store), hex,
-           res->from_store ? "loaded (no read, no resampling)" : res->stored ? "written" : "not written");
+           from_store ? "loaded (no read, no resampling)" : res->stored ? "written" : "not written");
   }
-  if (res->from_store)
+  if (from_store)
     printf("time         fingerprint %.3f s, load %.3f s\n", res->t_fingerprint, res->t_load);
   else
     printf("time         read %.3f s, hash %.3f s, %s %.3f s (bin %.3f, locate and interpolate %.3f), gradients %.3f s, "
            "BONO %.3f s, store %.3f s\n",
            res->t_read, res->t_hash, res->is_grid ? "import" : "resample", res->t_resample, s->seconds_bin,
            s->seconds_locate, res->t_gradients, res->t_bono, res->t_store);
-  printf("memory       %s%.1f MB of samples, peak %.1f MB\n", res->map ? "" : "", (double)samples * 4.0 / 1e6,
-         (double)ru.ru_maxrss / 1024.0);
-  if (res->map)
-    printf("             map %.1f MB\n", (double)sv_resample_map_bytes(res->map) / 1e6);
+  printf("memory       %.1f MB of samples, peak %.1f MB\n", (double)samples * 4.0 / 1e6, (double)ru.ru_maxrss / 1024.0);
+  if (res->map_bytes)
+    printf("             map %.1f MB\n", (double)res->map_bytes / 1e6);
 }
 
 int cmd_resample(int argc, char **argv)
@@ -220,38 +185,39 @@ int cmd_resample(int argc, char **argv)
     fprintf(stderr, "supervox resample: --field is required (see --help)\n");
     return 2;
   }
-  volume_request rq;
+  sv_source_options rq;
   const volume_args va = {field, counts, res, clip, gradients, component, step, voxel_size, outside};
-  if (volume_request_parse("resample", pos[0], &va, &rq))
+  if (volume_options_parse("resample", &va, &rq))
     return 2;
   if (raw && cli_output_check_of(pos[0], outside, raw) != SV_OK)
     return report_failure();
   rq.leaf = leaf;
   rq.tol = tol;
   sv_store *store = NULL;
-  volume_result out;
-  memset(&out, 0, sizeof out);
+  sv_source *src = NULL;
+  const sv_volume *v = NULL;
   int status = 0;
   if (volume_open_store(store_dir, no_store, store_max, compression, half, &store) != SV_OK) {
     status = report_failure();
     goto done;
   }
   rq.store = store;
-  rq.half = half;
-  if (volume_get(&rq, &out) != SV_OK || (raw && write_raw(out.v, raw) != SV_OK)) {
+  if (sv_source_create_file(MPI_COMM_NULL, pos[0], &rq, &src) != SV_OK || sv_source_volume(src, step, &v) != SV_OK ||
+      (raw && sv_volume_write_raw(v, raw) != SV_OK)) {
     status = report_failure();
     goto done;
   }
+  const sv_source_report *rep = sv_source_last(src);
   if (json)
-    print_json(pos[0], &rq, &out, store);
+    print_json(pos[0], &rq, v, rep, store);
   else
-    print_text(pos[0], &rq, &out, store);
-  if (out.store_failed) { /* the store is this command's output: not writing it is a failure */
+    print_text(pos[0], &rq, v, rep, store);
+  if (rep->store_failed) { /* the store is this command's output: not writing it is a failure */
     fprintf(stderr, "supervox: error: the volume was resampled but not stored (see the warning above)\n");
     status = 1;
   }
 done:
-  volume_result_free(&out);
+  sv_source_destroy(&src);
   sv_store_close(&store);
   return status;
 }

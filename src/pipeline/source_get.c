@@ -1,9 +1,10 @@
-/* Volumes through the store: fingerprint the input, look up the entry, load it or make it. */
-#include "volume_source.h"
-#include "cli.h"
+/* Volumes through the cache and the store: fingerprint the input, look up the entry, load it or
+ * make it (read, resample, gradients, trees) and keep it. */
+#include "pipeline/pipeline_impl.h"
 
 #include "core/alloc.h"
 #include "core/files.h"
+#include "pipeline/cache_impl.h"
 
 #include "supervox/gradient.h"
 #include "supervox/io.h"
@@ -18,7 +19,7 @@
 #include <string.h>
 #include <xxhash.h>
 
-int is_vdb_file(const char *path)
+int sv_file_is_vdb(const char *path)
 {
   FILE *f = NULL;
   if (sv_fopen_input(path, &f) != SV_OK) { /* reading it as a mesh says what is wrong */
@@ -32,7 +33,7 @@ int is_vdb_file(const char *path)
   return n == 8 && m[0] == 0x20 && m[1] == 0x42 && m[2] == 0x44 && m[3] == 0x56 && !m[4] && !m[5] && !m[6] && !m[7];
 }
 
-static int rank_of(const volume_request *r)
+static int rank_of(const pl_request *r)
 {
   int rank = 0;
   if (r->nranks > 1)
@@ -40,7 +41,7 @@ static int rank_of(const volume_request *r)
   return rank;
 }
 
-void volume_result_free(volume_result *r)
+void pl_result_free(pl_result *r)
 {
   sv_coloring_destroy(&r->coloring);
   free(r->owner);
@@ -57,8 +58,13 @@ void volume_result_free(volume_result *r)
 
 /* With several ranks and several pieces, each rank reads its own pieces; a single file is cut
  * into pieces at rank 0 (or read whole by every rank); one rank reads the whole mesh. */
-static sv_status read_mesh(const volume_request *r, sv_dataset *ds, volume_result *out)
+static sv_status read_mesh(const pl_request *r, sv_dataset *ds, pl_result *out)
 {
+  if (r->memory) { /* the caller's: each rank its part when there are several */
+    out->use = r->memory;
+    out->distributed = r->nranks > 1;
+    return SV_OK;
+  }
   const char *names[1] = {r->field};
   sv_read_options ro;
   sv_read_options_init(&ro);
@@ -79,16 +85,17 @@ static sv_status read_mesh(const volume_request *r, sv_dataset *ds, volume_resul
     SV_CALL(sv_dataset_read(ds, r->step, &ro, &out->mesh));
   }
   out->t_read += sv_time_now() - t;
+  out->use = out->mesh;
   /* nothing to resample is said as such, not later as a field without finite values */
-  int64_t cells[2] = {out->mesh->ncells, out->mesh->skipped.lower_dimensional + out->mesh->skipped.polyhedra};
+  int64_t cells[2] = {out->use->ncells, out->use->skipped.lower_dimensional + out->use->skipped.polyhedra};
   if (r->nranks > 1 && out->distributed)
     SV_CHECK(MPI_Allreduce(MPI_IN_PLACE, cells, 2, MPI_INT64_T, MPI_SUM, r->comm) == MPI_SUCCESS, SV_ERR_MPI,
              "counting cells over the ranks failed");
   SV_CHECK(cells[0] > 0 || cells[1] == 0, SV_ERR_ARG,
            "%s: no volume cells to resample: its %lld cells are all lower-dimensional (triangles, lines, ...) or "
            "polyhedra, which supervox skips",
-           r->path, (long long)cells[1]);
-  SV_CHECK(cells[0] > 0, SV_ERR_ARG, "%s: the mesh has no cells to resample", r->path);
+           r->name, (long long)cells[1]);
+  SV_CHECK(cells[0] > 0, SV_ERR_ARG, "%s: the mesh has no cells to resample", r->name);
   return SV_OK;
 }
 
@@ -112,15 +119,16 @@ static void warn_gradient_overflow(const sv_volume *v)
 
 /* The gradients the request asks for, of out->v; vertex gradients color the mesh's elements
  * once (out->coloring) and reuse the coloring for later time steps. */
-static sv_status gradients_of(const volume_request *r, volume_result *out)
+static sv_status gradients_of(const pl_request *r, pl_result *out)
 {
   const double t = sv_time_now();
-  const sv_mesh *m = out->mesh;
-  int mode = !strcmp(r->gradients, "vertex") ? 1 : !strcmp(r->gradients, "central") ? 2 : !strcmp(r->gradients, "auto") ? 3 : 0;
+  const sv_mesh *m = out->use;
+  int mode = r->gradients == SV_GRADIENTS_VERTEX ? 1 : r->gradients == SV_GRADIENTS_CENTRAL ? 2
+             : r->gradients == SV_GRADIENTS_AUTO ? 3 : 0;
   const sv_array *a = sv_mesh_find_array(m, r->field, SV_POINT_DATA);
   if (mode == 3) /* with pieces each rank would judge its own: central, the same everywhere */
     mode = out->distributed || sv_gradient_prefer_central(m, out->layout) || !a ? 2 : 1;
-  out->gradients_used = mode == 1 ? "vertex" : mode == 2 ? "central" : "none";
+  out->gradients_used = mode == 1 ? SV_GRADIENTS_VERTEX : mode == 2 ? SV_GRADIENTS_CENTRAL : SV_GRADIENTS_NONE;
   if (mode == 1) {
     const int empty = out->distributed && m->ncells == 0; /* a rank left without pieces */
     sv_status st = empty || a ? SV_OK : sv_error(SV_ERR_ARG, "--gradients vertex needs point data; '%s' is cell data",
@@ -150,9 +158,9 @@ static sv_status gradients_of(const volume_request *r, volume_result *out)
   return SV_OK;
 }
 
-static sv_status resample_mesh(const volume_request *r, volume_result *out)
+static sv_status resample_mesh(const pl_request *r, pl_result *out)
 {
-  const sv_mesh *m = out->mesh;
+  const sv_mesh *m = out->use;
   sv_field fd = {r->field, -1, r->component};
   double t = sv_time_now();
   if (r->nranks > 1) {
@@ -189,7 +197,7 @@ static sv_status hash_file(const char *path, sv_key *out)
 
 /* The record of a float grid: the file's content hash, its active voxels' index box and its
  * transform (the clip window is applied in grid_layout, not recorded). */
-static sv_status grid_record(const volume_request *r, sv_vdb_grid *g, sv_input_record *rec)
+static sv_status grid_record(const pl_request *r, sv_vdb_grid *g, sv_input_record *rec)
 {
   memset(rec, 0, sizeof *rec);
   sv_vdb_info info;
@@ -222,7 +230,7 @@ static sv_status grid_record(const volume_request *r, sv_vdb_grid *g, sv_input_r
 
 /* The voxels the volume covers: the active box, cut to the voxels whose centres lie in the
  * clip window. */
-static sv_status grid_box(const volume_request *r, const sv_input_record *rec, int32_t lo[3], int32_t dims[3])
+static sv_status grid_box(const pl_request *r, const sv_input_record *rec, int32_t lo[3], int32_t dims[3])
 {
   for (int d = 0; d < 3; ++d) {
     double a = rec->index_lo[d], b = (double)rec->index_lo[d] + rec->index_dims[d] - 1;
@@ -240,7 +248,7 @@ static sv_status grid_box(const volume_request *r, const sv_input_record *rec, i
 
 /* The grid's lattice, cut into supervoxels: sample (i, j, k) of supervoxel s is grid voxel
  * lo + s.offset + (i, j, k), lo from grid_box. */
-static sv_status grid_layout(const volume_request *r, const int32_t lo[3], const int32_t dims[3],
+static sv_status grid_layout(const pl_request *r, const int32_t lo[3], const int32_t dims[3],
                              const sv_input_record *rec, sv_layout **out)
 {
   sv_layout_options o = r->layout;
@@ -257,7 +265,7 @@ static sv_status grid_layout(const volume_request *r, const int32_t lo[3], const
   return sv_layout_create(bounds, &o, out);
 }
 
-static sv_status import_grid(const volume_request *r, const int32_t lo[3], sv_vdb_grid *g, volume_result *out)
+static sv_status import_grid(const pl_request *r, const int32_t lo[3], sv_vdb_grid *g, pl_result *out)
 {
   SV_CHECK(sv_vdb_grid_type(g) == SV_VDB_FLOAT, SV_ERR_UNSUPPORTED, "%s: grid '%s' is not a float grid", r->path,
            r->field);
@@ -317,12 +325,12 @@ static sv_status import_grid(const volume_request *r, const int32_t lo[3], sv_vd
     SV_CALL(sv_par_volume_totals(r->comm, out->v));
   out->t_resample = sv_time_now() - t;
   t = sv_time_now();
-  SV_CHECK(strcmp(r->gradients, "vertex") != 0, SV_ERR_ARG, "%s: a grid has no vertices: use --gradients central",
+  SV_CHECK(r->gradients != SV_GRADIENTS_VERTEX, SV_ERR_ARG, "%s: a grid has no vertices: use --gradients central",
            r->path);
-  out->gradients_used = "none";
-  if (strcmp(r->gradients, "none") != 0) {
+  out->gradients_used = SV_GRADIENTS_NONE;
+  if (r->gradients != SV_GRADIENTS_NONE) {
     SV_CALL(r->nranks > 1 ? sv_par_gradients_central(r->comm, out->v, out->owner) : sv_volume_gradients_central(out->v));
-    out->gradients_used = "central";
+    out->gradients_used = SV_GRADIENTS_CENTRAL;
   }
   out->t_gradients = sv_time_now() - t;
   return SV_OK;
@@ -332,7 +340,7 @@ static sv_status import_grid(const volume_request *r, const int32_t lo[3], sv_vd
 
 /* Half-float storage: round the samples first, so the trees and ranges describe the values the
  * store gives back, bit for bit. Blocks with values beyond the half range stay in full. */
-static void round_half(volume_result *out)
+static void round_half(pl_result *out)
 {
   sv_volume *v = out->v;
   int64_t beyond = 0;
@@ -363,7 +371,7 @@ static void round_half(volume_result *out)
             (long long)beyond);
 }
 
-static sv_status finish(const volume_request *r, volume_result *out)
+static sv_status finish(const pl_request *r, pl_result *out)
 {
   if (r->half && r->store)
     round_half(out);
@@ -377,7 +385,8 @@ static sv_status finish(const volume_request *r, volume_result *out)
     sv_status st = r->nranks > 1 ? sv_par_gather_volume(r->comm, out->v, 0, &whole) : SV_OK;
     if (st == SV_OK && rank_of(r) == 0) {
       char real[4096];
-      st = sv_store_put(r->store, &out->key, whole ? whole : out->v, realpath(r->path, real) ? real : r->path,
+      st = sv_store_put(r->store, &out->key, whole ? whole : out->v,
+                        r->path && realpath(r->path, real) ? real : r->name,
                         out->time);
       out->stored = st == SV_OK;
     }
@@ -394,7 +403,7 @@ static sv_status finish(const volume_request *r, volume_result *out)
 /* Loads the entry when the store has it; 0 with out->v NULL when not (or when it was damaged). */
 /* Over several ranks each loads the blocks it owns; the entry counts only if every rank got its
  * blocks (a damaged copy is then left to a single process to rebuild). */
-static sv_status try_store_ranks(const volume_request *r, volume_result *out)
+static sv_status try_store_ranks(const pl_request *r, pl_result *out)
 {
   const double t = sv_time_now();
   int rank, *owned = NULL, n = 0;
@@ -405,12 +414,20 @@ static sv_status try_store_ranks(const volume_request *r, volume_result *out)
   if (st == SV_OK)
     st = sv_store_load(out->entry, owned, n, &out->v);
   free(owned);
-  int loaded = st == SV_OK;
-  MPI_Allreduce(MPI_IN_PLACE, &loaded, 1, MPI_INT, MPI_MIN, r->comm);
+  int got[2] = {st == SV_OK, st == SV_ERR_CORRUPT}; /* loaded everywhere, damaged somewhere */
+  got[1] = -got[1];
+  MPI_Allreduce(MPI_IN_PLACE, got, 2, MPI_INT, MPI_MIN, r->comm);
+  const int loaded = got[0], damaged = got[1] < 0;
   out->t_load = sv_time_now() - t;
   if (!loaded) {
     if (st != SV_OK && st != SV_ERR_NOT_FOUND)
       SV_WARN("the store entry cannot be used on every rank, resampling: %s", sv_last_error());
+    if (damaged && rank == 0) { /* rank 0 writes the entry again: its copy goes first */
+      if (out->entry)
+        sv_store_discard(r->store, out->entry);
+      else
+        sv_store_discard_broken(r->store, &out->key);
+    }
     sv_volume_destroy(&out->v);
     sv_store_entry_close(&out->entry);
     sv_error_clear();
@@ -418,11 +435,12 @@ static sv_status try_store_ranks(const volume_request *r, volume_result *out)
   }
   out->layout = sv_store_entry_layout(out->entry);
   out->from_store = 1;
+  out->origin = SV_ORIGIN_STORE;
   out->gradients_used = r->gradients;
   return sv_par_volume_totals(r->comm, out->v); /* the whole volume's range on every rank */
 }
 
-static sv_status try_store(const volume_request *r, volume_result *out)
+static sv_status try_store(const pl_request *r, pl_result *out)
 {
   if (!r->store)
     return SV_OK;
@@ -436,6 +454,7 @@ static sv_status try_store(const volume_request *r, volume_result *out)
   if (st == SV_OK) {
     out->layout = sv_store_entry_layout(out->entry);
     out->from_store = 1;
+    out->origin = SV_ORIGIN_STORE;
     out->gradients_used = r->gradients;
     return SV_OK;
   }
@@ -458,7 +477,54 @@ static sv_status try_store(const volume_request *r, volume_result *out)
   return st;
 }
 
-static void make_key(const volume_request *r, const sv_input_record *rec, const sv_layout *l, sv_key *key)
+/* The cache holds this process's blocks: over ranks, those of its rank under that split. */
+static sv_key cache_key(const pl_request *r, const pl_result *out)
+{
+  if (r->nranks <= 1)
+    return out->key;
+  int rank = 0;
+  MPI_Comm_rank(r->comm, &rank);
+  const int who[4] = {rank, r->nranks, (int)r->ownership, out->distributed};
+  unsigned char buf[sizeof out->key.bytes + sizeof who];
+  memcpy(buf, out->key.bytes, sizeof out->key.bytes);
+  memcpy(buf + sizeof out->key.bytes, who, sizeof who);
+  XXH128_canonical_t c;
+  XXH128_canonicalFromHash(&c, XXH3_128bits(buf, sizeof buf));
+  sv_key k;
+  memcpy(k.bytes, c.digest, sizeof k.bytes);
+  return k;
+}
+
+/* The resident volume of out->key, when every rank has its part in its cache. */
+static void try_resident(const pl_request *r, pl_result *out)
+{
+  if (!r->cache)
+    return;
+  const sv_key k = cache_key(r, out);
+  sv_volume *v = sv_cache_get(r->cache, &k);
+  int hit = v != NULL;
+  if (r->nranks > 1)
+    MPI_Allreduce(MPI_IN_PLACE, &hit, 1, MPI_INT, MPI_MIN, r->comm);
+  if (!hit) {
+    sv_volume_destroy(&v);
+    return;
+  }
+  out->v = v;
+  out->layout = v->layout;
+  out->from_cache = 1;
+  out->origin = SV_ORIGIN_RESIDENT;
+  out->gradients_used = r->gradients;
+}
+
+static void keep_resident(const pl_request *r, const pl_result *out)
+{
+  if (r->cache && out->v && !out->from_cache) {
+    const sv_key k = cache_key(r, out);
+    sv_cache_put(r->cache, &k, out->v);
+  }
+}
+
+static void make_key(const pl_request *r, const sv_input_record *rec, const sv_layout *l, sv_key *key)
 {
   sv_volume_params p = {rec, r->field, r->component, l, r->gradients, r->leaf, (float)r->tol, r->half};
   sv_volume_key(&p, key);
@@ -467,21 +533,21 @@ static void make_key(const volume_request *r, const sv_input_record *rec, const 
 /* Over several ranks every stage ends with all of them agreeing on its status, so a rank that
  * fails (a missing piece, a field absent from one) stops the others instead of leaving them
  * waiting in the next collective. */
-static sv_status agreed(const volume_request *r, sv_status st)
+static sv_status agreed(const pl_request *r, sv_status st)
 {
   return r->nranks > 1 ? sv_par_agree(r->comm, st) : st;
 }
 
 /* A failure about the mesh's content (a field out of range), named by the input's file. */
-static sv_status of_input(const volume_request *r, sv_status st)
+static sv_status of_input(const pl_request *r, sv_status st)
 {
-  if (st != SV_OK && strncmp(sv_last_error(), r->path, strlen(r->path)))
-    return sv_error_prefix(st, "%s", r->path);
+  if (st != SV_OK && strncmp(sv_last_error(), r->name, strlen(r->name)))
+    return sv_error_prefix(st, "%s", r->name);
   return st;
 }
 
 /* Over several ranks, which one owns each supervoxel of out->layout. */
-static sv_status assign_owners(const volume_request *r, volume_result *out)
+static sv_status assign_owners(const pl_request *r, pl_result *out)
 {
   if (r->nranks <= 1)
     return SV_OK;
@@ -489,7 +555,25 @@ static sv_status assign_owners(const volume_request *r, volume_result *out)
   return sv_par_assign(out->layout, r->nranks, r->ownership, out->owner);
 }
 
-static sv_status get_grid(const volume_request *r, volume_result *out)
+/* The record of an input from the cache or the store, when either has one for its fingerprint. */
+static int known_record(const pl_request *r, const sv_key *fp, int kind, sv_input_record *rec)
+{
+  int have = r->cache && pl_cache_record_get(r->cache, fp, rec) == SV_OK && rec->kind == kind;
+  if (!have && r->store)
+    have = sv_store_input_get(r->store, fp, rec) == SV_OK && rec->kind == kind;
+  sv_error_clear();
+  return have;
+}
+
+static void keep_record(const pl_request *r, const sv_key *fp, const sv_input_record *rec)
+{
+  if (r->cache)
+    pl_cache_record_put(r->cache, fp, rec);
+  if (r->store && sv_store_input_put(r->store, fp, rec) != SV_OK)
+    SV_WARN("%s", sv_last_error());
+}
+
+static sv_status get_grid(const pl_request *r, pl_result *out)
 {
   out->is_grid = 1;
   sv_input_record rec;
@@ -498,10 +582,9 @@ static sv_status get_grid(const volume_request *r, volume_result *out)
   int have = 0;
   double t = sv_time_now();
   const char *files[1] = {r->path};
-  if (r->store) {
+  if (r->store || r->cache) {
     SV_CALL(sv_input_fingerprint(files, 1, r->field, 0, &fp));
-    have = sv_store_input_get(r->store, &fp, &rec) == SV_OK && rec.kind == 1;
-    sv_error_clear();
+    have = known_record(r, &fp, 1, &rec);
   }
   out->t_fingerprint = sv_time_now() - t;
   sv_vdb_grid *g = NULL;
@@ -512,8 +595,10 @@ static sv_status get_grid(const volume_request *r, volume_result *out)
     t = sv_time_now();
     sv_status st = agreed(r, grid_record(r, g, &rec));
     out->t_hash = sv_time_now() - t;
-    if (st == SV_OK && r->store && rank_of(r) == 0 && sv_store_input_put(r->store, &fp, &rec) != SV_OK)
-      SV_WARN("%s", sv_last_error());
+    if (st == SV_OK && (r->store || r->cache) && rank_of(r) == 0)
+      keep_record(r, &fp, &rec);
+    else if (st == SV_OK && r->cache)
+      pl_cache_record_put(r->cache, &fp, &rec);
     if (st != SV_OK) {
       sv_vdb_grid_destroy(&g);
       return st;
@@ -531,10 +616,12 @@ static sv_status get_grid(const volume_request *r, volume_result *out)
   if (st == SV_OK) {
     make_key(r, &rec, out->layout, &out->key);
     out->key_global = 1; /* from the file's bytes, the same on every rank */
-    st = try_store(r, out);
+    try_resident(r, out);
+    if (!out->v)
+      st = try_store(r, out);
   }
   if (st == SV_OK && !out->v) {
-    if (out->from_store == 0 && !g) {
+    if (!g) {
       t = sv_time_now();
       st = agreed(r, sv_vdb_read(r->path, r->field, NULL, &g));
       out->t_read += sv_time_now() - t;
@@ -544,37 +631,43 @@ static sv_status get_grid(const volume_request *r, volume_result *out)
     if (st == SV_OK)
       st = agreed(r, finish(r, out));
   }
+  if (st == SV_OK)
+    keep_resident(r, out);
   sv_vdb_grid_destroy(&g);
   return st;
 }
 
-static sv_status get_mesh(const volume_request *r, volume_result *out)
+/* The fingerprint of a file's step: the files' identities (sizes, times, inodes), not their bytes. */
+static sv_status file_fingerprint(const pl_request *r, sv_dataset *ds, sv_key *fp)
+{
+  const int np = sv_dataset_pieces(ds, r->step);
+  const char **files = malloc(sizeof *files * (size_t)(np + 1));
+  SV_CHECK(files, SV_ERR_NOMEM, "out of memory");
+  files[0] = r->path;
+  for (int i = 0; i < np; ++i)
+    files[i + 1] = sv_dataset_piece_path(ds, r->step, i);
+  const sv_status st = sv_input_fingerprint(files, np + 1, r->field, r->step, fp);
+  free(files);
+  return st;
+}
+
+static sv_status get_mesh(const pl_request *r, pl_result *out)
 {
   sv_dataset *ds = NULL;
-  SV_CALL(agreed(r, sv_dataset_open(r->path, &(sv_read_options){.allow_outside_pieces = r->allow_outside_pieces}, &ds)));
+  if (!r->memory)
+    SV_CALL(agreed(r, sv_dataset_open(r->path, &(sv_read_options){.allow_outside_pieces = r->allow_outside_pieces}, &ds)));
   sv_status st = SV_OK;
   sv_input_record rec;
   memset(&rec, 0, sizeof rec);
   sv_key fp;
   int have = 0;
-  const char **files = NULL;
   double t = sv_time_now();
-  if (r->store) {
-    const int np = sv_dataset_pieces(ds, r->step);
-    files = malloc(sizeof *files * (size_t)(np + 1));
-    SV_TRY(st, agreed(r, files ? SV_OK : sv_error(SV_ERR_NOMEM, "out of memory")), done);
-    files[0] = r->path;
-    for (int i = 0; i < np; ++i)
-      files[i + 1] = sv_dataset_piece_path(ds, r->step, i);
-    int rank = 0;
-    if (r->nranks > 1)
-      MPI_Comm_rank(r->comm, &rank);
-    if (rank == 0) { /* one rank asks: the files' identity may differ between nodes */
-      st = sv_input_fingerprint(files, np + 1, r->field, r->step, &fp);
-      have = st == SV_OK && sv_store_input_get(r->store, &fp, &rec) == SV_OK && rec.kind == 0;
+  if (ds && (r->store || r->cache)) {
+    if (rank_of(r) == 0) { /* one rank asks: the files' identity may differ between nodes */
+      st = file_fingerprint(r, ds, &fp);
+      have = st == SV_OK && known_record(r, &fp, 0, &rec);
     }
     SV_TRY(st, agreed(r, st), done);
-    sv_error_clear();
     if (r->nranks > 1) {
       MPI_Bcast(&have, 1, MPI_INT, 0, r->comm);
       MPI_Bcast(&rec, (int)sizeof rec, MPI_BYTE, 0, r->comm);
@@ -585,54 +678,63 @@ static sv_status get_mesh(const volume_request *r, volume_result *out)
     SV_TRY(st, read_mesh(r, ds, out), done);
     t = sv_time_now();
     /* a rank left without pieces (more ranks than pieces) has no arrays to describe */
-    if (!(out->distributed && out->mesh->ncells == 0))
-      SV_TRY(st, agreed(r, sv_input_record_of(out->mesh, r->field, &rec)), done);
+    if (!(out->distributed && out->use->ncells == 0))
+      SV_TRY(st, agreed(r, sv_input_record_of(out->use, r->field, &rec)), done);
     else
       SV_TRY(st, agreed(r, SV_OK), done);
     if (out->distributed)
-      rec.time = sv_dataset_time(ds, r->step);
+      rec.time = ds ? sv_dataset_time(ds, r->step) : r->memory_time;
+    else if (r->memory)
+      rec.time = r->memory_time;
     out->t_hash = sv_time_now() - t;
     /* pieces over ranks give each rank a record of its own pieces: only a whole mesh's is kept */
-    if (r->store && !out->distributed && rank_of(r) == 0 && sv_store_input_put(r->store, &fp, &rec) != SV_OK)
-      SV_WARN("%s", sv_last_error());
+    if (ds && (r->store || r->cache) && !out->distributed && rank_of(r) == 0)
+      keep_record(r, &fp, &rec);
+    else if (ds && r->cache && !out->distributed)
+      pl_cache_record_put(r->cache, &fp, &rec);
   }
   /* a single process's key: the whole mesh here, or pieces read as one process merges them (each
    * sample from the lowest rank is from the lowest cell). A cut file's merge breaks ties between
    * cells on a shared face by rank, not by cell: its volume is not quite a single process's. */
-  const int cut = r->nranks > 1 && r->partition >= 0 && sv_dataset_pieces(ds, r->step) == 1;
+  const int cut = ds && r->nranks > 1 && r->partition >= 0 && sv_dataset_pieces(ds, r->step) == 1;
   out->key_global = !cut && (have || !out->distributed);
   out->time = rec.time;
   if (out->distributed && !have) /* the layout covers every rank's pieces */
-    SV_TRY(st, sv_par_bounds(r->comm, out->mesh, rec.bounds), done);
+    SV_TRY(st, sv_par_bounds(r->comm, out->use, rec.bounds), done);
   SV_TRY(st, agreed(r, sv_layout_create(rec.bounds, &r->layout, &out->own_layout)), done);
   out->layout = out->own_layout;
   SV_TRY(st, agreed(r, assign_owners(r, out)), done);
   make_key(r, &rec, out->layout, &out->key);
-  SV_TRY(st, try_store(r, out), done);
+  try_resident(r, out);
+  if (!out->v)
+    SV_TRY(st, try_store(r, out), done);
   if (out->v)
     goto done;
-  if (!out->mesh)
+  if (!out->use)
     SV_TRY(st, read_mesh(r, ds, out), done);
   SV_TRY(st, agreed(r, of_input(r, resample_mesh(r, out))), done);
   SV_TRY(st, agreed(r, finish(r, out)), done);
 done:
-  free(files);
+  if (st == SV_OK)
+    keep_resident(r, out);
   sv_dataset_destroy(&ds);
   return st;
 }
 
-sv_status volume_get(const volume_request *r, volume_result *out)
+sv_status pl_get(const pl_request *r, pl_result *out)
 {
   memset(out, 0, sizeof *out);
-  const sv_status st = is_vdb_file(r->path) ? get_grid(r, out) : get_mesh(r, out);
+  const sv_status st = !r->memory && sv_file_is_vdb(r->path) ? get_grid(r, out) : get_mesh(r, out);
   if (st != SV_OK)
-    volume_result_free(out);
+    pl_result_free(out);
   return st;
 }
 
 /* 1 when b has a's points and cells, bit for bit: a's map holds for b. */
 static int same_geometry(const sv_mesh *a, const sv_mesh *b)
 {
+  if (a == b)
+    return 1;
   if (a->npoints != b->npoints || a->ncells != b->ncells)
     return 0;
   if (a->ncells == 0)
@@ -643,113 +745,113 @@ static int same_geometry(const sv_mesh *a, const sv_mesh *b)
          !memcmp(a->cell_types, b->cell_types, (size_t)a->ncells);
 }
 
-sv_status volume_next_step(const volume_request *r, volume_result *out)
+/* The whole way again, for a volume that has nothing to reuse. */
+static sv_status again(const pl_request *r, pl_result *out)
 {
-  if (out->from_store || out->is_grid || !out->mesh) { /* nothing to reuse: the whole way */
-    volume_result_free(out);
-    return volume_get(r, out);
+  pl_result_free(out);
+  return pl_get(r, out);
+}
+
+sv_status pl_next(const pl_request *r, pl_result *out)
+{
+  /* every rank reuses its map, or every rank goes the whole way: the paths' collectives differ.
+   * Over ranks, one that fills no supervoxel has no map, and needs none. */
+  int reuse = !(out->from_store || out->from_cache || out->is_grid || !out->use || (!out->map && r->nranks <= 1));
+  if (r->nranks > 1)
+    MPI_Allreduce(MPI_IN_PLACE, &reuse, 1, MPI_INT, MPI_MIN, r->comm);
+  if (!reuse)
+    return again(r, out);
+  if (r->cache && !r->memory) { /* a resident volume of a known file costs no read */
+    pl_result probe;
+    memset(&probe, 0, sizeof probe);
+    sv_dataset *ds = NULL;
+    sv_input_record rec;
+    sv_key fp;
+    int have = 0;
+    if (sv_dataset_open(r->path, &(sv_read_options){.allow_outside_pieces = r->allow_outside_pieces}, &ds) == SV_OK &&
+        file_fingerprint(r, ds, &fp) == SV_OK)
+      have = known_record(r, &fp, 0, &rec);
+    sv_error_clear();
+    sv_dataset_destroy(&ds);
+    if (r->nranks > 1)
+      MPI_Allreduce(MPI_IN_PLACE, &have, 1, MPI_INT, MPI_MIN, r->comm);
+    if (have) {
+      probe.distributed = out->distributed;
+      make_key(r, &rec, out->layout, &probe.key);
+      try_resident(r, &probe);
+      if (probe.v) { /* keep the map and mesh for the steps after */
+        sv_volume_destroy(&out->v);
+        out->v = probe.v;
+        out->key = probe.key;
+        out->time = rec.time;
+        out->origin = SV_ORIGIN_RESIDENT;
+        out->stored = 0;
+        out->t_fingerprint = out->t_read = out->t_hash = out->t_load = out->t_store = out->t_bono = out->t_gradients =
+            out->t_resample = 0;
+        return SV_OK;
+      }
+    }
   }
   sv_dataset *ds = NULL;
-  SV_CALL(agreed(r, sv_dataset_open(r->path, &(sv_read_options){.allow_outside_pieces = r->allow_outside_pieces}, &ds)));
-  volume_result next;
+  if (!r->memory)
+    SV_CALL(agreed(r, sv_dataset_open(r->path, &(sv_read_options){.allow_outside_pieces = r->allow_outside_pieces}, &ds)));
+  pl_result next;
   memset(&next, 0, sizeof next);
   next.distributed = out->distributed;
   next.split = out->split; /* cut the same way as the step before */
   out->split = NULL;
-  sv_status st = read_mesh(r, ds, &next);
+  sv_status st = agreed(r, read_mesh(r, ds, &next));
   out->split = next.split;
   next.split = NULL;
   /* the same cells on every rank, or every rank maps again (a moving or adapted mesh) */
-  int same = st == SV_OK && same_geometry(out->mesh, next.mesh) && next.distributed == out->distributed;
+  int same = st == SV_OK && same_geometry(out->use, next.use) && next.distributed == out->distributed;
   if (st == SV_OK && r->nranks > 1)
     MPI_Allreduce(MPI_IN_PLACE, &same, 1, MPI_INT, MPI_MIN, r->comm);
   if (st == SV_OK && !same) {
-    SV_INFO("%s: step %d has other cells than the step before: resampling it from the start", r->path, r->step);
+    SV_INFO("%s: step %d has other cells than the step before: resampling it from the start", r->name, r->step);
     sv_mesh_destroy(&next.mesh);
     sv_dataset_destroy(&ds);
-    volume_result_free(out);
-    return volume_get(r, out);
+    return again(r, out);
   }
   /* from here on out keeps its layout, map and coloring, and takes the new mesh and volume */
   if (st == SV_OK) {
-    sv_mesh_destroy(&out->mesh);
-    out->mesh = next.mesh;
-    next.mesh = NULL;
+    if (next.mesh) {
+      sv_mesh_destroy(&out->mesh);
+      out->mesh = next.mesh;
+      next.mesh = NULL;
+    }
+    out->use = next.use;
     out->t_read = next.t_read;
-    out->time = sv_dataset_steps(ds) > 1 ? sv_dataset_time(ds, r->step) : out->mesh->time;
+    out->time = r->memory ? r->memory_time : sv_dataset_steps(ds) > 1 ? sv_dataset_time(ds, r->step) : out->use->time;
     sv_volume_destroy(&out->v);
     out->t_fingerprint = out->t_hash = out->t_load = out->t_store = out->t_bono = out->t_gradients = 0;
-    out->stored = 0;
+    out->stored = out->store_failed = 0;
+    out->origin = SV_ORIGIN_GATHERED;
     const sv_field fd = {r->field, -1, r->component};
     const double t = sv_time_now();
-    st = r->nranks > 1 ? sv_par_resample_again(r->comm, out->map, out->mesh, out->distributed, out->layout, out->owner, &fd,
+    st = r->nranks > 1 ? sv_par_resample_again(r->comm, out->map, out->use, out->distributed, out->layout, out->owner, &fd,
                                                &out->v)
-                       : sv_resample(out->map, out->mesh, &fd, &out->v);
+                       : sv_resample(out->map, out->use, &fd, &out->v);
     st = of_input(r, st);
     out->t_resample = sv_time_now() - t;
   }
   /* the key of this step: from the whole mesh, which pieces over ranks do not have */
   out->key_global = r->nranks <= 1 || !out->distributed;
-  if (st == SV_OK && r->store && out->key_global) {
+  if (st == SV_OK && (r->store || r->cache)) {
     sv_input_record rec;
-    st = sv_input_record_of(out->mesh, r->field, &rec);
-    if (st == SV_OK)
+    st = out->distributed && out->use->ncells == 0 ? SV_OK : sv_input_record_of(out->use, r->field, &rec);
+    if (st == SV_OK && !(out->distributed && out->use->ncells == 0))
       make_key(r, &rec, out->layout, &out->key);
   }
   if (st == SV_OK)
     st = agreed(r, gradients_of(r, out));
   if (st == SV_OK)
     st = agreed(r, finish(r, out));
+  if (st == SV_OK)
+    keep_resident(r, out);
+  sv_mesh_destroy(&next.mesh); /* NULL once taken */
   sv_dataset_destroy(&ds);
   if (st != SV_OK)
-    volume_result_free(out);
+    pl_result_free(out);
   return st;
-}
-
-/* The store options every volume command shares. */
-sv_status volume_open_store(const char *dir, int no_store, const char *max, const char *compression, int half,
-                            sv_store **out)
-{
-  *out = NULL;
-  if (no_store)
-    return SV_OK;
-  sv_store_options so;
-  sv_store_options_init(&so);
-  so.dir = dir;
-  so.half = half;
-  if (max)
-    SV_CALL(sv_parse_size(max, &so.max_bytes));
-  sv_vdb_compression c;
-  SV_CALL(sv_vdb_parse_compression(compression, &c));
-  so.compression = (int)c;
-  return sv_store_open(&so, out);
-}
-
-
-int volume_request_parse(const char *cmd, const char *path, const volume_args *a, volume_request *rq)
-{
-  memset(rq, 0, sizeof *rq);
-  rq->partition = SV_PARTITION_METIS;
-  sv_layout_options_init(&rq->layout);
-  rq->layout.voxel_size = a->voxel_size;
-  if ((strcmp(a->counts, "auto") && sv_parse_triple(a->counts, rq->layout.counts, "--supervoxels") != SV_OK) ||
-      sv_parse_triple(a->resolution, rq->layout.resolution, "--resolution") != SV_OK ||
-      (a->clip && sv_parse_box(a->clip, rq->layout.clip, "--clip") != SV_OK)) {
-    cli_say("supervox %s: %s\n", cmd, sv_last_error());
-    return 2;
-  }
-  if (strcmp(a->gradients, "vertex") && strcmp(a->gradients, "central") && strcmp(a->gradients, "auto") &&
-      strcmp(a->gradients, "none")) {
-    cli_say("supervox %s: --gradients must be none, vertex, central or auto\n", cmd);
-    return 2;
-  }
-  rq->layout.has_clip = a->clip != NULL;
-  rq->path = path;
-  rq->field = a->field;
-  rq->allow_outside_pieces = a->allow_outside_pieces;
-  rq->component = a->component;
-  rq->step = a->step;
-  rq->gradients = a->gradients;
-  rq->leaf = 8;
-  return 0;
 }

@@ -1,0 +1,191 @@
+/* supervox: the way from an input to a picture, as one library API for the command, the server
+ * and simulations.
+ *
+ *   sv_cache   resident volumes under a byte budget (least recently used go first), keyed as
+ *              the store keys them, so a process that keeps running answers a new viewpoint or
+ *              transfer function from memory;
+ *   sv_source  an input (a .vtu, .pvtu, .pvd, .vtk or .vdb file, or a mesh in memory) with the
+ *              field, component, step, lattice and store options: it yields the volume of a
+ *              step and field, from the cache, the store, or by resampling (and then writes the
+ *              store), and says where it came from and what each stage cost; a new step or field
+ *              of a mesh it has mapped costs a gather;
+ *   sv_frame   one picture of a source's volume: per-frame costs, cuts and load repartition
+ *              over ranks, ray casting and compositing.
+ *
+ * Communicators: a source and a frame work over the communicator given to their create call
+ * (duplicated; MPI_COMM_NULL, or MPI not initialized, means alone). Every call on an object made
+ * over a communicator of more than one rank is collective over it; each function says so. A
+ * failure on one rank is returned on every rank (the lowest failing rank's message).
+ *
+ * Lifetimes: every object is made by its create call and freed by its destroy call (NULL is
+ * fine); an object keeps references to what it uses (a source to its cache and store, a
+ * returned volume to its layout), so they may be destroyed in any order. Volumes are reference
+ * counted (volume.h): a volume returned by sv_source_volume stays valid until the next call on
+ * that source or its destruction; sv_volume_retain keeps it longer.
+ */
+#pragma once
+
+#include "supervox/layout.h"
+#include "supervox/mesh.h"
+#include "supervox/par.h"
+#include "supervox/render.h"
+#include "supervox/resample.h"
+#include "supervox/store.h"
+#include "supervox/volume.h"
+
+#include <mpi.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* ---- choices ---- */
+
+/* How a single mesh file (not pieces) goes over ranks. */
+typedef enum sv_distribution {
+  SV_DISTRIBUTE_METIS = 0, /* rank 0 reads it and sends each rank a METIS piece (one layer of overlap) */
+  SV_DISTRIBUTE_RCB,       /* the same by coordinate bisection */
+  SV_DISTRIBUTE_REPLICATE  /* every rank reads the whole file */
+} sv_distribution;
+sv_status sv_distribution_parse(const char *text, sv_distribution *out); /* "metis", "rcb", "replicate" */
+const char *sv_distribution_name(sv_distribution d);
+sv_status sv_ownership_parse(const char *text, sv_par_ownership *out);       /* "round-robin", "kd" */
+sv_status sv_compositing_parse(const char *text, sv_par_compositing *out);   /* "direct", "binary-swap" */
+const char *sv_compositing_name(sv_par_compositing c);
+
+/* ---- resident volumes ---- */
+
+typedef struct sv_cache sv_cache;
+typedef struct sv_cache_stats {
+  size_t bytes, budget;
+  int volumes;
+  int64_t hits, misses, evictions;
+} sv_cache_stats;
+
+/* A cache keeping at most `budget` bytes of volumes (0: none is kept). Not collective; each
+ * process (rank) has its own and keeps its own blocks. Thread safe. */
+sv_status sv_cache_create(size_t budget, sv_cache **out);
+void sv_cache_destroy(sv_cache **c);
+/* The volume under key (a new reference for the caller, who destroys it), or NULL. */
+sv_volume *sv_cache_get(sv_cache *c, const sv_key *key);
+/* Keeps v (a new reference) under key, evicting the least recently used beyond the budget; a
+ * volume larger than the whole budget is not kept. */
+void sv_cache_put(sv_cache *c, const sv_key *key, const sv_volume *v);
+void sv_cache_stats_get(sv_cache *c, sv_cache_stats *out);
+
+/* ---- sources ---- */
+
+typedef struct sv_source sv_source;
+
+typedef struct sv_source_options {
+  const char *field;          /* array name (a grid's name in a .vdb); required */
+  int component;              /* -1: the magnitude of a vector (the value of a scalar) */
+  int step;                   /* time step of a .pvd series */
+  sv_layout_options layout;   /* lattice, supervoxels, clip window */
+  sv_gradients gradients;
+  int leaf;                   /* BONO leaf size (a power of two, 2..64; 0: 8) */
+  double tol;                 /* BONO homogeneity tolerance */
+  sv_store *store;            /* NULL: no store; the source keeps a reference */
+  sv_cache *cache;            /* NULL: nothing resident beyond the source's last volume */
+  sv_par_ownership ownership; /* over ranks: which rank resamples which supervoxel */
+  sv_distribution distribution;
+  int allow_outside_pieces;   /* sv_read_options.allow_outside_pieces */
+} sv_source_options;
+void sv_source_options_init(sv_source_options *o);
+
+/* Where a volume came from. */
+typedef enum sv_origin {
+  SV_ORIGIN_RESAMPLED = 0, /* resampled from the mesh (or imported from a .vdb grid) in this call */
+  SV_ORIGIN_STORE,         /* loaded from the store */
+  SV_ORIGIN_RESIDENT,      /* the cache (or the source) had it in memory */
+  SV_ORIGIN_GATHERED       /* a new step or field of a mapped mesh: read and gathered through the map */
+} sv_origin;
+const char *sv_origin_name(sv_origin o);
+
+typedef struct sv_source_report {
+  sv_origin origin;
+  int stored;              /* written to the store in this call */
+  int store_failed;        /* the store was to be written and could not be (a warning said why) */
+  int is_grid;             /* the input is a .vdb grid */
+  int distributed;         /* each rank holds only its pieces of the mesh */
+  int split;               /* a single file was cut into pieces over the ranks */
+  sv_gradients gradients;  /* made (vertex or central), or asked for when loaded */
+  double time;             /* of the step */
+  sv_key key;              /* the volume's key in the store and the cache */
+  sv_resample_stats stats; /* when resampled */
+  size_t map_bytes;        /* of the resampling map kept for the next step or field (0: none) */
+  /* seconds spent in each stage by this call */
+  double t_fingerprint, t_read, t_hash, t_resample, t_gradients, t_bono, t_load, t_store;
+} sv_source_report;
+
+/* Collective over comm. A file (.vtu, .pvtu, .pvd, .vtk, .vdb by its content). Nothing is read
+ * beyond what checks the file (the dataset's structure); the volume comes with sv_source_volume. */
+sv_status sv_source_create_file(MPI_Comm comm, const char *path, const sv_source_options *o, sv_source **out);
+/* Collective over comm. A mesh in memory that the caller owns and keeps unchanged while the
+ * source uses it (each rank its own part, its duplicate ghost cells flagged, when comm has more
+ * than one rank; or the whole mesh on every rank). `name` names it in messages and the store.
+ * After the simulation changes the mesh's values, sv_source_set_mesh says so. */
+sv_status sv_source_create_mesh(MPI_Comm comm, const sv_mesh *m, const char *name, const sv_source_options *o,
+                                sv_source **out);
+/* Collective. A new mesh (a new time step, same or other cells) for a source made from memory. */
+sv_status sv_source_set_mesh(sv_source *s, const sv_mesh *m, double time);
+void sv_source_destroy(sv_source **s);
+
+/* Collective. The volume of the options' field and component at `step` (a file's step; ignored
+ * for a mesh in memory), this rank's blocks over ranks. Valid until the next call on s. */
+sv_status sv_source_volume(sv_source *s, int step, const sv_volume **out);
+/* Collective. Another field (or component) for the following sv_source_volume calls. */
+sv_status sv_source_select(sv_source *s, const char *field, int component);
+/* Time steps of the input (1 for a single file or a mesh in memory). */
+int sv_source_steps(const sv_source *s);
+/* What the last sv_source_volume did. */
+const sv_source_report *sv_source_last(const sv_source *s);
+/* The layout of the last volume (NULL before one), and over ranks which rank resampled each
+ * supervoxel (NULL alone). */
+const sv_layout *sv_source_layout(const sv_source *s);
+const int *sv_source_owners(const sv_source *s);
+/* The mesh the last volume was resampled from in this process (NULL when it came from the store,
+ * a grid or the cache). */
+const sv_mesh *sv_source_mesh(const sv_source *s);
+const char *sv_source_name(const sv_source *s);
+/* 1 when path starts with OpenVDB's magic number (a .vdb file, whatever its name). */
+int sv_file_is_vdb(const char *path);
+
+/* ---- frames ---- */
+
+typedef struct sv_frame sv_frame;
+
+typedef struct sv_frame_options {
+  sv_render_options render;
+  sv_par_compositing compositing; /* over ranks */
+  int rebalance;                  /* over ranks (direct send): move supervoxels off overloaded ranks before each frame */
+  double imbalance;               /* ... that render more than 1 + imbalance times the average (0.05) */
+  int max_cuts;                   /* supervoxels a repartition may cut in two per frame (-1: twice the ranks) */
+  int root;                       /* the rank that receives the image */
+} sv_frame_options;
+void sv_frame_options_init(sv_frame_options *o);
+
+typedef struct sv_frame_stats {
+  sv_render_stats render;
+  sv_par_composite_stats composite;
+  sv_par_balance_stats balance;
+  int cuts;                       /* supervoxels cut in two before this frame */
+  double seconds, seconds_balance;
+} sv_frame_stats;
+
+/* Collective over comm (duplicated; MPI_COMM_NULL: alone). */
+sv_status sv_frame_create(MPI_Comm comm, const sv_frame_options *o, sv_frame **out);
+void sv_frame_destroy(sv_frame **f);
+/* Collective. One image of the source's last volume (sv_source_volume first) through transfer
+ * function tf from camera cam: premultiplied RGBA, cam->width x cam->height floats x 4, into
+ * rgba at the root rank (unused elsewhere, may be NULL). Repartitions persist from frame to
+ * frame of the same volume; a new volume starts from the source's owners. */
+sv_status sv_frame_render(sv_frame *f, sv_source *s, const sv_transfer *tf, const sv_camera *cam, float *rgba,
+                          sv_frame_stats *stats);
+
+/* The library's version, "MAJOR.MINOR.PATCH". */
+const char *sv_version(void);
+
+#ifdef __cplusplus
+}
+#endif

@@ -1,0 +1,78 @@
+/* What the pipeline's files share: the request a source makes of its input, and its state. */
+#pragma once
+
+#include "supervox/gradient.h"
+#include "supervox/log.h"
+#include "supervox/pipeline.h"
+
+#include <mpi.h>
+
+/* One volume asked of an input. */
+typedef struct pl_request {
+  const char *path;          /* a mesh (.vtu, .pvtu, .pvd, .vtk) or a .vdb file; NULL for a mesh in memory */
+  const sv_mesh *memory;     /* a mesh in memory (not owned), or NULL */
+  const char *name;          /* the input's name in messages and the store */
+  double memory_time;        /* its time */
+  const char *field;         /* array name, or grid name in a .vdb */
+  int component;             /* -1: magnitude */
+  int step;
+  sv_layout_options layout;
+  sv_gradients gradients;
+  int leaf;
+  double tol;
+  sv_store *store;           /* NULL: no store */
+  sv_cache *cache;           /* NULL: none */
+  int half;                  /* the store writes 16-bit floats */
+  /* more than one rank: each gets the blocks of the supervoxels it owns (sv_par_owner), from
+   * its pieces of a .pvtu or from the whole file; comm is then the job's ranks */
+  int nranks;
+  MPI_Comm comm;
+  sv_par_ownership ownership;
+  int partition;             /* a single mesh file over ranks: rank 0 cuts it into pieces by this
+                                sv_partition_method (sv_par_read_split), or -1: every rank reads it */
+  int allow_outside_pieces;
+} pl_request;
+
+/* The volume of a request and what made it. */
+typedef struct pl_result {
+  sv_volume *v;
+  const sv_layout *layout;   /* the volume's (a reference the volume holds) */
+  sv_origin origin;
+  int from_store;            /* loaded from the store */
+  int from_cache;            /* found in the resident cache */
+  int stored, store_failed, is_grid, distributed;
+  int key_global;            /* key names the volume as a single process would: the store may take it */
+  sv_key key;
+  sv_resample_stats stats;
+  double time;
+  sv_gradients gradients_used;
+  double t_fingerprint, t_read, t_hash, t_resample, t_gradients, t_bono, t_load, t_store;
+  /* owned */
+  sv_layout *own_layout;
+  sv_store_entry *entry;
+  sv_mesh *mesh;             /* read from the file (NULL for a mesh in memory) */
+  const sv_mesh *use;        /* the mesh resampled: mesh, or the one in memory */
+  sv_resample_map *map;
+  sv_coloring *coloring;
+  int *owner;                /* more than one rank: the rank of each supervoxel */
+  sv_par_split *split;
+} pl_result;
+
+/* source_get.c: SV_OK with *out filled, or a failure with its message. A damaged store entry is
+ * reported as a warning, removed, and rebuilt; a failure to write the store is a warning.
+ * Collective over r->comm with more than one rank. */
+sv_status pl_get(const pl_request *r, pl_result *out);
+void pl_result_free(pl_result *r);
+/* The volume of another step or field of the same input: through out's map (and coloring) when
+ * out was resampled in this process and the cells did not change; else the whole way. */
+sv_status pl_next(const pl_request *r, pl_result *out);
+/* The store entry a frame's repartition may load blocks from (NULL when not from the store). */
+const sv_store_entry *pl_source_entry(const sv_source *s);
+/* Over ranks, for the next step of pieces: where the frames found the balance. */
+void pl_source_take_owners(sv_source *s, const int *owner, int n);
+/* The source's communicator and ranks. */
+MPI_Comm pl_source_comm(const sv_source *s, int *nranks);
+/* A count that changes whenever the source's volume does. */
+int64_t pl_source_generation(const sv_source *s);
+/* The source's last volume, or NULL. */
+const sv_volume *pl_source_volume(const sv_source *s);
