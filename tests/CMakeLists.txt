@@ -90,3 +90,10 @@ add_test(NAME test_safety_cli COMMAND ${SV_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/t
 add_test(NAME test_full_disk COMMAND ${SV_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_full_disk.py $<TARGET_FILE:supervox>
          ${CMAKE_CURRENT_BINARY_DIR}/full_disk_work)
 set_tests_properties(test_safety_cli test_full_disk PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
+
+# Installation (issue 14): `cmake --install` into a temporary prefix, the consumer in
+# tests/consumers built against it (CMake package and pkg-config, shared and static), its
+# picture against the installed command's.
+add_test(NAME test_install COMMAND ${SV_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_install.py ${CMAKE_COMMAND}
+         ${PROJECT_BINARY_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/consumers ${PROJECT_SOURCE_DIR} ${PROJECT_VERSION})
+set_tests_properties(test_install PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
