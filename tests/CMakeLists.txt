@@ -48,6 +48,8 @@ endfunction()
 sv_mpi_test(test_mpi_read 1 2 3 4)
 sv_mpi_test(test_mpi_render 1 2 3 4 8)
 sv_mpi_test(test_mpi_split 1 2 3 4 8)
+# supervox's own communicator: made once per user communicator, errors returned (issue 14)
+sv_mpi_test(test_mpi_comm 1 2)
 
 # The command line, and the real meshes of ../shared/realdata (skipped when absent).
 add_test(NAME test_cli COMMAND ${SV_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_cli.py $<TARGET_FILE:supervox>

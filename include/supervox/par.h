@@ -1,6 +1,21 @@
-/* supervox: the MPI side of reading. Every function here takes the caller's communicator,
- * duplicates it for its own messages and frees the duplicate before returning; none uses
- * MPI_COMM_WORLD. MPI must be initialized by the caller.
+/* supervox: the MPI side. Every function here takes the caller's communicator and never talks
+ * on it, nor on MPI_COMM_WORLD; MPI must be initialized by the caller.
+ *
+ * supervox's own communicator: the first call on a communicator duplicates it (MPI_Comm_dup, so
+ * that first call is collective over it even for a function that is otherwise not) and caches
+ * the duplicate on it as an attribute; every later call on that communicator, or on the
+ * duplicate itself, uses the cached one. It is freed when the caller frees their communicator
+ * (MPI_Comm_free; the predefined ones at MPI_Finalize). A communicator the caller makes with
+ * MPI_Comm_dup of theirs gets its own on first use (the attribute is not copied).
+ *
+ * Errors: the duplicate returns MPI's errors (MPI_ERRORS_RETURN) instead of aborting, and a
+ * failing MPI call becomes SV_ERR_MPI with a message ending in MPI_Error_string's text; the
+ * caller's error handler is neither changed nor called. A failure on some ranks only is
+ * agreed on as described for each call, where the call says so; an MPI error inside an
+ * exchange may leave the partners of the failing rank waiting.
+ *
+ * Threads: call these from one thread at a time (MPI_THREAD_FUNNELED is enough); the cache of
+ * communicators is not locked. Each call below says whether it is collective.
  */
 #pragma once
 

@@ -103,7 +103,7 @@ sv_status sv_par_rebalance(MPI_Comm user_comm, sv_volume **vp, int *owner, const
   const int nold = v->nblocks; /* v goes when the moves are done */
   MPI_Comm comm;
   int rank, P;
-  SV_CALL(par_dup(user_comm, &comm, &rank, &P));
+  SV_CALL(par_comm(user_comm, &comm, &rank, &P));
   const double t0 = MPI_Wtime();
   int *keep = NULL, *incoming = NULL;
   par_blocks pb;
@@ -124,9 +124,9 @@ sv_status sv_par_rebalance(MPI_Comm user_comm, sv_volume **vp, int *owner, const
   }
   /* every rank can read from the store, or none does; then the supervoxels it holds as loaded
    * are read there by their new ranks, and only the others (cut since) are sent */
-  int use_store = entry != NULL;
-  if (st == SV_OK && moves > 0 && MPI_Allreduce(MPI_IN_PLACE, &use_store, 1, MPI_INT, MPI_MIN, comm) != MPI_SUCCESS)
-    st = sv_error(SV_ERR_MPI, "MPI_Allreduce failed");
+  int use_store = entry != NULL, err = MPI_SUCCESS;
+  if (st == SV_OK && moves > 0)
+    st = par_mpi_check(MPI_Allreduce(MPI_IN_PLACE, &use_store, 1, MPI_INT, MPI_MIN, comm), "MPI_Allreduce of the store's use");
 #define STORED(k) (use_store && in_store(entry, v->layout, ids[k]))
   int nstored = 0;
   /* the moves: senders post their blocks, receivers take them in ascending global index */
@@ -170,12 +170,14 @@ sv_status sv_par_rebalance(MPI_Comm user_comm, sv_volume **vp, int *owner, const
     if (st == SV_OK) {
       for (int b = 0, k = pb.first; b < v->nblocks; ++b, ++k)
         if (to[k] != rank && !STORED(k))
-          MPI_Isend(&heads[k], (int)sizeof heads[k], MPI_BYTE, to[k], 3, comm, &req[nreq++]);
+          nreq += par_keep(MPI_Isend(&heads[k], (int)sizeof heads[k], MPI_BYTE, to[k], 3, comm, &req[nreq]), &err);
       for (int k = 0; k < nb; ++k) /* in the order their senders post them (non-overtaking) */
         if (to[k] == rank && from[k] != rank && !STORED(k))
-          MPI_Recv(&arrivals[narrive++].h, (int)sizeof(block_header), MPI_BYTE, from[k], 3, comm, MPI_STATUS_IGNORE);
-      if (nreq && MPI_Waitall(nreq, req, MPI_STATUSES_IGNORE) != MPI_SUCCESS)
-        st = sv_error(SV_ERR_MPI, "MPI_Waitall of block headers failed");
+          par_keep(MPI_Recv(&arrivals[narrive++].h, (int)sizeof(block_header), MPI_BYTE, from[k], 3, comm,
+                            MPI_STATUS_IGNORE), &err);
+      if (nreq)
+        par_keep(MPI_Waitall(nreq, req, MPI_STATUSES_IGNORE), &err);
+      st = par_mpi_check(err, "exchanging block headers");
       nreq = 0;
       for (int i = 0; st == SV_OK && i < narrive; ++i) {
         arrivals[i].grid = malloc((size_t)(arrivals[i].h.grid_bytes > 0 ? arrivals[i].h.grid_bytes : 1));
@@ -190,24 +192,29 @@ sv_status sv_par_rebalance(MPI_Comm user_comm, sv_volume **vp, int *owner, const
       for (int b = 0, k = pb.first; b < v->nblocks; ++b, ++k) {
         if (to[k] == rank || STORED(k))
           continue;
-        MPI_Isend(bytes[b].grid, (int)bytes[b].grid_bytes, MPI_BYTE, to[k], 4, comm, &req[nreq++]);
+        nreq += par_keep(MPI_Isend(bytes[b].grid, (int)bytes[b].grid_bytes, MPI_BYTE, to[k], 4, comm, &req[nreq]), &err);
         if (bytes[b].tree_bytes)
-          MPI_Isend(bytes[b].tree, (int)bytes[b].tree_bytes, MPI_BYTE, to[k], 5, comm, &req[nreq++]);
+          nreq += par_keep(MPI_Isend(bytes[b].tree, (int)bytes[b].tree_bytes, MPI_BYTE, to[k], 5, comm, &req[nreq]),
+                           &err);
         sent += (int64_t)(sizeof heads[k] + bytes[b].grid_bytes + bytes[b].tree_bytes);
       }
       for (int k = 0, i = 0; k < nb; ++k) {
         if (!(to[k] == rank && from[k] != rank) || STORED(k))
           continue;
         arrival *a = &arrivals[i++];
-        MPI_Recv(a->grid, (int)a->h.grid_bytes, MPI_BYTE, from[k], 4, comm, MPI_STATUS_IGNORE);
+        int rerr = MPI_SUCCESS;
+        par_keep(MPI_Recv(a->grid, (int)a->h.grid_bytes, MPI_BYTE, from[k], 4, comm, MPI_STATUS_IGNORE), &rerr);
         if (a->h.tree_bytes)
-          MPI_Recv(a->tree, (int)a->h.tree_bytes, MPI_BYTE, from[k], 5, comm, MPI_STATUS_IGNORE);
-        if (st != SV_OK) /* receive the rest all the same, so no sender is left waiting */
+          par_keep(MPI_Recv(a->tree, (int)a->h.tree_bytes, MPI_BYTE, from[k], 5, comm, MPI_STATUS_IGNORE), &rerr);
+        par_keep(rerr, &err);
+        if (st != SV_OK || rerr != MPI_SUCCESS) /* receive the rest all the same, so no sender is left waiting */
           continue;
         st = par_block_decode(a, from[k], &nv->blocks[sv_volume_block_of(nv, ids[k])], v->layout);
       }
-      if (nreq && MPI_Waitall(nreq, req, MPI_STATUSES_IGNORE) != MPI_SUCCESS && st == SV_OK)
-        st = sv_error(SV_ERR_MPI, "MPI_Waitall of moving supervoxels failed");
+      if (nreq)
+        par_keep(MPI_Waitall(nreq, req, MPI_STATUSES_IGNORE), &err);
+      if (st == SV_OK)
+        st = par_mpi_check(err, "moving supervoxels between ranks");
       st = sv_par_agree(comm, st);
     }
     nin = narrive; /* what the arrivals hold, to free */
@@ -243,6 +250,5 @@ sv_status sv_par_rebalance(MPI_Comm user_comm, sv_volume **vp, int *owner, const
     free(arrivals[i].tree);
   }
   free(arrivals);
-  MPI_Comm_free(&comm);
   return st;
 }

@@ -88,9 +88,9 @@ static sv_status gather_rows(MPI_Comm comm, int root, int width, int height, row
     }
   }
   st = sv_par_agree(comm, st);
-  if (st == SV_OK &&
-      MPI_Gatherv(mine, 4 * width * (b - a), MPI_FLOAT, out, gc, gd, MPI_FLOAT, root, comm) != MPI_SUCCESS)
-    st = sv_error(SV_ERR_MPI, "MPI_Gatherv of the image failed");
+  if (st == SV_OK)
+    st = par_mpi_check(MPI_Gatherv(mine, 4 * width * (b - a), MPI_FLOAT, out, gc, gd, MPI_FLOAT, root, comm),
+                       "MPI_Gatherv of the image at rank %d", root);
   free(gc);
   free(gd);
   return st;
@@ -171,7 +171,7 @@ sv_status sv_par_composite(MPI_Comm user_comm, const sv_subimage *subs, int n, i
   SV_CHECK(width > 0 && height > 0, SV_ERR_ARG, "image of %d x %d pixels", width, height);
   MPI_Comm comm;
   int rank, P;
-  SV_CALL(par_dup(user_comm, &comm, &rank, &P));
+  SV_CALL(par_comm(user_comm, &comm, &rank, &P));
   const double t0 = MPI_Wtime();
   int *sc = NULL, *sd = NULL, *rc = NULL, *rd = NULL;
   char *sendbuf = NULL, *recvbuf = NULL;
@@ -190,8 +190,8 @@ sv_status sv_par_composite(MPI_Comm user_comm, const sv_subimage *subs, int n, i
     st = pack(subs, n, height, P, sc, sd, &sendbuf);
   /* every rank must reach the exchange, or learn that one cannot */
   st = sv_par_agree(comm, st);
-  if (st == SV_OK && MPI_Alltoall(sc, 1, MPI_INT, rc, 1, MPI_INT, comm) != MPI_SUCCESS)
-    st = sv_error(SV_ERR_MPI, "MPI_Alltoall of sub-image sizes failed");
+  if (st == SV_OK)
+    st = par_mpi_check(MPI_Alltoall(sc, 1, MPI_INT, rc, 1, MPI_INT, comm), "MPI_Alltoall of sub-image sizes");
   for (int q = 0; st == SV_OK && q < P; ++q) {
     rd[q] = (int)received;
     received += rc[q];
@@ -204,8 +204,9 @@ sv_status sv_par_composite(MPI_Comm user_comm, const sv_subimage *subs, int n, i
     st = SV_ALLOC(strip, 4 * (size_t)width * (size_t)(s1 - s0 ? s1 - s0 : 1), "an image strip");
   st = sv_par_agree(comm, st);
   const double t1 = MPI_Wtime();
-  if (st == SV_OK && MPI_Alltoallv(sendbuf, sc, sd, MPI_BYTE, recvbuf, rc, rd, MPI_BYTE, comm) != MPI_SUCCESS)
-    st = sv_error(SV_ERR_MPI, "MPI_Alltoallv of sub-images failed");
+  if (st == SV_OK)
+    st = par_mpi_check(MPI_Alltoallv(sendbuf, sc, sd, MPI_BYTE, recvbuf, rc, rd, MPI_BYTE, comm),
+                       "MPI_Alltoallv of sub-images");
   const double t2 = MPI_Wtime();
   if (st == SV_OK)
     st = unpack(recvbuf, received, width, s0, s1, &mine, &nmine);
@@ -227,7 +228,6 @@ sv_status sv_par_composite(MPI_Comm user_comm, const sv_subimage *subs, int n, i
   free(recvbuf);
   free(mine);
   free(strip);
-  MPI_Comm_free(&comm);
   return st;
 }
 
@@ -275,11 +275,13 @@ static sv_status swap_with(MPI_Comm comm, int q, int width, float *c, float *z, 
   SV_CALL(check_count(4 * ns, "binary swap"));
   SV_CALL(check_count(4 * nr, "binary swap"));
   MPI_Request rq[4];
-  MPI_Irecv(buf, (int)(4 * nr), MPI_FLOAT, q, 1, comm, &rq[0]);
-  MPI_Irecv(buf + 4 * nr, (int)nr, MPI_FLOAT, q, 2, comm, &rq[1]);
-  MPI_Isend(c + 4 * (int64_t)a * width, (int)(4 * ns), MPI_FLOAT, q, 1, comm, &rq[2]);
-  MPI_Isend(z + (int64_t)a * width, (int)ns, MPI_FLOAT, q, 2, comm, &rq[3]);
-  SV_CHECK(MPI_Waitall(4, rq, MPI_STATUSES_IGNORE) == MPI_SUCCESS, SV_ERR_MPI, "binary swap with rank %d failed", q);
+  int n = 0, err = MPI_SUCCESS; /* a failed post leaves no request to wait for */
+  n += par_keep(MPI_Irecv(buf, (int)(4 * nr), MPI_FLOAT, q, 1, comm, &rq[n]), &err);
+  n += par_keep(MPI_Irecv(buf + 4 * nr, (int)nr, MPI_FLOAT, q, 2, comm, &rq[n]), &err);
+  n += par_keep(MPI_Isend(c + 4 * (int64_t)a * width, (int)(4 * ns), MPI_FLOAT, q, 1, comm, &rq[n]), &err);
+  n += par_keep(MPI_Isend(z + (int64_t)a * width, (int)ns, MPI_FLOAT, q, 2, comm, &rq[n]), &err);
+  par_keep(MPI_Waitall(n, rq, MPI_STATUSES_IGNORE), &err);
+  PAR_MPI(err, "binary swap with rank %d", q);
   *sent += 5 * ns * (int64_t)sizeof(float);
   merge_by_depth(c + 4 * (int64_t)m0 * width, z + (int64_t)m0 * width, buf, buf + 4 * nr, nr);
   return SV_OK;
@@ -330,7 +332,7 @@ sv_status sv_par_composite_binary_swap(MPI_Comm user_comm, const sv_layout *l, c
   SV_CHECK(width > 0 && height > 0, SV_ERR_ARG, "image of %d x %d pixels", width, height);
   MPI_Comm comm;
   int rank, P;
-  SV_CALL(par_dup(user_comm, &comm, &rank, &P));
+  SV_CALL(par_comm(user_comm, &comm, &rank, &P));
   int leaves = 1;
   while (2 * leaves <= P)
     leaves *= 2;
@@ -355,13 +357,18 @@ sv_status sv_par_composite_binary_swap(MPI_Comm user_comm, const sv_layout *l, c
   const double t1 = MPI_Wtime();
   /* the ranks beyond the power of two give their whole image to their partner first */
   if (st == SV_OK && rank >= leaves) {
-    MPI_Send(c, (int)(4 * npx), MPI_FLOAT, rank - leaves, 1, comm);
-    MPI_Send(z, (int)npx, MPI_FLOAT, rank - leaves, 2, comm);
+    int err = MPI_SUCCESS;
+    if (par_keep(MPI_Send(c, (int)(4 * npx), MPI_FLOAT, rank - leaves, 1, comm), &err))
+      par_keep(MPI_Send(z, (int)npx, MPI_FLOAT, rank - leaves, 2, comm), &err);
+    st = par_mpi_check(err, "sending the image to rank %d", rank - leaves);
     sent += 5 * npx * (int64_t)sizeof(float);
   } else if (st == SV_OK && rank + leaves < P) {
-    MPI_Recv(buf, (int)(4 * npx), MPI_FLOAT, rank + leaves, 1, comm, MPI_STATUS_IGNORE);
-    MPI_Recv(buf + 4 * npx, (int)npx, MPI_FLOAT, rank + leaves, 2, comm, MPI_STATUS_IGNORE);
-    merge_by_depth(c, z, buf, buf + 4 * npx, npx);
+    int err = MPI_SUCCESS;
+    if (par_keep(MPI_Recv(buf, (int)(4 * npx), MPI_FLOAT, rank + leaves, 1, comm, MPI_STATUS_IGNORE), &err))
+      par_keep(MPI_Recv(buf + 4 * npx, (int)npx, MPI_FLOAT, rank + leaves, 2, comm, MPI_STATUS_IGNORE), &err);
+    st = par_mpi_check(err, "receiving the image of rank %d", rank + leaves);
+    if (st == SV_OK)
+      merge_by_depth(c, z, buf, buf + 4 * npx, npx);
   }
   int y0 = 0, y1 = height;
   for (int bit = 1; st == SV_OK && rank < leaves && bit < leaves; bit <<= 1) {
@@ -382,6 +389,5 @@ sv_status sv_par_composite_binary_swap(MPI_Comm user_comm, const sv_layout *l, c
   free(c);
   free(z);
   free(buf);
-  MPI_Comm_free(&comm);
   return st;
 }

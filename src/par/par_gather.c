@@ -29,7 +29,7 @@ sv_status sv_par_gather_volume(MPI_Comm user_comm, const sv_volume *v, int root,
   *out = NULL;
   MPI_Comm comm;
   int rank, P;
-  SV_CALL(par_dup(user_comm, &comm, &rank, &P));
+  SV_CALL(par_comm(user_comm, &comm, &rank, &P));
   const sv_layout *l = v->layout;
   int *counts = NULL, *displs = NULL, total = 0, nreq = 0;
   block_header *heads = NULL;   /* root: every rank's, rank by rank; elsewhere: this rank's */
@@ -41,8 +41,8 @@ sv_status sv_par_gather_volume(MPI_Comm user_comm, const sv_volume *v, int root,
   if (st == SV_OK)
     st = SV_ALLOC(displs, (size_t)P, "block offsets");
   st = sv_par_agree(comm, st);
-  if (st == SV_OK && MPI_Gather(&v->nblocks, 1, MPI_INT, counts, 1, MPI_INT, root, comm) != MPI_SUCCESS)
-    st = sv_error(SV_ERR_MPI, "MPI_Gather of block counts failed");
+  if (st == SV_OK)
+    st = par_mpi_check(MPI_Gather(&v->nblocks, 1, MPI_INT, counts, 1, MPI_INT, root, comm), "MPI_Gather of block counts");
   for (int r = 0; st == SV_OK && rank == root && r < P; ++r) {
     displs[r] = total;
     total += counts[r];
@@ -67,13 +67,14 @@ sv_status sv_par_gather_volume(MPI_Comm user_comm, const sv_volume *v, int root,
   st = sv_par_agree(comm, st);
   if (st == SV_OK) {
     if (rank != root) {
-      if (MPI_Send(heads, (int)(sizeof *heads * (size_t)v->nblocks), MPI_BYTE, root, 6, comm) != MPI_SUCCESS)
-        st = sv_error(SV_ERR_MPI, "MPI_Send of block headers failed");
+      st = par_mpi_check(MPI_Send(heads, (int)(sizeof *heads * (size_t)v->nblocks), MPI_BYTE, root, 6, comm),
+                         "MPI_Send of block headers to rank %d", root);
     } else {
       for (int r = 0; r < P && st == SV_OK; ++r)
-        if (r != root && MPI_Recv(&heads[displs[r]], (int)(sizeof *heads * (size_t)counts[r]), MPI_BYTE, r, 6, comm,
-                                  MPI_STATUS_IGNORE) != MPI_SUCCESS)
-          st = sv_error(SV_ERR_MPI, "MPI_Recv of block headers from rank %d failed", r);
+        if (r != root)
+          st = par_mpi_check(MPI_Recv(&heads[displs[r]], (int)(sizeof *heads * (size_t)counts[r]), MPI_BYTE, r, 6, comm,
+                                      MPI_STATUS_IGNORE),
+                             "MPI_Recv of block headers from rank %d", r);
       /* room for all, before any bytes come */
       if (st == SV_OK)
         st = sv_volume_create(l, NULL, 0, v->gradients != NULL, &w);
@@ -94,20 +95,26 @@ sv_status sv_par_gather_volume(MPI_Comm user_comm, const sv_volume *v, int root,
   }
   st = sv_par_agree(comm, st);
   if (st == SV_OK && rank != root) {
+    int err = MPI_SUCCESS;
     for (int b = 0; b < v->nblocks; ++b) {
-      MPI_Isend(bytes[b].grid, (int)bytes[b].grid_bytes, MPI_BYTE, root, 7, comm, &req[nreq++]);
+      nreq += par_keep(MPI_Isend(bytes[b].grid, (int)bytes[b].grid_bytes, MPI_BYTE, root, 7, comm, &req[nreq]), &err);
       if (bytes[b].tree_bytes)
-        MPI_Isend(bytes[b].tree, (int)bytes[b].tree_bytes, MPI_BYTE, root, 8, comm, &req[nreq++]);
+        nreq += par_keep(MPI_Isend(bytes[b].tree, (int)bytes[b].tree_bytes, MPI_BYTE, root, 8, comm, &req[nreq]), &err);
     }
-    if (nreq && MPI_Waitall(nreq, req, MPI_STATUSES_IGNORE) != MPI_SUCCESS && st == SV_OK)
-      st = sv_error(SV_ERR_MPI, "MPI_Waitall of blocks to rank %d failed", root);
+    if (nreq)
+      par_keep(MPI_Waitall(nreq, req, MPI_STATUSES_IGNORE), &err);
+    if (st == SV_OK)
+      st = par_mpi_check(err, "sending blocks to rank %d", root);
   } else if (st == SV_OK) {
     for (int r = 0; r < P; ++r)
       for (int i = displs[r]; r != root && i < displs[r] + counts[r]; ++i) {
-        MPI_Recv(in[i].grid, (int)in[i].h.grid_bytes, MPI_BYTE, r, 7, comm, MPI_STATUS_IGNORE);
+        int err = MPI_SUCCESS;
+        par_keep(MPI_Recv(in[i].grid, (int)in[i].h.grid_bytes, MPI_BYTE, r, 7, comm, MPI_STATUS_IGNORE), &err);
         if (in[i].h.tree_bytes)
-          MPI_Recv(in[i].tree, (int)in[i].h.tree_bytes, MPI_BYTE, r, 8, comm, MPI_STATUS_IGNORE);
+          par_keep(MPI_Recv(in[i].tree, (int)in[i].h.tree_bytes, MPI_BYTE, r, 8, comm, MPI_STATUS_IGNORE), &err);
         if (st == SV_OK) /* after a failure the rest is received all the same: no sender waits */
+          st = par_mpi_check(err, "MPI_Recv of supervoxel %d from rank %d", in[i].h.supervoxel, r);
+        if (st == SV_OK)
           st = par_block_decode(&in[i], r, &w->blocks[in[i].h.supervoxel], l);
       }
   }
@@ -135,6 +142,5 @@ sv_status sv_par_gather_volume(MPI_Comm user_comm, const sv_volume *v, int root,
   free(req);
   free(counts);
   free(displs);
-  MPI_Comm_free(&comm);
   return st;
 }

@@ -35,14 +35,12 @@ static int neighbours(const int n[3], int id, int out[26])
 sv_status sv_par_gradients_central(MPI_Comm user_comm, sv_volume *v, const int *owner)
 {
   const sv_layout *l = v->layout;
+  MPI_Comm comm;
   int P, rank;
-  MPI_Comm_size(user_comm, &P);
-  MPI_Comm_rank(user_comm, &rank);
+  SV_CALL(par_comm(user_comm, &comm, &rank, &P));
   const int lattice = l->uniform && (int64_t)l->counts[0] * l->counts[1] * l->counts[2] == l->n;
   if (P == 1 || !lattice) /* no neighbours across ranks, or none looked at across faces */
-    return sv_par_agree(user_comm, sv_volume_gradients_central(v));
-  MPI_Comm comm;
-  SV_CHECK(MPI_Comm_dup(user_comm, &comm) == MPI_SUCCESS, SV_ERR_MPI, "MPI_Comm_dup failed");
+    return sv_par_agree(comm, sv_volume_gradients_central(v));
   /* wanted[s]: this rank needs supervoxel s (around one of its own, owned elsewhere) */
   char *wanted = NULL;
   int *which = NULL;
@@ -73,10 +71,13 @@ sv_status sv_par_gradients_central(MPI_Comm user_comm, sv_volume *v, const int *
     for (int b = 0; b < v->nblocks; ++b)
       memcpy(t->blocks[b].values, v->blocks[b].values,
              sizeof(float) * (size_t)samples_of(&l->sv[v->blocks[b].supervoxel]));
-    /* one tag: messages between two ranks match in the order posted, ascending supervoxel ids */
+    /* one tag: messages between two ranks match in the order posted, ascending supervoxel ids;
+     * a post that fails leaves no request, and its error is the one reported */
+    int err = MPI_SUCCESS;
     for (int b = v->nblocks; b < t->nblocks; ++b) {
       const int s = t->blocks[b].supervoxel;
-      MPI_Irecv(t->blocks[b].values, (int)samples_of(&l->sv[s]), MPI_FLOAT, owner[s], 0, comm, &req[nreq++]);
+      nreq += par_keep(MPI_Irecv(t->blocks[b].values, (int)samples_of(&l->sv[s]), MPI_FLOAT, owner[s], 0, comm, &req[nreq]),
+                       &err);
     }
     for (int b = 0; b < v->nblocks; ++b) {
       const int s = v->blocks[b].supervoxel;
@@ -88,11 +89,12 @@ sv_status sv_par_gradients_central(MPI_Comm user_comm, sv_volume *v, const int *
           dup = owner[nb[j]] == q;
         if (dup)
           continue;
-        MPI_Isend(v->blocks[b].values, (int)samples_of(&l->sv[s]), MPI_FLOAT, q, 0, comm, &req[nreq++]);
+        nreq += par_keep(MPI_Isend(v->blocks[b].values, (int)samples_of(&l->sv[s]), MPI_FLOAT, q, 0, comm, &req[nreq]),
+                         &err);
       }
     }
-    if (MPI_Waitall(nreq, req, MPI_STATUSES_IGNORE) != MPI_SUCCESS)
-      st = sv_error(SV_ERR_MPI, "MPI_Waitall of neighbouring supervoxels failed");
+    par_keep(MPI_Waitall(nreq, req, MPI_STATUSES_IGNORE), &err);
+    st = par_mpi_check(err, "exchanging neighbouring supervoxels");
   }
   if (st == SV_OK)
     st = sv_volume_gradients_central(t);
@@ -106,20 +108,17 @@ sv_status sv_par_gradients_central(MPI_Comm user_comm, sv_volume *v, const int *
   free(wanted);
   free(which);
   free(req);
-  MPI_Comm_free(&comm);
   return st;
 }
 
 sv_status sv_par_vertex_gradients(MPI_Comm user_comm, const sv_resample_map *map, const sv_mesh *m, int distributed,
                                   const sv_field *f, const double *vg, sv_volume *v, const int *owner)
 {
-  if (!distributed) /* the map is of this rank's own supervoxels */
-    return sv_par_agree(user_comm, map ? sv_volume_gradients_interpolated(v, map, m, vg)
-                                       : sv_volume_alloc_gradients(v));
   MPI_Comm comm;
-  SV_CHECK(MPI_Comm_dup(user_comm, &comm) == MPI_SUCCESS, SV_ERR_MPI, "MPI_Comm_dup failed");
-  int rank;
-  MPI_Comm_rank(comm, &rank);
+  int rank, P;
+  SV_CALL(par_comm(user_comm, &comm, &rank, &P));
+  if (!distributed) /* the map is of this rank's own supervoxels */
+    return sv_par_agree(comm, map ? sv_volume_gradients_interpolated(v, map, m, vg) : sv_volume_alloc_gradients(v));
   const sv_layout *l = v->layout;
   /* this rank's partial blocks (those its cells meet) with their gradients; NaN elsewhere */
   sv_volume *part = NULL;
@@ -153,14 +152,13 @@ sv_status sv_par_vertex_gradients(MPI_Comm user_comm, const sv_resample_map *map
         ++k;
       recv = v->blocks[k].gradient;
     }
-    if (MPI_Reduce(b >= 0 ? part->blocks[b].gradient : none, recv, (int)(3 * samples_of(&l->sv[i])), MPI_FLOAT, op,
-                   owner[i], comm) != MPI_SUCCESS)
-      st = sv_error(SV_ERR_MPI, "MPI_Reduce of the gradients of supervoxel %d failed", i);
+    st = par_mpi_check(MPI_Reduce(b >= 0 ? part->blocks[b].gradient : none, recv, (int)(3 * samples_of(&l->sv[i])),
+                                  MPI_FLOAT, op, owner[i], comm),
+                       "MPI_Reduce of the gradients of supervoxel %d", i);
   }
   if (have_op)
     MPI_Op_free(&op);
   sv_volume_destroy(&part);
   free(none);
-  MPI_Comm_free(&comm);
   return st;
 }

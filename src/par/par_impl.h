@@ -10,9 +10,29 @@
  * with MPI_Op_free. */
 sv_status par_first_known_op(MPI_Op *op);
 
-/* The caller's communicator duplicated for supervox's own messages, with this rank and the
- * rank count: every collective here starts with it and frees comm at the end. */
-sv_status par_dup(MPI_Comm user_comm, MPI_Comm *comm, int *rank, int *size);
+/* supervox's own communicator for the caller's (par_comm.c): the first call on a communicator
+ * duplicates it (collective) and caches the duplicate on it, later calls return the cached one;
+ * the inner communicator itself maps to itself. It returns errors (MPI_ERRORS_RETURN) and is
+ * freed when the caller frees theirs: never free it here. */
+sv_status par_comm_get(MPI_Comm user_comm, MPI_Comm *inner);
+/* par_comm_get with this rank and the rank count: every collective here starts with it. */
+sv_status par_comm(MPI_Comm user_comm, MPI_Comm *comm, int *rank, int *size);
+/* Inner communicators alive (made and not yet freed), for tests. */
+int par_comm_live(void);
+
+/* Keeps the first failing MPI return code of a sequence of calls in *err (MPI_SUCCESS at
+ * first); 1 when rc is MPI_SUCCESS (a request was posted). */
+static inline int par_keep(int rc, int *err)
+{
+  if (rc != MPI_SUCCESS && *err == MPI_SUCCESS)
+    *err = rc;
+  return rc == MPI_SUCCESS;
+}
+/* SV_OK when rc is MPI_SUCCESS, else SV_ERR_MPI with the message "what fmt says: MPI's own
+ * words for rc" (MPI_Error_string). */
+sv_status par_mpi_check(int rc, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
+/* Returns that failure from the calling function when an MPI call fails. */
+#define PAR_MPI(call, ...) SV_CALL(par_mpi_check((call), __VA_ARGS__))
 
 /* A mesh as one malloc'ed run of bytes for a message, and back (checked against its counts and
  * validated; name goes into messages). */

@@ -46,8 +46,8 @@ sv_status par_gather_costs(MPI_Comm comm, int rank, int P, const sv_volume *v, c
   }
   st = sv_par_agree(comm, st);
   int n2 = 2 * v->nblocks, nb = 0;
-  if (st == SV_OK && MPI_Allgather(&n2, 1, MPI_INT, counts, 1, MPI_INT, comm) != MPI_SUCCESS)
-    st = sv_error(SV_ERR_MPI, "MPI_Allgather of block counts failed");
+  if (st == SV_OK)
+    st = par_mpi_check(MPI_Allgather(&n2, 1, MPI_INT, counts, 1, MPI_INT, comm), "MPI_Allgather of block counts");
   for (int r = 0; st == SV_OK && r < P; ++r) {
     displs[r] = 2 * nb;
     nb += counts[r] / 2;
@@ -57,8 +57,9 @@ sv_status par_gather_costs(MPI_Comm comm, int rank, int P, const sv_volume *v, c
   if (st == SV_OK)
     st = blocks_alloc(out, nb + extra, P);
   st = sv_par_agree(comm, st);
-  if (st == SV_OK && MPI_Allgatherv(mine, n2, MPI_INT64_T, all, counts, displs, MPI_INT64_T, comm) != MPI_SUCCESS)
-    st = sv_error(SV_ERR_MPI, "MPI_Allgatherv of block costs failed");
+  if (st == SV_OK)
+    st = par_mpi_check(MPI_Allgatherv(mine, n2, MPI_INT64_T, all, counts, displs, MPI_INT64_T, comm),
+                       "MPI_Allgatherv of block costs");
   if (st == SV_OK) {
     for (int r = 0, k = 0; r < P; ++r)
       for (int i = 0; i < counts[r] / 2; ++i, ++k) {

@@ -1,5 +1,5 @@
 /* Reading with MPI: each rank its own pieces; failures agreed on by all ranks. */
-#include "supervox/par.h"
+#include "par/par_impl.h"
 
 #include <stdint.h>
 #include <stdio.h>
@@ -9,40 +9,31 @@
 sv_status sv_par_agree(MPI_Comm user_comm, sv_status local)
 {
   MPI_Comm comm;
-  if (MPI_Comm_dup(user_comm, &comm) != MPI_SUCCESS)
-    return sv_error(SV_ERR_MPI, "MPI_Comm_dup failed");
-  int rank;
-  MPI_Comm_rank(comm, &rank);
+  int rank, size;
+  SV_CALL(par_comm(user_comm, &comm, &rank, &size));
   int mine = local == SV_OK ? INT32_MAX : rank, first = INT32_MAX;
-  sv_status st = SV_OK;
-  if (MPI_Allreduce(&mine, &first, 1, MPI_INT, MPI_MIN, comm) != MPI_SUCCESS) {
-    st = sv_error(SV_ERR_MPI, "MPI_Allreduce failed while agreeing on a status");
-  } else if (first != INT32_MAX) {
-    struct {
-      int code;
-      char message[1024];
-    } msg;
-    if (rank == first) {
-      msg.code = (int)local;
-      snprintf(msg.message, sizeof msg.message, "rank %d: %s", rank, sv_last_error());
-    }
-    if (MPI_Bcast(&msg, (int)sizeof msg, MPI_BYTE, first, comm) != MPI_SUCCESS) {
-      st = sv_error(SV_ERR_MPI, "MPI_Bcast failed while agreeing on a status");
-    } else {
-      msg.message[sizeof msg.message - 1] = '\0';
-      st = sv_error((sv_status)msg.code, "%s", msg.message);
-    }
+  PAR_MPI(MPI_Allreduce(&mine, &first, 1, MPI_INT, MPI_MIN, comm), "MPI_Allreduce while agreeing on a status");
+  if (first == INT32_MAX)
+    return SV_OK;
+  struct {
+    int code;
+    char message[1024];
+  } msg;
+  if (rank == first) {
+    msg.code = (int)local;
+    snprintf(msg.message, sizeof msg.message, "rank %d: %s", rank, sv_last_error());
   }
-  MPI_Comm_free(&comm);
-  return st;
+  PAR_MPI(MPI_Bcast(&msg, (int)sizeof msg, MPI_BYTE, first, comm), "MPI_Bcast while agreeing on a status");
+  msg.message[sizeof msg.message - 1] = '\0';
+  return sv_error((sv_status)msg.code, "%s", msg.message);
 }
 
-sv_status sv_par_read(MPI_Comm comm, const char *path, int step, const sv_read_options *o, sv_mesh **out)
+sv_status sv_par_read(MPI_Comm user_comm, const char *path, int step, const sv_read_options *o, sv_mesh **out)
 {
   *out = NULL;
+  MPI_Comm comm;
   int rank, size;
-  MPI_Comm_rank(comm, &rank);
-  MPI_Comm_size(comm, &size);
+  SV_CALL(par_comm(user_comm, &comm, &rank, &size));
   sv_dataset *ds = NULL;
   sv_mesh *m = NULL;
   sv_status st = sv_dataset_open(path, o, &ds);

@@ -1,6 +1,6 @@
 /* A frame over ranks: each casts its own blocks into sub-images; direct send or binary swap
  * composites them. */
-#include "supervox/par.h"
+#include "par/par_impl.h"
 
 #include "supervox/log.h"
 
@@ -11,15 +11,13 @@ sv_status sv_par_render(MPI_Comm user_comm, const sv_volume *v, const sv_transfe
                         const sv_render_options *o, sv_par_compositing how, int root, float *rgba,
                         sv_render_stats *stats, sv_par_composite_stats *cstats)
 {
+  MPI_Comm comm;
   int P, rank;
-  MPI_Comm_size(user_comm, &P);
-  MPI_Comm_rank(user_comm, &rank);
+  SV_CALL(par_comm(user_comm, &comm, &rank, &P));
   if (cstats)
     memset(cstats, 0, sizeof *cstats);
   if (P == 1) /* nothing to send: the walk through all supervoxels, with no sub-image memory */
     return sv_render(v, tf, cam, o, rgba, stats);
-  MPI_Comm comm;
-  SV_CHECK(MPI_Comm_dup(user_comm, &comm) == MPI_SUCCESS, SV_ERR_MPI, "MPI_Comm_dup failed");
   sv_subimage *subs = NULL;
   int n = 0;
   sv_render_stats rs;
@@ -49,11 +47,12 @@ sv_status sv_par_render(MPI_Comm user_comm, const sv_volume *v, const sv_transfe
   int64_t c[4] = {rs.rays, rs.samples, rs.skipped, rs.terminated};
   int s[3] = {rs.supervoxels_drawn, rs.supervoxels_transparent, rs.supervoxels_offscreen};
   double t[2] = {rs.seconds_cast, cs.seconds};
-  if (st == SV_OK && (MPI_Allreduce(MPI_IN_PLACE, c, 4, MPI_INT64_T, MPI_SUM, comm) != MPI_SUCCESS ||
-                      MPI_Allreduce(MPI_IN_PLACE, s, 3, MPI_INT, MPI_SUM, comm) != MPI_SUCCESS ||
-                      MPI_Allreduce(MPI_IN_PLACE, t, 2, MPI_DOUBLE, MPI_MAX, comm) != MPI_SUCCESS))
-    st = sv_error(SV_ERR_MPI, "MPI_Allreduce of frame counts failed");
-  MPI_Comm_free(&comm);
+  int err = MPI_SUCCESS;
+  if (st == SV_OK && par_keep(MPI_Allreduce(MPI_IN_PLACE, c, 4, MPI_INT64_T, MPI_SUM, comm), &err) &&
+      par_keep(MPI_Allreduce(MPI_IN_PLACE, s, 3, MPI_INT, MPI_SUM, comm), &err))
+    par_keep(MPI_Allreduce(MPI_IN_PLACE, t, 2, MPI_DOUBLE, MPI_MAX, comm), &err);
+  if (st == SV_OK)
+    st = par_mpi_check(err, "MPI_Allreduce of frame counts");
   if (stats)
     *stats = (sv_render_stats){c[0], c[1], c[2], c[3], s[0], s[1], s[2], t[0], t[1]};
   if (cstats)

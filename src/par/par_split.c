@@ -30,17 +30,14 @@ enum { TAG_SIZE = 41, TAG_READY = 42, TAG_BYTES = 43 };
 /* Sends n bytes (n < 0: "I could not make them") once the receiver says it has room. */
 static sv_status send_bytes(MPI_Comm comm, int to, const char *buf, int64_t n)
 {
-  if (MPI_Send(&n, 1, MPI_INT64_T, to, TAG_SIZE, comm) != MPI_SUCCESS)
-    return sv_error(SV_ERR_MPI, "MPI_Send of a piece's size to rank %d failed", to);
+  PAR_MPI(MPI_Send(&n, 1, MPI_INT64_T, to, TAG_SIZE, comm), "MPI_Send of a piece's size to rank %d", to);
   if (n < 0)
     return SV_OK;
   int ready = 0;
-  if (MPI_Recv(&ready, 1, MPI_INT, to, TAG_READY, comm, MPI_STATUS_IGNORE) != MPI_SUCCESS)
-    return sv_error(SV_ERR_MPI, "MPI_Recv from rank %d failed", to);
+  PAR_MPI(MPI_Recv(&ready, 1, MPI_INT, to, TAG_READY, comm, MPI_STATUS_IGNORE), "MPI_Recv from rank %d", to);
   for (size_t off = 0; ready && off < (size_t)n; off += CHUNK) {
     const size_t k = (size_t)n - off < CHUNK ? (size_t)n - off : CHUNK;
-    if (MPI_Send(buf + off, (int)k, MPI_BYTE, to, TAG_BYTES, comm) != MPI_SUCCESS)
-      return sv_error(SV_ERR_MPI, "MPI_Send of a piece to rank %d failed", to);
+    PAR_MPI(MPI_Send(buf + off, (int)k, MPI_BYTE, to, TAG_BYTES, comm), "MPI_Send of a piece to rank %d", to);
   }
   return SV_OK; /* a receiver without room reports it itself */
 }
@@ -48,18 +45,18 @@ static sv_status send_bytes(MPI_Comm comm, int to, const char *buf, int64_t n)
 static sv_status recv_bytes(MPI_Comm comm, int from, char **buf, int64_t *n)
 {
   *buf = NULL;
-  if (MPI_Recv(n, 1, MPI_INT64_T, from, TAG_SIZE, comm, MPI_STATUS_IGNORE) != MPI_SUCCESS)
-    return sv_error(SV_ERR_MPI, "MPI_Recv of a piece's size from rank %d failed", from);
+  PAR_MPI(MPI_Recv(n, 1, MPI_INT64_T, from, TAG_SIZE, comm, MPI_STATUS_IGNORE), "MPI_Recv of a piece's size from rank %d",
+          from);
   if (*n < 0)
     return sv_error(SV_ERR_MPI, "rank %d could not make this rank's piece", from);
   sv_status st = SV_ALLOC(*buf, (size_t)(*n ? *n : 1), "a piece of the mesh");
   const int ready = st == SV_OK;
-  if (MPI_Send(&ready, 1, MPI_INT, from, TAG_READY, comm) != MPI_SUCCESS)
-    st = sv_error(SV_ERR_MPI, "MPI_Send to rank %d failed", from);
+  const sv_status sst = par_mpi_check(MPI_Send(&ready, 1, MPI_INT, from, TAG_READY, comm), "MPI_Send to rank %d", from);
+  st = st == SV_OK ? sst : st;
   for (size_t off = 0; st == SV_OK && off < (size_t)*n; off += CHUNK) {
     const size_t k = (size_t)*n - off < CHUNK ? (size_t)*n - off : CHUNK;
-    if (MPI_Recv(*buf + off, (int)k, MPI_BYTE, from, TAG_BYTES, comm, MPI_STATUS_IGNORE) != MPI_SUCCESS)
-      st = sv_error(SV_ERR_MPI, "MPI_Recv of a piece from rank %d failed", from);
+    st = par_mpi_check(MPI_Recv(*buf + off, (int)k, MPI_BYTE, from, TAG_BYTES, comm, MPI_STATUS_IGNORE),
+                       "MPI_Recv of a piece from rank %d", from);
   }
   if (st != SV_OK) {
     free(*buf);
@@ -116,7 +113,7 @@ sv_status sv_par_read_split(MPI_Comm user_comm, const char *path, int step, cons
   *out = NULL;
   MPI_Comm comm;
   int rank, size;
-  SV_CALL(par_dup(user_comm, &comm, &rank, &size));
+  SV_CALL(par_comm(user_comm, &comm, &rank, &size));
   sv_mesh *whole = NULL, *mine = NULL;
   sv_status st = SV_OK;
   if (rank == 0) {
@@ -149,7 +146,6 @@ sv_status sv_par_read_split(MPI_Comm user_comm, const char *path, int step, cons
   }
   sv_mesh_destroy(&whole);
   st = sv_par_agree(comm, st);
-  MPI_Comm_free(&comm);
   if (st != SV_OK) {
     sv_mesh_destroy(&mine);
     return st;

@@ -115,7 +115,7 @@ sv_status sv_par_split_heavy(MPI_Comm user_comm, sv_volume **vp, int **owner, in
   sv_volume *v = *vp;
   MPI_Comm comm;
   int rank, P;
-  SV_CALL(par_dup(user_comm, &comm, &rank, &P));
+  SV_CALL(par_comm(user_comm, &comm, &rank, &P));
   par_blocks pb;
   sv_layout **layouts = NULL; /* layouts[c]: after cut c; the last is the result */
   sv_volume **halves = NULL;  /* halves[c]: the two halves of cut c, on the rank that made them */
@@ -175,8 +175,8 @@ sv_status sv_par_split_heavy(MPI_Comm user_comm, sv_volume **vp, int **owner, in
       }
     }
     st = sv_par_agree(comm, st);
-    if (st == SV_OK && MPI_Bcast(c2, 2, MPI_INT64_T, holder, comm) != MPI_SUCCESS)
-      st = sv_error(SV_ERR_MPI, "MPI_Bcast of cut costs failed");
+    if (st == SV_OK)
+      st = par_mpi_check(MPI_Bcast(c2, 2, MPI_INT64_T, holder, comm), "MPI_Bcast of cut costs");
     if (st != SV_OK)
       break;
     /* the first half keeps the block's place, the second joins the list on the same ranks */
@@ -228,6 +228,5 @@ sv_status sv_par_split_heavy(MPI_Comm user_comm, sv_volume **vp, int **owner, in
   free(lcost);
   free(local_of);
   par_blocks_free(&pb);
-  MPI_Comm_free(&comm);
   return st;
 }

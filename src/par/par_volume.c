@@ -84,10 +84,8 @@ sv_status sv_par_bounds(MPI_Comm user_comm, const sv_mesh *m, double b[6])
   }
   double in[6] = {lo[0], lo[1], lo[2], hi[0], hi[1], hi[2]}, out[6];
   MPI_Comm comm;
-  SV_CHECK(MPI_Comm_dup(user_comm, &comm) == MPI_SUCCESS, SV_ERR_MPI, "MPI_Comm_dup failed");
-  const int ok = MPI_Allreduce(in, out, 6, MPI_DOUBLE, MPI_MAX, comm) == MPI_SUCCESS;
-  MPI_Comm_free(&comm);
-  SV_CHECK(ok, SV_ERR_MPI, "MPI_Allreduce of mesh bounds failed");
+  SV_CALL(par_comm_get(user_comm, &comm));
+  PAR_MPI(MPI_Allreduce(in, out, 6, MPI_DOUBLE, MPI_MAX, comm), "MPI_Allreduce of mesh bounds");
   for (int d = 0; d < 3; ++d) {
     b[2 * d] = -out[d];
     b[2 * d + 1] = out[3 + d];
@@ -104,17 +102,9 @@ static void first_known(void *in, void *inout, int *len, MPI_Datatype *type)
     b[i] = a[i] == a[i] ? a[i] : b[i];
 }
 
-sv_status par_dup(MPI_Comm user_comm, MPI_Comm *comm, int *rank, int *size)
-{
-  SV_CHECK(MPI_Comm_dup(user_comm, comm) == MPI_SUCCESS, SV_ERR_MPI, "MPI_Comm_dup failed");
-  MPI_Comm_rank(*comm, rank);
-  MPI_Comm_size(*comm, size);
-  return SV_OK;
-}
-
 sv_status par_first_known_op(MPI_Op *op)
 {
-  SV_CHECK(MPI_Op_create(first_known, 0, op) == MPI_SUCCESS, SV_ERR_MPI, "MPI_Op_create failed");
+  PAR_MPI(MPI_Op_create(first_known, 0, op), "MPI_Op_create");
   return SV_OK;
 }
 
@@ -183,9 +173,9 @@ static sv_status merge_partial(MPI_Comm comm, const sv_layout *l, const int *own
   for (int b = 0; st == SV_OK && part && b < part->nblocks; ++b)
     nonfinite[part->blocks[b].supervoxel] = part->blocks[b].nonfinite;
   st = sv_par_agree(comm, st);
-  if (st == SV_OK &&
-      MPI_Allreduce(MPI_IN_PLACE, nonfinite, l->n, MPI_INT64_T, MPI_SUM, comm) != MPI_SUCCESS)
-    st = sv_error(SV_ERR_MPI, "MPI_Allreduce of non-finite counts failed");
+  if (st == SV_OK)
+    st = par_mpi_check(MPI_Allreduce(MPI_IN_PLACE, nonfinite, l->n, MPI_INT64_T, MPI_SUM, comm),
+                       "MPI_Allreduce of non-finite counts");
   MPI_Op op;
   if (st == SV_OK)
     st = par_first_known_op(&op);
@@ -202,9 +192,8 @@ static sv_status merge_partial(MPI_Comm comm, const sv_layout *l, const int *own
         ++k;
       recv = v->blocks[k].values;
     }
-    if (MPI_Reduce(send, recv, count, MPI_FLOAT, op, owner, comm) != MPI_SUCCESS)
-      st = sv_error(SV_ERR_MPI, "MPI_Reduce of supervoxel %d failed", i);
-    else if (owner == rank)
+    st = par_mpi_check(MPI_Reduce(send, recv, count, MPI_FLOAT, op, owner, comm), "MPI_Reduce of supervoxel %d", i);
+    if (st == SV_OK && owner == rank)
       block_stats(&v->blocks[k], count, nonfinite[i]);
   }
   if (have_op)
@@ -217,14 +206,12 @@ static sv_status merge_partial(MPI_Comm comm, const sv_layout *l, const int *own
 sv_status sv_par_volume_totals(MPI_Comm user_comm, sv_volume *v)
 {
   MPI_Comm comm;
-  SV_CHECK(MPI_Comm_dup(user_comm, &comm) == MPI_SUCCESS, SV_ERR_MPI, "MPI_Comm_dup failed");
+  SV_CALL(par_comm_get(user_comm, &comm));
   sv_volume_finish(v);
   double r[2] = {v->active ? -v->range[0] : -INFINITY, v->active ? v->range[1] : -INFINITY};
   int64_t c[2] = {v->active, v->nonfinite};
-  const int ok = MPI_Allreduce(MPI_IN_PLACE, r, 2, MPI_DOUBLE, MPI_MAX, comm) == MPI_SUCCESS &&
-                 MPI_Allreduce(MPI_IN_PLACE, c, 2, MPI_INT64_T, MPI_SUM, comm) == MPI_SUCCESS;
-  MPI_Comm_free(&comm);
-  SV_CHECK(ok, SV_ERR_MPI, "MPI_Allreduce of volume totals failed");
+  PAR_MPI(MPI_Allreduce(MPI_IN_PLACE, r, 2, MPI_DOUBLE, MPI_MAX, comm), "MPI_Allreduce of the volume's range");
+  PAR_MPI(MPI_Allreduce(MPI_IN_PLACE, c, 2, MPI_INT64_T, MPI_SUM, comm), "MPI_Allreduce of the volume's counts");
   v->active = c[0];
   v->nonfinite = c[1];
   v->range[0] = c[0] ? -r[0] : NAN;
@@ -237,9 +224,8 @@ static sv_status sum_stats(MPI_Comm comm, sv_resample_stats *s)
   int64_t c[8] = {s->cells_used, s->cells_degenerate, s->cells_inverted, s->cells_ghost,
                   s->samples, s->active, s->tests, s->newton};
   double t[2] = {s->seconds_bin, s->seconds_locate};
-  SV_CHECK(MPI_Allreduce(MPI_IN_PLACE, c, 8, MPI_INT64_T, MPI_SUM, comm) == MPI_SUCCESS &&
-               MPI_Allreduce(MPI_IN_PLACE, t, 2, MPI_DOUBLE, MPI_MAX, comm) == MPI_SUCCESS,
-           SV_ERR_MPI, "MPI_Allreduce of resampling counts failed");
+  PAR_MPI(MPI_Allreduce(MPI_IN_PLACE, c, 8, MPI_INT64_T, MPI_SUM, comm), "MPI_Allreduce of resampling counts");
+  PAR_MPI(MPI_Allreduce(MPI_IN_PLACE, t, 2, MPI_DOUBLE, MPI_MAX, comm), "MPI_Allreduce of resampling times");
   *s = (sv_resample_stats){c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], t[0], t[1]};
   return SV_OK;
 }
@@ -291,7 +277,7 @@ sv_status sv_par_resample(MPI_Comm user_comm, const sv_mesh *m, int distributed,
     *map = NULL;
   MPI_Comm comm;
   int rank, P;
-  SV_CALL(par_dup(user_comm, &comm, &rank, &P));
+  SV_CALL(par_comm(user_comm, &comm, &rank, &P));
   /* the supervoxels this rank fills: its own, or (distributed) those its cells meet */
   int *fill = NULL, nfill = 0;
   sv_status st = SV_OK;
@@ -314,7 +300,6 @@ sv_status sv_par_resample(MPI_Comm user_comm, const sv_mesh *m, int distributed,
   st = assemble(comm, distributed, l, owner, f, local, st, out);
   if (st == SV_OK)
     st = sum_stats(comm, &rs);
-  MPI_Comm_free(&comm);
   if (st != SV_OK) {
     sv_volume_destroy(out);
     sv_resample_map_destroy(&mp);
@@ -334,10 +319,8 @@ sv_status sv_par_resample_again(MPI_Comm user_comm, const sv_resample_map *map, 
 {
   *out = NULL;
   MPI_Comm comm;
-  SV_CHECK(MPI_Comm_dup(user_comm, &comm) == MPI_SUCCESS, SV_ERR_MPI, "MPI_Comm_dup failed");
+  SV_CALL(par_comm_get(user_comm, &comm));
   sv_volume *local = NULL;
   const sv_status st = map ? sv_resample(map, m, f, &local) : SV_OK;
-  const sv_status as = assemble(comm, distributed, l, owner, f, local, st, out);
-  MPI_Comm_free(&comm);
-  return as;
+  return assemble(comm, distributed, l, owner, f, local, st, out);
 }
