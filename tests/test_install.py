@@ -84,6 +84,20 @@ for h in installed:
         except RuntimeError as e:
             check(False, "%s alone (%s): %s" % (h, os.path.basename(compiler), e))
 
+# ---- and all of them through the CMake target (its include directories carry MPI's) ----
+hdir = os.path.join(work, "cmake_headers")
+os.makedirs(hdir)
+with open(os.path.join(hdir, "headers.c"), "w") as f:
+    f.write("".join('#include "supervox/%s"\n' % h for h in installed) + "int main(void) { return 0; }\n")
+with open(os.path.join(hdir, "CMakeLists.txt"), "w") as f:
+    f.write("cmake_minimum_required(VERSION 3.20)\nproject(headers C)\nfind_package(supervox 0.1 REQUIRED)\n"
+            "add_executable(headers headers.c)\ntarget_link_libraries(headers PRIVATE supervox::supervox)\n")
+try:
+    run([cmake, "-S", hdir, "-B", os.path.join(hdir, "build"), "-DCMAKE_PREFIX_PATH=" + prefix] + generator)
+    run([cmake, "--build", os.path.join(hdir, "build")])
+except RuntimeError as e:
+    check(False, "every header through supervox::supervox: %s" % e)
+
 # ---- the consumer, four ways ----
 def copy_consumer(name):
     d = os.path.join(work, name)
