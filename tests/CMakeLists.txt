@@ -50,6 +50,8 @@ sv_mpi_test(test_mpi_render 1 2 3 4 8)
 sv_mpi_test(test_mpi_split 1 2 3 4 8)
 sv_mpi_test(test_pipeline 1 2 3 4)
 target_compile_definitions(test_pipeline PRIVATE SV_VERSION_EXPECTED="${PROJECT_VERSION}")
+# supervox's own communicator: made once per user communicator, errors returned (issue 14)
+sv_mpi_test(test_mpi_comm 1 2)
 
 # The command line, and the real meshes of ../shared/realdata (skipped when absent).
 add_test(NAME test_cli COMMAND ${SV_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_cli.py $<TARGET_FILE:supervox>
@@ -92,3 +94,10 @@ add_test(NAME test_safety_cli COMMAND ${SV_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/t
 add_test(NAME test_full_disk COMMAND ${SV_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_full_disk.py $<TARGET_FILE:supervox>
          ${CMAKE_CURRENT_BINARY_DIR}/full_disk_work)
 set_tests_properties(test_safety_cli test_full_disk PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
+
+# Installation (issue 14): `cmake --install` into a temporary prefix, the consumer in
+# tests/consumers built against it (CMake package and pkg-config, shared and static), its
+# picture against the installed command's.
+add_test(NAME test_install COMMAND ${SV_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_install.py ${CMAKE_COMMAND}
+         ${PROJECT_BINARY_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/consumers ${PROJECT_SOURCE_DIR} ${PROJECT_VERSION})
+set_tests_properties(test_install PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)

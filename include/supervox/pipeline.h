@@ -13,7 +13,8 @@
  *              over ranks, ray casting and compositing.
  *
  * Communicators: a source and a frame work over the communicator given to their create call
- * (duplicated; MPI_COMM_NULL, or MPI not initialized, means alone). Every call on an object made
+ * (MPI_COMM_NULL, or MPI not initialized, means alone), through supervox's own communicator
+ * cached on it (sv_par_comm, par.h): the caller's communicator must outlive the object. Every call on an object made
  * over a communicator of more than one rank is collective over it; each function says so. A
  * failure on one rank is returned on every rank (the lowest failing rank's message).
  *
@@ -173,7 +174,7 @@ typedef struct sv_frame_stats {
   double seconds, seconds_balance;
 } sv_frame_stats;
 
-/* Collective over comm (duplicated; MPI_COMM_NULL: alone). */
+/* Collective over comm (MPI_COMM_NULL: alone). */
 sv_status sv_frame_create(MPI_Comm comm, const sv_frame_options *o, sv_frame **out);
 void sv_frame_destroy(sv_frame **f);
 /* Collective. One image of the source's last volume (sv_source_volume first) through transfer

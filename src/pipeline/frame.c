@@ -9,7 +9,7 @@
 #include <string.h>
 
 struct sv_frame {
-  MPI_Comm comm; /* a duplicate, or MPI_COMM_NULL alone */
+  MPI_Comm comm; /* supervox's own of the caller's (sv_par_comm), or MPI_COMM_NULL alone */
   int nranks;
   sv_frame_options o;
   /* over ranks: the volume being rendered (the source's, or after repartitions this rank's new
@@ -49,7 +49,7 @@ sv_status sv_frame_create(MPI_Comm comm, const sv_frame_options *o, sv_frame **o
   sv_status st = SV_OK;
   if (comm != MPI_COMM_NULL && MPI_Initialized(&up) == MPI_SUCCESS && up &&
       MPI_Comm_size(comm, &size) == MPI_SUCCESS && size > 1) {
-    st = MPI_Comm_dup(comm, &f->comm) == MPI_SUCCESS ? SV_OK : sv_error(SV_ERR_MPI, "MPI_Comm_dup failed");
+    st = sv_par_comm(comm, &f->comm);
     f->nranks = size;
   }
   if (st == SV_OK && f->nranks > 1)
@@ -71,8 +71,6 @@ void sv_frame_destroy(sv_frame **fp)
     return;
   sv_volume_destroy(&f->v);
   free(f->owner);
-  if (f->comm != MPI_COMM_NULL)
-    MPI_Comm_free(&f->comm);
   free(f);
   *fp = NULL;
 }

@@ -11,7 +11,7 @@
 #include <string.h>
 
 struct sv_source {
-  MPI_Comm comm;        /* a duplicate of the caller's, or MPI_COMM_NULL alone */
+  MPI_Comm comm;        /* supervox's own of the caller's (sv_par_comm), or MPI_COMM_NULL alone */
   int nranks;
   char *path, *name, *field;
   const sv_mesh *memory;
@@ -45,7 +45,7 @@ static sv_status take_comm(MPI_Comm comm, sv_source *s)
   SV_CHECK(MPI_Comm_size(comm, &size) == MPI_SUCCESS, SV_ERR_MPI, "MPI_Comm_size failed");
   if (size <= 1)
     return SV_OK;
-  SV_CHECK(MPI_Comm_dup(comm, &s->comm) == MPI_SUCCESS, SV_ERR_MPI, "MPI_Comm_dup failed");
+  SV_CALL(sv_par_comm(comm, &s->comm));
   s->nranks = size;
   return SV_OK;
 }
@@ -138,8 +138,6 @@ void sv_source_destroy(sv_source **sp)
   pl_result_free(&s->res);
   sv_store_close(&s->o.store);
   sv_cache_destroy(&s->o.cache);
-  if (s->comm != MPI_COMM_NULL)
-    MPI_Comm_free(&s->comm);
   free(s->path);
   free(s->name);
   free(s->field);
