@@ -21,7 +21,13 @@ set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
 list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
+include(GNUInstallDirs)
 include(SupervoxDeps)
+
+# OpenVDB and OpenImageIO sit in modules the library opens on first use (vdbwrap/module.h):
+# built into SV_MODULE_BUILD_DIR, installed into SV_MODULE_INSTALL_DIR.
+set(SV_MODULE_BUILD_DIR "${PROJECT_BINARY_DIR}/lib/supervox")
+set(SV_MODULE_INSTALL_DIR "${CMAKE_INSTALL_FULL_LIBDIR}/supervox")
 
 # -std=c17 hides M_PI and POSIX calls.
 add_compile_definitions($<$<COMPILE_LANGUAGE:C>:_DEFAULT_SOURCE>)

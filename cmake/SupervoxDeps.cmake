@@ -12,6 +12,7 @@ pkg_check_modules(XXHASH REQUIRED IMPORTED_TARGET libxxhash)
 
 if(NOT SV_FUZZ)
   find_package(MPI REQUIRED COMPONENTS C)
+  find_package(PNG REQUIRED) # libpng-dev: PNG files without OpenImageIO
 
   # Debian's libmetis-dev ships neither a pkg-config file nor a CMake package.
   find_path(METIS_INCLUDE_DIR metis.h REQUIRED)

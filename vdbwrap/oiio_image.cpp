@@ -1,5 +1,6 @@
-// Image files through OpenImageIO behind the C API of sv_image.h.
-#include "supervox/image.h"
+// The OpenImageIO module: image files of every format OpenImageIO has, with the contract of
+// supervox/image.h (the library writes and reads PNG itself, src/image/).
+#include "module_entry.h"
 
 #include "core/atomic_file.h"
 #include "core/files.h"
@@ -94,9 +95,7 @@ sv_status write_pixels(const char *path, sv_atomic_file *f, int width, int heigh
   return ok ? SV_OK : sv_error(SV_ERR_IO, "%s: the file written does not read back (disk full?)", path);
 }
 
-} // namespace
-
-extern "C" sv_status sv_image_write(const char *path, int width, int height, int channels, const float *pixels)
+sv_status image_write(const char *path, int width, int height, int channels, const float *pixels)
 {
   if (width <= 0 || height <= 0 || channels < 1 || channels > 4)
     return sv_error(SV_ERR_ARG, "%s: bad image shape %dx%d with %d channels", path, width, height, channels);
@@ -108,7 +107,7 @@ extern "C" sv_status sv_image_write(const char *path, int width, int height, int
   return sv_atomic_commit(&f); // fails with the first failure: a write's own ("no space") before the format's
 }
 
-extern "C" sv_status sv_image_read(const char *path, int *width, int *height, int *channels, float **pixels)
+sv_status image_read(const char *path, int *width, int *height, int *channels, float **pixels)
 {
   *pixels = nullptr;
   SV_CALL(sv_check_input(path)); // OpenImageIO would block on a FIFO
@@ -134,4 +133,13 @@ extern "C" sv_status sv_image_read(const char *path, int *width, int *height, in
     *pixels = buf;
     return SV_OK;
   });
+}
+
+} // namespace
+
+// The module's entry point: its table (sv_module_abi.h).
+SV_MODULE_EXPORT int sv_module_entry(int host_abi, const sv_module_host *library, const void **api) noexcept
+{
+  static const sv_oiio_api table = {image_write, image_read};
+  return sv_module_accept(host_abi, library, &table, api);
 }

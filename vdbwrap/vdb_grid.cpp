@@ -331,15 +331,6 @@ extern "C" int64_t sv_vdb_round_half(float *x, size_t n)
   return beyond;
 }
 
-extern "C" float sv_vdb_max_abs(const float *x, size_t n)
-{
-  float m = 0.0f;
-  for (size_t i = 0; i < n; ++i)
-    if (std::isfinite(x[i]))
-      m = std::max(m, std::fabs(x[i]));
-  return m;
-}
-
 extern "C" sv_status sv_vdb_grid_set_name(sv_vdb_grid *g, const char *name)
 {
   return svvdb::guarded("naming a grid", [&] {

@@ -2,6 +2,7 @@
 // sv_core's atomic files (OpenVDB's own io::File writes through an ofstream it never checks, so
 // a full disk gave a truncated file and no error); streams read with delayed loading off (see
 // TOOLCHAIN.md: lazily loaded grids read from a stream that goes away leave garbage).
+#include "module_entry.h"
 #include "vdb_impl.h"
 
 #include "core/atomic_file.h"
@@ -102,25 +103,6 @@ struct memory_buf : std::streambuf {
 
 } // namespace
 
-extern "C" void sv_vdb_write_options_init(sv_vdb_write_options *o)
-{
-  o->compression = SV_VDB_BLOSC;
-  o->half = 0;
-}
-
-extern "C" sv_status sv_vdb_parse_compression(const char *text, sv_vdb_compression *out)
-{
-  if (!strcmp(text, "blosc"))
-    *out = SV_VDB_BLOSC;
-  else if (!strcmp(text, "zip"))
-    *out = SV_VDB_ZIP;
-  else if (!strcmp(text, "none"))
-    *out = SV_VDB_NONE;
-  else
-    return sv_error(SV_ERR_ARG, "compression '%s' is none of blosc, zip, none", text);
-  return SV_OK;
-}
-
 extern "C" sv_status sv_vdb_write(const char *path, sv_vdb_grid *const *grids, int ngrids,
                                   const sv_vdb_write_options *o)
 {
@@ -196,14 +178,6 @@ extern "C" sv_status sv_vdb_list(const char *path, char ***names, sv_vdb_type **
   });
 }
 
-extern "C" void sv_vdb_names_free(char **names, sv_vdb_type *types, int n)
-{
-  for (int i = 0; names && i < n; ++i)
-    free(names[i]);
-  free(names);
-  free(types);
-}
-
 extern "C" sv_status sv_vdb_serialize(sv_vdb_grid *const *grids, int ngrids, const sv_vdb_write_options *o,
                                       void **buf, size_t *size)
 {
@@ -242,4 +216,16 @@ extern "C" sv_status sv_vdb_deserialize(const void *buf, size_t size, const char
         return svvdb::wrap(g, what, out);
     return sv_error(SV_ERR_NOT_FOUND, "%s: no grid named '%s'", what, name ? name : "(any)");
   });
+}
+
+// The OpenVDB module's entry point: its functions of sv_vdb.h as a table (sv_module_abi.h).
+SV_MODULE_EXPORT int sv_module_entry(int host_abi, const sv_module_host *library, const void **api) noexcept
+{
+  static const sv_vdb_api table = {
+#define SV_X_(name, params, args) name,
+      SV_VDB_STATUS_FUNCTIONS(SV_X_)
+#undef SV_X_
+      sv_vdb_grid_destroy, sv_vdb_grid_name, sv_vdb_grid_type, sv_vdb_round_half,
+  };
+  return sv_module_accept(host_abi, library, &table, api);
 }

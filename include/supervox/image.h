@@ -1,8 +1,13 @@
 /* supervox: image files (PNG, EXR, TIFF, JPEG, ...), written atomically.
  *
  * Pixels are float, row by row from the top, channels interleaved (1 to 4). 8-bit formats
- * store round(255 * clamp(v, 0, 1)); float formats (EXR, float TIFF) store the floats.
- * RGBA is written as given: premultiplied for EXR, straight alpha for PNG.
+ * store round(255 * clamp(v, 0, 1)) (halves away from zero, NaN as 0); float formats (EXR,
+ * float TIFF) store the floats. RGBA is written as given: premultiplied for EXR, straight
+ * alpha for PNG.
+ *
+ * PNG is written and read with libpng, in the library; every other format goes through
+ * OpenImageIO, in a module loaded on the first such call (a PNG never maps OpenImageIO). A
+ * module that cannot be loaded is an SV_ERR_EXTERNAL naming the paths tried.
  */
 #pragma once
 
@@ -14,7 +19,9 @@ extern "C" {
 
 /* Writes atomically; the format follows the extension (.png, .exr, .tif, .jpg, ...). */
 sv_status sv_image_write(const char *path, int width, int height, int channels, const float *pixels);
-/* Reads any format OpenImageIO reads; *pixels is malloc'ed (free it). */
+/* Reads any format OpenImageIO reads (a PNG known by its signature, whatever its name);
+ * *pixels is malloc'ed (free it). Values are v / 255 (v / 65535 for 16 bits); the colour of a
+ * PNG with alpha comes premultiplied, as OpenImageIO gave it. */
 sv_status sv_image_read(const char *path, int *width, int *height, int *channels, float **pixels);
 
 #ifdef __cplusplus
