@@ -31,6 +31,8 @@ foreach(t fuzz_vtu fuzz_legacy fuzz_dataset)
 endforeach()
 sv_test(test_malformed)
 sv_test(test_vdbwrap)
+sv_test(test_image)
+target_compile_definitions(test_image PRIVATE SV_TEST_MODULE_BUILD_DIR="${SV_MODULE_BUILD_DIR}")
 
 # MPI tests: the same program at several rank counts (oversubscribed beyond the 2 cores).
 function(sv_mpi_test name)
@@ -101,3 +103,8 @@ set_tests_properties(test_safety_cli test_full_disk PROPERTIES SKIP_RETURN_CODE 
 add_test(NAME test_install COMMAND ${SV_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_install.py ${CMAKE_COMMAND}
          ${PROJECT_BINARY_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/consumers ${PROJECT_SOURCE_DIR} ${PROJECT_VERSION})
 set_tests_properties(test_install PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
+
+# Layering and surface (issue 14): tools/ includes public headers only, src/ nothing of tools/,
+# render, store and par not resample.h; libsupervox.so exports its SV_API functions and nothing else.
+add_test(NAME test_layering COMMAND ${SV_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_layering.py ${PROJECT_SOURCE_DIR}
+         $<TARGET_FILE:supervox_shared>)

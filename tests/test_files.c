@@ -1,8 +1,8 @@
 /* sv_core's file handling: the one atomic-write path (temporary created exclusively, every
  * write checked, a short write failing the commit and keeping the earlier file, only regular
  * files replaced, two threads on one target), and inputs opened without blocking on a FIFO. */
-#include "core/atomic_file.h"
-#include "core/files.h"
+#include "supervox/atomic_file.h"
+#include "supervox/files.h"
 
 #include "test_util.h"
 

@@ -60,8 +60,10 @@ check(os.access(os.path.join(prefix, "bin", "supervox"), os.X_OK), "bin/supervox
 for f in ["cmake/supervox/supervoxConfig.cmake", "cmake/supervox/supervoxConfigVersion.cmake", "pkgconfig/supervox.pc"]:
     check(os.path.exists(os.path.join(lib, f)), "lib/" + f)
 members = run(["ar", "t", os.path.join(lib, "libsupervox.a")]).split() if shutil.which("ar") else []
-check(not members or ("status.c.o" in members and "oiio_image.cpp.o" in members),
+check(not members or ("status.c.o" in members and "module.c.o" in members),
       "libsupervox.a holds sv_core's and sv_vdbwrap's objects too")
+for m in ["sv_openvdb.so", "sv_openimageio.so"]:  # opened on first use, found beside the library
+    check(os.path.exists(os.path.join(lib, "supervox", m)), "lib/supervox/" + m)
 
 env = dict(os.environ, PKG_CONFIG_PATH=os.path.join(lib, "pkgconfig"))
 cflags = run([pkg_config, "--cflags", "supervox"], env=env).split()

@@ -37,12 +37,12 @@ typedef struct sv_opacity_table {
 /* From a piecewise-linear opacity function (n points, values ascending; constant beyond the
  * ends), binned over [vmin, vmax] (the data's range). A bin holds the function's exact max and
  * min over its interval. SV_ERR_ARG for unsorted or non-finite points, nbins outside [1, 2^20]. */
-sv_status sv_opacity_table_create(const double *values, const double *opacity, int n, double vmin, double vmax,
-                                  int nbins, sv_opacity_table **out);
-void sv_opacity_table_destroy(sv_opacity_table **t);
+SV_API sv_status sv_opacity_table_create(const double *values, const double *opacity, int n, double vmin, double vmax,
+                                         int nbins, sv_opacity_table **out);
+SV_API void sv_opacity_table_destroy(sv_opacity_table **t);
 /* Max (min) opacity over [lo, hi], conservatively: over the bins covering it. O(1). */
-float sv_opacity_max(const sv_opacity_table *t, double lo, double hi);
-float sv_opacity_min(const sv_opacity_table *t, double lo, double hi);
+SV_API float sv_opacity_max(const sv_opacity_table *t, double lo, double hi);
+SV_API float sv_opacity_min(const sv_opacity_table *t, double lo, double hi);
 
 /* ---- the tree ---- */
 
@@ -72,24 +72,24 @@ typedef struct sv_bono {
 } sv_bono;
 
 /* Builds the tree over samples (x fastest, NaN = inactive). leaf: a power of two in [2, 64]. */
-sv_status sv_bono_build(const float *values, const int32_t dims[3], int leaf, float tol, sv_bono **out);
-void sv_bono_destroy(sv_bono **t);
+SV_API sv_status sv_bono_build(const float *values, const int32_t dims[3], int leaf, float tol, sv_bono **out);
+SV_API void sv_bono_destroy(sv_bono **t);
 
 /* Where a ray stands: the deepest node to descend to at continuous cell coordinates x (in
  * [0, dims - 1]), stopping early at a node that is empty, transparent under t (when t is not
  * NULL) or homogeneous. The renderer steps to that node's exit. Returns the node's index. */
-int32_t sv_bono_find(const sv_bono *tree, const double x[3], const sv_opacity_table *t);
+SV_API int32_t sv_bono_find(const sv_bono *tree, const double x[3], const sv_opacity_table *t);
 /* 1 if nothing in node n can be seen under t. */
-int sv_bono_transparent(const sv_bono *tree, int32_t n, const sv_opacity_table *t);
+SV_API int sv_bono_transparent(const sv_bono *tree, int32_t n, const sv_opacity_table *t);
 
 /* Active samples whose value has a non-zero opacity under t, each counted once: what load
  * repartition balances. Uses the tree to skip transparent and fully opaque nodes. */
-int64_t sv_bono_rendered_samples(const sv_bono *tree, const float *values, const sv_opacity_table *t);
+SV_API int64_t sv_bono_rendered_samples(const sv_bono *tree, const float *values, const sv_opacity_table *t);
 
 /* A compact binary form (little-endian, with a CRC-32), and back. Reading checks everything
  * and answers SV_ERR_CORRUPT, naming `name`, for anything inconsistent. buf is malloc'ed. */
-sv_status sv_bono_serialize(const sv_bono *tree, void **buf, size_t *size);
-sv_status sv_bono_deserialize(const void *buf, size_t size, const char *name, sv_bono **out);
+SV_API sv_status sv_bono_serialize(const sv_bono *tree, void **buf, size_t *size);
+SV_API sv_status sv_bono_deserialize(const void *buf, size_t size, const char *name, sv_bono **out);
 
 #ifdef __cplusplus
 }

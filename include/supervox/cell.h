@@ -20,18 +20,18 @@ extern "C" {
 #define SV_CELL_MAX_NODES 8
 
 /* Shape function values w[0..n) at parametric point pc. */
-void sv_cell_shape(int type, const double pc[3], double w[SV_CELL_MAX_NODES]);
+SV_API void sv_cell_shape(int type, const double pc[3], double w[SV_CELL_MAX_NODES]);
 /* Derivatives: d[k*n + i] = dN_i / d pc_k, k = 0..2 (n = node count). */
-void sv_cell_shape_derivs(int type, const double pc[3], double d[3 * SV_CELL_MAX_NODES]);
+SV_API void sv_cell_shape_derivs(int type, const double pc[3], double d[3 * SV_CELL_MAX_NODES]);
 /* Parametric coordinates of node i, and of the cell centre. */
-void sv_cell_node_pcoords(int type, int node, double pc[3]);
-void sv_cell_center_pcoords(int type, double pc[3]);
+SV_API void sv_cell_node_pcoords(int type, int node, double pc[3]);
+SV_API void sv_cell_center_pcoords(int type, double pc[3]);
 
 /* Distance outside the parametric domain (0 inside, positive outside). */
-double sv_cell_pcoords_outside(int type, const double pc[3]);
+SV_API double sv_cell_pcoords_outside(int type, const double pc[3]);
 
 /* Maps pc to space: x = sum_i N_i(pc) X_i. */
-void sv_cell_map(int type, const double (*X)[3], const double pc[3], double x[3]);
+SV_API void sv_cell_map(int type, const double (*X)[3], const double pc[3], double x[3]);
 
 typedef enum sv_locate_result {
   SV_CELL_OUTSIDE = 0,  /* p is not in the cell */
@@ -44,26 +44,26 @@ typedef enum sv_locate_result {
  * near-degenerate and inverted cells. tol is the parametric tolerance for "inside" (1e-9 is a
  * good default). On SV_CELL_INSIDE, pc (and w when not NULL) are set; pc may lie up to tol
  * outside the domain (it is not clamped, so linear fields stay exact there too). */
-sv_locate_result sv_cell_locate(int type, const double (*X)[3], const double p[3], double tol,
-                                double pc[3], double w[SV_CELL_MAX_NODES]);
+SV_API sv_locate_result sv_cell_locate(int type, const double (*X)[3], const double p[3], double tol,
+                                       double pc[3], double w[SV_CELL_MAX_NODES]);
 
 /* The same, with Newton started from pc (on entry: a guess, such as the answer for a nearby
  * point; on success: the answer), and stopped once a step moves less than 1e-10 (enough for
  * parametric coordinates kept in single precision). Falls back to the centre and the
  * decomposition like sv_cell_locate, so a bad guess costs time, not correctness. */
-sv_locate_result sv_cell_locate_from(int type, const double (*X)[3], const double p[3], double tol, double pc[3],
-                                     double w[SV_CELL_MAX_NODES]);
+SV_API sv_locate_result sv_cell_locate_from(int type, const double (*X)[3], const double p[3], double tol, double pc[3],
+                                            double w[SV_CELL_MAX_NODES]);
 
 /* Signed volume with VTK's outward-face convention: faces fanned into triangles from their
  * first node, tetrahedra formed with the cell's vertex centroid. Negative = inverted. */
-double sv_cell_signed_volume(int type, const double (*X)[3]);
+SV_API double sv_cell_signed_volume(int type, const double (*X)[3]);
 
 /* Faces of a cell type in VTK's order, each listed counter-clockwise seen from outside:
  * returns the face count; face f has nfn[f] (3 or 4) nodes faces[f][0..nfn[f]). */
-int sv_cell_faces(int type, const int (**faces)[4], const int **nfn);
+SV_API int sv_cell_faces(int type, const int (**faces)[4], const int **nfn);
 
 /* Gathers the corner coordinates of cell c of m relative to origin into X. Returns nodes. */
-int sv_mesh_cell_coords(const sv_mesh *m, int64_t c, const double origin[3], double X[SV_CELL_MAX_NODES][3]);
+SV_API int sv_mesh_cell_coords(const sv_mesh *m, int64_t c, const double origin[3], double X[SV_CELL_MAX_NODES][3]);
 
 #ifdef __cplusplus
 }

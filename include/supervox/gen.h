@@ -53,34 +53,34 @@ typedef struct sv_gen_options {
   int overlap;       /* layers of duplicate ghost cells around each piece, GeoFEM style (0 or 1) */
 } sv_gen_options;
 
-void sv_gen_options_init(sv_gen_options *o);
+SV_API void sv_gen_options_init(sv_gen_options *o);
 /* Parses "box", "shell", "fault". */
-sv_status sv_gen_shape_parse(const char *name, sv_gen_shape *out);
-const char *sv_gen_shape_name(sv_gen_shape s);
+SV_API sv_status sv_gen_shape_parse(const char *name, sv_gen_shape *out);
+SV_API const char *sv_gen_shape_name(sv_gen_shape s);
 
 /* Builds the mesh with every field at time t. */
-sv_status sv_gen_mesh(const sv_gen_options *o, double t, sv_mesh **out);
+SV_API sv_status sv_gen_mesh(const sv_gen_options *o, double t, sv_mesh **out);
 
 /* Recomputes the point and cell fields of a generated mesh for time t (geometry unchanged). */
-sv_status sv_gen_fields(const sv_gen_options *o, sv_mesh *m, double t);
+SV_API sv_status sv_gen_fields(const sv_gen_options *o, sv_mesh *m, double t);
 
 /* The exact value of a field at a point: values gets ncomp numbers. For `slip` and `region`
  * the side of the fault (or the region) follows from the point itself, so points within
  * rounding of an internal boundary may disagree with the mesh. SV_ERR_NOT_FOUND for unknown
  * names. */
-sv_status sv_gen_field_eval(sv_gen_shape shape, const char *field, const double x[3], double t,
-                            double *values, int *ncomp);
+SV_API sv_status sv_gen_field_eval(sv_gen_shape shape, const char *field, const double x[3], double t,
+                                   double *values, int *ncomp);
 
 /* The exact gradient (world units) of the scalar fields linear, smooth and blob at a point. */
-sv_status sv_gen_field_gradient(sv_gen_shape shape, const char *field, const double x[3], double t, double g[3]);
+SV_API sv_status sv_gen_field_gradient(sv_gen_shape shape, const char *field, const double x[3], double t, double g[3]);
 
 /* Splits m into npieces pieces (recursive coordinate bisection of cell centres) with global
  * point ids; overlap = 1 adds the cells that share a point with a piece as duplicate ghosts. */
-sv_status sv_gen_partition(const sv_mesh *m, int npieces, int overlap, sv_mesh ***pieces);
+SV_API sv_status sv_gen_partition(const sv_mesh *m, int npieces, int overlap, sv_mesh ***pieces);
 
 /* Generates and writes: a .vtu (one piece, one step), a .pvtu with its pieces in a folder
  * beside it, or a .pvd with one file (or .pvtu) per step. path's extension must match. */
-sv_status sv_gen_write(const sv_gen_options *o, const char *path, sv_vtu_encoding encoding);
+SV_API sv_status sv_gen_write(const sv_gen_options *o, const char *path, sv_vtu_encoding encoding);
 
 #ifdef __cplusplus
 }

@@ -33,10 +33,10 @@ typedef struct sv_coloring {
 
 /* Greedy coloring in chunk order (each chunk takes the smallest color no earlier chunk it
  * shares a vertex with has). Computed once per mesh; not collective. */
-sv_status sv_coloring_create(const sv_mesh *m, sv_coloring **out);
-void sv_coloring_destroy(sv_coloring **c);
+SV_API sv_status sv_coloring_create(const sv_mesh *m, sv_coloring **out);
+SV_API void sv_coloring_destroy(sv_coloring **c);
 /* 1 if no two chunks of one color share a vertex. */
-int sv_coloring_valid(const sv_mesh *m, const sv_coloring *c);
+SV_API int sv_coloring_valid(const sv_mesh *m, const sv_coloring *c);
 
 typedef enum sv_gradient_method {
   SV_GRADIENT_COLORING = 0,       /* race-free by colors (needs a coloring) */
@@ -48,24 +48,24 @@ typedef enum sv_gradient_method {
  * value itself for scalars) at every point into grad (3 per point, world units); points no
  * usable cell touches get NaN. coloring may be NULL for the other methods. A vertex where a
  * degenerate cell's map is singular (a collapsed edge) takes the gradient just inside. */
-sv_status sv_vertex_gradients(const sv_mesh *m, const sv_array *a, int comp, sv_gradient_method method,
-                              const sv_coloring *coloring, double *grad);
+SV_API sv_status sv_vertex_gradients(const sv_mesh *m, const sv_array *a, int comp, sv_gradient_method method,
+                                     const sv_coloring *coloring, double *grad);
 
 /* Voxel gradients for shading, into v->gradients (3 floats per sample, NaN where inactive):
  * from vertex gradients interpolated with the map's shape functions, or by central
  * differences of the samples (one-sided at the domain's edge; across supervoxel boundaries
  * through the neighbour's samples when the layout is one lattice). */
-sv_status sv_volume_gradients_interpolated(sv_volume *v, const sv_resample_map *map, const sv_mesh *m,
-                                           const double *vertex_grad);
-sv_status sv_volume_gradients_central(sv_volume *v);
+SV_API sv_status sv_volume_gradients_interpolated(sv_volume *v, const sv_resample_map *map, const sv_mesh *m,
+                                                  const double *vertex_grad);
+SV_API sv_status sv_volume_gradients_central(sv_volume *v);
 /* Room for 3 gradient floats per sample of every block (replacing any), uninitialized. */
-sv_status sv_volume_alloc_gradients(sv_volume *v);
+SV_API sv_status sv_volume_alloc_gradients(sv_volume *v);
 
 /* Which sample gradients are the more accurate here (docs/benchmarks.md): central
  * differences once the mesh's cells are no larger than 1.5 sample spacings (the samples then
  * resolve the field better than the mesh's first-order vertex gradients), interpolated vertex
  * gradients for coarser meshes. Returns 1 for central differences. */
-int sv_gradient_prefer_central(const sv_mesh *m, const sv_layout *l);
+SV_API int sv_gradient_prefer_central(const sv_mesh *m, const sv_layout *l);
 
 #ifdef __cplusplus
 }

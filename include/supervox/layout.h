@@ -62,48 +62,48 @@ typedef struct sv_layout_options {
   double clip[6];        /* xmin, xmax, ymin, ymax, zmin, zmax */
 } sv_layout_options;
 
-void sv_layout_options_init(sv_layout_options *o);
+SV_API void sv_layout_options_init(sv_layout_options *o);
 
 /* Automatic layout over bounds (cut by the clip window). SV_ERR_ARG for absurd counts,
  * resolutions above 65536 per axis, empty or inverted boxes, a clip window missing the data. */
-sv_status sv_layout_create(const double bounds[6], const sv_layout_options *o, sv_layout **out);
+SV_API sv_status sv_layout_create(const double bounds[6], const sv_layout_options *o, sv_layout **out);
 
 /* User boxes (6 numbers each) with their own dims (3 each); they must not overlap (touching
  * faces is fine). A clip window, when given, cuts them (boxes outside it are dropped). */
-sv_status sv_layout_create_boxes(int nboxes, const double *boxes, const int32_t *dims, const double *clip,
-                                 sv_layout **out);
+SV_API sv_status sv_layout_create_boxes(int nboxes, const double *boxes, const int32_t *dims, const double *clip,
+                                        sv_layout **out);
 
 /* A layout of given supervoxels (ids 0..n-1 in order; boxes follow from their lattices), as a
  * store or an imported grid describes them. SV_ERR_ARG for anything inconsistent. */
-sv_status sv_layout_create_from(int n, const sv_supervoxel *sv, int uniform, const int64_t global_dims[3],
-                                const int counts[3], sv_layout **out);
+SV_API sv_status sv_layout_create_from(int n, const sv_supervoxel *sv, int uniform, const int64_t global_dims[3],
+                                       const int counts[3], sv_layout **out);
 
 /* A layout is immutable once made and reference counted: whoever keeps one (a volume, a map, a
  * store entry) retains it, and each holder lets go with sv_layout_release; the last frees it.
  * Retain and release are atomic (any thread). */
-const sv_layout *sv_layout_retain(const sv_layout *l);
-void sv_layout_release(const sv_layout *l);
+SV_API const sv_layout *sv_layout_retain(const sv_layout *l);
+SV_API void sv_layout_release(const sv_layout *l);
 /* The creator's release: drops the reference *layout holds and sets it to NULL. */
-void sv_layout_destroy(sv_layout **layout);
+SV_API void sv_layout_destroy(sv_layout **layout);
 
 /* 1 when the supervoxels are the counts[0] x counts[1] x counts[2] grid of one lattice. */
-int sv_layout_is_grid(const sv_layout *l);
+SV_API int sv_layout_is_grid(const sv_layout *l);
 /* A copy of l with supervoxel s cut along axis at its sample plane `at` (1 <= at < dims - 1):
  * s keeps samples [0, at], a new supervoxel l->n gets [at, dims - 1] (the plane is shared, as
  * between any two neighbours), on the same lattice, so every sample stays where it was, to
  * the bit. Load repartition uses it; the layout is no longer a grid (counts are 0). */
-sv_status sv_layout_split(const sv_layout *l, int s, int axis, int32_t at, sv_layout **out);
+SV_API sv_status sv_layout_split(const sv_layout *l, int s, int axis, int32_t at, sv_layout **out);
 
 /* Total samples, counting shared boundary samples once per supervoxel. */
-int64_t sv_layout_samples(const sv_layout *l);
+SV_API int64_t sv_layout_samples(const sv_layout *l);
 
 /* World position of sample (i, j, k) of supervoxel s. */
-void sv_supervoxel_sample(const sv_supervoxel *s, int64_t i, int64_t j, int64_t k, double x[3]);
+SV_API void sv_supervoxel_sample(const sv_supervoxel *s, int64_t i, int64_t j, int64_t k, double x[3]);
 
 /* Parses "4x4x4" or "4" (all axes) into three counts. */
-sv_status sv_parse_triple(const char *text, int out[3], const char *what);
+SV_API sv_status sv_parse_triple(const char *text, int out[3], const char *what);
 /* Parses "xmin,xmax,ymin,ymax,zmin,zmax". */
-sv_status sv_parse_box(const char *text, double out[6], const char *what);
+SV_API sv_status sv_parse_box(const char *text, double out[6], const char *what);
 
 #ifdef __cplusplus
 }

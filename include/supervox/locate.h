@@ -17,21 +17,21 @@ extern "C" {
 typedef struct sv_locator sv_locator;
 
 /* Builds a locator over m (which must outlive it). Not collective. */
-sv_status sv_locator_create(const sv_mesh *m, sv_locator **out);
-void sv_locator_destroy(sv_locator **loc);
+SV_API sv_status sv_locator_create(const sv_mesh *m, sv_locator **out);
+SV_API void sv_locator_destroy(sv_locator **loc);
 
 /* Statistics of the last build: cells indexed, cells skipped as degenerate-sized boxes. */
-int64_t sv_locator_cells(const sv_locator *loc);
+SV_API int64_t sv_locator_cells(const sv_locator *loc);
 
 /* The cell holding p (world coordinates), or -1. Where p lies on a face shared by several
  * cells, the first in the hierarchy's order wins (deterministic). pc and w may be NULL. */
-int64_t sv_locator_find(const sv_locator *loc, const double p[3], double pc[3], double w[SV_CELL_MAX_NODES]);
+SV_API int64_t sv_locator_find(const sv_locator *loc, const double p[3], double pc[3], double w[SV_CELL_MAX_NODES]);
 
 /* Values of array a (all components) at n points (3 doubles each) into values (n * ncomp):
  * point data interpolated with the containing cell's shape functions, cell data copied from
  * the containing cell, NaN outside the mesh. Runs with OpenMP threads. Not collective. */
-sv_status sv_probe(const sv_locator *loc, const sv_array *a, const double *points, int64_t n,
-                   double *values, int64_t *outside);
+SV_API sv_status sv_probe(const sv_locator *loc, const sv_array *a, const double *points, int64_t n,
+                          double *values, int64_t *outside);
 
 #ifdef __cplusplus
 }

@@ -6,6 +6,8 @@
  */
 #pragma once
 
+#include "supervox/status.h"
+
 #include <stdint.h>
 
 #ifdef __cplusplus
@@ -21,17 +23,17 @@ typedef enum sv_log_level {
 } sv_log_level;
 
 /* Messages above this level are dropped (default SV_LOG_WARN). Not thread safe: set at start. */
-void sv_log_set_level(sv_log_level level);
-sv_log_level sv_log_get_level(void);
+SV_API void sv_log_set_level(sv_log_level level);
+SV_API sv_log_level sv_log_get_level(void);
 
 /* Which rank this process is and whether every rank prints (default: rank 0 only). */
-void sv_log_set_rank(int rank, int all_ranks_print);
+SV_API void sv_log_set_rank(int rank, int all_ranks_print);
 
 /* Send messages to a function instead of stderr (NULL restores stderr). */
 typedef void (*sv_log_callback)(sv_log_level level, const char *message, void *user);
-void sv_log_set_callback(sv_log_callback cb, void *user);
+SV_API void sv_log_set_callback(sv_log_callback cb, void *user);
 
-void sv_log_message(sv_log_level level, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
+SV_API void sv_log_message(sv_log_level level, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
 
 #define SV_LOG(level, ...)                        \
   do {                                            \
@@ -43,7 +45,7 @@ void sv_log_message(sv_log_level level, const char *fmt, ...) __attribute__((for
 #define SV_DEBUG(...) SV_LOG(SV_LOG_DEBUG, __VA_ARGS__)
 
 /* Progress: one bar at a time, updated from the thread that began it. */
-void sv_progress_enable(int enabled); /* default off; the CLI enables it on a terminal */
+SV_API void sv_progress_enable(int enabled); /* default off; the CLI enables it on a terminal */
 typedef struct sv_progress {
   const char *label;
   int64_t total;
@@ -52,12 +54,14 @@ typedef struct sv_progress {
   double start_time;
   int active;
 } sv_progress;
-void sv_progress_begin(sv_progress *p, const char *label, int64_t total);
-void sv_progress_update(sv_progress *p, int64_t done);
-void sv_progress_end(sv_progress *p);
+SV_API void sv_progress_begin(sv_progress *p, const char *label, int64_t total);
+SV_API void sv_progress_update(sv_progress *p, int64_t done);
+SV_API void sv_progress_end(sv_progress *p);
 
 /* Wall-clock seconds from an arbitrary origin (monotonic). */
-double sv_time_now(void);
+SV_API double sv_time_now(void);
+/* The median of v[0..n) (n >= 1), which is sorted in place: for timings, medians of repeats. */
+SV_API double sv_median(double *v, int n);
 
 #ifdef __cplusplus
 }

@@ -83,70 +83,70 @@ typedef struct sv_mesh {
 } sv_mesh;
 
 /* Number of nodes of a linear cell type (0 for anything else). */
-int sv_cell_nodes(int type);
+SV_API int sv_cell_nodes(int type);
 /* "tetra", "pyramid", "wedge", "hexahedron" (VTK's names), or NULL. */
-const char *sv_cell_type_name(int type);
+SV_API const char *sv_cell_type_name(int type);
 
 /* Bytes per value of a scalar type, and its VTK XML name ("Float32"). */
-size_t sv_scalar_size(sv_scalar_type t);
-const char *sv_scalar_name(sv_scalar_type t);
+SV_API size_t sv_scalar_size(sv_scalar_type t);
+SV_API const char *sv_scalar_name(sv_scalar_type t);
 /* Parses a VTK XML type name; SV_ERR_UNSUPPORTED for String, Bit and unknown names. */
-sv_status sv_scalar_parse(const char *name, sv_scalar_type *out);
+SV_API sv_status sv_scalar_parse(const char *name, sv_scalar_type *out);
 
 /* An empty mesh. Destroy accepts NULL and nulls the handle. */
-sv_status sv_mesh_create(sv_mesh **out);
-void sv_mesh_destroy(sv_mesh **mesh);
+SV_API sv_status sv_mesh_create(sv_mesh **out);
+SV_API void sv_mesh_destroy(sv_mesh **mesh);
 
 /* Allocates points (uninitialized) and cells (types, offsets, connectivity of nconn ids). */
-sv_status sv_mesh_alloc_points(sv_mesh *m, int64_t npoints);
-sv_status sv_mesh_alloc_cells(sv_mesh *m, int64_t ncells, int64_t nconn);
+SV_API sv_status sv_mesh_alloc_points(sv_mesh *m, int64_t npoints);
+SV_API sv_status sv_mesh_alloc_cells(sv_mesh *m, int64_t ncells, int64_t nconn);
 
 /* Adds an array of ntuples = npoints or ncells, zero-filled; *out (if out is not NULL) stays
  * valid until the array is removed or the mesh destroyed. A name already used in that
  * association is SV_ERR_ARG. */
-sv_status sv_mesh_add_array(sv_mesh *m, const char *name, sv_assoc assoc, sv_scalar_type type,
-                            int ncomp, sv_array **out);
+SV_API sv_status sv_mesh_add_array(sv_mesh *m, const char *name, sv_assoc assoc, sv_scalar_type type,
+                                   int ncomp, sv_array **out);
 /* Takes ownership of data (malloc'ed, ntuples*ncomp values of type) on success. */
-sv_status sv_mesh_adopt_array(sv_mesh *m, const char *name, sv_assoc assoc, sv_scalar_type type,
-                              int ncomp, void *data);
+SV_API sv_status sv_mesh_adopt_array(sv_mesh *m, const char *name, sv_assoc assoc, sv_scalar_type type,
+                                     int ncomp, void *data);
 /* Finds an array by name in an association (or in either when assoc < 0); NULL if absent. */
-sv_array *sv_mesh_find_array(const sv_mesh *m, const char *name, int assoc);
-sv_status sv_mesh_get_array(const sv_mesh *m, const char *name, int assoc, sv_array **out);
-void sv_mesh_remove_array(sv_mesh *m, const char *name, sv_assoc assoc);
+SV_API sv_array *sv_mesh_find_array(const sv_mesh *m, const char *name, int assoc);
+SV_API sv_status sv_mesh_get_array(const sv_mesh *m, const char *name, int assoc, sv_array **out);
+SV_API void sv_mesh_remove_array(sv_mesh *m, const char *name, sv_assoc assoc);
 
 /* The vtkGhostType cell array as bytes, or NULL when the mesh has none. */
-const uint8_t *sv_mesh_cell_ghosts(const sv_mesh *m);
+SV_API const uint8_t *sv_mesh_cell_ghosts(const sv_mesh *m);
 /* 1 if cell c is to be drawn and probed (not hidden). */
-int sv_mesh_cell_visible(const sv_mesh *m, int64_t c);
+SV_API int sv_mesh_cell_visible(const sv_mesh *m, int64_t c);
 
 /* Value of component comp of tuple i as a double. */
-double sv_array_get(const sv_array *a, int64_t i, int comp);
+SV_API double sv_array_get(const sv_array *a, int64_t i, int comp);
 /* Range of a component (comp < 0: of the magnitude); NaN and Inf are left out and counted. */
-void sv_array_range(const sv_array *a, int comp, double *lo, double *hi, int64_t *nonfinite);
+SV_API void sv_array_range(const sv_array *a, int comp, double *lo, double *hi, int64_t *nonfinite);
 
 /* Checks what every later stage relies on: cell types known, offsets increasing with the right
  * node counts, ids in [0, npoints), array sizes. `name` goes into messages. */
-sv_status sv_mesh_validate(const sv_mesh *m, const char *name);
+SV_API sv_status sv_mesh_validate(const sv_mesh *m, const char *name);
 
 /* Axis-aligned bounds [xmin, xmax, ymin, ymax, zmin, zmax] of the points cells use (all points
  * when there are no cells). An empty mesh gives an inverted box (min > max). */
-void sv_mesh_bounds(const sv_mesh *m, double bounds[6]);
+SV_API void sv_mesh_bounds(const sv_mesh *m, double bounds[6]);
 /* The centre of the bounds: an origin to subtract for precision in single-precision stages. */
-void sv_mesh_origin(const sv_mesh *m, double origin[3]);
+SV_API void sv_mesh_origin(const sv_mesh *m, double origin[3]);
 
 /* Merges pieces into one mesh (*out, new). Arrays present in every piece with the same type
  * and components are kept; others are dropped with a warning. When every piece has global
  * point ids, points with the same id become one point (their coordinates must agree). With
  * drop_duplicate_ghosts, cells marked SV_GHOST_DUPLICATE_CELL are left out: when all pieces
  * of a dataset are merged each of them is owned, unmarked, by another piece. */
-sv_status sv_mesh_merge(const sv_mesh *const *pieces, int npieces, int drop_duplicate_ghosts,
-                        const char *name, sv_mesh **out);
+SV_API sv_status sv_mesh_merge(const sv_mesh *const *pieces, int npieces, int drop_duplicate_ghosts,
+                               const char *name, sv_mesh **out);
 
 /* Removes cells for which keep[c] == 0, and points no remaining cell uses; arrays follow. */
-sv_status sv_mesh_extract_cells(sv_mesh *m, const uint8_t *keep);
+SV_API sv_status sv_mesh_extract_cells(sv_mesh *m, const uint8_t *keep);
 
 /* Bytes held by the points, cells and arrays (the "raw size" memory is measured against). */
-size_t sv_mesh_bytes(const sv_mesh *m);
+SV_API size_t sv_mesh_bytes(const sv_mesh *m);
 
 #ifdef __cplusplus
 }

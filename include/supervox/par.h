@@ -39,13 +39,13 @@ typedef struct sv_resample_stats sv_resample_stats;
 /* supervox's own communicator for comm (above), for objects that keep one (the pipeline's
  * sources and frames): collective over comm on its first use, local after. It lives until comm
  * is freed; never free it. */
-sv_status sv_par_comm(MPI_Comm comm, MPI_Comm *inner);
+SV_API sv_status sv_par_comm(MPI_Comm comm, MPI_Comm *inner);
 
 /* Collective over comm. Each rank reads its own contiguous block of the step's pieces (rank r
  * of n reads pieces [P r / n, P (r + 1) / n)), merged into one mesh that keeps its duplicate
  * ghost cells as overlap; a rank without pieces gets an empty mesh. If any rank fails, every
  * rank returns that rank's status with a message "rank R: ..." (the lowest failing rank). */
-sv_status sv_par_read(MPI_Comm comm, const char *path, int step, const sv_read_options *o, sv_mesh **out);
+SV_API sv_status sv_par_read(MPI_Comm comm, const char *path, int step, const sv_read_options *o, sv_mesh **out);
 
 /* A single mesh file over ranks. Collective over comm: rank 0 reads the step whole (o as for
  * sv_dataset_read), cuts its cells into one part per rank (sv_partition_cells by `how`: METIS's
@@ -56,14 +56,14 @@ sv_status sv_par_read(MPI_Comm comm, const char *path, int step, const sv_read_o
  * it cuts that step the same way, so maps made for the last step still fit. Free it with
  * sv_par_split_destroy. Failures are agreed on as in sv_par_read. */
 typedef struct sv_par_split sv_par_split;
-sv_status sv_par_read_split(MPI_Comm comm, const char *path, int step, const sv_read_options *o,
-                            sv_partition_method how, sv_par_split **split, sv_mesh **out);
-void sv_par_split_destroy(sv_par_split **split);
+SV_API sv_status sv_par_read_split(MPI_Comm comm, const char *path, int step, const sv_read_options *o,
+                                   sv_partition_method how, sv_par_split **split, sv_mesh **out);
+SV_API void sv_par_split_destroy(sv_par_split **split);
 
 /* Collective over comm: the status every rank returns after a step that may fail on some.
  * Returns SV_OK if all ranks passed SV_OK; otherwise the lowest failing rank's code, and its
  * message (prefixed "rank R: ") becomes this thread's message on every rank. */
-sv_status sv_par_agree(MPI_Comm comm, sv_status local);
+SV_API sv_status sv_par_agree(MPI_Comm comm, sv_status local);
 
 /* ---- volumes over ranks ---- */
 
@@ -75,12 +75,12 @@ sv_status sv_par_agree(MPI_Comm comm, sv_status local);
  * each share a box with a partner (rank - that power). */
 typedef enum sv_par_ownership { SV_PAR_ROUND_ROBIN = 0, SV_PAR_KD = 1 } sv_par_ownership;
 /* owner: l->n ints. Not collective. k-d needs a grid of supervoxels. */
-sv_status sv_par_assign(const sv_layout *l, int nranks, sv_par_ownership how, int *owner);
+SV_API sv_status sv_par_assign(const sv_layout *l, int nranks, sv_par_ownership how, int *owner);
 /* The supervoxels rank owns, ascending (malloc'ed). Not collective. */
-sv_status sv_par_owned(const sv_layout *l, const int *owner, int rank, int **ids, int *n);
+SV_API sv_status sv_par_owned(const sv_layout *l, const int *owner, int rank, int **ids, int *n);
 
 /* Collective: the bounds of the union of every rank's mesh (a rank without cells adds none). */
-sv_status sv_par_bounds(MPI_Comm comm, const sv_mesh *m, double b[6]);
+SV_API sv_status sv_par_bounds(MPI_Comm comm, const sv_mesh *m, double b[6]);
 
 /* Collective. This rank's blocks (the supervoxels owner gives it) of field f resampled into layout l,
  * which is the same on every rank. distributed 0: every rank holds the whole mesh, and each
@@ -91,22 +91,22 @@ sv_status sv_par_bounds(MPI_Comm comm, const sv_mesh *m, double b[6]);
  * would use. *map may come back NULL (a rank with nothing to fill); map NULL: not kept. The
  * volume's range, active and non-finite counts are of the whole volume; stats (may be NULL)
  * are summed over ranks. */
-sv_status sv_par_resample(MPI_Comm comm, const sv_mesh *m, int distributed, const sv_layout *l, const int *owner,
-                          const sv_field *f, sv_resample_map **map, sv_volume **out, sv_resample_stats *stats);
+SV_API sv_status sv_par_resample(MPI_Comm comm, const sv_mesh *m, int distributed, const sv_layout *l, const int *owner,
+                                 const sv_field *f, sv_resample_map **map, sv_volume **out, sv_resample_stats *stats);
 /* Collective: the same for another time step or field of the same mesh, through the map the
  * first call gave this rank (NULL where it gave none): a gather and, when distributed, the
  * merge. The same volume, bit for bit, as sv_par_resample of that step. */
-sv_status sv_par_resample_again(MPI_Comm comm, const sv_resample_map *map, const sv_mesh *m, int distributed,
-                                const sv_layout *l, const int *owner, const sv_field *f, sv_volume **out);
+SV_API sv_status sv_par_resample_again(MPI_Comm comm, const sv_resample_map *map, const sv_mesh *m, int distributed,
+                                       const sv_layout *l, const int *owner, const sv_field *f, sv_volume **out);
 
 /* Collective: sets v's range, active and non-finite counts (sv_volume_finish over its blocks)
  * to those of the union of every rank's blocks. */
-sv_status sv_par_volume_totals(MPI_Comm comm, sv_volume *v);
+SV_API sv_status sv_par_volume_totals(MPI_Comm comm, sv_volume *v);
 
 /* Collective: central-difference gradients of this rank's blocks (sv_volume_gradients_central),
  * with the neighbouring supervoxels that other ranks own brought over first, so a sample on a
  * face sees its neighbour across it as in one process: the same gradients, bit for bit. */
-sv_status sv_par_gradients_central(MPI_Comm comm, sv_volume *v, const int *owner);
+SV_API sv_status sv_par_gradients_central(MPI_Comm comm, sv_volume *v, const int *owner);
 
 /* Collective: sample gradients interpolated from vertex gradients vg (sv_vertex_gradients of
  * this rank's mesh m, field f), through the map sv_par_resample gave this rank. Distributed
@@ -114,14 +114,14 @@ sv_status sv_par_gradients_central(MPI_Comm comm, sv_volume *v, const int *owner
  * around it and its gradient has no seam; each sample's gradient then comes, like its value,
  * from the lowest rank whose cells hold it. v: this rank's blocks, which get the gradients.
  * Blocks must be where owner says (v's supervoxels ascending). */
-sv_status sv_par_vertex_gradients(MPI_Comm comm, const sv_resample_map *map, const sv_mesh *m, int distributed,
-                                  const sv_field *f, const double *vg, sv_volume *v, const int *owner);
+SV_API sv_status sv_par_vertex_gradients(MPI_Comm comm, const sv_resample_map *map, const sv_mesh *m, int distributed,
+                                         const sv_field *f, const double *vg, sv_volume *v, const int *owner);
 
 /* Collective: the whole volume at rank root (*out there, a new volume on v's layout with every
  * supervoxel, trees and gradients included; NULL elsewhere), every rank sending its blocks
  * (each supervoxel on exactly one rank, as owners give them) as the store encodes them, after
  * root has made room for all. For what needs the whole volume in one place: a store entry. */
-sv_status sv_par_gather_volume(MPI_Comm comm, const sv_volume *v, int root, sv_volume **out);
+SV_API sv_status sv_par_gather_volume(MPI_Comm comm, const sv_volume *v, int root, sv_volume **out);
 
 /* ---- load repartition ---- */
 
@@ -143,8 +143,8 @@ typedef struct sv_par_balance_stats {
  * the rest is sent;
  * *v is replaced by the rank's new set of blocks and owner (l->n entries, the same on every
  * rank) updated. Moves do not change the picture: compositing orders by depth and supervoxel id. */
-sv_status sv_par_rebalance(MPI_Comm comm, sv_volume **v, int *owner, const int64_t *cost, double threshold,
-                           const sv_store_entry *entry, sv_par_balance_stats *stats);
+SV_API sv_status sv_par_rebalance(MPI_Comm comm, sv_volume **v, int *owner, const int64_t *cost, double threshold,
+                                  const sv_store_entry *entry, sv_par_balance_stats *stats);
 
 /* ---- frames over ranks ---- */
 
@@ -161,9 +161,9 @@ sv_status sv_par_rebalance(MPI_Comm comm, sv_volume **v, int *owner, const int64
  * sv_par_rebalance moves the halves. Without one nothing changes and *layout is NULL. The
  * samples are the same, to the bit; the picture changes within rounding (one more
  * compositing step where a ray crosses a cut). */
-sv_status sv_par_split_heavy(MPI_Comm comm, sv_volume **v, int **owner, int64_t **cost, double threshold,
-                             int max_cuts, const sv_transfer *tf, const sv_camera *cam, const sv_render_options *o,
-                             sv_layout **layout, int *ncuts);
+SV_API sv_status sv_par_split_heavy(MPI_Comm comm, sv_volume **v, int **owner, int64_t **cost, double threshold,
+                                    int max_cuts, const sv_transfer *tf, const sv_camera *cam, const sv_render_options *o,
+                                    sv_layout **layout, int *ncuts);
 
 typedef struct sv_par_composite_stats {
   int64_t bytes_sent, bytes_received; /* by this rank, to and from other ranks */
@@ -175,8 +175,8 @@ typedef struct sv_par_composite_stats {
  * sent only over its rectangle's rows there), front to back by depth and order; rank root
  * gathers the image into out (premultiplied RGBA; unused elsewhere, may be NULL). The image
  * does not depend on P or on which rank holds which sub-image. */
-sv_status sv_par_composite(MPI_Comm comm, const sv_subimage *subs, int n, int width, int height, int root,
-                           float *out, sv_par_composite_stats *stats);
+SV_API sv_status sv_par_composite(MPI_Comm comm, const sv_subimage *subs, int n, int width, int height, int root,
+                                  float *out, sv_par_composite_stats *stats);
 
 /* Collective: binary-swap compositing. Each rank composites its own sub-images into one image
  * with the depth of its first fragment per pixel, which is exact only when its supervoxels (the
@@ -184,9 +184,9 @@ sv_status sv_par_composite(MPI_Comm comm, const sv_subimage *subs, int n, int wi
  * Ranks from the largest power of two up hand their image to their partner; then in round k
  * each rank swaps half of its rows with rank ^ 2^k and composites the two halves by depth.
  * Rank root gathers the image. The same picture as direct send within rounding. */
-sv_status sv_par_composite_binary_swap(MPI_Comm comm, const sv_layout *l, const int *owned, int nowned,
-                                       const sv_subimage *subs, int n, int width, int height, int root,
-                                       float *out, sv_par_composite_stats *stats);
+SV_API sv_status sv_par_composite_binary_swap(MPI_Comm comm, const sv_layout *l, const int *owned, int nowned,
+                                              const sv_subimage *subs, int n, int width, int height, int root,
+                                              float *out, sv_par_composite_stats *stats);
 
 typedef enum sv_par_compositing { SV_PAR_DIRECT_SEND = 0, SV_PAR_BINARY_SWAP = 1 } sv_par_compositing;
 
@@ -195,9 +195,9 @@ typedef enum sv_par_compositing { SV_PAR_DIRECT_SEND = 0, SV_PAR_BINARY_SWAP = 1
  * them by direct send (the same image within rounding: per-supervoxel compositing instead of
  * one accumulation per ray), composited as `how` says. stats: counts summed over ranks, times of
  * the slowest rank. */
-sv_status sv_par_render(MPI_Comm comm, const sv_volume *v, const sv_transfer *tf, const sv_camera *cam,
-                        const sv_render_options *o, sv_par_compositing how, int root, float *rgba,
-                        sv_render_stats *stats, sv_par_composite_stats *cstats);
+SV_API sv_status sv_par_render(MPI_Comm comm, const sv_volume *v, const sv_transfer *tf, const sv_camera *cam,
+                               const sv_render_options *o, sv_par_compositing how, int root, float *rgba,
+                               sv_render_stats *stats, sv_par_composite_stats *cstats);
 
 #ifdef __cplusplus
 }

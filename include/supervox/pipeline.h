@@ -48,11 +48,11 @@ typedef enum sv_distribution {
   SV_DISTRIBUTE_RCB,       /* the same by coordinate bisection */
   SV_DISTRIBUTE_REPLICATE  /* every rank reads the whole file */
 } sv_distribution;
-sv_status sv_distribution_parse(const char *text, sv_distribution *out); /* "metis", "rcb", "replicate" */
-const char *sv_distribution_name(sv_distribution d);
-sv_status sv_ownership_parse(const char *text, sv_par_ownership *out);       /* "round-robin", "kd" */
-sv_status sv_compositing_parse(const char *text, sv_par_compositing *out);   /* "direct", "binary-swap" */
-const char *sv_compositing_name(sv_par_compositing c);
+SV_API sv_status sv_distribution_parse(const char *text, sv_distribution *out); /* "metis", "rcb", "replicate" */
+SV_API const char *sv_distribution_name(sv_distribution d);
+SV_API sv_status sv_ownership_parse(const char *text, sv_par_ownership *out);       /* "round-robin", "kd" */
+SV_API sv_status sv_compositing_parse(const char *text, sv_par_compositing *out);   /* "direct", "binary-swap" */
+SV_API const char *sv_compositing_name(sv_par_compositing c);
 
 /* ---- resident volumes ---- */
 
@@ -65,14 +65,14 @@ typedef struct sv_cache_stats {
 
 /* A cache keeping at most `budget` bytes of volumes (0: none is kept). Not collective; each
  * process (rank) has its own and keeps its own blocks. Thread safe. */
-sv_status sv_cache_create(size_t budget, sv_cache **out);
-void sv_cache_destroy(sv_cache **c);
+SV_API sv_status sv_cache_create(size_t budget, sv_cache **out);
+SV_API void sv_cache_destroy(sv_cache **c);
 /* The volume under key (a new reference for the caller, who destroys it), or NULL. */
-sv_volume *sv_cache_get(sv_cache *c, const sv_key *key);
+SV_API sv_volume *sv_cache_get(sv_cache *c, const sv_key *key);
 /* Keeps v (a new reference) under key, evicting the least recently used beyond the budget; a
  * volume larger than the whole budget is not kept. */
-void sv_cache_put(sv_cache *c, const sv_key *key, const sv_volume *v);
-void sv_cache_stats_get(sv_cache *c, sv_cache_stats *out);
+SV_API void sv_cache_put(sv_cache *c, const sv_key *key, const sv_volume *v);
+SV_API void sv_cache_stats_get(sv_cache *c, sv_cache_stats *out);
 
 /* ---- sources ---- */
 
@@ -92,7 +92,7 @@ typedef struct sv_source_options {
   sv_distribution distribution;
   int allow_outside_pieces;   /* sv_read_options.allow_outside_pieces */
 } sv_source_options;
-void sv_source_options_init(sv_source_options *o);
+SV_API void sv_source_options_init(sv_source_options *o);
 
 /* Where a volume came from. */
 typedef enum sv_origin {
@@ -101,7 +101,7 @@ typedef enum sv_origin {
   SV_ORIGIN_RESIDENT,      /* the cache (or the source) had it in memory */
   SV_ORIGIN_GATHERED       /* a new step or field of a mapped mesh: read and gathered through the map */
 } sv_origin;
-const char *sv_origin_name(sv_origin o);
+SV_API const char *sv_origin_name(sv_origin o);
 
 typedef struct sv_source_report {
   sv_origin origin;
@@ -121,36 +121,36 @@ typedef struct sv_source_report {
 
 /* Collective over comm. A file (.vtu, .pvtu, .pvd, .vtk, .vdb by its content). Nothing is read
  * beyond what checks the file (the dataset's structure); the volume comes with sv_source_volume. */
-sv_status sv_source_create_file(MPI_Comm comm, const char *path, const sv_source_options *o, sv_source **out);
+SV_API sv_status sv_source_create_file(MPI_Comm comm, const char *path, const sv_source_options *o, sv_source **out);
 /* Collective over comm. A mesh in memory that the caller owns and keeps unchanged while the
  * source uses it (each rank its own part, its duplicate ghost cells flagged, when comm has more
  * than one rank; or the whole mesh on every rank). `name` names it in messages and the store.
  * After the simulation changes the mesh's values, sv_source_set_mesh says so. */
-sv_status sv_source_create_mesh(MPI_Comm comm, const sv_mesh *m, const char *name, const sv_source_options *o,
-                                sv_source **out);
+SV_API sv_status sv_source_create_mesh(MPI_Comm comm, const sv_mesh *m, const char *name, const sv_source_options *o,
+                                       sv_source **out);
 /* Collective. A new mesh (a new time step, same or other cells) for a source made from memory. */
-sv_status sv_source_set_mesh(sv_source *s, const sv_mesh *m, double time);
-void sv_source_destroy(sv_source **s);
+SV_API sv_status sv_source_set_mesh(sv_source *s, const sv_mesh *m, double time);
+SV_API void sv_source_destroy(sv_source **s);
 
 /* Collective. The volume of the options' field and component at `step` (a file's step; ignored
  * for a mesh in memory), this rank's blocks over ranks. Valid until the next call on s. */
-sv_status sv_source_volume(sv_source *s, int step, const sv_volume **out);
+SV_API sv_status sv_source_volume(sv_source *s, int step, const sv_volume **out);
 /* Collective. Another field (or component) for the following sv_source_volume calls. */
-sv_status sv_source_select(sv_source *s, const char *field, int component);
+SV_API sv_status sv_source_select(sv_source *s, const char *field, int component);
 /* Time steps of the input (1 for a single file or a mesh in memory). */
-int sv_source_steps(const sv_source *s);
+SV_API int sv_source_steps(const sv_source *s);
 /* What the last sv_source_volume did. */
-const sv_source_report *sv_source_last(const sv_source *s);
+SV_API const sv_source_report *sv_source_last(const sv_source *s);
 /* The layout of the last volume (NULL before one), and over ranks which rank resampled each
  * supervoxel (NULL alone). */
-const sv_layout *sv_source_layout(const sv_source *s);
-const int *sv_source_owners(const sv_source *s);
+SV_API const sv_layout *sv_source_layout(const sv_source *s);
+SV_API const int *sv_source_owners(const sv_source *s);
 /* The mesh the last volume was resampled from in this process (NULL when it came from the store,
  * a grid or the cache). */
-const sv_mesh *sv_source_mesh(const sv_source *s);
-const char *sv_source_name(const sv_source *s);
+SV_API const sv_mesh *sv_source_mesh(const sv_source *s);
+SV_API const char *sv_source_name(const sv_source *s);
 /* 1 when path starts with OpenVDB's magic number (a .vdb file, whatever its name). */
-int sv_file_is_vdb(const char *path);
+SV_API int sv_file_is_vdb(const char *path);
 
 /* ---- frames ---- */
 
@@ -164,7 +164,7 @@ typedef struct sv_frame_options {
   int max_cuts;                   /* supervoxels a repartition may cut in two per frame (-1: twice the ranks) */
   int root;                       /* the rank that receives the image */
 } sv_frame_options;
-void sv_frame_options_init(sv_frame_options *o);
+SV_API void sv_frame_options_init(sv_frame_options *o);
 
 typedef struct sv_frame_stats {
   sv_render_stats render;
@@ -175,17 +175,17 @@ typedef struct sv_frame_stats {
 } sv_frame_stats;
 
 /* Collective over comm (MPI_COMM_NULL: alone). */
-sv_status sv_frame_create(MPI_Comm comm, const sv_frame_options *o, sv_frame **out);
-void sv_frame_destroy(sv_frame **f);
+SV_API sv_status sv_frame_create(MPI_Comm comm, const sv_frame_options *o, sv_frame **out);
+SV_API void sv_frame_destroy(sv_frame **f);
 /* Collective. One image of the source's last volume (sv_source_volume first) through transfer
  * function tf from camera cam: premultiplied RGBA, cam->width x cam->height floats x 4, into
  * rgba at the root rank (unused elsewhere, may be NULL). Repartitions persist from frame to
  * frame of the same volume; a new volume starts from the source's owners. */
-sv_status sv_frame_render(sv_frame *f, sv_source *s, const sv_transfer *tf, const sv_camera *cam, float *rgba,
-                          sv_frame_stats *stats);
+SV_API sv_status sv_frame_render(sv_frame *f, sv_source *s, const sv_transfer *tf, const sv_camera *cam, float *rgba,
+                                 sv_frame_stats *stats);
 
 /* The library's version, "MAJOR.MINOR.PATCH". */
-const char *sv_version(void);
+SV_API const char *sv_version(void);
 
 #ifdef __cplusplus
 }

@@ -35,10 +35,10 @@ typedef struct sv_mesh_quality {
 } sv_mesh_quality;
 
 /* Index of a cell type in sv_mesh_quality's arrays (-1 for others). */
-int sv_quality_type_index(int cell_type);
+SV_API int sv_quality_type_index(int cell_type);
 
 /* Computes everything above (OpenMP). Not collective. */
-sv_status sv_mesh_quality_compute(const sv_mesh *m, double warp_tol_deg, sv_mesh_quality *q);
+SV_API sv_status sv_mesh_quality_compute(const sv_mesh *m, double warp_tol_deg, sv_mesh_quality *q);
 
 #ifdef __cplusplus
 }

@@ -48,12 +48,12 @@ typedef struct sv_camera {
 
 /* SV_ERR_ARG for a degenerate camera: eye at the look-at point, up along the view, absurd
  * field of view or size. */
-sv_status sv_camera_check(const sv_camera *c);
+SV_API sv_status sv_camera_check(const sv_camera *c);
 /* A perspective camera looking at the centre of bounds from azimuth (degrees, about +z, 0 on
  * the -y side) and elevation (degrees above the xy plane), far enough that the bounding sphere
  * fills the smaller side of the image. */
-void sv_camera_fit(const double bounds[6], double azimuth, double elevation, double fov, int width, int height,
-                   sv_camera *out);
+SV_API void sv_camera_fit(const double bounds[6], double azimuth, double elevation, double fov, int width, int height,
+                          sv_camera *out);
 
 /* The camera's frame, for rays. */
 typedef struct sv_view {
@@ -63,46 +63,36 @@ typedef struct sv_view {
   int ortho;
   int width, height;
 } sv_view;
-void sv_view_init(const sv_camera *c, sv_view *v);
+SV_API void sv_view_init(const sv_camera *c, sv_view *v);
 /* Origin and unit direction of the ray through image point (x, y) (pixel centres at + 0.5). */
-void sv_view_ray(const sv_view *v, double x, double y, double o[3], double d[3]);
+SV_API void sv_view_ray(const sv_view *v, double x, double y, double o[3], double d[3]);
 
 /* ---- transfer functions ---- */
 
-typedef struct sv_transfer {
-  int ncolor;
-  double *color_x;       /* ascending */
-  float *color_rgb;      /* 3 per point */
-  int nopacity;
-  double *opacity_x;     /* ascending */
-  float *opacity_a;      /* in [0, 1] */
-  double unit;           /* opacity unit distance (world units) */
-  /* lookup table over [lut_lo, lut_hi]: r, g, b, sigma per entry, linear in between */
-  double lut_lo, lut_hi;
-  int lut_n;
-  float *lut;
-} sv_transfer;
+/* Colour and opacity over values: points interpolated linearly, tabulated for the ray caster
+ * (opaque: its table is the renderer's business). */
+typedef struct sv_transfer sv_transfer;
 
 /* From points (copied). SV_ERR_ARG for unsorted or non-finite points, opacities outside
  * [0, 1], colours outside [0, 1], unit <= 0. Builds a 4096-entry table over [lo, hi]. */
-sv_status sv_transfer_create(const double *cx, const float *rgb, int nc, const double *ox, const float *a, int no,
-                             double unit, double lo, double hi, sv_transfer **out);
-void sv_transfer_destroy(sv_transfer **t);
+SV_API sv_status sv_transfer_create(const double *cx, const float *rgb, int nc, const double *ox, const float *a, int no,
+                                    double unit, double lo, double hi, sv_transfer **out);
+SV_API void sv_transfer_destroy(sv_transfer **t);
 /* Exact colour and extinction at v (what the table approximates; the reference renderer's). */
-void sv_transfer_eval(const sv_transfer *t, double v, double rgb[3], double *sigma);
+SV_API void sv_transfer_eval(const sv_transfer *t, double v, double rgb[3], double *sigma);
 /* The extinction of the lookup table as a BONO opacity table over [vmin, vmax]: zero exactly
  * where the table's extinction is zero. */
-sv_status sv_transfer_opacity_table(const sv_transfer *t, double vmin, double vmax, sv_opacity_table **out);
+SV_API sv_status sv_transfer_opacity_table(const sv_transfer *t, double vmin, double vmax, sv_opacity_table **out);
 
 /* Built-in colormaps by name (viridis, cool-to-warm, grayscale, rainbow, inferno, blue-to-red),
  * as n points with values in [0, 1] (scale them to the data). SV_ERR_NOT_FOUND lists the names. */
-sv_status sv_colormap(const char *name, const double **x, const float **rgb, int *n);
+SV_API sv_status sv_colormap(const char *name, const double **x, const float **rgb, int *n);
 /* ParaView's preset JSON (a list of presets or one preset object; RGBPoints as value, r, g, b;
  * Points as value, opacity, 0.5, 0.0), into malloc'ed arrays; either may come back empty. */
-sv_status sv_transfer_read_paraview(const char *path, double **cx, float **rgb, int *nc, double **ox, float **a,
-                                    int *no);
+SV_API sv_status sv_transfer_read_paraview(const char *path, double **cx, float **rgb, int *nc, double **ox, float **a,
+                                           int *no);
 /* "v:a,v:a,..." into malloc'ed arrays. */
-sv_status sv_parse_opacity(const char *text, double **x, float **a, int *n);
+SV_API sv_status sv_parse_opacity(const char *text, double **x, float **a, int *n);
 
 /* ---- rendering ---- */
 
@@ -120,7 +110,7 @@ typedef struct sv_render_options {
                             ranks will exchange); else each ray crosses its supervoxels in order */
   float ambient, diffuse, specular, shininess;
 } sv_render_options;
-void sv_render_options_init(sv_render_options *o);
+SV_API void sv_render_options_init(sv_render_options *o);
 
 typedef struct sv_render_stats {
   int64_t rays;          /* rays cast (pixel x supervoxel pairs) */
@@ -133,31 +123,31 @@ typedef struct sv_render_stats {
 
 /* Renders v (blocks with their trees) into rgba (width x height x 4 floats, premultiplied,
  * rows from the top). stats may be NULL. */
-sv_status sv_render(const sv_volume *v, const sv_transfer *tf, const sv_camera *cam, const sv_render_options *o,
-                    float *rgba, sv_render_stats *stats);
+SV_API sv_status sv_render(const sv_volume *v, const sv_transfer *tf, const sv_camera *cam, const sv_render_options *o,
+                           float *rgba, sv_render_stats *stats);
 
 /* The blocks of v cast each into a sub-image over its screen rectangle, not composited: what a
  * rank contributes to a distributed frame. One sub-image per drawn block (not transparent, not
  * off screen), in block order, order = its supervoxel id; *subs and all their pixels are one
  * allocation (free(*subs)). The steps are those of sv_render: the same on every rank. */
-sv_status sv_render_subimages(const sv_volume *v, const sv_transfer *tf, const sv_camera *cam,
-                              const sv_render_options *o, sv_subimage **subs, int *n, sv_render_stats *stats);
+SV_API sv_status sv_render_subimages(const sv_volume *v, const sv_transfer *tf, const sv_camera *cam,
+                                     const sv_render_options *o, sv_subimage **subs, int *n, sv_render_stats *stats);
 
 /* Per block of v, the work a frame of this view and transfer function gives it: the cells of
  * its BONO leaves that are not transparent (rays march through those, and jump the others), 0
  * for a block off screen or transparent. What load repartition balances; O(tree nodes), no
  * sample is read. cost: v->nblocks entries. */
-sv_status sv_render_block_costs(const sv_volume *v, const sv_transfer *tf, const sv_camera *cam,
-                                const sv_render_options *o, int64_t *cost);
+SV_API sv_status sv_render_block_costs(const sv_volume *v, const sv_transfer *tf, const sv_camera *cam,
+                                       const sv_render_options *o, int64_t *cost);
 
 /* The reference: rays marched straight through the mesh's cells with exact interpolation and
  * the exact transfer function, in double precision, with step h (world units); component comp
  * (-1: magnitude) of array a. Slow; the ground truth for errors. */
-sv_status sv_render_reference(const sv_mesh *m, const sv_array *a, int comp, const sv_transfer *tf,
-                              const sv_camera *cam, double h, float *rgba);
+SV_API sv_status sv_render_reference(const sv_mesh *m, const sv_array *a, int comp, const sv_transfer *tf,
+                                     const sv_camera *cam, double h, float *rgba);
 
 /* rgb (width x height x 3) = rgba's colour over a background colour. */
-void sv_image_over_background(const float *rgba, int width, int height, const float bg[3], float *rgb);
+SV_API void sv_image_over_background(const float *rgba, int width, int height, const float bg[3], float *rgb);
 
 #ifdef __cplusplus
 }

@@ -43,26 +43,26 @@ typedef struct sv_resample_map sv_resample_map;
 
 /* Maps the supervoxels listed in `which` (n of them; NULL for all) of layout l (the map keeps a
  * reference to it) to cells of m. */
-sv_status sv_resample_map_build(const sv_mesh *m, const sv_layout *l, const int *which, int n,
-                                sv_resample_map **out);
-void sv_resample_map_destroy(sv_resample_map **map);
-const sv_resample_stats *sv_resample_map_stats(const sv_resample_map *map);
+SV_API sv_status sv_resample_map_build(const sv_mesh *m, const sv_layout *l, const int *which, int n,
+                                       sv_resample_map **out);
+SV_API void sv_resample_map_destroy(sv_resample_map **map);
+SV_API const sv_resample_stats *sv_resample_map_stats(const sv_resample_map *map);
 /* The blocks the map holds, and sample s of block b: its cell (-1 if inactive) and its
  * parametric coordinates. */
-int sv_resample_map_blocks(const sv_resample_map *map);
-int sv_resample_map_supervoxel(const sv_resample_map *map, int b);
-int64_t sv_resample_map_cell(const sv_resample_map *map, int b, int64_t s, float pc[3]);
+SV_API int sv_resample_map_blocks(const sv_resample_map *map);
+SV_API int sv_resample_map_supervoxel(const sv_resample_map *map, int b);
+SV_API int64_t sv_resample_map_cell(const sv_resample_map *map, int b, int64_t s, float pc[3]);
 /* Bytes the map holds (a 32-bit cell index and three float parametric coordinates per sample). */
-size_t sv_resample_map_bytes(const sv_resample_map *map);
+SV_API size_t sv_resample_map_bytes(const sv_resample_map *map);
 
 /* Resamples field f of m (the mesh the map was built on, at any time step) into a new volume. */
-sv_status sv_resample(const sv_resample_map *map, const sv_mesh *m, const sv_field *f, sv_volume **out);
+SV_API sv_status sv_resample(const sv_resample_map *map, const sv_mesh *m, const sv_field *f, sv_volume **out);
 
 /* sv_resample_map_build and sv_resample of the first field in one pass: each block is gathered
  * right after it is mapped, while its map is in cache. The same map and values, bit for bit,
  * as the two calls; a field that is missing or wrong fails before any work. */
-sv_status sv_resample_first(const sv_mesh *m, const sv_layout *l, const int *which, int n, const sv_field *f,
-                            sv_resample_map **map, sv_volume **out);
+SV_API sv_status sv_resample_first(const sv_mesh *m, const sv_layout *l, const int *which, int n, const sv_field *f,
+                                   sv_resample_map **map, sv_volume **out);
 #ifdef __cplusplus
 }
 #endif

@@ -9,6 +9,15 @@
 
 #include <stdarg.h>
 
+/* What libsupervox.so exports: the functions declared in include/supervox/, marked SV_API; the
+ * library is compiled with -fvisibility=hidden, so nothing else is (its helpers, shared between
+ * its files, stay inside). */
+#if defined(__GNUC__) || defined(__clang__)
+#define SV_API __attribute__((visibility("default")))
+#else
+#define SV_API
+#endif
+
 #ifdef __cplusplus
 extern "C" {
 #endif
@@ -30,28 +39,28 @@ typedef enum sv_status {
 } sv_status;
 
 /* Short name of a code ("format error"); never NULL. */
-const char *sv_status_name(sv_status code);
+SV_API const char *sv_status_name(sv_status code);
 
 /* The message of the last failure on this thread ("" if none). Valid until the next failure. */
-const char *sv_last_error(void);
+SV_API const char *sv_last_error(void);
 
 /* Records a message for this thread and returns code (for `return sv_error(...)`). */
-sv_status sv_error(sv_status code, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
-sv_status sv_verror(sv_status code, const char *fmt, va_list ap);
+SV_API sv_status sv_error(sv_status code, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
+SV_API sv_status sv_verror(sv_status code, const char *fmt, va_list ap);
 
 /* Prefixes the current message with "context: " (e.g. a file name) and returns code. */
-sv_status sv_error_prefix(sv_status code, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
+SV_API sv_status sv_error_prefix(sv_status code, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
 
 /* Clears this thread's message. */
-void sv_error_clear(void);
+SV_API void sv_error_clear(void);
 
 /* Moving a failure out of an OpenMP worker: the worker saves it, the master restores it. */
 typedef struct sv_error_state {
   sv_status code;
   char message[1024];
 } sv_error_state;
-void sv_error_save(sv_status code, sv_error_state *state);
-sv_status sv_error_restore(const sv_error_state *state);
+SV_API void sv_error_save(sv_status code, sv_error_state *state);
+SV_API sv_status sv_error_restore(const sv_error_state *state);
 
 /* Propagate a failure to the caller. */
 #define SV_CALL(expr)                         \

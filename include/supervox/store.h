@@ -50,13 +50,13 @@ typedef struct sv_key {
 } sv_key;
 
 /* 32 lower-case hex digits and a NUL. */
-void sv_key_hex(const sv_key *k, char out[33]);
-sv_status sv_key_parse(const char *hex, sv_key *out);
+SV_API void sv_key_hex(const sv_key *k, char out[33]);
+SV_API sv_status sv_key_parse(const char *hex, sv_key *out);
 
 /* Content hashes (XXH3, 128 bits): a mesh's geometry (points, cell types, offsets,
  * connectivity, ghost flags) and one array (name, association, type, components, values). */
-void sv_hash_mesh(const sv_mesh *m, sv_key *out);
-void sv_hash_array(const sv_array *a, sv_key *out);
+SV_API void sv_hash_mesh(const sv_mesh *m, sv_key *out);
+SV_API void sv_hash_array(const sv_array *a, sv_key *out);
 
 /* What an input holds, recorded so the next run need not read it. */
 typedef struct sv_input_record {
@@ -73,9 +73,9 @@ typedef struct sv_input_record {
 
 /* The identity of a set of files (each path's real path, device, inode, size, mtime and ctime
  * in nanoseconds) with a field name and a step. SV_ERR_IO names a file that cannot be stat'ed. */
-sv_status sv_input_fingerprint(const char *const *paths, int n, const char *field, int step, sv_key *out);
+SV_API sv_status sv_input_fingerprint(const char *const *paths, int n, const char *field, int step, sv_key *out);
 /* The record of a mesh read for a field (the array must exist). */
-sv_status sv_input_record_of(const sv_mesh *m, const char *field, sv_input_record *out);
+SV_API sv_status sv_input_record_of(const sv_mesh *m, const char *field, sv_input_record *out);
 
 /* What a volume is keyed by. */
 typedef struct sv_volume_params {
@@ -88,7 +88,7 @@ typedef struct sv_volume_params {
   float tol;
   int half;               /* stored as 16-bit floats: other voxels, another key */
 } sv_volume_params;
-void sv_volume_key(const sv_volume_params *p, sv_key *out);
+SV_API void sv_volume_key(const sv_volume_params *p, sv_key *out);
 
 /* ---- the store ---- */
 
@@ -100,30 +100,30 @@ typedef struct sv_store_options {
   sv_compression compression;
   int half;               /* write values as 16-bit floats (lossy: key such volumes with sv_volume_params.half) */
 } sv_store_options;
-void sv_store_options_init(sv_store_options *o);
+SV_API void sv_store_options_init(sv_store_options *o);
 
 /* Opens (creating it and its manifest if needed) a store. SV_ERR_UNSUPPORTED for a directory
  * with another format version, SV_ERR_CORRUPT for a manifest that is not one. */
-sv_status sv_store_open(const sv_store_options *o, sv_store **out);
+SV_API sv_status sv_store_open(const sv_store_options *o, sv_store **out);
 /* Another reference (a source keeps one); sv_store_close drops one, the last closes the store. */
-sv_store *sv_store_retain(sv_store *s);
-void sv_store_close(sv_store **s);
-const char *sv_store_dir(const sv_store *s);
+SV_API sv_store *sv_store_retain(sv_store *s);
+SV_API void sv_store_close(sv_store **s);
+SV_API const char *sv_store_dir(const sv_store *s);
 /* 1 when the store writes 16-bit floats (sv_store_options.half). */
-int sv_store_half(const sv_store *s);
+SV_API int sv_store_half(const sv_store *s);
 /* The directory sv_store_open uses when o->dir is NULL, into buf. */
-sv_status sv_store_default_dir(char *buf, size_t cap);
+SV_API sv_status sv_store_default_dir(char *buf, size_t cap);
 /* Parses "500M", "2G", "1.5T", "4096" (bytes) into bytes. */
-sv_status sv_parse_size(const char *text, int64_t *out);
+SV_API sv_status sv_parse_size(const char *text, int64_t *out);
 
 /* Input records: SV_ERR_NOT_FOUND when none (or a damaged one, which is removed). */
-sv_status sv_store_input_get(sv_store *s, const sv_key *fingerprint, sv_input_record *rec);
-sv_status sv_store_input_put(sv_store *s, const sv_key *fingerprint, const sv_input_record *rec);
+SV_API sv_status sv_store_input_get(sv_store *s, const sv_key *fingerprint, sv_input_record *rec);
+SV_API sv_status sv_store_input_put(sv_store *s, const sv_key *fingerprint, const sv_input_record *rec);
 
 /* Writes volume v (its blocks, trees and gradients, if any) as entry key (made with the
  * store's half setting in sv_volume_params). `source` (a path) and
  * the time go into the entry's provenance. SV_OK also when another process wrote it first. */
-sv_status sv_store_put(sv_store *s, const sv_key *key, const sv_volume *v, const char *source, double time);
+SV_API sv_status sv_store_put(sv_store *s, const sv_key *key, const sv_volume *v, const char *source, double time);
 
 /* One block as bytes: its grid(s) as an OpenVDB stream ("values", and "gradient" when it has
  * one) in the lattice's index space, and its BONO tree (tree_bytes 0: none). The store's data
@@ -133,14 +133,14 @@ typedef struct sv_block_bytes {
   size_t grid_bytes, tree_bytes;
 } sv_block_bytes;
 /* half: 16-bit floats where every value fits. */
-sv_status sv_block_encode(const sv_volume *v, int b, sv_compression compression, int half, sv_block_bytes *out);
-void sv_block_bytes_free(sv_block_bytes *b);
+SV_API sv_status sv_block_encode(const sv_volume *v, int b, sv_compression compression, int half, sv_block_bytes *out);
+SV_API void sv_block_bytes_free(sv_block_bytes *b);
 /* blk's values (and gradient, when blk->gradient is not NULL) from the grid bytes of supervoxel
  * s; its tree from tree bytes. Damaged bytes: SV_ERR_CORRUPT, naming `what`; *active (may be
  * NULL): the active voxels the grid holds. */
-sv_status sv_block_decode_grid(const void *grid, size_t bytes, const sv_supervoxel *s, const char *what, sv_block *blk,
-                               int64_t *active);
-sv_status sv_block_decode_tree(const void *tree, size_t bytes, const sv_supervoxel *s, const char *what, sv_block *blk);
+SV_API sv_status sv_block_decode_grid(const void *grid, size_t bytes, const sv_supervoxel *s, const char *what, sv_block *blk,
+                                      int64_t *active);
+SV_API sv_status sv_block_decode_tree(const void *tree, size_t bytes, const sv_supervoxel *s, const char *what, sv_block *blk);
 
 /* What an entry says about one supervoxel, read from its index alone. */
 typedef struct sv_store_block_info {
@@ -154,38 +154,38 @@ typedef struct sv_store_entry sv_store_entry;
 
 /* Opens an entry's index (checking its checksum) and marks the entry used. SV_ERR_NOT_FOUND when
  * there is none, SV_ERR_CORRUPT (naming the file) when the index is damaged. */
-sv_status sv_store_open_entry(sv_store *s, const sv_key *key, sv_store_entry **out);
+SV_API sv_status sv_store_open_entry(sv_store *s, const sv_key *key, sv_store_entry **out);
 /* The same without marking it used (listing, checking). */
-sv_status sv_store_peek_entry(sv_store *s, const sv_key *key, sv_store_entry **out);
-void sv_store_entry_close(sv_store_entry **e);
+SV_API sv_status sv_store_peek_entry(sv_store *s, const sv_key *key, sv_store_entry **out);
+SV_API void sv_store_entry_close(sv_store_entry **e);
 /* The layout the entry was made on (owned by the entry), its blocks, and its provenance. */
-const sv_layout *sv_store_entry_layout(const sv_store_entry *e);
-int sv_store_entry_blocks(const sv_store_entry *e);
-const sv_store_block_info *sv_store_entry_block(const sv_store_entry *e, int b);
-const char *sv_store_entry_field(const sv_store_entry *e);
-const char *sv_store_entry_source(const sv_store_entry *e);
-int64_t sv_store_entry_bytes(const sv_store_entry *e);
+SV_API const sv_layout *sv_store_entry_layout(const sv_store_entry *e);
+SV_API int sv_store_entry_blocks(const sv_store_entry *e);
+SV_API const sv_store_block_info *sv_store_entry_block(const sv_store_entry *e, int b);
+SV_API const char *sv_store_entry_field(const sv_store_entry *e);
+SV_API const char *sv_store_entry_source(const sv_store_entry *e);
+SV_API int64_t sv_store_entry_bytes(const sv_store_entry *e);
 /* Reads the supervoxels listed (ids; NULL and 0: all the entry has) into a new volume on the
  * entry's layout (the volume holds a reference to it), with their trees and gradients,
  * verifying every checksum: SV_ERR_CORRUPT names the file and the supervoxel. OpenMP over
  * supervoxels. */
-sv_status sv_store_load(const sv_store_entry *e, const int *which, int n, sv_volume **out);
+SV_API sv_status sv_store_load(const sv_store_entry *e, const int *which, int n, sv_volume **out);
 /* The ids of the entry's supervoxels that can contribute inside a world box (xmin, xmax, ymin,
  * ymax, zmin, zmax): whose box meets it and which have active samples. From the index alone,
  * for loading only what a clipped or partly visible scene shows. *ids is malloc'ed. */
-sv_status sv_store_entry_select(const sv_store_entry *e, const double box[6], int **ids, int *n);
+SV_API sv_status sv_store_entry_select(const sv_store_entry *e, const double box[6], int **ids, int *n);
 /* Checks every checksum and decodes every grid and tree without keeping them. */
-sv_status sv_store_entry_verify(const sv_store_entry *e);
+SV_API sv_status sv_store_entry_verify(const sv_store_entry *e);
 
 /* Removes the copy of an entry that e was opened from, if it is still there (not one another
  * process has written since): for an entry found damaged. */
-sv_status sv_store_discard(sv_store *s, const sv_store_entry *e);
+SV_API sv_status sv_store_discard(sv_store *s, const sv_store_entry *e);
 /* Removes entries/KEY when it is no whole entry of that key (damaged, debris, another key's), and
  * leaves it when it is (a writer may have published it since it was found broken): for an
  * entry that could not even be opened. */
-sv_status sv_store_discard_broken(sv_store *s, const sv_key *key);
+SV_API sv_status sv_store_discard_broken(sv_store *s, const sv_key *key);
 /* Removes an entry (atomically: readers holding files open keep reading them). */
-sv_status sv_store_remove(sv_store *s, const sv_key *key);
+SV_API sv_status sv_store_remove(sv_store *s, const sv_key *key);
 
 typedef struct sv_store_item {
   sv_key key;
@@ -195,11 +195,11 @@ typedef struct sv_store_item {
 } sv_store_item;
 /* Every entry, least recently used first, debris under an entry's name included (no_index).
  * *items is malloc'ed. */
-sv_status sv_store_list(sv_store *s, sv_store_item **items, int *n);
+SV_API sv_status sv_store_list(sv_store *s, sv_store_item **items, int *n);
 /* Removes debris (what is in entries/ but is no entry, see sv_store_item.no_index), leftovers of
  * writers that are gone, then least recently used entries until the rest take at most
  * max_bytes. Reports what went (entries and debris). */
-sv_status sv_store_gc(sv_store *s, int64_t max_bytes, int *removed, int64_t *freed);
+SV_API sv_status sv_store_gc(sv_store *s, int64_t max_bytes, int *removed, int64_t *freed);
 
 #ifdef __cplusplus
 }

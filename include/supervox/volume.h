@@ -36,13 +36,13 @@ typedef enum sv_gradients {
   SV_GRADIENTS_AUTO     /* vertex where the mesh is finer than the lattice and the field is point data */
 } sv_gradients;
 /* "none", "vertex", "central", "auto"; SV_ERR_ARG naming the text otherwise. */
-sv_status sv_gradients_parse(const char *text, sv_gradients *out);
-const char *sv_gradients_name(sv_gradients g);
+SV_API sv_status sv_gradients_parse(const char *text, sv_gradients *out);
+SV_API const char *sv_gradients_name(sv_gradients g);
 
 /* How grids are compressed in .vdb files (exports, store entries). */
 typedef enum sv_compression { SV_COMPRESSION_BLOSC = 0, SV_COMPRESSION_ZIP = 1, SV_COMPRESSION_NONE = 2 } sv_compression;
 /* "blosc", "zip", "none". */
-sv_status sv_compression_parse(const char *text, sv_compression *out);
+SV_API sv_status sv_compression_parse(const char *text, sv_compression *out);
 
 /* One supervoxel's samples. Sample (i, j, k) is values[i + dims[0] * (j + dims[1] * k)]. */
 typedef struct sv_block {
@@ -72,31 +72,31 @@ typedef struct sv_volume {
 /* An empty volume of the supervoxels listed (n ids; NULL: all of l) with room for their values
  * (and gradients when asked), uninitialized, for a loader to fill. Block stats are zero. The
  * volume takes a reference to l. */
-sv_status sv_volume_create(const sv_layout *l, const int *which, int n, int with_gradients, sv_volume **out);
+SV_API sv_status sv_volume_create(const sv_layout *l, const int *which, int n, int with_gradients, sv_volume **out);
 /* Another reference to v (atomic). */
-sv_volume *sv_volume_retain(const sv_volume *v);
+SV_API sv_volume *sv_volume_retain(const sv_volume *v);
 /* Drops the reference *v holds and sets it to NULL; the last one frees the volume, its trees and
  * its reference to the layout. NULL is fine. */
-void sv_volume_destroy(sv_volume **v);
+SV_API void sv_volume_destroy(sv_volume **v);
 /* 1 when the caller's reference is the only one: the volume may be changed in place. */
-int sv_volume_unshared(const sv_volume *v);
+SV_API int sv_volume_unshared(const sv_volume *v);
 /* Block b's tree for a new volume: moved out of v when v is unshared, else copied. */
-sv_status sv_volume_take_tree(sv_volume *v, int b, sv_bono **out);
+SV_API sv_status sv_volume_take_tree(sv_volume *v, int b, sv_bono **out);
 /* Sums the blocks' active and nonfinite counts and value ranges into the volume's. */
-void sv_volume_finish(sv_volume *v);
+SV_API void sv_volume_finish(sv_volume *v);
 
 /* Builds every block's BONO tree (OpenMP over blocks). Not collective. */
-sv_status sv_volume_build_trees(sv_volume *v, int leaf, float tol);
+SV_API sv_status sv_volume_build_trees(sv_volume *v, int leaf, float tol);
 
 /* Index of the block holding supervoxel id, or -1. */
-int sv_volume_block_of(const sv_volume *v, int supervoxel);
+SV_API int sv_volume_block_of(const sv_volume *v, int supervoxel);
 /* Samples in the volume's blocks (shared boundary samples once per block). */
-int64_t sv_volume_samples(const sv_volume *v);
+SV_API int64_t sv_volume_samples(const sv_volume *v);
 /* Bytes the volume holds: values, gradients and trees. */
-size_t sv_volume_bytes(const sv_volume *v);
+SV_API size_t sv_volume_bytes(const sv_volume *v);
 /* The volume of an automatic layout (one lattice) as raw float32 samples, x fastest, NaN where
  * no block has them or outside the mesh; written atomically. */
-sv_status sv_volume_write_raw(const sv_volume *v, const char *path);
+SV_API sv_status sv_volume_write_raw(const sv_volume *v, const char *path);
 
 typedef struct sv_export_options {
   const char *grid_name;      /* NULL: the field's name */
@@ -111,7 +111,7 @@ typedef struct sv_export_options {
  * spacing * ijk, OpenVDB's indexToWorld), and its gradient as a vec3 grid "NAME_gradient" when it
  * has one, with supervox's provenance metadata; written atomically. *active (may be NULL): the
  * grid's active voxels. */
-sv_status sv_volume_export_vdb(const sv_volume *v, const char *path, const sv_export_options *o, int64_t *active);
+SV_API sv_status sv_volume_export_vdb(const sv_volume *v, const char *path, const sv_export_options *o, int64_t *active);
 
 #ifdef __cplusplus
 }

@@ -1,4 +1,4 @@
-#include "core/atomic_file.h"
+#include "supervox/atomic_file.h"
 
 #include "core/alloc.h"
 

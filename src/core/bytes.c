@@ -1,6 +1,6 @@
 #include "core/bytes.h"
 
-#include "core/files.h"
+#include "supervox/files.h"
 
 #include <errno.h>
 #include <fcntl.h>

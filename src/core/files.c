@@ -1,4 +1,4 @@
-#include "core/files.h"
+#include "supervox/files.h"
 
 #include "core/alloc.h"
 

@@ -41,15 +41,3 @@ void sv_select_kth(int64_t *it, int64_t lo, int64_t hi, int64_t k, const double 
       lo = store + 1;
   }
 }
-
-static int by_value(const void *a, const void *b)
-{
-  const double x = *(const double *)a, y = *(const double *)b;
-  return (x > y) - (x < y);
-}
-
-double sv_median(double *v, int n)
-{
-  qsort(v, (size_t)n, sizeof *v, by_value);
-  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}

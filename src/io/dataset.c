@@ -3,7 +3,7 @@
 #include "io/readers.h"
 
 #include "core/alloc.h"
-#include "core/files.h"
+#include "supervox/files.h"
 
 #include <expat.h>
 #include <libgen.h>

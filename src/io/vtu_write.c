@@ -4,7 +4,7 @@
 #include "supervox/log.h"
 
 #include "core/alloc.h"
-#include "core/atomic_file.h"
+#include "supervox/atomic_file.h"
 #include "io/writers.h"
 
 #include <libgen.h>

@@ -3,7 +3,7 @@
  * set NULL: each file committed on its own (what the public sv_*_write functions do). */
 #pragma once
 
-#include "core/atomic_file.h"
+#include "supervox/atomic_file.h"
 #include "supervox/io.h"
 
 sv_status vtu_write_into(const sv_mesh *m, const char *path, sv_vtu_encoding enc, sv_atomic_set *set);

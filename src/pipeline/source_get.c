@@ -3,7 +3,7 @@
 #include "pipeline/pipeline_impl.h"
 
 #include "core/alloc.h"
-#include "core/files.h"
+#include "supervox/files.h"
 #include "pipeline/cache_impl.h"
 
 #include "supervox/gradient.h"

@@ -3,6 +3,7 @@
 
 #include "supervox/composite.h"
 #include "supervox/render.h"
+#include "render/transfer_impl.h"
 
 typedef struct cast_ctx {
   const sv_view *view;

@@ -1,9 +1,10 @@
 /* Transfer functions: piecewise-linear colour and opacity, extinction from ParaView's unit
  * distance, a lookup table for the ray caster, colormaps and ParaView presets. */
 #include "supervox/render.h"
+#include "render/transfer_impl.h"
 
 #include "core/alloc.h"
-#include "core/files.h"
+#include "supervox/files.h"
 
 #include <cjson/cJSON.h>
 #include <float.h>

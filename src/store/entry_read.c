@@ -3,7 +3,7 @@
 #include "store/store_impl.h"
 
 #include "core/alloc.h"
-#include "core/files.h"
+#include "supervox/files.h"
 
 #include <cjson/cJSON.h>
 #include <errno.h>

@@ -4,7 +4,7 @@
 #include "store/store_impl.h"
 
 #include "core/alloc.h"
-#include "core/atomic_file.h"
+#include "supervox/atomic_file.h"
 #include "supervox/log.h"
 
 #include <cjson/cJSON.h>

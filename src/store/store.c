@@ -2,8 +2,8 @@
 #include "store/store_impl.h"
 
 #include "core/alloc.h"
-#include "core/atomic_file.h"
-#include "core/files.h"
+#include "supervox/atomic_file.h"
+#include "supervox/files.h"
 #include "supervox/log.h"
 
 #include <dirent.h>

@@ -1,7 +1,7 @@
 /* A volume as one raw float32 lattice. */
 #include "supervox/volume.h"
 
-#include "core/atomic_file.h"
+#include "supervox/atomic_file.h"
 
 #include <math.h>
 #include <stdlib.h>

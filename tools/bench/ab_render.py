@@ -1,6 +1,6 @@
 #!/usr/bin/python3
-"""Two builds of supervox side by side on one mesh: resample and render times (as each run's
---json reports them, inside the process: a warm frame, the median of --repeat), interleaved
+"""Two builds of supervox side by side on one mesh: resample, render and store load times (as each
+run's --json reports them, inside the process: a warm frame, the median of --repeat), interleaved
 A B A B ..., and the median of the pair-by-pair ratios B/A. For "no regression" checks of a
 change: A is the build before it, B after. Pictures are compared too (they should not move).
 
@@ -38,8 +38,16 @@ def main():
                        '--repeat', '9', '--json', '-o', png] + (['--shade'] if mode == 'shaded' else [])
                 s = json.loads(subprocess.run(cmd, check=True, capture_output=True, text=True).stdout)['seconds']
                 got[(who, mode)] = (s['render'], s['resample'])
-        for mode in ('plain', 'shaded'):
-            for i, stage in enumerate(('render', 'resample')):
+            # the store's load: a volume written by a first run, read by the second (one frame)
+            store = os.path.join(o.work, 'store_%s' % who)
+            cmd = [sv, 'render', mesh, '-f', 'smooth', '-r', str(o.resolution), '--store', store, '--size', '64x64',
+                   '--json', '-o', os.path.join(o.work, '%s_store.png' % who)]
+            if not os.path.isdir(store):
+                subprocess.run(cmd, check=True, capture_output=True)
+            s = json.loads(subprocess.run(cmd, check=True, capture_output=True, text=True).stdout)['seconds']
+            got[(who, 'store')] = (s['load'],)
+        for mode, stages in (('plain', ('render', 'resample')), ('shaded', ('render', 'resample')), ('store', ('load',))):
+            for i, stage in enumerate(stages):
                 a, b = got[('A', mode)][i], got[('B', mode)][i]
                 ratios.setdefault((mode, stage), []).append(b / a)
                 times.setdefault((mode, stage, 'A'), []).append(a)

@@ -7,7 +7,6 @@
  * is left of a fresh process's first-render cost besides page faults on that buffer).
  * OUT.png, when given, gets the last image over black, for `supervox compare` against a reference.
  * usage: bench_render FILE FIELD RESOLUTION COUNTS STEP SIZE REPEATS [OUT.png] */
-#include "core/select.h"
 #include "supervox/io.h"
 #include "supervox/layout.h"
 #include "supervox/log.h"

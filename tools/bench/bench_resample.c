@@ -7,7 +7,6 @@
  * largest cost of a cold run (a server that keeps running sees the warm figures).
  * SV_BENCH_TWO_STEP=1 builds the map and gathers the first field in two passes instead.
  * usage: bench_resample FILE FIELD RESOLUTION [COUNTS [REPEATS]] */
-#include "core/select.h"
 #include "supervox/io.h"
 #include "supervox/layout.h"
 #include "supervox/log.h"

@@ -1,6 +1,6 @@
 /* supervox probe: field values at points, like ParaView's Probe filter. */
 #include "cli.h"
-#include "core/files.h"
+#include "supervox/files.h"
 #include "commands.h"
 
 #include "supervox/io.h"

@@ -1,5 +1,4 @@
 /* supervox render: volume rendering of a field, through the store, into image files. */
-#include "core/select.h"
 #include "cli.h"
 #include "cli_mpi.h"
 #include "commands.h"

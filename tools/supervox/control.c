@@ -20,8 +20,7 @@
 #include "cli.h"
 #include "commands.h"
 
-#include "core/alloc.h"
-#include "core/files.h"
+#include "supervox/files.h"
 #include "supervox/log.h"
 
 #include <cjson/cJSON.h>

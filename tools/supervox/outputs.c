@@ -1,7 +1,7 @@
 #include "outputs.h"
 
-#include "core/atomic_file.h"
-#include "core/files.h"
+#include "supervox/atomic_file.h"
+#include "supervox/files.h"
 
 #include <errno.h>
 #include <stdio.h>

@@ -1,0 +1,19 @@
+/* The transfer function's inside (render.h keeps it opaque): its points, and the table the ray
+ * caster reads. */
+#pragma once
+
+#include "supervox/render.h"
+
+struct sv_transfer {
+  int ncolor;
+  double *color_x;       /* ascending */
+  float *color_rgb;      /* 3 per point */
+  int nopacity;
+  double *opacity_x;     /* ascending */
+  float *opacity_a;      /* in [0, 1] */
+  double unit;           /* opacity unit distance (world units) */
+  /* lookup table over [lut_lo, lut_hi]: r, g, b, sigma per entry, linear in between */
+  double lut_lo, lut_hi;
+  int lut_n;
+  float *lut;
+};
