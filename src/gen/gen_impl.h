@@ -29,8 +29,6 @@ typedef struct lattice_hex {
  * the `region` cell array is added. */
 sv_status lattice_build(sv_mesh *m, const lattice_hex *hex, int64_t nhex);
 
-/* Cells one lattice hexahedron becomes (for sizing a lattice to a target count). */
-int lattice_cells_of(const lattice_hex *h);
 
 /* The shapes: points and lattice hexahedra. */
 typedef struct gen_shape_out {

@@ -11,7 +11,8 @@
 static const int hex_face[6][4] = {{0, 4, 7, 3}, {1, 2, 6, 5}, {0, 1, 5, 4},
                                    {3, 7, 6, 2}, {0, 3, 2, 1}, {4, 5, 6, 7}};
 
-int lattice_cells_of(const lattice_hex *h)
+/* Cells one lattice hexahedron becomes (for sizing a lattice to a target count). */
+static int lattice_cells_of(const lattice_hex *h)
 {
   switch (h->mode) {
   case SPLIT_HEX: return 1;

@@ -82,7 +82,8 @@ static sv_status sniff(const sv_bytes *src, file_kind *kind)
   return SV_OK;
 }
 
-sv_status sv_read_mesh_source(const sv_bytes *src, const sv_read_options *o, sv_mesh **out)
+/* Recognises the format from the first bytes and calls the reader. */
+static sv_status read_mesh_bytes(const sv_bytes *src, const sv_read_options *o, sv_mesh **out)
 {
   file_kind k;
   SV_CALL(sniff(src, &k));
@@ -97,7 +98,7 @@ sv_status sv_mesh_read_memory(const void *data, size_t size, const char *name, c
 {
   sv_bytes src;
   sv_bytes_open_memory(&src, data, size, name);
-  return sv_read_mesh_source(&src, o, out);
+  return read_mesh_bytes(&src, o, out);
 }
 
 /* ---- collections (.pvtu, .pvd) ---- */
@@ -552,7 +553,7 @@ static sv_status read_piece_file(const char *path, const sv_read_options *o, sv_
 {
   sv_bytes src;
   SV_CALL(sv_bytes_open_file(&src, path));
-  sv_status st = sv_read_mesh_source(&src, o, out);
+  sv_status st = read_mesh_bytes(&src, o, out);
   sv_bytes_close(&src);
   return st;
 }

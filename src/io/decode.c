@@ -360,38 +360,6 @@ sv_status b64_finish(b64_stream *b)
   return SV_OK;
 }
 
-typedef struct prefix_buf {
-  unsigned char *out;
-  size_t cap, got;
-} prefix_buf;
-
-static sv_status prefix_out(void *user, const unsigned char *bytes, size_t n)
-{
-  prefix_buf *p = user;
-  size_t k = p->cap - p->got < n ? p->cap - p->got : n;
-  memcpy(p->out + p->got, bytes, k);
-  p->got += k;
-  return SV_OK;
-}
-
-sv_status b64_decode_prefix(const char *text, size_t n, unsigned char *out, size_t cap, size_t *got,
-                            size_t *chars_used, const char *file, const char *what)
-{
-  /* Decode just enough whole quads to fill cap bytes. */
-  prefix_buf p = {out, cap, 0};
-  b64_stream b;
-  b64_init(&b, prefix_out, &p, file, what);
-  size_t i = 0;
-  while (i < n && p.got < cap) {
-    SV_CALL(b64_feed(&b, text + i, 1));
-    ++i;
-  }
-  *got = p.got;
-  if (chars_used)
-    *chars_used = i;
-  return SV_OK;
-}
-
 /* ---- compression ---- */
 
 sv_status vtk_compressor_parse(const char *name, vtk_compressor *out, const char *file)

@@ -56,9 +56,6 @@ typedef struct b64_stream {
 void b64_init(b64_stream *b, b64_out out, void *user, const char *file, const char *what);
 sv_status b64_feed(b64_stream *b, const char *text, size_t n);
 sv_status b64_finish(b64_stream *b);
-/* Decodes a whole base64 text into at most cap bytes (for headers); *got is the size. */
-sv_status b64_decode_prefix(const char *text, size_t n, unsigned char *out, size_t cap, size_t *got,
-                            size_t *chars_used, const char *file, const char *what);
 
 /* Compressors VTK writes (vtkZLibDataCompressor, vtkLZ4DataCompressor, vtkLZMADataCompressor). */
 typedef enum vtk_compressor { VTK_COMPRESS_NONE, VTK_COMPRESS_ZLIB, VTK_COMPRESS_LZ4, VTK_COMPRESS_LZMA } vtk_compressor;

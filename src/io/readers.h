@@ -9,8 +9,6 @@
 sv_status sv_read_vtu(const sv_bytes *src, const sv_read_options *o, sv_mesh **out);
 /* Legacy VTK UNSTRUCTURED_GRID. */
 sv_status sv_read_legacy(const sv_bytes *src, const sv_read_options *o, sv_mesh **out);
-/* Recognises the format from the first bytes and calls the reader. */
-sv_status sv_read_mesh_source(const sv_bytes *src, const sv_read_options *o, sv_mesh **out);
 
 /* 1 if name is among the arrays o asks for (always for ghost and global-id arrays). */
 int sv_read_wants_array(const sv_read_options *o, const char *name);

@@ -265,13 +265,16 @@ done:
   return st;
 }
 
+static sv_status pvtu_write_into(const char *path, const sv_mesh *ex, int npieces, const char *const *files,
+                                 int ghost_level, sv_atomic_set *set);
+
 sv_status sv_pvtu_write(const char *path, const sv_mesh *ex, int npieces, const char *const *files, int ghost_level)
 {
   return pvtu_write_into(path, ex, npieces, files, ghost_level, NULL);
 }
 
-sv_status pvtu_write_into(const char *path, const sv_mesh *ex, int npieces, const char *const *files, int ghost_level,
-                          sv_atomic_set *set)
+static sv_status pvtu_write_into(const char *path, const sv_mesh *ex, int npieces, const char *const *files,
+                                 int ghost_level, sv_atomic_set *set)
 {
   sv_atomic_file *f;
   SV_CALL(sv_atomic_open(&f, path));

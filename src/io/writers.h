@@ -7,8 +7,6 @@
 #include "supervox/io.h"
 
 sv_status vtu_write_into(const sv_mesh *m, const char *path, sv_vtu_encoding enc, sv_atomic_set *set);
-sv_status pvtu_write_into(const char *path, const sv_mesh *example, int npieces, const char *const *piece_files,
-                          int ghost_level, sv_atomic_set *set);
 sv_status pvd_write_into(const char *path, int nsteps, const double *times, const char *const *files,
                          sv_atomic_set *set);
 sv_status pvtu_pieces_into(const char *path, const char *data_dir, const char *data_rel, const char *stem,

@@ -70,8 +70,6 @@ sv_status pl_next(const pl_request *r, pl_result *out);
 const sv_store_entry *pl_source_entry(const sv_source *s);
 /* Over ranks, for the next step of pieces: where the frames found the balance. */
 void pl_source_take_owners(sv_source *s, const int *owner, int n);
-/* The source's communicator and ranks. */
-MPI_Comm pl_source_comm(const sv_source *s, int *nranks);
 /* A count that changes whenever the source's volume does. */
 int64_t pl_source_generation(const sv_source *s);
 /* The source's last volume, or NULL. */

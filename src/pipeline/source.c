@@ -258,11 +258,5 @@ void pl_source_take_owners(sv_source *s, const int *owner, int n)
     memcpy(s->res.owner, owner, sizeof(int) * (size_t)s->res.layout->n);
 }
 
-MPI_Comm pl_source_comm(const sv_source *s, int *nranks)
-{
-  *nranks = s->nranks;
-  return s->comm;
-}
-
 int64_t pl_source_generation(const sv_source *s) { return s->generation; }
 const sv_volume *pl_source_volume(const sv_source *s) { return s->have ? s->res.v : NULL; }

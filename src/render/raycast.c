@@ -379,7 +379,8 @@ int march_segment(const cast_ctx *cx, const sv_block *blk, const uint8_t *flags,
                                                    : march_any(cx, blk, flags, s, r, ta, tb, Tp, C, cnt, 0);
 }
 
-double pixel_offset(const sv_render_options *o, int x, int y)
+/* The sample offset of pixel (x, y) in [0, 1): a hash, so the same on every thread and rank. */
+static double pixel_offset(const sv_render_options *o, int x, int y)
 {
   if (!o->jitter)
     return 0.5;

@@ -62,8 +62,6 @@ int march_segment(const cast_ctx *cx, const sv_block *blk, const uint8_t *flags,
 /* The flags of every node of tree under the opacity table (NULL when none is worth a query).
  * *out is malloc'ed. */
 sv_status node_flags_of(const sv_bono *tree, const sv_opacity_table *t, const sv_render_options *o, uint8_t **out);
-/* The sample offset of pixel (x, y) in [0, 1): a hash, so the same on every thread and rank. */
-double pixel_offset(const sv_render_options *o, int x, int y);
 /* Pixels [x0, x1) x [y0, y1) of sub-image sub (supervoxel s, block blk). */
 void cast_tile(const cast_ctx *cx, const sv_block *blk, const uint8_t *flags, const sv_supervoxel *s,
                const sv_subimage *sub, int x0, int y0, int x1, int y1, cast_counts *cnt);

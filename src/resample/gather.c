@@ -71,7 +71,9 @@ static inline int weights(int type, const float *pcf, double w[SV_CELL_MAX_NODES
   }
 }
 
-sv_status gather_begin(const sv_mesh *m, const sv_field *f, const sv_layout *l, const int *which, int n,
+/* Checks field f of m and makes the volume for the n blocks of layout l (supervoxel which[b],
+ * or b when which is NULL), values unset. */
+static sv_status gather_begin(const sv_mesh *m, const sv_field *f, const sv_layout *l, const int *which, int n,
                        gather_ctx *g, sv_volume **out)
 {
   *out = NULL;
@@ -169,7 +171,8 @@ void gather_block(const gather_ctx *g, const map_block *mb, sv_block *blk)
   blk->vmax = bact ? bmax : NAN;
 }
 
-void gather_end(gather_ctx *g, sv_volume *v)
+/* The volume's totals from its blocks; frees what gather_begin took. */
+static void gather_end(gather_ctx *g, sv_volume *v)
 {
   free(g->vals);
   g->vals = NULL;

@@ -31,14 +31,8 @@ typedef struct gather_ctx {
   int cell_data;
 } gather_ctx;
 
-/* Checks field f of m and makes the volume for the n blocks of layout l (supervoxel which[b],
- * or b when which is NULL), values unset. */
-sv_status gather_begin(const sv_mesh *m, const sv_field *f, const sv_layout *l, const int *which, int n,
-                       gather_ctx *g, sv_volume **out);
 /* Fills one block's values, active count and range from its map. Thread-safe across blocks. */
 void gather_block(const gather_ctx *g, const map_block *mb, sv_block *blk);
-/* The volume's totals from its blocks; frees what gather_begin took. */
-void gather_end(gather_ctx *g, sv_volume *v);
 
 /* sv_resample_map_build, gathering each block into v when g is not NULL. */
 sv_status map_build(const sv_mesh *m, const sv_layout *l, const int *which, int n, const gather_ctx *g, sv_volume *v,

@@ -120,7 +120,10 @@ void store_remove_leftovers(sv_store *s)
   sv_error_clear();
 }
 
-sv_status store_remove_broken(sv_store *s, const char *name, const sv_key *key, int *gone, int64_t *bytes)
+/* Removes entries/NAME unless it is a whole entry of key (key NULL: a name that is no key, always
+ * removed). Moved into trash/ first and judged there, so an entry a writer published in the
+ * meantime is put back, never lost. *gone: 1 when it left entries/; *bytes (may be NULL) its size. */
+static sv_status store_remove_broken(sv_store *s, const char *name, const sv_key *key, int *gone, int64_t *bytes)
 {
   char from[PATH_MAX], to[PATH_MAX], moved[160];
   *gone = 0;

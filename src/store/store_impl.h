@@ -42,10 +42,6 @@ void store_remove_leftovers(sv_store *s);
 /* Removes what is in entries/ but is no entry: names that are not keys, plain files, and
  * directories without an index. Counts them into *removed and *freed. */
 sv_status store_remove_debris(sv_store *s, int *removed, int64_t *freed);
-/* Removes entries/NAME unless it is a whole entry of key (key NULL: a name that is no key, always
- * removed). Moved into trash/ first and judged there, so an entry a writer published in the
- * meantime is put back, never lost. *gone: 1 when it left entries/; *bytes (may be NULL) its size. */
-sv_status store_remove_broken(sv_store *s, const char *name, const sv_key *key, int *gone, int64_t *bytes);
 /* Bytes of the plain files in a directory. */
 int64_t store_dir_bytes(const char *dir);
 /* sv_store_gc that never removes entry `keep` (NULL: none). */
