@@ -78,6 +78,8 @@ typedef struct sv_transfer sv_transfer;
 SV_API sv_status sv_transfer_create(const double *cx, const float *rgb, int nc, const double *ox, const float *a, int no,
                                     double unit, double lo, double hi, sv_transfer **out);
 SV_API void sv_transfer_destroy(sv_transfer **t);
+/* Its opacity unit distance (world units). */
+SV_API double sv_transfer_unit(const sv_transfer *t);
 /* Exact colour and extinction at v (what the table approximates; the reference renderer's). */
 SV_API void sv_transfer_eval(const sv_transfer *t, double v, double rgb[3], double *sigma);
 /* The extinction of the lookup table as a BONO opacity table over [vmin, vmax]: zero exactly

@@ -307,3 +307,5 @@ sv_status sv_parse_opacity(const char *text, double **x, float **a, int *n)
   *n = count;
   return SV_OK;
 }
+
+double sv_transfer_unit(const sv_transfer *t) { return t->unit; }

@@ -8,6 +8,7 @@
 #include "supervox/io.h"
 #include "supervox/log.h"
 #include "supervox/pipeline.h"
+#include "view_args.h"
 #include "volume_args.h"
 
 #include <cjson/cJSON.h>
@@ -15,75 +16,6 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-
-static sv_status parse_vec(const char *text, double *out, int n, const char *what)
-{
-  const char *p = text;
-  for (int i = 0; i < n; ++i) {
-    char *end;
-    out[i] = strtod(p, &end);
-    SV_CHECK(end != p && isfinite(out[i]) && (i == n - 1 ? *end == 0 : *end == ','), SV_ERR_ARG,
-             "%s '%s' is not %d comma-separated numbers", what, text, n);
-    p = end + 1;
-  }
-  return SV_OK;
-}
-
-/* The transfer function the options describe, scaled to the value range [lo, hi]. */
-static sv_status make_transfer(const char *colormap, const char *preset, const char *opacity, double unit, double lo,
-                               double hi, sv_transfer **out)
-{
-  double *cx = NULL, *ox = NULL;
-  float *crgb = NULL, *oa = NULL;
-  int nc = 0, no = 0;
-  sv_status st = SV_OK;
-  if (preset)
-    st = sv_transfer_read_paraview(preset, &cx, &crgb, &nc, &ox, &oa, &no);
-  if (st == SV_OK && nc == 0) {
-    free(cx);
-    free(crgb);
-    cx = NULL;
-    crgb = NULL;
-    const double *mx;
-    const float *mrgb;
-    int n;
-    st = sv_colormap(colormap, &mx, &mrgb, &n);
-    if (st == SV_OK && (cx = malloc(sizeof *cx * (size_t)n)) && (crgb = malloc(sizeof *crgb * 3 * (size_t)n))) {
-      for (int i = 0; i < n; ++i)
-        cx[i] = lo + mx[i] * (hi - lo);
-      memcpy(crgb, mrgb, sizeof *crgb * 3 * (size_t)n);
-      nc = n;
-    } else if (st == SV_OK) {
-      st = sv_error(SV_ERR_NOMEM, "out of memory");
-    }
-  }
-  if (st == SV_OK && opacity) {
-    free(ox);
-    free(oa);
-    ox = NULL;
-    oa = NULL;
-    st = sv_parse_opacity(opacity, &ox, &oa, &no);
-  }
-  if (st == SV_OK && no == 0) { /* ParaView's default: a ramp over the range */
-    free(ox);
-    free(oa);
-    ox = malloc(2 * sizeof *ox);
-    oa = malloc(2 * sizeof *oa);
-    if (ox && oa) {
-      ox[0] = lo, ox[1] = hi, oa[0] = 0, oa[1] = 1;
-      no = 2;
-    } else {
-      st = sv_error(SV_ERR_NOMEM, "out of memory");
-    }
-  }
-  if (st == SV_OK)
-    st = sv_transfer_create(cx, crgb, nc, ox, oa, no, unit, lo, hi, out);
-  free(cx);
-  free(crgb);
-  free(ox);
-  free(oa);
-  return st;
-}
 
 static void rotate(double v[3], char axis, double ca, double sa)
 {
@@ -156,44 +88,25 @@ static sv_status write_image(const char *path, const sv_camera *c, const float *
 int cmd_render(int argc, char **argv)
 {
   const char *field = NULL, *counts = NULL, *res = NULL, *clip = NULL, *out = NULL, *store_dir = NULL;
-  const char *eye = NULL, *at = NULL, *up = NULL, *size = NULL, *colormap = NULL, *preset = NULL, *opacity = NULL;
-  const char *range = NULL, *background = NULL, *orbit_axis = NULL, *gradients = "none", *store_max = NULL;
+  const char *orbit_axis = NULL, *gradients = "none", *store_max = NULL;
   const char *time_steps = NULL, *compositing = "direct", *ownership = NULL, *partition = "metis";
-  int step_n = 0, component = -1, outside = 0, no_store = 0, json = 0, no_cull = 0, no_skip = 0, no_adaptive = 0, reference = 0;
-  int frames = 1, repeat = 1, shade = 0, jitter = 0, subimages = 0, no_rebalance = 0, max_cuts = -1;
-  double imbalance = 0.05, fov = 30, ortho = 0, azimuth = 30, elevation = 20, unit = 0, step = 0, termination = 1e-3, voxel_size = 0;
+  int step_n = 0, component = -1, outside = 0, no_store = 0, json = 0, reference = 0;
+  int frames = 1, repeat = 1, no_rebalance = 0, max_cuts = -1;
+  double imbalance = 0.05, voxel_size = 0;
+  view_args vw;
+  memset(&vw, 0, sizeof vw);
   cli_option opts[] = {
     {"field", 'f', CLI_STRING, &field, NULL, "NAME", "point or cell array (or grid of a .vdb) (required)", 1, 0},
     {"output", 'o', CLI_STRING, &out, NULL, "OUT", "image file: .png, .tif, .jpg (colour over the background) or .exr (premultiplied RGBA)", 1, 0},
     VOLUME_LATTICE_OPTIONS(component, step_n, res, voxel_size, counts, clip, outside),
-    {"size", 0, CLI_STRING, &size, "512x512", "WxH", "image size in pixels", 1, 0},
-    {"eye", 0, CLI_STRING, &eye, NULL, "X,Y,Z", "camera position (with --at; default: fitted to the data)", 1, 0},
-    {"at", 0, CLI_STRING, &at, NULL, "X,Y,Z", "the point looked at", 1, 0},
-    {"up", 0, CLI_STRING, &up, "0,0,1", "X,Y,Z", "up direction", 1, 0},
-    {"fov", 0, CLI_DOUBLE, &fov, "30", "DEG", "vertical field of view (perspective)", 0.01, 179},
-    {"ortho", 0, CLI_DOUBLE, &ortho, "0", "HEIGHT", "orthographic projection this many world units high", 0, 1e300},
-    {"azimuth", 0, CLI_DOUBLE, &azimuth, "30", "DEG", "fitted camera: turn about +z (0 looks from -y)", -1e6, 1e6},
-    {"elevation", 0, CLI_DOUBLE, &elevation, "20", "DEG", "fitted camera: height above the xy plane", -90, 90},
-    {"colormap", 0, CLI_STRING, &colormap, "cool-to-warm", "NAME", "viridis, inferno, cool-to-warm, grayscale, rainbow, blue-to-red", 1, 0},
-    {"preset", 0, CLI_STRING, &preset, NULL, "FILE", "ParaView transfer function preset (.json, RGBPoints and Points)", 1, 0},
-    {"opacity", 0, CLI_STRING, &opacity, NULL, "V:A,...", "opacity points (default: 0 at the range's low end to 1 at its top)", 1, 0},
-    {"opacity-unit", 0, CLI_DOUBLE, &unit, "0", "L", "ParaView's scalar opacity unit distance (0: a twentieth of the diagonal)", 0, 1e300},
-    {"range", 0, CLI_STRING, &range, NULL, "LO,HI", "values the colormap spans (default: the data's range)", 1, 0},
-    {"background", 0, CLI_STRING, &background, "0,0,0", "R,G,B", "background colour in [0, 1]", 1, 0},
-    {"ray-step", 0, CLI_DOUBLE, &step, "0", "H", "ray step in world units (0: the sample spacing)", 0, 1e300},
-    {"termination", 0, CLI_DOUBLE, &termination, "0.001", "T", "stop a ray when less than T of the light is left", 0, 0.999},
-    {"no-cull", 0, CLI_FLAG, &no_cull, NULL, NULL, "cast every pixel for every supervoxel (for timing)", 1, 0},
-    {"no-skip", 0, CLI_FLAG, &no_skip, NULL, NULL, "no BONO empty-space skipping (for timing)", 1, 0},
-    {"jitter", 0, CLI_FLAG, &jitter, NULL, NULL, "sample each step at a per-pixel offset (against wood-grain rings)", 1, 0},
-    {"shade", 0, CLI_FLAG, &shade, NULL, NULL, "Phong shading with a headlight (gradients: --gradients, else auto)", 1, 0},
+    VIEW_OPTIONS(vw),
     {"compositing", 0, CLI_STRING, &compositing, "direct", "HOW", "with several MPI ranks: direct (each rank composites a strip; supervoxels dealt round robin) or binary-swap (supervoxels in k-d boxes per rank)", 1, 0},
     {"ownership", 0, CLI_STRING, &ownership, NULL, "HOW", "with several MPI ranks: round-robin or kd (boxes of supervoxels per rank, as a spatial partition; binary-swap needs it) (default: round-robin for direct, kd for binary-swap)", 1, 0},
     {"partition", 0, CLI_STRING, &partition, "metis", "HOW", "with several MPI ranks and a single mesh file: metis (rank 0 reads it and sends each rank a METIS piece with one layer of overlapping cells), rcb (the same by coordinate bisection) or replicate (every rank reads the whole file)", 1, 0},
     {"imbalance", 0, CLI_DOUBLE, &imbalance, "0.05", "T", "with several MPI ranks (direct compositing): before each frame, move supervoxels off ranks that render more than 1 + T times the average", 0, 1e6},
     {"cuts", 0, CLI_INT, &max_cuts, "-1", "N", "with several MPI ranks: supervoxels a repartition may cut in two per frame when moving whole ones cannot balance (-1: twice the ranks; 0: none)", -1, 1 << 20},
     {"no-rebalance", 0, CLI_FLAG, &no_rebalance, NULL, NULL, "keep every supervoxel on the rank that resampled it", 1, 0},
-    {"subimages", 0, CLI_FLAG, &subimages, NULL, NULL, "cast each supervoxel into a sub-image and composite them (as ranks will)", 1, 0},
-    {"no-adaptive", 0, CLI_FLAG, &no_adaptive, NULL, NULL, "no long steps through homogeneous nodes", 1, 0},
+    VIEW_DETAIL_OPTIONS(vw),
     {"reference", 0, CLI_FLAG, &reference, NULL, NULL, "ray-cast straight through the cells, exactly, in double precision (slow; the ground truth)", 1, 0},
     {"frames", 0, CLI_INT, &frames, "1", "N", "N images turning once around --orbit (OUT_0000.png, ...)", 1, 100000},
     {"time-steps", 0, CLI_STRING, &time_steps, NULL, "all|A:B", "render these steps of a series (OUT_t0000.png, ...), mapping the cells once; the colormap keeps the first step's range unless --range", 1, 0},
@@ -229,7 +142,7 @@ int cmd_render(int argc, char **argv)
   const volume_args va = {field, counts, res, clip, gradients, component, step_n, voxel_size, outside};
   if (volume_options_parse("render", &va, &rq))
     return 2;
-  if (reference && (clip || shade || jitter || time_steps)) {
+  if (reference && (clip || vw.shade || vw.jitter || time_steps)) {
     cli_say("supervox render: --reference takes neither --clip, --shade, --jitter nor --time-steps\n");
     return 2;
   }
@@ -251,7 +164,7 @@ int cmd_render(int argc, char **argv)
     series = 1;
     rq.step = step_first;
   }
-  if (shade && rq.gradients == SV_GRADIENTS_NONE)
+  if (vw.shade && rq.gradients == SV_GRADIENTS_NONE)
     rq.gradients = SV_GRADIENTS_AUTO;
   const cli_mpi *mpi = cli_mpi_get();
   if (reference && mpi->rank > 0)
@@ -277,42 +190,19 @@ int cmd_render(int argc, char **argv)
     return 2;
   }
 
+  view v;
+  if (view_parse("render", &vw, &v))
+    return 2;
+  if (strlen(orbit_axis) != 1 || !strchr("xyz", orbit_axis[0])) {
+    cli_say("supervox render: --orbit is x, y or z\n");
+    return 2;
+  }
   sv_camera cam;
-  memset(&cam, 0, sizeof cam);
-  double bgd[3], rg[2] = {0, 0};
-  int wh[2];
-  if (parse_vec(background, bgd, 3, "--background") != SV_OK || (range && parse_vec(range, rg, 2, "--range") != SV_OK) ||
-      (eye && parse_vec(eye, cam.eye, 3, "--eye") != SV_OK) || (at && parse_vec(at, cam.at, 3, "--at") != SV_OK) ||
-      parse_vec(up, cam.up, 3, "--up") != SV_OK) {
-    cli_say("supervox render: %s\n", sv_last_error());
-    return 2;
-  }
-  for (int k = 0; k < 3; ++k)
-    if (!(bgd[k] >= 0 && bgd[k] <= 1)) {
-      cli_say("supervox render: --background %s: each of R, G, B must be in [0, 1]\n", background);
-      return 2;
-    }
-  if (range && !(rg[0] <= rg[1])) {
-    cli_say("supervox render: --range %s: LO must not exceed HI\n", range);
-    return 2;
-  }
-  char *xend = NULL, *yend = NULL;
-  const long sw = strtol(size, &xend, 10), sh = xend && *xend == 'x' ? strtol(xend + 1, &yend, 10) : -1;
-  wh[0] = sw >= 1 && sw <= 32768 ? (int)sw : 0;
-  wh[1] = sh >= 1 && sh <= 32768 ? (int)sh : 0;
-  if (!wh[0] || !wh[1] || !yend || *yend) {
-    cli_say("supervox render: --size '%s' is not WxH with sides in 1..32768\n", size);
-    return 2;
-  }
-  if ((eye != NULL) != (at != NULL) || strlen(orbit_axis) != 1 || !strchr("xyz", orbit_axis[0])) {
-    cli_say("supervox render: give --eye with --at; --orbit is x, y or z\n");
-    return 2;
-  }
-  const float bg[3] = {(float)bgd[0], (float)bgd[1], (float)bgd[2]};
+  const int wh[2] = {v.width, v.height};
   /* the outputs are checked before any work, and each again when it is written */
   cli_inputs in = {0};
   cli_inputs_add_dataset(&in, pos[0], &(sv_read_options){.allow_outside_pieces = outside});
-  cli_inputs_add(&in, preset);
+  cli_inputs_add(&in, vw.preset);
   char first_name[4096];
   sv_status ost = frame_name(out, series ? step_first : -1, frames, 0, first_name, sizeof first_name);
   if (ost == SV_OK && mpi->rank == 0)
@@ -378,33 +268,16 @@ int cmd_render(int argc, char **argv)
     lo = vol->range[0];
     hi = vol->range[1];
   }
-  if (range) {
-    lo = rg[0];
-    hi = rg[1];
-  }
+  double rg[2];
+  view_range(&v, lo, hi, rg);
+  lo = rg[0];
+  hi = rg[1];
   if (!isfinite(lo) || !isfinite(hi)) {
     cli_say("supervox: error: '%s' has no finite values to render\n", field);
     status = 1;
     goto done;
   }
-  if (unit == 0)
-    unit = sqrt((bounds[1] - bounds[0]) * (bounds[1] - bounds[0]) + (bounds[3] - bounds[2]) * (bounds[3] - bounds[2]) +
-                (bounds[5] - bounds[4]) * (bounds[5] - bounds[4])) / 20.0;
-  if (make_transfer(colormap, preset, opacity, unit, lo, hi, &tf) != SV_OK) {
-    status = report_failure();
-    goto done;
-  }
-  if (eye) {
-    cam.fov = fov;
-    cam.ortho_height = ortho;
-    cam.width = wh[0];
-    cam.height = wh[1];
-  } else {
-    sv_camera_fit(bounds, azimuth, elevation, fov, wh[0], wh[1], &cam);
-    if (ortho > 0)
-      cam.ortho_height = ortho;
-  }
-  if (sv_camera_check(&cam) != SV_OK) {
+  if (view_transfer(&v, bounds, rg, &tf) != SV_OK || view_camera(&v, bounds, &cam) != SV_OK) {
     status = report_failure();
     goto done;
   }
@@ -419,16 +292,7 @@ int cmd_render(int argc, char **argv)
     status = report_failure();
     goto done;
   }
-  sv_render_options o;
-  sv_render_options_init(&o);
-  o.step = step;
-  o.termination = (float)termination;
-  o.cull = !no_cull;
-  o.skip = !no_skip;
-  o.adaptive = !no_adaptive;
-  o.shade = shade;
-  o.jitter = jitter;
-  o.subimages = subimages;
+  const sv_render_options o = v.render;
   const double base_eye[3] = {cam.eye[0], cam.eye[1], cam.eye[2]}, base_up[3] = {cam.up[0], cam.up[1], cam.up[2]};
   sv_par_composite_stats cs_total;
   memset(&cs_total, 0, sizeof cs_total);
@@ -486,7 +350,7 @@ int cmd_render(int argc, char **argv)
         memset(&fs, 0, sizeof fs);
         if (reference)
           st = sv_render_reference(mesh, sv_mesh_find_array(mesh, field, -1), component, tf, &cam,
-                                   step > 0 ? step : unit / 50.0, rgba);
+                                   o.step > 0 ? o.step : sv_transfer_unit(tf) / 50.0, rgba);
         else
           st = sv_frame_render(frame, src, tf, &cam, rgba, &fs);
         rs = fs.render;
@@ -527,7 +391,7 @@ int cmd_render(int argc, char **argv)
       if (st == SV_OK && writer)
         st = cli_output_check(&in, name);
       if (st == SV_OK && writer)
-        st = write_image(name, &cam, rgba, bg, rgb);
+        st = write_image(name, &cam, rgba, v.background, rgb);
       if (spread) /* a file rank 0 cannot write stops every rank */
         st = sv_par_agree(mpi->comm, st);
       t_write += sv_time_now() - t;

@@ -1,0 +1,167 @@
+/* The picture options shared by `supervox render` and the server (view_args.h). */
+#include "view_args.h"
+
+#include "cli.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+sv_status view_parse_vec(const char *text, double *out, int n, const char *what)
+{
+  const char *p = text;
+  for (int i = 0; i < n; ++i) {
+    char *end;
+    out[i] = strtod(p, &end);
+    SV_CHECK(end != p && isfinite(out[i]) && (i == n - 1 ? *end == 0 : *end == ','), SV_ERR_ARG,
+             "%s '%s' is not %d comma-separated numbers", what, text, n);
+    p = end + 1;
+  }
+  return SV_OK;
+}
+
+int view_parse(const char *cmd, const view_args *a, view *v)
+{
+  memset(v, 0, sizeof *v);
+  double bg[3];
+  if (view_parse_vec(a->background, bg, 3, "--background") != SV_OK ||
+      (a->range && view_parse_vec(a->range, v->range, 2, "--range") != SV_OK) ||
+      (a->eye && view_parse_vec(a->eye, v->eye, 3, "--eye") != SV_OK) ||
+      (a->at && view_parse_vec(a->at, v->at, 3, "--at") != SV_OK) || view_parse_vec(a->up, v->up, 3, "--up") != SV_OK) {
+    cli_say("supervox %s: %s\n", cmd, sv_last_error());
+    return 2;
+  }
+  for (int k = 0; k < 3; ++k) {
+    if (!(bg[k] >= 0 && bg[k] <= 1)) {
+      cli_say("supervox %s: --background %s: each of R, G, B must be in [0, 1]\n", cmd, a->background);
+      return 2;
+    }
+    v->background[k] = (float)bg[k];
+  }
+  v->has_range = a->range != NULL;
+  if (v->has_range && !(v->range[0] <= v->range[1])) {
+    cli_say("supervox %s: --range %s: LO must not exceed HI\n", cmd, a->range);
+    return 2;
+  }
+  char *xend = NULL, *yend = NULL;
+  const long sw = strtol(a->size, &xend, 10), sh = xend && *xend == 'x' ? strtol(xend + 1, &yend, 10) : -1;
+  v->width = sw >= 1 && sw <= 32768 ? (int)sw : 0;
+  v->height = sh >= 1 && sh <= 32768 ? (int)sh : 0;
+  if (!v->width || !v->height || !yend || *yend) {
+    cli_say("supervox %s: --size '%s' is not WxH with sides in 1..32768\n", cmd, a->size);
+    return 2;
+  }
+  if ((a->eye != NULL) != (a->at != NULL)) {
+    cli_say("supervox %s: give --eye with --at\n", cmd);
+    return 2;
+  }
+  v->has_eye = a->eye != NULL;
+  v->fov = a->fov;
+  v->ortho = a->ortho;
+  v->azimuth = a->azimuth;
+  v->elevation = a->elevation;
+  v->unit = a->unit;
+  v->colormap = a->colormap;
+  v->preset = a->preset;
+  v->opacity = a->opacity;
+  sv_render_options_init(&v->render);
+  v->render.step = a->step;
+  v->render.termination = (float)a->termination;
+  v->render.cull = !a->no_cull;
+  v->render.skip = !a->no_skip;
+  v->render.adaptive = !a->no_adaptive;
+  v->render.shade = a->shade;
+  v->render.jitter = a->jitter;
+  v->render.subimages = a->subimages;
+  return 0;
+}
+
+void view_range(const view *v, double lo, double hi, double out[2])
+{
+  out[0] = v->has_range ? v->range[0] : lo;
+  out[1] = v->has_range ? v->range[1] : hi;
+}
+
+sv_status view_camera(const view *v, const double bounds[6], sv_camera *cam)
+{
+  memset(cam, 0, sizeof *cam);
+  if (v->has_eye) {
+    memcpy(cam->eye, v->eye, sizeof cam->eye);
+    memcpy(cam->at, v->at, sizeof cam->at);
+    memcpy(cam->up, v->up, sizeof cam->up);
+    cam->fov = v->fov;
+    cam->ortho_height = v->ortho;
+    cam->width = v->width;
+    cam->height = v->height;
+  } else {
+    sv_camera_fit(bounds, v->azimuth, v->elevation, v->fov, v->width, v->height, cam);
+    if (v->ortho > 0)
+      cam->ortho_height = v->ortho;
+  }
+  return sv_camera_check(cam);
+}
+
+/* The transfer function the options describe, scaled to the value range [lo, hi]. */
+static sv_status make_transfer(const char *colormap, const char *preset, const char *opacity, double unit, double lo,
+                               double hi, sv_transfer **out)
+{
+  double *cx = NULL, *ox = NULL;
+  float *crgb = NULL, *oa = NULL;
+  int nc = 0, no = 0;
+  sv_status st = SV_OK;
+  if (preset)
+    st = sv_transfer_read_paraview(preset, &cx, &crgb, &nc, &ox, &oa, &no);
+  if (st == SV_OK && nc == 0) {
+    free(cx);
+    free(crgb);
+    cx = NULL;
+    crgb = NULL;
+    const double *mx;
+    const float *mrgb;
+    int n;
+    st = sv_colormap(colormap, &mx, &mrgb, &n);
+    if (st == SV_OK && (cx = malloc(sizeof *cx * (size_t)n)) && (crgb = malloc(sizeof *crgb * 3 * (size_t)n))) {
+      for (int i = 0; i < n; ++i)
+        cx[i] = lo + mx[i] * (hi - lo);
+      memcpy(crgb, mrgb, sizeof *crgb * 3 * (size_t)n);
+      nc = n;
+    } else if (st == SV_OK) {
+      st = sv_error(SV_ERR_NOMEM, "out of memory");
+    }
+  }
+  if (st == SV_OK && opacity) {
+    free(ox);
+    free(oa);
+    ox = NULL;
+    oa = NULL;
+    st = sv_parse_opacity(opacity, &ox, &oa, &no);
+  }
+  if (st == SV_OK && no == 0) { /* ParaView's default: a ramp over the range */
+    free(ox);
+    free(oa);
+    ox = malloc(2 * sizeof *ox);
+    oa = malloc(2 * sizeof *oa);
+    if (ox && oa) {
+      ox[0] = lo, ox[1] = hi, oa[0] = 0, oa[1] = 1;
+      no = 2;
+    } else {
+      st = sv_error(SV_ERR_NOMEM, "out of memory");
+    }
+  }
+  if (st == SV_OK)
+    st = sv_transfer_create(cx, crgb, nc, ox, oa, no, unit, lo, hi, out);
+  free(cx);
+  free(crgb);
+  free(ox);
+  free(oa);
+  return st;
+}
+
+sv_status view_transfer(const view *v, const double bounds[6], const double range[2], sv_transfer **tf)
+{
+  double unit = v->unit;
+  if (unit == 0)
+    unit = sqrt((bounds[1] - bounds[0]) * (bounds[1] - bounds[0]) + (bounds[3] - bounds[2]) * (bounds[3] - bounds[2]) +
+                (bounds[5] - bounds[4]) * (bounds[5] - bounds[4])) / 20.0;
+  return make_transfer(v->colormap, v->preset, v->opacity, unit, range[0], range[1], tf);
+}

@@ -1,0 +1,75 @@
+/* The picture options of `supervox render` and of the server's render requests: one set of
+ * option-table rows and one parser, so a request's keys are the command's long options. */
+#pragma once
+
+#include "supervox/render.h"
+
+/* The options as given (targets of the option rows below). */
+typedef struct view_args {
+  const char *size, *eye, *at, *up, *colormap, *preset, *opacity, *range, *background;
+  double fov, ortho, azimuth, elevation, unit, step, termination;
+  int no_cull, no_skip, jitter, shade, no_adaptive, subimages;
+} view_args;
+
+/* A checked view: what the options say before the volume is known. */
+typedef struct view {
+  int width, height;
+  float background[3];
+  int has_range;
+  double range[2];     /* with has_range: the values the transfer function spans */
+  int has_eye;         /* eye, at, up given; else fitted by azimuth and elevation */
+  double eye[3], at[3], up[3];
+  double fov, ortho, azimuth, elevation;
+  double unit;         /* opacity unit distance; 0: a twentieth of the diagonal */
+  const char *colormap, *preset, *opacity;
+  sv_render_options render;
+} view;
+
+/* Checks the options into v. On a usage error says "supervox CMD: ..." (cli_say) and returns
+ * 2; else 0. */
+int view_parse(const char *cmd, const view_args *a, view *v);
+/* The value range to draw: the view's, else [lo, hi] (the data's). */
+void view_range(const view *v, double lo, double hi, double out[2]);
+/* The camera for a volume of these bounds; checked (sv_camera_check). */
+sv_status view_camera(const view *v, const double bounds[6], sv_camera *cam);
+/* The transfer function over range[2] (view_range) for a volume of these bounds. */
+sv_status view_transfer(const view *v, const double bounds[6], const double range[2], sv_transfer **tf);
+/* "a,b,c" into n finite numbers; SV_ERR_ARG naming what otherwise. */
+sv_status view_parse_vec(const char *text, double *out, int n, const char *what);
+
+/* The option-table rows of the camera, colours and ray casting, in --help's order. */
+#define VIEW_OPTIONS(a)                                                                                                   \
+  {"size", 0, CLI_STRING, &(a).size, "512x512", "WxH", "image size in pixels", 1, 0},                                    \
+      {"eye", 0, CLI_STRING, &(a).eye, NULL, "X,Y,Z", "camera position (with --at; default: fitted to the data)", 1, 0}, \
+      {"at", 0, CLI_STRING, &(a).at, NULL, "X,Y,Z", "the point looked at", 1, 0},                                       \
+      {"up", 0, CLI_STRING, &(a).up, "0,0,1", "X,Y,Z", "up direction", 1, 0},                                           \
+      {"fov", 0, CLI_DOUBLE, &(a).fov, "30", "DEG", "vertical field of view (perspective)", 0.01, 179},                  \
+      {"ortho", 0, CLI_DOUBLE, &(a).ortho, "0", "HEIGHT", "orthographic projection this many world units high", 0,       \
+       1e300},                                                                                                            \
+      {"azimuth", 0, CLI_DOUBLE, &(a).azimuth, "30", "DEG", "fitted camera: turn about +z (0 looks from -y)", -1e6, 1e6}, \
+      {"elevation", 0, CLI_DOUBLE, &(a).elevation, "20", "DEG", "fitted camera: height above the xy plane", -90, 90},   \
+      {"colormap", 0, CLI_STRING, &(a).colormap, "cool-to-warm", "NAME",                                                 \
+       "viridis, inferno, cool-to-warm, grayscale, rainbow, blue-to-red", 1, 0},                                          \
+      {"preset", 0, CLI_STRING, &(a).preset, NULL, "FILE", "ParaView transfer function preset (.json, RGBPoints and Points)", \
+       1, 0},                                                                                                             \
+      {"opacity", 0, CLI_STRING, &(a).opacity, NULL, "V:A,...",                                                          \
+       "opacity points (default: 0 at the range's low end to 1 at its top)", 1, 0},                                       \
+      {"opacity-unit", 0, CLI_DOUBLE, &(a).unit, "0", "L",                                                               \
+       "ParaView's scalar opacity unit distance (0: a twentieth of the diagonal)", 0, 1e300},                            \
+      {"range", 0, CLI_STRING, &(a).range, NULL, "LO,HI", "values the colormap spans (default: the data's range)", 1, 0}, \
+      {"background", 0, CLI_STRING, &(a).background, "0,0,0", "R,G,B", "background colour in [0, 1]", 1, 0},            \
+      {"ray-step", 0, CLI_DOUBLE, &(a).step, "0", "H", "ray step in world units (0: the sample spacing)", 0, 1e300},     \
+      {"termination", 0, CLI_DOUBLE, &(a).termination, "0.001", "T", "stop a ray when less than T of the light is left", \
+       0, 0.999},                                                                                                         \
+      {"no-cull", 0, CLI_FLAG, &(a).no_cull, NULL, NULL, "cast every pixel for every supervoxel (for timing)", 1, 0},   \
+      {"no-skip", 0, CLI_FLAG, &(a).no_skip, NULL, NULL, "no BONO empty-space skipping (for timing)", 1, 0},            \
+      {"jitter", 0, CLI_FLAG, &(a).jitter, NULL, NULL, "sample each step at a per-pixel offset (against wood-grain rings)", \
+       1, 0},                                                                                                             \
+      {"shade", 0, CLI_FLAG, &(a).shade, NULL, NULL, "Phong shading with a headlight (gradients: --gradients, else auto)", \
+       1, 0}
+
+/* The rows of the casting details that --help lists after the MPI options. */
+#define VIEW_DETAIL_OPTIONS(a)                                                                                            \
+  {"subimages", 0, CLI_FLAG, &(a).subimages, NULL, NULL,                                                                 \
+   "cast each supervoxel into a sub-image and composite them (as ranks will)", 1, 0},                                     \
+      {"no-adaptive", 0, CLI_FLAG, &(a).no_adaptive, NULL, NULL, "no long steps through homogeneous nodes", 1, 0}
