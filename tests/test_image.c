@@ -89,10 +89,15 @@ static void same_bytes_as_oiio(int w, int h, int c, unsigned seed)
   snprintf(b, sizeof b, "oiio_%dx%dx%d.png", w, h, c);
   REQUIRE_OK(sv_image_write(in_dir(a), w, h, c, px));
   REQUIRE_OK(sv_image_oiio_write(in_dir(b), w, h, c, px));
-  size_t na = 0, nb = 0;
+  size_t na = 0, nb = 0, nm = 0;
   unsigned char *ba = slurp(in_dir(a), &na), *bb = slurp(in_dir(b), &nb);
   CHECK(ba && bb && na == nb && memcmp(ba, bb, na) == 0, "%dx%d, %d channels: %zu bytes by libpng, %zu by OpenImageIO", w,
         h, c, na, nb);
+  void *bm = NULL; /* in memory, for the server: the file's bytes */
+  REQUIRE_OK(sv_image_encode("png", w, h, c, px, &bm, &nm));
+  CHECK(ba && nm == na && memcmp(bm, ba, na) == 0, "%dx%d, %d channels: %zu bytes in memory, %zu in the file", w, h, c,
+        nm, na);
+  free(bm);
   free(ba);
   free(bb);
   free(px);
@@ -331,6 +336,12 @@ int main(void)
     same_read_as_oiio(in_dir(kinds[i].name), kinds[i].channels);
   }
   CHECK(mapped("libopenvdb") == 1, "(OpenImageIO maps OpenVDB itself)");
+
+  void *none = NULL;
+  size_t nn = 0;
+  CHECK(sv_image_encode("exr", 2, 2, 3, (const float[12]){0}, &none, &nn) == SV_ERR_UNSUPPORTED && !none,
+        "an EXR in memory is refused, not made");
+  CHECK(sv_image_encode("png", 0, 2, 3, (const float[12]){0}, &none, &nn) == SV_ERR_ARG, "a 0x2 image in memory");
 
   lookup();
   TEST_END();

@@ -213,9 +213,31 @@ static void memory(const char *vtu)
   CHECK(differ(v, w) == 0, "the gathered step is not the step resampled");
   CHECK(differ(v, ref) > 0, "the new step has the old values");
   sv_source_destroy(&fresh);
+  /* a new mesh object of the same cells, the old one freed at once: still a gather */
+  sv_mesh *m2 = NULL;
+  REQUIRE_OK(sv_gen_mesh(&g, 0.0, &m2));
+  REQUIRE_OK(sv_source_set_mesh(s, m2, 2.0));
+  sv_mesh_destroy(&m);
+  CHECK(sv_source_mesh(s) == NULL, "the replaced mesh is still given out");
+  REQUIRE_OK(sv_source_volume(s, 0, &v));
+  CHECK(sv_source_last(s)->origin == SV_ORIGIN_GATHERED, "a new mesh of the same cells: origin %s",
+        sv_origin_name(sv_source_last(s)->origin));
+  CHECK(differ(v, ref) == 0, "the step-0 values through the map of a freed mesh");
+  CHECK(sv_source_mesh(s) == m2, "the mesh of the last volume");
+  /* the same object with its points moved in place: mapped again, not gathered through a stale map */
+  for (int64_t p = 0; p < m2->npoints; ++p)
+    m2->points[3 * p] += 0.25;
+  REQUIRE_OK(sv_source_set_mesh(s, m2, 3.0));
+  REQUIRE_OK(sv_source_volume(s, 0, &v));
+  CHECK(sv_source_last(s)->origin == SV_ORIGIN_RESAMPLED, "cells moved in place: origin %s",
+        sv_origin_name(sv_source_last(s)->origin));
+  REQUIRE_OK(sv_source_create_mesh(MPI_COMM_NULL, m2, "box", &o, &fresh));
+  REQUIRE_OK(sv_source_volume(fresh, 0, &w));
+  CHECK(differ(v, w) == 0, "the moved mesh is not what a new source makes of it");
+  sv_source_destroy(&fresh);
   sv_source_destroy(&s);
   sv_volume_destroy(&ref);
-  sv_mesh_destroy(&m);
+  sv_mesh_destroy(&m2);
   /* bad options are said, not used */
   o.field = NULL;
   CHECK(sv_source_create_mesh(MPI_COMM_NULL, m, "box", &o, &s) == SV_ERR_ARG, "no mesh accepted");
@@ -223,6 +245,9 @@ static void memory(const char *vtu)
   options(&o, "smooth");
   o.leaf = 3;
   CHECK(sv_source_create_file(MPI_COMM_NULL, vtu, &o, &s) == SV_ERR_ARG, "leaf 3 accepted");
+  options(&o, "smooth");
+  o.tol = NAN;
+  CHECK(sv_source_create_file(MPI_COMM_NULL, vtu, &o, &s) == SV_ERR_ARG, "a NaN tolerance accepted");
   options(&o, "no-such-field");
   REQUIRE_OK(sv_source_create_file(MPI_COMM_NULL, vtu, &o, &s));
   CHECK(sv_source_volume(s, 0, &v) != SV_OK && strstr(sv_last_error(), "no-such-field"), "a missing field: %s",

@@ -13,12 +13,18 @@
 
 #include "supervox/status.h"
 
+#include <stddef.h>
+
 #ifdef __cplusplus
 extern "C" {
 #endif
 
 /* Writes atomically; the format follows the extension (.png, .exr, .tif, .jpg, ...). */
 SV_API sv_status sv_image_write(const char *path, int width, int height, int channels, const float *pixels);
+/* The file sv_image_write would write for format ("png"), into malloc'ed memory (*bytes; free
+ * it): for answering over a network. SV_ERR_UNSUPPORTED for another format. */
+SV_API sv_status sv_image_encode(const char *format, int width, int height, int channels, const float *pixels,
+                                 void **bytes, size_t *size);
 /* Reads any format OpenImageIO reads (a PNG known by its signature, whatever its name);
  * *pixels is malloc'ed (free it). Values are v / 255 (v / 65535 for 16 bits); the colour of a
  * PNG with alpha comes premultiplied, as OpenImageIO gave it. */

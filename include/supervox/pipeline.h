@@ -14,9 +14,10 @@
  *
  * Communicators: a source and a frame work over the communicator given to their create call
  * (MPI_COMM_NULL, or MPI not initialized, means alone), through supervox's own communicator
- * cached on it (sv_par_comm, par.h): the caller's communicator must outlive the object. Every call on an object made
- * over a communicator of more than one rank is collective over it; each function says so. A
- * failure on one rank is returned on every rank (the lowest failing rank's message).
+ * cached on it (sv_par_comm, par.h): the caller's communicator must outlive the object. Each
+ * function says whether it is collective; a collective call's failure on one rank is returned
+ * on every rank (the lowest failing rank's message). Calls that are not collective must still
+ * be made alike on every rank (the same field, the same mesh's parts).
  *
  * Lifetimes: every object is made by its create call and freed by its destroy call (NULL is
  * fine); an object keeps references to what it uses (a source to its cache and store, a
@@ -70,8 +71,9 @@ SV_API void sv_cache_destroy(sv_cache **c);
 /* The volume under key (a new reference for the caller, who destroys it), or NULL. */
 SV_API sv_volume *sv_cache_get(sv_cache *c, const sv_key *key);
 /* Keeps v (a new reference) under key, evicting the least recently used beyond the budget; a
- * volume larger than the whole budget is not kept. */
-SV_API void sv_cache_put(sv_cache *c, const sv_key *key, const sv_volume *v);
+ * volume larger than the whole budget is not kept (SV_OK). SV_ERR_NOMEM when the table cannot
+ * grow (nothing kept, nothing lost). */
+SV_API sv_status sv_cache_put(sv_cache *c, const sv_key *key, const sv_volume *v);
 SV_API void sv_cache_stats_get(sv_cache *c, sv_cache_stats *out);
 
 /* ---- sources ---- */
@@ -81,7 +83,6 @@ typedef struct sv_source sv_source;
 typedef struct sv_source_options {
   const char *field;          /* array name (a grid's name in a .vdb); required */
   int component;              /* -1: the magnitude of a vector (the value of a scalar) */
-  int step;                   /* time step of a .pvd series */
   sv_layout_options layout;   /* lattice, supervoxels, clip window */
   sv_gradients gradients;
   int leaf;                   /* BONO leaf size (a power of two, 2..64; 0: 8) */
@@ -128,25 +129,30 @@ SV_API sv_status sv_source_create_file(MPI_Comm comm, const char *path, const sv
  * After the simulation changes the mesh's values, sv_source_set_mesh says so. */
 SV_API sv_status sv_source_create_mesh(MPI_Comm comm, const sv_mesh *m, const char *name, const sv_source_options *o,
                                        sv_source **out);
-/* Collective. A new mesh (a new time step, same or other cells) for a source made from memory. */
+/* On every rank alike (no communication). A new mesh (a new time step, same or other cells) for
+ * a source made from memory; the old one may be freed once this returns. The next volume is a
+ * gather through the map when the points and cells are the same, bit for bit, else resampled. */
 SV_API sv_status sv_source_set_mesh(sv_source *s, const sv_mesh *m, double time);
 SV_API void sv_source_destroy(sv_source **s);
 
-/* Collective. The volume of the options' field and component at `step` (a file's step; ignored
- * for a mesh in memory), this rank's blocks over ranks. Valid until the next call on s. */
+/* Collective. The volume of the options' field and component at `step` (a file's step; 0 for a
+ * mesh in memory), this rank's blocks over ranks. Valid until the next call on s. */
 SV_API sv_status sv_source_volume(sv_source *s, int step, const sv_volume **out);
-/* Collective. Another field (or component) for the following sv_source_volume calls. */
+/* On every rank alike (no communication). Another field (or component) for the following
+ * sv_source_volume calls. A failure here (out of memory) on some rank makes the next
+ * sv_source_volume fail on every rank; select again then. */
 SV_API sv_status sv_source_select(sv_source *s, const char *field, int component);
 /* Time steps of the input (1 for a single file or a mesh in memory). */
 SV_API int sv_source_steps(const sv_source *s);
 /* What the last sv_source_volume did. */
 SV_API const sv_source_report *sv_source_last(const sv_source *s);
-/* The layout of the last volume (NULL before one), and over ranks which rank resampled each
- * supervoxel (NULL alone). */
+/* The layout of the last volume (NULL before one), and over ranks the rank that holds each
+ * supervoxel: where it was resampled or loaded, or where a frame's repartition moved it (NULL
+ * alone). */
 SV_API const sv_layout *sv_source_layout(const sv_source *s);
 SV_API const int *sv_source_owners(const sv_source *s);
-/* The mesh the last volume was resampled from in this process (NULL when it came from the store,
- * a grid or the cache). */
+/* The mesh the last volume was resampled or gathered from in this process (NULL when it came
+ * from the store, a grid or the cache, and after sv_source_set_mesh until the next volume). */
 SV_API const sv_mesh *sv_source_mesh(const sv_source *s);
 SV_API const char *sv_source_name(const sv_source *s);
 /* 1 when path starts with OpenVDB's magic number (a .vdb file, whatever its name). */

@@ -55,3 +55,13 @@ sv_status sv_image_read(const char *path, int *width, int *height, int *channels
     return sv_png_read(path, width, height, channels, pixels);
   return sv_image_oiio_read(path, width, height, channels, pixels);
 }
+
+sv_status sv_image_encode(const char *format, int width, int height, int channels, const float *pixels, void **bytes,
+                          size_t *size)
+{
+  *bytes = NULL;
+  *size = 0;
+  SV_CHECK(format && !strcmp(format, "png"), SV_ERR_UNSUPPORTED, "images in memory are PNG only, not '%s'",
+           format ? format : "(none)");
+  return sv_png_encode(width, height, channels, pixels, bytes, size);
+}

@@ -4,11 +4,14 @@
 #include "supervox/status.h"
 
 #include <math.h>
+#include <stddef.h>
 #include <stdint.h>
 
 /* PNG through libpng: the bytes OpenImageIO 2.4 wrote (chunks IHDR, oFFs 0,0, IDAT, IEND; zlib
  * level 3, default strategy, no filter), straight alpha, written atomically. */
 sv_status sv_png_write(const char *path, int width, int height, int channels, const float *pixels);
+/* The same bytes into malloc'ed memory (*bytes, free it). */
+sv_status sv_png_encode(int width, int height, int channels, const float *pixels, void **bytes, size_t *size);
 /* Any PNG (palette, grey, 1 to 16 bits, tRNS, interlaced) as OpenImageIO 2.4 read it: expanded
  * to 8 or 16 bits per channel, v / 255 or v / 65535, alpha associated (premultiplied). */
 sv_status sv_png_read(const char *path, int *width, int *height, int *channels, float **pixels);

@@ -20,7 +20,9 @@ enum { PNG_COMPRESSION_LEVEL = 3 }; /* a rendered 512x512 image: 20 % larger tha
 
 typedef struct png_job {
   const char *path;
-  sv_atomic_file *out; /* writing */
+  sv_atomic_file *out; /* writing a file, or */
+  uint8_t *mem;        /* into memory (out NULL) */
+  size_t mem_n, mem_cap;
   char message[256];   /* libpng's last error */
 } png_job;
 
@@ -40,6 +42,21 @@ static void on_warning(png_structp png, png_const_charp msg)
 static void on_write(png_structp png, png_bytep data, size_t n)
 {
   png_job *job = (png_job *)png_get_io_ptr(png);
+  if (!job->out) {
+    if (job->mem_n + n > job->mem_cap) {
+      size_t cap = job->mem_cap ? 2 * job->mem_cap : 65536;
+      while (cap < job->mem_n + n)
+        cap *= 2;
+      uint8_t *grown = realloc(job->mem, cap);
+      if (!grown)
+        png_error(png, "out of memory");
+      job->mem = grown;
+      job->mem_cap = cap;
+    }
+    memcpy(job->mem + job->mem_n, data, n);
+    job->mem_n += n;
+    return;
+  }
   if (sv_atomic_write(job->out, data, n) != SV_OK) /* the file keeps the failure: commit reports it */
     png_error(png, "write failed");
 }
@@ -95,7 +112,7 @@ sv_status sv_png_write(const char *path, int width, int height, int channels, co
            "%s: bad image shape %dx%d with %d channels", path, width, height, channels);
   uint8_t *row = malloc((size_t)width * (size_t)channels);
   SV_CHECK(row, SV_ERR_NOMEM, "%s: out of memory for a row of %d pixels", path, width);
-  png_job job = {path, NULL, ""};
+  png_job job = {.path = path};
   sv_status st = sv_atomic_open(&job.out, path);
   if (st == SV_OK) {
     st = encode(&job, width, height, channels, pixels, row);
@@ -105,6 +122,26 @@ sv_status sv_png_write(const char *path, int width, int height, int channels, co
   }
   free(row);
   return st;
+}
+
+sv_status sv_png_encode(int width, int height, int channels, const float *pixels, void **bytes, size_t *size)
+{
+  *bytes = NULL;
+  *size = 0;
+  SV_CHECK(width > 0 && height > 0 && channels >= 1 && channels <= 4, SV_ERR_ARG,
+           "PNG in memory: bad image shape %dx%d with %d channels", width, height, channels);
+  uint8_t *row = malloc((size_t)width * (size_t)channels);
+  SV_CHECK(row, SV_ERR_NOMEM, "PNG in memory: out of memory for a row of %d pixels", width);
+  png_job job = {.path = "PNG in memory"};
+  const sv_status st = encode(&job, width, height, channels, pixels, row);
+  free(row);
+  if (st != SV_OK) {
+    free(job.mem);
+    return st;
+  }
+  *bytes = job.mem;
+  *size = job.mem_n;
+  return SV_OK;
 }
 
 int sv_png_is_png(const char *path)
@@ -209,7 +246,7 @@ sv_status sv_png_read(const char *path, int *width, int *height, int *channels, 
   *pixels = NULL;
   FILE *in = NULL;
   SV_CALL(sv_fopen_input(path, &in));
-  png_job job = {path, NULL, ""};
+  png_job job = {.path = path};
   png_read_state s = {NULL, NULL, NULL};
   const sv_status st = decode(&job, in, &s, width, height, channels);
   fclose(in);

@@ -17,7 +17,7 @@ struct sv_par_split {
 
 void sv_par_split_destroy(sv_par_split **s)
 {
-  if (!*s)
+  if (!s || !*s)
     return;
   free((*s)->owner);
   free(*s);

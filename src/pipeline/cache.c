@@ -98,11 +98,12 @@ sv_volume *sv_cache_get(sv_cache *c, const sv_key *key)
   return v;
 }
 
-void sv_cache_put(sv_cache *c, const sv_key *key, const sv_volume *v)
+sv_status sv_cache_put(sv_cache *c, const sv_key *key, const sv_volume *v)
 {
   const size_t bytes = v ? sv_volume_bytes(v) : 0;
   if (!c || !v || bytes > c->budget)
-    return;
+    return SV_OK;
+  sv_status st = SV_OK;
   pthread_mutex_lock(&c->lock);
   int i = find(c, key);
   if (i >= 0) { /* the newer volume of the same key (the same values) replaces it */
@@ -119,7 +120,7 @@ void sv_cache_put(sv_cache *c, const sv_key *key, const sv_volume *v)
     to_front(c, c->n++);
     c->bytes += bytes;
   } else {
-    sv_error_clear(); /* no room to keep it is not a failure of the caller's work */
+    st = sv_error(SV_ERR_NOMEM, "out of memory for the resident cache's table: the volume is not kept");
   }
   while (c->bytes > c->budget && c->n > 0) { /* least recently used last */
     cached *last = &c->items[--c->n];
@@ -128,6 +129,7 @@ void sv_cache_put(sv_cache *c, const sv_key *key, const sv_volume *v)
     ++c->evictions;
   }
   pthread_mutex_unlock(&c->lock);
+  return st;
 }
 
 void sv_cache_stats_get(sv_cache *c, sv_cache_stats *out)

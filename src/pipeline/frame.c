@@ -4,6 +4,7 @@
 #include "pipeline/pipeline_impl.h"
 
 #include "core/alloc.h"
+#include "render/transfer_impl.h"
 
 #include <stdlib.h>
 #include <string.h>
@@ -16,11 +17,10 @@ struct sv_frame {
    * blocks), where each supervoxel is rendered, and of which source volume */
   sv_volume *v;
   int *owner;
-  const sv_source *source;
-  int64_t generation;
+  int64_t generation;    /* of the source's volume (unique in the process: not its address) */
   int balanced;          /* a repartition was made for this view and transfer function */
   sv_camera balanced_cam;
-  const sv_transfer *balanced_tf;
+  uint64_t balanced_tf;  /* the transfer function's serial */
 };
 
 void sv_frame_options_init(sv_frame_options *o)
@@ -78,19 +78,29 @@ void sv_frame_destroy(sv_frame **fp)
 /* A new volume of the source: rendered where it was resampled, until a repartition moves it. */
 static sv_status take_volume(sv_frame *f, const sv_source *s, const sv_volume *v)
 {
+  SV_CHECK(pl_source_ranks(s) == f->nranks, SV_ERR_ARG, "%s: the source is over %d rank(s), the frame over %d",
+           sv_source_name(s), pl_source_ranks(s), f->nranks);
+  if (f->nranks > 1) { /* what can fail first: the frame keeps its last volume until then */
+    const sv_layout *l = sv_source_layout(s);
+    int *o = realloc(f->owner, sizeof(int) * (size_t)(l->n + 1));
+    SV_CHECK(o, SV_ERR_NOMEM, "out of memory for supervoxel owners");
+    f->owner = o;
+    memcpy(f->owner, sv_source_owners(s), sizeof(int) * (size_t)l->n);
+  }
   sv_volume_destroy(&f->v);
   f->v = sv_volume_retain(v);
-  f->source = s;
   f->generation = pl_source_generation(s);
   f->balanced = 0;
+  return SV_OK;
+}
+
+/* 1 on every rank when cond holds on every rank (a choice that decides which collectives run). */
+static sv_status everywhere(const sv_frame *f, int *cond)
+{
   if (f->nranks <= 1)
     return SV_OK;
-  const sv_layout *l = sv_source_layout(s);
-  int *o = realloc(f->owner, sizeof(int) * (size_t)(l->n + 1));
-  SV_CHECK(o, SV_ERR_NOMEM, "out of memory for supervoxel owners");
-  f->owner = o;
-  memcpy(f->owner, sv_source_owners(s), sizeof(int) * (size_t)l->n);
-  return SV_OK;
+  const int rc = MPI_Allreduce(MPI_IN_PLACE, cond, 1, MPI_INT, MPI_MIN, f->comm);
+  return rc == MPI_SUCCESS ? SV_OK : sv_error(SV_ERR_MPI, "a frame's agreement over the ranks failed (MPI error %d)", rc);
 }
 
 /* Moves supervoxels (cutting the heaviest first when whole moves cannot balance) off ranks that
@@ -98,7 +108,9 @@ static sv_status take_volume(sv_frame *f, const sv_source *s, const sv_volume *v
 static sv_status rebalance(sv_frame *f, sv_source *s, const sv_transfer *tf, const sv_camera *cam,
                            sv_frame_stats *stats)
 {
-  if (f->balanced && f->balanced_tf == tf && !memcmp(&f->balanced_cam, cam, sizeof *cam))
+  int same = f->balanced && f->balanced_tf == tf->serial && !memcmp(&f->balanced_cam, cam, sizeof *cam);
+  SV_CALL(everywhere(f, &same));
+  if (same)
     return SV_OK; /* the same view again: the balance found for it holds */
   const double t = sv_time_now();
   int64_t *cost = malloc(sizeof(int64_t) * (size_t)(f->v->nblocks + 1));
@@ -119,7 +131,7 @@ static sv_status rebalance(sv_frame *f, sv_source *s, const sv_transfer *tf, con
     pl_source_take_owners(s, f->owner, f->v->layout->n);
     f->balanced = 1;
     f->balanced_cam = *cam;
-    f->balanced_tf = tf;
+    f->balanced_tf = tf->serial;
   }
   stats->seconds_balance = sv_time_now() - t;
   return st;
@@ -135,7 +147,9 @@ sv_status sv_frame_render(sv_frame *f, sv_source *s, const sv_transfer *tf, cons
   const double t = sv_time_now();
   const sv_volume *v = pl_source_volume(s);
   SV_CHECK(v, SV_ERR_ARG, "%s: no volume to render yet (sv_source_volume first)", sv_source_name(s));
-  if (f->source != s || f->generation != pl_source_generation(s) || !f->v)
+  int kept = f->v && f->generation == pl_source_generation(s);
+  SV_CALL(everywhere(f, &kept));
+  if (!kept)
     SV_CALL(f->nranks > 1 ? sv_par_agree(f->comm, take_volume(f, s, v)) : take_volume(f, s, v));
   if (f->nranks > 1 && f->o.rebalance && f->o.compositing == SV_PAR_DIRECT_SEND)
     SV_CALL(rebalance(f, s, tf, cam, stats));

@@ -56,6 +56,7 @@ typedef struct pl_result {
   sv_coloring *coloring;
   int *owner;                /* more than one rank: the rank of each supervoxel */
   sv_par_split *split;
+  sv_key geometry;           /* of use's points and cells when mapped: what a next step must match */
 } pl_result;
 
 /* source_get.c: SV_OK with *out filled, or a failure with its message. A damaged store entry is
@@ -70,7 +71,9 @@ sv_status pl_next(const pl_request *r, pl_result *out);
 const sv_store_entry *pl_source_entry(const sv_source *s);
 /* Over ranks, for the next step of pieces: where the frames found the balance. */
 void pl_source_take_owners(sv_source *s, const int *owner, int n);
-/* A count that changes whenever the source's volume does. */
+/* A number unique in the process to the source's current volume (changes with every volume). */
 int64_t pl_source_generation(const sv_source *s);
+/* The ranks the source works over (1 alone). */
+int pl_source_ranks(const sv_source *s);
 /* The source's last volume, or NULL. */
 const sv_volume *pl_source_volume(const sv_source *s);

@@ -2,6 +2,8 @@
  * the coloring, the owners) so the next step or field costs a gather. */
 #include "pipeline/pipeline_impl.h"
 
+#include "core/serial.h"
+
 #include "core/alloc.h"
 #include "pipeline/cache_impl.h"
 
@@ -16,7 +18,9 @@ struct sv_source {
   char *path, *name, *field;
   const sv_mesh *memory;
   double memory_time;
-  int memory_changed;   /* sv_source_set_mesh since the last volume */
+  int memory_changed;   /* sv_source_set_mesh or sv_source_select since the last volume */
+  int mesh_replaced;    /* sv_source_set_mesh since the last volume: res.use may be gone */
+  sv_status pending;    /* a failure of a local call (select) the next collective one agrees on */
   sv_source_options o;  /* o.field points at field; o.store and o.cache are references */
   int steps;
   int have, step;       /* res holds the volume of step (and the field) */
@@ -54,7 +58,7 @@ static sv_status check_options(const sv_source_options *o, const char *name)
 {
   SV_CHECK(o && o->field && *o->field, SV_ERR_ARG, "%s: no field named for the volume", name);
   SV_CHECK(o->component >= -1, SV_ERR_ARG, "%s: component %d is not -1 (magnitude) or a component", name, o->component);
-  SV_CHECK(o->step >= 0, SV_ERR_ARG, "%s: step %d is negative", name, o->step);
+  SV_CHECK(o->tol >= 0 && o->tol <= 1e30, SV_ERR_ARG, "%s: BONO tolerance %g is not in [0, 1e30]", name, o->tol);
   SV_CHECK((unsigned)o->gradients <= SV_GRADIENTS_AUTO, SV_ERR_ARG, "%s: no such gradients choice (%d)", name,
            (int)o->gradients);
   SV_CHECK((unsigned)o->distribution <= SV_DISTRIBUTE_REPLICATE, SV_ERR_ARG, "%s: no such distribution (%d)", name,
@@ -127,6 +131,7 @@ sv_status sv_source_set_mesh(sv_source *s, const sv_mesh *m, double time)
   s->memory = m;
   s->memory_time = time;
   s->memory_changed = 1;
+  s->mesh_replaced = 1;
   return SV_OK;
 }
 
@@ -203,6 +208,9 @@ sv_status sv_source_volume(sv_source *s, int step, const sv_volume **out)
   SV_CHECK(step >= 0 && step < s->steps, SV_ERR_ARG, "%s: no step %d (it has %d)", s->name, step, s->steps);
   if (s->memory)
     step = 0;
+  const sv_status pending = s->pending; /* a local failure since (select) stops every rank here, once */
+  s->pending = SV_OK;
+  SV_CALL(s->nranks > 1 ? sv_par_agree(s->comm, pending) : pending);
   pl_request r;
   request_of(s, step, &r);
   sv_status st;
@@ -220,7 +228,8 @@ sv_status sv_source_volume(sv_source *s, int step, const sv_volume **out)
   s->have = st == SV_OK;
   s->step = step;
   s->memory_changed = 0;
-  ++s->generation;
+  s->mesh_replaced = 0;
+  s->generation = (int64_t)sv_serial_next(); /* unique in the process: a frame tells volumes apart by it */
   SV_CALL(st);
   report(s);
   *out = s->res.v;
@@ -234,7 +243,8 @@ sv_status sv_source_select(sv_source *s, const char *field, int component)
   if (!strcmp(field, s->field) && component == s->o.component)
     return SV_OK;
   char *f = strdup(field);
-  SV_CHECK(f, SV_ERR_NOMEM, "out of memory");
+  if (!f) /* the ranks must not go on with different fields: the next sv_source_volume fails on all */
+    return s->pending = sv_error(SV_ERR_NOMEM, "%s: out of memory selecting field '%s'", s->name, field);
   free(s->field);
   s->field = f;
   s->o.field = f;
@@ -247,7 +257,11 @@ int sv_source_steps(const sv_source *s) { return s->steps; }
 const sv_source_report *sv_source_last(const sv_source *s) { return &s->rep; }
 const sv_layout *sv_source_layout(const sv_source *s) { return s->have ? s->res.layout : NULL; }
 const int *sv_source_owners(const sv_source *s) { return s->have ? s->res.owner : NULL; }
-const sv_mesh *sv_source_mesh(const sv_source *s) { return s->have && !s->res.from_store && !s->res.from_cache ? s->res.use : NULL; }
+const sv_mesh *sv_source_mesh(const sv_source *s)
+{
+  const int made = s->res.origin == SV_ORIGIN_RESAMPLED || s->res.origin == SV_ORIGIN_GATHERED;
+  return s->have && made && !s->res.is_grid && !s->mesh_replaced ? s->res.use : NULL;
+}
 const char *sv_source_name(const sv_source *s) { return s->name; }
 
 const sv_store_entry *pl_source_entry(const sv_source *s) { return s->have && s->res.from_store ? s->res.entry : NULL; }
@@ -259,4 +273,5 @@ void pl_source_take_owners(sv_source *s, const int *owner, int n)
 }
 
 int64_t pl_source_generation(const sv_source *s) { return s->generation; }
+int pl_source_ranks(const sv_source *s) { return s->nranks; }
 const sv_volume *pl_source_volume(const sv_source *s) { return s->have ? s->res.v : NULL; }

@@ -17,6 +17,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#define XXH_STATIC_LINKING_ONLY /* XXH3_state_t on the stack */
 #include <xxhash.h>
 
 int sv_file_is_vdb(const char *path)
@@ -39,6 +40,72 @@ static int rank_of(const pl_request *r)
   if (r->nranks > 1)
     MPI_Comm_rank(r->comm, &rank);
   return rank;
+}
+
+/* Over several ranks every stage ends with all of them agreeing on its status, so a rank that
+ * fails (a missing piece, a field absent from one) stops the others instead of leaving them
+ * waiting in the next collective. */
+static sv_status agreed(const pl_request *r, sv_status st)
+{
+  return r->nranks > 1 ? sv_par_agree(r->comm, st) : st;
+}
+
+/* Every rank's ints reduced by op (MIN: all agree), a failed call an SV_ERR_MPI. */
+static sv_status all_ints(const pl_request *r, int *v, int n, MPI_Op op)
+{
+  if (r->nranks <= 1)
+    return SV_OK;
+  const int rc = MPI_Allreduce(MPI_IN_PLACE, v, n, MPI_INT, op, r->comm);
+  return rc == MPI_SUCCESS ? SV_OK : sv_error(SV_ERR_MPI, "%s: agreeing over the ranks failed (MPI error %d)", r->name, rc);
+}
+
+/* Rank 0's bytes to every rank. */
+static sv_status from_rank0(const pl_request *r, void *buf, int bytes)
+{
+  if (r->nranks <= 1)
+    return SV_OK;
+  const int rc = MPI_Bcast(buf, bytes, MPI_BYTE, 0, r->comm);
+  return rc == MPI_SUCCESS ? SV_OK : sv_error(SV_ERR_MPI, "%s: a broadcast from rank 0 failed (MPI error %d)", r->name, rc);
+}
+
+/* The points and cells of m, hashed: a next step maps through the same map only when they match
+ * (the caller's mesh in memory may be freed or changed in place between steps). */
+static sv_key geometry_of(const sv_mesh *m)
+{
+  XXH3_state_t st;
+  XXH3_128bits_reset(&st);
+  const int64_t counts[2] = {m->npoints, m->ncells};
+  XXH3_128bits_update(&st, counts, sizeof counts);
+  if (m->npoints > 0)
+    XXH3_128bits_update(&st, m->points, sizeof(double) * 3 * (size_t)m->npoints);
+  if (m->ncells > 0) {
+    XXH3_128bits_update(&st, m->cell_offsets, sizeof(int64_t) * (size_t)(m->ncells + 1));
+    XXH3_128bits_update(&st, m->cell_conn, sizeof(int64_t) * (size_t)m->cell_offsets[m->ncells]);
+    XXH3_128bits_update(&st, m->cell_types, (size_t)m->ncells);
+  }
+  XXH128_canonical_t c;
+  XXH128_canonicalFromHash(&c, XXH3_128bits_digest(&st));
+  sv_key k;
+  memcpy(k.bytes, c.digest, sizeof k.bytes);
+  return k;
+}
+
+/* Over ranks holding pieces, each rank's key is of its own pieces: the volume's key combines all
+ * of them (rank order), so a rank without cells, whose own key says nothing, still names the step. */
+static sv_status combine_keys(const pl_request *r, sv_key *key)
+{
+  if (r->nranks <= 1)
+    return SV_OK;
+  sv_key *all = malloc(sizeof *all * (size_t)r->nranks);
+  SV_CHECK(all, SV_ERR_NOMEM, "out of memory for the ranks' keys");
+  const int rc = MPI_Allgather(key, (int)sizeof *key, MPI_BYTE, all, (int)sizeof *key, MPI_BYTE, r->comm);
+  if (rc == MPI_SUCCESS) {
+    XXH128_canonical_t c;
+    XXH128_canonicalFromHash(&c, XXH3_128bits(all, sizeof *all * (size_t)r->nranks));
+    memcpy(key->bytes, c.digest, sizeof key->bytes);
+  }
+  free(all);
+  return rc == MPI_SUCCESS ? SV_OK : sv_error(SV_ERR_MPI, "%s: gathering the ranks' keys failed (MPI error %d)", r->name, rc);
 }
 
 void pl_result_free(pl_result *r)
@@ -169,6 +236,7 @@ static sv_status resample_mesh(const pl_request *r, pl_result *out)
     SV_CALL(sv_resample_first(m, out->layout, NULL, 0, &fd, &out->map, &out->v));
     out->stats = *sv_resample_map_stats(out->map);
   }
+  out->geometry = geometry_of(m);
   out->t_resample = sv_time_now() - t;
   return gradients_of(r, out);
 }
@@ -180,11 +248,19 @@ static sv_status hash_file(const char *path, sv_key *out)
   FILE *f = NULL;
   SV_CALL(sv_fopen_input(path, &f));
   XXH3_state_t *s = XXH3_createState();
-  static char buf[1 << 20];
+  enum { CHUNK = 1 << 20 };
+  char *buf = malloc(CHUNK); /* not static: sources in two threads hash at once */
+  if (!s || !buf) {
+    XXH3_freeState(s);
+    free(buf);
+    fclose(f);
+    return sv_error(SV_ERR_NOMEM, "%s: out of memory for hashing", path);
+  }
   size_t n;
   XXH3_128bits_reset(s);
-  while ((n = fread(buf, 1, sizeof buf, f)) > 0)
+  while ((n = fread(buf, 1, CHUNK, f)) > 0)
     XXH3_128bits_update(s, buf, n);
+  free(buf);
   const int bad = ferror(f);
   fclose(f);
   XXH128_canonical_t c;
@@ -376,7 +452,7 @@ static sv_status finish(const pl_request *r, pl_result *out)
   if (r->half && r->store)
     round_half(out);
   double t = sv_time_now();
-  SV_CALL(sv_volume_build_trees(out->v, r->leaf, (float)r->tol));
+  SV_CALL(agreed(r, sv_volume_build_trees(out->v, r->leaf, (float)r->tol))); /* before the gather below */
   out->t_bono = sv_time_now() - t;
   if (r->store && (r->nranks <= 1 || out->key_global)) {
     /* over ranks the blocks come together at rank 0, which writes the entry a single process would */
@@ -416,7 +492,11 @@ static sv_status try_store_ranks(const pl_request *r, pl_result *out)
   free(owned);
   int got[2] = {st == SV_OK, st == SV_ERR_CORRUPT}; /* loaded everywhere, damaged somewhere */
   got[1] = -got[1];
-  MPI_Allreduce(MPI_IN_PLACE, got, 2, MPI_INT, MPI_MIN, r->comm);
+  if (all_ints(r, got, 2, MPI_MIN) != SV_OK) {
+    sv_volume_destroy(&out->v);
+    sv_store_entry_close(&out->entry);
+    return SV_ERR_MPI;
+  }
   const int loaded = got[0], damaged = got[1] < 0;
   out->t_load = sv_time_now() - t;
   if (!loaded) {
@@ -496,31 +576,32 @@ static sv_key cache_key(const pl_request *r, const pl_result *out)
 }
 
 /* The resident volume of out->key, when every rank has its part in its cache. */
-static void try_resident(const pl_request *r, pl_result *out)
+static sv_status try_resident(const pl_request *r, pl_result *out)
 {
   if (!r->cache)
-    return;
+    return SV_OK;
   const sv_key k = cache_key(r, out);
   sv_volume *v = sv_cache_get(r->cache, &k);
   int hit = v != NULL;
-  if (r->nranks > 1)
-    MPI_Allreduce(MPI_IN_PLACE, &hit, 1, MPI_INT, MPI_MIN, r->comm);
-  if (!hit) {
+  const sv_status st = all_ints(r, &hit, 1, MPI_MIN);
+  if (st != SV_OK || !hit) {
     sv_volume_destroy(&v);
-    return;
+    return st;
   }
   out->v = v;
   out->layout = v->layout;
   out->from_cache = 1;
   out->origin = SV_ORIGIN_RESIDENT;
   out->gradients_used = r->gradients;
+  return SV_OK;
 }
 
 static void keep_resident(const pl_request *r, const pl_result *out)
 {
   if (r->cache && out->v && !out->from_cache) {
     const sv_key k = cache_key(r, out);
-    sv_cache_put(r->cache, &k, out->v);
+    if (sv_cache_put(r->cache, &k, out->v) != SV_OK) /* not kept: the next request resamples */
+      SV_WARN("%s", sv_last_error());
   }
 }
 
@@ -530,13 +611,6 @@ static void make_key(const pl_request *r, const sv_input_record *rec, const sv_l
   sv_volume_key(&p, key);
 }
 
-/* Over several ranks every stage ends with all of them agreeing on its status, so a rank that
- * fails (a missing piece, a field absent from one) stops the others instead of leaving them
- * waiting in the next collective. */
-static sv_status agreed(const pl_request *r, sv_status st)
-{
-  return r->nranks > 1 ? sv_par_agree(r->comm, st) : st;
-}
 
 /* A failure about the mesh's content (a field out of range), named by the input's file. */
 static sv_status of_input(const pl_request *r, sv_status st)
@@ -573,6 +647,15 @@ static void keep_record(const pl_request *r, const sv_key *fp, const sv_input_re
     SV_WARN("%s", sv_last_error());
 }
 
+/* Rank 0's lookup of the input (its fingerprint, whether the cache or store knows it, and the
+ * record), to every rank: the files' identity may differ between nodes. */
+static sv_status share_lookup(const pl_request *r, sv_key *fp, int *have, sv_input_record *rec)
+{
+  SV_CALL(from_rank0(r, fp, (int)sizeof *fp));
+  SV_CALL(from_rank0(r, have, (int)sizeof *have));
+  return from_rank0(r, rec, (int)sizeof *rec);
+}
+
 static sv_status get_grid(const pl_request *r, pl_result *out)
 {
   out->is_grid = 1;
@@ -582,9 +665,15 @@ static sv_status get_grid(const pl_request *r, pl_result *out)
   int have = 0;
   double t = sv_time_now();
   const char *files[1] = {r->path};
+  memset(&fp, 0, sizeof fp);
   if (r->store || r->cache) {
-    SV_CALL(sv_input_fingerprint(files, 1, r->field, 0, &fp));
-    have = known_record(r, &fp, 1, &rec);
+    sv_status st = SV_OK;
+    if (rank_of(r) == 0) {
+      st = sv_input_fingerprint(files, 1, r->field, 0, &fp);
+      have = st == SV_OK && known_record(r, &fp, 1, &rec);
+    }
+    SV_CALL(agreed(r, st));
+    SV_CALL(share_lookup(r, &fp, &have, &rec));
   }
   out->t_fingerprint = sv_time_now() - t;
   sv_vdb_grid *g = NULL;
@@ -609,6 +698,7 @@ static sv_status get_grid(const pl_request *r, pl_result *out)
   sv_status st = grid_box(r, &rec, lo, dims);
   if (st == SV_OK)
     st = grid_layout(r, lo, dims, &rec, &out->own_layout);
+  st = agreed(r, st);
   if (st == SV_OK) {
     out->layout = out->own_layout;
     st = agreed(r, assign_owners(r, out));
@@ -616,8 +706,8 @@ static sv_status get_grid(const pl_request *r, pl_result *out)
   if (st == SV_OK) {
     make_key(r, &rec, out->layout, &out->key);
     out->key_global = 1; /* from the file's bytes, the same on every rank */
-    try_resident(r, out);
-    if (!out->v)
+    st = try_resident(r, out);
+    if (st == SV_OK && !out->v)
       st = try_store(r, out);
   }
   if (st == SV_OK && !out->v) {
@@ -660,6 +750,7 @@ static sv_status get_mesh(const pl_request *r, pl_result *out)
   sv_input_record rec;
   memset(&rec, 0, sizeof rec);
   sv_key fp;
+  memset(&fp, 0, sizeof fp);
   int have = 0;
   double t = sv_time_now();
   if (ds && (r->store || r->cache)) {
@@ -668,10 +759,7 @@ static sv_status get_mesh(const pl_request *r, pl_result *out)
       have = st == SV_OK && known_record(r, &fp, 0, &rec);
     }
     SV_TRY(st, agreed(r, st), done);
-    if (r->nranks > 1) {
-      MPI_Bcast(&have, 1, MPI_INT, 0, r->comm);
-      MPI_Bcast(&rec, (int)sizeof rec, MPI_BYTE, 0, r->comm);
-    }
+    SV_TRY(st, share_lookup(r, &fp, &have, &rec), done);
   }
   out->t_fingerprint = sv_time_now() - t;
   if (!have) {
@@ -705,7 +793,9 @@ static sv_status get_mesh(const pl_request *r, pl_result *out)
   out->layout = out->own_layout;
   SV_TRY(st, agreed(r, assign_owners(r, out)), done);
   make_key(r, &rec, out->layout, &out->key);
-  try_resident(r, out);
+  if (out->distributed && !out->key_global)
+    SV_TRY(st, combine_keys(r, &out->key), done);
+  SV_TRY(st, try_resident(r, out), done);
   if (!out->v)
     SV_TRY(st, try_store(r, out), done);
   if (out->v)
@@ -724,25 +814,13 @@ done:
 sv_status pl_get(const pl_request *r, pl_result *out)
 {
   memset(out, 0, sizeof *out);
-  const sv_status st = !r->memory && sv_file_is_vdb(r->path) ? get_grid(r, out) : get_mesh(r, out);
+  int vdb = !r->memory && rank_of(r) == 0 && sv_file_is_vdb(r->path); /* rank 0 decides the path for all */
+  sv_status st = from_rank0(r, &vdb, (int)sizeof vdb);
+  if (st == SV_OK)
+    st = vdb ? get_grid(r, out) : get_mesh(r, out);
   if (st != SV_OK)
     pl_result_free(out);
   return st;
-}
-
-/* 1 when b has a's points and cells, bit for bit: a's map holds for b. */
-static int same_geometry(const sv_mesh *a, const sv_mesh *b)
-{
-  if (a == b)
-    return 1;
-  if (a->npoints != b->npoints || a->ncells != b->ncells)
-    return 0;
-  if (a->ncells == 0)
-    return 1;
-  return !memcmp(a->points, b->points, sizeof(double) * 3 * (size_t)a->npoints) &&
-         !memcmp(a->cell_offsets, b->cell_offsets, sizeof(int64_t) * (size_t)(a->ncells + 1)) &&
-         !memcmp(a->cell_conn, b->cell_conn, sizeof(int64_t) * (size_t)a->cell_offsets[a->ncells]) &&
-         !memcmp(a->cell_types, b->cell_types, (size_t)a->ncells);
 }
 
 /* The whole way again, for a volume that has nothing to reuse. */
@@ -757,29 +835,34 @@ sv_status pl_next(const pl_request *r, pl_result *out)
   /* every rank reuses its map, or every rank goes the whole way: the paths' collectives differ.
    * Over ranks, one that fills no supervoxel has no map, and needs none. */
   int reuse = !(out->from_store || out->from_cache || out->is_grid || !out->use || (!out->map && r->nranks <= 1));
-  if (r->nranks > 1)
-    MPI_Allreduce(MPI_IN_PLACE, &reuse, 1, MPI_INT, MPI_MIN, r->comm);
-  if (!reuse)
-    return again(r, out);
+  sv_status st = all_ints(r, &reuse, 1, MPI_MIN);
+  if (st != SV_OK || !reuse) {
+    if (st != SV_OK)
+      pl_result_free(out);
+    return st != SV_OK ? st : again(r, out);
+  }
   if (r->cache && !r->memory) { /* a resident volume of a known file costs no read */
     pl_result probe;
     memset(&probe, 0, sizeof probe);
-    sv_dataset *ds = NULL;
     sv_input_record rec;
+    memset(&rec, 0, sizeof rec);
     sv_key fp;
+    memset(&fp, 0, sizeof fp);
     int have = 0;
-    if (sv_dataset_open(r->path, &(sv_read_options){.allow_outside_pieces = r->allow_outside_pieces}, &ds) == SV_OK &&
-        file_fingerprint(r, ds, &fp) == SV_OK)
-      have = known_record(r, &fp, 0, &rec);
-    sv_error_clear();
-    sv_dataset_destroy(&ds);
-    if (r->nranks > 1)
-      MPI_Allreduce(MPI_IN_PLACE, &have, 1, MPI_INT, MPI_MIN, r->comm);
-    if (have) {
+    if (rank_of(r) == 0) {
+      sv_dataset *ds = NULL;
+      if (sv_dataset_open(r->path, &(sv_read_options){.allow_outside_pieces = r->allow_outside_pieces}, &ds) == SV_OK &&
+          file_fingerprint(r, ds, &fp) == SV_OK)
+        have = known_record(r, &fp, 0, &rec);
+      sv_error_clear(); /* not known: read below, which says what is wrong */
+      sv_dataset_destroy(&ds);
+    }
+    st = share_lookup(r, &fp, &have, &rec);
+    if (st == SV_OK && have) {
       probe.distributed = out->distributed;
       make_key(r, &rec, out->layout, &probe.key);
-      try_resident(r, &probe);
-      if (probe.v) { /* keep the map and mesh for the steps after */
+      st = try_resident(r, &probe);
+      if (st == SV_OK && probe.v) { /* keep the map and mesh for the steps after */
         sv_volume_destroy(&out->v);
         out->v = probe.v;
         out->key = probe.key;
@@ -791,22 +874,36 @@ sv_status pl_next(const pl_request *r, pl_result *out)
         return SV_OK;
       }
     }
+    if (st != SV_OK) {
+      pl_result_free(out);
+      return st;
+    }
   }
   sv_dataset *ds = NULL;
-  if (!r->memory)
-    SV_CALL(agreed(r, sv_dataset_open(r->path, &(sv_read_options){.allow_outside_pieces = r->allow_outside_pieces}, &ds)));
+  if (!r->memory) {
+    st = agreed(r, sv_dataset_open(r->path, &(sv_read_options){.allow_outside_pieces = r->allow_outside_pieces}, &ds));
+    if (st != SV_OK) {
+      pl_result_free(out);
+      return st;
+    }
+  }
   pl_result next;
   memset(&next, 0, sizeof next);
   next.distributed = out->distributed;
   next.split = out->split; /* cut the same way as the step before */
   out->split = NULL;
-  sv_status st = agreed(r, read_mesh(r, ds, &next));
+  st = agreed(r, read_mesh(r, ds, &next));
   out->split = next.split;
   next.split = NULL;
-  /* the same cells on every rank, or every rank maps again (a moving or adapted mesh) */
-  int same = st == SV_OK && same_geometry(out->use, next.use) && next.distributed == out->distributed;
-  if (st == SV_OK && r->nranks > 1)
-    MPI_Allreduce(MPI_IN_PLACE, &same, 1, MPI_INT, MPI_MIN, r->comm);
+  /* the same cells on every rank, or every rank maps again (a moving or adapted mesh); by their
+   * hash, since the caller's previous mesh in memory may be gone or changed in place */
+  sv_key geometry;
+  memset(&geometry, 0, sizeof geometry);
+  if (st == SV_OK)
+    geometry = geometry_of(next.use);
+  int same = st == SV_OK && !memcmp(&geometry, &out->geometry, sizeof geometry) && next.distributed == out->distributed;
+  if (st == SV_OK)
+    st = all_ints(r, &same, 1, MPI_MIN);
   if (st == SV_OK && !same) {
     SV_INFO("%s: step %d has other cells than the step before: resampling it from the start", r->name, r->step);
     sv_mesh_destroy(&next.mesh);
@@ -821,6 +918,7 @@ sv_status pl_next(const pl_request *r, pl_result *out)
       next.mesh = NULL;
     }
     out->use = next.use;
+    out->geometry = geometry;
     out->t_read = next.t_read;
     out->time = r->memory ? r->memory_time : sv_dataset_steps(ds) > 1 ? sv_dataset_time(ds, r->step) : out->use->time;
     sv_volume_destroy(&out->v);
@@ -839,9 +937,14 @@ sv_status pl_next(const pl_request *r, pl_result *out)
   out->key_global = r->nranks <= 1 || !out->distributed;
   if (st == SV_OK && (r->store || r->cache)) {
     sv_input_record rec;
-    st = out->distributed && out->use->ncells == 0 ? SV_OK : sv_input_record_of(out->use, r->field, &rec);
-    if (st == SV_OK && !(out->distributed && out->use->ncells == 0))
+    memset(&rec, 0, sizeof rec);
+    const int empty = out->distributed && out->use->ncells == 0; /* a rank left without pieces */
+    st = agreed(r, empty ? SV_OK : sv_input_record_of(out->use, r->field, &rec));
+    if (st == SV_OK) {
       make_key(r, &rec, out->layout, &out->key);
+      if (out->distributed && !out->key_global)
+        st = combine_keys(r, &out->key);
+    }
   }
   if (st == SV_OK)
     st = agreed(r, gradients_of(r, out));

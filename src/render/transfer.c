@@ -4,6 +4,7 @@
 #include "render/transfer_impl.h"
 
 #include "core/alloc.h"
+#include "core/serial.h"
 #include "supervox/files.h"
 
 #include <cjson/cJSON.h>
@@ -83,6 +84,7 @@ sv_status sv_transfer_create(const double *cx, const float *rgb, int nc, const d
   SV_CALL(check_points(ox, a, 1, no, "opacity"));
   sv_transfer *t;
   SV_CALL(SV_CALLOC(t, 1, "a transfer function"));
+  t->serial = sv_serial_next();
   sv_status st = SV_OK;
   SV_TRY(st, SV_ALLOC(t->color_x, (size_t)nc + 1, "colour points"), fail);
   SV_TRY(st, SV_ALLOC(t->color_rgb, 3 * (size_t)nc + 1, "colour points"), fail);

@@ -16,4 +16,5 @@ struct sv_transfer {
   double lut_lo, lut_hi;
   int lut_n;
   float *lut;
+  uint64_t serial; /* unique in the process (core/serial.h): a frame tells transfer functions apart by it */
 };

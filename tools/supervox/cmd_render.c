@@ -162,7 +162,6 @@ int cmd_render(int argc, char **argv)
       return 2;
     }
     series = 1;
-    rq.step = step_first;
   }
   if (vw.shade && rq.gradients == SV_GRADIENTS_NONE)
     rq.gradients = SV_GRADIENTS_AUTO;
@@ -259,7 +258,6 @@ int cmd_render(int argc, char **argv)
       goto done;
     }
     rq.store = store;
-    rq.step = step_first;
     if (sv_source_create_file(comm, pos[0], &rq, &src) != SV_OK || sv_source_volume(src, step_first, &vol) != SV_OK) {
       status = report_failure();
       goto done;

@@ -106,7 +106,7 @@ static void print_json(const char *file, const sv_source_options *rq, const sv_v
 }
 
 static void print_text(const char *file, const sv_source_options *rq, const sv_volume *v, const sv_source_report *res,
-                       const sv_store *store)
+                       const sv_store *store, int step)
 {
   const sv_layout *l = v->layout;
   const int from_store = res->origin == SV_ORIGIN_STORE;
@@ -115,7 +115,7 @@ static void print_text(const char *file, const sv_source_options *rq, const sv_v
   struct rusage ru;
   getrusage(RUSAGE_SELF, &ru);
   const int64_t samples = sv_volume_samples(v);
-  printf("%s: field '%s'%s, step %d\n", file, rq->field, rq->component >= 0 ? " (one component)" : "", rq->step);
+  printf("%s: field '%s'%s, step %d\n", file, rq->field, rq->component >= 0 ? " (one component)" : "", step);
   printf("supervoxels  %d, lattice %lld x %lld x %lld over [%.6g, %.6g] x [%.6g, %.6g] x [%.6g, %.6g]\n", l->n,
          (long long)l->global_dims[0], (long long)l->global_dims[1], (long long)l->global_dims[2], l->bounds[0],
          l->bounds[1], l->bounds[2], l->bounds[3], l->bounds[4], l->bounds[5]);
@@ -211,7 +211,7 @@ int cmd_resample(int argc, char **argv)
   if (json)
     print_json(pos[0], &rq, v, rep, store);
   else
-    print_text(pos[0], &rq, v, rep, store);
+    print_text(pos[0], &rq, v, rep, store, step);
   if (rep->store_failed) { /* the store is this command's output: not writing it is a failure */
     fprintf(stderr, "supervox: error: the volume was resampled but not stored (see the warning above)\n");
     status = 1;

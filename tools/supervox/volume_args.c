@@ -39,7 +39,6 @@ int volume_options_parse(const char *cmd, const volume_args *a, sv_source_option
   o->field = a->field;
   o->allow_outside_pieces = a->allow_outside_pieces;
   o->component = a->component;
-  o->step = a->step;
   o->leaf = 8;
   return 0;
 }
