@@ -236,8 +236,10 @@ static sv_status resample_mesh(const pl_request *r, pl_result *out)
     SV_CALL(sv_resample_first(m, out->layout, NULL, 0, &fd, &out->map, &out->v));
     out->stats = *sv_resample_map_stats(out->map);
   }
-  out->geometry = geometry_of(m);
   out->t_resample = sv_time_now() - t;
+  t = sv_time_now();
+  out->geometry = geometry_of(m); /* for the next step's match (a hash: counted as hashing) */
+  out->t_hash += sv_time_now() - t;
   return gradients_of(r, out);
 }
 
