@@ -108,3 +108,9 @@ set_tests_properties(test_install PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
 # render, store and par not resample.h; libsupervox.so exports its SV_API functions and nothing else.
 add_test(NAME test_layering COMMAND ${SV_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_layering.py ${PROJECT_SOURCE_DIR}
          $<TARGET_FILE:supervox_shared>)
+
+# The server (issue 15): the API's images against supervox render's at 1 and 3 ranks, datasets,
+# residency, bad requests, tokens, SIGTERM; on 127.0.0.1 only, every server stopped by the test.
+add_test(NAME test_serve COMMAND ${SV_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_serve.py $<TARGET_FILE:supervox>
+         ${MPIEXEC_EXECUTABLE} ${CMAKE_CURRENT_BINARY_DIR}/serve_work)
+set_tests_properties(test_serve PROPERTIES TIMEOUT 600 PROCESSORS 2)

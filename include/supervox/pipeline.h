@@ -183,6 +183,10 @@ typedef struct sv_frame_stats {
 /* Collective over comm (MPI_COMM_NULL: alone). */
 SV_API sv_status sv_frame_create(MPI_Comm comm, const sv_frame_options *o, sv_frame **out);
 SV_API void sv_frame_destroy(sv_frame **f);
+/* On every rank alike (no communication). The ray-casting options of the following frames (a
+ * server's requests differ in shading, steps, jitter); the balance found is kept only for the
+ * same options. */
+SV_API void sv_frame_set_render(sv_frame *f, const sv_render_options *o);
 /* Collective. One image of the source's last volume (sv_source_volume first) through transfer
  * function tf from camera cam: premultiplied RGBA, cam->width x cam->height floats x 4, into
  * rgba at the root rank (unused elsewhere, may be NULL). Repartitions persist from frame to

@@ -21,7 +21,10 @@ sv_status sv_par_agree(MPI_Comm user_comm, sv_status local)
   } msg;
   if (rank == first) {
     msg.code = (int)local;
-    snprintf(msg.message, sizeof msg.message, "rank %d: %s", rank, sv_last_error());
+    char prefix[32];
+    snprintf(prefix, sizeof prefix, "rank %d: ", rank);
+    const char *m = sv_last_error(); /* agreed on before (nested stages): said once */
+    snprintf(msg.message, sizeof msg.message, "%s%s", strncmp(m, prefix, strlen(prefix)) ? prefix : "", m);
   }
   PAR_MPI(MPI_Bcast(&msg, (int)sizeof msg, MPI_BYTE, first, comm), "MPI_Bcast while agreeing on a status");
   msg.message[sizeof msg.message - 1] = '\0';

@@ -75,6 +75,14 @@ void sv_frame_destroy(sv_frame **fp)
   *fp = NULL;
 }
 
+void sv_frame_set_render(sv_frame *f, const sv_render_options *o)
+{
+  if (memcmp(&f->o.render, o, sizeof *o)) {
+    f->o.render = *o;
+    f->balanced = 0; /* the costs were of the other options */
+  }
+}
+
 /* A new volume of the source: rendered where it was resampled, until a repartition moves it. */
 static sv_status take_volume(sv_frame *f, const sv_source *s, const sv_volume *v)
 {

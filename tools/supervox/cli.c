@@ -176,12 +176,27 @@ int cli_parse(const cli_command *cmd, int argc, char **argv, char ***pos, int *n
   return 0;
 }
 
+static _Thread_local char *capture_buf; /* cli_capture: messages into a buffer, not stderr */
+static _Thread_local size_t capture_cap;
+
+void cli_capture(char *buf, size_t cap)
+{
+  capture_buf = cap ? buf : NULL;
+  capture_cap = cap;
+  if (capture_buf)
+    capture_buf[0] = '\0';
+}
+
 void cli_say(const char *fmt, ...)
 {
-  if (cli_mpi_get()->rank != 0)
-    return;
   va_list ap;
   va_start(ap, fmt);
-  vfprintf(stderr, fmt, ap);
+  if (capture_buf) { /* every rank: a server answers with the message, rank 0 sends it */
+    const size_t at = strlen(capture_buf);
+    if (at + 1 < capture_cap)
+      vsnprintf(capture_buf + at, capture_cap - at, fmt, ap);
+  } else if (cli_mpi_get()->rank == 0) {
+    vfprintf(stderr, fmt, ap);
+  }
   va_end(ap);
 }

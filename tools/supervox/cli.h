@@ -41,3 +41,7 @@ void cli_print_help(const cli_command *cmd, FILE *out);
 /* Prints to stderr on rank 0 only: usage errors, which every rank of an MPI job finds alike,
  * are said once. */
 void cli_say(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
+/* This thread's cli_say messages go into buf (cap bytes, NUL-terminated, cut when full) instead
+ * of stderr, until cli_capture(NULL, 0): a server answers a bad request with what the command
+ * line would have said. */
+void cli_capture(char *buf, size_t cap);

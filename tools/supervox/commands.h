@@ -12,6 +12,7 @@ int cmd_resample(int argc, char **argv);
 int cmd_store(int argc, char **argv);
 int cmd_export(int argc, char **argv);
 int cmd_render(int argc, char **argv);
+int cmd_serve(int argc, char **argv);
 int cmd_compare(int argc, char **argv);
 
 /* supervox render CONTROL.json: every image a control file lists (tools/supervox/control.c). */

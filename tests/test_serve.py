@@ -1,0 +1,276 @@
+#!/usr/bin/python3
+"""supervox serve as a client meets it, on 127.0.0.1 only: the API's images are `supervox render`'s
+for the same options (1 and 3 ranks), datasets are described, volumes stay resident, bad requests
+get a 4xx with a JSON {error, where}, a token is required when set and beyond loopback, SIGTERM
+stops the server cleanly. Every server is bounded in time and stopped by the test.
+
+usage: test_serve.py SUPERVOX MPIEXEC WORKDIR
+"""
+import json
+import os
+import re
+import shutil
+import signal
+import subprocess
+import sys
+import time
+import urllib.error
+import urllib.request
+
+failures = []
+checks = [0]
+
+
+def check(cond, msg):
+    checks[0] += 1
+    if not cond:
+        failures.append(msg)
+        print('FAIL', msg, file=sys.stderr)
+    return cond
+
+
+def run(*args, **kw):
+    return subprocess.run([str(a) for a in args], capture_output=True, text=True, timeout=300, **kw)
+
+
+def compare(sv, a, b):
+    r = run(sv, 'compare', a, b, '--json')
+    if not check(r.returncode == 0, 'compare %s %s: %s' % (a, b, r.stderr)):
+        return {'rmse': 1, 'max': 1}
+    return json.loads(r.stdout)
+
+
+class Server:
+    """A supervox serve process on 127.0.0.1 and a port of its choosing; killed if it outlives the test."""
+
+    def __init__(self, cmd, log, env=None):
+        self.log = open(log, 'w+')
+        self.p = subprocess.Popen([str(c) for c in cmd], stdout=self.log, stderr=subprocess.STDOUT, env=env,
+                                  start_new_session=True)
+        self.base = None
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and self.p.poll() is None:
+            self.log.seek(0)
+            m = re.search(r'listening on (http://127\.0\.0\.1:\d+)/', self.log.read())
+            if m:
+                self.base = m.group(1)
+                break
+            time.sleep(0.1)
+        check(self.base is not None, 'the server did not start: %s' % self.output())
+
+    def output(self):
+        self.log.seek(0)
+        return self.log.read()
+
+    def request(self, path, body=None, headers=None, method=None):
+        """(status, headers, bytes) of one request."""
+        data = body.encode() if isinstance(body, str) else body
+        req = urllib.request.Request(self.base + path, data=data, headers=headers or {}, method=method)
+        try:
+            with urllib.request.urlopen(req, timeout=120) as r:
+                return r.status, dict(r.headers), r.read()
+        except urllib.error.HTTPError as e:
+            return e.code, dict(e.headers), e.read()
+
+    def render(self, name, body, **kw):
+        status, headers, data = self.request('/api/render', json.dumps(body), **kw)
+        if check(status == 200 and data[:8] == b'\x89PNG\r\n\x1a\n', 'render %s: %d %s' % (name, status, data[:300])):
+            with open(name, 'wb') as f:
+                f.write(data)
+        return status, headers
+
+    def stop(self, ranks=False):
+        """SIGTERM: the exit status and what it printed. With ranks, to the launcher's children (the
+        ranks, which stop together); mpiexec itself exits 1 when signalled, whatever its ranks do."""
+        if self.p.poll() is None:
+            kids = run('pgrep', '-P', self.p.pid).stdout.split() if ranks else []
+            for k in kids:
+                os.kill(int(k), signal.SIGTERM)
+            if not kids:
+                os.killpg(self.p.pid, signal.SIGTERM)
+        try:
+            self.p.wait(timeout=60)
+        except subprocess.TimeoutExpired:
+            os.killpg(self.p.pid, signal.SIGKILL)
+            self.p.wait()
+            check(False, 'the server did not stop on SIGTERM')
+        return self.p.returncode, self.output()
+
+
+def error_of(status, data, want, what):
+    """A 4xx answer with a JSON {error, where}."""
+    try:
+        j = json.loads(data)
+    except ValueError:
+        j = {}
+    check(status == want and 'error' in j and 'where' in j, '%s: want %d with {error, where}, got %d %s' %
+          (what, want, status, data[:300]))
+    return j.get('error', '')
+
+
+VIEW = {'field': 'smooth', 'size': [160, 120], 'azimuth': 40, 'elevation': 25, 'opacity': '-1:0,0:0,0.5:0.3,1:0.8',
+        'range': [-1, 1], 'opacity-unit': 0.1}
+
+
+def cli_args(view):
+    """The render command's options for a request's keys."""
+    out = []
+    for k, v in view.items():
+        if v is True:
+            out.append('--' + k)
+        elif isinstance(v, list):
+            out.append('--%s=%s' % (k, ('x' if k == 'size' else ',').join(str(x) for x in v)))
+        else:
+            out.append('--%s=%s' % (k, v))
+    return out
+
+
+def main():
+    sv, mpiexec, work = sys.argv[1], sys.argv[2], os.path.abspath(sys.argv[3])
+    shutil.rmtree(work, ignore_errors=True)
+    os.makedirs(work)
+    os.chdir(work)
+    run(sv, 'gen', '--shape', 'box', '--cells', '12000', '-o', 'box.vtu')
+    run(sv, 'gen', '--shape', 'box', '--cells', '6000', '--steps', '2', '-o', 'series.pvd')
+    with open('serve.json', 'w') as f:
+        f.write('''{
+  // the test's server: two datasets, a small store, small limits
+  "listen": "127.0.0.1:0",
+  "store": "store",
+  "memory": "256M",
+  "limits": {"body": 4096, "side": 1024, "pixels": 400000},
+  "datasets": {
+    "box": {"file": "box.vtu", "field": "smooth", "resolution": 40, "gradients": "central"},
+    "series": {"file": "series.pvd", "field": "blob", "resolution": [32, 32, 32]}
+  }
+}''')
+    for k, v in (('box', VIEW), ('shaded', dict(VIEW, shade=True))):
+        r = run(sv, 'render', 'box.vtu', '-r', '40', '--gradients', 'central', '--no-store', *cli_args(v), '-o',
+                'cli_%s.png' % k)
+        check(r.returncode == 0, 'render %s: %s' % (k, r.stderr))
+    r = run(sv, 'render', 'series.pvd', '-f', 'blob', '-r', '32', '--step', '1', '--no-store', '--size', '96x96',
+            '-o', 'cli_series1.png')
+    check(r.returncode == 0, 'render series step 1: %s' % r.stderr)
+
+    # ---- one process ----
+    s = Server([sv, 'serve', 'serve.json'], 'serve1.log')
+    if s.base:
+        status, _, data = s.request('/api/health')
+        check(status == 200 and json.loads(data)['status'] == 'ok', 'health: %d %s' % (status, data))
+        status, _, data = s.request('/api/datasets')
+        names = [d['name'] for d in json.loads(data)['datasets']] if status == 200 else []
+        check(names == ['box', 'series'], 'datasets: %s' % names)
+        status, _, data = s.request('/api/datasets/box')
+        info = json.loads(data) if status == 200 else {}
+        mesh = json.loads(run(sv, 'info', 'box.vtu', '--json').stdout)
+        check(info.get('cells') == mesh['cells'] and info.get('points') == mesh['points'] and
+              info.get('bounds') == mesh['bounds'], 'describe box: %s against info %s' % (data[:300], mesh['cells']))
+        fields = {f['name']: f for f in info.get('fields', [])}
+        check('smooth' in fields and abs(fields['smooth']['range'][0] + 1) < 0.05 and
+              abs(fields['smooth']['range'][1] - 1) < 0.05, 'describe box: smooth range %s' % fields.get('smooth'))
+        status, _, data = s.request('/api/datasets/series')
+        check(status == 200 and json.loads(data).get('steps') == 2, 'describe series: %s' % data[:200])
+
+        _, h1 = s.render('api_box.png', dict(VIEW, dataset='box'))
+        c = compare(sv, 'cli_box.png', 'api_box.png')
+        check(c['max'] <= 1 / 255, 'POST /api/render against supervox render: max %g' % c['max'])
+        check(h1.get('X-Supervox-Origin') in ('resampled', 'store'), 'first render origin %s' % h1.get('X-Supervox-Origin'))
+        _, h2 = s.render('api_box2.png', dict(VIEW, dataset='box', azimuth=120))
+        check(h2.get('X-Supervox-Origin') == 'resident', 'a new viewpoint: origin %s' % h2.get('X-Supervox-Origin'))
+        _, _ = s.render('api_shaded.png', dict(VIEW, dataset='box', shade=True))
+        c = compare(sv, 'cli_shaded.png', 'api_shaded.png')
+        check(c['max'] <= 1 / 255, 'shaded against supervox render: max %g' % c['max'])
+        q = '&'.join('%s=%s' % (k, ('x' if k == 'size' else ',').join(map(str, v)) if isinstance(v, list) else v)
+                     for k, v in VIEW.items())
+        status, _, data = s.request('/api/render?dataset=box&' + q)
+        if check(status == 200, 'GET /api/render: %d %s' % (status, data[:200])):
+            with open('api_get.png', 'wb') as f:
+                f.write(data)
+            check(compare(sv, 'api_box.png', 'api_get.png')['rmse'] == 0, 'GET and POST differ')
+        _, h3 = s.render('api_series1.png', {'dataset': 'series', 'step': 1, 'size': [96, 96]})
+        c = compare(sv, 'cli_series1.png', 'api_series1.png')
+        check(c['max'] <= 1 / 255, 'series step 1 against supervox render: max %g' % c['max'])
+        _, h4 = s.render('api_series0.png', {'dataset': 'series', 'step': 0, 'size': [96, 96]})
+        check(h4.get('X-Supervox-Origin') == 'gathered', 'another step of a mapped mesh: origin %s' %
+              h4.get('X-Supervox-Origin'))
+
+        # bad requests: 4xx with {error, where}, never a crash
+        bad = [('not JSON', 'nope', 400), ('an array', '[1]', 400), ('no dataset', '{"field": "smooth"}', 400),
+               ('unknown dataset', '{"dataset": "nosuch"}', 404),
+               ('a path as dataset', '{"dataset": "../box.vtu"}', 404),
+               ('unknown key', '{"dataset": "box", "bogus": 1}', 400),
+               ('a preset file', '{"dataset": "box", "preset": "/etc/passwd"}', 400),
+               ('help', '{"dataset": "box", "help": true}', 400),
+               ('NaN eye', '{"dataset": "box", "eye": "nan,0,0", "at": [0, 0, 0]}', 400),
+               ('absurd size', '{"dataset": "box", "size": [100000, 2]}', 400),
+               ('over the limits', '{"dataset": "box", "size": [1000, 1000]}', 400),
+               ('unknown field', '{"dataset": "box", "field": "nosuch"}', 404),
+               ('step beyond', '{"dataset": "series", "step": 7}', 400),
+               ('format', '{"dataset": "box", "format": "gif"}', 400),
+               ('opacity', '{"dataset": "box", "opacity": "x:y"}', 400),
+               ('too big a body', '{"dataset": "box", "pad": "%s"}' % ('x' * 5000), 413)]
+        for what, body, want in bad:
+            status, _, data = s.request('/api/render', body)
+            err = error_of(status, data, want, what)
+            if what == 'unknown field':
+                check('nosuch' in err and 'smooth' in err, 'unknown field: the message names it and the fields: %s' % err)
+        status, _, data = s.request('/api/datasets/..%2Fbox.vtu')
+        error_of(status, data, 404, 'a path in the URL')
+        status, _, data = s.request('/api/nothing')
+        error_of(status, data, 404, 'an unknown resource')
+        status, _, data = s.request('/api/health', '{}', method='POST')
+        error_of(status, data, 405, 'POST /api/health')
+        _, h5 = s.render('api_after.png', dict(VIEW, dataset='box'))  # still serving after all that
+        check(compare(sv, 'api_box.png', 'api_after.png')['rmse'] == 0, 'the picture moved after bad requests')
+        code, out = s.stop()
+        check(code == 0 and 'stopped after' in out, 'SIGTERM: exit %s, %s' % (code, out[-300:]))
+
+    # ---- a token; beyond loopback only with one ----
+    s = Server([sv, 'serve', 'box.vtu', '--field', 'smooth', '-r', '24', '--no-store', '--listen', '127.0.0.1:0',
+                '--token', 's3cret'], 'serve_token.log')
+    if s.base:
+        status, _, data = s.request('/api/health')
+        error_of(status, data, 401, 'no token')
+        status, _, data = s.request('/api/health', headers={'Authorization': 'Bearer wrong'})
+        error_of(status, data, 401, 'a wrong token')
+        status, _, _ = s.request('/api/health', headers={'Authorization': 'Bearer s3cret'})
+        check(status == 200, 'the token: %d' % status)
+        s.stop()
+    r = run(sv, 'serve', 'box.vtu', '--listen', '0.0.0.0:0', '--no-store')
+    check(r.returncode == 2 and 'token' in r.stderr, 'beyond loopback without a token: %d %s' % (r.returncode, r.stderr))
+    for cfg, want in (('{"datasets": {}}', 'datasets'), ('{"datasets": {"a/b": {"file": "box.vtu"}}}', 'name'),
+                      ('{"listen": "127.0.0.1:99999", "datasets": {"b": {"file": "box.vtu"}}}', 'listen'),
+                      ('{"datasets": {"b": {"file": "box.vtu", "colour": 1}}}', 'colour'),
+                      ('{"datasets": {"b": {"file": "box.vtu"}}, "extra": 1}', 'extra')):
+        with open('bad.json', 'w') as f:
+            f.write(cfg)
+        r = run(sv, 'serve', 'bad.json')
+        check(r.returncode == 2 and want in r.stderr, 'configuration %s: %d %s' % (cfg, r.returncode, r.stderr))
+
+    # ---- three ranks: rank 0 answers, every rank renders ----
+    env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT='1', OMPI_ALLOW_RUN_AS_ROOT_CONFIRM='1', OMPI_MCA_rmaps_base_oversubscribe='1')
+    s = Server([mpiexec, '--oversubscribe', '-n', '3', sv, 'serve', 'serve.json'], 'serve3.log', env=env)
+    if s.base:
+        status, _, data = s.request('/api/health')
+        check(status == 200 and json.loads(data)['ranks'] == 3, 'health at 3 ranks: %s' % data)
+        for k, v in (('box', VIEW), ('shaded', dict(VIEW, shade=True))):
+            _, h = s.render('api3_%s.png' % k, dict(v, dataset='box'))
+            check(h.get('X-Supervox-Ranks') == '3', 'ranks header %s' % h.get('X-Supervox-Ranks'))
+            c = compare(sv, 'cli_%s.png' % k, 'api3_%s.png' % k)
+            check(c['max'] <= 1 / 255, '%s at 3 ranks against one process: max %g' % (k, c['max']))
+        s.render('api3_series1.png', {'dataset': 'series', 'step': 1, 'size': [96, 96]})
+        c = compare(sv, 'cli_series1.png', 'api3_series1.png')
+        check(c['max'] <= 1 / 255, 'series step 1 at 3 ranks: max %g' % c['max'])
+        status, _, data = s.request('/api/render', '{"dataset": "box", "field": "nosuch"}')
+        error_of(status, data, 404, 'unknown field at 3 ranks')
+        s.render('api3_after.png', dict(VIEW, dataset='box'))
+        check(compare(sv, 'api3_box.png', 'api3_after.png')['rmse'] == 0, 'the ranks went on after a failure')
+        code, out = s.stop(ranks=True)
+        check(code == 0 and 'stopped after' in out, 'SIGTERM at 3 ranks: exit %s, %s' % (code, out[-300:]))
+
+    print('%d checks, %d failure(s)' % (checks[0], len(failures)))
+    return 1 if failures else 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

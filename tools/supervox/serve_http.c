@@ -1,0 +1,381 @@
+/* The server's HTTP side (serve.h): libmicrohttpd with a thread per connection. Requests the
+ * ranks must answer become jobs for the main thread; the rest is answered here. */
+#include "serve.h"
+
+#include "supervox/log.h"
+
+#include <cjson/cJSON.h>
+#include <microhttpd.h>
+#include <arpa/inet.h>
+#include <errno.h>
+#include <pthread.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+struct serve_job {
+  serve_job_kind kind;
+  char *body;
+  serve_answer answer;
+  int done;
+  pthread_cond_t cond;
+  serve_job *next;
+};
+
+struct serve_http {
+  serve_state *s;
+  struct MHD_Daemon *daemon;
+  pthread_mutex_t lock;
+  pthread_cond_t ready; /* a job was queued */
+  serve_job *head, *tail;
+  int queued, closed;
+};
+
+/* One connection's request as it arrives. */
+typedef struct request {
+  char *body;
+  size_t size, cap;
+  int too_big;
+} request;
+
+void serve_answer_free(serve_answer *a)
+{
+  free(a->body);
+  memset(a, 0, sizeof *a);
+}
+
+void serve_answer_json(serve_answer *a, int status, char *text)
+{
+  a->status = status;
+  a->type = "application/json";
+  a->body = text;
+  a->size = text ? strlen(text) : 0;
+}
+
+void serve_answer_error(serve_answer *a, int status, const char *where, const char *message)
+{
+  char text[2048]; /* the command line's words, without its line ends and its pointer to --help */
+  snprintf(text, sizeof text, "%s", message && *message ? message : "failed");
+  char *help = strstr(text, " (see --help)");
+  if (help)
+    *help = '\0';
+  for (size_t n = strlen(text); n && (text[n - 1] == '\n' || text[n - 1] == ' '); --n)
+    text[n - 1] = '\0';
+  cJSON *j = cJSON_CreateObject();
+  cJSON_AddStringToObject(j, "error", text);
+  cJSON_AddStringToObject(j, "where", where ? where : "");
+  free(a->body);
+  a->body = NULL;
+  serve_answer_json(a, status, j ? cJSON_PrintUnformatted(j) : NULL);
+  cJSON_Delete(j);
+}
+
+serve_job_kind serve_job_kind_of(const serve_job *j) { return j->kind; }
+char *serve_job_body(serve_job *j) { return j->body; }
+
+/* The answer to the waiting thread; the queue's lock is held. */
+static void complete(serve_job *j, serve_answer *a)
+{
+  j->answer = *a;
+  memset(a, 0, sizeof *a);
+  j->done = 1;
+  pthread_cond_broadcast(&j->cond);
+}
+
+void serve_job_done(serve_http *h, serve_job *j, serve_answer *a)
+{
+  pthread_mutex_lock(&h->lock); /* so the waiting thread cannot miss the signal */
+  complete(j, a);
+  pthread_mutex_unlock(&h->lock);
+}
+
+/* Queues a job and waits for its answer; 503 when the queue is full or closing. */
+static void run_job(serve_http *h, serve_job_kind kind, char *body, serve_answer *a)
+{
+  serve_job j;
+  memset(&j, 0, sizeof j);
+  j.kind = kind;
+  j.body = body;
+  pthread_cond_init(&j.cond, NULL);
+  pthread_mutex_lock(&h->lock);
+  if (h->closed || h->queued >= h->s->config->limits.queue) {
+    pthread_mutex_unlock(&h->lock);
+    pthread_cond_destroy(&j.cond);
+    serve_answer_error(a, 503, "queue", h->closed ? "the server is stopping" : "too many requests waiting; try again");
+    snprintf(a->headers, sizeof a->headers, "Retry-After: 1\n");
+    return;
+  }
+  if (h->tail)
+    h->tail->next = &j;
+  else
+    h->head = &j;
+  h->tail = &j;
+  ++h->queued;
+  pthread_cond_signal(&h->ready);
+  while (!j.done)
+    pthread_cond_wait(&j.cond, &h->lock);
+  pthread_mutex_unlock(&h->lock);
+  pthread_cond_destroy(&j.cond);
+  *a = j.answer;
+}
+
+serve_job *serve_http_next(serve_http *h, int timeout_ms)
+{
+  struct timespec until;
+  clock_gettime(CLOCK_REALTIME, &until);
+  until.tv_sec += timeout_ms / 1000;
+  until.tv_nsec += (long)(timeout_ms % 1000) * 1000000L;
+  if (until.tv_nsec >= 1000000000L) {
+    until.tv_sec += 1;
+    until.tv_nsec -= 1000000000L;
+  }
+  pthread_mutex_lock(&h->lock);
+  while (!h->head && !h->closed)
+    if (pthread_cond_timedwait(&h->ready, &h->lock, &until) == ETIMEDOUT)
+      break;
+  serve_job *j = h->head;
+  if (j) {
+    h->head = j->next;
+    if (!h->head)
+      h->tail = NULL;
+    --h->queued;
+  }
+  pthread_mutex_unlock(&h->lock);
+  return j;
+}
+
+static enum MHD_Result add_query(void *cls, enum MHD_ValueKind kind, const char *key, const char *value)
+{
+  (void)kind;
+  cJSON *o = cls;
+  if (!value || !*value || !strcmp(value, "true")) {
+    cJSON_AddTrueToObject(o, key);
+    return MHD_YES;
+  }
+  if (!strcmp(value, "false")) {
+    cJSON_AddFalseToObject(o, key);
+    return MHD_YES;
+  }
+  char *end;
+  const double x = strtod(value, &end);
+  if (end != value && !*end)
+    cJSON_AddNumberToObject(o, key, x);
+  else
+    cJSON_AddStringToObject(o, key, value);
+  return MHD_YES;
+}
+
+static void health(serve_http *h, serve_answer *a)
+{
+  cJSON *j = cJSON_CreateObject();
+  cJSON_AddStringToObject(j, "status", "ok");
+  cJSON_AddStringToObject(j, "version", sv_version());
+  cJSON_AddNumberToObject(j, "ranks", h->s->size);
+  cJSON_AddNumberToObject(j, "datasets", h->s->config->ndatasets);
+  serve_answer_json(a, 200, cJSON_PrintUnformatted(j));
+  cJSON_Delete(j);
+}
+
+static void list_datasets(serve_http *h, serve_answer *a)
+{
+  cJSON *j = cJSON_CreateObject(), *list = cJSON_AddArrayToObject(j, "datasets");
+  for (int i = 0; i < h->s->config->ndatasets; ++i) {
+    const serve_dataset *d = &h->s->config->datasets[i];
+    cJSON *o = cJSON_CreateObject();
+    cJSON_AddStringToObject(o, "name", d->name);
+    if (d->field)
+      cJSON_AddStringToObject(o, "field", d->field);
+    cJSON_AddItemToArray(list, o);
+  }
+  serve_answer_json(a, 200, cJSON_PrintUnformatted(j));
+  cJSON_Delete(j);
+}
+
+static int authorized(serve_http *h, struct MHD_Connection *c)
+{
+  const char *token = h->s->config->token;
+  if (!token)
+    return 1;
+  const char *got = MHD_lookup_connection_value(c, MHD_HEADER_KIND, "Authorization");
+  return got && !strncmp(got, "Bearer ", 7) && !strcmp(got + 7, token);
+}
+
+static void route(serve_http *h, struct MHD_Connection *c, const char *url, const char *method, request *q,
+                  serve_answer *a)
+{
+  const int get = !strcmp(method, "GET") || !strcmp(method, "HEAD"), post = !strcmp(method, "POST");
+  if (!authorized(h, c)) {
+    serve_answer_error(a, 401, "authorization", "this server needs \"Authorization: Bearer TOKEN\"");
+    snprintf(a->headers, sizeof a->headers, "WWW-Authenticate: Bearer\n");
+  } else if (q->too_big) {
+    serve_answer_error(a, 413, "body", "the request body is larger than the server's limit");
+  } else if (!strcmp(url, "/api/health")) {
+    get ? health(h, a) : serve_answer_error(a, 405, url, "GET only");
+  } else if (!strcmp(url, "/api/datasets")) {
+    get ? list_datasets(h, a) : serve_answer_error(a, 405, url, "GET only");
+  } else if (!strncmp(url, "/api/datasets/", 14) && !strchr(url + 14, '/')) {
+    if (!get) {
+      serve_answer_error(a, 405, url, "GET only");
+    } else if (!serve_config_find(h->s->config, url + 14)) { /* names only: never a path */
+      serve_answer_error(a, 404, url, "no such dataset");
+    } else {
+      char *name = strdup(url + 14);
+      name ? run_job(h, SERVE_JOB_DESCRIBE, name, a) : serve_answer_error(a, 500, url, "out of memory");
+      free(name);
+    }
+  } else if (!strcmp(url, "/api/render")) {
+    char *body = NULL;
+    if (post) {
+      body = q->body ? q->body : strdup("");
+      q->body = NULL;
+    } else if (get) { /* the same keys as query parameters, for links */
+      cJSON *o = cJSON_CreateObject();
+      MHD_get_connection_values(c, MHD_GET_ARGUMENT_KIND, add_query, o);
+      body = o ? cJSON_PrintUnformatted(o) : NULL;
+      cJSON_Delete(o);
+    }
+    if (!post && !get)
+      serve_answer_error(a, 405, url, "GET or POST");
+    else if (!body)
+      serve_answer_error(a, 500, url, "out of memory");
+    else
+      run_job(h, SERVE_JOB_RENDER, body, a);
+    free(body);
+  } else {
+    serve_answer_error(a, 404, url, "no such resource (/api/health, /api/datasets, /api/datasets/NAME, /api/render)");
+  }
+}
+
+static enum MHD_Result send_answer(struct MHD_Connection *c, serve_answer *a)
+{
+  struct MHD_Response *r = MHD_create_response_from_buffer(a->size, a->body ? a->body : (void *)"",
+                                                           a->body ? MHD_RESPMEM_MUST_FREE : MHD_RESPMEM_PERSISTENT);
+  if (!r) {
+    serve_answer_free(a);
+    return MHD_NO;
+  }
+  a->body = NULL; /* the response frees it */
+  MHD_add_response_header(r, "Content-Type", a->type ? a->type : "application/octet-stream");
+  MHD_add_response_header(r, "Cache-Control", "no-store");
+  for (char *line = a->headers; *line;) {
+    char *end = strchr(line, '\n'), *colon = strchr(line, ':');
+    if (!end)
+      break;
+    *end = '\0';
+    if (colon && colon < end) {
+      *colon = '\0';
+      MHD_add_response_header(r, line, colon + 1 + (colon[1] == ' '));
+    }
+    line = end + 1;
+  }
+  const enum MHD_Result ret = MHD_queue_response(c, (unsigned)a->status, r);
+  MHD_destroy_response(r);
+  return ret;
+}
+
+static enum MHD_Result on_request(void *cls, struct MHD_Connection *c, const char *url, const char *method,
+                                  const char *version, const char *upload, size_t *upload_size, void **state)
+{
+  (void)version;
+  serve_http *h = cls;
+  request *q = *state;
+  if (!q) { /* the headers: the body, if any, follows in later calls */
+    q = calloc(1, sizeof *q);
+    if (!q)
+      return MHD_NO;
+    *state = q;
+    return MHD_YES;
+  }
+  if (*upload_size) {
+    const size_t n = *upload_size;
+    *upload_size = 0;
+    if (q->too_big || q->size + n > h->s->config->limits.body) {
+      q->too_big = 1;
+      return MHD_YES;
+    }
+    if (q->size + n + 1 > q->cap) {
+      size_t cap = q->cap ? 2 * q->cap : 4096;
+      while (cap < q->size + n + 1)
+        cap *= 2;
+      char *grown = realloc(q->body, cap);
+      if (!grown)
+        return MHD_NO;
+      q->body = grown;
+      q->cap = cap;
+    }
+    memcpy(q->body + q->size, upload, n);
+    q->size += n;
+    q->body[q->size] = '\0';
+    return MHD_YES;
+  }
+  serve_answer a;
+  memset(&a, 0, sizeof a);
+  route(h, c, url, method, q, &a);
+  return send_answer(c, &a);
+}
+
+static void on_completed(void *cls, struct MHD_Connection *c, void **state, enum MHD_RequestTerminationCode why)
+{
+  (void)cls, (void)c, (void)why;
+  request *q = *state;
+  if (q) {
+    free(q->body);
+    free(q);
+  }
+  *state = NULL;
+}
+
+sv_status serve_http_start(serve_state *s, serve_http **out, int *port)
+{
+  *out = NULL;
+  serve_http *h = calloc(1, sizeof *h);
+  SV_CHECK(h, SV_ERR_NOMEM, "out of memory");
+  h->s = s;
+  pthread_mutex_init(&h->lock, NULL);
+  pthread_cond_init(&h->ready, NULL);
+  struct sockaddr_in addr;
+  memset(&addr, 0, sizeof addr);
+  addr.sin_family = AF_INET;
+  addr.sin_port = htons((uint16_t)s->config->port);
+  inet_pton(AF_INET, s->config->host, &addr.sin_addr);
+  h->daemon = MHD_start_daemon(MHD_USE_THREAD_PER_CONNECTION | MHD_USE_INTERNAL_POLLING_THREAD, (uint16_t)s->config->port,
+                               NULL, NULL, on_request, h, MHD_OPTION_SOCK_ADDR, (struct sockaddr *)&addr,
+                               MHD_OPTION_NOTIFY_COMPLETED, on_completed, NULL, MHD_OPTION_CONNECTION_TIMEOUT,
+                               (unsigned)120, MHD_OPTION_END);
+  if (!h->daemon) {
+    const int e = errno;
+    free(h);
+    return sv_error(SV_ERR_IO, "cannot listen on %s:%d: %s", s->config->host, s->config->port,
+                    e ? strerror(e) : "libmicrohttpd refused");
+  }
+  const union MHD_DaemonInfo *info = MHD_get_daemon_info(h->daemon, MHD_DAEMON_INFO_BIND_PORT);
+  *port = info ? (int)info->port : s->config->port;
+  *out = h;
+  return SV_OK;
+}
+
+void serve_http_stop(serve_http **hp)
+{
+  serve_http *h = hp ? *hp : NULL;
+  if (!h)
+    return;
+  pthread_mutex_lock(&h->lock);
+  h->closed = 1;
+  for (serve_job *j = h->head; j;) { /* never taken: answered, so their threads can end */
+    serve_job *next = j->next;
+    serve_answer a;
+    memset(&a, 0, sizeof a);
+    serve_answer_error(&a, 503, "queue", "the server is stopping");
+    complete(j, &a);
+    j = next;
+  }
+  h->head = h->tail = NULL;
+  h->queued = 0;
+  pthread_mutex_unlock(&h->lock);
+  MHD_stop_daemon(h->daemon);
+  pthread_cond_destroy(&h->ready);
+  pthread_mutex_destroy(&h->lock);
+  free(h);
+  *hp = NULL;
+}

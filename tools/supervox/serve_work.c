@@ -1,0 +1,341 @@
+/* What every rank of the server does with a request (serve.h): a render request's keys are the
+ * render command's long options; each dataset keeps a source (its volume resident) and a frame
+ * (its balance over the ranks). */
+#include "cli.h"
+#include "json_options.h"
+#include "serve.h"
+#include "view_args.h"
+#include "volume_args.h"
+
+#include "supervox/image.h"
+#include "supervox/io.h"
+#include "supervox/log.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+sv_status serve_state_open(serve_config *c, MPI_Comm comm, int rank, int size, serve_state *s)
+{
+  memset(s, 0, sizeof *s);
+  s->config = c;
+  s->comm = comm;
+  s->rank = rank;
+  s->size = size;
+  sv_status st = volume_open_store(c->store, c->no_store, NULL, "blosc", 0, &s->store);
+  if (size > 1)
+    st = sv_par_agree(comm, st);
+  if (st == SV_OK)
+    st = sv_cache_create((size_t)c->memory, &s->cache);
+  if (st != SV_OK)
+    serve_state_close(s);
+  return st;
+}
+
+void serve_state_close(serve_state *s)
+{
+  sv_cache_destroy(&s->cache);
+  sv_store_close(&s->store);
+}
+
+/* HTTP status of a failure: the request's fault (4xx) or the server's (500). */
+static int status_of(sv_status st)
+{
+  switch (st) {
+  case SV_ERR_ARG:
+  case SV_ERR_RANGE:
+  case SV_ERR_UNSUPPORTED:
+    return 400;
+  case SV_ERR_NOT_FOUND:
+    return 404;
+  default:
+    return 500;
+  }
+}
+
+/* The first point array of step 0 (else the first cell array): a dataset's field when the
+ * configuration names none. Collective: rank 0 reads, every rank gets the name. */
+static sv_status default_field(serve_state *s, serve_dataset *d)
+{
+  char name[256] = "";
+  sv_status st = SV_OK;
+  if (s->rank == 0) {
+    sv_mesh *m = NULL;
+    st = sv_mesh_read(d->file, NULL, &m);
+    for (int pass = 0; st == SV_OK && pass < 2 && !name[0]; ++pass)
+      for (int i = 0; i < m->narrays && !name[0]; ++i)
+        if (m->arrays[i]->assoc == (pass ? SV_CELL_DATA : SV_POINT_DATA))
+          snprintf(name, sizeof name, "%s", m->arrays[i]->name);
+    if (st == SV_OK && !name[0])
+      st = sv_error(SV_ERR_NOT_FOUND, "%s: no point or cell array to render", d->file);
+    sv_mesh_destroy(&m);
+  }
+  if (s->size > 1) {
+    st = sv_par_agree(s->comm, st);
+    if (st == SV_OK && MPI_Bcast(name, sizeof name, MPI_CHAR, 0, s->comm) != MPI_SUCCESS)
+      st = sv_error(SV_ERR_MPI, "broadcasting the default field failed");
+  }
+  if (st == SV_OK && !(d->field = strdup(name)))
+    st = sv_error(SV_ERR_NOMEM, "out of memory");
+  return st;
+}
+
+/* The dataset's source and frame, made on first use (collective). */
+static sv_status dataset_ready(serve_state *s, serve_dataset *d)
+{
+  if (d->source)
+    return SV_OK;
+  if (!d->field)
+    SV_CALL(default_field(s, d));
+  /* gradients by default, so a shaded request finds them: an unshaded picture does not use them */
+  const volume_args va = {d->field, d->supervoxels ? d->supervoxels : "auto", d->resolution ? d->resolution : "128",
+                          d->clip, d->gradients ? d->gradients : "auto", -1, 0, d->voxel_size, 0};
+  sv_source_options o;
+  char said[1024];
+  cli_capture(said, sizeof said);
+  const int bad = volume_options_parse("serve", &va, &o);
+  cli_capture(NULL, 0);
+  SV_CHECK(!bad, SV_ERR_ARG, "dataset %s: %s", d->name, said);
+  o.store = s->store;
+  o.cache = s->cache;
+  SV_CALL(sv_source_create_file(s->comm, d->file, &o, &d->source));
+  sv_frame_options fo;
+  sv_frame_options_init(&fo);
+  fo.rebalance = s->size > 1;
+  return sv_frame_create(s->comm, &fo, &d->frame);
+}
+
+/* The keys of a request that are the server's, not the render command's options. */
+static const char *const server_keys[] = {"dataset", "format", "session", "quality", NULL};
+
+/* The request's options, as the render command's: field, component, step and the picture. */
+typedef struct render_request {
+  const char *field;
+  int component, step;
+  view_args vw;
+} render_request;
+
+static int parse_request(json_argv *b, render_request *q)
+{
+  memset(q, 0, sizeof *q);
+  cli_option opts[] = {
+    {"field", 'f', CLI_STRING, &q->field, NULL, "NAME", "point or cell array", 1, 0},
+    {"component", 'c', CLI_INT, &q->component, "-1", "C", "component; -1 for the magnitude", -1, 8},
+    {"step", 't', CLI_INT, &q->step, "0", "N", "time step", 0, 1e9},
+    VIEW_OPTIONS(q->vw),
+    VIEW_DETAIL_OPTIONS(q->vw),
+    {0},
+  };
+  const cli_command cmd = {"render request", "", "", NULL, opts, 0, 0};
+  char **pos;
+  int npos;
+  return cli_parse(&cmd, b->argc, b->argv, &pos, &npos);
+}
+
+/* Rank 0's rendered picture as the format's bytes, with the answer's headers. */
+static void answer_image(serve_state *s, const sv_camera *cam, const view *v, float *rgba, const sv_source *src,
+                         const sv_frame_stats *fs, double t_volume, serve_answer *a)
+{
+  const double t = sv_time_now();
+  float *rgb = malloc(sizeof(float) * 3 * (size_t)cam->width * (size_t)cam->height);
+  void *bytes = NULL;
+  size_t n = 0;
+  sv_status st = rgb ? SV_OK : sv_error(SV_ERR_NOMEM, "out of memory for a %dx%d image", cam->width, cam->height);
+  if (st == SV_OK) {
+    sv_image_over_background(rgba, cam->width, cam->height, v->background, rgb);
+    st = sv_image_encode("png", cam->width, cam->height, 3, rgb, &bytes, &n);
+  }
+  free(rgb);
+  if (st != SV_OK) {
+    serve_answer_error(a, 500, "encode", sv_last_error());
+    return;
+  }
+  a->status = 200;
+  a->type = "image/png";
+  a->body = bytes;
+  a->size = n;
+  const sv_source_report *r = sv_source_last(src);
+  snprintf(a->headers, sizeof a->headers,
+           "X-Supervox-Origin: %s\nX-Supervox-Seconds-Volume: %.6f\nX-Supervox-Seconds-Render: %.6f\n"
+           "X-Supervox-Seconds-Encode: %.6f\nX-Supervox-Ranks: %d\nX-Supervox-Samples: %lld\n",
+           sv_origin_name(r->origin), t_volume, fs->seconds, sv_time_now() - t, s->size, (long long)fs->render.samples);
+}
+
+void serve_render(serve_state *s, char *body, serve_answer *a)
+{
+  memset(a, 0, sizeof *a);
+  char said[2048] = "";
+  cJSON *req = NULL;
+  json_argv b = {{NULL}, 0};
+  sv_transfer *tf = NULL;
+  float *rgba = NULL;
+  if (json_parse_text(body, "the request", &req) != SV_OK || !cJSON_IsObject(req)) {
+    serve_answer_error(a, 400, "body", req ? "the request must be a JSON object" : sv_last_error());
+    goto done;
+  }
+  const cJSON *ds = cJSON_GetObjectItemCaseSensitive(req, "dataset"), *fmt = cJSON_GetObjectItemCaseSensitive(req, "format");
+  serve_dataset *d = cJSON_IsString(ds) ? serve_config_find(s->config, ds->valuestring) : NULL;
+  if (!cJSON_IsString(ds)) {
+    serve_answer_error(a, 400, "dataset", "name the dataset: \"dataset\": NAME (GET /api/datasets lists them)");
+    goto done;
+  }
+  if (!d) {
+    serve_answer_error(a, 404, "dataset", "no such dataset");
+    goto done;
+  }
+  if (fmt && !(cJSON_IsString(fmt) && !strcmp(fmt->valuestring, "png"))) {
+    serve_answer_error(a, 400, "format", "the format is \"png\" (JPEG and EXR are not served yet)");
+    goto done;
+  }
+  if (cJSON_GetObjectItemCaseSensitive(req, "help") || cJSON_GetObjectItemCaseSensitive(req, "preset")) {
+    serve_answer_error(a, 400, cJSON_GetObjectItemCaseSensitive(req, "help") ? "help" : "preset",
+                       "not a request key here (a preset names a file, which requests never do)");
+    goto done;
+  }
+  render_request q;
+  view v;
+  cli_capture(said, sizeof said);
+  sv_status st = json_argv_push(&b, "render") ? json_argv_options(&b, req, "the request", server_keys)
+                                              : sv_error(SV_ERR_NOMEM, "out of memory");
+  const int bad = st != SV_OK || parse_request(&b, &q) != 0 || view_parse("render request", &q.vw, &v) != 0;
+  cli_capture(NULL, 0);
+  if (bad) {
+    serve_answer_error(a, 400, "options", st != SV_OK ? sv_last_error() : said);
+    goto done;
+  }
+  const serve_limits *lim = &s->config->limits;
+  if (v.width > lim->side || v.height > lim->side || (int64_t)v.width * v.height > lim->pixels) {
+    snprintf(said, sizeof said, "%dx%d is beyond this server's limits (sides up to %d, %lld pixels)", v.width,
+             v.height, lim->side, (long long)lim->pixels);
+    serve_answer_error(a, 400, "size", said);
+    goto done;
+  }
+  const double t0 = sv_time_now();
+  const sv_volume *vol = NULL;
+  st = dataset_ready(s, d);
+  if (st == SV_OK)
+    st = sv_source_select(d->source, q.field ? q.field : d->field, q.component);
+  if (st == SV_OK && q.step >= sv_source_steps(d->source))
+    st = sv_error(SV_ERR_ARG, "%s has %d time step(s), not step %d", d->name, sv_source_steps(d->source), q.step);
+  if (st == SV_OK)
+    st = sv_source_volume(d->source, q.step, &vol);
+  if (st != SV_OK) {
+    serve_answer_error(a, status_of(st), "volume", sv_last_error());
+    goto done;
+  }
+  const double t_volume = sv_time_now() - t0;
+  double rg[2];
+  view_range(&v, vol->range[0], vol->range[1], rg);
+  sv_camera cam;
+  st = isfinite(rg[0]) && isfinite(rg[1]) ? SV_OK : sv_error(SV_ERR_RANGE, "'%s' has no finite values to render", vol->field);
+  if (st == SV_OK)
+    st = view_transfer(&v, sv_source_layout(d->source)->bounds, rg, &tf);
+  if (st == SV_OK)
+    st = view_camera(&v, sv_source_layout(d->source)->bounds, &cam);
+  if (st == SV_OK && s->rank == 0 && !(rgba = malloc(sizeof(float) * 4 * (size_t)v.width * (size_t)v.height)))
+    st = sv_error(SV_ERR_NOMEM, "out of memory for a %dx%d image", v.width, v.height);
+  if (s->size > 1)
+    st = sv_par_agree(s->comm, st);
+  if (st != SV_OK) {
+    serve_answer_error(a, status_of(st), "view", sv_last_error());
+    goto done;
+  }
+  sv_frame_set_render(d->frame, &v.render);
+  sv_frame_stats fs;
+  st = sv_frame_render(d->frame, d->source, tf, &cam, rgba, &fs);
+  ++s->renders;
+  if (st != SV_OK) {
+    ++s->failures;
+    serve_answer_error(a, 500, "render", sv_last_error());
+  } else if (s->rank == 0) {
+    answer_image(s, &cam, &v, rgba, d->source, &fs, t_volume, a);
+  }
+done:
+  cli_capture(NULL, 0);
+  json_argv_free(&b);
+  cJSON_Delete(req);
+  sv_transfer_destroy(&tf);
+  free(rgba);
+}
+
+/* ---- descriptions ---- */
+
+static cJSON *numbers(const double *x, int n)
+{
+  cJSON *a = cJSON_CreateArray();
+  for (int i = 0; a && i < n; ++i)
+    cJSON_AddItemToArray(a, cJSON_CreateNumber(isfinite(x[i]) ? x[i] : 0));
+  return a;
+}
+
+/* Steps, cells, bounds and fields with their ranges, read once from step 0. */
+static sv_status describe(const serve_dataset *d, char **out)
+{
+  sv_dataset *ds = NULL;
+  sv_mesh *m = NULL;
+  SV_CALL(sv_dataset_open(d->file, NULL, &ds));
+  sv_status st = sv_dataset_read(ds, 0, NULL, &m);
+  cJSON *j = st == SV_OK ? cJSON_CreateObject() : NULL;
+  if (j) {
+    cJSON_AddStringToObject(j, "name", d->name);
+    if (d->field)
+      cJSON_AddStringToObject(j, "field", d->field);
+    const int steps = sv_dataset_steps(ds);
+    cJSON_AddNumberToObject(j, "steps", steps);
+    cJSON *times = cJSON_AddArrayToObject(j, "times");
+    for (int i = 0; i < steps; ++i)
+      cJSON_AddItemToArray(times, cJSON_CreateNumber(sv_dataset_time(ds, i)));
+    cJSON_AddNumberToObject(j, "points", (double)m->npoints);
+    cJSON_AddNumberToObject(j, "cells", (double)m->ncells);
+    double b[6];
+    sv_mesh_bounds(m, b);
+    cJSON_AddItemToObject(j, "bounds", numbers(b, 6));
+    cJSON *fields = cJSON_AddArrayToObject(j, "fields");
+    for (int i = 0; i < m->narrays; ++i) {
+      const sv_array *x = m->arrays[i];
+      cJSON *f = cJSON_CreateObject();
+      cJSON_AddStringToObject(f, "name", x->name);
+      cJSON_AddStringToObject(f, "association", x->assoc == SV_POINT_DATA ? "point" : "cell");
+      cJSON_AddNumberToObject(f, "components", x->ncomp);
+      double r[2];
+      int64_t nonfinite = 0;
+      sv_array_range(x, x->ncomp == 1 ? 0 : -1, &r[0], &r[1], &nonfinite);
+      cJSON_AddItemToObject(f, "range", numbers(r, 2));
+      cJSON_AddItemToArray(fields, f);
+    }
+    *out = cJSON_PrintUnformatted(j);
+    st = *out ? SV_OK : sv_error(SV_ERR_NOMEM, "out of memory");
+  } else if (st == SV_OK) {
+    st = sv_error(SV_ERR_NOMEM, "out of memory");
+  }
+  cJSON_Delete(j);
+  sv_mesh_destroy(&m);
+  sv_dataset_destroy(&ds);
+  return st;
+}
+
+void serve_dataset_describe(serve_state *s, serve_dataset *d, serve_answer *a)
+{
+  memset(a, 0, sizeof *a);
+  if (!d->info && describe(d, &d->info) != SV_OK) {
+    serve_answer_error(a, 500, d->name, sv_last_error());
+    return;
+  }
+  cJSON *j = cJSON_Parse(d->info);
+  if (j && d->source && sv_source_layout(d->source)) { /* what is resident now */
+    const sv_source_report *r = sv_source_last(d->source);
+    cJSON *res = cJSON_AddObjectToObject(j, "resident");
+    cJSON_AddStringToObject(res, "origin", sv_origin_name(r->origin));
+    cJSON_AddNumberToObject(res, "supervoxels", sv_source_layout(d->source)->n);
+  }
+  if (j) {
+    sv_cache_stats cs;
+    sv_cache_stats_get(s->cache, &cs);
+    cJSON *c = cJSON_AddObjectToObject(j, "memory");
+    cJSON_AddNumberToObject(c, "resident_bytes", (double)cs.bytes);
+    cJSON_AddNumberToObject(c, "budget_bytes", (double)cs.budget);
+  }
+  j ? serve_answer_json(a, 200, cJSON_PrintUnformatted(j)) : serve_answer_error(a, 500, d->name, "out of memory");
+  cJSON_Delete(j);
+}
