@@ -220,6 +220,39 @@ def main():
         error_of(status, data, 404, 'an unknown resource')
         status, _, data = s.request('/api/health', '{}', method='POST')
         error_of(status, data, 405, 'POST /api/health')
+        # latest wins within a session: while a slow picture renders, three requests of one session
+        # queue; the first two are answered 409, the newest is rendered; requests without a session
+        # are never dropped
+        import threading
+        results = {}
+
+        def fire(key, body, headers):
+            results[key] = s.request('/api/render', json.dumps(body), headers=headers)[0]
+        slow = threading.Thread(target=fire, args=('slow', dict(VIEW, dataset='box', size=[600, 600],
+                                                                **{'ray-step': 0.0002}), {}))
+        slow.start()
+        time.sleep(0.3)
+        drag = []
+        for k in range(3):
+            t = threading.Thread(target=fire, args=('drag%d' % k, dict(VIEW, dataset='box', azimuth=10 * k),
+                                                    {'X-Session': 'user-1'}))
+            t.start()
+            drag.append(t)
+            time.sleep(0.05)
+        plain = threading.Thread(target=fire, args=('plain', dict(VIEW, dataset='box'), {}))
+        plain.start()
+        for t in [slow, plain] + drag:
+            t.join(120)
+        check(results.get('slow') == 200 and results.get('plain') == 200 and results.get('drag2') == 200,
+              'latest wins: the slow, the newest and the sessionless requests are rendered: %s' % results)
+        check(results.get('drag0') == 409 and results.get('drag1') == 409,
+              'latest wins: the older requests of the session are answered 409: %s' % results)
+        status, _, data = s.request('/api/colormaps')
+        maps = {m['name']: m['points'] for m in json.loads(data)['colormaps']} if status == 200 else {}
+        check('viridis' in maps and len(maps['viridis'][0]) == 4, 'colormaps: %s' % list(maps))
+        hist = fields.get('smooth', {}).get('histogram', [])
+        check(len(hist) == 64 and sum(hist) == mesh['points'], 'smooth histogram: %d bins, %d of %d points' %
+              (len(hist), sum(hist), mesh['points']))
         _, h5 = s.render('api_after.png', dict(VIEW, dataset='box'))  # still serving after all that
         check(compare(sv, 'api_box.png', 'api_after.png')['rmse'] == 0, 'the picture moved after bad requests')
         code, out = s.stop()

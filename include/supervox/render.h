@@ -89,6 +89,8 @@ SV_API sv_status sv_transfer_opacity_table(const sv_transfer *t, double vmin, do
 /* Built-in colormaps by name (viridis, cool-to-warm, grayscale, rainbow, inferno, blue-to-red),
  * as n points with values in [0, 1] (scale them to the data). SV_ERR_NOT_FOUND lists the names. */
 SV_API sv_status sv_colormap(const char *name, const double **x, const float **rgb, int *n);
+/* The i-th built-in colormap's name (0, 1, ...), NULL past the last. */
+SV_API const char *sv_colormap_name(int i);
 /* ParaView's preset JSON (a list of presets or one preset object; RGBPoints as value, r, g, b;
  * Points as value, opacity, 0.5, 0.0), into malloc'ed arrays; either may come back empty. */
 SV_API sv_status sv_transfer_read_paraview(const char *path, double **cx, float **rgb, int *nc, double **ox, float **a,

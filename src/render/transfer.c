@@ -198,6 +198,11 @@ sv_status sv_colormap(const char *name, const double **x, const float **rgb, int
                   "no colormap '%s' (viridis, inferno, cool-to-warm, grayscale, rainbow, blue-to-red)", name);
 }
 
+const char *sv_colormap_name(int i)
+{
+  return i >= 0 && (size_t)i < sizeof maps / sizeof maps[0] ? maps[i].name : NULL;
+}
+
 /* ---- ParaView presets and opacity strings ---- */
 
 static sv_status numbers_of(const cJSON *arr, int stride, const char *path, const char *what, double **x, float **y,

@@ -2,6 +2,7 @@
  * ranks must answer become jobs for the main thread; the rest is answered here. */
 #include "serve.h"
 
+#include "supervox/files.h"
 #include "supervox/log.h"
 
 #include <cjson/cJSON.h>
@@ -13,10 +14,12 @@
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
+#include <unistd.h>
 
 struct serve_job {
   serve_job_kind kind;
   char *body;
+  char session[128];    /* the client's session ("": none); a newer request of it supersedes this one */
   serve_answer answer;
   int done;
   pthread_cond_t cond;
@@ -90,15 +93,39 @@ void serve_job_done(serve_http *h, serve_job *j, serve_answer *a)
   pthread_mutex_unlock(&h->lock);
 }
 
+/* Answers 409 to the waiting jobs of this session: only its newest request is rendered, so
+ * latency never piles up while a user drags. The queue's lock is held. */
+static void supersede(serve_http *h, const char *session)
+{
+  serve_job **at = &h->head, *last = NULL;
+  while (*at) {
+    serve_job *j = *at;
+    if (session[0] && !strcmp(j->session, session)) {
+      *at = j->next;
+      --h->queued;
+      serve_answer a;
+      memset(&a, 0, sizeof a);
+      serve_answer_error(&a, 409, "session", "superseded by a newer request of the same session");
+      complete(j, &a);
+    } else {
+      last = j;
+      at = &j->next;
+    }
+  }
+  h->tail = last;
+}
+
 /* Queues a job and waits for its answer; 503 when the queue is full or closing. */
-static void run_job(serve_http *h, serve_job_kind kind, char *body, serve_answer *a)
+static void run_job(serve_http *h, serve_job_kind kind, char *body, const char *session, serve_answer *a)
 {
   serve_job j;
   memset(&j, 0, sizeof j);
   j.kind = kind;
   j.body = body;
+  snprintf(j.session, sizeof j.session, "%s", session ? session : "");
   pthread_cond_init(&j.cond, NULL);
   pthread_mutex_lock(&h->lock);
+  supersede(h, j.session);
   if (h->closed || h->queued >= h->s->config->limits.queue) {
     pthread_mutex_unlock(&h->lock);
     pthread_cond_destroy(&j.cond);
@@ -192,6 +219,101 @@ static void list_datasets(serve_http *h, serve_answer *a)
   cJSON_Delete(j);
 }
 
+/* The request's session: the X-Session header, else the body's "session" key (never guessed
+ * from addresses: many users share one). */
+static const char *session_of(struct MHD_Connection *c, const char *body)
+{
+  static _Thread_local char buf[128];
+  const char *h = MHD_lookup_connection_value(c, MHD_HEADER_KIND, "X-Session");
+  buf[0] = '\0';
+  if (h) {
+    snprintf(buf, sizeof buf, "%s", h);
+    return buf;
+  }
+  cJSON *j = cJSON_Parse(body);
+  const cJSON *s = cJSON_GetObjectItemCaseSensitive(j, "session");
+  if (cJSON_IsString(s))
+    snprintf(buf, sizeof buf, "%s", s->valuestring);
+  cJSON_Delete(j);
+  return buf;
+}
+
+/* The built-in colormaps, for a client's scalar bar and editor: points of value, r, g, b. */
+static void colormaps(serve_answer *a)
+{
+  cJSON *j = cJSON_CreateObject(), *list = cJSON_AddArrayToObject(j, "colormaps");
+  for (int i = 0; sv_colormap_name(i); ++i) {
+    const double *x;
+    const float *rgb;
+    int n;
+    if (sv_colormap(sv_colormap_name(i), &x, &rgb, &n) != SV_OK)
+      continue;
+    cJSON *m = cJSON_CreateObject(), *pts = cJSON_AddArrayToObject(m, "points");
+    cJSON_AddStringToObject(m, "name", sv_colormap_name(i));
+    for (int k = 0; k < n; ++k) {
+      const double p[4] = {x[k], rgb[3 * k], rgb[3 * k + 1], rgb[3 * k + 2]};
+      cJSON_AddItemToArray(pts, cJSON_CreateDoubleArray(p, 4));
+    }
+    cJSON_AddItemToArray(list, m);
+  }
+  serve_answer_json(a, 200, cJSON_PrintUnformatted(j));
+  cJSON_Delete(j);
+}
+
+/* The web viewer's files by URL: a fixed list, so no URL names any other file. */
+static const char *viewer_file(const char *url)
+{
+  static const char *const files[][2] = {{"/", "index.html"}, {"/index.html", "index.html"},
+                                         {"/viewer.js", "viewer.js"}, {"/viewer.css", "viewer.css"}};
+  for (size_t i = 0; i < sizeof files / sizeof files[0]; ++i)
+    if (!strcmp(url, files[i][0]))
+      return files[i][1];
+  return NULL;
+}
+
+/* The viewer's folder: $SUPERVOX_VIEWER_DIR, else share/supervox/viewer beside an installed
+ * bin/supervox, else the source tree's tools/viewer. */
+static void viewer_path(const char *name, char *buf, size_t cap)
+{
+  const char *env = getenv("SUPERVOX_VIEWER_DIR");
+  if (env && *env) {
+    snprintf(buf, cap, "%s/%s", env, name);
+    return;
+  }
+  char exe[4096];
+  const ssize_t n = readlink("/proc/self/exe", exe, sizeof exe - 1);
+  if (n > 0) {
+    exe[n] = '\0';
+    char *slash = strrchr(exe, '/');
+    if (slash) {
+      *slash = '\0';
+      snprintf(buf, cap, "%s/../share/supervox/viewer/%s", exe, name);
+      if (access(buf, R_OK) == 0)
+        return;
+    }
+  }
+  snprintf(buf, cap, "%s/%s", SV_VIEWER_SOURCE_DIR, name);
+}
+
+static void static_file(const char *name, serve_answer *a)
+{
+  char path[4200];
+  viewer_path(name, path, sizeof path);
+  char *text = NULL;
+  size_t n = 0;
+  if (sv_read_whole_file(path, (size_t)8 << 20, &text, &n) != SV_OK) {
+    serve_answer_error(a, 404, name, sv_last_error());
+    return;
+  }
+  const char *dot = strrchr(name, '.');
+  a->status = 200;
+  a->type = !strcmp(dot, ".html") ? "text/html; charset=utf-8"
+            : !strcmp(dot, ".js") ? "text/javascript; charset=utf-8"
+                                  : "text/css; charset=utf-8";
+  a->body = text;
+  a->size = n;
+}
+
 static int authorized(serve_http *h, struct MHD_Connection *c)
 {
   const char *token = h->s->config->token;
@@ -205,7 +327,7 @@ static void route(serve_http *h, struct MHD_Connection *c, const char *url, cons
                   serve_answer *a)
 {
   const int get = !strcmp(method, "GET") || !strcmp(method, "HEAD"), post = !strcmp(method, "POST");
-  if (!authorized(h, c)) {
+  if (!authorized(h, c) && !(get && viewer_file(url))) { /* the page is public; its API calls are not */
     serve_answer_error(a, 401, "authorization", "this server needs \"Authorization: Bearer TOKEN\"");
     snprintf(a->headers, sizeof a->headers, "WWW-Authenticate: Bearer\n");
   } else if (q->too_big) {
@@ -221,7 +343,7 @@ static void route(serve_http *h, struct MHD_Connection *c, const char *url, cons
       serve_answer_error(a, 404, url, "no such dataset");
     } else {
       char *name = strdup(url + 14);
-      name ? run_job(h, SERVE_JOB_DESCRIBE, name, a) : serve_answer_error(a, 500, url, "out of memory");
+      name ? run_job(h, SERVE_JOB_DESCRIBE, name, NULL, a) : serve_answer_error(a, 500, url, "out of memory");
       free(name);
     }
   } else if (!strcmp(url, "/api/render")) {
@@ -240,8 +362,12 @@ static void route(serve_http *h, struct MHD_Connection *c, const char *url, cons
     else if (!body)
       serve_answer_error(a, 500, url, "out of memory");
     else
-      run_job(h, SERVE_JOB_RENDER, body, a);
+      run_job(h, SERVE_JOB_RENDER, body, session_of(c, body), a);
     free(body);
+  } else if (!strcmp(url, "/api/colormaps")) {
+    get ? colormaps(a) : serve_answer_error(a, 405, url, "GET only");
+  } else if (get && viewer_file(url)) {
+    static_file(viewer_file(url), a);
   } else {
     serve_answer_error(a, 404, url, "no such resource (/api/health, /api/datasets, /api/datasets/NAME, /api/render)");
   }

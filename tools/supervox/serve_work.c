@@ -302,6 +302,20 @@ static sv_status describe(const serve_dataset *d, char **out)
       int64_t nonfinite = 0;
       sv_array_range(x, x->ncomp == 1 ? 0 : -1, &r[0], &r[1], &nonfinite);
       cJSON_AddItemToObject(f, "range", numbers(r, 2));
+      enum { BINS = 64 }; /* for a transfer-function editor: how the values spread over the range */
+      double count[BINS] = {0};
+      for (int64_t t = 0; r[1] > r[0] && t < x->ntuples; ++t) {
+        double val = 0; /* the value, or a vector's magnitude (as the range) */
+        for (int k = 0; k < x->ncomp; ++k) {
+          const double xk = sv_array_get(x, t, k);
+          val += x->ncomp == 1 ? xk : xk * xk;
+        }
+        if (x->ncomp > 1)
+          val = sqrt(val);
+        if (isfinite(val))
+          ++count[val >= r[1] ? BINS - 1 : (int)((val - r[0]) / (r[1] - r[0]) * BINS)];
+      }
+      cJSON_AddItemToObject(f, "histogram", numbers(count, BINS));
       cJSON_AddItemToArray(fields, f);
     }
     *out = cJSON_PrintUnformatted(j);
