@@ -255,6 +255,19 @@ def main():
               (len(hist), sum(hist), mesh['points']))
         _, h5 = s.render('api_after.png', dict(VIEW, dataset='box'))  # still serving after all that
         check(compare(sv, 'api_box.png', 'api_after.png')['rmse'] == 0, 'the picture moved after bad requests')
+        status, _, data = s.request('/api/stats')
+        st = json.loads(data) if status == 200 else {}
+        renders_ok = sum(1 for k, v in results.items() if v == 200) + 7  # and the 7 other renders above
+        check(st.get('renders') == renders_ok and st['answers']['4xx'] >= len(bad) and st['superseded'] == 2 and
+              st['volumes']['resident'] >= 5 and 0 < st['render_seconds']['p50'] <= st['render_seconds']['max'] and
+              st['resident']['bytes'] > 0 and st['in_flight'] == 0, 'stats: %s (want %d renders)' % (data, renders_ok))
+        status, headers, data = s.request('/metrics')
+        text = data.decode()
+        m = dict(re.findall(r'^(supervox_[a-z_]+(?:\{[^}]*\})?) ([0-9.e+-]+)$', text, re.M))
+        check(status == 200 and headers.get('Content-Type', '').startswith('text/plain') and
+              float(m.get('supervox_requests_total{class="2xx"}', -1)) >= renders_ok and
+              float(m.get('supervox_superseded_total', -1)) == 2 and float(m.get('supervox_resident_bytes', 0)) > 0,
+              '/metrics: %s' % text[:600])
         code, out = s.stop()
         check(code == 0 and 'stopped after' in out, 'SIGTERM: exit %s, %s' % (code, out[-300:]))
 

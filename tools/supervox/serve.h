@@ -76,6 +76,7 @@ typedef struct serve_state {
   sv_store *store;
   sv_cache *cache;
   int64_t renders, failures;
+  int64_t origins[4];  /* rank 0: the volumes of renders by sv_origin (atomic: the HTTP side reads them) */
 } serve_state;
 
 sv_status serve_state_open(serve_config *c, MPI_Comm comm, int rank, int size, serve_state *s);

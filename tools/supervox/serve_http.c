@@ -26,6 +26,8 @@ struct serve_job {
   serve_job *next;
 };
 
+enum { LATENCIES = 1024 }; /* the last render requests' times, for percentiles */
+
 struct serve_http {
   serve_state *s;
   struct MHD_Daemon *daemon;
@@ -33,6 +35,12 @@ struct serve_http {
   pthread_cond_t ready; /* a job was queued */
   serve_job *head, *tail;
   int queued, closed;
+  int rendering;        /* the main thread holds a job */
+  /* statistics, under lock */
+  double started;
+  int64_t requests, by_class[6], renders_ok, superseded, refused;
+  double latency[LATENCIES];
+  int64_t nlatency;
 };
 
 /* One connection's request as it arrives. */
@@ -89,6 +97,7 @@ static void complete(serve_job *j, serve_answer *a)
 void serve_job_done(serve_http *h, serve_job *j, serve_answer *a)
 {
   pthread_mutex_lock(&h->lock); /* so the waiting thread cannot miss the signal */
+  h->rendering = 0;
   complete(j, a);
   pthread_mutex_unlock(&h->lock);
 }
@@ -167,6 +176,7 @@ serve_job *serve_http_next(serve_http *h, int timeout_ms)
     if (!h->head)
       h->tail = NULL;
     --h->queued;
+    h->rendering = 1;
   }
   pthread_mutex_unlock(&h->lock);
   return j;
@@ -217,6 +227,117 @@ static void list_datasets(serve_http *h, serve_answer *a)
   }
   serve_answer_json(a, 200, cJSON_PrintUnformatted(j));
   cJSON_Delete(j);
+}
+
+static int by_value(const void *a, const void *b)
+{
+  const double x = *(const double *)a, y = *(const double *)b;
+  return (x > y) - (x < y);
+}
+
+/* Percentiles p (0..1) of the kept render latencies into q; the lock is held. */
+static int latency_quantiles(serve_http *h, const double *p, int np, double *q)
+{
+  const int n = (int)(h->nlatency < LATENCIES ? h->nlatency : LATENCIES);
+  double sorted[LATENCIES];
+  memcpy(sorted, h->latency, sizeof(double) * (size_t)n);
+  qsort(sorted, (size_t)n, sizeof *sorted, by_value);
+  for (int i = 0; i < np; ++i)
+    q[i] = n ? sorted[(int)(p[i] * (n - 1) + 0.5)] : 0;
+  return n;
+}
+
+static const char *const origin_names[4] = {"resampled", "store", "resident", "gathered"};
+
+static void stats(serve_http *h, serve_answer *a)
+{
+  sv_cache_stats cs;
+  sv_cache_stats_get(h->s->cache, &cs);
+  const double p[4] = {0.5, 0.9, 0.99, 1.0};
+  double q[4];
+  cJSON *j = cJSON_CreateObject();
+  pthread_mutex_lock(&h->lock);
+  const int n = latency_quantiles(h, p, 4, q);
+  cJSON_AddNumberToObject(j, "uptime_seconds", sv_time_now() - h->started);
+  cJSON_AddNumberToObject(j, "requests", (double)h->requests);
+  cJSON *cl = cJSON_AddObjectToObject(j, "answers");
+  static const char *const classes[6] = {"", "1xx", "2xx", "3xx", "4xx", "5xx"};
+  for (int k = 1; k < 6; ++k)
+    cJSON_AddNumberToObject(cl, classes[k], (double)h->by_class[k]);
+  cJSON_AddNumberToObject(j, "renders", (double)h->renders_ok);
+  cJSON_AddNumberToObject(j, "superseded", (double)h->superseded);
+  cJSON_AddNumberToObject(j, "refused_full", (double)h->refused);
+  cJSON_AddNumberToObject(j, "in_flight", h->rendering + h->queued);
+  cJSON *lat = cJSON_AddObjectToObject(j, "render_seconds");
+  cJSON_AddNumberToObject(lat, "count", n);
+  cJSON_AddNumberToObject(lat, "p50", q[0]);
+  cJSON_AddNumberToObject(lat, "p90", q[1]);
+  cJSON_AddNumberToObject(lat, "p99", q[2]);
+  cJSON_AddNumberToObject(lat, "max", q[3]);
+  pthread_mutex_unlock(&h->lock);
+  cJSON *vol = cJSON_AddObjectToObject(j, "volumes");
+  for (int k = 0; k < 4; ++k)
+    cJSON_AddNumberToObject(vol, origin_names[k], (double)__atomic_load_n(&h->s->origins[k], __ATOMIC_RELAXED));
+  cJSON *mem = cJSON_AddObjectToObject(j, "resident");
+  cJSON_AddNumberToObject(mem, "bytes", (double)cs.bytes);
+  cJSON_AddNumberToObject(mem, "budget", (double)cs.budget);
+  cJSON_AddNumberToObject(mem, "volumes", cs.volumes);
+  cJSON_AddNumberToObject(mem, "hits", (double)cs.hits);
+  cJSON_AddNumberToObject(mem, "misses", (double)cs.misses);
+  cJSON_AddNumberToObject(mem, "evictions", (double)cs.evictions);
+  serve_answer_json(a, 200, cJSON_PrintUnformatted(j));
+  cJSON_Delete(j);
+}
+
+/* The same for Prometheus (text exposition format 0.0.4). */
+static void metrics(serve_http *h, serve_answer *a)
+{
+  sv_cache_stats cs;
+  sv_cache_stats_get(h->s->cache, &cs);
+  const double p[3] = {0.5, 0.9, 0.99};
+  double q[3];
+  size_t cap = 8192, at = 0;
+  char *t = malloc(cap);
+  if (!t) {
+    serve_answer_error(a, 500, "metrics", "out of memory");
+    return;
+  }
+#define EMIT(...) at += (size_t)snprintf(t + at, at < cap ? cap - at : 0, __VA_ARGS__)
+  pthread_mutex_lock(&h->lock);
+  const int n = latency_quantiles(h, p, 3, q);
+  EMIT("# HELP supervox_requests_total HTTP requests answered, by status class.\n"
+       "# TYPE supervox_requests_total counter\n");
+  for (int k = 1; k < 6; ++k)
+    EMIT("supervox_requests_total{class=\"%dxx\"} %lld\n", k, (long long)h->by_class[k]);
+  EMIT("# HELP supervox_superseded_total Render requests answered 409: a newer one of their session came.\n"
+       "# TYPE supervox_superseded_total counter\nsupervox_superseded_total %lld\n", (long long)h->superseded);
+  EMIT("# HELP supervox_render_seconds Render requests end to end (the last %d).\n"
+       "# TYPE supervox_render_seconds summary\n", LATENCIES);
+  for (int k = 0; k < 3; ++k)
+    EMIT("supervox_render_seconds{quantile=\"%g\"} %.6f\n", p[k], q[k]);
+  EMIT("supervox_render_seconds_count %d\n", n);
+  EMIT("# HELP supervox_in_flight Render requests being rendered or waiting.\n"
+       "# TYPE supervox_in_flight gauge\nsupervox_in_flight %d\n", h->rendering + h->queued);
+  pthread_mutex_unlock(&h->lock);
+  EMIT("# HELP supervox_volumes_total Volumes of renders, by where they came from.\n"
+       "# TYPE supervox_volumes_total counter\n");
+  for (int k = 0; k < 4; ++k)
+    EMIT("supervox_volumes_total{origin=\"%s\"} %lld\n", origin_names[k],
+         (long long)__atomic_load_n(&h->s->origins[k], __ATOMIC_RELAXED));
+  EMIT("# HELP supervox_resident_bytes Bytes of resident volumes (rank 0).\n"
+       "# TYPE supervox_resident_bytes gauge\nsupervox_resident_bytes %zu\n", cs.bytes);
+  EMIT("# HELP supervox_resident_budget_bytes The budget of resident volumes per rank.\n"
+       "# TYPE supervox_resident_budget_bytes gauge\nsupervox_resident_budget_bytes %zu\n", cs.budget);
+#undef EMIT
+  if (at >= cap) {
+    free(t);
+    serve_answer_error(a, 500, "metrics", "the metrics outgrew their buffer");
+    return;
+  }
+  a->status = 200;
+  a->type = "text/plain; version=0.0.4";
+  a->body = t;
+  a->size = at;
 }
 
 /* The request's session: the X-Session header, else the body's "session" key (never guessed
@@ -364,6 +485,10 @@ static void route(serve_http *h, struct MHD_Connection *c, const char *url, cons
     else
       run_job(h, SERVE_JOB_RENDER, body, session_of(c, body), a);
     free(body);
+  } else if (!strcmp(url, "/api/stats")) {
+    get ? stats(h, a) : serve_answer_error(a, 405, url, "GET only");
+  } else if (!strcmp(url, "/metrics")) {
+    get ? metrics(h, a) : serve_answer_error(a, 405, url, "GET only");
   } else if (!strcmp(url, "/api/colormaps")) {
     get ? colormaps(a) : serve_answer_error(a, 405, url, "GET only");
   } else if (get && viewer_file(url)) {
@@ -437,7 +562,20 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *c, const cha
   }
   serve_answer a;
   memset(&a, 0, sizeof a);
+  const double t = sv_time_now();
   route(h, c, url, method, q, &a);
+  pthread_mutex_lock(&h->lock);
+  ++h->requests;
+  ++h->by_class[a.status / 100 >= 1 && a.status / 100 <= 5 ? a.status / 100 : 5];
+  if (a.status == 409)
+    ++h->superseded;
+  else if (a.status == 503)
+    ++h->refused;
+  if (a.status == 200 && !strcmp(url, "/api/render")) {
+    h->latency[h->nlatency++ % LATENCIES] = sv_time_now() - t;
+    ++h->renders_ok;
+  }
+  pthread_mutex_unlock(&h->lock);
   return send_answer(c, &a);
 }
 
@@ -458,6 +596,7 @@ sv_status serve_http_start(serve_state *s, serve_http **out, int *port)
   serve_http *h = calloc(1, sizeof *h);
   SV_CHECK(h, SV_ERR_NOMEM, "out of memory");
   h->s = s;
+  h->started = sv_time_now();
   pthread_mutex_init(&h->lock, NULL);
   pthread_cond_init(&h->ready, NULL);
   struct sockaddr_in addr;

@@ -249,6 +249,9 @@ void serve_render(serve_state *s, char *body, serve_answer *a)
     ++s->failures;
     serve_answer_error(a, 500, "render", sv_last_error());
   } else if (s->rank == 0) {
+    const sv_origin o = sv_source_last(d->source)->origin;
+    if ((unsigned)o < 4)
+      __atomic_add_fetch(&s->origins[o], 1, __ATOMIC_RELAXED);
     answer_image(s, &cam, &v, rgba, d->source, &fs, t_volume, a);
   }
 done:
