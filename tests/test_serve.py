@@ -125,6 +125,37 @@ def cli_args(view):
     return out
 
 
+def same_grids(a, b):
+    """The largest difference between the first grids of two .vdb files, voxel by voxel over
+    the first's active box, and whether their voxel sizes and active counts agree (pyopenvdb,
+    OpenVDB's own Python reader)."""
+    import numpy as np
+    import pyopenvdb as vdb
+    ga, gb = vdb.readAll(a)[0][0], vdb.readAll(b)[0][0]
+    lo, hi = ga.evalActiveVoxelBoundingBox()
+    shape = tuple(h - l + 1 for l, h in zip(lo, hi))
+    x, y = np.zeros(shape, np.float32), np.zeros(shape, np.float32)
+    ga.copyToArray(x, ijk=lo)
+    gb.copyToArray(y, ijk=lo)
+    same = ga.activeVoxelCount() == gb.activeVoxelCount() and ga.transform.voxelSize() == gb.transform.voxelSize()
+    return same, float(np.abs(x - y).max())
+
+
+def check_grid(s, sv, name):
+    """GET volume.vdb of box against `supervox export` of the same volume."""
+    status, headers, data = s.request('/api/datasets/box/volume.vdb?field=smooth')
+    if not check(status == 200 and data[:4] == b' BDV' and 'box_smooth_t0.vdb' in headers.get('Content-Disposition', ''),
+                 'volume.vdb: %d %s %s' % (status, headers.get('Content-Disposition'), data[:60])):
+        return
+    with open(name, 'wb') as f:
+        f.write(data)
+    try:
+        same, diff = same_grids(name, 'cli_box.vdb')
+        check(same and diff == 0, '%s against supervox export: same shape %s, largest difference %g' % (name, same, diff))
+    except ImportError:
+        print('pyopenvdb missing: the grid is not compared voxel by voxel')
+
+
 def main():
     sv, mpiexec, work = sys.argv[1], sys.argv[2], os.path.abspath(sys.argv[3])
     shutil.rmtree(work, ignore_errors=True)
@@ -148,6 +179,9 @@ def main():
         r = run(sv, 'render', 'box.vtu', '-r', '40', '--gradients', 'central', '--no-store', *cli_args(v), '-o',
                 'cli_%s.png' % k)
         check(r.returncode == 0, 'render %s: %s' % (k, r.stderr))
+    r = run(sv, 'export', 'box.vtu', '-f', 'smooth', '-r', '40', '--gradients', 'central', '--no-store', '-o',
+            'cli_box.vdb')
+    check(r.returncode == 0, 'export: %s' % r.stderr)
     r = run(sv, 'render', 'series.pvd', '-f', 'blob', '-r', '32', '--step', '1', '--no-store', '--size', '96x96',
             '-o', 'cli_series1.png')
     check(r.returncode == 0, 'render series step 1: %s' % r.stderr)
@@ -214,6 +248,11 @@ def main():
             err = error_of(status, data, want, what)
             if what == 'unknown field':
                 check('nosuch' in err and 'smooth' in err, 'unknown field: the message names it and the fields: %s' % err)
+        check_grid(s, sv, 'served.vdb')
+        status, _, data = s.request('/api/datasets/nosuch/volume.vdb')
+        error_of(status, data, 404, 'volume.vdb of no dataset')
+        status, _, data = s.request('/api/datasets/box/volume.vdb?field=nosuch')
+        error_of(status, data, 404, 'volume.vdb of no field')
         status, _, data = s.request('/api/datasets/..%2Fbox.vtu')
         error_of(status, data, 404, 'a path in the URL')
         status, _, data = s.request('/api/nothing')
@@ -309,6 +348,7 @@ def main():
         check(c['max'] <= 1 / 255, 'series step 1 at 3 ranks: max %g' % c['max'])
         status, _, data = s.request('/api/render', '{"dataset": "box", "field": "nosuch"}')
         error_of(status, data, 404, 'unknown field at 3 ranks')
+        check_grid(s, sv, 'served3.vdb')
         s.render('api3_after.png', dict(VIEW, dataset='box'))
         check(compare(sv, 'api3_box.png', 'api3_after.png')['rmse'] == 0, 'the ranks went on after a failure')
         code, out = s.stop(ranks=True)

@@ -49,12 +49,12 @@ static void lead(serve_state *s, serve_http *h, const cli_mpi *mpi)
       serve_dataset *d = serve_config_find(s->config, serve_job_body(j));
       d ? serve_dataset_describe(s, d, &a) : serve_answer_error(&a, 404, "dataset", "no such dataset");
     } else {
-      int kind = SERVE_JOB_RENDER;
+      int kind = serve_job_kind_of(j);
       char *body = serve_job_body(j);
       if (!broadcast_job(mpi, &kind, &body))
         serve_answer_error(&a, 500, "mpi", "broadcasting the request to the ranks failed");
       else
-        serve_render(s, body, &a);
+        kind == SERVE_JOB_EXPORT ? serve_export(s, body, &a) : serve_render(s, body, &a);
     }
     serve_job_done(h, j, &a);
   }
@@ -69,12 +69,12 @@ static void follow(serve_state *s, const cli_mpi *mpi)
   for (;;) {
     int kind = 0;
     char *body = NULL;
-    if (!broadcast_job(mpi, &kind, &body) || kind != SERVE_JOB_RENDER) {
+    if (!broadcast_job(mpi, &kind, &body) || (kind != SERVE_JOB_RENDER && kind != SERVE_JOB_EXPORT)) {
       free(body);
       return;
     }
     serve_answer a;
-    serve_render(s, body, &a);
+    kind == SERVE_JOB_EXPORT ? serve_export(s, body, &a) : serve_render(s, body, &a);
     serve_answer_free(&a);
     free(body);
   }

@@ -83,12 +83,19 @@ sv_status serve_state_open(serve_config *c, MPI_Comm comm, int rank, int size, s
 void serve_state_close(serve_state *s);
 /* Collective over the ranks: a render request's JSON body; rank 0 gets the answer. */
 void serve_render(serve_state *s, char *body, serve_answer *a);
+/* Collective: {"dataset", "field", "component", "step"} as one world-space .vdb grid at rank 0. */
+void serve_export(serve_state *s, char *body, serve_answer *a);
 /* Rank 0 alone: a dataset's description. */
 void serve_dataset_describe(serve_state *s, serve_dataset *d, serve_answer *a);
 
 /* serve_http.c: the HTTP side, on rank 0. */
 typedef struct serve_http serve_http;
-typedef enum serve_job_kind { SERVE_JOB_RENDER = 1, SERVE_JOB_DESCRIBE = 2, SERVE_JOB_STOP = 3 } serve_job_kind;
+typedef enum serve_job_kind {
+  SERVE_JOB_RENDER = 1,
+  SERVE_JOB_DESCRIBE = 2,
+  SERVE_JOB_STOP = 3,
+  SERVE_JOB_EXPORT = 4
+} serve_job_kind;
 typedef struct serve_job serve_job;
 /* Starts listening; prints nothing. The port actually bound is in *port. */
 sv_status serve_http_start(serve_state *s, serve_http **out, int *port);

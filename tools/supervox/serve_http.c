@@ -457,6 +457,26 @@ static void route(serve_http *h, struct MHD_Connection *c, const char *url, cons
     get ? health(h, a) : serve_answer_error(a, 405, url, "GET only");
   } else if (!strcmp(url, "/api/datasets")) {
     get ? list_datasets(h, a) : serve_answer_error(a, 405, url, "GET only");
+  } else if (!strncmp(url, "/api/datasets/", 14) && strchr(url + 14, '/') &&
+             !strcmp(strchr(url + 14, '/'), "/volume.vdb")) {
+    char name[128];
+    snprintf(name, sizeof name, "%.*s", (int)(strchr(url + 14, '/') - (url + 14)), url + 14);
+    cJSON *o = cJSON_CreateObject();
+    if (o)
+      MHD_get_connection_values(c, MHD_GET_ARGUMENT_KIND, add_query, o);
+    cJSON_DeleteItemFromObjectCaseSensitive(o, "dataset");
+    cJSON_AddStringToObject(o, "dataset", name);
+    char *body = o ? cJSON_PrintUnformatted(o) : NULL;
+    cJSON_Delete(o);
+    if (!get)
+      serve_answer_error(a, 405, url, "GET only");
+    else if (!serve_config_find(h->s->config, name))
+      serve_answer_error(a, 404, url, "no such dataset");
+    else if (!body)
+      serve_answer_error(a, 500, url, "out of memory");
+    else
+      run_job(h, SERVE_JOB_EXPORT, body, NULL, a);
+    free(body);
   } else if (!strncmp(url, "/api/datasets/", 14) && !strchr(url + 14, '/')) {
     if (!get) {
       serve_answer_error(a, 405, url, "GET only");

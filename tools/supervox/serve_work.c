@@ -7,11 +7,13 @@
 #include "view_args.h"
 #include "volume_args.h"
 
+#include "supervox/files.h"
 #include "supervox/image.h"
 #include "supervox/io.h"
 #include "supervox/log.h"
 
 #include <math.h>
+#include <unistd.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -260,6 +262,90 @@ done:
   cJSON_Delete(req);
   sv_transfer_destroy(&tf);
   free(rgba);
+}
+
+/* ---- grids ---- */
+
+/* The request's dataset, made ready, with its field selected and the volume of its step; an
+ * error answer when not. Collective. */
+static const sv_volume *volume_of(serve_state *s, const cJSON *req, serve_dataset **dp, int *step, serve_answer *a)
+{
+  const cJSON *ds = cJSON_GetObjectItemCaseSensitive(req, "dataset"), *f = cJSON_GetObjectItemCaseSensitive(req, "field");
+  const cJSON *c = cJSON_GetObjectItemCaseSensitive(req, "component"), *t = cJSON_GetObjectItemCaseSensitive(req, "step");
+  serve_dataset *d = cJSON_IsString(ds) ? serve_config_find(s->config, ds->valuestring) : NULL;
+  if (!d) {
+    serve_answer_error(a, 404, "dataset", "no such dataset");
+    return NULL;
+  }
+  if ((f && !cJSON_IsString(f)) || (c && !cJSON_IsNumber(c)) || (t && !cJSON_IsNumber(t)) ||
+      (t && !(t->valuedouble >= 0 && t->valuedouble <= 1e9)) || (c && !(c->valuedouble >= -1 && c->valuedouble <= 8))) {
+    serve_answer_error(a, 400, "options", "field is a name, component a number in -1..8, step a number >= 0");
+    return NULL;
+  }
+  *step = t ? (int)t->valuedouble : 0;
+  const sv_volume *vol = NULL;
+  sv_status st = dataset_ready(s, d);
+  if (st == SV_OK)
+    st = sv_source_select(d->source, f ? f->valuestring : d->field, c ? (int)c->valuedouble : -1);
+  if (st == SV_OK && *step >= sv_source_steps(d->source))
+    st = sv_error(SV_ERR_ARG, "%s has %d time step(s), not step %d", d->name, sv_source_steps(d->source), *step);
+  if (st == SV_OK)
+    st = sv_source_volume(d->source, *step, &vol);
+  if (st != SV_OK)
+    serve_answer_error(a, status_of(st), "volume", sv_last_error());
+  *dp = d;
+  return st == SV_OK ? vol : NULL;
+}
+
+void serve_export(serve_state *s, char *body, serve_answer *a)
+{
+  memset(a, 0, sizeof *a);
+  cJSON *req = NULL;
+  if (json_parse_text(body, "the request", &req) != SV_OK || !cJSON_IsObject(req)) {
+    serve_answer_error(a, 400, "body", "not a JSON object");
+    cJSON_Delete(req);
+    return;
+  }
+  serve_dataset *d = NULL;
+  int step = 0;
+  const sv_volume *vol = volume_of(s, req, &d, &step, a);
+  sv_volume *whole = NULL;
+  sv_status st = vol ? SV_OK : SV_ERR_ARG;
+  if (vol && s->size > 1) { /* the blocks of every rank at rank 0 */
+    st = sv_par_gather_volume(s->comm, vol, 0, &whole);
+    if (st != SV_OK)
+      serve_answer_error(a, 500, "gather", sv_last_error());
+  }
+  if (vol && st == SV_OK && s->rank == 0) {
+    const char *tmp = getenv("TMPDIR");
+    char path[4096];
+    snprintf(path, sizeof path, "%s/supervox-serve-XXXXXX.vdb", tmp && *tmp ? tmp : "/tmp");
+    const int fd = mkstemps(path, 4);
+    sv_export_options o = {.source = d->file, .step = step, .time = sv_source_last(d->source)->time};
+    st = fd >= 0 ? SV_OK : sv_error(SV_ERR_IO, "%s: cannot make a temporary file", path);
+    if (fd >= 0)
+      close(fd);
+    if (st == SV_OK)
+      st = sv_volume_export_vdb(whole ? whole : vol, path, &o, NULL);
+    char *bytes = NULL;
+    size_t n = 0;
+    if (st == SV_OK)
+      st = sv_read_whole_file(path, (size_t)4 << 30, &bytes, &n);
+    if (fd >= 0)
+      unlink(path);
+    if (st != SV_OK) {
+      serve_answer_error(a, 500, "export", sv_last_error());
+    } else {
+      a->status = 200;
+      a->type = "application/octet-stream";
+      a->body = bytes;
+      a->size = n;
+      snprintf(a->headers, sizeof a->headers, "Content-Disposition: attachment; filename=\"%s_%s_t%d.vdb\"\n",
+               d->name, vol->field, step);
+    }
+  }
+  sv_volume_destroy(&whole);
+  cJSON_Delete(req);
 }
 
 /* ---- descriptions ---- */
