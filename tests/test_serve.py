@@ -179,6 +179,9 @@ def main():
         r = run(sv, 'render', 'box.vtu', '-r', '40', '--gradients', 'central', '--no-store', *cli_args(v), '-o',
                 'cli_%s.png' % k)
         check(r.returncode == 0, 'render %s: %s' % (k, r.stderr))
+    r = run(sv, 'render', 'box.vtu', '-r', '40', '--gradients', 'central', '--no-store', *cli_args(VIEW), '-o',
+            'cli_box.exr')
+    check(r.returncode == 0, 'render exr: %s' % r.stderr)
     r = run(sv, 'export', 'box.vtu', '-f', 'smooth', '-r', '40', '--gradients', 'central', '--no-store', '-o',
             'cli_box.vdb')
     check(r.returncode == 0, 'export: %s' % r.stderr)
@@ -228,6 +231,30 @@ def main():
         check(h4.get('X-Supervox-Origin') == 'gathered', 'another step of a mapped mesh: origin %s' %
               h4.get('X-Supervox-Origin'))
 
+        # formats and an interactive frame: a quarter of the samples, close to the still frame
+        def raw(name, body):
+            status, headers, data = s.request('/api/render', json.dumps(body))
+            with open(name, 'wb') as f:
+                f.write(data)
+            return status, headers, data
+        status, hj, data = raw('api_box.jpg', dict(VIEW, dataset='box', format='jpeg'))
+        check(status == 200 and hj.get('Content-Type') == 'image/jpeg' and data[:3] == b'\xff\xd8\xff',
+              'jpeg: %d %s' % (status, hj.get('Content-Type')))
+        c = compare(sv, 'api_box.png', 'api_box.jpg')
+        check(c['rmse'] < 0.02, 'jpeg against the png: rmse %g' % c['rmse'])
+        status, he, data = raw('api_box.exr', dict(VIEW, dataset='box', format='exr'))
+        check(status == 200 and he.get('Content-Type') == 'image/x-exr' and data[:4] == b'\x76\x2f\x31\x01',
+              'exr: %d %s' % (status, he.get('Content-Type')))
+        check(compare(sv, 'cli_box.exr', 'api_box.exr')['rmse'] == 0, 'exr against supervox render -o .exr')
+        status, hi, data = raw('api_interactive.png', dict(VIEW, dataset='box', quality='interactive'))
+        still = int(h1.get('X-Supervox-Samples', 0))
+        fast = int(hi.get('X-Supervox-Samples', 0)) if status == 200 else -1
+        check(status == 200 and hi.get('X-Supervox-Quality') == 'interactive' and
+              hi.get('X-Supervox-Rendered-Size') == '80x60' and 0 < fast <= still / 4,
+              'interactive: %d, %s, %s samples against %d still' % (status, hi.get('X-Supervox-Rendered-Size'), fast, still))
+        c = compare(sv, 'api_box.png', 'api_interactive.png')
+        check(c['rmse'] < 0.03, 'the interactive frame against the still one: rmse %g' % c['rmse'])
+
         # bad requests: 4xx with {error, where}, never a crash
         bad = [('not JSON', 'nope', 400), ('an array', '[1]', 400), ('no dataset', '{"field": "smooth"}', 400),
                ('unknown dataset', '{"dataset": "nosuch"}', 404),
@@ -241,6 +268,7 @@ def main():
                ('unknown field', '{"dataset": "box", "field": "nosuch"}', 404),
                ('step beyond', '{"dataset": "series", "step": 7}', 400),
                ('format', '{"dataset": "box", "format": "gif"}', 400),
+               ('quality', '{"dataset": "box", "quality": "best"}', 400),
                ('opacity', '{"dataset": "box", "opacity": "x:y"}', 400),
                ('too big a body', '{"dataset": "box", "pad": "%s"}' % ('x' * 5000), 413)]
         for what, body, want in bad:
@@ -296,7 +324,7 @@ def main():
         check(compare(sv, 'api_box.png', 'api_after.png')['rmse'] == 0, 'the picture moved after bad requests')
         status, _, data = s.request('/api/stats')
         st = json.loads(data) if status == 200 else {}
-        renders_ok = sum(1 for k, v in results.items() if v == 200) + 7  # and the 7 other renders above
+        renders_ok = sum(1 for k, v in results.items() if v == 200) + 10  # and the 10 other renders above
         check(st.get('renders') == renders_ok and st['answers']['4xx'] >= len(bad) and st['superseded'] == 2 and
               st['volumes']['resident'] >= 5 and 0 < st['render_seconds']['p50'] <= st['render_seconds']['max'] and
               st['resident']['bytes'] > 0 and st['in_flight'] == 0, 'stats: %s (want %d renders)' % (data, renders_ok))

@@ -135,33 +135,103 @@ static int parse_request(json_argv *b, render_request *q)
   return cli_parse(&cmd, b->argc, b->argv, &pos, &npos);
 }
 
-/* Rank 0's rendered picture as the format's bytes, with the answer's headers. */
-static void answer_image(serve_state *s, const sv_camera *cam, const view *v, float *rgba, const sv_source *src,
-                         const sv_frame_stats *fs, double t_volume, serve_answer *a)
+/* The formats a render is answered in: PNG by libpng in memory; JPEG and EXR through
+ * OpenImageIO (its module loads on the first such request), by way of a temporary file. */
+typedef enum image_format { FORMAT_PNG, FORMAT_JPEG, FORMAT_EXR } image_format;
+
+static int format_parse(const char *text, image_format *f)
+{
+  if (!strcmp(text, "png"))
+    *f = FORMAT_PNG;
+  else if (!strcmp(text, "jpeg") || !strcmp(text, "jpg"))
+    *f = FORMAT_JPEG;
+  else if (!strcmp(text, "exr"))
+    *f = FORMAT_EXR;
+  else
+    return 0;
+  return 1;
+}
+
+static sv_status encode(image_format f, int w, int h, int channels, const float *px, void **bytes, size_t *n)
+{
+  if (f == FORMAT_PNG)
+    return sv_image_encode("png", w, h, channels, px, bytes, n);
+  const char *tmp = getenv("TMPDIR");
+  char path[4096];
+  snprintf(path, sizeof path, "%s/supervox-serve-XXXXXX%s", tmp && *tmp ? tmp : "/tmp", f == FORMAT_EXR ? ".exr" : ".jpg");
+  const int fd = mkstemps(path, 4);
+  SV_CHECK(fd >= 0, SV_ERR_IO, "%s: cannot make a temporary file", path);
+  close(fd);
+  sv_status st = sv_image_write(path, w, h, channels, px);
+  if (st == SV_OK)
+    st = sv_read_whole_file(path, (size_t)1 << 31, (char **)bytes, n);
+  unlink(path);
+  return st;
+}
+
+/* A premultiplied RGBA image rendered at a coarser size, resized to w x h (bilinear, pixel
+ * centres): what an interactive frame shows. */
+static float *upscale(const float *src, int sw, int sh, int w, int h)
+{
+  float *out = malloc(sizeof(float) * 4 * (size_t)w * (size_t)h);
+  if (!out)
+    return NULL;
+  for (int y = 0; y < h; ++y) {
+    const double v = fmin(fmax((y + 0.5) * sh / h - 0.5, 0), sh - 1);
+    const int y0 = (int)v, y1 = y0 + 1 < sh ? y0 + 1 : y0;
+    const double fy = v - y0;
+    for (int x = 0; x < w; ++x) {
+      const double u = fmin(fmax((x + 0.5) * sw / w - 0.5, 0), sw - 1);
+      const int x0 = (int)u, x1 = x0 + 1 < sw ? x0 + 1 : x0;
+      const double fx = u - x0;
+      for (int c = 0; c < 4; ++c) {
+        const double a = src[4 * ((size_t)y0 * sw + x0) + c], b = src[4 * ((size_t)y0 * sw + x1) + c];
+        const double d = src[4 * ((size_t)y1 * sw + x0) + c], e = src[4 * ((size_t)y1 * sw + x1) + c];
+        out[4 * ((size_t)y * w + x) + c] = (float)((1 - fy) * ((1 - fx) * a + fx * b) + fy * ((1 - fx) * d + fx * e));
+      }
+    }
+  }
+  return out;
+}
+
+/* Rank 0's rendered picture (w x h, rendered at cam's size) as the format's bytes, with the
+ * answer's headers. */
+static void answer_image(serve_state *s, const sv_camera *cam, const view *v, float *rgba, int interactive,
+                         image_format format, const sv_source *src, const sv_frame_stats *fs, double t_volume,
+                         serve_answer *a)
 {
   const double t = sv_time_now();
-  float *rgb = malloc(sizeof(float) * 3 * (size_t)cam->width * (size_t)cam->height);
+  const int w = v->width, h = v->height;
+  float *full = cam->width == w && cam->height == h ? rgba : upscale(rgba, cam->width, cam->height, w, h);
+  float *rgb = format == FORMAT_EXR ? NULL : malloc(sizeof(float) * 3 * (size_t)w * (size_t)h);
   void *bytes = NULL;
   size_t n = 0;
-  sv_status st = rgb ? SV_OK : sv_error(SV_ERR_NOMEM, "out of memory for a %dx%d image", cam->width, cam->height);
-  if (st == SV_OK) {
-    sv_image_over_background(rgba, cam->width, cam->height, v->background, rgb);
-    st = sv_image_encode("png", cam->width, cam->height, 3, rgb, &bytes, &n);
+  sv_status st = full && (rgb || format == FORMAT_EXR) ? SV_OK : sv_error(SV_ERR_NOMEM, "out of memory for a %dx%d image", w, h);
+  if (st == SV_OK && format == FORMAT_EXR) { /* premultiplied RGBA, as supervox render writes EXR */
+    st = encode(format, w, h, 4, full, &bytes, &n);
+  } else if (st == SV_OK) {
+    sv_image_over_background(full, w, h, v->background, rgb);
+    st = encode(format, w, h, 3, rgb, &bytes, &n);
   }
+  if (full != rgba)
+    free(full);
   free(rgb);
   if (st != SV_OK) {
     serve_answer_error(a, 500, "encode", sv_last_error());
     return;
   }
+  static const char *const types[] = {"image/png", "image/jpeg", "image/x-exr"};
   a->status = 200;
-  a->type = "image/png";
+  a->type = types[format];
   a->body = bytes;
   a->size = n;
   const sv_source_report *r = sv_source_last(src);
   snprintf(a->headers, sizeof a->headers,
            "X-Supervox-Origin: %s\nX-Supervox-Seconds-Volume: %.6f\nX-Supervox-Seconds-Render: %.6f\n"
-           "X-Supervox-Seconds-Encode: %.6f\nX-Supervox-Ranks: %d\nX-Supervox-Samples: %lld\n",
-           sv_origin_name(r->origin), t_volume, fs->seconds, sv_time_now() - t, s->size, (long long)fs->render.samples);
+           "X-Supervox-Seconds-Encode: %.6f\nX-Supervox-Ranks: %d\nX-Supervox-Samples: %lld\n"
+           "X-Supervox-Quality: %s\nX-Supervox-Rendered-Size: %dx%d\n",
+           sv_origin_name(r->origin), t_volume, fs->seconds, sv_time_now() - t, s->size, (long long)fs->render.samples,
+           interactive ? "interactive" : "still", cam->width, cam->height);
 }
 
 void serve_render(serve_state *s, char *body, serve_answer *a)
@@ -186,8 +256,15 @@ void serve_render(serve_state *s, char *body, serve_answer *a)
     serve_answer_error(a, 404, "dataset", "no such dataset");
     goto done;
   }
-  if (fmt && !(cJSON_IsString(fmt) && !strcmp(fmt->valuestring, "png"))) {
-    serve_answer_error(a, 400, "format", "the format is \"png\" (JPEG and EXR are not served yet)");
+  image_format format = FORMAT_PNG;
+  if (fmt && !(cJSON_IsString(fmt) && format_parse(fmt->valuestring, &format))) {
+    serve_answer_error(a, 400, "format", "the format is \"png\", \"jpeg\" or \"exr\"");
+    goto done;
+  }
+  const cJSON *ql = cJSON_GetObjectItemCaseSensitive(req, "quality");
+  const int interactive = cJSON_IsString(ql) && !strcmp(ql->valuestring, "interactive");
+  if (ql && !interactive && !(cJSON_IsString(ql) && !strcmp(ql->valuestring, "still"))) {
+    serve_answer_error(a, 400, "quality", "the quality is \"still\" (the default) or \"interactive\"");
     goto done;
   }
   if (cJSON_GetObjectItemCaseSensitive(req, "help") || cJSON_GetObjectItemCaseSensitive(req, "preset")) {
@@ -233,17 +310,32 @@ void serve_render(serve_state *s, char *body, serve_answer *a)
   st = isfinite(rg[0]) && isfinite(rg[1]) ? SV_OK : sv_error(SV_ERR_RANGE, "'%s' has no finite values to render", vol->field);
   if (st == SV_OK)
     st = view_transfer(&v, sv_source_layout(d->source)->bounds, rg, &tf);
+  view cast = v; /* what is cast: an interactive frame has half the pixels a side and twice the step */
+  if (interactive) {
+    cast.width = (v.width + 1) / 2;
+    cast.height = (v.height + 1) / 2;
+    if (cast.render.step == 0) {
+      const sv_layout *l = sv_source_layout(d->source);
+      double h = INFINITY;
+      for (int i = 0; i < l->n; ++i)
+        for (int k = 0; k < 3; ++k)
+          h = fmin(h, l->sv[i].spacing[k]);
+      cast.render.step = 2 * h;
+    } else {
+      cast.render.step *= 2;
+    }
+  }
   if (st == SV_OK)
-    st = view_camera(&v, sv_source_layout(d->source)->bounds, &cam);
-  if (st == SV_OK && s->rank == 0 && !(rgba = malloc(sizeof(float) * 4 * (size_t)v.width * (size_t)v.height)))
-    st = sv_error(SV_ERR_NOMEM, "out of memory for a %dx%d image", v.width, v.height);
+    st = view_camera(&cast, sv_source_layout(d->source)->bounds, &cam);
+  if (st == SV_OK && s->rank == 0 && !(rgba = malloc(sizeof(float) * 4 * (size_t)cam.width * (size_t)cam.height)))
+    st = sv_error(SV_ERR_NOMEM, "out of memory for a %dx%d image", cam.width, cam.height);
   if (s->size > 1)
     st = sv_par_agree(s->comm, st);
   if (st != SV_OK) {
     serve_answer_error(a, status_of(st), "view", sv_last_error());
     goto done;
   }
-  sv_frame_set_render(d->frame, &v.render);
+  sv_frame_set_render(d->frame, &cast.render);
   sv_frame_stats fs;
   st = sv_frame_render(d->frame, d->source, tf, &cam, rgba, &fs);
   ++s->renders;
@@ -254,7 +346,7 @@ void serve_render(serve_state *s, char *body, serve_answer *a)
     const sv_origin o = sv_source_last(d->source)->origin;
     if ((unsigned)o < 4)
       __atomic_add_fetch(&s->origins[o], 1, __ATOMIC_RELAXED);
-    answer_image(s, &cam, &v, rgba, d->source, &fs, t_volume, a);
+    answer_image(s, &cam, &v, rgba, interactive, format, d->source, &fs, t_volume, a);
   }
 done:
   cli_capture(NULL, 0);
