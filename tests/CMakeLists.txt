@@ -114,3 +114,7 @@ add_test(NAME test_layering COMMAND ${SV_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/tes
 add_test(NAME test_serve COMMAND ${SV_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_serve.py $<TARGET_FILE:supervox>
          ${MPIEXEC_EXECUTABLE} ${CMAKE_CURRENT_BINARY_DIR}/serve_work)
 set_tests_properties(test_serve PROPERTIES TIMEOUT 600 PROCESSORS 2)
+# A bounded soak (15 s, 8 clients, malformed requests among them) of one server.
+add_test(NAME test_serve_soak COMMAND ${SV_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_serve_soak.py $<TARGET_FILE:supervox>
+         ${CMAKE_CURRENT_BINARY_DIR}/serve_soak_work 15)
+set_tests_properties(test_serve_soak PROPERTIES TIMEOUT 300 PROCESSORS 2)
