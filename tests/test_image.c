@@ -93,10 +93,20 @@ static void same_bytes_as_oiio(int w, int h, int c, unsigned seed)
   unsigned char *ba = slurp(in_dir(a), &na), *bb = slurp(in_dir(b), &nb);
   CHECK(ba && bb && na == nb && memcmp(ba, bb, na) == 0, "%dx%d, %d channels: %zu bytes by libpng, %zu by OpenImageIO", w,
         h, c, na, nb);
-  void *bm = NULL; /* in memory, for the server: the file's bytes */
+  void *bm = NULL; /* in memory, for the server: the file's pixels, compressed for speed */
   REQUIRE_OK(sv_image_encode("png", w, h, c, px, &bm, &nm));
-  CHECK(ba && nm == na && memcmp(bm, ba, na) == 0, "%dx%d, %d channels: %zu bytes in memory, %zu in the file", w, h, c,
-        nm, na);
+  char m[64];
+  snprintf(m, sizeof m, "memory_%dx%dx%d.png", w, h, c);
+  FILE *f = fopen(in_dir(m), "wb");
+  REQUIRE_OK(f && fwrite(bm, 1, nm, f) == nm && fclose(f) == 0 ? SV_OK : SV_ERR_IO);
+  float *pa = NULL, *pm = NULL;
+  int wa, ha, ca, wm, hm, cm;
+  REQUIRE_OK(sv_image_read(in_dir(a), &wa, &ha, &ca, &pa));
+  REQUIRE_OK(sv_image_read(in_dir(m), &wm, &hm, &cm, &pm));
+  CHECK(wa == wm && ha == hm && ca == cm && !memcmp(pa, pm, sizeof(float) * (size_t)wa * ha * ca),
+        "%dx%d, %d channels: the PNG in memory is not the file's pixels", w, h, c);
+  free(pa);
+  free(pm);
   free(bm);
   free(ba);
   free(bb);

@@ -21,8 +21,9 @@ extern "C" {
 
 /* Writes atomically; the format follows the extension (.png, .exr, .tif, .jpg, ...). */
 SV_API sv_status sv_image_write(const char *path, int width, int height, int channels, const float *pixels);
-/* The file sv_image_write would write for format ("png"), into malloc'ed memory (*bytes; free
- * it): for answering over a network. SV_ERR_UNSUPPORTED for another format. */
+/* The pixels sv_image_write would write for format ("png"), into malloc'ed memory (*bytes; free
+ * it): for answering over a network, so compressed for speed (zlib level 1, run lengths after a
+ * SUB filter), not the file's bytes. SV_ERR_UNSUPPORTED for another format. */
 SV_API sv_status sv_image_encode(const char *format, int width, int height, int channels, const float *pixels,
                                  void **bytes, size_t *size);
 /* Reads any format OpenImageIO reads (a PNG known by its signature, whatever its name);

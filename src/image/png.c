@@ -23,6 +23,7 @@ typedef struct png_job {
   sv_atomic_file *out; /* writing a file, or */
   uint8_t *mem;        /* into memory (out NULL) */
   size_t mem_n, mem_cap;
+  int fast;            /* an answer over a network, not a file: zlib level 1, run lengths after a SUB filter */
   char message[256];   /* libpng's last error */
 } png_job;
 
@@ -87,9 +88,9 @@ static sv_status encode(png_job *job, int width, int height, int channels, const
     return sv_error(SV_ERR_EXTERNAL, "%s: libpng: %s", job->path, job->message);
   }
   png_set_write_fn(png, job, on_write, on_flush);
-  png_set_compression_level(png, PNG_COMPRESSION_LEVEL);
-  png_set_compression_strategy(png, Z_DEFAULT_STRATEGY);
-  png_set_filter(png, PNG_FILTER_TYPE_BASE, PNG_NO_FILTERS);
+  png_set_compression_level(png, job->fast ? 1 : PNG_COMPRESSION_LEVEL);
+  png_set_compression_strategy(png, job->fast ? Z_RLE : Z_DEFAULT_STRATEGY);
+  png_set_filter(png, PNG_FILTER_TYPE_BASE, job->fast ? PNG_FILTER_SUB : PNG_NO_FILTERS);
   png_set_IHDR(png, info, (png_uint_32)width, (png_uint_32)height, 8, color_type_of(channels), PNG_INTERLACE_NONE,
                PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
   png_set_oFFs(png, info, 0, 0, PNG_OFFSET_PIXEL);
@@ -132,7 +133,7 @@ sv_status sv_png_encode(int width, int height, int channels, const float *pixels
            "PNG in memory: bad image shape %dx%d with %d channels", width, height, channels);
   uint8_t *row = malloc((size_t)width * (size_t)channels);
   SV_CHECK(row, SV_ERR_NOMEM, "PNG in memory: out of memory for a row of %d pixels", width);
-  png_job job = {.path = "PNG in memory"};
+  png_job job = {.path = "PNG in memory", .fast = 1};
   const sv_status st = encode(&job, width, height, channels, pixels, row);
   free(row);
   if (st != SV_OK) {

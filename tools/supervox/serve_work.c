@@ -174,23 +174,35 @@ static sv_status encode(image_format f, int w, int h, int channels, const float 
 static float *upscale(const float *src, int sw, int sh, int w, int h)
 {
   float *out = malloc(sizeof(float) * 4 * (size_t)w * (size_t)h);
-  if (!out)
+  int *x0 = malloc(sizeof(int) * 2 * (size_t)w);
+  float *fx = malloc(sizeof(float) * (size_t)w);
+  if (!out || !x0 || !fx) {
+    free(out);
+    free(x0);
+    free(fx);
     return NULL;
+  }
+  for (int x = 0; x < w; ++x) { /* the columns' sources once, not per row */
+    const double u = fmin(fmax((x + 0.5) * sw / w - 0.5, 0), sw - 1);
+    x0[2 * x] = (int)u;
+    x0[2 * x + 1] = (int)u + 1 < sw ? (int)u + 1 : (int)u;
+    fx[x] = (float)(u - (int)u);
+  }
   for (int y = 0; y < h; ++y) {
     const double v = fmin(fmax((y + 0.5) * sh / h - 0.5, 0), sh - 1);
     const int y0 = (int)v, y1 = y0 + 1 < sh ? y0 + 1 : y0;
-    const double fy = v - y0;
+    const float fy = (float)(v - y0);
+    const float *r0 = src + 4 * (size_t)y0 * sw, *r1 = src + 4 * (size_t)y1 * sw;
+    float *o = out + 4 * (size_t)y * w;
     for (int x = 0; x < w; ++x) {
-      const double u = fmin(fmax((x + 0.5) * sw / w - 0.5, 0), sw - 1);
-      const int x0 = (int)u, x1 = x0 + 1 < sw ? x0 + 1 : x0;
-      const double fx = u - x0;
-      for (int c = 0; c < 4; ++c) {
-        const double a = src[4 * ((size_t)y0 * sw + x0) + c], b = src[4 * ((size_t)y0 * sw + x1) + c];
-        const double d = src[4 * ((size_t)y1 * sw + x0) + c], e = src[4 * ((size_t)y1 * sw + x1) + c];
-        out[4 * ((size_t)y * w + x) + c] = (float)((1 - fy) * ((1 - fx) * a + fx * b) + fy * ((1 - fx) * d + fx * e));
-      }
+      const float *a = r0 + 4 * x0[2 * x], *b = r0 + 4 * x0[2 * x + 1], *d = r1 + 4 * x0[2 * x], *e = r1 + 4 * x0[2 * x + 1];
+      const float f = fx[x];
+      for (int c = 0; c < 4; ++c)
+        o[4 * x + c] = (1 - fy) * ((1 - f) * a[c] + f * b[c]) + fy * ((1 - f) * d[c] + f * e[c]);
     }
   }
+  free(x0);
+  free(fx);
   return out;
 }
 
