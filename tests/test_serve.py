@@ -338,6 +338,24 @@ def main():
         code, out = s.stop()
         check(code == 0 and 'stopped after' in out, 'SIGTERM: exit %s, %s' % (code, out[-300:]))
 
+    # ---- kill -9 while the first request resamples and writes the store: the store stays clean ----
+    import threading
+    for delay in (0.05, 0.3, 0.8):
+        with open('kill.json', 'w') as f:
+            json.dump({'listen': '127.0.0.1:0', 'store': 'store_kill',
+                       'datasets': {'box': {'file': 'box.vtu', 'field': 'smooth', 'resolution': 64}}}, f)
+        s = Server([sv, 'serve', 'kill.json'], 'serve_kill.log')
+        if s.base:
+            t = threading.Thread(target=lambda: s.request('/api/render', json.dumps(dict(VIEW, dataset='box'))))
+            t.daemon = True
+            t.start()
+            time.sleep(delay)
+            os.killpg(s.p.pid, signal.SIGKILL)
+            s.p.wait()
+            t.join(30)
+        r = run(sv, 'store', 'verify', '--store', 'store_kill')
+        check(r.returncode == 0, 'store verify after kill -9 at %g s: %d %s %s' % (delay, r.returncode, r.stdout, r.stderr))
+
     # ---- a token; beyond loopback only with one ----
     s = Server([sv, 'serve', 'box.vtu', '--field', 'smooth', '-r', '24', '--no-store', '--listen', '127.0.0.1:0',
                 '--token', 's3cret'], 'serve_token.log')

@@ -36,6 +36,7 @@ struct serve_http {
   serve_job *head, *tail;
   int queued, closed;
   int rendering;        /* the main thread holds a job */
+  char last_session[128]; /* of the job taken last: the next goes to another client when one waits */
   /* statistics, under lock */
   double started;
   int64_t requests, by_class[6], renders_ok, superseded, refused;
@@ -170,13 +171,23 @@ serve_job *serve_http_next(serve_http *h, int timeout_ms)
   while (!h->head && !h->closed)
     if (pthread_cond_timedwait(&h->ready, &h->lock, &until) == ETIMEDOUT)
       break;
-  serve_job *j = h->head;
+  /* fair between clients: the first job of another session than the last one served, else the
+   * first (a session has at most one waiting, latest-wins; requests without one take turns) */
+  serve_job **at = &h->head, *prev = NULL;
+  for (serve_job **p = &h->head, *before = NULL; *p; before = *p, p = &(*p)->next)
+    if (!(*p)->session[0] || strcmp((*p)->session, h->last_session)) {
+      at = p;
+      prev = before;
+      break;
+    }
+  serve_job *j = *at;
   if (j) {
-    h->head = j->next;
-    if (!h->head)
-      h->tail = NULL;
+    *at = j->next;
+    if (h->tail == j)
+      h->tail = prev;
     --h->queued;
     h->rendering = 1;
+    snprintf(h->last_session, sizeof h->last_session, "%s", j->session);
   }
   pthread_mutex_unlock(&h->lock);
   return j;
