@@ -56,6 +56,9 @@ install(DIRECTORY ${PROJECT_SOURCE_DIR}/include/supervox DESTINATION ${CMAKE_INS
         FILES_MATCHING PATTERN "*.h")
 install(DIRECTORY ${PROJECT_SOURCE_DIR}/docs/ DESTINATION ${CMAKE_INSTALL_DOCDIR} COMPONENT doc)
 install(FILES ${PROJECT_SOURCE_DIR}/README.md DESTINATION ${CMAKE_INSTALL_DOCDIR} COMPONENT doc)
+# The web viewer beside bin/supervox, where `supervox serve` looks for it (bin/../share/supervox/viewer).
+install(FILES ${PROJECT_SOURCE_DIR}/tools/viewer/index.html ${PROJECT_SOURCE_DIR}/tools/viewer/viewer.js
+              ${PROJECT_SOURCE_DIR}/tools/viewer/viewer.css DESTINATION ${CMAKE_INSTALL_DATADIR}/supervox/viewer COMPONENT runtime)
 
 install(EXPORT supervoxTargets NAMESPACE supervox:: DESTINATION ${SV_CMAKE_DIR} COMPONENT development)
 install(EXPORT supervoxStaticTargets NAMESPACE supervox:: DESTINATION ${SV_CMAKE_DIR} COMPONENT development)
