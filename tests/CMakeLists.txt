@@ -114,3 +114,10 @@ add_test(NAME test_layering COMMAND ${SV_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/tes
 add_test(NAME test_serve COMMAND ${SV_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_serve.py $<TARGET_FILE:supervox>
          ${MPIEXEC_EXECUTABLE} ${CMAKE_CURRENT_BINARY_DIR}/serve_work)
 set_tests_properties(test_serve PROPERTIES TIMEOUT 600 PROCESSORS 2)
+
+# The web viewer (issue 15): tools/viewer in headless Chromium through Selenium against a server on
+# 127.0.0.1: drags, the wheel, the transfer-function editor and the controls change the picture, the
+# URL reproduces it, the page's PNG is the API's for the same request. Skipped without a browser.
+add_test(NAME test_viewer COMMAND ${SV_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_viewer.py $<TARGET_FILE:supervox>
+         ${CMAKE_CURRENT_BINARY_DIR}/viewer_work)
+set_tests_properties(test_viewer PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
