@@ -252,8 +252,12 @@ def main():
         check(status == 200 and hi.get('X-Supervox-Quality') == 'interactive' and
               hi.get('X-Supervox-Rendered-Size') == '80x60' and 0 < fast <= still / 4,
               'interactive: %d, %s, %s samples against %d still' % (status, hi.get('X-Supervox-Rendered-Size'), fast, still))
-        c = compare(sv, 'api_box.png', 'api_interactive.png')
-        check(c['rmse'] < 0.03, 'the interactive frame against the still one: rmse %g' % c['rmse'])
+        check(hi.get('X-Supervox-Display-Size') == '160x120', 'interactive display size %s' %
+              hi.get('X-Supervox-Display-Size'))
+        # it is the still frame of half the size a side and twice the step (the lattice's spacing 1/39)
+        s.render('api_half.png', dict(VIEW, dataset='box', size=[80, 60], **{'ray-step': 2 * (1.0 / 39)}))
+        c = compare(sv, 'api_half.png', 'api_interactive.png')
+        check(c['max'] <= 1 / 255, 'the interactive frame against the half-size still one: max %g' % c['max'])
 
         # bad requests: 4xx with {error, where}, never a crash
         bad = [('not JSON', 'nope', 400), ('an array', '[1]', 400), ('no dataset', '{"field": "smooth"}', 400),
@@ -324,7 +328,7 @@ def main():
         check(compare(sv, 'api_box.png', 'api_after.png')['rmse'] == 0, 'the picture moved after bad requests')
         status, _, data = s.request('/api/stats')
         st = json.loads(data) if status == 200 else {}
-        renders_ok = sum(1 for k, v in results.items() if v == 200) + 10  # and the 10 other renders above
+        renders_ok = sum(1 for k, v in results.items() if v == 200) + 11  # and the 11 other renders above
         check(st.get('renders') == renders_ok and st['answers']['4xx'] >= len(bad) and st['superseded'] == 2 and
               st['volumes']['resident'] >= 5 and 0 < st['render_seconds']['p50'] <= st['render_seconds']['max'] and
               st['resident']['bytes'] > 0 and st['in_flight'] == 0, 'stats: %s (want %d renders)' % (data, renders_ok))

@@ -136,18 +136,22 @@ def main():
         for r in res:
             name = 'box%d' % r
             post(base, dict(SCENE, dataset=name, eye=list(rvv.EYE)))  # the volume: resampled or loaded, once
-            view_lat, view_ren = series(base, name, a.requests, lambda i: dict(SCENE, eye=eye_at(7 + 13 * i)))
+            k = a.requests  # the viewpoints of an orbit about the vertical through the look-at point, as --frames
+            view_lat, view_ren = series(base, name, k, lambda i: dict(SCENE, eye=eye_at(360.0 * i / k)))
             tf_lat, _ = series(base, name, a.requests, lambda i: dict(SCENE, eye=list(rvv.EYE2),
                                                                        opacity='-1:0,0:0,%g:0.3,1:0.8' % (0.3 + 0.01 * i)))
-            int_lat, int_ren = series(base, name, a.requests, lambda i: dict(SCENE, eye=eye_at(5 + 13 * i),
-                                                                             quality='interactive'))
+            int_lat, int_ren = series(base, name, k, lambda i: dict(SCENE, eye=eye_at(360.0 * i / k),
+                                                                    quality='interactive'))
             # the bare render (in its process, warm) and a fresh process from the store, same scene
             scene = ['-f', 'smooth', '-r', str(r), '--gradients', 'none', '--store', store, '--size', '512x512',
                      '--eye', ','.join(map(str, rvv.EYE2)), '--at', ','.join(map(str, rvv.AT)),
                      '--up', ','.join(map(str, rvv.UP)), '--fov', str(rvv.FOV), '--colormap', 'cool-to-warm',
                      '--range=-1,1', '--opacity=' + OPACITY, '--opacity-unit', str(rvv.UNIT)]
-            bare = json.loads(subprocess.run([SV, 'render', mesh, *scene, '--repeat', '5', '--json', '-o', 'bare.png'],
-                                             check=True, capture_output=True, text=True).stdout)['seconds']['render']
+            # the same orbit's frames in one warm process: each frame's median of 3, averaged
+            orbit = [x if x != ','.join(map(str, rvv.EYE2)) else ','.join(map(str, rvv.EYE)) for x in scene]
+            bare = json.loads(subprocess.run([SV, 'render', mesh, *orbit, '--frames', str(k), '--orbit', 'z', '--repeat', '3',
+                                              '--json', '-o', 'bare.png'], check=True, capture_output=True,
+                                             text=True).stdout)['seconds']['render'] / k
             fresh = []
             for _ in range(5):
                 t = time.perf_counter()
@@ -178,7 +182,7 @@ def main():
     ms = lambda x: 1e3 * x
     print('%d cells, 512x512, %d requests each, one client (ms; end to end = request to last byte)\n' %
           (a.cells, a.requests))
-    print('| lattice | new viewpoint p50 / p99 | its render p50 | bare render (command, warm) | TF change p50 / p99 | '
+    print('| lattice | new viewpoint p50 / p99 | its render p50 | the same frames, bare (command, warm, mean) | TF change p50 / p99 | '
           'interactive p50 / p99 | interactive render p50 | fresh `supervox render` from the store | VTK fixed-point, warm |')
     print('|---|---|---|---|---|---|---|---|---|')
     for r, vl, vr, tl, il, ir, bare, fresh, vtk in rows:

@@ -169,64 +169,25 @@ static sv_status encode(image_format f, int w, int h, int channels, const float 
   return st;
 }
 
-/* A premultiplied RGBA image rendered at a coarser size, resized to w x h (bilinear, pixel
- * centres): what an interactive frame shows. */
-static float *upscale(const float *src, int sw, int sh, int w, int h)
-{
-  float *out = malloc(sizeof(float) * 4 * (size_t)w * (size_t)h);
-  int *x0 = malloc(sizeof(int) * 2 * (size_t)w);
-  float *fx = malloc(sizeof(float) * (size_t)w);
-  if (!out || !x0 || !fx) {
-    free(out);
-    free(x0);
-    free(fx);
-    return NULL;
-  }
-  for (int x = 0; x < w; ++x) { /* the columns' sources once, not per row */
-    const double u = fmin(fmax((x + 0.5) * sw / w - 0.5, 0), sw - 1);
-    x0[2 * x] = (int)u;
-    x0[2 * x + 1] = (int)u + 1 < sw ? (int)u + 1 : (int)u;
-    fx[x] = (float)(u - (int)u);
-  }
-  for (int y = 0; y < h; ++y) {
-    const double v = fmin(fmax((y + 0.5) * sh / h - 0.5, 0), sh - 1);
-    const int y0 = (int)v, y1 = y0 + 1 < sh ? y0 + 1 : y0;
-    const float fy = (float)(v - y0);
-    const float *r0 = src + 4 * (size_t)y0 * sw, *r1 = src + 4 * (size_t)y1 * sw;
-    float *o = out + 4 * (size_t)y * w;
-    for (int x = 0; x < w; ++x) {
-      const float *a = r0 + 4 * x0[2 * x], *b = r0 + 4 * x0[2 * x + 1], *d = r1 + 4 * x0[2 * x], *e = r1 + 4 * x0[2 * x + 1];
-      const float f = fx[x];
-      for (int c = 0; c < 4; ++c)
-        o[4 * x + c] = (1 - fy) * ((1 - f) * a[c] + f * b[c]) + fy * ((1 - f) * d[c] + f * e[c]);
-    }
-  }
-  free(x0);
-  free(fx);
-  return out;
-}
-
-/* Rank 0's rendered picture (w x h, rendered at cam's size) as the format's bytes, with the
- * answer's headers. */
+/* Rank 0's rendered picture (at cam's size: an interactive frame's is half the requested one a
+ * side, for the client to show at the requested size) as the format's bytes, with the answer's
+ * headers. */
 static void answer_image(serve_state *s, const sv_camera *cam, const view *v, float *rgba, int interactive,
                          image_format format, const sv_source *src, const sv_frame_stats *fs, double t_volume,
                          serve_answer *a)
 {
   const double t = sv_time_now();
-  const int w = v->width, h = v->height;
-  float *full = cam->width == w && cam->height == h ? rgba : upscale(rgba, cam->width, cam->height, w, h);
+  const int w = cam->width, h = cam->height;
   float *rgb = format == FORMAT_EXR ? NULL : malloc(sizeof(float) * 3 * (size_t)w * (size_t)h);
   void *bytes = NULL;
   size_t n = 0;
-  sv_status st = full && (rgb || format == FORMAT_EXR) ? SV_OK : sv_error(SV_ERR_NOMEM, "out of memory for a %dx%d image", w, h);
+  sv_status st = rgb || format == FORMAT_EXR ? SV_OK : sv_error(SV_ERR_NOMEM, "out of memory for a %dx%d image", w, h);
   if (st == SV_OK && format == FORMAT_EXR) { /* premultiplied RGBA, as supervox render writes EXR */
-    st = encode(format, w, h, 4, full, &bytes, &n);
+    st = encode(format, w, h, 4, rgba, &bytes, &n);
   } else if (st == SV_OK) {
-    sv_image_over_background(full, w, h, v->background, rgb);
+    sv_image_over_background(rgba, w, h, v->background, rgb);
     st = encode(format, w, h, 3, rgb, &bytes, &n);
   }
-  if (full != rgba)
-    free(full);
   free(rgb);
   if (st != SV_OK) {
     serve_answer_error(a, 500, "encode", sv_last_error());
@@ -241,9 +202,9 @@ static void answer_image(serve_state *s, const sv_camera *cam, const view *v, fl
   snprintf(a->headers, sizeof a->headers,
            "X-Supervox-Origin: %s\nX-Supervox-Seconds-Volume: %.6f\nX-Supervox-Seconds-Render: %.6f\n"
            "X-Supervox-Seconds-Encode: %.6f\nX-Supervox-Ranks: %d\nX-Supervox-Samples: %lld\n"
-           "X-Supervox-Quality: %s\nX-Supervox-Rendered-Size: %dx%d\n",
+           "X-Supervox-Quality: %s\nX-Supervox-Rendered-Size: %dx%d\nX-Supervox-Display-Size: %dx%d\n",
            sv_origin_name(r->origin), t_volume, fs->seconds, sv_time_now() - t, s->size, (long long)fs->render.samples,
-           interactive ? "interactive" : "still", cam->width, cam->height);
+           interactive ? "interactive" : "still", cam->width, cam->height, v->width, v->height);
 }
 
 void serve_render(serve_state *s, char *body, serve_answer *a)

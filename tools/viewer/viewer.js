@@ -67,6 +67,8 @@
                opacity: state.opacity.map(([v, a]) => `${round(v)}:${round(a)}`).join(',')};
     if (state.shade)
       b.shade = true;
+    if (dragged)
+      b.quality = 'interactive'; // while a drag goes on: a quarter of the samples, shown at full size
     return b;
   }
   function toHash(b) {
@@ -78,7 +80,7 @@
 
   // At most one request in flight and one pending: a pending flag, not a queue, so what is sent
   // when the in-flight one returns is always the newest state.
-  let inFlight = false, pending = false, shown = null, serial = 0;
+  let inFlight = false, pending = false, shown = null, serial = 0, dragged = false;
   function changed() {
     drawEditor();
     drawScalarBar();
@@ -102,6 +104,8 @@
         say(`render failed (${r.status}): ${j.error || r.statusText}`, true);
       } else {
         const url = URL.createObjectURL(await r.blob());
+        ui.view.style.width = `${b.size[0]}px`; // an interactive frame comes at half the size: shown at full
+        ui.view.style.aspectRatio = `${b.size[0]} / ${b.size[1]}`;
         await new Promise((done) => { ui.view.onload = ui.view.onerror = done; ui.view.src = url; });
         if (shown)
           URL.revokeObjectURL(shown.url);
@@ -177,10 +181,17 @@
     }
     p.x = e.clientX;
     p.y = e.clientY;
+    dragged = true;
     changed();
   });
   for (const type of ['pointerup', 'pointercancel'])
-    ui.view.addEventListener(type, (e) => pointers.delete(e.pointerId));
+    ui.view.addEventListener(type, (e) => {
+      pointers.delete(e.pointerId);
+      if (dragged && pointers.size === 0) { // the drag is over: the still frame of where it ended
+        dragged = false;
+        changed();
+      }
+    });
   ui.view.addEventListener('contextmenu', (e) => e.preventDefault()); // right-drag pans
   ui.view.addEventListener('wheel', (e) => {
     e.preventDefault();
