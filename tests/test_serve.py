@@ -179,6 +179,14 @@ def main():
         r = run(sv, 'render', 'box.vtu', '-r', '40', '--gradients', 'central', '--no-store', *cli_args(v), '-o',
                 'cli_%s.png' % k)
         check(r.returncode == 0, 'render %s: %s' % (k, r.stderr))
+    PRESET = [{'Name': 'two', 'RGBPoints': [-1, 0, 0, 1, 0, 1, 1, 1, 1, 1, 0, 0],
+               'Points': [-1, 0, 0.5, 0, 0, 0.1, 0.5, 0, 1, 0.9, 0.5, 0]}]
+    with open('preset.json', 'w') as f:
+        json.dump(PRESET, f)
+    preset_view = {k: v for k, v in VIEW.items() if k != 'opacity'}
+    r = run(sv, 'render', 'box.vtu', '-r', '40', '--gradients', 'central', '--no-store', *cli_args(preset_view),
+            '--preset', 'preset.json', '-o', 'cli_preset.png')
+    check(r.returncode == 0, 'render with a preset: %s' % r.stderr)
     r = run(sv, 'render', 'box.vtu', '-r', '40', '--gradients', 'central', '--no-store', *cli_args(VIEW), '-o',
             'cli_box.exr')
     check(r.returncode == 0, 'render exr: %s' % r.stderr)
@@ -259,6 +267,16 @@ def main():
         c = compare(sv, 'api_half.png', 'api_interactive.png')
         check(c['max'] <= 1 / 255, 'the interactive frame against the half-size still one: max %g' % c['max'])
 
+        # a ParaView preset inline: the picture of the same preset as a file
+        s.render('api_preset.png', dict(preset_view, dataset='box', preset=PRESET))
+        c = compare(sv, 'cli_preset.png', 'api_preset.png')
+        check(c['max'] <= 1 / 255, 'an inline preset against --preset FILE: max %g' % c['max'])
+        status, _, data = s.request('/api/render', json.dumps({'dataset': 'box', 'preset': {'RGBPoints': [0, 1]}}))
+        err = error_of(status, data, 400, 'a broken inline preset')
+        check('inline preset' in err and '/tmp' not in err, 'a broken preset is named as the request\'s: %s' % err)
+        leftovers = [f for f in os.listdir(os.environ.get('TMPDIR', '/tmp')) if f.startswith('supervox-preset-')]
+        check(not leftovers, 'inline presets left behind: %s' % leftovers)
+
         # bad requests: 4xx with {error, where}, never a crash
         bad = [('not JSON', 'nope', 400), ('an array', '[1]', 400), ('no dataset', '{"field": "smooth"}', 400),
                ('unknown dataset', '{"dataset": "nosuch"}', 404),
@@ -328,7 +346,7 @@ def main():
         check(compare(sv, 'api_box.png', 'api_after.png')['rmse'] == 0, 'the picture moved after bad requests')
         status, _, data = s.request('/api/stats')
         st = json.loads(data) if status == 200 else {}
-        renders_ok = sum(1 for k, v in results.items() if v == 200) + 11  # and the 11 other renders above
+        renders_ok = sum(1 for k, v in results.items() if v == 200) + 12  # and the 12 other renders above
         check(st.get('renders') == renders_ok and st['answers']['4xx'] >= len(bad) and st['superseded'] == 2 and
               st['volumes']['resident'] >= 5 and 0 < st['render_seconds']['p50'] <= st['render_seconds']['max'] and
               st['resident']['bytes'] > 0 and st['in_flight'] == 0, 'stats: %s (want %d renders)' % (data, renders_ok))
@@ -403,6 +421,13 @@ def main():
         check(compare(sv, 'api3_box.png', 'api3_after.png')['rmse'] == 0, 'the ranks went on after a failure')
         code, out = s.stop(ranks=True)
         check(code == 0 and 'stopped after' in out, 'SIGTERM at 3 ranks: exit %s, %s' % (code, out[-300:]))
+    s = Server([mpiexec, '--oversubscribe', '-n', '3', sv, 'serve', 'serve.json', '--compositing', 'binary-swap',
+                '--no-store'], 'serve3_swap.log', env=env)
+    if s.base:
+        s.render('api3_swap.png', dict(VIEW, dataset='box'))
+        c = compare(sv, 'cli_box.png', 'api3_swap.png')
+        check(c['max'] <= 1 / 255, 'binary swap at 3 ranks against one process: max %g' % c['max'])
+        s.stop(ranks=True)
 
     print('%d checks, %d failure(s)' % (checks[0], len(failures)))
     return 1 if failures else 0

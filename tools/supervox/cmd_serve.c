@@ -83,6 +83,7 @@ static void follow(serve_state *s, const cli_mpi *mpi)
 int cmd_serve(int argc, char **argv)
 {
   const char *listen = NULL, *store = NULL, *memory = NULL, *field = NULL, *res = NULL, *counts = NULL, *token = NULL;
+  const char *compositing = NULL;
   int no_store = 0;
   cli_option opts[] = {
     {"listen", 'l', CLI_STRING, &listen, NULL, "HOST:PORT", "address to listen on (default 127.0.0.1:8080; port 0: any free one)", 1, 0},
@@ -93,6 +94,7 @@ int cmd_serve(int argc, char **argv)
     {"memory", 'm', CLI_STRING, &memory, NULL, "SIZE", "bytes of resident volumes per rank, least recently used out first (default 2G)", 1, 0},
     {"store", 0, CLI_STRING, &store, NULL, "DIR", "volume store (default $SUPERVOX_STORE, else $XDG_CACHE_HOME/supervox, else ~/.cache/supervox)", 1, 0},
     {"no-store", 0, CLI_FLAG, &no_store, NULL, NULL, "neither read nor write the store", 1, 0},
+    {"compositing", 0, CLI_STRING, &compositing, NULL, "HOW", "with several MPI ranks: direct (default; with load repartition) or binary-swap", 1, 0},
     {0},
   };
   const cli_command cmd = {"serve", "CONFIG.json   or   supervox serve FILE... [options]",
@@ -120,6 +122,10 @@ int cmd_serve(int argc, char **argv)
     bad = 2;
   if (no_store)
     c.no_store = 1;
+  if (!bad && compositing && sv_compositing_parse(compositing, &c.compositing) != SV_OK) {
+    cli_say("supervox serve: --compositing must be direct or binary-swap\n");
+    bad = 2;
+  }
   if (!bad && memory) {
     char *end;
     const double v = strtod(memory, &end);

@@ -38,6 +38,7 @@ typedef struct serve_config {
   char *store;         /* NULL: the default store */
   int no_store;
   int64_t memory;      /* bytes of resident volumes (per rank) */
+  sv_par_compositing compositing; /* over ranks: direct send (with repartition) or binary swap (k-d boxes) */
   serve_limits limits;
   int ndatasets;
   serve_dataset *datasets;

@@ -244,7 +244,7 @@ int serve_config_read(const char *path, serve_config *c)
   int r = 0;
   const cJSON *v;
   static const char *const known[] = {"listen", "token", "store", "no-store", "no_store", "memory", "limits",
-                                      "datasets", NULL};
+                                      "datasets", "compositing", NULL};
   if (!cJSON_IsObject(root)) {
     cli_say("supervox serve: %s: the configuration must be an object\n", path);
     r = 2;
@@ -255,7 +255,8 @@ int serve_config_read(const char *path, serve_config *c)
     for (int k = 0; known[k]; ++k)
       ok |= !strcmp(v->string, known[k]);
     if (!ok && !r) {
-      cli_say("supervox serve: %s: unknown key \"%s\" (listen, token, store, no-store, memory, limits, datasets)\n",
+      cli_say("supervox serve: %s: unknown key \"%s\" (listen, token, store, no-store, memory, compositing, limits, "
+              "datasets)\n",
               path, v->string);
       r = 2;
     }
@@ -266,6 +267,11 @@ int serve_config_read(const char *path, serve_config *c)
   const cJSON *datasets = cJSON_GetObjectItemCaseSensitive(root, "datasets");
   if (!r && listen)
     r = serve_config_listen(listen, c);
+  const char *comp = string_of(root, "compositing");
+  if (!r && comp && sv_compositing_parse(comp, &c->compositing) != SV_OK) {
+    cli_say("supervox serve: %s: \"compositing\" is \"direct\" or \"binary-swap\"\n", path);
+    r = 2;
+  }
   if (!r && string_of(root, "token"))
     c->token = strdup(string_of(root, "token"));
   if (!r && store)

@@ -101,15 +101,48 @@ static sv_status dataset_ready(serve_state *s, serve_dataset *d)
   SV_CHECK(!bad, SV_ERR_ARG, "dataset %s: %s", d->name, said);
   o.store = s->store;
   o.cache = s->cache;
+  const int swap = s->config->compositing == SV_PAR_BINARY_SWAP; /* needs a box of supervoxels per rank */
+  o.ownership = swap ? SV_PAR_KD : SV_PAR_ROUND_ROBIN;
   SV_CALL(sv_source_create_file(s->comm, d->file, &o, &d->source));
   sv_frame_options fo;
   sv_frame_options_init(&fo);
-  fo.rebalance = s->size > 1;
+  fo.compositing = s->config->compositing;
+  fo.rebalance = s->size > 1 && !swap;
   return sv_frame_create(s->comm, &fo, &d->frame);
 }
 
 /* The keys of a request that are the server's, not the render command's options. */
-static const char *const server_keys[] = {"dataset", "format", "session", "quality", NULL};
+static const char *const server_keys[] = {"dataset", "format", "session", "quality", "preset", NULL};
+
+/* A preset given inline (a ParaView preset object, or a list of them) as a file of this rank's
+ * for the transfer-function reader; "" when there is none. A string is refused: requests never
+ * name files. */
+static int inline_preset(const cJSON *p, char *path, size_t cap, serve_answer *a)
+{
+  path[0] = '\0';
+  if (!p)
+    return 1;
+  if (!cJSON_IsObject(p) && !cJSON_IsArray(p)) {
+    serve_answer_error(a, 400, "preset", "give a preset inline, as ParaView's JSON object (requests never name files)");
+    return 0;
+  }
+  const char *tmp = getenv("TMPDIR");
+  snprintf(path, cap, "%s/supervox-preset-XXXXXX.json", tmp && *tmp ? tmp : "/tmp");
+  const int fd = mkstemps(path, 5);
+  char *text = fd >= 0 ? cJSON_PrintUnformatted(p) : NULL;
+  const size_t n = text ? strlen(text) : 0;
+  const int ok = text && write(fd, text, n) == (ssize_t)n;
+  free(text);
+  if (fd >= 0)
+    close(fd);
+  if (!ok) {
+    if (fd >= 0)
+      unlink(path);
+    path[0] = '\0';
+    serve_answer_error(a, 500, "preset", "cannot keep the preset for reading");
+  }
+  return ok;
+}
 
 /* The request's options, as the render command's: field, component, step and the picture. */
 typedef struct render_request {
@@ -210,7 +243,7 @@ static void answer_image(serve_state *s, const sv_camera *cam, const view *v, fl
 void serve_render(serve_state *s, char *body, serve_answer *a)
 {
   memset(a, 0, sizeof *a);
-  char said[2048] = "";
+  char said[2048] = "", preset[4096] = "";
   cJSON *req = NULL;
   json_argv b = {{NULL}, 0};
   sv_transfer *tf = NULL;
@@ -240,11 +273,12 @@ void serve_render(serve_state *s, char *body, serve_answer *a)
     serve_answer_error(a, 400, "quality", "the quality is \"still\" (the default) or \"interactive\"");
     goto done;
   }
-  if (cJSON_GetObjectItemCaseSensitive(req, "help") || cJSON_GetObjectItemCaseSensitive(req, "preset")) {
-    serve_answer_error(a, 400, cJSON_GetObjectItemCaseSensitive(req, "help") ? "help" : "preset",
-                       "not a request key here (a preset names a file, which requests never do)");
+  if (cJSON_GetObjectItemCaseSensitive(req, "help")) {
+    serve_answer_error(a, 400, "help", "not a request key (docs/server.md lists them)");
     goto done;
   }
+  if (!inline_preset(cJSON_GetObjectItemCaseSensitive(req, "preset"), preset, sizeof preset, a))
+    goto done;
   render_request q;
   view v;
   cli_capture(said, sizeof said);
@@ -256,6 +290,8 @@ void serve_render(serve_state *s, char *body, serve_answer *a)
     serve_answer_error(a, 400, "options", st != SV_OK ? sv_last_error() : said);
     goto done;
   }
+  if (preset[0])
+    v.preset = preset;
   const serve_limits *lim = &s->config->limits;
   if (v.width > lim->side || v.height > lim->side || (int64_t)v.width * v.height > lim->pixels) {
     snprintf(said, sizeof said, "%dx%d is beyond this server's limits (sides up to %d, %lld pixels)", v.width,
@@ -283,6 +319,8 @@ void serve_render(serve_state *s, char *body, serve_answer *a)
   st = isfinite(rg[0]) && isfinite(rg[1]) ? SV_OK : sv_error(SV_ERR_RANGE, "'%s' has no finite values to render", vol->field);
   if (st == SV_OK)
     st = view_transfer(&v, sv_source_layout(d->source)->bounds, rg, &tf);
+  if (st != SV_OK && preset[0] && !strncmp(sv_last_error(), preset, strlen(preset))) /* our file, its fault */
+    st = sv_error(SV_ERR_ARG, "the inline preset%s", sv_last_error() + strlen(preset));
   view cast = v; /* what is cast: an interactive frame has half the pixels a side and twice the step */
   if (interactive) {
     cast.width = (v.width + 1) / 2;
@@ -322,6 +360,8 @@ void serve_render(serve_state *s, char *body, serve_answer *a)
     answer_image(s, &cam, &v, rgba, interactive, format, d->source, &fs, t_volume, a);
   }
 done:
+  if (preset[0])
+    unlink(preset);
   cli_capture(NULL, 0);
   json_argv_free(&b);
   cJSON_Delete(req);
