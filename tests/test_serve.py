@@ -220,6 +220,13 @@ def main():
         c = compare(sv, 'cli_box.png', 'api_box.png')
         check(c['max'] <= 1 / 255, 'POST /api/render against supervox render: max %g' % c['max'])
         check(h1.get('X-Supervox-Origin') in ('resampled', 'store'), 'first render origin %s' % h1.get('X-Supervox-Origin'))
+        # the issue's own example form: opacity as points
+        s.render('api_points.png', dict(VIEW, dataset='box', opacity=[[-1, 0], [0, 0], [0.5, 0.3], [1, 0.8]]))
+        check(compare(sv, 'api_box.png', 'api_points.png')['rmse'] == 0, 'opacity as points is not opacity as text')
+        status, _, data = s.request('/api/datasets/box')
+        stored = json.loads(data).get('stored', []) if status == 200 else []
+        check(any(e.get('field') == 'smooth' and e.get('lattice') == [40, 40, 40] and e.get('bytes', 0) > 0
+                  for e in stored), 'what the store holds of box: %s' % stored)
         _, h2 = s.render('api_box2.png', dict(VIEW, dataset='box', azimuth=120))
         check(h2.get('X-Supervox-Origin') == 'resident', 'a new viewpoint: origin %s' % h2.get('X-Supervox-Origin'))
         _, _ = s.render('api_shaded.png', dict(VIEW, dataset='box', shade=True))
@@ -346,7 +353,7 @@ def main():
         check(compare(sv, 'api_box.png', 'api_after.png')['rmse'] == 0, 'the picture moved after bad requests')
         status, _, data = s.request('/api/stats')
         st = json.loads(data) if status == 200 else {}
-        renders_ok = sum(1 for k, v in results.items() if v == 200) + 12  # and the 12 other renders above
+        renders_ok = sum(1 for k, v in results.items() if v == 200) + 13  # and the 13 other renders above
         check(st.get('renders') == renders_ok and st['answers']['4xx'] >= len(bad) and st['superseded'] == 2 and
               st['volumes']['resident'] >= 5 and 0 < st['render_seconds']['p50'] <= st['render_seconds']['max'] and
               st['resident']['bytes'] > 0 and st['in_flight'] == 0, 'stats: %s (want %d renders)' % (data, renders_ok))

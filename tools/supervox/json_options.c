@@ -51,6 +51,23 @@ static int value_text(const char *key, const cJSON *v, char *buf, size_t cap)
   int i = 0;
   cJSON_ArrayForEach(x, v)
   {
+    if (cJSON_IsArray(x)) { /* points: [[-1, 0], [0.5, 0.3]] is -1:0,0.5:0.3 (opacity) */
+      const cJSON *y;
+      int j = 0;
+      cJSON_ArrayForEach(y, x)
+      {
+        if (!cJSON_IsNumber(y))
+          return 0;
+        const int k = snprintf(buf + at, cap - at, "%s%.17g", j++ ? ":" : i ? "," : "", y->valuedouble);
+        if (k < 0 || (size_t)k >= cap - at)
+          return 0;
+        at += (size_t)k;
+      }
+      if (j == 0)
+        return 0;
+      ++i;
+      continue;
+    }
     if (!cJSON_IsNumber(x))
       return 0;
     const int k = snprintf(buf + at, cap - at, "%s%.17g", i++ ? sep : "", x->valuedouble);
@@ -88,7 +105,7 @@ sv_status json_argv_options(json_argv *b, const cJSON *o, const char *where, con
       continue;
     }
     SV_CHECK(value_text(key, v, text, sizeof text), SV_ERR_ARG,
-             "%s: \"%s\" must be a string, a number, true/false or an array of numbers", where, key);
+             "%s: \"%s\" must be a string, a number, true/false, an array of numbers or of points", where, key);
     SV_CHECK(json_argv_push(b, name) && json_argv_push(b, text), SV_ERR_RANGE, "%s: too many options", where);
   }
   return SV_OK;

@@ -2,7 +2,8 @@
  * a command line says. A key is a long option (underscores or dashes); a value that is an array
  * becomes comma-separated ("eye": [1, 2, 3] is --eye 1,2,3), except size ([w, h] is WxH),
  * resolution and supervoxels ([a, b, c] is AxBxC); true is a flag, false leaves it out. JSON
- * may carry // and block comments. */
+ * may carry // and block comments. A list of lists of numbers is points, "v:a,v:a"
+ * ("opacity": [[-1, 0], [1, 0.8]] is --opacity -1:0,1:0.8). */
 #pragma once
 
 #include "supervox/status.h"

@@ -537,6 +537,32 @@ void serve_dataset_describe(serve_state *s, serve_dataset *d, serve_answer *a)
     cJSON_AddStringToObject(res, "origin", sv_origin_name(r->origin));
     cJSON_AddNumberToObject(res, "supervoxels", sv_source_layout(d->source)->n);
   }
+  if (j && s->store) { /* what the store holds of this file: its entries' fields, lattices and sizes */
+    char real[4096];
+    sv_store_item *items = NULL;
+    int n = 0;
+    cJSON *stored = cJSON_AddArrayToObject(j, "stored");
+    if (realpath(d->file, real) && sv_store_list(s->store, &items, &n) == SV_OK) {
+      for (int i = 0; i < n; ++i) {
+        sv_store_entry *e = NULL;
+        if (items[i].no_index || sv_store_peek_entry(s->store, &items[i].key, &e) != SV_OK)
+          continue;
+        if (!strcmp(sv_store_entry_source(e), real)) {
+          const sv_layout *l = sv_store_entry_layout(e);
+          cJSON *x = cJSON_CreateObject();
+          cJSON_AddStringToObject(x, "field", sv_store_entry_field(e));
+          const double dims[3] = {(double)l->global_dims[0], (double)l->global_dims[1], (double)l->global_dims[2]};
+          cJSON_AddItemToObject(x, "lattice", numbers(dims, 3));
+          cJSON_AddNumberToObject(x, "supervoxels", l->n);
+          cJSON_AddNumberToObject(x, "bytes", (double)sv_store_entry_bytes(e));
+          cJSON_AddItemToArray(stored, x);
+        }
+        sv_store_entry_close(&e);
+      }
+    }
+    free(items);
+    sv_error_clear(); /* a listing that fails says nothing is stored, not that the dataset is broken */
+  }
   if (j) {
     sv_cache_stats cs;
     sv_cache_stats_get(s->cache, &cs);
