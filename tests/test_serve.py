@@ -294,6 +294,7 @@ def main():
                ('NaN eye', '{"dataset": "box", "eye": "nan,0,0", "at": [0, 0, 0]}', 400),
                ('absurd size', '{"dataset": "box", "size": [100000, 2]}', 400),
                ('over the limits', '{"dataset": "box", "size": [1000, 1000]}', 400),
+               ('an endless ray step', '{"dataset": "box", "ray-step": 1e-12}', 400),
                ('unknown field', '{"dataset": "box", "field": "nosuch"}', 404),
                ('step beyond', '{"dataset": "series", "step": 7}', 400),
                ('format', '{"dataset": "box", "format": "gif"}', 400),

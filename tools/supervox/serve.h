@@ -29,6 +29,7 @@ typedef struct serve_limits {
   int side;            /* pixels of an image side */
   int64_t pixels;      /* pixels of an image */
   int queue;           /* render jobs waiting; more are answered 503 */
+  int64_t samples;     /* of a request, at most: rays times steps through the whole volume (its time) */
 } serve_limits;
 
 typedef struct serve_config {

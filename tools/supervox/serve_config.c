@@ -29,7 +29,7 @@ static void defaults(serve_config *c)
   snprintf(c->host, sizeof c->host, "127.0.0.1");
   c->port = 8080;
   c->memory = (int64_t)2 << 30;
-  c->limits = (serve_limits){(size_t)1 << 20, 8192, (int64_t)64 << 20, 64};
+  c->limits = (serve_limits){(size_t)1 << 20, 8192, (int64_t)64 << 20, 64, (int64_t)100000000000};
 }
 
 int serve_config_listen(const char *text, serve_config *c)
@@ -158,9 +158,9 @@ static int text_of(const cJSON *o, const char *key, char **out, const char *wher
 
 static int read_limits(const cJSON *l, serve_limits *lim, const char *path)
 {
-  const char *keys[4] = {"body", "side", "pixels", "queue"};
-  const double max[4] = {1 << 30, 32768, 1 << 30, 1 << 20};
-  for (int k = 0; k < 4; ++k) {
+  const char *keys[5] = {"body", "side", "pixels", "queue", "samples"};
+  const double max[5] = {1 << 30, 32768, 1 << 30, 1 << 20, 1e15};
+  for (int k = 0; k < 5; ++k) {
     const cJSON *v = cJSON_GetObjectItemCaseSensitive(l, keys[k]);
     if (!v)
       continue;
@@ -174,8 +174,10 @@ static int read_limits(const cJSON *l, serve_limits *lim, const char *path)
       lim->side = (int)v->valuedouble;
     else if (k == 2)
       lim->pixels = (int64_t)v->valuedouble;
-    else
+    else if (k == 3)
       lim->queue = (int)v->valuedouble;
+    else
+      lim->samples = (int64_t)v->valuedouble;
   }
   return 0;
 }

@@ -322,20 +322,25 @@ void serve_render(serve_state *s, char *body, serve_answer *a)
   if (st != SV_OK && preset[0] && !strncmp(sv_last_error(), preset, strlen(preset))) /* our file, its fault */
     st = sv_error(SV_ERR_ARG, "the inline preset%s", sv_last_error() + strlen(preset));
   view cast = v; /* what is cast: an interactive frame has half the pixels a side and twice the step */
+  const sv_layout *l = sv_source_layout(d->source);
+  double finest = INFINITY;
+  for (int i = 0; i < l->n; ++i)
+    for (int k = 0; k < 3; ++k)
+      finest = fmin(finest, l->sv[i].spacing[k]);
   if (interactive) {
     cast.width = (v.width + 1) / 2;
     cast.height = (v.height + 1) / 2;
-    if (cast.render.step == 0) {
-      const sv_layout *l = sv_source_layout(d->source);
-      double h = INFINITY;
-      for (int i = 0; i < l->n; ++i)
-        for (int k = 0; k < 3; ++k)
-          h = fmin(h, l->sv[i].spacing[k]);
-      cast.render.step = 2 * h;
-    } else {
-      cast.render.step *= 2;
-    }
+    cast.render.step = 2 * (cast.render.step == 0 ? finest : cast.render.step);
   }
+  /* the time a request may take: its samples at most, every ray through the whole volume */
+  const double *bb = l->bounds, step = cast.render.step > 0 ? cast.render.step : finest;
+  const double diagonal = sqrt((bb[1] - bb[0]) * (bb[1] - bb[0]) + (bb[3] - bb[2]) * (bb[3] - bb[2]) +
+                               (bb[5] - bb[4]) * (bb[5] - bb[4]));
+  const double samples = (double)cast.width * cast.height * (diagonal / step + 1);
+  if (st == SV_OK && !(samples <= (double)s->config->limits.samples))
+    st = sv_error(SV_ERR_RANGE, "this picture may take %.3g samples (%dx%d rays, steps of %g through %g), beyond the "
+                  "server's limit of %.3g: a larger ray-step or a smaller size",
+                  samples, cast.width, cast.height, step, diagonal, (double)s->config->limits.samples);
   if (st == SV_OK)
     st = view_camera(&cast, sv_source_layout(d->source)->bounds, &cam);
   if (st == SV_OK && s->rank == 0 && !(rgba = malloc(sizeof(float) * 4 * (size_t)cam.width * (size_t)cam.height)))
