@@ -295,6 +295,10 @@ def main():
                ('absurd size', '{"dataset": "box", "size": [100000, 2]}', 400),
                ('over the limits', '{"dataset": "box", "size": [1000, 1000]}', 400),
                ('an endless ray step', '{"dataset": "box", "ray-step": 1e-12}', 400),
+               ('a prefix naming a file', '{"dataset": "box", "p": "/etc/passwd"}', 400),
+               ('a key with a value', '{"dataset": "box", "preset=/etc/passwd": true}', 400),
+               ('a prefix of help', '{"dataset": "box", "he": true}', 400),
+               ('short options in a value', '{"dataset": "box", "shade": "-zq"}', 400),
                ('unknown field', '{"dataset": "box", "field": "nosuch"}', 404),
                ('step beyond', '{"dataset": "series", "step": 7}', 400),
                ('format', '{"dataset": "box", "format": "gif"}', 400),
@@ -311,6 +315,15 @@ def main():
         error_of(status, data, 404, 'volume.vdb of no dataset')
         status, _, data = s.request('/api/datasets/box/volume.vdb?field=nosuch')
         error_of(status, data, 404, 'volume.vdb of no field')
+        status, _, data = s.request('/api/datasets/box/volume.vdb?dataset=series&dataset=series&field=smooth')
+        if check(status == 200, 'volume.vdb of box with dataset=series in the query: %d' % status):
+            with open('served_dup.vdb', 'wb') as f:
+                f.write(data)
+            try:
+                same, diff = same_grids('served_dup.vdb', 'cli_box.vdb')
+                check(same and diff == 0, 'the query\'s dataset won over the path\'s: %s %g' % (same, diff))
+            except ImportError:
+                pass
         status, _, data = s.request('/api/datasets/..%2Fbox.vtu')
         error_of(status, data, 404, 'a path in the URL')
         status, _, data = s.request('/api/nothing')

@@ -101,6 +101,9 @@ static sv_status make(MPI_Comm comm, const char *path, const sv_mesh *m, const c
   }
   if (s->nranks > 1)
     st = sv_par_agree(s->comm, st);
+  if (st == SV_OK && s->nranks > 1 && /* the ranks' views of a growing series agree on its steps */
+      MPI_Allreduce(MPI_IN_PLACE, &s->steps, 1, MPI_INT, MPI_MIN, s->comm) != MPI_SUCCESS)
+    st = sv_error(SV_ERR_MPI, "%s: agreeing on the steps over the ranks failed", s->name);
   if (st != SV_OK) {
     sv_source_destroy(&s);
     return st;

@@ -111,7 +111,7 @@ int cli_parse(const cli_command *cmd, int argc, char **argv, char ***pos, int *n
   }
   lo[n] = (struct option){"help", no_argument, NULL, 'h'};
   shorts[ns] = '\0';
-  optind = 1;
+  optind = 0; /* 0, not 1: glibc then resets its state inside a cluster of short options too */
   opterr = 0;
   int result = 0;
   for (;;) {

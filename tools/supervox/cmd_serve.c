@@ -32,7 +32,7 @@ static int broadcast_job(const cli_mpi *mpi, int *kind, char **body)
   if (head[1] == 0)
     return 1;
   if (mpi->rank != 0 && !(*body = malloc((size_t)head[1])))
-    return 0; /* the broadcast below would then fail everywhere: MPI aborts the job */
+    MPI_Abort(mpi->comm, 1); /* rank 0 would wait in the broadcast below for ever */
   return MPI_Bcast(*body, head[1], MPI_CHAR, 0, mpi->comm) == MPI_SUCCESS;
 }
 

@@ -137,9 +137,10 @@ static void run_job(serve_http *h, serve_job_kind kind, char *body, const char *
   pthread_mutex_lock(&h->lock);
   supersede(h, j.session);
   if (h->closed || h->queued >= h->s->config->limits.queue) {
+    const int closed = h->closed; /* read under the lock */
     pthread_mutex_unlock(&h->lock);
     pthread_cond_destroy(&j.cond);
-    serve_answer_error(a, 503, "queue", h->closed ? "the server is stopping" : "too many requests waiting; try again");
+    serve_answer_error(a, 503, "queue", closed ? "the server is stopping" : "too many requests waiting; try again");
     snprintf(a->headers, sizeof a->headers, "Retry-After: 1\n");
     return;
   }
@@ -232,8 +233,9 @@ static void list_datasets(serve_http *h, serve_answer *a)
     const serve_dataset *d = &h->s->config->datasets[i];
     cJSON *o = cJSON_CreateObject();
     cJSON_AddStringToObject(o, "name", d->name);
-    if (d->field)
-      cJSON_AddStringToObject(o, "field", d->field);
+    const char *field = __atomic_load_n(&d->field, __ATOMIC_ACQUIRE); /* the main thread may be setting it */
+    if (field)
+      cJSON_AddStringToObject(o, "field", field);
     cJSON_AddItemToArray(list, o);
   }
   serve_answer_json(a, 200, cJSON_PrintUnformatted(j));
@@ -452,7 +454,14 @@ static int authorized(serve_http *h, struct MHD_Connection *c)
   if (!token)
     return 1;
   const char *got = MHD_lookup_connection_value(c, MHD_HEADER_KIND, "Authorization");
-  return got && !strncmp(got, "Bearer ", 7) && !strcmp(got + 7, token);
+  if (!got || strncmp(got, "Bearer ", 7))
+    return 0;
+  got += 7;
+  const size_t n = strlen(token), m = strlen(got);
+  unsigned diff = n != m; /* every byte compared: the time tells nothing of how much matched */
+  for (size_t i = 0; i < n; ++i)
+    diff |= (unsigned char)token[i] ^ (unsigned char)(i < m ? got[i] : 0);
+  return diff == 0;
 }
 
 static void route(serve_http *h, struct MHD_Connection *c, const char *url, const char *method, request *q,
@@ -475,7 +484,8 @@ static void route(serve_http *h, struct MHD_Connection *c, const char *url, cons
     cJSON *o = cJSON_CreateObject();
     if (o)
       MHD_get_connection_values(c, MHD_GET_ARGUMENT_KIND, add_query, o);
-    cJSON_DeleteItemFromObjectCaseSensitive(o, "dataset");
+    while (cJSON_GetObjectItemCaseSensitive(o, "dataset")) /* the path's dataset, whatever the query says */
+      cJSON_DeleteItemFromObjectCaseSensitive(o, "dataset");
     cJSON_AddStringToObject(o, "dataset", name);
     char *body = o ? cJSON_PrintUnformatted(o) : NULL;
     cJSON_Delete(o);
@@ -556,6 +566,23 @@ static enum MHD_Result send_answer(struct MHD_Connection *c, serve_answer *a)
   return ret;
 }
 
+/* The statistics of an answer (its latency from t, for renders). */
+static void count_answer(serve_http *h, const char *url, const serve_answer *a, double t)
+{
+  pthread_mutex_lock(&h->lock);
+  ++h->requests;
+  ++h->by_class[a->status / 100 >= 1 && a->status / 100 <= 5 ? a->status / 100 : 5];
+  if (a->status == 409)
+    ++h->superseded;
+  else if (a->status == 503)
+    ++h->refused;
+  if (a->status == 200 && !strcmp(url, "/api/render")) {
+    h->latency[h->nlatency++ % LATENCIES] = sv_time_now() - t;
+    ++h->renders_ok;
+  }
+  pthread_mutex_unlock(&h->lock);
+}
+
 static enum MHD_Result on_request(void *cls, struct MHD_Connection *c, const char *url, const char *method,
                                   const char *version, const char *upload, size_t *upload_size, void **state)
 {
@@ -567,7 +594,22 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *c, const cha
     if (!q)
       return MHD_NO;
     *state = q;
-    return MHD_YES;
+    /* refused before the body is read: no token (the page's files need none), or a body announced
+     * larger than the limit; MHD then discards what the client sends */
+    const char *length = MHD_lookup_connection_value(c, MHD_HEADER_KIND, MHD_HTTP_HEADER_CONTENT_LENGTH);
+    const int get = !strcmp(method, "GET") || !strcmp(method, "HEAD");
+    serve_answer a;
+    memset(&a, 0, sizeof a);
+    if (!authorized(h, c) && !(get && viewer_file(url))) {
+      serve_answer_error(&a, 401, "authorization", "this server needs \"Authorization: Bearer TOKEN\"");
+      snprintf(a.headers, sizeof a.headers, "WWW-Authenticate: Bearer\n");
+    } else if (length && strtod(length, NULL) > (double)h->s->config->limits.body) {
+      serve_answer_error(&a, 413, "body", "the request body is larger than the server's limit");
+    } else {
+      return MHD_YES;
+    }
+    count_answer(h, url, &a, sv_time_now());
+    return send_answer(c, &a);
   }
   if (*upload_size) {
     const size_t n = *upload_size;
@@ -595,18 +637,7 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *c, const cha
   memset(&a, 0, sizeof a);
   const double t = sv_time_now();
   route(h, c, url, method, q, &a);
-  pthread_mutex_lock(&h->lock);
-  ++h->requests;
-  ++h->by_class[a.status / 100 >= 1 && a.status / 100 <= 5 ? a.status / 100 : 5];
-  if (a.status == 409)
-    ++h->superseded;
-  else if (a.status == 503)
-    ++h->refused;
-  if (a.status == 200 && !strcmp(url, "/api/render")) {
-    h->latency[h->nlatency++ % LATENCIES] = sv_time_now() - t;
-    ++h->renders_ok;
-  }
-  pthread_mutex_unlock(&h->lock);
+  count_answer(h, url, &a, t);
   return send_answer(c, &a);
 }
 
@@ -638,7 +669,7 @@ sv_status serve_http_start(serve_state *s, serve_http **out, int *port)
   h->daemon = MHD_start_daemon(MHD_USE_THREAD_PER_CONNECTION | MHD_USE_INTERNAL_POLLING_THREAD, (uint16_t)s->config->port,
                                NULL, NULL, on_request, h, MHD_OPTION_SOCK_ADDR, (struct sockaddr *)&addr,
                                MHD_OPTION_NOTIFY_COMPLETED, on_completed, NULL, MHD_OPTION_CONNECTION_TIMEOUT,
-                               (unsigned)120, MHD_OPTION_END);
+                               (unsigned)120, MHD_OPTION_CONNECTION_LIMIT, (unsigned)256, MHD_OPTION_END);
   if (!h->daemon) {
     const int e = errno;
     free(h);

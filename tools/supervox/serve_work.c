@@ -78,16 +78,25 @@ static sv_status default_field(serve_state *s, serve_dataset *d)
     if (st == SV_OK && MPI_Bcast(name, sizeof name, MPI_CHAR, 0, s->comm) != MPI_SUCCESS)
       st = sv_error(SV_ERR_MPI, "broadcasting the default field failed");
   }
-  if (st == SV_OK && !(d->field = strdup(name)))
+  char *field = st == SV_OK ? strdup(name) : NULL;
+  if (st == SV_OK && !field)
     st = sv_error(SV_ERR_NOMEM, "out of memory");
+  if (s->size > 1) /* every rank has it, or none goes on */
+    st = sv_par_agree(s->comm, st);
+  if (st == SV_OK) /* published whole: the HTTP side lists it */
+    __atomic_store_n(&d->field, field, __ATOMIC_RELEASE);
+  else
+    free(field);
   return st;
 }
 
 /* The dataset's source and frame, made on first use (collective). */
 static sv_status dataset_ready(serve_state *s, serve_dataset *d)
 {
-  if (d->source)
+  if (d->source && d->frame)
     return SV_OK;
+  sv_frame_destroy(&d->frame);
+  sv_source_destroy(&d->source);
   if (!d->field)
     SV_CALL(default_field(s, d));
   /* gradients by default, so a shaded request finds them: an unshaded picture does not use them */
@@ -108,11 +117,40 @@ static sv_status dataset_ready(serve_state *s, serve_dataset *d)
   sv_frame_options_init(&fo);
   fo.compositing = s->config->compositing;
   fo.rebalance = s->size > 1 && !swap;
-  return sv_frame_create(s->comm, &fo, &d->frame);
+  const sv_status st = sv_frame_create(s->comm, &fo, &d->frame);
+  if (st != SV_OK) /* both or neither: the next request makes them again */
+    sv_source_destroy(&d->source);
+  return st;
 }
 
 /* The keys of a request that are the server's, not the render command's options. */
 static const char *const server_keys[] = {"dataset", "format", "session", "quality", "preset", NULL};
+
+/* The render command's options a request may carry (VIEW_OPTIONS less preset, which comes inline). */
+static const char *const request_keys[] = {"field", "component", "step", "size", "eye", "at", "up", "fov", "ortho",
+                                           "azimuth", "elevation", "colormap", "opacity", "opacity-unit", "range",
+                                           "background", "ray-step", "termination", "no-cull", "no-skip", "jitter",
+                                           "shade", "subimages", "no-adaptive", NULL};
+
+/* 1 when key (dashes or underscores) is one of the above, exactly. */
+static int known_key(const char *key)
+{
+  char k[64];
+  if (!key || strlen(key) >= sizeof k)
+    return 0;
+  for (size_t i = 0;; ++i) {
+    k[i] = key[i] == '_' ? '-' : key[i];
+    if (!key[i])
+      break;
+  }
+  for (int i = 0; server_keys[i]; ++i)
+    if (!strcmp(k, server_keys[i]))
+      return 1;
+  for (int i = 0; request_keys[i]; ++i)
+    if (!strcmp(k, request_keys[i]))
+      return 1;
+  return 0;
+}
 
 /* A preset given inline (a ParaView preset object, or a list of them) as a file of this rank's
  * for the transfer-function reader; "" when there is none. A string is refused: requests never
@@ -244,43 +282,49 @@ void serve_render(serve_state *s, char *body, serve_answer *a)
 {
   memset(a, 0, sizeof *a);
   char said[2048] = "", preset[4096] = "";
+  int ok = 0, interactive = 0;
+  image_format format = FORMAT_PNG;
+  serve_dataset *d = NULL;
+  render_request q;
+  view v;
+  memset(&q, 0, sizeof q);
+  memset(&v, 0, sizeof v);
   cJSON *req = NULL;
   json_argv b = {{NULL}, 0};
   sv_transfer *tf = NULL;
   float *rgba = NULL;
   if (json_parse_text(body, "the request", &req) != SV_OK || !cJSON_IsObject(req)) {
     serve_answer_error(a, 400, "body", req ? "the request must be a JSON object" : sv_last_error());
-    goto done;
+    goto agree;
   }
   const cJSON *ds = cJSON_GetObjectItemCaseSensitive(req, "dataset"), *fmt = cJSON_GetObjectItemCaseSensitive(req, "format");
-  serve_dataset *d = cJSON_IsString(ds) ? serve_config_find(s->config, ds->valuestring) : NULL;
+  d = cJSON_IsString(ds) ? serve_config_find(s->config, ds->valuestring) : NULL;
   if (!cJSON_IsString(ds)) {
     serve_answer_error(a, 400, "dataset", "name the dataset: \"dataset\": NAME (GET /api/datasets lists them)");
-    goto done;
+    goto agree;
   }
   if (!d) {
     serve_answer_error(a, 404, "dataset", "no such dataset");
-    goto done;
+    goto agree;
   }
-  image_format format = FORMAT_PNG;
   if (fmt && !(cJSON_IsString(fmt) && format_parse(fmt->valuestring, &format))) {
     serve_answer_error(a, 400, "format", "the format is \"png\", \"jpeg\" or \"exr\"");
-    goto done;
+    goto agree;
   }
   const cJSON *ql = cJSON_GetObjectItemCaseSensitive(req, "quality");
-  const int interactive = cJSON_IsString(ql) && !strcmp(ql->valuestring, "interactive");
+  interactive = cJSON_IsString(ql) && !strcmp(ql->valuestring, "interactive");
   if (ql && !interactive && !(cJSON_IsString(ql) && !strcmp(ql->valuestring, "still"))) {
     serve_answer_error(a, 400, "quality", "the quality is \"still\" (the default) or \"interactive\"");
-    goto done;
+    goto agree;
   }
-  if (cJSON_GetObjectItemCaseSensitive(req, "help")) {
-    serve_answer_error(a, 400, "help", "not a request key (docs/server.md lists them)");
-    goto done;
-  }
+  for (const cJSON *k = req->child; k; k = k->next) /* exact names only: getopt would take prefixes */
+    if (!known_key(k->string)) {
+      snprintf(said, sizeof said, "unknown key \"%s\" (docs/server.md lists them)", k->string);
+      serve_answer_error(a, 400, "options", said);
+      goto agree;
+    }
   if (!inline_preset(cJSON_GetObjectItemCaseSensitive(req, "preset"), preset, sizeof preset, a))
-    goto done;
-  render_request q;
-  view v;
+    goto agree;
   cli_capture(said, sizeof said);
   sv_status st = json_argv_push(&b, "render") ? json_argv_options(&b, req, "the request", server_keys)
                                               : sv_error(SV_ERR_NOMEM, "out of memory");
@@ -288,7 +332,11 @@ void serve_render(serve_state *s, char *body, serve_answer *a)
   cli_capture(NULL, 0);
   if (bad) {
     serve_answer_error(a, 400, "options", st != SV_OK ? sv_last_error() : said);
-    goto done;
+    goto agree;
+  }
+  if (q.vw.preset) { /* cannot be (known_key), and must not: requests never name files */
+    serve_answer_error(a, 400, "preset", "give a preset inline, as ParaView's JSON object");
+    goto agree;
   }
   if (preset[0])
     v.preset = preset;
@@ -297,8 +345,20 @@ void serve_render(serve_state *s, char *body, serve_answer *a)
     snprintf(said, sizeof said, "%dx%d is beyond this server's limits (sides up to %d, %lld pixels)", v.width,
              v.height, lim->side, (long long)lim->pixels);
     serve_answer_error(a, 400, "size", said);
-    goto done;
+    goto agree;
   }
+  ok = 1;
+agree: /* a rank that cannot take the request (its temporary folder, its memory) stops them all here */
+  if (s->size > 1) {
+    int all = ok;
+    if (MPI_Allreduce(MPI_IN_PLACE, &all, 1, MPI_INT, MPI_MIN, s->comm) != MPI_SUCCESS)
+      all = 0;
+    if (ok && !all)
+      serve_answer_error(a, 500, "ranks", "another rank could not take this request");
+    ok = all;
+  }
+  if (!ok)
+    goto done;
   const double t0 = sv_time_now();
   const sv_volume *vol = NULL;
   st = dataset_ready(s, d);
@@ -503,7 +563,8 @@ static sv_status describe(const serve_dataset *d, char **out)
       cJSON_AddItemToObject(f, "range", numbers(r, 2));
       enum { BINS = 64 }; /* for a transfer-function editor: how the values spread over the range */
       double count[BINS] = {0};
-      for (int64_t t = 0; r[1] > r[0] && t < x->ntuples; ++t) {
+      const double width = r[1] - r[0]; /* finite and positive, or no histogram (a single value, or beyond doubles) */
+      for (int64_t t = 0; width > 0 && isfinite(width) && t < x->ntuples; ++t) {
         double val = 0; /* the value, or a vector's magnitude (as the range) */
         for (int k = 0; k < x->ncomp; ++k) {
           const double xk = sv_array_get(x, t, k);
@@ -511,8 +572,10 @@ static sv_status describe(const serve_dataset *d, char **out)
         }
         if (x->ncomp > 1)
           val = sqrt(val);
-        if (isfinite(val))
-          ++count[val >= r[1] ? BINS - 1 : (int)((val - r[0]) / (r[1] - r[0]) * BINS)];
+        if (!isfinite(val))
+          continue;
+        const double bin = (val - r[0]) / width * BINS; /* rounding may put it at BINS, or below 0 */
+        ++count[bin >= BINS - 1 ? BINS - 1 : bin > 0 ? (int)bin : 0];
       }
       cJSON_AddItemToObject(f, "histogram", numbers(count, BINS));
       cJSON_AddItemToArray(fields, f);
