@@ -67,7 +67,7 @@ static void file_steps_and_fields(const char *pvd)
   REQUIRE_OK(sv_source_volume(s, 0, &v));
   CHECK(sv_source_last(s)->origin == SV_ORIGIN_RESAMPLED, "origin %s", sv_origin_name(sv_source_last(s)->origin));
   CHECK(differ(v, ref0) == 0, "step 0 over %d ranks is not the single process's", size);
-  CHECK(sv_source_last(s)->t_resample > 0, "no resampling time reported");
+  CHECK(sv_source_last(s)->seconds.resample > 0, "no resampling time reported");
   REQUIRE_OK(sv_source_volume(s, 1, &v));
   CHECK(sv_source_last(s)->origin == SV_ORIGIN_GATHERED, "step 1: origin %s", sv_origin_name(sv_source_last(s)->origin));
   CHECK(differ(v, ref1) == 0, "step 1 through the map is not step 1 resampled");
@@ -161,7 +161,7 @@ static void cache(const char *vtu)
   REQUIRE_OK(sv_source_volume(b, 0, &vb));
   CHECK(sv_source_last(b)->origin == SV_ORIGIN_RESIDENT, "b: origin %s", sv_origin_name(sv_source_last(b)->origin));
   CHECK(va == vb, "the resident volume is not the one made");
-  CHECK(sv_source_last(b)->t_read == 0 && sv_source_last(b)->t_resample == 0, "a resident volume read or resampled");
+  CHECK(sv_source_last(b)->seconds.read == 0 && sv_source_last(b)->seconds.resample == 0, "a resident volume read or resampled");
   sv_cache_stats cs;
   sv_cache_stats_get(c, &cs);
   CHECK(cs.volumes == 1 && cs.hits == 1 && cs.bytes > 0 && cs.bytes <= cs.budget, "%d volumes, %lld hits, %zu bytes",

@@ -95,6 +95,15 @@ typedef struct sv_source_options {
 } sv_source_options;
 SV_API void sv_source_options_init(sv_source_options *o);
 
+/* Seconds spent in each stage of getting a volume. */
+typedef struct sv_stage_times {
+  double fingerprint, read, hash, resample, gradients, bono, load, store;
+} sv_stage_times;
+/* Their sum: the time before the volume is there to render. */
+SV_API double sv_stage_times_total(const sv_stage_times *t);
+/* a += b, stage by stage (the steps of a series). */
+SV_API void sv_stage_times_add(sv_stage_times *a, const sv_stage_times *b);
+
 /* Where a volume came from. */
 typedef enum sv_origin {
   SV_ORIGIN_RESAMPLED = 0, /* resampled from the mesh (or imported from a .vdb grid) in this call */
@@ -116,8 +125,7 @@ typedef struct sv_source_report {
   sv_key key;              /* the volume's key in the store and the cache */
   sv_resample_stats stats; /* when resampled */
   size_t map_bytes;        /* of the resampling map kept for the next step or field (0: none) */
-  /* seconds spent in each stage by this call */
-  double t_fingerprint, t_read, t_hash, t_resample, t_gradients, t_bono, t_load, t_store;
+  sv_stage_times seconds;  /* spent in each stage by this call */
 } sv_source_report;
 
 /* Collective over comm. A file (.vtu, .pvtu, .pvd, .vtk, .vdb by its content). Nothing is read

@@ -47,3 +47,20 @@ sv_status sv_ownership_parse(const char *text, sv_par_ownership *out)
 const char *sv_origin_name(sv_origin o) { return (unsigned)o < 4 ? origins[o] : "?"; }
 
 const char *sv_version(void) { return SV_VERSION; }
+
+double sv_stage_times_total(const sv_stage_times *t)
+{
+  return t->fingerprint + t->read + t->hash + t->resample + t->gradients + t->bono + t->load + t->store;
+}
+
+void sv_stage_times_add(sv_stage_times *a, const sv_stage_times *b)
+{
+  a->fingerprint += b->fingerprint;
+  a->read += b->read;
+  a->hash += b->hash;
+  a->resample += b->resample;
+  a->gradients += b->gradients;
+  a->bono += b->bono;
+  a->load += b->load;
+  a->store += b->store;
+}

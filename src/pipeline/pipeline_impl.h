@@ -46,7 +46,7 @@ typedef struct pl_result {
   sv_resample_stats stats;
   double time;
   sv_gradients gradients_used;
-  double t_fingerprint, t_read, t_hash, t_resample, t_gradients, t_bono, t_load, t_store;
+  sv_stage_times t;
   /* owned */
   sv_layout *own_layout;
   sv_store_entry *entry;

@@ -195,14 +195,7 @@ static void report(sv_source *s)
   p->key = x->key;
   p->stats = x->stats;
   p->map_bytes = x->map ? sv_resample_map_bytes(x->map) : 0;
-  p->t_fingerprint = x->t_fingerprint;
-  p->t_read = x->t_read;
-  p->t_hash = x->t_hash;
-  p->t_resample = x->t_resample;
-  p->t_gradients = x->t_gradients;
-  p->t_bono = x->t_bono;
-  p->t_load = x->t_load;
-  p->t_store = x->t_store;
+  p->seconds = x->t;
 }
 
 sv_status sv_source_volume(sv_source *s, int step, const sv_volume **out)
@@ -219,8 +212,7 @@ sv_status sv_source_volume(sv_source *s, int step, const sv_volume **out)
   sv_status st;
   if (s->have && step == s->step && !s->memory_changed) { /* nothing changed: the same volume */
     s->res.origin = SV_ORIGIN_RESIDENT;
-    s->res.t_fingerprint = s->res.t_read = s->res.t_hash = s->res.t_resample = s->res.t_gradients = 0;
-    s->res.t_bono = s->res.t_load = s->res.t_store = 0;
+    s->res.t = (sv_stage_times){0};
     s->res.stored = s->res.store_failed = 0;
     st = SV_OK;
   } else if (s->have) {

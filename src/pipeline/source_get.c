@@ -151,7 +151,7 @@ static sv_status read_mesh(const pl_request *r, sv_dataset *ds, pl_result *out)
   } else {
     SV_CALL(sv_dataset_read(ds, r->step, &ro, &out->mesh));
   }
-  out->t_read += sv_time_now() - t;
+  out->t.read += sv_time_now() - t;
   out->use = out->mesh;
   /* nothing to resample is said as such, not later as a field without finite values */
   int64_t cells[2] = {out->use->ncells, out->use->skipped.lower_dimensional + out->use->skipped.polyhedra};
@@ -221,7 +221,7 @@ static sv_status gradients_of(const pl_request *r, pl_result *out)
     SV_CALL(r->nranks > 1 ? sv_par_gradients_central(r->comm, out->v, out->owner) : sv_volume_gradients_central(out->v));
   }
   warn_gradient_overflow(out->v);
-  out->t_gradients += sv_time_now() - t;
+  out->t.gradients += sv_time_now() - t;
   return SV_OK;
 }
 
@@ -236,10 +236,10 @@ static sv_status resample_mesh(const pl_request *r, pl_result *out)
     SV_CALL(sv_resample_first(m, out->layout, NULL, 0, &fd, &out->map, &out->v));
     out->stats = *sv_resample_map_stats(out->map);
   }
-  out->t_resample = sv_time_now() - t;
+  out->t.resample = sv_time_now() - t;
   t = sv_time_now();
   out->geometry = geometry_of(m); /* for the next step's match (a hash: counted as hashing) */
-  out->t_hash += sv_time_now() - t;
+  out->t.hash += sv_time_now() - t;
   return gradients_of(r, out);
 }
 
@@ -401,7 +401,7 @@ static sv_status import_grid(const pl_request *r, const int32_t lo[3], sv_vdb_gr
   sv_volume_finish(out->v);
   if (r->nranks > 1)
     SV_CALL(sv_par_volume_totals(r->comm, out->v));
-  out->t_resample = sv_time_now() - t;
+  out->t.resample = sv_time_now() - t;
   t = sv_time_now();
   SV_CHECK(r->gradients != SV_GRADIENTS_VERTEX, SV_ERR_ARG, "%s: a grid has no vertices: use --gradients central",
            r->path);
@@ -410,7 +410,7 @@ static sv_status import_grid(const pl_request *r, const int32_t lo[3], sv_vdb_gr
     SV_CALL(r->nranks > 1 ? sv_par_gradients_central(r->comm, out->v, out->owner) : sv_volume_gradients_central(out->v));
     out->gradients_used = SV_GRADIENTS_CENTRAL;
   }
-  out->t_gradients = sv_time_now() - t;
+  out->t.gradients = sv_time_now() - t;
   return SV_OK;
 }
 
@@ -455,7 +455,7 @@ static sv_status finish(const pl_request *r, pl_result *out)
     round_half(out);
   double t = sv_time_now();
   SV_CALL(agreed(r, sv_volume_build_trees(out->v, r->leaf, (float)r->tol))); /* before the gather below */
-  out->t_bono = sv_time_now() - t;
+  out->t.bono = sv_time_now() - t;
   if (r->store && (r->nranks <= 1 || out->key_global)) {
     /* over ranks the blocks come together at rank 0, which writes the entry a single process would */
     t = sv_time_now();
@@ -473,7 +473,7 @@ static sv_status finish(const pl_request *r, pl_result *out)
       out->store_failed = 1;
     }
     sv_volume_destroy(&whole);
-    out->t_store = sv_time_now() - t;
+    out->t.store = sv_time_now() - t;
   }
   return SV_OK;
 }
@@ -500,7 +500,7 @@ static sv_status try_store_ranks(const pl_request *r, pl_result *out)
     return SV_ERR_MPI;
   }
   const int loaded = got[0], damaged = got[1] < 0;
-  out->t_load = sv_time_now() - t;
+  out->t.load = sv_time_now() - t;
   if (!loaded) {
     if (st != SV_OK && st != SV_ERR_NOT_FOUND)
       SV_WARN("the store entry cannot be used on every rank, resampling: %s", sv_last_error());
@@ -532,7 +532,7 @@ static sv_status try_store(const pl_request *r, pl_result *out)
   sv_status st = sv_store_open_entry(r->store, &out->key, &out->entry);
   if (st == SV_OK)
     st = sv_store_load(out->entry, NULL, 0, &out->v);
-  out->t_load = sv_time_now() - t;
+  out->t.load = sv_time_now() - t;
   if (st == SV_OK) {
     out->layout = sv_store_entry_layout(out->entry);
     out->from_store = 1;
@@ -677,15 +677,15 @@ static sv_status get_grid(const pl_request *r, pl_result *out)
     SV_CALL(agreed(r, st));
     SV_CALL(share_lookup(r, &fp, &have, &rec));
   }
-  out->t_fingerprint = sv_time_now() - t;
+  out->t.fingerprint = sv_time_now() - t;
   sv_vdb_grid *g = NULL;
   if (!have) {
     t = sv_time_now();
     SV_CALL(agreed(r, sv_vdb_read(r->path, r->field, NULL, &g)));
-    out->t_read = sv_time_now() - t;
+    out->t.read = sv_time_now() - t;
     t = sv_time_now();
     sv_status st = agreed(r, grid_record(r, g, &rec));
-    out->t_hash = sv_time_now() - t;
+    out->t.hash = sv_time_now() - t;
     if (st == SV_OK && (r->store || r->cache) && rank_of(r) == 0)
       keep_record(r, &fp, &rec);
     else if (st == SV_OK && r->cache)
@@ -716,7 +716,7 @@ static sv_status get_grid(const pl_request *r, pl_result *out)
     if (!g) {
       t = sv_time_now();
       st = agreed(r, sv_vdb_read(r->path, r->field, NULL, &g));
-      out->t_read += sv_time_now() - t;
+      out->t.read += sv_time_now() - t;
     }
     if (st == SV_OK)
       st = import_grid(r, lo, g, out);
@@ -763,7 +763,7 @@ static sv_status get_mesh(const pl_request *r, pl_result *out)
     SV_TRY(st, agreed(r, st), done);
     SV_TRY(st, share_lookup(r, &fp, &have, &rec), done);
   }
-  out->t_fingerprint = sv_time_now() - t;
+  out->t.fingerprint = sv_time_now() - t;
   if (!have) {
     SV_TRY(st, read_mesh(r, ds, out), done);
     t = sv_time_now();
@@ -776,7 +776,7 @@ static sv_status get_mesh(const pl_request *r, pl_result *out)
       rec.time = ds ? sv_dataset_time(ds, r->step) : r->memory_time;
     else if (r->memory)
       rec.time = r->memory_time;
-    out->t_hash = sv_time_now() - t;
+    out->t.hash = sv_time_now() - t;
     /* pieces over ranks give each rank a record of its own pieces: only a whole mesh's is kept */
     if (ds && (r->store || r->cache) && !out->distributed && rank_of(r) == 0)
       keep_record(r, &fp, &rec);
@@ -871,8 +871,7 @@ sv_status pl_next(const pl_request *r, pl_result *out)
         out->time = rec.time;
         out->origin = SV_ORIGIN_RESIDENT;
         out->stored = 0;
-        out->t_fingerprint = out->t_read = out->t_hash = out->t_load = out->t_store = out->t_bono = out->t_gradients =
-            out->t_resample = 0;
+        out->t = (sv_stage_times){0};
         return SV_OK;
       }
     }
@@ -921,10 +920,9 @@ sv_status pl_next(const pl_request *r, pl_result *out)
     }
     out->use = next.use;
     out->geometry = geometry;
-    out->t_read = next.t_read;
+    out->t = (sv_stage_times){.read = next.t.read}; /* the rest is this step's, below */
     out->time = r->memory ? r->memory_time : sv_dataset_steps(ds) > 1 ? sv_dataset_time(ds, r->step) : out->use->time;
     sv_volume_destroy(&out->v);
-    out->t_fingerprint = out->t_hash = out->t_load = out->t_store = out->t_bono = out->t_gradients = 0;
     out->stored = out->store_failed = 0;
     out->origin = SV_ORIGIN_GATHERED;
     const sv_field fd = {r->field, -1, r->component};
@@ -933,7 +931,7 @@ sv_status pl_next(const pl_request *r, pl_result *out)
                                                &out->v)
                        : sv_resample(out->map, out->use, &fd, &out->v);
     st = of_input(r, st);
-    out->t_resample = sv_time_now() - t;
+    out->t.resample = sv_time_now() - t;
   }
   /* the key of this step: from the whole mesh, which pieces over ranks do not have */
   out->key_global = r->nranks <= 1 || !out->distributed;

@@ -326,14 +326,7 @@ int cmd_render(int argc, char **argv)
         goto done;
       }
       const sv_source_report *p = sv_source_last(src);
-      sum.t_fingerprint += p->t_fingerprint;
-      sum.t_read += p->t_read;
-      sum.t_hash += p->t_hash;
-      sum.t_load += p->t_load;
-      sum.t_resample += p->t_resample;
-      sum.t_gradients += p->t_gradients;
-      sum.t_bono += p->t_bono;
-      sum.t_store += p->t_store;
+      sv_stage_times_add(&sum.seconds, &p->seconds);
     }
     for (int f = 0; f < frames; ++f) {
       orbit(&cam, base_eye, base_up, orbit_axis[0], 360.0 * f / frames);
@@ -412,8 +405,7 @@ int cmd_render(int argc, char **argv)
   }
   if (!writer)
     goto done;
-  const double before = sum.t_fingerprint + sum.t_read + sum.t_hash + sum.t_load + sum.t_resample + sum.t_gradients +
-                        sum.t_bono + sum.t_store;
+  const double before = sv_stage_times_total(&sum.seconds);
   if (json) {
     cJSON *j = cJSON_CreateObject();
     cJSON_AddStringToObject(j, "file", pos[0]);
@@ -449,12 +441,12 @@ int cmd_render(int argc, char **argv)
     cJSON_AddNumberToObject(j, "skipped", (double)total.skipped);
     cJSON_AddNumberToObject(j, "terminated", (double)total.terminated);
     cJSON *tm = cJSON_AddObjectToObject(j, "seconds");
-    cJSON_AddNumberToObject(tm, "read", sum.t_read);
-    cJSON_AddNumberToObject(tm, "load", sum.t_fingerprint + sum.t_load);
-    cJSON_AddNumberToObject(tm, "resample", sum.t_resample);
-    cJSON_AddNumberToObject(tm, "gradients", sum.t_gradients);
-    cJSON_AddNumberToObject(tm, "bono", sum.t_bono);
-    cJSON_AddNumberToObject(tm, "store", sum.t_store);
+    cJSON_AddNumberToObject(tm, "read", sum.seconds.read);
+    cJSON_AddNumberToObject(tm, "load", sum.seconds.fingerprint + sum.seconds.load);
+    cJSON_AddNumberToObject(tm, "resample", sum.seconds.resample);
+    cJSON_AddNumberToObject(tm, "gradients", sum.seconds.gradients);
+    cJSON_AddNumberToObject(tm, "bono", sum.seconds.bono);
+    cJSON_AddNumberToObject(tm, "store", sum.seconds.store);
     cJSON_AddNumberToObject(tm, "before_render", before);
     cJSON_AddNumberToObject(tm, "render", t_render);
     cJSON_AddNumberToObject(tm, "render_first", t_first);

@@ -86,18 +86,17 @@ static void print_json(const char *file, const sv_source_options *rq, const sv_v
     cJSON_AddBoolToObject(so, "written", res->stored);
   }
   cJSON *tm = cJSON_AddObjectToObject(o, "seconds");
-  cJSON_AddNumberToObject(tm, "fingerprint", res->t_fingerprint);
-  cJSON_AddNumberToObject(tm, "read", res->t_read);
-  cJSON_AddNumberToObject(tm, "hash", res->t_hash);
-  cJSON_AddNumberToObject(tm, "load", res->t_load);
-  cJSON_AddNumberToObject(tm, "resample", res->t_resample);
+  cJSON_AddNumberToObject(tm, "fingerprint", res->seconds.fingerprint);
+  cJSON_AddNumberToObject(tm, "read", res->seconds.read);
+  cJSON_AddNumberToObject(tm, "hash", res->seconds.hash);
+  cJSON_AddNumberToObject(tm, "load", res->seconds.load);
+  cJSON_AddNumberToObject(tm, "resample", res->seconds.resample);
   cJSON_AddNumberToObject(tm, "bin", s->seconds_bin);
   cJSON_AddNumberToObject(tm, "locate", s->seconds_locate);
-  cJSON_AddNumberToObject(tm, "gradients", res->t_gradients);
-  cJSON_AddNumberToObject(tm, "bono", res->t_bono);
-  cJSON_AddNumberToObject(tm, "store", res->t_store);
-  cJSON_AddNumberToObject(tm, "before_render", res->t_fingerprint + res->t_read + res->t_hash + res->t_load +
-                                                   res->t_resample + res->t_gradients + res->t_bono + res->t_store);
+  cJSON_AddNumberToObject(tm, "gradients", res->seconds.gradients);
+  cJSON_AddNumberToObject(tm, "bono", res->seconds.bono);
+  cJSON_AddNumberToObject(tm, "store", res->seconds.store);
+  cJSON_AddNumberToObject(tm, "before_render", sv_stage_times_total(&res->seconds));
   cJSON_AddNumberToObject(o, "peak_rss_bytes", (double)ru.ru_maxrss * 1024.0);
   char *text = cJSON_Print(o);
   puts(text);
@@ -137,12 +136,12 @@ static void print_text(const char *file, const sv_source_options *rq, const sv_v
            from_store ? "loaded (no read, no resampling)" : res->stored ? "written" : "not written");
   }
   if (from_store)
-    printf("time         fingerprint %.3f s, load %.3f s\n", res->t_fingerprint, res->t_load);
+    printf("time         fingerprint %.3f s, load %.3f s\n", res->seconds.fingerprint, res->seconds.load);
   else
     printf("time         read %.3f s, hash %.3f s, %s %.3f s (bin %.3f, locate and interpolate %.3f), gradients %.3f s, "
            "BONO %.3f s, store %.3f s\n",
-           res->t_read, res->t_hash, res->is_grid ? "import" : "resample", res->t_resample, s->seconds_bin,
-           s->seconds_locate, res->t_gradients, res->t_bono, res->t_store);
+           res->seconds.read, res->seconds.hash, res->is_grid ? "import" : "resample", res->seconds.resample, s->seconds_bin,
+           s->seconds_locate, res->seconds.gradients, res->seconds.bono, res->seconds.store);
   printf("memory       %.1f MB of samples, peak %.1f MB\n", (double)samples * 4.0 / 1e6, (double)ru.ru_maxrss / 1024.0);
   if (res->map_bytes)
     printf("             map %.1f MB\n", (double)res->map_bytes / 1e6);
