@@ -8,6 +8,7 @@
 #include <cjson/cJSON.h>
 #include <microhttpd.h>
 #include <arpa/inet.h>
+#include <dlfcn.h>
 #include <errno.h>
 #include <pthread.h>
 #include <stdio.h>
@@ -15,6 +16,49 @@
 #include <string.h>
 #include <time.h>
 #include <unistd.h>
+
+/* libmicrohttpd, opened when the server starts rather than linked: it brings GnuTLS and nine
+ * more libraries into every process, and every other command would pay their start-up. */
+#define SV_MHD_LIBRARY "libmicrohttpd.so.12" /* Debian 12's libmicrohttpd12 */
+static struct {
+  void *lib;
+  struct MHD_Daemon *(*start_daemon)(unsigned int, uint16_t, MHD_AcceptPolicyCallback, void *,
+                                     MHD_AccessHandlerCallback, void *, ...);
+  void (*stop_daemon)(struct MHD_Daemon *);
+  const union MHD_DaemonInfo *(*get_daemon_info)(struct MHD_Daemon *, enum MHD_DaemonInfoType, ...);
+  const char *(*lookup_connection_value)(struct MHD_Connection *, enum MHD_ValueKind, const char *);
+  int (*get_connection_values)(struct MHD_Connection *, enum MHD_ValueKind, MHD_KeyValueIterator, void *);
+  struct MHD_Response *(*create_response_from_buffer)(size_t, void *, enum MHD_ResponseMemoryMode);
+  enum MHD_Result (*add_response_header)(struct MHD_Response *, const char *, const char *);
+  enum MHD_Result (*queue_response)(struct MHD_Connection *, unsigned int, struct MHD_Response *);
+  void (*destroy_response)(struct MHD_Response *);
+} mhd;
+
+static sv_status load_mhd(void)
+{
+  if (mhd.lib)
+    return SV_OK;
+  void *lib = dlopen(SV_MHD_LIBRARY, RTLD_NOW | RTLD_LOCAL);
+  SV_CHECK(lib, SV_ERR_EXTERNAL, "cannot load %s (Debian's libmicrohttpd12): %s", SV_MHD_LIBRARY, dlerror());
+  int missing = 0;
+#define SV_MHD_SYM(field, name) missing |= !(*(void **)&mhd.field = dlsym(lib, name))
+  SV_MHD_SYM(start_daemon, "MHD_start_daemon");
+  SV_MHD_SYM(stop_daemon, "MHD_stop_daemon");
+  SV_MHD_SYM(get_daemon_info, "MHD_get_daemon_info");
+  SV_MHD_SYM(lookup_connection_value, "MHD_lookup_connection_value");
+  SV_MHD_SYM(get_connection_values, "MHD_get_connection_values");
+  SV_MHD_SYM(create_response_from_buffer, "MHD_create_response_from_buffer");
+  SV_MHD_SYM(add_response_header, "MHD_add_response_header");
+  SV_MHD_SYM(queue_response, "MHD_queue_response");
+  SV_MHD_SYM(destroy_response, "MHD_destroy_response");
+#undef SV_MHD_SYM
+  if (missing) {
+    dlclose(lib);
+    return sv_error(SV_ERR_EXTERNAL, "%s lacks functions supervox serve calls", SV_MHD_LIBRARY);
+  }
+  mhd.lib = lib;
+  return SV_OK;
+}
 
 struct serve_job {
   serve_job_kind kind;
@@ -358,7 +402,7 @@ static void metrics(serve_http *h, serve_answer *a)
 static const char *session_of(struct MHD_Connection *c, const char *body)
 {
   static _Thread_local char buf[128];
-  const char *h = MHD_lookup_connection_value(c, MHD_HEADER_KIND, "X-Session");
+  const char *h = mhd.lookup_connection_value(c, MHD_HEADER_KIND, "X-Session");
   buf[0] = '\0';
   if (h) {
     snprintf(buf, sizeof buf, "%s", h);
@@ -453,7 +497,7 @@ static int authorized(serve_http *h, struct MHD_Connection *c)
   const char *token = h->s->config->token;
   if (!token)
     return 1;
-  const char *got = MHD_lookup_connection_value(c, MHD_HEADER_KIND, "Authorization");
+  const char *got = mhd.lookup_connection_value(c, MHD_HEADER_KIND, "Authorization");
   if (!got || strncmp(got, "Bearer ", 7))
     return 0;
   got += 7;
@@ -483,7 +527,7 @@ static void route(serve_http *h, struct MHD_Connection *c, const char *url, cons
     snprintf(name, sizeof name, "%.*s", (int)(strchr(url + 14, '/') - (url + 14)), url + 14);
     cJSON *o = cJSON_CreateObject();
     if (o)
-      MHD_get_connection_values(c, MHD_GET_ARGUMENT_KIND, add_query, o);
+      mhd.get_connection_values(c, MHD_GET_ARGUMENT_KIND, add_query, o);
     while (cJSON_GetObjectItemCaseSensitive(o, "dataset")) /* the path's dataset, whatever the query says */
       cJSON_DeleteItemFromObjectCaseSensitive(o, "dataset");
     cJSON_AddStringToObject(o, "dataset", name);
@@ -515,7 +559,7 @@ static void route(serve_http *h, struct MHD_Connection *c, const char *url, cons
       q->body = NULL;
     } else if (get) { /* the same keys as query parameters, for links */
       cJSON *o = cJSON_CreateObject();
-      MHD_get_connection_values(c, MHD_GET_ARGUMENT_KIND, add_query, o);
+      mhd.get_connection_values(c, MHD_GET_ARGUMENT_KIND, add_query, o);
       body = o ? cJSON_PrintUnformatted(o) : NULL;
       cJSON_Delete(o);
     }
@@ -541,15 +585,15 @@ static void route(serve_http *h, struct MHD_Connection *c, const char *url, cons
 
 static enum MHD_Result send_answer(struct MHD_Connection *c, serve_answer *a)
 {
-  struct MHD_Response *r = MHD_create_response_from_buffer(a->size, a->body ? a->body : (void *)"",
+  struct MHD_Response *r = mhd.create_response_from_buffer(a->size, a->body ? a->body : (void *)"",
                                                            a->body ? MHD_RESPMEM_MUST_FREE : MHD_RESPMEM_PERSISTENT);
   if (!r) {
     serve_answer_free(a);
     return MHD_NO;
   }
   a->body = NULL; /* the response frees it */
-  MHD_add_response_header(r, "Content-Type", a->type ? a->type : "application/octet-stream");
-  MHD_add_response_header(r, "Cache-Control", "no-store");
+  mhd.add_response_header(r, "Content-Type", a->type ? a->type : "application/octet-stream");
+  mhd.add_response_header(r, "Cache-Control", "no-store");
   for (char *line = a->headers; *line;) {
     char *end = strchr(line, '\n'), *colon = strchr(line, ':');
     if (!end)
@@ -557,12 +601,12 @@ static enum MHD_Result send_answer(struct MHD_Connection *c, serve_answer *a)
     *end = '\0';
     if (colon && colon < end) {
       *colon = '\0';
-      MHD_add_response_header(r, line, colon + 1 + (colon[1] == ' '));
+      mhd.add_response_header(r, line, colon + 1 + (colon[1] == ' '));
     }
     line = end + 1;
   }
-  const enum MHD_Result ret = MHD_queue_response(c, (unsigned)a->status, r);
-  MHD_destroy_response(r);
+  const enum MHD_Result ret = mhd.queue_response(c, (unsigned)a->status, r);
+  mhd.destroy_response(r);
   return ret;
 }
 
@@ -596,7 +640,7 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *c, const cha
     *state = q;
     /* refused before the body is read: no token (the page's files need none), or a body announced
      * larger than the limit; MHD then discards what the client sends */
-    const char *length = MHD_lookup_connection_value(c, MHD_HEADER_KIND, MHD_HTTP_HEADER_CONTENT_LENGTH);
+    const char *length = mhd.lookup_connection_value(c, MHD_HEADER_KIND, MHD_HTTP_HEADER_CONTENT_LENGTH);
     const int get = !strcmp(method, "GET") || !strcmp(method, "HEAD");
     serve_answer a;
     memset(&a, 0, sizeof a);
@@ -655,6 +699,7 @@ static void on_completed(void *cls, struct MHD_Connection *c, void **state, enum
 sv_status serve_http_start(serve_state *s, serve_http **out, int *port)
 {
   *out = NULL;
+  SV_CALL(load_mhd());
   serve_http *h = calloc(1, sizeof *h);
   SV_CHECK(h, SV_ERR_NOMEM, "out of memory");
   h->s = s;
@@ -666,7 +711,7 @@ sv_status serve_http_start(serve_state *s, serve_http **out, int *port)
   addr.sin_family = AF_INET;
   addr.sin_port = htons((uint16_t)s->config->port);
   inet_pton(AF_INET, s->config->host, &addr.sin_addr);
-  h->daemon = MHD_start_daemon(MHD_USE_THREAD_PER_CONNECTION | MHD_USE_INTERNAL_POLLING_THREAD, (uint16_t)s->config->port,
+  h->daemon = mhd.start_daemon(MHD_USE_THREAD_PER_CONNECTION | MHD_USE_INTERNAL_POLLING_THREAD, (uint16_t)s->config->port,
                                NULL, NULL, on_request, h, MHD_OPTION_SOCK_ADDR, (struct sockaddr *)&addr,
                                MHD_OPTION_NOTIFY_COMPLETED, on_completed, NULL, MHD_OPTION_CONNECTION_TIMEOUT,
                                (unsigned)120, MHD_OPTION_CONNECTION_LIMIT, (unsigned)256, MHD_OPTION_END);
@@ -676,7 +721,7 @@ sv_status serve_http_start(serve_state *s, serve_http **out, int *port)
     return sv_error(SV_ERR_IO, "cannot listen on %s:%d: %s", s->config->host, s->config->port,
                     e ? strerror(e) : "libmicrohttpd refused");
   }
-  const union MHD_DaemonInfo *info = MHD_get_daemon_info(h->daemon, MHD_DAEMON_INFO_BIND_PORT);
+  const union MHD_DaemonInfo *info = mhd.get_daemon_info(h->daemon, MHD_DAEMON_INFO_BIND_PORT);
   *port = info ? (int)info->port : s->config->port;
   *out = h;
   return SV_OK;
@@ -700,7 +745,7 @@ void serve_http_stop(serve_http **hp)
   h->head = h->tail = NULL;
   h->queued = 0;
   pthread_mutex_unlock(&h->lock);
-  MHD_stop_daemon(h->daemon);
+  mhd.stop_daemon(h->daemon);
   pthread_cond_destroy(&h->ready);
   pthread_mutex_destroy(&h->lock);
   free(h);
