@@ -66,6 +66,20 @@ static sv_transfer *flat_tf(float r, float g, float b, float a, double unit)
   return t;
 }
 
+/* Viridis over [0, 1], transparent below lo (so skipping has work to do), 0.6 at 1. */
+static sv_transfer *viridis_above(double lo)
+{
+  const double ox[3] = {0, lo, 1};
+  const float oa[3] = {0, 0, 0.6f};
+  const double *cx;
+  const float *crgb;
+  int nc;
+  REQUIRE_OK(sv_colormap("viridis", &cx, &crgb, &nc));
+  sv_transfer *tf = NULL;
+  REQUIRE_OK(sv_transfer_create(cx, crgb, nc, ox, oa, 3, 0.2, 0, 1, &tf));
+  return tf;
+}
+
 static sv_camera ortho_down(int w, int h)
 {
   sv_camera c = {{0.5, 0.5, 3}, {0.5, 0.5, 0}, {0, 1, 0}, 0, 1.5, w, h};
@@ -283,15 +297,7 @@ static void invariance(void)
 {
   sv_layout *l1, *l3;
   sv_volume *v1 = volume_of(1, 41, bump, &l1), *v3 = volume_of(4, 41, bump, &l3);
-  /* transparent below 0.4, so skipping has work to do */
-  const double ox[3] = {0, 0.4, 1};
-  const float oa[3] = {0, 0, 0.6f};
-  const double *cx;
-  const float *crgb;
-  int nc;
-  REQUIRE_OK(sv_colormap("viridis", &cx, &crgb, &nc));
-  sv_transfer *tf = NULL;
-  REQUIRE_OK(sv_transfer_create(cx, crgb, nc, ox, oa, 3, 0.2, 0, 1, &tf));
+  sv_transfer *tf = viridis_above(0.4);
   const sv_camera c = oblique(67, 45);
   const int64_t n = 4 * 67 * 45;
   sv_render_options o;
@@ -374,6 +380,81 @@ static void invariance(void)
   sv_volume_destroy(&v3);
   sv_layout_destroy(&l1);
   sv_layout_destroy(&l3);
+}
+
+/* Image-space refinement: every pixel when the tolerance is 0; fewer rays and an error near the
+ * tolerance otherwise, on both casting paths (a grid of supervoxels and user boxes); the same
+ * image on 1 and 2 threads; a small bright feature between coarse rays is found by the middle
+ * test, or stays within what the test promises (its middle pixel is cast). */
+static void refinement(void)
+{
+  sv_layout *l;
+  sv_volume *v = volume_of(4, 41, bump, &l);
+  sv_transfer *tf = viridis_above(0.4);
+  const sv_camera c = oblique(203, 150); /* not a multiple of the tiles or of the stride */
+  const int64_t npx = 203 * 150, n = 4 * npx;
+  sv_render_options o;
+  sv_render_options_init(&o);
+  sv_render_stats st;
+  float *full = malloc(sizeof(float) * (size_t)n), *img = malloc(sizeof(float) * (size_t)n),
+        *one = malloc(sizeof(float) * (size_t)n);
+  REQUIRE_OK(sv_render(v, tf, &c, &o, full, &st));
+  CHECK(st.pixels_cast == npx && st.pixels_interpolated == 0, "tolerance 0: %lld cast, %lld interpolated",
+        (long long)st.pixels_cast, (long long)st.pixels_interpolated);
+  const float tols[3] = {0.002f, 0.01f, 0.03f};
+  int64_t last_cast = npx + 1;
+  for (int t = 0; t < 3; ++t) {
+    o.image_tolerance = tols[t];
+    REQUIRE_OK(sv_render(v, tf, &c, &o, img, &st));
+    double se = 0;
+    for (int64_t i = 0; i < n; ++i)
+      se += ((double)img[i] - full[i]) * ((double)img[i] - full[i]);
+    const double rmse = sqrt(se / (double)n), worst = max_diff(img, full, n);
+    /* measured: RMSE 1.1e-4, 8.4e-4, 1.4e-3 and largest 4.6e-3, 1.6e-2, 2.1e-2 at 0.002, 0.01, 0.03 (the
+     * test bounds the error at a cell's middle, so elsewhere it may reach a few tolerances) */
+    CHECK(rmse <= 0.1 * tols[t] + 2e-4 && worst <= 3 * tols[t] + 2e-3,
+          "tolerance %g: RMSE %g, largest difference %g from every pixel", (double)tols[t], rmse, worst);
+    CHECK(st.pixels_cast < npx && st.pixels_cast <= last_cast && st.pixels_interpolated > npx / 4 &&
+              st.pixels_cast + st.pixels_interpolated >= npx,
+          "tolerance %g: %lld cast, %lld interpolated of %lld", (double)tols[t], (long long)st.pixels_cast,
+          (long long)st.pixels_interpolated, (long long)npx);
+    last_cast = st.pixels_cast;
+    omp_set_num_threads(1);
+    REQUIRE_OK(sv_render(v, tf, &c, &o, one, &st));
+    omp_set_num_threads(2);
+    CHECK(memcmp(img, one, sizeof(float) * (size_t)n) == 0, "tolerance %g: 1 and 2 threads differ by %g",
+          (double)tols[t], max_diff(img, one, n));
+  }
+  sv_volume_destroy(&v);
+  sv_layout_destroy(&l);
+  /* user boxes (not a grid): the per-tile path, whose tiles also cast the row and column after them */
+  const double boxes[12] = {0, 0.5, 0, 1, 0, 1, 0.5, 1, 0, 1, 0, 1};
+  const int32_t dims[6] = {21, 41, 41, 21, 41, 41};
+  REQUIRE_OK(sv_layout_create_boxes(2, boxes, dims, NULL, &l));
+  v = fill(l, bump);
+  o.image_tolerance = 0;
+  REQUIRE_OK(sv_render(v, tf, &c, &o, full, &st));
+  o.image_tolerance = 0.01f;
+  REQUIRE_OK(sv_render(v, tf, &c, &o, img, &st));
+  double se = 0;
+  for (int64_t i = 0; i < n; ++i)
+    se += ((double)img[i] - full[i]) * ((double)img[i] - full[i]);
+  CHECK(sqrt(se / (double)n) <= 0.0026 && max_diff(img, full, n) <= 0.016 && st.pixels_cast < npx / 2,
+        "user boxes, tolerance 0.01: RMSE %g, largest %g, %lld cast", sqrt(se / (double)n), max_diff(img, full, n),
+        (long long)st.pixels_cast);
+  /* absurd tolerances */
+  const float bad[3] = {-0.1f, 1.5f, NAN};
+  for (int b = 0; b < 3; ++b) {
+    o.image_tolerance = bad[b];
+    CHECK(sv_render(v, tf, &c, &o, img, &st) == SV_ERR_ARG && strstr(sv_last_error(), "image tolerance"),
+          "tolerance %g accepted: %s", (double)bad[b], sv_last_error());
+  }
+  free(full);
+  free(img);
+  free(one);
+  sv_transfer_destroy(&tf);
+  sv_volume_destroy(&v);
+  sv_layout_destroy(&l);
 }
 
 /* User boxes: a ray lying in the plane of an upper face that no box sits on (B's top, y = 0.5)
@@ -611,6 +692,7 @@ int main(void)
   linear_field();
   shading();
   invariance();
+  refinement();
   magnitudes();
   compositing();
   cropping();

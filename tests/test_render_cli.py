@@ -68,6 +68,18 @@ def main():
           t.get('render_first', 0) > 0, '--repeat 3: %s %s' % (r.stderr, t))
     r = run(sv, *base, '-o', 'rep.png', '--repeat', '0')
     check(r.returncode != 0 and 'repeat' in r.stderr, '--repeat 0 accepted: ' + r.stderr)
+    # image-space refinement: fewer rays, near the full image; its counts and the time per sample
+    # in the record; a tolerance outside [0, 1] is a usage error
+    r = run(sv, *base, '-o', 'tol.png', '--image-tolerance', '0.01', '--json')
+    tol = json.loads(r.stdout) if r.returncode == 0 else {}
+    c = compare(sv, 'a.png', 'tol.png')
+    check(r.returncode == 0 and 0 < tol.get('pixels_cast', 0) < 67 * 45 and tol.get('pixels_interpolated', 0) > 0 and
+          first.get('pixels_cast') == 67 * 45 and first.get('pixels_interpolated') == 0 and c['max'] <= 0.05 and
+          c['rmse'] > 0, '--image-tolerance 0.01: %s %s %s' % (r.stderr, c, {k: tol.get(k) for k in ('pixels_cast', 'pixels_interpolated')}))
+    check(first.get('ns_per_sample', 0) > 0 and first.get('core_ns_per_sample', 0) >= first.get('ns_per_sample', 0),
+          'time per sample: %s' % {k: first.get(k) for k in ('ns_per_sample', 'core_ns_per_sample')})
+    r = run(sv, *base, '-o', 'tol.png', '--image-tolerance', '2')
+    check(r.returncode == 2 and 'image-tolerance' in r.stderr, '--image-tolerance 2 accepted: ' + r.stderr)
     # the new viewpoint is a different picture
     run(sv, *base, '-o', 'd.png', '--azimuth', '100')
     check(compare(sv, 'a.png', 'd.png')['rmse'] > 0.005, 'a new viewpoint gave the same picture')

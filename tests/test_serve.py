@@ -269,10 +269,18 @@ def main():
               'interactive: %d, %s, %s samples against %d still' % (status, hi.get('X-Supervox-Rendered-Size'), fast, still))
         check(hi.get('X-Supervox-Display-Size') == '160x120', 'interactive display size %s' %
               hi.get('X-Supervox-Display-Size'))
-        # it is the still frame of half the size a side and twice the step (the lattice's spacing 1/39)
-        s.render('api_half.png', dict(VIEW, dataset='box', size=[80, 60], **{'ray-step': 2 * (1.0 / 39)}))
+        # it is the still frame of half the size a side, twice the step (the lattice's spacing 1/39)
+        # and image tolerance 0.01; a request's own image-tolerance wins
+        half = dict(VIEW, dataset='box', size=[80, 60], **{'ray-step': 2 * (1.0 / 39)})
+        s.render('api_half.png', dict(half, **{'image-tolerance': 0.01}))
         c = compare(sv, 'api_half.png', 'api_interactive.png')
         check(c['max'] <= 1 / 255, 'the interactive frame against the half-size still one: max %g' % c['max'])
+        s.render('api_half_full.png', half)
+        raw('api_interactive_full.png', dict(VIEW, dataset='box', quality='interactive', **{'image-tolerance': 0}))
+        c = compare(sv, 'api_half_full.png', 'api_interactive_full.png')
+        check(c['max'] <= 1 / 255, 'an interactive frame with image-tolerance 0 against the still one: max %g' % c['max'])
+        c = compare(sv, 'api_half_full.png', 'api_interactive.png')
+        check(0 < c['rmse'] <= 0.01, 'the refined interactive frame against every pixel: %s' % c)
 
         # a ParaView preset inline: the picture of the same preset as a file
         s.render('api_preset.png', dict(preset_view, dataset='box', preset=PRESET))
@@ -367,7 +375,7 @@ def main():
         check(compare(sv, 'api_box.png', 'api_after.png')['rmse'] == 0, 'the picture moved after bad requests')
         status, _, data = s.request('/api/stats')
         st = json.loads(data) if status == 200 else {}
-        renders_ok = sum(1 for k, v in results.items() if v == 200) + 13  # and the 13 other renders above
+        renders_ok = sum(1 for k, v in results.items() if v == 200) + 15  # and the 15 other renders above
         check(st.get('renders') == renders_ok and st['answers']['4xx'] >= len(bad) and st['superseded'] == 2 and
               st['volumes']['resident'] >= 5 and 0 < st['render_seconds']['p50'] <= st['render_seconds']['max'] and
               st['resident']['bytes'] > 0 and st['in_flight'] == 0, 'stats: %s (want %d renders)' % (data, renders_ok))

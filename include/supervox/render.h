@@ -112,6 +112,10 @@ typedef struct sv_render_options {
                             (against wood-grain rings); deterministic, the same on any thread count */
   int subimages;         /* cast each supervoxel into a sub-image and composite them (the path
                             ranks will exchange); else each ray crosses its supervoxels in order */
+  float image_tolerance; /* image-space adaptive refinement (Levoy 1990): rays on every 4th
+                            pixel, cells halved where their corners' premultiplied RGBA differ
+                            by more than this (0..1, any channel), bilinear elsewhere. 0: every
+                            pixel cast. Whole frames only: sub-images cast every pixel. */
   float ambient, diffuse, specular, shininess;
 } sv_render_options;
 SV_API void sv_render_options_init(sv_render_options *o);
@@ -121,6 +125,8 @@ typedef struct sv_render_stats {
   int64_t samples;       /* values looked up */
   int64_t skipped;       /* node jumps */
   int64_t terminated;    /* rays stopped early */
+  int64_t pixels_cast;   /* pixels whose ray was cast (whole frames; a corner two tiles share twice) */
+  int64_t pixels_interpolated; /* pixels interpolated by image-space refinement */
   int supervoxels_drawn, supervoxels_transparent, supervoxels_offscreen;
   double seconds_cast, seconds_composite;
 } sv_render_stats;

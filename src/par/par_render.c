@@ -54,7 +54,9 @@ sv_status sv_par_render(MPI_Comm user_comm, const sv_volume *v, const sv_transfe
   if (st == SV_OK)
     st = par_mpi_check(err, "MPI_Allreduce of frame counts");
   if (stats)
-    *stats = (sv_render_stats){c[0], c[1], c[2], c[3], s[0], s[1], s[2], t[0], t[1]};
+    *stats = (sv_render_stats){.rays = c[0], .samples = c[1], .skipped = c[2], .terminated = c[3],
+                               .supervoxels_drawn = s[0], .supervoxels_transparent = s[1],
+                               .supervoxels_offscreen = s[2], .seconds_cast = t[0], .seconds_composite = t[1]};
   if (cstats)
     *cstats = cs;
   return st;

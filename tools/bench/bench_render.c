@@ -67,6 +67,8 @@ int main(int argc, char **argv)
   sv_render_options o;
   sv_render_options_init(&o);
   o.step = step;
+  if (getenv("SV_BENCH_TOLERANCE"))
+    o.image_tolerance = (float)atof(getenv("SV_BENCH_TOLERANCE"));
   float *rgba = malloc(sizeof(float) * 4 * (size_t)size * size);
   double *t = malloc(sizeof(double) * (size_t)repeats);
   if (!rgba || !t) {
@@ -83,8 +85,10 @@ int main(int argc, char **argv)
     t[r] = sv_time_now() - t0;
   }
   const double first = t[0], med = sv_median(t, repeats);
-  printf("{\"first\": %.5f, \"median\": %.5f, \"min\": %.5f, \"rays\": %lld, \"samples\": %lld, \"skipped\": %lld, \"terminated\": %lld}\n",
-         first, med, t[0], (long long)s.rays, (long long)s.samples, (long long)s.skipped, (long long)s.terminated);
+  printf("{\"first\": %.5f, \"median\": %.5f, \"min\": %.5f, \"rays\": %lld, \"samples\": %lld, \"skipped\": %lld, "
+         "\"terminated\": %lld, \"pixels_cast\": %lld, \"pixels_interpolated\": %lld}\n",
+         first, med, t[0], (long long)s.rays, (long long)s.samples, (long long)s.skipped, (long long)s.terminated,
+         (long long)s.pixels_cast, (long long)s.pixels_interpolated);
   if (argc > 8) {
     const float bg[3] = {0, 0, 0};
     float *out = malloc(sizeof(float) * 3 * (size_t)size * size);

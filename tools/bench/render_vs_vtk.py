@@ -111,9 +111,9 @@ def equal_error(rows):
     (PSNR of the second view), and how many times faster it is."""
     out = []
     for w in rows:
-        if w['who'] == 'supervox':
+        if w['who'].startswith('supervox'):
             continue
-        better = [x for x in rows if x['who'] == 'supervox' and x['psnr2'] >= w['psnr2']]
+        better = [x for x in rows if x['who'].startswith('supervox') and x['psnr2'] >= w['psnr2']]
         if better:
             b = min(better, key=lambda x: x['view'])
             out.append((w, b, w['view'] / b['view']))
@@ -154,12 +154,17 @@ def measure(a):
             cold_wall = time.perf_counter() - t
             # the new viewpoint: a process that loads the volume from the store and renders the view 3
             # times; the median is what a warm process (a server) sees, as VTK's median second Render()
-            warm = sv_json('render', mesh, '-f', 'smooth', '-r', res, '-s', counts, '--store', store,
-                           *scene_args(S, EYE2), '--ray-step', step, '--repeat', 3, '-o', 'sv2.png')
-            rows.append({'who': 'supervox', 'res': res, 'step': step, 'cold': cold['seconds']['total'], 'cold_wall': cold_wall,
-                         'view': warm['seconds']['render'], 'view_first': warm['seconds']['render_first'],
-                         'psnr': psnr('ref.png', 'sv.png'), 'psnr2': psnr('ref2.png', 'sv2.png')})
-            print(rows[-1], file=sys.stderr)
+            # and with image-space refinement (the cold row is the full image's)
+            for tol in a.tolerances:
+                warm = sv_json('render', mesh, '-f', 'smooth', '-r', res, '-s', counts, '--store', store,
+                               *scene_args(S, EYE2), '--ray-step', step, '--repeat', a.repeat, '--image-tolerance', tol,
+                               '-o', 'sv2.png')
+                rows.append({'who': 'supervox' if tol == 0 else 'supervox, image tolerance %g' % tol, 'res': res,
+                             'step': step, 'tol': tol, 'cold': cold['seconds']['total'], 'cold_wall': cold_wall,
+                             'view': warm['seconds']['render'], 'view_first': warm['seconds']['render_first'],
+                             'samples': warm['samples'], 'ns_per_sample': warm.get('core_ns_per_sample'),
+                             'psnr': psnr('ref.png', 'sv.png'), 'psnr2': psnr('ref2.png', 'sv2.png')})
+                print(rows[-1], file=sys.stderr)
             if mult > 2:
                 continue  # coarser than VTK is run at
             r = subprocess.run(['/usr/bin/python3', '-c', VTK, mesh, 'smooth', str(res), str(step), str(S), 'vtk.png',
@@ -191,6 +196,9 @@ def main():
     ap.add_argument('--size', type=int, default=512)
     ap.add_argument('--resolutions', type=int, nargs='*', default=[16, 32, 48, 64, 128, 256])
     ap.add_argument('--ref-step', type=float, default=0.002)
+    ap.add_argument('--tolerances', type=float, nargs='*', default=[0, 0.004],
+                    help='supervox new viewpoints at these --image-tolerance values (0: every pixel)')
+    ap.add_argument('--repeat', type=int, default=5, help='renders per new viewpoint (the median is reported)')
     ap.add_argument('--unstructured', action='store_true', help='also vtkUnstructuredGridVolumeRayCastMapper')
     ap.add_argument('--workdir', default=os.path.join(ROOT, 'build', 'bench', 'render'))
     ap.add_argument('--out', default=os.path.join(ROOT, 'docs', 'img', 'render_vs_vtk.png'))
@@ -219,11 +227,26 @@ def main():
         else:
             print('| %s | %.3f | %.1f | %d³ h=%.4f | %.3f | %.1f | %.1f× |' % (
                 name, w['view'], w['psnr2'], b['res'], b['step'], b['view'], b['psnr2'], ratio))
+    print('\n| lattice | ray step | VTK new viewpoint (s) | VTK PSNR (dB) | supervox (s) | PSNR (dB) | faster by | refined (s) | PSNR (dB) | faster by |')
+    print('|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|')
+    for w in rows:  # the same lattice, step, transfer function and camera
+        if w['who'] != 'VTK fixed-point':
+            continue
+        same = [x for x in rows if x['who'].startswith('supervox') and x['res'] == w['res'] and abs(x['step'] - w['step']) < 1e-12]
+        full = [x for x in same if not x.get('tol')]
+        ref = sorted((x for x in same if x.get('tol')), key=lambda x: x['tol'])
+        cells = []
+        for x in (full[:1] + ref[-1:]):
+            cells += ['%.3f' % x['view'], '%.1f' % x['psnr2'], '%.1f×' % (w['view'] / x['view'])]
+        cells += ['—'] * (6 - len(cells))
+        print('| %d³ | %.4f | %.3f | %.1f | %s |' % (w['res'], w['step'], w['view'], w['psnr2'], ' | '.join(cells)))
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
     fig, ax = plt.subplots(1, 2, figsize=(11, 4.2))
-    for who, mark in (('supervox', 'o'), ('VTK fixed-point', 's'), ('VTK unstructured', '^')):
+    whos = [('supervox', 'o')] + [('supervox, image tolerance %g' % t, 'D') for t in a.tolerances if t] + \
+        [('VTK fixed-point', 's'), ('VTK unstructured', '^')]
+    for who, mark in whos:
         pts = [w for w in rows if w['who'] == who]
         if not pts:
             continue

@@ -13,6 +13,7 @@
 
 #include <cjson/cJSON.h>
 #include <math.h>
+#include <omp.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -373,6 +374,8 @@ int cmd_render(int argc, char **argv)
       total.samples += rs.samples;
       total.skipped += rs.skipped;
       total.terminated += rs.terminated;
+      total.pixels_cast += rs.pixels_cast;
+      total.pixels_interpolated += rs.pixels_interpolated;
       total.supervoxels_drawn = rs.supervoxels_drawn;
       total.supervoxels_transparent = rs.supervoxels_transparent;
       total.supervoxels_offscreen = rs.supervoxels_offscreen;
@@ -440,6 +443,12 @@ int cmd_render(int argc, char **argv)
     cJSON_AddNumberToObject(j, "samples", (double)total.samples);
     cJSON_AddNumberToObject(j, "skipped", (double)total.skipped);
     cJSON_AddNumberToObject(j, "terminated", (double)total.terminated);
+    cJSON_AddNumberToObject(j, "pixels_cast", (double)total.pixels_cast);
+    cJSON_AddNumberToObject(j, "pixels_interpolated", (double)total.pixels_interpolated);
+    /* the cast's time per sample, of the frame and of all the cores that cast it */
+    const double cores = (double)omp_get_max_threads() * (spread ? mpi->size : 1);
+    cJSON_AddNumberToObject(j, "ns_per_sample", total.samples > 0 ? 1e9 * t_cast / (double)total.samples : 0);
+    cJSON_AddNumberToObject(j, "core_ns_per_sample", total.samples > 0 ? 1e9 * t_cast * cores / (double)total.samples : 0);
     cJSON *tm = cJSON_AddObjectToObject(j, "seconds");
     cJSON_AddNumberToObject(tm, "read", sum.seconds.read);
     cJSON_AddNumberToObject(tm, "load", sum.seconds.fingerprint + sum.seconds.load);

@@ -130,7 +130,7 @@ static const char *const server_keys[] = {"dataset", "format", "session", "quali
 static const char *const request_keys[] = {"field", "component", "step", "size", "eye", "at", "up", "fov", "ortho",
                                            "azimuth", "elevation", "colormap", "opacity", "opacity-unit", "range",
                                            "background", "ray-step", "termination", "no-cull", "no-skip", "jitter",
-                                           "shade", "subimages", "no-adaptive", NULL};
+                                           "image-tolerance", "shade", "subimages", "no-adaptive", NULL};
 
 /* 1 when key (dashes or underscores) is one of the above, exactly. */
 static int known_key(const char *key)
@@ -381,7 +381,10 @@ agree: /* a rank that cannot take the request (its temporary folder, its memory)
     st = view_transfer(&v, sv_source_layout(d->source)->bounds, rg, &tf);
   if (st != SV_OK && preset[0] && !strncmp(sv_last_error(), preset, strlen(preset))) /* our file, its fault */
     st = sv_error(SV_ERR_ARG, "the inline preset%s", sv_last_error() + strlen(preset));
-  view cast = v; /* what is cast: an interactive frame has half the pixels a side and twice the step */
+  /* what is cast: an interactive frame has half the pixels a side, twice the step and, unless the
+   * request says otherwise, image-space refinement at 0.01 (docs/benchmarks.md: 37 -> 14 ms at
+   * 256^3, RMSE 1.7/255 from the still frame) */
+  view cast = v;
   const sv_layout *l = sv_source_layout(d->source);
   double finest = INFINITY;
   for (int i = 0; i < l->n; ++i)
@@ -391,6 +394,8 @@ agree: /* a rank that cannot take the request (its temporary folder, its memory)
     cast.width = (v.width + 1) / 2;
     cast.height = (v.height + 1) / 2;
     cast.render.step = 2 * (cast.render.step == 0 ? finest : cast.render.step);
+    if (!cJSON_GetObjectItemCaseSensitive(req, "image-tolerance") && !cJSON_GetObjectItemCaseSensitive(req, "image_tolerance"))
+      cast.render.image_tolerance = 0.01f;
   }
   /* the time a request may take: its samples at most, every ray through the whole volume */
   const double *bb = l->bounds, step = cast.render.step > 0 ? cast.render.step : finest;

@@ -72,6 +72,7 @@ int view_parse(const char *cmd, const view_args *a, view *v)
   v->render.adaptive = !a->no_adaptive;
   v->render.shade = a->shade;
   v->render.jitter = a->jitter;
+  v->render.image_tolerance = (float)a->image_tolerance;
   v->render.subimages = a->subimages;
   return 0;
 }

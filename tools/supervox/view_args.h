@@ -7,7 +7,7 @@
 /* The options as given (targets of the option rows below). */
 typedef struct view_args {
   const char *size, *eye, *at, *up, *colormap, *preset, *opacity, *range, *background;
-  double fov, ortho, azimuth, elevation, unit, step, termination;
+  double fov, ortho, azimuth, elevation, unit, step, termination, image_tolerance;
   int no_cull, no_skip, jitter, shade, no_adaptive, subimages;
 } view_args;
 
@@ -65,6 +65,10 @@ sv_status view_parse_vec(const char *text, double *out, int n, const char *what)
       {"no-skip", 0, CLI_FLAG, &(a).no_skip, NULL, NULL, "no BONO empty-space skipping (for timing)", 1, 0},            \
       {"jitter", 0, CLI_FLAG, &(a).jitter, NULL, NULL, "sample each step at a per-pixel offset (against wood-grain rings)", \
        1, 0},                                                                                                             \
+      {"image-tolerance", 0, CLI_DOUBLE, &(a).image_tolerance, "0", "E",                                                \
+       "cast every 4th pixel, refine where a cell's middle is more than E (0..1) off its corners' interpolation, "       \
+       "interpolate elsewhere (0: every pixel)",                                                                          \
+       0, 1},                                                                                                             \
       {"shade", 0, CLI_FLAG, &(a).shade, NULL, NULL, "Phong shading with a headlight (gradients: --gradients, else auto)", \
        1, 0}
 
