@@ -177,6 +177,41 @@ static void linear_field(void)
   CHECK(fabs(p[0] - want) < 1e-5 && fabs(p[3] - 0.5) < 1e-6, "linear field: %.8f, want %.8f (alpha %g)", p[0], want,
         p[3]);
   free(img);
+  /* pre-integrated steps of an eighth: exact for a linear colour under a constant sigma (the
+   * halves' attenuation) but for the opacity table's interpolation (1e-5 here), where midpoint
+   * steps are off by the step squared */
+  o.step = 1.0 / 8;
+  img = render(v, tf, &c, &o);
+  const double mid_err = fabs(img[4 * (15 * 31 + 15)] - want);
+  free(img);
+  o.preintegrate = 1;
+  img = render(v, tf, &c, &o);
+  p = &img[4 * (15 * 31 + 15)];
+  CHECK(fabs(p[0] - want) < 3e-5 && fabs(p[3] - 0.5) < 3e-5 && mid_err > 1e-4,
+        "pre-integrated, step 1/8: %.8f, want %.8f (alpha %g); midpoint off by %g", p[0], want, p[3], mid_err);
+  free(img);
+  sv_transfer_destroy(&tf);
+  /* a thin band of opacity between two samples: midpoint steps miss it, pre-integrated ones take
+   * its optical depth exactly (the value is linear along the ray) */
+  const double bx[5] = {0, 0.45, 0.5, 0.55, 1};
+  const float brgb[15] = {1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1}, ba[5] = {0, 0, 0.9f, 0, 0};
+  REQUIRE_OK(sv_transfer_create(bx, brgb, 5, bx, ba, 5, 0.1, 0, 1, &tf));
+  double depth = 0; /* the integral of sigma over the ray, which crosses every value once */
+  for (int i = 0; i < 200000; ++i) {
+    const double val = (i + 0.5) / 200000, a = val < 0.45 || val > 0.55 ? 0 : 0.9 * (1 - fabs(val - 0.5) / 0.05);
+    depth += -log1p(-a) / 0.1 / 200000;
+  }
+  const double band = 1 - exp(-depth);
+  o.preintegrate = 0;
+  img = render(v, tf, &c, &o);
+  const float missed = img[4 * (15 * 31 + 15) + 3];
+  free(img);
+  o.preintegrate = 1;
+  img = render(v, tf, &c, &o);
+  p = &img[4 * (15 * 31 + 15)];
+  CHECK(missed < 1e-6 && fabs(p[3] - band) < 2e-3 && fabs(p[0] - band) < 2e-3,
+        "thin band at step 1/8: midpoint alpha %g, pre-integrated %g (colour %g), want %g", missed, p[3], p[0], band);
+  free(img);
   sv_transfer_destroy(&tf);
   sv_volume_destroy(&v);
   sv_layout_destroy(&l);
@@ -329,6 +364,35 @@ static void invariance(void)
         max_diff(jit, base, n));
   free(jit);
   free(jit_noskip);
+  /* pre-integration: the same on 1 and 2 threads, with skipping or not, whole or in sub-images
+   * (every supervoxel integrates its piece of the ray from face to face); over one supervoxel or
+   * 4^3 within the faces' extra knots (measured 3.9e-4) */
+  x = o;
+  x.preintegrate = 1;
+  float *pre = render(v3, tf, &c, &x);
+  omp_set_num_threads(1);
+  float *pre1 = render(v3, tf, &c, &x);
+  omp_set_num_threads(2);
+  CHECK(memcmp(pre, pre1, sizeof(float) * (size_t)n) == 0, "pre-integrated: 1 and 2 threads differ by %g",
+        max_diff(pre, pre1, n));
+  float *pre_single = render(v1, tf, &c, &x);
+  x.subimages = 1;
+  float *pre_subs = render(v3, tf, &c, &x);
+  x.subimages = 0;
+  x.skip = 0;
+  x.adaptive = 0;
+  float *pre_noskip = render(v3, tf, &c, &x);
+  CHECK(max_diff(pre_noskip, pre_single, n) < 1e-3 && max_diff(pre, pre_noskip, n) < 2e-6 &&
+            max_diff(pre, pre_subs, n) <= 2e-6 + o.termination && max_diff(pre, base, n) > 0 &&
+            max_diff(pre, base, n) < 0.01,
+        "pre-integrated: %g between one supervoxel and 4^3, %g from skipping, %g from sub-images, %g from midpoint steps",
+        max_diff(pre_noskip, pre_single, n), max_diff(pre, pre_noskip, n), max_diff(pre, pre_subs, n),
+        max_diff(pre, base, n));
+  free(pre_subs);
+  free(pre);
+  free(pre1);
+  free(pre_single);
+  free(pre_noskip);
   /* the sub-image path (what ranks will exchange) composites to the same picture */
   x = o;
   x.subimages = 1;

@@ -92,6 +92,13 @@ def main():
     run(sv, *base, '-o', 'fine.png', '--ray-step', '0.004')
     c = compare(sv, 'ref.png', 'fine.png')
     check(c['psnr'] > 50, 'resampled against reference: PSNR %.1f dB' % c['psnr'])
+    # pre-integrated steps at four sample spacings (measured 44 dB; midpoint steps 53: the scene's
+    # transfer function is smooth, where linear-between-samples is a trapezoid rule, twice the midpoint's error)
+    r = run(sv, *base, '-o', 'pre.png', '--ray-step', '0.085', '--preintegrate')
+    run(sv, *base, '-o', 'mid.png', '--ray-step', '0.085')
+    cp, cm = compare(sv, 'ref.png', 'pre.png'), compare(sv, 'ref.png', 'mid.png')
+    check(r.returncode == 0 and cp['psnr'] > 40 and compare(sv, 'pre.png', 'mid.png')['rmse'] > 0,
+          '--preintegrate: %s, PSNR %.1f dB (midpoint %.1f)' % (r.stderr, cp['psnr'], cm['psnr']))
     # without --range both take the field's own range (the value, not its magnitude, for scalars)
     run(sv, *[a for a in base if a not in ('--range', '-1,1')], '-o', 'ref_d.png', '--reference', '--ray-step', '0.004')
     run(sv, *[a for a in base if a not in ('--range', '-1,1')], '-o', 'fine_d.png', '--ray-step', '0.004')

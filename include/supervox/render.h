@@ -116,6 +116,10 @@ typedef struct sv_render_options {
                             pixel, cells halved where their corners' premultiplied RGBA differ
                             by more than this (0..1, any channel), bilinear elsewhere. 0: every
                             pixel cast. Whole frames only: sub-images cast every pixel. */
+  int preintegrate;      /* pre-integrated steps (Engel, Kraus, Ertl 2001): each step from one sample
+                            to the next with the value linear between them, its optical depth
+                            exact and its colour the sigma-weighted mean of the colours crossed,
+                            so long steps keep thin features of the transfer function */
   float ambient, diffuse, specular, shininess;
 } sv_render_options;
 SV_API void sv_render_options_init(sv_render_options *o);

@@ -3,6 +3,8 @@
  * homogeneous nodes, early termination. */
 #include "render/render_impl.h"
 
+#include "core/alloc.h"
+
 #include <float.h>
 #include <math.h>
 #include <stdlib.h>
@@ -215,6 +217,8 @@ static inline int64_t cell_at(float gx, float gy, float gz, int mx, int my, int 
  * pointers into the context would be reloaded after every store to the colour). */
 typedef struct march {
   const float *lut, *sigma_lut; /* the frame's step table; the transfer function's (for sigma) */
+  const double *pre_lut;        /* pre-integration: integrals over table entries (cast_ctx.pre_lut) */
+  const float *tau_lut;         /* tau_at's table (cast_ctx.tau_lut) */
   float lut_lo, scale, top;     /* value at entry 0, entries per unit, last entry (wide: of halves) */
   int last_entry;               /* the last entry an interpolation may start at */
   float step, termination;
@@ -236,6 +240,24 @@ static inline const float *march_entry(const march *m, const float *table, float
   return table + 4 * i;
 }
 
+/* The colour c and opacity a contribution composited behind what the ray holds, shaded with the
+ * gradient of the cell (at, f). Returns 1 when the ray is opaque enough to stop. */
+static inline int composite(march *m, const int32_t dims[3], float c[3], float alpha, int64_t at, const float f[3],
+                            const double d[3])
+{
+  if (m->gradient) {
+    float gr[3];
+    sample_gradient(m->gradient, dims, at, f, gr);
+    shade(m->o, gr, d, c);
+  }
+  const float ta = m->T * alpha;
+  m->C[0] += ta * c[0];
+  m->C[1] += ta * c[1];
+  m->C[2] += ta * c[2];
+  m->T -= ta;
+  return m->T < m->termination;
+}
+
 /* One step of len steps (1: a whole one) at value v composited behind what the ray holds; the
  * cell (at, f) for the gradient. Returns 1 when the ray is opaque enough to stop. */
 static inline int emit(march *m, const int32_t dims[3], float v, float len, int64_t at, const float f[3],
@@ -251,27 +273,139 @@ static inline int emit(march *m, const int32_t dims[3], float v, float len, int6
     const float *q = march_entry(m, m->sigma_lut, v, &w, wide);
     alpha = -expm1f(-(q[3] + w * (q[7] - q[3])) * len * m->step);
   }
-  if (m->gradient) {
-    float gr[3];
-    sample_gradient(m->gradient, dims, at, f, gr);
-    shade(m->o, gr, d, c);
+  return composite(m, dims, c, alpha, at, f, d);
+}
+
+/* The integrals of sigma (out[3]) and of colour times sigma (out[0..2]) from table entry 0 to
+ * entry coordinate x, linear beyond the table's ends (where the transfer function is constant).
+ * In double: the sums grow to thousands of entries' worth, and a segment takes their difference. */
+static inline void pre_at(const march *m, float x, double out[4])
+{
+  const float top = m->top;
+  if (x >= 0 && x < top) {
+    int i = (int)x;
+    i = i > m->last_entry ? m->last_entry : i;
+    const double w = (double)x - i, *q = m->pre_lut + 4 * i;
+    for (int k = 0; k < 4; ++k)
+      out[k] = q[k] + w * (q[4 + k] - q[k]);
+    return;
   }
-  const float ta = m->T * alpha;
-  m->C[0] += ta * c[0];
-  m->C[1] += ta * c[1];
-  m->C[2] += ta * c[2];
-  m->T -= ta;
-  return m->T < m->termination;
+  /* beyond an end: that end's sigma and colour, from the transfer function's table */
+  const int end = x < 0 ? 0 : m->last_entry + 1;
+  const double *p = m->pre_lut + 4 * end, dx = x < 0 ? (double)x : (double)x - top;
+  const float *e = m->sigma_lut + 4 * end;
+  out[3] = p[3] + dx * e[3];
+  for (int k = 0; k < 3; ++k)
+    out[k] = p[k] + dx * e[k] * e[3];
+}
+
+/* 1 - exp(-tau) and the weight g(tau) of a linear colour's change (below), from the table after
+ * the integrals (pre_lut_of): tau in [0, TAU_MAX], TAU_STEPS entries a unit. */
+enum { TAU_MAX = 32, TAU_STEPS = 256, TAU_N = TAU_MAX * TAU_STEPS + 2 };
+static inline void tau_at(const float *tau_lut, float tau, float *alpha, float *g)
+{
+  float x = tau * TAU_STEPS;
+  if (!(x < (float)(TAU_MAX * TAU_STEPS))) { /* opaque: the colour of where it begins */
+    *alpha = 1;
+    *g = 1 / tau;
+    return;
+  }
+  const int i = (int)x;
+  const float w = x - (float)i, *e = tau_lut + 2 * i;
+  *alpha = e[0] + w * (e[2] - e[0]);
+  *g = e[1] + w * (e[3] - e[1]);
+}
+
+/* One half of a pre-integrated segment: its integrals from pf to pb and the change of colour
+ * across it; its premultiplied colour (e) and opacity. With the colour linear from c - dc/2 to
+ * c + dc/2 under a constant sigma, the emission is alpha (c + dc (g(tau) - 1/2)) exactly, g =
+ * ((1 - e^-tau) / tau - e^-tau) / (1 - e^-tau): 1/2 when thin, towards 0 (the front's colour)
+ * when thick. */
+static inline float pre_half(const march *m, const double pf[4], const double pb[4], double inv_dx, float len,
+                             const float dc[3], float e[3])
+{
+  const double ds = pb[3] - pf[3];
+  const float tau = (float)(ds * inv_dx) * len * m->step;
+  if (!(tau > 0)) {
+    e[0] = e[1] = e[2] = 0;
+    return 0;
+  }
+  float alpha, g;
+  tau_at(m->tau_lut, tau, &alpha, &g);
+  const double inv = 1 / ds;
+  for (int k = 0; k < 3; ++k) {
+    float c = (float)((pb[k] - pf[k]) * inv) + dc[k] * (g - 0.5f);
+    c = c < 0 ? 0 : c > 1 ? 1 : c;
+    e[k] = alpha * c;
+  }
+  return alpha;
+}
+
+/* Pre-integration (Engel, Kraus, Ertl 2001) of a segment of len steps over which the value goes
+ * linearly from vf to vb, from the integrals of sigma and of colour times sigma over the values
+ * it crosses (no two-dimensional table): its optical depth exact; its colour from its two halves,
+ * each the sigma-weighted mean of the colours it crosses corrected for its own attenuation with
+ * the colour's change between the halves, the front half composited over the back. The cell
+ * (at, f) for the gradient. */
+static inline int emit_pre(march *m, const int32_t dims[3], float vf, float vb, float len, int64_t at, const float f[3],
+                           const double d[3])
+{
+  float xf = (vf - m->lut_lo) * m->scale, xb = (vb - m->lut_lo) * m->scale;
+  /* values far beyond the table: a few table spans is as good as any, and keeps the sums finite */
+  const float far = 4 * m->top;
+  xf = xf < -far ? -far : xf > 2 * far ? 2 * far : xf;
+  xb = xb < -far ? -far : xb > 2 * far ? 2 * far : xb;
+  const float dx = xb - xf;
+  if (dx > -0.0625f && dx < 0.0625f) /* within a sixteenth of an entry: the mean value's */
+    return emit(m, dims, 0.5f * (vf + vb), len, at, f, d, 0);
+  double pf[4], pm[4], pb[4];
+  pre_at(m, xf, pf);
+  pre_at(m, 0.5f * (xf + xb), pm);
+  pre_at(m, xb, pb);
+  const double inv_dx = 1.0 / dx; /* the integrals over entries, per entry of the segment: sigma's mean */
+  const double s1 = pm[3] - pf[3], s2 = pb[3] - pm[3];
+  float dc[3] = {0, 0, 0}; /* the change of colour over half the segment: between the halves' means */
+  if (s1 * inv_dx > 0 && s2 * inv_dx > 0)
+    for (int k = 0; k < 3; ++k)
+      dc[k] = (float)((pb[k] - pm[k]) / s2 - (pm[k] - pf[k]) / s1);
+  float e1[3], e2[3];
+  /* a half spans half the values over half the length: the same ratio as the whole */
+  const float a1 = pre_half(m, pf, pm, inv_dx, len, dc, e1), a2 = pre_half(m, pm, pb, inv_dx, len, dc, e2);
+  const float alpha = a1 + (1 - a1) * a2;
+  if (!(alpha > 0))
+    return 0;
+  float c[3];
+  for (int k = 0; k < 3; ++k)
+    c[k] = (e1[k] + (1 - a1) * e2[k]) / alpha;
+  return composite(m, dims, c, alpha, at, f, d);
+}
+
+/* The value at lattice coordinates (gx, gy, gz): trilinear, renormalised over the known corners
+ * at the mesh's boundary (NaN outside it); the cell (*at, f) it lies in. */
+static inline float value_at(const float *vals, const int32_t dims[3], float gx, float gy, float gz, int mx, int my,
+                             int mz, int64_t sy, int64_t sz, int64_t *at, float f[3])
+{
+  *at = cell_at(gx, gy, gz, mx, my, mz, sy, sz, f);
+  const float *p = vals + *at;
+  const float a0 = p[0] + f[0] * (p[1] - p[0]), a1 = p[sy] + f[0] * (p[sy + 1] - p[sy]),
+              a2 = p[sz] + f[0] * (p[sz + 1] - p[sz]), a3 = p[sy + sz] + f[0] * (p[sy + sz + 1] - p[sy + sz]);
+  const float b0 = a0 + f[1] * (a1 - a0), b1 = a2 + f[1] * (a3 - a2);
+  const float v = b0 + f[2] * (b1 - b0);
+  if (v == v)
+    return v;
+  const double g[3] = {gx, gy, gz}; /* a corner outside the mesh: renormalise over the others */
+  return sample(vals, dims, g);
 }
 
 static inline __attribute__((always_inline)) int march_any(const cast_ctx *cx, const sv_block *blk,
                                                             const uint8_t *flags, const sv_supervoxel *s,
                                                             const ray_steps *r, double ta, double tb, float *Tp,
-                                                            float C[3], cast_counts *cnt, const int wide)
+                                                            float C[3], cast_counts *cnt, const int wide,
+                                                            const int pre)
 {
   const double ih = cx->inv_step;
   const int64_t k0 = first_step_from(r, (ta - r->t0) * ih), k1 = first_step_from(r, (tb - r->t0) * ih);
-  if (k0 >= k1)
+  if (k0 >= k1 && !pre) /* pre-integrated, a segment between two samples still has its piece */
     return 0;
   ++cnt->rays;
   const sv_bono *tree = flags ? blk->tree : NULL;
@@ -300,13 +434,26 @@ static inline __attribute__((always_inline)) int march_any(const cast_ctx *cx, c
   const float *vals = blk->values;
   const float last_shift = (float)(r->u * r->last - r->u); /* the last step's sample, before its whole-step place */
   const sv_transfer *tf = cx->tf;
-  march m = {cx->step_lut, tf->lut, (float)(wide ? 0.5 * tf->lut_lo : tf->lut_lo), wide ? 2.0f * cx->lut_scale : cx->lut_scale,
-             (float)(tf->lut_n - 1), tf->lut_n - 2,
+  march m = {cx->step_lut, tf->lut, cx->pre_lut, cx->tau_lut, (float)(wide ? 0.5 * tf->lut_lo : tf->lut_lo),
+             wide ? 2.0f * cx->lut_scale : cx->lut_scale, (float)(tf->lut_n - 1), tf->lut_n - 2,
              (float)cx->step, cx->o->termination, cx->o->shade ? blk->gradient : NULL, cx->o, *Tp, {C[0], C[1], C[2]}};
   int64_t samples = 0, skipped = 0;
   int64_t node_end = tree ? k0 : INT64_MAX; /* steps before this need no tree query */
   int done = 0;
   int64_t k = k0;
+  /* pre-integration: the value at s_prev steps from t0, where the last piece ended (NaN: outside
+   * the mesh); the first piece begins where the ray enters the segment */
+  float prev = NAN;
+  double s_prev = 0;
+  const double s_last = (double)(r->n - 1) + r->u * r->last; /* the ray's last sample, in steps */
+  if (pre) {
+    s_prev = (ta - r->t0) * ih > 0 ? (ta - r->t0) * ih : 0;
+    const float ja = (float)(s_prev - sk);
+    int64_t at;
+    float f[3];
+    prev = value_at(vals, dims, bx + ja * dx, by + ja * dy, bz + ja * dz, mx, my, mz, sy, sz, &at, f);
+    ++samples;
+  }
   while (k < k1 && !done) {
     if (k >= node_end) {
       const float j = (float)(k - k0) + (k == r->n - 1 ? last_shift : 0.0f);
@@ -329,6 +476,20 @@ static inline __attribute__((always_inline)) int march_any(const cast_ctx *cx, c
       node_end = next > k + 1 ? next : k + 1;
       if (next > k + 1 && (flags[n] & NODE_SKIP)) {
         ++skipped;
+        if (pre) { /* as if no node had been: the piece into its first sample, then on from its last */
+          int64_t at;
+          float f[3];
+          const float j0 = (float)(k - k0), jp = (float)(next - 1 - k0);
+          const float v0 = value_at(vals, dims, bx + j0 * dx, by + j0 * dy, bz + j0 * dz, mx, my, mz, sy, sz, &at, f);
+          const float len = (float)((double)k + r->u - s_prev);
+          if (v0 == v0 && prev == prev)
+            done = emit_pre(&m, dims, prev, v0, len, at, f, r->d);
+          else if (v0 == v0 || prev == prev)
+            done = emit(&m, dims, v0 == v0 ? v0 : prev, len, at, f, r->d, 0);
+          prev = value_at(vals, dims, bx + jp * dx, by + jp * dy, bz + jp * dz, mx, my, mz, sy, sz, &at, f);
+          s_prev = (double)(next - 1) + r->u;
+          samples += 2;
+        }
         k = next;
         continue;
       }
@@ -338,7 +499,8 @@ static inline __attribute__((always_inline)) int march_any(const cast_ctx *cx, c
         float f[3];
         const int64_t at = cell_at(bx + jm * dx, by + jm * dy, bz + jm * dz, mx, my, mz, sy, sz, f);
         ++samples;
-        done = emit(&m, dims, 0.5f * (nd->vmin + nd->vmax), len, at, f, r->d, wide);
+        const float mean = 0.5f * (nd->vmin + nd->vmax);
+        done = emit(&m, dims, mean, len, at, f, r->d, wide);
         k = next;
         continue;
       }
@@ -346,21 +508,53 @@ static inline __attribute__((always_inline)) int march_any(const cast_ctx *cx, c
     const int is_last = k == r->n - 1;
     const float j = (float)(k - k0) + (is_last ? last_shift : 0.0f);
     float f[3];
-    const int64_t at = cell_at(bx + j * dx, by + j * dy, bz + j * dz, mx, my, mz, sy, sz, f);
-    const float *p = vals + at;
-    const float a0 = p[0] + f[0] * (p[1] - p[0]), a1 = p[sy] + f[0] * (p[sy + 1] - p[sy]),
-                a2 = p[sz] + f[0] * (p[sz + 1] - p[sz]), a3 = p[sy + sz] + f[0] * (p[sy + sz + 1] - p[sy + sz]);
-    const float b0 = a0 + f[1] * (a1 - a0), b1 = a2 + f[1] * (a3 - a2);
-    float v = b0 + f[2] * (b1 - b0);
+    int64_t at;
+    float v;
+    if (pre) {
+      v = value_at(vals, dims, bx + j * dx, by + j * dy, bz + j * dz, mx, my, mz, sy, sz, &at, f);
+    } else { /* as value_at, written out: the common path keeps its registers */
+      at = cell_at(bx + j * dx, by + j * dy, bz + j * dz, mx, my, mz, sy, sz, f);
+      const float *p = vals + at;
+      const float a0 = p[0] + f[0] * (p[1] - p[0]), a1 = p[sy] + f[0] * (p[sy + 1] - p[sy]),
+                  a2 = p[sz] + f[0] * (p[sz + 1] - p[sz]), a3 = p[sy + sz] + f[0] * (p[sy + sz + 1] - p[sy + sz]);
+      const float b0 = a0 + f[1] * (a1 - a0), b1 = a2 + f[1] * (a3 - a2);
+      v = b0 + f[2] * (b1 - b0);
+      if (v != v) { /* a corner outside the mesh: renormalise over the others */
+        const double g[3] = {bx + j * dx, by + j * dy, bz + j * dz};
+        v = sample(vals, dims, g);
+      }
+    }
     ++samples;
     ++k;
-    if (v != v) { /* a corner outside the mesh: renormalise over the others */
-      const double g[3] = {bx + j * dx, by + j * dy, bz + j * dz};
-      v = sample(vals, dims, g);
-      if (v != v)
-        continue;
+    if (!pre) {
+      if (v == v)
+        done = emit(&m, dims, v, is_last ? (float)r->last : 1.0f, at, f, r->d, wide);
+      continue;
     }
-    done = emit(&m, dims, v, is_last ? (float)r->last : 1.0f, at, f, r->d, wide);
+    /* pre-integrated: the piece from the last one's end to this sample, the value linear over it
+     * (one value alone where the other is outside the mesh) */
+    const double sk1 = is_last ? s_last : (double)(k - 1) + r->u;
+    const float len = (float)(sk1 - s_prev);
+    if (v == v)
+      done = prev == prev ? emit_pre(&m, dims, prev, v, len, at, f, r->d) : emit(&m, dims, v, len, at, f, r->d, 0);
+    else if (prev == prev)
+      done = emit(&m, dims, prev, len, at, f, r->d, 0);
+    prev = v;
+    s_prev = sk1;
+  }
+  if (pre && !done) { /* the last piece: on to where the ray leaves the segment */
+    const double sb0 = (tb - r->t0) * ih, sb = sb0 < (double)(r->n - 1) + r->last ? sb0 : (double)(r->n - 1) + r->last;
+    if (sb > s_prev) {
+      const float je = (float)(sb - sk), len = (float)(sb - s_prev);
+      int64_t ae;
+      float fe[3];
+      const float ve = value_at(vals, dims, bx + je * dx, by + je * dy, bz + je * dz, mx, my, mz, sy, sz, &ae, fe);
+      ++samples;
+      if (ve == ve)
+        done = prev == prev ? emit_pre(&m, dims, prev, ve, len, ae, fe, r->d) : emit(&m, dims, ve, len, ae, fe, r->d, 0);
+      else if (prev == prev)
+        done = emit(&m, dims, prev, len, ae, fe, r->d, 0);
+    }
   }
   cnt->terminated += done;
   *Tp = m.T;
@@ -375,8 +569,46 @@ static inline __attribute__((always_inline)) int march_any(const cast_ctx *cx, c
 int march_segment(const cast_ctx *cx, const sv_block *blk, const uint8_t *flags, const sv_supervoxel *s,
                   const ray_steps *r, double ta, double tb, float *Tp, float C[3], cast_counts *cnt)
 {
-  return cx->tf->lut_hi - cx->tf->lut_lo > FLT_MAX ? march_any(cx, blk, flags, s, r, ta, tb, Tp, C, cnt, 1)
-                                                   : march_any(cx, blk, flags, s, r, ta, tb, Tp, C, cnt, 0);
+  if (cx->tf->lut_hi - cx->tf->lut_lo > FLT_MAX) /* pre-integration is off there (frame_setup) */
+    return march_any(cx, blk, flags, s, r, ta, tb, Tp, C, cnt, 1, 0);
+  return cx->pre_lut ? march_any(cx, blk, flags, s, r, ta, tb, Tp, C, cnt, 0, 1)
+                     : march_any(cx, blk, flags, s, r, ta, tb, Tp, C, cnt, 0, 0);
+}
+
+sv_status pre_lut_of(const sv_transfer *tf, double **pre, float **tau)
+{
+  *pre = NULL;
+  *tau = NULL;
+  double *p = NULL;
+  float *t = NULL;
+  SV_CALL(SV_ALLOC(p, 4 * (size_t)tf->lut_n, "a pre-integration table"));
+  sv_status st = SV_ALLOC(t, 2 * (size_t)TAU_N, "an opacity table");
+  if (st != SV_OK) {
+    free(p);
+    return st;
+  }
+  double acc[4] = {0, 0, 0, 0};
+  for (int i = 0; i < tf->lut_n; ++i) {
+    if (i > 0) { /* sigma and colour linear over the entry: the integrals of sigma and of c sigma */
+      const float *a = tf->lut + 4 * (i - 1), *b = tf->lut + 4 * i;
+      const double sa = a[3], ds = (double)b[3] - a[3];
+      acc[3] += sa + 0.5 * ds;
+      for (int k = 0; k < 3; ++k) {
+        const double ca = a[k], dc = (double)b[k] - a[k];
+        acc[k] += ca * sa + 0.5 * (ca * ds + sa * dc) + dc * ds / 3;
+      }
+    }
+    for (int k = 0; k < 4; ++k)
+      p[4 * i + k] = acc[k];
+  }
+  for (int i = 0; i < TAU_N; ++i) {
+    const double x = (double)i / TAU_STEPS, a = -expm1(-x);
+    t[2 * i] = (float)a;
+    t[2 * i + 1] = (float)(x < 1e-3 ? 0.5 - x / 12 : ((a / x) - exp(-x)) / a);
+  }
+  *pre = p;
+  *tau = t;
+  return SV_OK;
 }
 
 /* The sample offset of pixel (x, y) in [0, 1): a hash, so the same on every thread and rank. */

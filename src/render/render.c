@@ -4,6 +4,7 @@
 #include "core/alloc.h"
 #include "supervox/log.h"
 
+#include <float.h>
 #include <limits.h>
 #include <math.h>
 #include <string.h>
@@ -20,6 +21,7 @@ void sv_render_options_init(sv_render_options *o)
   o->subimages = 0;
   o->jitter = 0;
   o->image_tolerance = 0;
+  o->preintegrate = 0;
   o->ambient = 0.25f;
   o->diffuse = 0.75f;
   o->specular = 0.2f;
@@ -382,12 +384,13 @@ static sv_status render_grid(const sv_volume *v, const cast_ctx *cx, const sv_su
 
 static cast_ctx ctx_of(const sv_view *view, const sv_transfer *tf, const sv_opacity_table *table,
                        const sv_render_options *o, double step, const sv_layout *l, int (*closed)[3],
-                       double (*inv_spacing)[3], const float *step_lut, uint8_t **flags)
+                       double (*inv_spacing)[3], const float *step_lut, uint8_t **flags, const double *pre_lut,
+                       const float *tau_lut)
 {
   cast_ctx cx = {view, tf, table, o, step, 1.0 / step, {l->bounds[0], l->bounds[2], l->bounds[4]},
                  {l->bounds[1], l->bounds[3], l->bounds[5]}, (const int(*)[3])closed,
                  (const double(*)[3])inv_spacing, l->uniform && l->n > 0, {0, 0, 0}, {0, 0, 0},
-                 (float)((tf->lut_n - 1) / (tf->lut_hi - tf->lut_lo)), step_lut, flags};
+                 (float)((tf->lut_n - 1) / (tf->lut_hi - tf->lut_lo)), step_lut, flags, pre_lut, tau_lut};
   for (int k = 0; cx.uniform && k < 3; ++k) {
     cx.origin[k] = l->sv[0].origin[k];
     cx.inv_lattice[k] = inv_spacing[0][k];
@@ -402,6 +405,8 @@ typedef struct frame {
   double step;
   sv_opacity_table *table;
   float *step_lut;
+  double *pre_lut; /* o->preintegrate: pre_lut_of */
+  float *tau_lut;
   int (*closed)[3];
   double (*inv_spacing)[3];
   uint8_t **flags;
@@ -416,6 +421,8 @@ static void frame_free(const sv_volume *v, frame *f)
   free(f->rects);
   free(f->closed);
   free(f->step_lut);
+  free(f->pre_lut);
+  free(f->tau_lut);
   free(f->inv_spacing);
   for (int b = 0; f->flags && b < v->nblocks; ++b)
     free(f->flags[b]);
@@ -470,8 +477,11 @@ static sv_status frame_setup(const sv_volume *v, const sv_transfer *tf, const sv
     st = SV_CALLOC(f->rects, (size_t)(v->nblocks ? v->nblocks : 1), "sub-images");
   if (st == SV_OK)
     st = SV_CALLOC(f->flags, (size_t)(v->nblocks ? v->nblocks : 1), "node flags");
+  /* pre-integrated steps go from sample to sample: no one long step through a homogeneous node */
+  sv_render_options flag_opts = *o;
+  flag_opts.adaptive = o->adaptive && !o->preintegrate;
   for (int b = 0; st == SV_OK && b < v->nblocks; ++b)
-    st = node_flags_of(v->blocks[b].tree, f->table, o, &f->flags[b]);
+    st = node_flags_of(v->blocks[b].tree, f->table, &flag_opts, &f->flags[b]);
   if (st == SV_OK)
     st = SV_ALLOC(f->step_lut, 4 * (size_t)tf->lut_n, "a step table");
   for (int i = 0; st == SV_OK && i < tf->lut_n; ++i) {
@@ -479,6 +489,9 @@ static sv_status frame_setup(const sv_volume *v, const sv_transfer *tf, const sv
       f->step_lut[4 * i + k] = tf->lut[4 * i + k];
     f->step_lut[4 * i + 3] = (float)-expm1(-(double)tf->lut[4 * i + 3] * step);
   }
+  /* not where the table spans more than a float holds (the marcher works in halves there) */
+  if (st == SV_OK && o->preintegrate && !(tf->lut_hi - tf->lut_lo > FLT_MAX))
+    st = pre_lut_of(tf, &f->pre_lut, &f->tau_lut);
   if (st == SV_OK)
     st = SV_ALLOC(f->inv_spacing, (size_t)l->n, "supervoxel spacings");
   for (int i = 0; st == SV_OK && i < l->n; ++i)
@@ -529,7 +542,8 @@ static sv_status frame_setup(const sv_volume *v, const sv_transfer *tf, const sv
 
 static cast_ctx frame_ctx(const frame *f, const sv_volume *v, const sv_transfer *tf, const sv_render_options *o)
 {
-  return ctx_of(&f->view, tf, f->table, o, f->step, v->layout, f->closed, f->inv_spacing, f->step_lut, f->flags);
+  return ctx_of(&f->view, tf, f->table, o, f->step, v->layout, f->closed, f->inv_spacing, f->step_lut, f->flags,
+                f->pre_lut, f->tau_lut);
 }
 
 /* Every drawn block cast into its sub-image, tiles of o->tile pixels as OpenMP work items. The

@@ -19,7 +19,11 @@ typedef struct cast_ctx {
   float lut_scale;           /* table entries per unit of value */
   const float *step_lut;     /* per table entry r, g, b and 1 - exp(-sigma step): no exp for whole steps */
   uint8_t *const *node_flags; /* per block: NODE_* per tree node, or NULL where no node needs a query */
+  const double *pre_lut;     /* pre-integration (o->preintegrate): per table entry the integrals from
+                                entry 0 of r, g, b times sigma and of sigma, over table entries; NULL: off */
+  const float *tau_lut;      /* and 1 - exp(-tau) with its colour weight over tau (raycast.c) */
 } cast_ctx;
+
 
 /* A ray and its steps: a grid of steps of the same length from where the ray enters the
  * layout's bounds (or from the eye inside them), the last one shorter, so which samples a ray
@@ -56,9 +60,12 @@ int ray_segment(const cast_ctx *cx, const sv_supervoxel *s, const ray_steps *r, 
 int ray_steps_init(const cast_ctx *cx, int x, int y, ray_steps *r);
 /* The steps of ray r whose samples lie in [ta, tb) (its segment through supervoxel s, block
  * blk), composited behind what the ray holds (transmittance *T, colour C). Returns 1 when the
- * ray is done (early termination). */
+ * ray is done (early termination). Pre-integrated, from where the ray enters the segment to where
+ * it leaves it, through the samples between. */
 int march_segment(const cast_ctx *cx, const sv_block *blk, const uint8_t *flags, const sv_supervoxel *s,
                   const ray_steps *r, double ta, double tb, float *T, float C[3], cast_counts *cnt);
+/* The pre-integration tables of tf (cast_ctx.pre_lut, tau_lut), malloc'ed. */
+sv_status pre_lut_of(const sv_transfer *tf, double **pre, float **tau);
 /* The flags of every node of tree under the opacity table (NULL when none is worth a query).
  * *out is malloc'ed. */
 sv_status node_flags_of(const sv_bono *tree, const sv_opacity_table *t, const sv_render_options *o, uint8_t **out);

@@ -73,6 +73,7 @@ int view_parse(const char *cmd, const view_args *a, view *v)
   v->render.shade = a->shade;
   v->render.jitter = a->jitter;
   v->render.image_tolerance = (float)a->image_tolerance;
+  v->render.preintegrate = a->preintegrate;
   v->render.subimages = a->subimages;
   return 0;
 }

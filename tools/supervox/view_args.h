@@ -8,7 +8,7 @@
 typedef struct view_args {
   const char *size, *eye, *at, *up, *colormap, *preset, *opacity, *range, *background;
   double fov, ortho, azimuth, elevation, unit, step, termination, image_tolerance;
-  int no_cull, no_skip, jitter, shade, no_adaptive, subimages;
+  int no_cull, no_skip, jitter, shade, no_adaptive, subimages, preintegrate;
 } view_args;
 
 /* A checked view: what the options say before the volume is known. */
@@ -65,6 +65,8 @@ sv_status view_parse_vec(const char *text, double *out, int n, const char *what)
       {"no-skip", 0, CLI_FLAG, &(a).no_skip, NULL, NULL, "no BONO empty-space skipping (for timing)", 1, 0},            \
       {"jitter", 0, CLI_FLAG, &(a).jitter, NULL, NULL, "sample each step at a per-pixel offset (against wood-grain rings)", \
        1, 0},                                                                                                             \
+      {"preintegrate", 0, CLI_FLAG, &(a).preintegrate, NULL, NULL,                                                     \
+       "pre-integrated steps: the transfer function integrated between samples (long steps stay accurate)", 1, 0},    \
       {"image-tolerance", 0, CLI_DOUBLE, &(a).image_tolerance, "0", "E",                                                \
        "cast every 4th pixel, refine where a cell's middle is more than E (0..1) off its corners' interpolation, "       \
        "interpolate elsewhere (0: every pixel)",                                                                          \
