@@ -106,7 +106,7 @@ typedef struct sv_render_options {
   int cull;              /* cast only inside each supervoxel's screen rectangle */
   int skip;              /* jump BONO nodes transparent under the transfer function */
   int adaptive;          /* one step through each homogeneous node */
-  int tile;              /* pixels per side of a work item */
+  int tile;              /* pixels per side of a work item (1..256) */
   int shade;             /* Phong shading with the blocks' gradients and a headlight */
   int jitter;            /* sample each step at a per-pixel offset instead of its midpoint
                             (against wood-grain rings); deterministic, the same on any thread count */

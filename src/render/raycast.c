@@ -217,8 +217,6 @@ static inline int64_t cell_at(float gx, float gy, float gz, int mx, int my, int 
  * pointers into the context would be reloaded after every store to the colour). */
 typedef struct march {
   const float *lut, *sigma_lut; /* the frame's step table; the transfer function's (for sigma) */
-  const double *pre_lut;        /* pre-integration: integrals over table entries (cast_ctx.pre_lut) */
-  const float *tau_lut;         /* tau_at's table (cast_ctx.tau_lut) */
   float lut_lo, scale, top;     /* value at entry 0, entries per unit, last entry (wide: of halves) */
   int last_entry;               /* the last entry an interpolation may start at */
   float step, termination;
@@ -279,20 +277,20 @@ static inline int emit(march *m, const int32_t dims[3], float v, float len, int6
 /* The integrals of sigma (out[3]) and of colour times sigma (out[0..2]) from table entry 0 to
  * entry coordinate x, linear beyond the table's ends (where the transfer function is constant).
  * In double: the sums grow to thousands of entries' worth, and a segment takes their difference. */
-static inline void pre_at(const march *m, float x, double out[4])
+static inline void pre_at(const march *m, const double *pre_lut, float x, double out[4])
 {
   const float top = m->top;
   if (x >= 0 && x < top) {
     int i = (int)x;
     i = i > m->last_entry ? m->last_entry : i;
-    const double w = (double)x - i, *q = m->pre_lut + 4 * i;
+    const double w = (double)x - i, *q = pre_lut + 4 * i;
     for (int k = 0; k < 4; ++k)
       out[k] = q[k] + w * (q[4 + k] - q[k]);
     return;
   }
   /* beyond an end: that end's sigma and colour, from the transfer function's table */
   const int end = x < 0 ? 0 : m->last_entry + 1;
-  const double *p = m->pre_lut + 4 * end, dx = x < 0 ? (double)x : (double)x - top;
+  const double *p = pre_lut + 4 * end, dx = x < 0 ? (double)x : (double)x - top;
   const float *e = m->sigma_lut + 4 * end;
   out[3] = p[3] + dx * e[3];
   for (int k = 0; k < 3; ++k)
@@ -321,8 +319,8 @@ static inline void tau_at(const float *tau_lut, float tau, float *alpha, float *
  * c + dc/2 under a constant sigma, the emission is alpha (c + dc (g(tau) - 1/2)) exactly, g =
  * ((1 - e^-tau) / tau - e^-tau) / (1 - e^-tau): 1/2 when thin, towards 0 (the front's colour)
  * when thick. */
-static inline float pre_half(const march *m, const double pf[4], const double pb[4], double inv_dx, float len,
-                             const float dc[3], float e[3])
+static inline float pre_half(const march *m, const float *tau_lut, const double pf[4], const double pb[4],
+                             double inv_dx, float len, const float dc[3], float e[3])
 {
   const double ds = pb[3] - pf[3];
   const float tau = (float)(ds * inv_dx) * len * m->step;
@@ -331,7 +329,7 @@ static inline float pre_half(const march *m, const double pf[4], const double pb
     return 0;
   }
   float alpha, g;
-  tau_at(m->tau_lut, tau, &alpha, &g);
+  tau_at(tau_lut, tau, &alpha, &g);
   const double inv = 1 / ds;
   for (int k = 0; k < 3; ++k) {
     float c = (float)((pb[k] - pf[k]) * inv) + dc[k] * (g - 0.5f);
@@ -347,8 +345,8 @@ static inline float pre_half(const march *m, const double pf[4], const double pb
  * each the sigma-weighted mean of the colours it crosses corrected for its own attenuation with
  * the colour's change between the halves, the front half composited over the back. The cell
  * (at, f) for the gradient. */
-static inline int emit_pre(march *m, const int32_t dims[3], float vf, float vb, float len, int64_t at, const float f[3],
-                           const double d[3])
+static inline int emit_pre(march *m, const cast_ctx *cx, const int32_t dims[3], float vf, float vb, float len,
+                           int64_t at, const float f[3], const double d[3])
 {
   float xf = (vf - m->lut_lo) * m->scale, xb = (vb - m->lut_lo) * m->scale;
   /* values far beyond the table: a few table spans is as good as any, and keeps the sums finite */
@@ -359,9 +357,9 @@ static inline int emit_pre(march *m, const int32_t dims[3], float vf, float vb, 
   if (dx > -0.0625f && dx < 0.0625f) /* within a sixteenth of an entry: the mean value's */
     return emit(m, dims, 0.5f * (vf + vb), len, at, f, d, 0);
   double pf[4], pm[4], pb[4];
-  pre_at(m, xf, pf);
-  pre_at(m, 0.5f * (xf + xb), pm);
-  pre_at(m, xb, pb);
+  pre_at(m, cx->pre_lut, xf, pf);
+  pre_at(m, cx->pre_lut, 0.5f * (xf + xb), pm);
+  pre_at(m, cx->pre_lut, xb, pb);
   const double inv_dx = 1.0 / dx; /* the integrals over entries, per entry of the segment: sigma's mean */
   const double s1 = pm[3] - pf[3], s2 = pb[3] - pm[3];
   float dc[3] = {0, 0, 0}; /* the change of colour over half the segment: between the halves' means */
@@ -370,7 +368,8 @@ static inline int emit_pre(march *m, const int32_t dims[3], float vf, float vb, 
       dc[k] = (float)((pb[k] - pm[k]) / s2 - (pm[k] - pf[k]) / s1);
   float e1[3], e2[3];
   /* a half spans half the values over half the length: the same ratio as the whole */
-  const float a1 = pre_half(m, pf, pm, inv_dx, len, dc, e1), a2 = pre_half(m, pm, pb, inv_dx, len, dc, e2);
+  const float a1 = pre_half(m, cx->tau_lut, pf, pm, inv_dx, len, dc, e1),
+              a2 = pre_half(m, cx->tau_lut, pm, pb, inv_dx, len, dc, e2);
   const float alpha = a1 + (1 - a1) * a2;
   if (!(alpha > 0))
     return 0;
@@ -434,7 +433,7 @@ static inline __attribute__((always_inline)) int march_any(const cast_ctx *cx, c
   const float *vals = blk->values;
   const float last_shift = (float)(r->u * r->last - r->u); /* the last step's sample, before its whole-step place */
   const sv_transfer *tf = cx->tf;
-  march m = {cx->step_lut, tf->lut, cx->pre_lut, cx->tau_lut, (float)(wide ? 0.5 * tf->lut_lo : tf->lut_lo),
+  march m = {cx->step_lut, tf->lut, (float)(wide ? 0.5 * tf->lut_lo : tf->lut_lo),
              wide ? 2.0f * cx->lut_scale : cx->lut_scale, (float)(tf->lut_n - 1), tf->lut_n - 2,
              (float)cx->step, cx->o->termination, cx->o->shade ? blk->gradient : NULL, cx->o, *Tp, {C[0], C[1], C[2]}};
   int64_t samples = 0, skipped = 0;
@@ -483,7 +482,7 @@ static inline __attribute__((always_inline)) int march_any(const cast_ctx *cx, c
           const float v0 = value_at(vals, dims, bx + j0 * dx, by + j0 * dy, bz + j0 * dz, mx, my, mz, sy, sz, &at, f);
           const float len = (float)((double)k + r->u - s_prev);
           if (v0 == v0 && prev == prev)
-            done = emit_pre(&m, dims, prev, v0, len, at, f, r->d);
+            done = emit_pre(&m, cx, dims, prev, v0, len, at, f, r->d);
           else if (v0 == v0 || prev == prev)
             done = emit(&m, dims, v0 == v0 ? v0 : prev, len, at, f, r->d, 0);
           prev = value_at(vals, dims, bx + jp * dx, by + jp * dy, bz + jp * dz, mx, my, mz, sy, sz, &at, f);
@@ -536,7 +535,7 @@ static inline __attribute__((always_inline)) int march_any(const cast_ctx *cx, c
     const double sk1 = is_last ? s_last : (double)(k - 1) + r->u;
     const float len = (float)(sk1 - s_prev);
     if (v == v)
-      done = prev == prev ? emit_pre(&m, dims, prev, v, len, at, f, r->d) : emit(&m, dims, v, len, at, f, r->d, 0);
+      done = prev == prev ? emit_pre(&m, cx, dims, prev, v, len, at, f, r->d) : emit(&m, dims, v, len, at, f, r->d, 0);
     else if (prev == prev)
       done = emit(&m, dims, prev, len, at, f, r->d, 0);
     prev = v;
@@ -551,7 +550,7 @@ static inline __attribute__((always_inline)) int march_any(const cast_ctx *cx, c
       const float ve = value_at(vals, dims, bx + je * dx, by + je * dy, bz + je * dz, mx, my, mz, sy, sz, &ae, fe);
       ++samples;
       if (ve == ve)
-        done = prev == prev ? emit_pre(&m, dims, prev, ve, len, ae, fe, r->d) : emit(&m, dims, ve, len, ae, fe, r->d, 0);
+        done = prev == prev ? emit_pre(&m, cx, dims, prev, ve, len, ae, fe, r->d) : emit(&m, dims, ve, len, ae, fe, r->d, 0);
       else if (prev == prev)
         done = emit(&m, dims, prev, len, ae, fe, r->d, 0);
     }
@@ -566,13 +565,29 @@ static inline __attribute__((always_inline)) int march_any(const cast_ctx *cx, c
   return done;
 }
 
+/* The rare copies out of line, so the common one is laid out alone. */
+static __attribute__((noinline)) int march_wide(const cast_ctx *cx, const sv_block *blk, const uint8_t *flags,
+                                                const sv_supervoxel *s, const ray_steps *r, double ta, double tb,
+                                                float *Tp, float C[3], cast_counts *cnt)
+{
+  return march_any(cx, blk, flags, s, r, ta, tb, Tp, C, cnt, 1, 0);
+}
+
+static __attribute__((noinline)) int march_pre(const cast_ctx *cx, const sv_block *blk, const uint8_t *flags,
+                                               const sv_supervoxel *s, const ray_steps *r, double ta, double tb,
+                                               float *Tp, float C[3], cast_counts *cnt)
+{
+  return march_any(cx, blk, flags, s, r, ta, tb, Tp, C, cnt, 0, 1);
+}
+
 int march_segment(const cast_ctx *cx, const sv_block *blk, const uint8_t *flags, const sv_supervoxel *s,
                   const ray_steps *r, double ta, double tb, float *Tp, float C[3], cast_counts *cnt)
 {
   if (cx->tf->lut_hi - cx->tf->lut_lo > FLT_MAX) /* pre-integration is off there (frame_setup) */
-    return march_any(cx, blk, flags, s, r, ta, tb, Tp, C, cnt, 1, 0);
-  return cx->pre_lut ? march_any(cx, blk, flags, s, r, ta, tb, Tp, C, cnt, 0, 1)
-                     : march_any(cx, blk, flags, s, r, ta, tb, Tp, C, cnt, 0, 0);
+    return march_wide(cx, blk, flags, s, r, ta, tb, Tp, C, cnt);
+  if (cx->pre_lut)
+    return march_pre(cx, blk, flags, s, r, ta, tb, Tp, C, cnt);
+  return march_any(cx, blk, flags, s, r, ta, tb, Tp, C, cnt, 0, 0);
 }
 
 sv_status pre_lut_of(const sv_transfer *tf, double **pre, float **tau)

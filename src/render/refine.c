@@ -1,5 +1,6 @@
-/* Image-space adaptive refinement: coarse rays, subdivided cells where corners differ, bilinear
- * interpolation elsewhere (Levoy, "Volume rendering by adaptive refinement", 1990). */
+/* Image-space adaptive refinement: coarse rays, cells halved where their middle pixel is off
+ * their corners' interpolation, bilinear elsewhere (after Levoy, "Volume rendering by adaptive
+ * refinement", 1990, whose test is the corners' spread). */
 #include "render/refine.h"
 
 #include "core/alloc.h"

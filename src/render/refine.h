@@ -1,7 +1,8 @@
-/* Image-space adaptive refinement (Levoy 1990): per screen tile, rays on a coarse grid of
- * pixels, cells of that grid subdivided where their corners differ by more than a tolerance,
- * the pixels of the others interpolated. A pixel's ray depends on its position only, so the
- * image does not depend on the threads, nor on which tile casts a corner two tiles share. */
+/* Image-space adaptive refinement (after Levoy 1990): per screen tile, rays on a coarse grid of
+ * pixels, cells of that grid halved while their middle pixel is more than a tolerance off the
+ * interpolation of their corners, the pixels of the others interpolated. A pixel's ray depends
+ * on its position only, so the image does not depend on the threads, nor on which tile casts a
+ * corner two tiles share. */
 #pragma once
 
 #include "render/render_impl.h"

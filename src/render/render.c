@@ -436,7 +436,7 @@ static sv_status frame_setup(const sv_volume *v, const sv_transfer *tf, const sv
 {
   memset(f, 0, sizeof *f);
   SV_CALL(sv_camera_check(cam));
-  SV_CHECK(o->step >= 0 && isfinite(o->step) && o->tile >= 1 && o->tile <= 4096 && o->termination >= 0 &&
+  SV_CHECK(o->step >= 0 && isfinite(o->step) && o->tile >= 1 && o->tile <= 256 && o->termination >= 0 &&
                o->termination < 1,
            SV_ERR_ARG, "render options: step %g, tile %d, termination %g", o->step, o->tile, (double)o->termination);
   SV_CHECK(o->image_tolerance >= 0 && o->image_tolerance <= 1, SV_ERR_ARG,

@@ -12,7 +12,7 @@ process), and VTK's fixed-point ray caster re-rendering in a warm Python process
 its second Render() calls; xvfb-run when there is no display).
 
 usage: tools/bench/serve_bench.py [--cells N] [--resolutions 128,256] [--requests K] [--seconds S]
-       [--work DIR] [--no-vtk]
+       [--work DIR] [--no-vtk] [--image-tolerance E]
 Prints markdown tables for docs/benchmarks.md.
 """
 import argparse
@@ -110,7 +110,11 @@ def main():
     ap.add_argument('--seconds', type=float, default=60)
     ap.add_argument('--work', default='/tmp/serve_bench')
     ap.add_argument('--no-vtk', action='store_true')
+    ap.add_argument('--image-tolerance', type=float, default=0,
+                    help='still frames (requests, the bare and the fresh command) refined in image space at E')
     a = ap.parse_args()
+    if a.image_tolerance > 0:
+        SCENE['image-tolerance'] = a.image_tolerance
     os.makedirs(a.work, exist_ok=True)
     os.chdir(a.work)
     mesh = os.path.join(a.work, 'box_%d.vtu' % a.cells)
@@ -140,13 +144,15 @@ def main():
             view_lat, view_ren = series(base, name, k, lambda i: dict(SCENE, eye=eye_at(360.0 * i / k)))
             tf_lat, _ = series(base, name, a.requests, lambda i: dict(SCENE, eye=list(rvv.EYE2),
                                                                        opacity='-1:0,0:0,%g:0.3,1:0.8' % (0.3 + 0.01 * i)))
-            int_lat, int_ren = series(base, name, k, lambda i: dict(SCENE, eye=eye_at(360.0 * i / k),
+            plain = {key: v for key, v in SCENE.items() if key != 'image-tolerance'}  # interactive: its own default
+            int_lat, int_ren = series(base, name, k, lambda i: dict(plain, eye=eye_at(360.0 * i / k),
                                                                     quality='interactive'))
             # the bare render (in its process, warm) and a fresh process from the store, same scene
             scene = ['-f', 'smooth', '-r', str(r), '--gradients', 'none', '--store', store, '--size', '512x512',
                      '--eye', ','.join(map(str, rvv.EYE2)), '--at', ','.join(map(str, rvv.AT)),
                      '--up', ','.join(map(str, rvv.UP)), '--fov', str(rvv.FOV), '--colormap', 'cool-to-warm',
-                     '--range=-1,1', '--opacity=' + OPACITY, '--opacity-unit', str(rvv.UNIT)]
+                     '--range=-1,1', '--opacity=' + OPACITY, '--opacity-unit', str(rvv.UNIT),
+                     '--image-tolerance', str(a.image_tolerance)]
             # the same orbit's frames in one warm process: each frame's median of 3, averaged
             orbit = [x if x != ','.join(map(str, rvv.EYE2)) else ','.join(map(str, rvv.EYE)) for x in scene]
             bare = json.loads(subprocess.run([SV, 'render', mesh, *orbit, '--frames', str(k), '--orbit', 'z', '--repeat', '3',
