@@ -506,6 +506,20 @@ static void refinement(void)
   CHECK(sqrt(se / (double)n) <= 0.0026 && max_diff(img, full, n) <= 0.016 && st.pixels_cast < npx / 2,
         "user boxes, tolerance 0.01: RMSE %g, largest %g, %lld cast", sqrt(se / (double)n), max_diff(img, full, n),
         (long long)st.pixels_cast);
+  /* a coarser grid: fewer rays, still bounded (measured: 1439 rays against 4977, RMSE 8.7e-4, largest 1.6e-2) */
+  o.image_stride = 16;
+  int64_t cast4 = st.pixels_cast;
+  REQUIRE_OK(sv_render(v, tf, &c, &o, img, &st));
+  se = 0;
+  for (int64_t i = 0; i < n; ++i)
+    se += ((double)img[i] - full[i]) * ((double)img[i] - full[i]);
+  CHECK(st.pixels_cast < cast4 / 2 && sqrt(se / (double)n) <= 0.002 && max_diff(img, full, n) <= 0.03,
+        "stride 16, tolerance 0.01: %lld cast (stride 4: %lld), RMSE %g, largest %g", (long long)st.pixels_cast,
+        (long long)cast4, sqrt(se / (double)n), max_diff(img, full, n));
+  o.image_stride = 3;
+  CHECK(sv_render(v, tf, &c, &o, img, &st) == SV_ERR_ARG && strstr(sv_last_error(), "image stride"),
+        "stride 3 accepted: %s", sv_last_error());
+  o.image_stride = 0;
   /* absurd tolerances */
   const float bad[3] = {-0.1f, 1.5f, NAN};
   for (int b = 0; b < 3; ++b) {

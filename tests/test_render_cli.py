@@ -80,6 +80,13 @@ def main():
           'time per sample: %s' % {k: first.get(k) for k in ('ns_per_sample', 'core_ns_per_sample')})
     r = run(sv, *base, '-o', 'tol.png', '--image-tolerance', '2')
     check(r.returncode == 2 and 'image-tolerance' in r.stderr, '--image-tolerance 2 accepted: ' + r.stderr)
+    r = run(sv, *base, '-o', 'tol8.png', '--image-tolerance', '0.01', '--image-stride', '8', '--json')
+    tol8 = json.loads(r.stdout) if r.returncode == 0 else {}
+    check(r.returncode == 0 and 0 < tol8.get('pixels_cast', 0) < tol.get('pixels_cast', 0) and
+          compare(sv, 'a.png', 'tol8.png')['max'] <= 0.06, '--image-stride 8: %s %s' % (r.stderr, tol8.get('pixels_cast')))
+    for bad in ('3', '32'):
+        r = run(sv, *base, '-o', 'tol.png', '--image-tolerance', '0.01', '--image-stride', bad)
+        check(r.returncode == 2 and 'image-stride' in r.stderr, '--image-stride %s accepted: %s' % (bad, r.stderr))
     # the new viewpoint is a different picture
     run(sv, *base, '-o', 'd.png', '--azimuth', '100')
     check(compare(sv, 'a.png', 'd.png')['rmse'] > 0.005, 'a new viewpoint gave the same picture')

@@ -112,10 +112,13 @@ typedef struct sv_render_options {
                             (against wood-grain rings); deterministic, the same on any thread count */
   int subimages;         /* cast each supervoxel into a sub-image and composite them (the path
                             ranks will exchange); else each ray crosses its supervoxels in order */
-  float image_tolerance; /* image-space adaptive refinement (Levoy 1990): rays on every 4th
-                            pixel, cells halved where their corners' premultiplied RGBA differ
-                            by more than this (0..1, any channel), bilinear elsewhere. 0: every
-                            pixel cast. Whole frames only: sub-images cast every pixel. */
+  float image_tolerance; /* image-space adaptive refinement (after Levoy 1990): rays on every
+                            image_stride-th pixel, each cell's middle pixel cast and the cell
+                            halved while that pixel's premultiplied RGBA is more than this
+                            (0..1, any channel) off its corners' interpolation, bilinear
+                            elsewhere. 0: every pixel cast. Whole frames only: sub-images cast
+                            every pixel. */
+  int image_stride;      /* the coarse grid's spacing in pixels: 2, 4, 8 or 16 (0: 4) */
   int preintegrate;      /* pre-integrated steps (Engel, Kraus, Ertl 2001): each step from one sample
                             to the next with the value linear between them, its optical depth
                             exact and its colour the sigma-weighted mean of the colours crossed,

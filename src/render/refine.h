@@ -7,9 +7,6 @@
 
 #include "render/render_impl.h"
 
-/* The coarse grid's spacing in pixels: cells of 4 x 4 refined by halving. */
-enum { REFINE_STRIDE = 4 };
-
 /* Casts the n pixels xy[i] = (x, y) into rgba (4 floats each): a batch, so the caster can march
  * them together. tile: the work item they belong to (its own pixels and the row and column
  * after it). */

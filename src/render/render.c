@@ -21,6 +21,7 @@ void sv_render_options_init(sv_render_options *o)
   o->subimages = 0;
   o->jitter = 0;
   o->image_tolerance = 0;
+  o->image_stride = 0;
   o->preintegrate = 0;
   o->ambient = 0.25f;
   o->diffuse = 0.75f;
@@ -141,8 +142,8 @@ static void tiles_batch(const void *self, int t, const int (*xy)[2], int np, flo
  * orphaned omp for, so every thread must reach it: ws NULL, a thread that could not allocate,
  * takes none); each thread's counts added to its sums[6] (rays, samples, skipped, terminated,
  * pixels cast, pixels interpolated). */
-static void cast_tiles(const pixel_caster *pc, refine_work *ws, int tile, int W, int H, float tolerance, float *rgba,
-                       int64_t sums[6])
+static void cast_tiles(const pixel_caster *pc, refine_work *ws, int tile, int W, int H, const sv_render_options *o,
+                       float *rgba, int64_t sums[6])
 {
   const int tx = (W + tile - 1) / tile, ntiles = tx * ((H + tile - 1) / tile);
 #pragma omp for schedule(dynamic, 1)
@@ -152,7 +153,8 @@ static void cast_tiles(const pixel_caster *pc, refine_work *ws, int tile, int W,
     cast_counts c = {0, 0, 0, 0};
     refine_counts rc = {0, 0};
     const int x0 = (t % tx) * tile, y0 = (t / tx) * tile;
-    refine_tile(pc, t, x0, y0, x0 + tile, y0 + tile, W, H, tolerance, REFINE_STRIDE, ws, rgba, &c, &rc);
+    refine_tile(pc, t, x0, y0, x0 + tile, y0 + tile, W, H, o->image_tolerance, o->image_stride ? o->image_stride : 4, ws,
+                rgba, &c, &rc);
     const int64_t add[6] = {c.rays, c.samples, c.skipped, c.terminated, rc.cast, rc.interpolated};
     for (int k = 0; k < 6; ++k)
       sums[k] += add[k];
@@ -215,7 +217,7 @@ static sv_status render_tiles(const sv_volume *v, const cast_ctx *cx, const sv_s
       const pixel_caster pc = {tiles_batch, &tc};
       refine_work *ws = NULL;
       failed = tc.seg == NULL || refine_work_create(tile, &ws) != SV_OK;
-      cast_tiles(&pc, failed ? NULL : ws, tile, W, H, cx->o->image_tolerance, rgba, sums);
+      cast_tiles(&pc, failed ? NULL : ws, tile, W, H, cx->o, rgba, sums);
       refine_work_destroy(&ws);
       free(tc.seg);
     }
@@ -370,7 +372,7 @@ static sv_status render_grid(const sv_volume *v, const cast_ctx *cx, const sv_su
     const pixel_caster pc = {grid_batch, &gc};
     refine_work *ws = NULL;
     failed = refine_work_create(TILE, &ws) != SV_OK;
-    cast_tiles(&pc, failed ? NULL : ws, TILE, W, H, cx->o->image_tolerance, rgba, sums);
+    cast_tiles(&pc, failed ? NULL : ws, TILE, W, H, cx->o, rgba, sums);
     refine_work_destroy(&ws);
   }
   for (int d = 0; d < 3; ++d)
@@ -441,6 +443,9 @@ static sv_status frame_setup(const sv_volume *v, const sv_transfer *tf, const sv
            SV_ERR_ARG, "render options: step %g, tile %d, termination %g", o->step, o->tile, (double)o->termination);
   SV_CHECK(o->image_tolerance >= 0 && o->image_tolerance <= 1, SV_ERR_ARG,
            "render options: image tolerance %g is not in [0, 1]", (double)o->image_tolerance);
+  SV_CHECK(o->image_stride == 0 || o->image_stride == 2 || o->image_stride == 4 || o->image_stride == 8 ||
+               o->image_stride == 16,
+           SV_ERR_ARG, "render options: image stride %d is not 2, 4, 8 or 16 (0: 4)", o->image_stride);
   SV_CHECK(!o->shade || v->gradients, SV_ERR_ARG, "shading needs the volume's gradients (resample with --gradients)");
   SV_CHECK(!o->shade || (o->ambient >= 0 && o->diffuse >= 0 && o->specular >= 0 && o->shininess >= 0), SV_ERR_ARG,
            "negative shading coefficients");

@@ -68,6 +68,8 @@ int main(int argc, char **argv)
   sv_render_options_init(&o);
   o.step = step;
   o.preintegrate = getenv("SV_BENCH_PRE") != NULL;
+  if (getenv("SV_BENCH_STRIDE"))
+    o.image_stride = atoi(getenv("SV_BENCH_STRIDE"));
   if (getenv("SV_BENCH_TOLERANCE"))
     o.image_tolerance = (float)atof(getenv("SV_BENCH_TOLERANCE"));
   float *rgba = malloc(sizeof(float) * 4 * (size_t)size * size);

@@ -106,6 +106,10 @@ def supervoxels(res):
     return 'auto'
 
 
+def refined_name(refine):
+    return 'supervox, image tolerance %s, stride %s' % tuple(refine.split(':'))
+
+
 def equal_error(rows):
     """For each VTK image, the fastest supervox new viewpoint at least as close to the reference
     (PSNR of the second view), and how many times faster it is."""
@@ -155,12 +159,14 @@ def measure(a):
             # the new viewpoint: a process that loads the volume from the store and renders the view 3
             # times; the median is what a warm process (a server) sees, as VTK's median second Render()
             # and with image-space refinement (the cold row is the full image's)
-            for tol in a.tolerances:
+            for refine in ['0:4'] + a.refine:
+                tol, stride = float(refine.split(':')[0]), int(refine.split(':')[1])
                 warm = sv_json('render', mesh, '-f', 'smooth', '-r', res, '-s', counts, '--store', store,
                                *scene_args(S, EYE2), '--ray-step', step, '--repeat', a.repeat, '--image-tolerance', tol,
-                               '-o', 'sv2.png')
-                rows.append({'who': 'supervox' if tol == 0 else 'supervox, image tolerance %g' % tol, 'res': res,
-                             'step': step, 'tol': tol, 'cold': cold['seconds']['total'], 'cold_wall': cold_wall,
+                               '--image-stride', stride, '-o', 'sv2.png')
+                rows.append({'who': 'supervox' if tol == 0 else refined_name(refine), 'res': res,
+                             'step': step, 'tol': tol, 'stride': stride, 'cold': cold['seconds']['total'],
+                             'cold_wall': cold_wall,
                              'view': warm['seconds']['render'], 'view_first': warm['seconds']['render_first'],
                              'samples': warm['samples'], 'ns_per_sample': warm.get('core_ns_per_sample'),
                              'psnr': psnr('ref.png', 'sv.png'), 'psnr2': psnr('ref2.png', 'sv2.png')})
@@ -196,8 +202,8 @@ def main():
     ap.add_argument('--size', type=int, default=512)
     ap.add_argument('--resolutions', type=int, nargs='*', default=[16, 32, 48, 64, 128, 256])
     ap.add_argument('--ref-step', type=float, default=0.002)
-    ap.add_argument('--tolerances', type=float, nargs='*', default=[0, 0.004],
-                    help='supervox new viewpoints at these --image-tolerance values (0: every pixel)')
+    ap.add_argument('--refine', nargs='*', default=['0.004:4', '0.004:8'], metavar='E:N',
+                    help='supervox new viewpoints also with --image-tolerance E --image-stride N')
     ap.add_argument('--repeat', type=int, default=5, help='renders per new viewpoint (the median is reported)')
     ap.add_argument('--unstructured', action='store_true', help='also vtkUnstructuredGridVolumeRayCastMapper')
     ap.add_argument('--workdir', default=os.path.join(ROOT, 'build', 'bench', 'render'))
@@ -227,24 +233,24 @@ def main():
         else:
             print('| %s | %.3f | %.1f | %d³ h=%.4f | %.3f | %.1f | %.1f× |' % (
                 name, w['view'], w['psnr2'], b['res'], b['step'], b['view'], b['psnr2'], ratio))
-    print('\n| lattice | ray step | VTK new viewpoint (s) | VTK PSNR (dB) | supervox (s) | PSNR (dB) | faster by | refined (s) | PSNR (dB) | faster by |')
-    print('|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|')
+    refs = [r for r in a.refine] if not a.replot else sorted({'%g:%d' % (w['tol'], w['stride']) for w in rows
+                                                            if w.get('tol')})
+    print('\n| lattice | ray step | VTK new viewpoint (s) | VTK PSNR (dB) | supervox (s) | PSNR (dB) | faster by |' +
+          ''.join(' E %s, N %s (s) | PSNR (dB) | faster by |' % tuple(r.split(':')) for r in refs))
+    print('|---:|---:|---:|---:|---:|---:|---:|' + '---:|---:|---:|' * len(refs))
     for w in rows:  # the same lattice, step, transfer function and camera
         if w['who'] != 'VTK fixed-point':
             continue
         same = [x for x in rows if x['who'].startswith('supervox') and x['res'] == w['res'] and abs(x['step'] - w['step']) < 1e-12]
-        full = [x for x in same if not x.get('tol')]
-        ref = sorted((x for x in same if x.get('tol')), key=lambda x: x['tol'])
         cells = []
-        for x in (full[:1] + ref[-1:]):
+        for x in [x for x in same if not x.get('tol')][:1] + [x for x in same if x.get('tol')]:
             cells += ['%.3f' % x['view'], '%.1f' % x['psnr2'], '%.1f×' % (w['view'] / x['view'])]
-        cells += ['—'] * (6 - len(cells))
         print('| %d³ | %.4f | %.3f | %.1f | %s |' % (w['res'], w['step'], w['view'], w['psnr2'], ' | '.join(cells)))
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
     fig, ax = plt.subplots(1, 2, figsize=(11, 4.2))
-    whos = [('supervox', 'o')] + [('supervox, image tolerance %g' % t, 'D') for t in a.tolerances if t] + \
+    whos = [('supervox', 'o')] + [(n, m) for n, m in zip(sorted({w['who'] for w in rows if w.get('tol')}), 'Dv<>')] + \
         [('VTK fixed-point', 's'), ('VTK unstructured', '^')]
     for who, mark in whos:
         pts = [w for w in rows if w['who'] == who]

@@ -74,6 +74,11 @@ int view_parse(const char *cmd, const view_args *a, view *v)
   v->render.jitter = a->jitter;
   v->render.image_tolerance = (float)a->image_tolerance;
   v->render.preintegrate = a->preintegrate;
+  v->render.image_stride = a->image_stride;
+  if (a->image_stride & (a->image_stride - 1)) {
+    cli_say("supervox %s: --image-stride %d: give 2, 4, 8 or 16\n", cmd, a->image_stride);
+    return 2;
+  }
   v->render.subimages = a->subimages;
   return 0;
 }

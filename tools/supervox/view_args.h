@@ -8,7 +8,7 @@
 typedef struct view_args {
   const char *size, *eye, *at, *up, *colormap, *preset, *opacity, *range, *background;
   double fov, ortho, azimuth, elevation, unit, step, termination, image_tolerance;
-  int no_cull, no_skip, jitter, shade, no_adaptive, subimages, preintegrate;
+  int no_cull, no_skip, jitter, shade, no_adaptive, subimages, preintegrate, image_stride;
 } view_args;
 
 /* A checked view: what the options say before the volume is known. */
@@ -71,6 +71,8 @@ sv_status view_parse_vec(const char *text, double *out, int n, const char *what)
        "cast every 4th pixel, refine where a cell's middle is more than E (0..1) off its corners' interpolation, "       \
        "interpolate elsewhere (0: every pixel)",                                                                          \
        0, 1},                                                                                                             \
+      {"image-stride", 0, CLI_INT, &(a).image_stride, "4", "N",                                                        \
+       "with --image-tolerance: the coarse rays every N pixels (2, 4, 8 or 16)", 2, 16},                                  \
       {"shade", 0, CLI_FLAG, &(a).shade, NULL, NULL, "Phong shading with a headlight (gradients: --gradients, else auto)", \
        1, 0}
 
