@@ -22,10 +22,6 @@ typedef struct refine_work refine_work;
 sv_status refine_work_create(int side, refine_work **out);
 void refine_work_destroy(refine_work **w);
 
-typedef struct refine_counts {
-  int64_t cast, interpolated; /* pixels of the image (a corner two tiles share counts once per tile) */
-} refine_counts;
-
 /* Pixels [x0, x1) x [y0, y1) of the W x H image rgba: every one cast when tolerance is 0, else
  * from a grid of every stride-th pixel, each cell's middle pixel cast and the cell halved while
  * that pixel's premultiplied RGBA is more than tolerance (any channel) off the bilinear

@@ -64,7 +64,7 @@ int ray_steps_init(const cast_ctx *cx, int x, int y, ray_steps *r);
  * it leaves it, through the samples between. */
 int march_segment(const cast_ctx *cx, const sv_block *blk, const uint8_t *flags, const sv_supervoxel *s,
                   const ray_steps *r, double ta, double tb, float *T, float C[3], cast_counts *cnt);
-/* The pre-integration tables of tf (cast_ctx.pre_lut, tau_lut), malloc'ed. */
+/* The pre-integration tables of tf (cast_ctx.pre_lut, tau_lut), malloc'ed (preintegrate.c). */
 sv_status pre_lut_of(const sv_transfer *tf, double **pre, float **tau);
 /* The flags of every node of tree under the opacity table (NULL when none is worth a query).
  * *out is malloc'ed. */
@@ -72,6 +72,29 @@ sv_status node_flags_of(const sv_bono *tree, const sv_opacity_table *t, const sv
 /* Pixels [x0, x1) x [y0, y1) of sub-image sub (supervoxel s, block blk). */
 void cast_tile(const cast_ctx *cx, const sv_block *blk, const uint8_t *flags, const sv_supervoxel *s,
                const sv_subimage *sub, int x0, int y0, int x1, int y1, cast_counts *cnt);
+
+/* The pixels whose rays can meet the layout's bounds (render.c). */
+void layout_rect(const cast_ctx *cx, int r[4]);
+static inline int in_rect(const int r[4], int x, int y)
+{
+  return x >= r[0] && x < r[2] && y >= r[1] && y < r[3];
+}
+
+typedef struct refine_counts {
+  int64_t cast, interpolated; /* pixels of the image (a corner two tiles share counts once per tile) */
+} refine_counts;
+
+/* A whole frame into rgba (frame_cast.c), OpenMP over screen tiles: on one lattice of
+ * supervoxels each ray walks their grid; otherwise (render_tiles, tiles of tile pixels) it takes
+ * the blocks whose rectangles (rects, w 0: not drawn) hold its pixel, sorted by entry. */
+sv_status render_grid(const sv_volume *v, const cast_ctx *cx, const sv_subimage *rects, float *rgba, cast_counts *total,
+                      refine_counts *refined);
+sv_status render_tiles(const sv_volume *v, const cast_ctx *cx, const sv_subimage *rects, int tile, float *rgba,
+                       cast_counts *total, refine_counts *refined);
+
+/* The pre-integration tables (cast_ctx.tau_lut): 1 - exp(-tau) and a colour weight for tau in
+ * [0, TAU_MAX], TAU_STEPS entries a unit. */
+enum { TAU_MAX = 32, TAU_STEPS = 256, TAU_N = TAU_MAX * TAU_STEPS + 2 };
 
 /* A ray's premultiplied colour and alpha into an RGBA pixel. */
 static inline void put_pixel(float *out, const float C[3], float T)

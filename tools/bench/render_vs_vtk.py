@@ -252,16 +252,18 @@ def main():
     fig, ax = plt.subplots(1, 2, figsize=(11, 4.2))
     whos = [('supervox', 'o')] + [(n, m) for n, m in zip(sorted({w['who'] for w in rows if w.get('tol')}), 'Dv<>')] + \
         [('VTK fixed-point', 's'), ('VTK unstructured', '^')]
-    for who, mark in whos:
+    for i, (who, mark) in enumerate(whos):
         pts = [w for w in rows if w['who'] == who]
         if not pts:
             continue
-        ax[0].scatter([w['view'] for w in pts], [w['psnr2'] for w in pts], marker=mark, label=who)
-        ax[1].scatter([w['cold'] for w in pts], [w['psnr'] for w in pts], marker=mark, label=who)
+        refined = bool(pts[0].get('tol'))
+        ax[0].scatter([w['view'] for w in pts], [w['psnr2'] for w in pts], marker=mark, label=who, color='C%d' % i)
+        if not refined:  # a refined row's cold run is its full image's
+            ax[1].scatter([w['cold'] for w in pts], [w['psnr'] for w in pts], marker=mark, label=who, color='C%d' % i)
         for w in pts:  # labels on each renderer's best trade-offs only, for legibility
-            if w['res'] and not any(x['view'] < w['view'] and x['psnr2'] >= w['psnr2'] for x in pts):
+            if w['res'] and not refined and not any(x['view'] < w['view'] and x['psnr2'] >= w['psnr2'] for x in pts):
                 ax[0].annotate('%d³ h=%.2g' % (w['res'], w['step']), (w['view'], w['psnr2']), fontsize=7)
-            if w['res'] and not any(x['cold'] < w['cold'] and x['psnr'] >= w['psnr'] for x in pts):
+            if w['res'] and not refined and not any(x['cold'] < w['cold'] and x['psnr'] >= w['psnr'] for x in pts):
                 ax[1].annotate('%d³ h=%.2g' % (w['res'], w['step']), (w['cold'], w['psnr']), fontsize=7)
     ax[0].set_xscale('log')
     ax[1].set_xscale('log')
