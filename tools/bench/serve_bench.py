@@ -12,7 +12,7 @@ process), and VTK's fixed-point ray caster re-rendering in a warm Python process
 its second Render() calls; xvfb-run when there is no display).
 
 usage: tools/bench/serve_bench.py [--cells N] [--resolutions 128,256] [--requests K] [--seconds S]
-       [--work DIR] [--no-vtk] [--image-tolerance E]
+       [--work DIR] [--no-vtk] [--image-tolerance E [--image-stride N]]
 Prints markdown tables for docs/benchmarks.md.
 """
 import argparse
@@ -112,9 +112,11 @@ def main():
     ap.add_argument('--no-vtk', action='store_true')
     ap.add_argument('--image-tolerance', type=float, default=0,
                     help='still frames (requests, the bare and the fresh command) refined in image space at E')
+    ap.add_argument('--image-stride', type=int, default=4, help='and the coarse rays every N pixels')
     a = ap.parse_args()
     if a.image_tolerance > 0:
         SCENE['image-tolerance'] = a.image_tolerance
+        SCENE['image-stride'] = a.image_stride
     os.makedirs(a.work, exist_ok=True)
     os.chdir(a.work)
     mesh = os.path.join(a.work, 'box_%d.vtu' % a.cells)
@@ -144,7 +146,7 @@ def main():
             view_lat, view_ren = series(base, name, k, lambda i: dict(SCENE, eye=eye_at(360.0 * i / k)))
             tf_lat, _ = series(base, name, a.requests, lambda i: dict(SCENE, eye=list(rvv.EYE2),
                                                                        opacity='-1:0,0:0,%g:0.3,1:0.8' % (0.3 + 0.01 * i)))
-            plain = {key: v for key, v in SCENE.items() if key != 'image-tolerance'}  # interactive: its own default
+            plain = {key: v for key, v in SCENE.items() if not key.startswith('image-')}  # interactive: its own default
             int_lat, int_ren = series(base, name, k, lambda i: dict(plain, eye=eye_at(360.0 * i / k),
                                                                     quality='interactive'))
             # the bare render (in its process, warm) and a fresh process from the store, same scene
@@ -152,7 +154,7 @@ def main():
                      '--eye', ','.join(map(str, rvv.EYE2)), '--at', ','.join(map(str, rvv.AT)),
                      '--up', ','.join(map(str, rvv.UP)), '--fov', str(rvv.FOV), '--colormap', 'cool-to-warm',
                      '--range=-1,1', '--opacity=' + OPACITY, '--opacity-unit', str(rvv.UNIT),
-                     '--image-tolerance', str(a.image_tolerance)]
+                     '--image-tolerance', str(a.image_tolerance), '--image-stride', str(a.image_stride)]
             # the same orbit's frames in one warm process: each frame's median of 3, averaged
             orbit = [x if x != ','.join(map(str, rvv.EYE2)) else ','.join(map(str, rvv.EYE)) for x in scene]
             bare = json.loads(subprocess.run([SV, 'render', mesh, *orbit, '--frames', str(k), '--orbit', 'z', '--repeat', '3',
