@@ -15,6 +15,7 @@ typedef double (*field_fn)(const double x[3]);
 
 static double constant(const double x[3]) { (void)x; return 0.5; }
 static double height(const double x[3]) { return x[2]; }
+static double top_slab(const double x[3]) { return x[2] > 0.93 ? 1 : 0; }
 static double bump(const double x[3]) { return exp(-8 * ((x[0] - .5) * (x[0] - .5) + (x[1] - .4) * (x[1] - .4) + (x[2] - .6) * (x[2] - .6))); }
 
 /* The volume of layout l sampled from f, with trees. */
@@ -389,6 +390,36 @@ static void invariance(void)
         max_diff(pre_noskip, pre_single, n), max_diff(pre, pre_noskip, n), max_diff(pre, pre_subs, n),
         max_diff(pre, base, n));
   free(pre_subs);
+  /* and where a ray's last, shorter step lies in a node jumped, just before something visible at
+   * the far face: looking up at a slab under the top, at steps whose last step is shorter than
+   * the sample offset and longer */
+  {
+    sv_layout *ls;
+    sv_volume *vs = volume_of(2, 33, top_slab, &ls);
+    const sv_camera up = {{0.5, 0.45, -2}, {0.5, 0.5, 0.5}, {0, 1, 0}, 25, 0, 31, 23};
+    const int64_t ns = 4 * 31 * 23;
+    const double steps[4] = {0.03, 0.07, 0.11, 0.15};
+    int differ = 0;
+    double worst = 0;
+    for (int q = 0; q < 8; ++q) {
+      sv_render_options y = o;
+      y.preintegrate = 1;
+      y.step = steps[q % 4];
+      y.jitter = q / 4;
+      float *a = render(vs, tf, &up, &y);
+      y.skip = 0;
+      y.adaptive = 0;
+      float *b = render(vs, tf, &up, &y);
+      differ += memcmp(a, b, sizeof(float) * (size_t)ns) != 0;
+      worst = fmax(worst, max_diff(a, b, ns));
+      free(a);
+      free(b);
+    }
+    CHECK(differ == 0, "pre-integrated, a slab at the far face: skipping changed %d of 8 images, by up to %g", differ,
+          worst);
+    sv_volume_destroy(&vs);
+    sv_layout_destroy(&ls);
+  }
   free(pre);
   free(pre1);
   free(pre_single);
@@ -506,6 +537,13 @@ static void refinement(void)
   CHECK(sqrt(se / (double)n) <= 0.0026 && max_diff(img, full, n) <= 0.016 && st.pixels_cast < npx / 2,
         "user boxes, tolerance 0.01: RMSE %g, largest %g, %lld cast", sqrt(se / (double)n), max_diff(img, full, n),
         (long long)st.pixels_cast);
+  /* the refined image does not depend on the work items' size */
+  sv_render_options t7 = o;
+  t7.tile = 7;
+  float *img7 = render(v, tf, &c, &t7);
+  CHECK(memcmp(img, img7, sizeof(float) * (size_t)n) == 0, "user boxes, tolerance 0.01: tile 7 and 32 differ by %g",
+        max_diff(img, img7, n));
+  free(img7);
   /* a coarser grid: fewer rays, still bounded (measured: 1439 rays against 4977, RMSE 8.7e-4, largest 1.6e-2) */
   o.image_stride = 16;
   int64_t cast4 = st.pixels_cast;

@@ -293,14 +293,13 @@ sv_status render_grid(const sv_volume *v, const cast_ctx *cx, const sv_subimage 
   layout_rect(cx, bounds_rect);
   int64_t sums[6] = {0, 0, 0, 0, 0, 0};
   int failed = 0;
-  enum { TILE = 16 };
 #pragma omp parallel reduction(+ : sums[:6]) reduction(| : failed)
   {
     const grid_caster gc = {v, cx, (const double *const *)planes, block, bounds_rect};
     const pixel_caster pc = {grid_batch, &gc};
     refine_work *ws = NULL;
-    failed = refine_work_create(TILE, &ws) != SV_OK;
-    cast_tiles(&pc, failed ? NULL : ws, TILE, W, H, cx->o, rgba, sums);
+    failed = refine_work_create(REFINE_TILE, &ws) != SV_OK;
+    cast_tiles(&pc, failed ? NULL : ws, REFINE_TILE, W, H, cx->o, rgba, sums);
     refine_work_destroy(&ws);
   }
   for (int d = 0; d < 3; ++d)

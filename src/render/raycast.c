@@ -476,7 +476,8 @@ static inline __attribute__((always_inline)) int march_any(const cast_ctx *cx, c
         if (pre) { /* as if no node had been: the piece into its first sample, then on from its last */
           int64_t at;
           float f[3];
-          const float j0 = (float)(k - k0), jp = (float)(next - 1 - k0);
+          const int last_jumped = next - 1 == r->n - 1; /* the ray's last, shorter step is in the node */
+          const float j0 = (float)(k - k0), jp = (float)(next - 1 - k0) + (last_jumped ? last_shift : 0.0f);
           const float v0 = value_at(vals, dims, bx + j0 * dx, by + j0 * dy, bz + j0 * dz, mx, my, mz, sy, sz, &at, f);
           const float len = (float)((double)k + r->u - s_prev);
           if (v0 == v0 && prev == prev)
@@ -484,7 +485,7 @@ static inline __attribute__((always_inline)) int march_any(const cast_ctx *cx, c
           else if (v0 == v0 || prev == prev)
             done = emit(&m, dims, v0 == v0 ? v0 : prev, len, at, f, r->d, 0);
           prev = value_at(vals, dims, bx + jp * dx, by + jp * dy, bz + jp * dz, mx, my, mz, sy, sz, &at, f);
-          s_prev = (double)(next - 1) + r->u;
+          s_prev = last_jumped ? s_last : (double)(next - 1) + r->u;
           samples += 2;
         }
         k = next;

@@ -174,9 +174,11 @@ static sv_status frame_setup(const sv_volume *v, const sv_transfer *tf, const sv
     st = SV_CALLOC(f->rects, (size_t)(v->nblocks ? v->nblocks : 1), "sub-images");
   if (st == SV_OK)
     st = SV_CALLOC(f->flags, (size_t)(v->nblocks ? v->nblocks : 1), "node flags");
-  /* pre-integrated steps go from sample to sample: no one long step through a homogeneous node */
+  /* pre-integrated steps go from sample to sample: no one long step through a homogeneous node
+   * (pre-integration is off where the table spans more than a float holds) */
+  const int pre = o->preintegrate && !(tf->lut_hi - tf->lut_lo > FLT_MAX);
   sv_render_options flag_opts = *o;
-  flag_opts.adaptive = o->adaptive && !o->preintegrate;
+  flag_opts.adaptive = o->adaptive && !pre;
   for (int b = 0; st == SV_OK && b < v->nblocks; ++b)
     st = node_flags_of(v->blocks[b].tree, f->table, &flag_opts, &f->flags[b]);
   if (st == SV_OK)
@@ -187,7 +189,7 @@ static sv_status frame_setup(const sv_volume *v, const sv_transfer *tf, const sv
     f->step_lut[4 * i + 3] = (float)-expm1(-(double)tf->lut[4 * i + 3] * step);
   }
   /* not where the table spans more than a float holds (the marcher works in halves there) */
-  if (st == SV_OK && o->preintegrate && !(tf->lut_hi - tf->lut_lo > FLT_MAX))
+  if (st == SV_OK && pre)
     st = pre_lut_of(tf, &f->pre_lut, &f->tau_lut);
   if (st == SV_OK)
     st = SV_ALLOC(f->inv_spacing, (size_t)l->n, "supervoxel spacings");
@@ -386,8 +388,11 @@ sv_status sv_render(const sv_volume *v, const sv_transfer *tf, const sv_camera *
     const cast_ctx cx = frame_ctx(&f, v, tf, o);
     cast_counts c = {0, 0, 0, 0};
     refine_counts rc = {0, 0};
+    /* refined, the tiles are the refinement's 16 x 16 on either path: the image then does not
+     * depend on o->tile */
     st = sv_layout_is_grid(v->layout) ? render_grid(v, &cx, f.rects, rgba, &c, &rc)
-                                      : render_tiles(v, &cx, f.rects, o->tile, rgba, &c, &rc);
+                                      : render_tiles(v, &cx, f.rects, o->image_tolerance > 0 ? REFINE_TILE : o->tile,
+                                                     rgba, &c, &rc);
     f.stats.pixels_cast = rc.cast;
     f.stats.pixels_interpolated = rc.interpolated;
     f.stats.rays = c.rays;

@@ -80,6 +80,9 @@ static inline int in_rect(const int r[4], int x, int y)
   return x >= r[0] && x < r[2] && y >= r[1] && y < r[3];
 }
 
+/* The screen tiles of whole frames on a grid of supervoxels, and of every refined frame. */
+enum { REFINE_TILE = 16 };
+
 typedef struct refine_counts {
   int64_t cast, interpolated; /* pixels of the image (a corner two tiles share counts once per tile) */
 } refine_counts;
