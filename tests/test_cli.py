@@ -50,6 +50,7 @@ def main():
     expect(run(sv, 'gen', '--help'), 0, 'gen --help defaults', ('(default 100000)', '(default box)'))
     expect(run(sv), 2, 'no command')
     expect(run(sv, 'frobnicate'), 2, 'unknown command', ('unknown command',))
+    expect(run(sv, 'rendr'), 2, 'a mistyped command', ("did you mean 'render'",))
 
     # info on a VTK-written fixture
     expected = json.load(open(os.path.join(fixtures, 'expected.json')))

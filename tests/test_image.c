@@ -305,6 +305,15 @@ int main(void)
   CHECK(mapped("libOpenImageIO") == 0, "a PNG written and read maps no OpenImageIO");
   CHECK(mapped("libopenvdb") == 0, "a PNG written and read maps no OpenVDB");
   CHECK(sv_module_loaded(SV_MODULE_OIIO) == NULL && sv_module_loaded(SV_MODULE_VDB) == NULL, "no module loaded");
+  CHECK(sv_image_check_format("a/b.PNG") == SV_OK && sv_module_loaded(SV_MODULE_OIIO) == NULL,
+        "checking a PNG output loads nothing");
+
+  /* formats checked before the work: OpenImageIO's writers, writing nothing */
+  CHECK(sv_image_check_format(in_dir("y.exr")) == SV_OK && sv_image_check_format(in_dir("y.tif")) == SV_OK &&
+            access(in_dir("y.exr"), F_OK) != 0,
+        "EXR and TIFF outputs: %s", sv_last_error());
+  CHECK(sv_image_check_format(in_dir("y.bogus")) == SV_ERR_UNSUPPORTED && strstr(sv_last_error(), ".bogus"),
+        "an unknown format: %s", sv_last_error());
 
   /* EXR: the OpenImageIO module */
   float *px = pattern(8, 8, 4, 3);

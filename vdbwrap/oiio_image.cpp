@@ -135,11 +135,22 @@ sv_status image_read(const char *path, int *width, int *height, int *channels, f
   });
 }
 
+sv_status image_writes(const char *path)
+{
+  return guarded(path, [&] {
+    auto out = OIIO::ImageOutput::create(path);
+    if (!out)
+      return sv_error(SV_ERR_UNSUPPORTED, "%s: no image format for '%s' (%s)", path, extension_of(path).c_str(),
+                      OIIO::geterror().c_str());
+    return SV_OK;
+  });
+}
+
 } // namespace
 
 // The module's entry point: its table (sv_module_abi.h).
 SV_MODULE_EXPORT int sv_module_entry(int host_abi, const sv_module_host *library, const void **api) noexcept
 {
-  static const sv_oiio_api table = {image_write, image_read};
+  static const sv_oiio_api table = {image_write, image_read, image_writes};
   return sv_module_accept(host_abi, library, &table, api);
 }

@@ -22,7 +22,7 @@
 extern "C" {
 #endif
 
-#define SV_MODULE_ABI 1
+#define SV_MODULE_ABI 2
 #define SV_MODULE_ENTRY "sv_module_entry"
 #define SV_MODULE_OPENVDB "sv_openvdb.so"
 #define SV_MODULE_OPENIMAGEIO "sv_openimageio.so"
@@ -103,6 +103,7 @@ typedef struct sv_vdb_api {
 typedef struct sv_oiio_api {
   sv_status (*write)(const char *path, int width, int height, int channels, const float *pixels);
   sv_status (*read)(const char *path, int *width, int *height, int *channels, float **pixels);
+  sv_status (*writes)(const char *path); /* SV_OK when a writer for path's format exists */
 } sv_oiio_api;
 
 /* What each module exports as SV_MODULE_ENTRY: given the library's ABI and table, it keeps

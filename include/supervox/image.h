@@ -19,6 +19,10 @@
 extern "C" {
 #endif
 
+/* SV_OK when sv_image_write can write path's format (SV_ERR_UNSUPPORTED naming the extension
+ * otherwise): for checking an output before the work; a format other than PNG loads the
+ * OpenImageIO module. Writes nothing. */
+SV_API sv_status sv_image_check_format(const char *path);
 /* Writes atomically; the format follows the extension (.png, .exr, .tif, .jpg, ...). */
 SV_API sv_status sv_image_write(const char *path, int width, int height, int channels, const float *pixels);
 /* The pixels sv_image_write would write for format ("png"), into malloc'ed memory (*bytes; free

@@ -40,6 +40,15 @@ sv_status sv_image_oiio_read(const char *path, int *width, int *height, int *cha
   return api->read(path, width, height, channels, pixels);
 }
 
+sv_status sv_image_check_format(const char *path)
+{
+  if (png_name(path))
+    return SV_OK;
+  const sv_oiio_api *api;
+  SV_CALL(oiio(&api));
+  return api->writes(path);
+}
+
 sv_status sv_image_write(const char *path, int width, int height, int channels, const float *pixels)
 {
   if (png_name(path))

@@ -2,6 +2,7 @@
 #include "cli_mpi.h"
 
 #include <errno.h>
+#include <ctype.h>
 #include <getopt.h>
 #include <math.h>
 #include <stdarg.h>
@@ -79,6 +80,66 @@ void cli_print_help(const cli_command *cmd, FILE *out)
     fprintf(out, "\n%s\n", cmd->details);
 }
 
+/* Optimal string alignment distance, case-insensitive; words longer than 63 are not compared. */
+static int edit_distance(const char *a, const char *b)
+{
+  const size_t na = strlen(a), nb = strlen(b);
+  if (na > 63 || nb > 63)
+    return 1 << 20;
+  int d[64][64];
+  for (size_t i = 0; i <= na; ++i)
+    d[i][0] = (int)i;
+  for (size_t j = 0; j <= nb; ++j)
+    d[0][j] = (int)j;
+  for (size_t i = 1; i <= na; ++i)
+    for (size_t j = 1; j <= nb; ++j) {
+      const int same = tolower((unsigned char)a[i - 1]) == tolower((unsigned char)b[j - 1]);
+      int v = d[i - 1][j - 1] + !same;
+      v = d[i - 1][j] + 1 < v ? d[i - 1][j] + 1 : v;
+      v = d[i][j - 1] + 1 < v ? d[i][j - 1] + 1 : v;
+      if (i > 1 && j > 1 && tolower((unsigned char)a[i - 1]) == tolower((unsigned char)b[j - 2]) &&
+          tolower((unsigned char)a[i - 2]) == tolower((unsigned char)b[j - 1]) && d[i - 2][j - 2] + 1 < v)
+        v = d[i - 2][j - 2] + 1; /* two neighbours swapped */
+      d[i][j] = v;
+    }
+  return d[na][nb];
+}
+
+const char *cli_closest(const char *word, const char *const *names, int n)
+{
+  const size_t len = strlen(word);
+  const int limit = len <= 4 ? 1 : len <= 8 ? 2 : 3;
+  const char *best = NULL;
+  int best_d = limit + 1;
+  for (int i = 0; i < n; ++i) {
+    const int dist = edit_distance(word, names[i]);
+    if (dist < best_d) {
+      best_d = dist;
+      best = names[i];
+    }
+  }
+  return best;
+}
+
+/* " (did you mean --NAME?)" for an unknown long option given as arg ("--rnage" or "--rnage=1,2"),
+ * or "" when none is near. */
+static void suggest_option(const cli_command *cmd, const char *arg, char *out, size_t cap)
+{
+  out[0] = '\0';
+  if (strncmp(arg, "--", 2) != 0)
+    return;
+  char word[64];
+  snprintf(word, sizeof word, "%.*s", (int)strcspn(arg + 2, "="), arg + 2);
+  const char *names[256];
+  int n = 0;
+  for (const cli_option *o = cmd->options; o && o->name && n < 255; ++o)
+    names[n++] = o->name;
+  names[n++] = "help";
+  const char *best = cli_closest(word, names, n);
+  if (best)
+    snprintf(out, cap, "; did you mean --%s?", best);
+}
+
 int cli_parse(const cli_command *cmd, int argc, char **argv, char ***pos, int *npos)
 {
   int n = 0;
@@ -133,8 +194,11 @@ int cli_parse(const cli_command *cmd, int argc, char **argv, char ***pos, int *n
     if (!o) {
       if (optopt && optopt < 256)
         cli_say("supervox %s: unknown or incomplete option '-%c' (see --help)\n", cmd->name, optopt);
-      else
-        cli_say("supervox %s: unknown or incomplete option '%s' (see --help)\n", cmd->name, argv[optind - 1]);
+      else {
+        char hint[96];
+        suggest_option(cmd, argv[optind - 1], hint, sizeof hint);
+        cli_say("supervox %s: unknown or incomplete option '%s'%s (see --help)\n", cmd->name, argv[optind - 1], hint);
+      }
       result = -1;
       break;
     }

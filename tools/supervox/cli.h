@@ -37,6 +37,10 @@ typedef struct cli_command {
  * error (printed). */
 int cli_parse(const cli_command *cmd, int argc, char **argv, char ***pos, int *npos);
 void cli_print_help(const cli_command *cmd, FILE *out);
+/* The one of names[0..n) closest to word by edit distance (insertions, deletions, substitutions
+ * and swaps of neighbours, any case), if near enough to be a slip (at most 1 for words of up to
+ * 4 letters, 2 up to 8, 3 beyond); else NULL. For "did you mean ...?". */
+const char *cli_closest(const char *word, const char *const *names, int n);
 
 /* Prints to stderr on rank 0 only: usage errors, which every rank of an MPI job finds alike,
  * are said once. */

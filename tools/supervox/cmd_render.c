@@ -207,10 +207,18 @@ int cmd_render(int argc, char **argv)
   sv_status ost = frame_name(out, series ? step_first : -1, frames, 0, first_name, sizeof first_name);
   if (ost == SV_OK && mpi->rank == 0)
     ost = cli_output_check(&in, first_name);
+  /* a format nothing writes is a usage error, found before the work */
+  const sv_status fst = ost == SV_OK && mpi->rank == 0 ? sv_image_check_format(first_name) : SV_OK;
+  if (ost == SV_OK && fst == SV_ERR_UNSUPPORTED)
+    ost = fst;
   if (spread)
     ost = sv_par_agree(mpi->comm, ost);
   if (ost != SV_OK) {
     cli_inputs_free(&in);
+    if (fst == SV_ERR_UNSUPPORTED) {
+      cli_say("supervox render: -o %s\n", sv_last_error());
+      return 2;
+    }
     return report_failure();
   }
   sv_store *store = NULL;

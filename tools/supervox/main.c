@@ -1,4 +1,5 @@
 /* supervox: one command, many subcommands. */
+#include "cli.h"
 #include "cli_mpi.h"
 #include "commands.h"
 
@@ -85,6 +86,14 @@ int main(int argc, char **argv)
       cli_mpi_stop();
       return status;
     }
+  const char *names[sizeof subcommands / sizeof subcommands[0]];
+  for (size_t i = 0; i < sizeof subcommands / sizeof subcommands[0]; ++i)
+    names[i] = subcommands[i].name;
+  const char *near = cli_closest(argv[1], names, (int)(sizeof names / sizeof names[0]));
+  if (near) {
+    fprintf(stderr, "supervox: unknown command '%s'; did you mean '%s'? (supervox --help lists them)\n", argv[1], near);
+    return 2;
+  }
   fprintf(stderr, "supervox: unknown command '%s'\n\n", argv[1]);
   usage(stderr);
   return 2;

@@ -320,7 +320,15 @@ void serve_render(serve_state *s, char *body, serve_answer *a)
   }
   for (const cJSON *k = req->child; k; k = k->next) /* exact names only: getopt would take prefixes */
     if (!known_key(k->string)) {
-      snprintf(said, sizeof said, "unknown key \"%s\" (docs/server.md lists them)", k->string);
+      const char *names[64];
+      int n = 0;
+      for (int i = 0; request_keys[i] && n < 60; ++i)
+        names[n++] = request_keys[i];
+      for (int i = 0; server_keys[i] && n < 64; ++i)
+        names[n++] = server_keys[i];
+      const char *near = k->string ? cli_closest(k->string, names, n) : NULL;
+      snprintf(said, sizeof said, "unknown key \"%s\"%s%s%s (docs/server.md lists them)", k->string ? k->string : "",
+               near ? "; did you mean \"" : "", near ? near : "", near ? "\"?" : "");
       serve_answer_error(a, 400, "options", said);
       goto agree;
     }

@@ -56,14 +56,47 @@ int view_parse(const char *cmd, const view_args *a, view *v)
     return 2;
   }
   v->has_eye = a->eye != NULL;
+  if (v->has_eye) { /* a camera that cannot look: a usage error too */
+    sv_camera cam = {{v->eye[0], v->eye[1], v->eye[2]}, {v->at[0], v->at[1], v->at[2]}, {v->up[0], v->up[1], v->up[2]},
+                     a->fov, a->ortho, v->width, v->height};
+    if (sv_camera_check(&cam) != SV_OK) {
+      cli_say("supervox %s: %s\n", cmd, sv_last_error());
+      return 2;
+    }
+  }
   v->fov = a->fov;
   v->ortho = a->ortho;
   v->azimuth = a->azimuth;
   v->elevation = a->elevation;
   v->unit = a->unit;
   v->colormap = a->colormap;
+  const double *cmx;
+  const float *cmrgb;
+  int cmn;
+  if (a->colormap && sv_colormap(a->colormap, &cmx, &cmrgb, &cmn) != SV_OK) {
+    const char *names[32];
+    int n = 0;
+    for (const char *name; n < 32 && (name = sv_colormap_name(n)); ++n)
+      names[n] = name;
+    const char *near = cli_closest(a->colormap, names, n);
+    cli_say("supervox %s: %s%s%s%s\n", cmd, sv_last_error(), near ? "; did you mean " : "", near ? near : "",
+            near ? "?" : "");
+    return 2;
+  }
   v->preset = a->preset;
   v->opacity = a->opacity;
+  if (a->opacity) { /* malformed points are a usage error, found before any work */
+    double *ox = NULL;
+    float *oa = NULL;
+    int no = 0;
+    const sv_status st = sv_parse_opacity(a->opacity, &ox, &oa, &no);
+    free(ox);
+    free(oa);
+    if (st != SV_OK) {
+      cli_say("supervox %s: --opacity: %s\n", cmd, sv_last_error());
+      return 2;
+    }
+  }
   sv_render_options_init(&v->render);
   v->render.step = a->step;
   v->render.termination = (float)a->termination;
