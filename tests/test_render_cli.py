@@ -207,6 +207,25 @@ def main():
                               (['--eye', '0.5,0.5,0.5', '--at', '0.5,0.5,0.5'], 2, 'look-at')):
         r = run(sv, *base, '-o', 'x.png', *args)
         check(r.returncode == code and words in r.stderr, '%s: exit %d, %s' % (args, r.returncode, r.stderr.strip()))
+    # no silent blank pictures: a constant field shows (its range widened about the value); an
+    # image that comes out as the background alone says so, and why (the one hexahedron below is
+    # written here: the generator has no constant field)
+    with open('const.vtk', 'w') as f:
+        f.write('# vtk DataFile Version 3.0\nconstant\nASCII\nDATASET UNSTRUCTURED_GRID\nPOINTS 8 float\n'
+                '0 0 0 1 0 0 1 1 0 0 1 0 0 0 1 1 0 1 1 1 1 0 1 1\nCELLS 1 9\n8 0 1 2 3 4 5 6 7\nCELL_TYPES 1\n12\n'
+                'POINT_DATA 8\nSCALARS one float 1\nLOOKUP_TABLE default\n1 1 1 1 1 1 1 1\n')
+    cargs = ['render', 'const.vtk', '-f', 'one', '-r', '16', '--size', '48x40', '--no-store']
+    r = run(sv, *cargs, '-o', 'const.png')
+    run(sv, *cargs, '-o', 'blank.png', '--opacity', '0:0,2:0')
+    check(r.returncode == 0 and 'over [0.5, 1.5]' in r.stdout and 'empty' not in r.stderr and
+          compare(sv, 'const.png', 'blank.png')['rmse'] > 0.1, 'a constant field: %s %s' % (r.stdout, r.stderr))
+    for args, words in ((['--opacity', '0:0,2:0'], 'transparent over every value'),
+                        (['--eye', '5,5,5', '--at', '10,10,10'], 'no ray meets the volume'),
+                        (['--opacity-unit', '1e9'], 'opacity is too low'),
+                        (['--reference', '--eye', '5,5,5', '--at', '10,10,10'], 'camera looks away')):
+        r = run(sv, *cargs, '-o', 'empty.png', *args)
+        check(r.returncode == 0 and 'empty.png is empty' in r.stderr and words in r.stderr,
+              'an empty image with %s: %s' % (args, r.stderr))
     r = run(sv, 'render', 'box.vtu', '-f', 'nothing', '-o', 'x.png', '--no-store')
     check(r.returncode == 1 and 'nothing' in r.stderr, 'missing field: ' + r.stderr)
     r = run(sv, 'compare', 'a.png', 'orbit.png')

@@ -282,6 +282,12 @@ def main():
         c = compare(sv, 'api_half_full.png', 'api_interactive.png')
         check(0 < c['rmse'] <= 0.01, 'the refined interactive frame against every pixel: %s' % c)
 
+        # a blank picture says why; a picture that shows says nothing
+        status, hb, _ = raw('api_blank.png', dict(VIEW, dataset='box', opacity='-1:0,1:0'))
+        check(status == 200 and 'transparent' in hb.get('X-Supervox-Empty', '') and
+              'X-Supervox-Empty' not in h1, 'an empty picture: %d %s' % (status, hb.get('X-Supervox-Empty')))
+        renders_extra = 1
+
         # a ParaView preset inline: the picture of the same preset as a file
         s.render('api_preset.png', dict(preset_view, dataset='box', preset=PRESET))
         c = compare(sv, 'cli_preset.png', 'api_preset.png')
@@ -375,7 +381,7 @@ def main():
         check(compare(sv, 'api_box.png', 'api_after.png')['rmse'] == 0, 'the picture moved after bad requests')
         status, _, data = s.request('/api/stats')
         st = json.loads(data) if status == 200 else {}
-        renders_ok = sum(1 for k, v in results.items() if v == 200) + 15  # and the 15 other renders above
+        renders_ok = sum(1 for k, v in results.items() if v == 200) + 15 + renders_extra  # and the other renders above
         check(st.get('renders') == renders_ok and st['answers']['4xx'] >= len(bad) and st['superseded'] == 2 and
               st['volumes']['resident'] >= 5 and 0 < st['render_seconds']['p50'] <= st['render_seconds']['max'] and
               st['resident']['bytes'] > 0 and st['in_flight'] == 0, 'stats: %s (want %d renders)' % (data, renders_ok))

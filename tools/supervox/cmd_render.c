@@ -276,6 +276,7 @@ int cmd_render(int argc, char **argv)
     hi = vol->range[1];
   }
   double rg[2];
+  int warned_empty = 0;
   view_range(&v, lo, hi, rg);
   lo = rg[0];
   hi = rg[1];
@@ -394,6 +395,12 @@ int cmd_render(int argc, char **argv)
         st = cli_output_check(&in, name);
       if (st == SV_OK && writer)
         st = write_image(name, &cam, rgba, v.background, rgb);
+      const char *empty = st == SV_OK && writer && !warned_empty ? view_empty(rgba, wh[0], wh[1], &rs, reference) : NULL;
+      if (empty) { /* once: a blank picture is never silent */
+        cli_say("supervox render: warning: %s is empty (every pixel the background): %s (values drawn over [%g, %g])\n",
+                name, empty, rg[0], rg[1]);
+        warned_empty = 1;
+      }
       if (spread) /* a file rank 0 cannot write stops every rank */
         st = sv_par_agree(mpi->comm, st);
       t_write += sv_time_now() - t;

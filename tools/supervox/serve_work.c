@@ -277,6 +277,10 @@ static void answer_image(serve_state *s, const sv_camera *cam, const view *v, fl
            "X-Supervox-Quality: %s\nX-Supervox-Rendered-Size: %dx%d\nX-Supervox-Display-Size: %dx%d\n",
            sv_origin_name(r->origin), t_volume, fs->seconds, sv_time_now() - t, s->size, (long long)fs->render.samples,
            interactive ? "interactive" : "still", cam->width, cam->height, v->width, v->height);
+  const char *empty = view_empty(rgba, w, h, &fs->render, 0); /* a blank picture says why */
+  const size_t used = strlen(a->headers);
+  if (empty)
+    snprintf(a->headers + used, sizeof a->headers - used, "X-Supervox-Empty: %s\n", empty);
 }
 
 void serve_render(serve_state *s, char *body, serve_answer *a)

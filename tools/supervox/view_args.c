@@ -120,6 +120,11 @@ void view_range(const view *v, double lo, double hi, double out[2])
 {
   out[0] = v->has_range ? v->range[0] : lo;
   out[1] = v->has_range ? v->range[1] : hi;
+  if (!v->has_range && out[0] == out[1] && isfinite(out[0])) { /* a constant field shows, mid-map */
+    const double half = 0.5 * fmax(fabs(out[0]), 1.0);
+    out[0] -= half;
+    out[1] += half;
+  }
 }
 
 sv_status view_camera(const view *v, const double bounds[6], sv_camera *cam)
@@ -204,4 +209,20 @@ sv_status view_transfer(const view *v, const double bounds[6], const double rang
     unit = sqrt((bounds[1] - bounds[0]) * (bounds[1] - bounds[0]) + (bounds[3] - bounds[2]) * (bounds[3] - bounds[2]) +
                 (bounds[5] - bounds[4]) * (bounds[5] - bounds[4])) / 20.0;
   return make_transfer(v->colormap, v->preset, v->opacity, unit, range[0], range[1], tf);
+}
+
+const char *view_empty(const float *rgba, int width, int height, const sv_render_stats *rs, int reference)
+{
+  for (int64_t p = 0; p < (int64_t)width * height; ++p)
+    if (rgba[4 * p + 3] >= 0.5f / 255)
+      return NULL;
+  if (reference)
+    return "the camera looks away from the mesh, or the transfer function is transparent or too thin over its values";
+  if (rs->supervoxels_drawn == 0 && rs->supervoxels_transparent > 0 && rs->supervoxels_offscreen == 0)
+    return "the transfer function is transparent over every value present";
+  if (rs->rays == 0 && rs->supervoxels_transparent > 0)
+    return "what is on screen is transparent under the transfer function";
+  if (rs->rays == 0)
+    return "no ray meets the volume: the camera looks away from it, or it is off screen";
+  return "the opacity is too low to show at this size: raise the opacity or lower the opacity unit";
 }

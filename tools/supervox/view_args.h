@@ -28,12 +28,18 @@ typedef struct view {
 /* Checks the options into v. On a usage error says "supervox CMD: ..." (cli_say) and returns
  * 2; else 0. */
 int view_parse(const char *cmd, const view_args *a, view *v);
-/* The value range to draw: the view's, else [lo, hi] (the data's). */
+/* The value range to draw: the view's, else [lo, hi] (the data's), a single value v of the data
+ * widened to v -+ max(|v|, 1) / 2, so a constant field shows in the middle of the transfer
+ * function (a --range of one value is the user's: kept). */
 void view_range(const view *v, double lo, double hi, double out[2]);
 /* The camera for a volume of these bounds; checked (sv_camera_check). */
 sv_status view_camera(const view *v, const double bounds[6], sv_camera *cam);
 /* The transfer function over range[2] (view_range) for a volume of these bounds. */
 sv_status view_transfer(const view *v, const double bounds[6], const double range[2], sv_transfer **tf);
+/* NULL when some pixel of rgba (width x height, premultiplied) shows in 8 bits; else the likely
+ * reason the image is the background alone, from the frame's counts (the reference renderer,
+ * which counts nothing: every likely reason). */
+const char *view_empty(const float *rgba, int width, int height, const sv_render_stats *rs, int reference);
 /* "a,b,c" into n finite numbers; SV_ERR_ARG naming what otherwise. */
 sv_status view_parse_vec(const char *text, double *out, int n, const char *what);
 
