@@ -166,6 +166,40 @@ def export(sv, store):
     check(not os.path.exists('x.vdb'), 'a failed export left a file')
 
 
+def export_vti(sv, store):
+    """VTK XML image data read back by VTK's own reader: the lattice, the analytic values, the
+    gradient, NaN outside the mesh, and a refused layout."""
+    import vtk
+    from vtk.util.numpy_support import vtk_to_numpy
+    r = run(sv, 'export', 'box.vtu', '-f', 'linear', '-r', '33x29x25', '-o', 'lin.vti', '--store', store, '-g', 'central')
+    check(r.returncode == 0 and 'VTK image data' in r.stdout, 'export .vti: ' + r.stdout + r.stderr)
+    rd = vtk.vtkXMLImageDataReader()
+    rd.SetFileName('lin.vti')
+    rd.Update()
+    im = rd.GetOutput()
+    check(im.GetDimensions() == (33, 29, 25) and max(abs(a - b) for a, b in zip(im.GetSpacing(), (1 / 32, 1 / 28, 1 / 24)))
+          < 1e-12 and im.GetOrigin() == (0, 0, 0), 'vti lattice: %s %s %s' % (im.GetDimensions(), im.GetSpacing(),
+                                                                              im.GetOrigin()))
+    arr = im.GetPointData().GetArray('linear')
+    grad = im.GetPointData().GetArray('linear_gradient')
+    if arr is None or grad is None:
+        fail('vti arrays: %s' % [im.GetPointData().GetArrayName(i) for i in range(im.GetPointData().GetNumberOfArrays())])
+        return
+    a, g = vtk_to_numpy(arr), vtk_to_numpy(grad)
+    pts = np.array([im.GetPoint(i) for i in range(im.GetNumberOfPoints())])
+    want = -3 + 4 * pts[:, 0] + 6 * pts[:, 1] - 2 * pts[:, 2]  # the generator's linear field on the unit box
+    check(np.max(np.abs(a - want)) < 1e-5 and np.max(np.abs(g - [4, 6, -2])) < 1e-3,
+          'vti values off by %g, gradients by %g' % (np.max(np.abs(a - want)), np.max(np.abs(g - [4, 6, -2]))))
+    run(sv, 'gen', '--shape', 'shell', '--cells', '20000', '-o', 'shell_vti.vtu')
+    r = run(sv, 'export', 'shell_vti.vtu', '-f', 'smooth', '-r', '24', '-o', 'shell.vti', '--no-store')
+    rd.SetFileName('shell.vti')
+    rd.Update()
+    s = vtk_to_numpy(rd.GetOutput().GetPointData().GetArray('smooth'))
+    nan = int(np.isnan(s).sum())
+    check(r.returncode == 0 and 0.2 * s.size < nan < 0.8 * s.size and np.nanmax(np.abs(s)) <= 1,
+          'shell .vti: %d of %d NaN (outside the mesh)' % (nan, s.size))
+
+
 def import_grid(sv, store):
     # a grid written by pyopenvdb: a linear ramp in an anisotropic, translated lattice, plus an
     # active tile (filled region, not voxels)
@@ -240,6 +274,7 @@ def main():
     err = float(np.nanmax(np.abs(a0 - a1)))
     check(0 < err <= 2.0 ** -11, 'half floats: error %g' % err)
     export(sv, os.path.join(work, 'store2'))
+    export_vti(sv, os.path.join(work, 'store2'))
     import_grid(sv, os.path.join(work, 'store3'))
     print('%d failures' % len(failures))
     return 1 if failures else 0

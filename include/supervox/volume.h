@@ -97,6 +97,11 @@ SV_API size_t sv_volume_bytes(const sv_volume *v);
 /* The volume of an automatic layout (one lattice) as raw float32 samples, x fastest, NaN where
  * no block has them or outside the mesh; written atomically. */
 SV_API sv_status sv_volume_write_raw(const sv_volume *v, const char *path);
+/* The same lattice as VTK XML image data (.vti, ParaView opens it): point data array `name`
+ * (float32, NaN outside the mesh) and, with gradients, `name_gradient` (3 components); origin,
+ * spacing and extent of the one lattice. Written atomically. SV_ERR_ARG for a layout that is
+ * not one lattice (user boxes). */
+SV_API sv_status sv_volume_write_vti(const sv_volume *v, const char *path, const char *name);
 
 typedef struct sv_export_options {
   const char *grid_name;      /* NULL: the field's name */

@@ -1,4 +1,5 @@
-/* supervox export: a field as one world-space OpenVDB grid, for Blender, Houdini, ParaView. */
+/* supervox export: a field as one world-space OpenVDB grid (Blender, Houdini) or as VTK image
+ * data (ParaView, VisIt). */
 #include "cli.h"
 #include "commands.h"
 #include "outputs.h"
@@ -21,7 +22,8 @@ int cmd_export(int argc, char **argv)
   double voxel_size = 0;
   cli_option opts[] = {
     {"field", 'f', CLI_STRING, &field, NULL, "NAME", "point or cell array (required)", 1, 0},
-    {"output", 'o', CLI_STRING, &out, NULL, "OUT.vdb", "the file to write (required)", 1, 0},
+    {"output", 'o', CLI_STRING, &out, NULL, "OUT.vdb|OUT.vti", "the file to write (required): OpenVDB or VTK image data", 1,
+     0},
     {"grid-name", 0, CLI_STRING, &grid_name, NULL, "NAME", "name of the grid (default: the field's; Blender: density)", 1, 0},
     VOLUME_LATTICE_OPTIONS(component, step, res, voxel_size, counts, clip, outside),
     {"gradients", 'g', CLI_STRING, &gradients, "none", "HOW",
@@ -32,10 +34,12 @@ int cmd_export(int argc, char **argv)
     VOLUME_STORE_OPTIONS(store_dir, no_store, store_max),
     {0},
   };
-  const cli_command cmd = {"export", "FILE --field NAME -o OUT.vdb [options]",
+  const cli_command cmd = {"export", "FILE --field NAME -o OUT.vdb|OUT.vti [options]",
                            "Write a field of a mesh, resampled on a regular lattice, as one world-space OpenVDB float "
                            "grid: inactive outside the mesh, voxel ijk holding the field at the grid transform's "
-                           "indexToWorld(ijk).",
+                           "indexToWorld(ijk); or, to OUT.vti, as VTK XML image data: the lattice as point data "
+                           "(float32, NaN outside the mesh; with --gradients a NAME_gradient vector array), which "
+                           "ParaView opens.",
                            "Metadata: units, supervox:time, supervox:step, supervox:source, supervox:field, "
                            "supervox:component, supervox:created, supervox:generator, supervox:value_min/max. The "
                            "volume comes from the store when it holds it.",
@@ -76,6 +80,18 @@ int cmd_export(int argc, char **argv)
     goto done;
   }
   eo.time = sv_source_last(src)->time;
+  const char *dot = strrchr(out, '.');
+  if (dot && !strcmp(dot, ".vti")) {
+    if (sv_volume_write_vti(v, out, grid_name ? grid_name : field) != SV_OK) {
+      status = report_failure();
+      goto done;
+    }
+    const int64_t *g = v->layout->global_dims;
+    printf("%s: VTK image data '%s' (%lld x %lld x %lld points)%s, %s, in %.2f s\n", out, grid_name ? grid_name : field,
+           (long long)g[0], (long long)g[1], (long long)g[2], v->gradients ? " with its gradient" : "",
+           sv_source_last(src)->origin == SV_ORIGIN_STORE ? "from the store" : "resampled", sv_time_now() - t0);
+    goto done;
+  }
   if (sv_volume_export_vdb(v, out, &eo, &active) != SV_OK) {
     status = report_failure();
     goto done;
