@@ -193,6 +193,25 @@ def main():
         json.dump([{'Name': 'p', 'RGBPoints': [-1, 0, 0, 1, 1, 1, 0, 0], 'Points': [-1, 0, 0.5, 0, 1, 0.7, 0.5, 0]}], f)
     r = run(sv, *base[:-4], '--preset', 'preset.json', '-o', 'p.png')
     check(r.returncode == 0, 'preset: ' + r.stderr)
+    # rescaled to the range as ParaView does: the same preset over [0, 1] is the picture of it over
+    # [-1, 1] (the range), unless --preset-absolute keeps its values
+    unit = [{'Name': 'u', 'RGBPoints': [0, 0, 0, 1, 1, 1, 0, 0], 'Points': [0, 0, 0.5, 0, 1, 0.7, 0.5, 0]}]
+    with open('unit.json', 'w') as f:
+        json.dump(unit, f)
+    run(sv, *base[:-4], '--preset', 'unit.json', '-o', 'pu.png')
+    run(sv, *base[:-4], '--preset', 'preset.json', '--preset-absolute', '-o', 'pa.png')
+    run(sv, *base[:-4], '--preset', 'unit.json', '--preset-absolute', '-o', 'pua.png')
+    check(compare(sv, 'pu.png', 'pa.png')['max'] <= 1 / 255 and compare(sv, 'p.png', 'pa.png')['max'] <= 1 / 255 and
+          compare(sv, 'pu.png', 'pua.png')['rmse'] > 0.01, 'a preset rescaled to the range')
+    # a file of several presets: chosen by name, never the first silently
+    with open('many.json', 'w') as f:
+        json.dump([{'Name': 'other', 'RGBPoints': [0, 0, 1, 0, 1, 0, 1, 0]}] + unit, f)
+    r = run(sv, *base[:-4], '--preset', 'many.json', '-o', 'pm.png')
+    check(r.returncode == 2 and 'holds 2 presets (other, u)' in r.stderr, 'several presets, no name: ' + r.stderr)
+    r = run(sv, *base[:-4], '--preset', 'many.json', '--preset-name', 'u', '-o', 'pm.png')
+    check(r.returncode == 0 and compare(sv, 'pm.png', 'pu.png')['rmse'] == 0, 'a preset by name: ' + r.stderr)
+    r = run(sv, *base[:-4], '--preset', 'many.json', '--preset-name', 'v', '-o', 'pm.png')
+    check(r.returncode == 2 and "no preset named 'v'" in r.stderr, 'a missing name: ' + r.stderr)
     # an orbit about x turns the up vector too
     r = run(sv, *base, '-o', 'ox.png', '--frames', '4', '--orbit', 'x')
     check(r.returncode == 0, 'orbit about x: ' + r.stderr)

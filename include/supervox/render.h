@@ -92,9 +92,14 @@ SV_API sv_status sv_colormap(const char *name, const double **x, const float **r
 /* The i-th built-in colormap's name (0, 1, ...), NULL past the last. */
 SV_API const char *sv_colormap_name(int i);
 /* ParaView's preset JSON (a list of presets or one preset object; RGBPoints as value, r, g, b;
- * Points as value, opacity, 0.5, 0.0), into malloc'ed arrays; either may come back empty. */
+ * Points as value, opacity, 0.5, 0.0), into malloc'ed arrays; either may come back empty. The
+ * file's only preset: SV_ERR_ARG listing the names when it holds several. */
 SV_API sv_status sv_transfer_read_paraview(const char *path, double **cx, float **rgb, int *nc, double **ox, float **a,
                                            int *no);
+/* The same, for the preset whose "Name" is name (NULL: the only one); SV_ERR_ARG listing the
+ * file's names when none is. */
+SV_API sv_status sv_transfer_read_paraview_named(const char *path, const char *name, double **cx, float **rgb,
+                                                 int *nc, double **ox, float **a, int *no);
 /* "v:a,v:a,..." into malloc'ed arrays. */
 SV_API sv_status sv_parse_opacity(const char *text, double **x, float **a, int *n);
 

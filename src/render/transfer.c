@@ -245,8 +245,43 @@ static sv_status numbers_of(const cJSON *arr, int stride, const char *path, cons
   return SV_OK;
 }
 
-sv_status sv_transfer_read_paraview(const char *path, double **cx, float **rgb, int *nc, double **ox, float **a,
-                                    int *no)
+/* The preset of root named name (NULL: the only one); SV_ERR_ARG naming what there is otherwise. */
+static sv_status pick_preset(const cJSON *root, const char *path, const char *name, const cJSON **out)
+{
+  *out = NULL;
+  if (cJSON_IsObject(root)) {
+    const cJSON *n = cJSON_GetObjectItemCaseSensitive(root, "Name");
+    SV_CHECK(!name || (cJSON_IsString(n) && !strcmp(n->valuestring, name)), SV_ERR_ARG,
+             "%s: its preset is '%s', not '%s'", path, cJSON_IsString(n) ? n->valuestring : "(unnamed)", name);
+    *out = root;
+    return SV_OK;
+  }
+  SV_CHECK(cJSON_IsArray(root) && cJSON_GetArraySize(root) > 0, SV_ERR_FORMAT, "%s: no preset object", path);
+  const int count = cJSON_GetArraySize(root);
+  char names[512] = "";
+  size_t used = 0;
+  for (int i = 0; i < count; ++i) {
+    const cJSON *p = cJSON_GetArrayItem(root, i), *n = cJSON_GetObjectItemCaseSensitive(p, "Name");
+    const char *nm = cJSON_IsString(n) ? n->valuestring : "(unnamed)";
+    if (name && !strcmp(nm, name)) {
+      SV_CHECK(cJSON_IsObject(p), SV_ERR_FORMAT, "%s: preset '%s' is not an object", path, name);
+      *out = p;
+      return SV_OK;
+    }
+    if (used + 4 < sizeof names)
+      used += (size_t)snprintf(names + used, sizeof names - used, "%s%s", i ? ", " : "", nm);
+  }
+  if (used + 4 >= sizeof names)
+    strcpy(names + sizeof names - 5, "...");
+  SV_CHECK(name || count == 1, SV_ERR_ARG, "%s holds %d presets (%s): choose one by its name", path, count, names);
+  SV_CHECK(!name, SV_ERR_ARG, "%s has no preset named '%s' (%s)", path, name, names);
+  *out = cJSON_GetArrayItem(root, 0);
+  SV_CHECK(cJSON_IsObject(*out), SV_ERR_FORMAT, "%s: no preset object", path);
+  return SV_OK;
+}
+
+sv_status sv_transfer_read_paraview_named(const char *path, const char *name, double **cx, float **rgb, int *nc,
+                                          double **ox, float **a, int *no)
 {
   *cx = *ox = NULL;
   *rgb = *a = NULL;
@@ -257,8 +292,8 @@ sv_status sv_transfer_read_paraview(const char *path, double **cx, float **rgb, 
   cJSON *root = cJSON_Parse(text);
   free(text);
   SV_CHECK(root, SV_ERR_FORMAT, "%s: not JSON", path);
-  const cJSON *p = cJSON_IsArray(root) ? cJSON_GetArrayItem(root, 0) : root;
-  sv_status st = cJSON_IsObject(p) ? SV_OK : sv_error(SV_ERR_FORMAT, "%s: no preset object", path);
+  const cJSON *p = NULL;
+  sv_status st = pick_preset(root, path, name, &p);
   if (st == SV_OK)
     st = numbers_of(cJSON_GetObjectItemCaseSensitive(p, "RGBPoints"), 4, path, "RGBPoints", cx, rgb, nc, 3);
   if (st == SV_OK)
@@ -269,11 +304,19 @@ sv_status sv_transfer_read_paraview(const char *path, double **cx, float **rgb, 
   if (st != SV_OK) {
     free(*cx);
     free(*rgb);
-    *cx = NULL;
-    *rgb = NULL;
-    *nc = 0;
+    free(*ox);
+    free(*a);
+    *cx = *ox = NULL;
+    *rgb = *a = NULL;
+    *nc = *no = 0;
   }
   return st;
+}
+
+sv_status sv_transfer_read_paraview(const char *path, double **cx, float **rgb, int *nc, double **ox, float **a,
+                                    int *no)
+{
+  return sv_transfer_read_paraview_named(path, NULL, cx, rgb, nc, ox, a, no);
 }
 
 sv_status sv_parse_opacity(const char *text, double **x, float **a, int *n)

@@ -130,8 +130,8 @@ static const char *const server_keys[] = {"dataset", "format", "session", "quali
 static const char *const request_keys[] = {"field", "component", "step", "size", "eye", "at", "up", "fov", "ortho",
                                            "azimuth", "elevation", "colormap", "opacity", "opacity-unit", "range",
                                            "background", "ray-step", "termination", "no-cull", "no-skip", "jitter",
-                                           "image-tolerance", "image-stride", "preintegrate",
-                                           "shade", "subimages", "no-adaptive", NULL};
+                                           "image-tolerance", "image-stride", "preintegrate", "preset-name",
+                                           "preset-absolute", "shade", "subimages", "no-adaptive", NULL};
 
 /* 1 when key (dashes or underscores) is one of the above, exactly. */
 static int known_key(const char *key)

@@ -84,6 +84,27 @@ int view_parse(const char *cmd, const view_args *a, view *v)
     return 2;
   }
   v->preset = a->preset;
+  v->preset_name = a->preset_name;
+  v->preset_absolute = a->preset_absolute;
+  if ((a->preset_name || a->preset_absolute) && !a->preset) {
+    cli_say("supervox %s: --preset-name and --preset-absolute go with --preset FILE\n", cmd);
+    return 2;
+  }
+  if (a->preset) { /* which preset of the file: a usage error before any work (a file that cannot be
+                      read is a runtime one, said when it is read) */
+    double *px = NULL, *qx = NULL;
+    float *prgb = NULL, *qa = NULL;
+    int pn = 0, qn = 0;
+    const sv_status st = sv_transfer_read_paraview_named(a->preset, a->preset_name, &px, &prgb, &pn, &qx, &qa, &qn);
+    free(px);
+    free(prgb);
+    free(qx);
+    free(qa);
+    if (st == SV_ERR_ARG) {
+      cli_say("supervox %s: --preset %s\n", cmd, sv_last_error());
+      return 2;
+    }
+  }
   v->opacity = a->opacity;
   if (a->opacity) { /* malformed points are a usage error, found before any work */
     double *ox = NULL;
@@ -147,15 +168,31 @@ sv_status view_camera(const view *v, const double bounds[6], sv_camera *cam)
 }
 
 /* The transfer function the options describe, scaled to the value range [lo, hi]. */
-static sv_status make_transfer(const char *colormap, const char *preset, const char *opacity, double unit, double lo,
-                               double hi, sv_transfer **out)
+/* Points x[0..n) moved linearly from their own span onto [lo, hi] (ParaView's rescale of a
+ * preset to the data range); one point, or a span of nothing, goes to the middle. */
+static void rescale(double *x, int n, double lo, double hi)
 {
+  if (n <= 0)
+    return;
+  const double a = x[0], b = x[n - 1];
+  for (int i = 0; i < n; ++i)
+    x[i] = b > a ? lo + (x[i] - a) * ((hi - lo) / (b - a)) : 0.5 * (lo + hi);
+  x[n - 1] = b > a ? hi : x[n - 1]; /* exactly the end, whatever the rounding */
+}
+
+static sv_status make_transfer(const view *v, double unit, double lo, double hi, sv_transfer **out)
+{
+  const char *colormap = v->colormap, *preset = v->preset, *opacity = v->opacity;
   double *cx = NULL, *ox = NULL;
   float *crgb = NULL, *oa = NULL;
   int nc = 0, no = 0;
   sv_status st = SV_OK;
   if (preset)
-    st = sv_transfer_read_paraview(preset, &cx, &crgb, &nc, &ox, &oa, &no);
+    st = sv_transfer_read_paraview_named(preset, v->preset_name, &cx, &crgb, &nc, &ox, &oa, &no);
+  if (st == SV_OK && preset && !v->preset_absolute) {
+    rescale(cx, nc, lo, hi);
+    rescale(ox, no, lo, hi);
+  }
   if (st == SV_OK && nc == 0) {
     free(cx);
     free(crgb);
@@ -208,7 +245,7 @@ sv_status view_transfer(const view *v, const double bounds[6], const double rang
   if (unit == 0)
     unit = sqrt((bounds[1] - bounds[0]) * (bounds[1] - bounds[0]) + (bounds[3] - bounds[2]) * (bounds[3] - bounds[2]) +
                 (bounds[5] - bounds[4]) * (bounds[5] - bounds[4])) / 20.0;
-  return make_transfer(v->colormap, v->preset, v->opacity, unit, range[0], range[1], tf);
+  return make_transfer(v, unit, range[0], range[1], tf);
 }
 
 const char *view_empty(const float *rgba, int width, int height, const sv_render_stats *rs, int reference)

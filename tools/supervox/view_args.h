@@ -6,9 +6,9 @@
 
 /* The options as given (targets of the option rows below). */
 typedef struct view_args {
-  const char *size, *eye, *at, *up, *colormap, *preset, *opacity, *range, *background;
+  const char *size, *eye, *at, *up, *colormap, *preset, *preset_name, *opacity, *range, *background;
   double fov, ortho, azimuth, elevation, unit, step, termination, image_tolerance;
-  int no_cull, no_skip, jitter, shade, no_adaptive, subimages, preintegrate, image_stride;
+  int no_cull, no_skip, jitter, shade, no_adaptive, subimages, preintegrate, image_stride, preset_absolute;
 } view_args;
 
 /* A checked view: what the options say before the volume is known. */
@@ -21,7 +21,8 @@ typedef struct view {
   double eye[3], at[3], up[3];
   double fov, ortho, azimuth, elevation;
   double unit;         /* opacity unit distance; 0: a twentieth of the diagonal */
-  const char *colormap, *preset, *opacity;
+  const char *colormap, *preset, *preset_name, *opacity;
+  int preset_absolute; /* the preset's values as they are, not rescaled to the range */
   sv_render_options render;
 } view;
 
@@ -56,8 +57,12 @@ sv_status view_parse_vec(const char *text, double *out, int n, const char *what)
       {"elevation", 0, CLI_DOUBLE, &(a).elevation, "20", "DEG", "fitted camera: height above the xy plane", -90, 90},   \
       {"colormap", 0, CLI_STRING, &(a).colormap, "cool-to-warm", "NAME",                                                 \
        "viridis, inferno, cool-to-warm, grayscale, rainbow, blue-to-red", 1, 0},                                          \
-      {"preset", 0, CLI_STRING, &(a).preset, NULL, "FILE", "ParaView transfer function preset (.json, RGBPoints and Points)", \
-       1, 0},                                                                                                             \
+      {"preset", 0, CLI_STRING, &(a).preset, NULL, "FILE",                                                          \
+       "ParaView transfer function preset (.json, RGBPoints and Points), rescaled to the range", 1, 0},                   \
+      {"preset-name", 0, CLI_STRING, &(a).preset_name, NULL, "NAME", "the preset of that Name in a file of several", 1, \
+       0},                                                                                                                \
+      {"preset-absolute", 0, CLI_FLAG, &(a).preset_absolute, NULL, NULL,                                               \
+       "the preset's values as they are, not rescaled to the range", 1, 0},                                              \
       {"opacity", 0, CLI_STRING, &(a).opacity, NULL, "V:A,...",                                                          \
        "opacity points (default: 0 at the range's low end to 1 at its top)", 1, 0},                                       \
       {"opacity-unit", 0, CLI_DOUBLE, &(a).unit, "0", "L",                                                               \
