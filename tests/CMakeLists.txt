@@ -106,6 +106,8 @@ set_tests_properties(test_install PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
 
 # Layering and surface (issue 14): tools/ includes public headers only, src/ nothing of tools/,
 # render, store and par not resample.h; libsupervox.so exports its SV_API functions and nothing else.
+add_test(NAME test_color_spaces COMMAND ${SV_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_color_spaces.py
+         $<TARGET_FILE:supervox_shared> $<TARGET_FILE:supervox> ${CMAKE_CURRENT_BINARY_DIR}/color_spaces_work)
 add_test(NAME test_layering COMMAND ${SV_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_layering.py ${PROJECT_SOURCE_DIR}
          $<TARGET_FILE:supervox_shared>)
 

@@ -73,11 +73,26 @@ SV_API void sv_view_ray(const sv_view *v, double x, double y, double o[3], doubl
  * (opaque: its table is the renderer's business). */
 typedef struct sv_transfer sv_transfer;
 
+/* How colours go between their points, as VTK's vtkColorTransferFunction (ParaView's
+ * "ColorSpace"): linearly in RGB, in HSV (hue the short way round), in CIE L*a*b*, in Moreland's
+ * diverging space, or stepwise (a value takes the colour of the first point at or above it). */
+typedef enum sv_color_space {
+  SV_COLOR_RGB,
+  SV_COLOR_HSV,
+  SV_COLOR_LAB,
+  SV_COLOR_DIVERGING,
+  SV_COLOR_STEP
+} sv_color_space;
+/* ParaView's names, any case: RGB, HSV, Lab (or CIELAB), Diverging, Step. */
+SV_API sv_status sv_color_space_parse(const char *text, sv_color_space *out);
+
 /* From points (copied). SV_ERR_ARG for unsorted or non-finite points, opacities outside
  * [0, 1], colours outside [0, 1], unit <= 0. Builds a 4096-entry table over [lo, hi]. */
 SV_API sv_status sv_transfer_create(const double *cx, const float *rgb, int nc, const double *ox, const float *a, int no,
                                     double unit, double lo, double hi, sv_transfer **out);
 SV_API void sv_transfer_destroy(sv_transfer **t);
+/* Its colours between points in space (RGB when created): the table and sv_transfer_eval. */
+SV_API void sv_transfer_set_color_space(sv_transfer *t, sv_color_space space);
 /* Its opacity unit distance (world units). */
 SV_API double sv_transfer_unit(const sv_transfer *t);
 /* Exact colour and extinction at v (what the table approximates; the reference renderer's). */
@@ -89,6 +104,9 @@ SV_API sv_status sv_transfer_opacity_table(const sv_transfer *t, double vmin, do
 /* Built-in colormaps by name (viridis, cool-to-warm, grayscale, rainbow, inferno, blue-to-red),
  * as n points with values in [0, 1] (scale them to the data). SV_ERR_NOT_FOUND lists the names. */
 SV_API sv_status sv_colormap(const char *name, const double **x, const float **rgb, int *n);
+/* The colour space a built-in colormap is drawn in (cool-to-warm: Diverging, as ParaView's; the
+ * others RGB; RGB for an unknown name). */
+SV_API sv_color_space sv_colormap_space(const char *name);
 /* The i-th built-in colormap's name (0, 1, ...), NULL past the last. */
 SV_API const char *sv_colormap_name(int i);
 /* ParaView's preset JSON (a list of presets or one preset object; RGBPoints as value, r, g, b;
@@ -97,9 +115,9 @@ SV_API const char *sv_colormap_name(int i);
 SV_API sv_status sv_transfer_read_paraview(const char *path, double **cx, float **rgb, int *nc, double **ox, float **a,
                                            int *no);
 /* The same, for the preset whose "Name" is name (NULL: the only one); SV_ERR_ARG listing the
- * file's names when none is. */
+ * file's names when none is. *space (unless NULL) gets its "ColorSpace" (RGB when absent). */
 SV_API sv_status sv_transfer_read_paraview_named(const char *path, const char *name, double **cx, float **rgb,
-                                                 int *nc, double **ox, float **a, int *no);
+                                                 int *nc, double **ox, float **a, int *no, sv_color_space *space);
 /* "v:a,v:a,..." into malloc'ed arrays. */
 SV_API sv_status sv_parse_opacity(const char *text, double **x, float **a, int *n);
 

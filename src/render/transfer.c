@@ -45,8 +45,7 @@ static double pwl(const double *x, const float *y, int stride, int n, double v, 
 
 void sv_transfer_eval(const sv_transfer *t, double v, double rgb[3], double *sigma)
 {
-  for (int c = 0; c < 3; ++c)
-    rgb[c] = t->ncolor ? pwl(t->color_x, t->color_rgb, 3, t->ncolor, v, c) : 1.0;
+  transfer_color_at(t, v, rgb);
   const double a = fmin(pwl(t->opacity_x, t->opacity_a, 1, t->nopacity, v, 0), MAX_OPACITY);
   *sigma = -log1p(-a) / t->unit;
 }
@@ -127,6 +126,17 @@ fail:
   return st;
 }
 
+void sv_transfer_set_color_space(sv_transfer *t, sv_color_space space)
+{
+  t->space = space;
+  for (int i = 0; i < t->lut_n; ++i) {
+    double c[3];
+    transfer_color_at(t, t->lut_lo + (t->lut_hi - t->lut_lo) * i / (t->lut_n - 1), c);
+    for (int k = 0; k < 3; ++k)
+      t->lut[4 * i + k] = (float)c[k];
+  }
+}
+
 void sv_transfer_destroy(sv_transfer **tp)
 {
   sv_transfer *t = tp ? *tp : NULL;
@@ -168,21 +178,23 @@ typedef struct colormap {
   int n;
   double x[9];
   float rgb[27];
+  sv_color_space space;
 } colormap;
 
 static const colormap maps[] = {
-  /* matplotlib's viridis and inferno at quarter steps, ParaView's cool-to-warm (Moreland) */
+  /* matplotlib's viridis and inferno at quarter steps, ParaView's cool-to-warm (Moreland's points,
+   * interpolated in his diverging space as ParaView does); the rest in RGB */
   {"viridis", 5, {0, 0.25, 0.5, 0.75, 1},
    {0.267004f, 0.004874f, 0.329415f, 0.229739f, 0.322361f, 0.545706f, 0.127568f, 0.566949f, 0.550556f,
-    0.369214f, 0.788888f, 0.382914f, 0.993248f, 0.906157f, 0.143936f}},
+    0.369214f, 0.788888f, 0.382914f, 0.993248f, 0.906157f, 0.143936f}, SV_COLOR_RGB},
   {"inferno", 5, {0, 0.25, 0.5, 0.75, 1},
    {0.001462f, 0.000466f, 0.013866f, 0.341500f, 0.062325f, 0.429425f, 0.735683f, 0.215906f, 0.330245f,
-    0.978422f, 0.557937f, 0.034931f, 0.988362f, 0.998364f, 0.644924f}},
+    0.978422f, 0.557937f, 0.034931f, 0.988362f, 0.998364f, 0.644924f}, SV_COLOR_RGB},
   {"cool-to-warm", 3, {0, 0.5, 1},
-   {0.23137f, 0.29804f, 0.75294f, 0.86500f, 0.86500f, 0.86500f, 0.70588f, 0.01569f, 0.14902f}},
-  {"grayscale", 2, {0, 1}, {0, 0, 0, 1, 1, 1}},
-  {"rainbow", 5, {0, 0.25, 0.5, 0.75, 1}, {0, 0, 1, 0, 1, 1, 0, 1, 0, 1, 1, 0, 1, 0, 0}},
-  {"blue-to-red", 2, {0, 1}, {0, 0, 1, 1, 0, 0}},
+   {0.23137f, 0.29804f, 0.75294f, 0.86500f, 0.86500f, 0.86500f, 0.70588f, 0.01569f, 0.14902f}, SV_COLOR_DIVERGING},
+  {"grayscale", 2, {0, 1}, {0, 0, 0, 1, 1, 1}, SV_COLOR_RGB},
+  {"rainbow", 5, {0, 0.25, 0.5, 0.75, 1}, {0, 0, 1, 0, 1, 1, 0, 1, 0, 1, 1, 0, 1, 0, 0}, SV_COLOR_RGB},
+  {"blue-to-red", 2, {0, 1}, {0, 0, 1, 1, 0, 0}, SV_COLOR_RGB},
 };
 
 sv_status sv_colormap(const char *name, const double **x, const float **rgb, int *n)
@@ -196,6 +208,14 @@ sv_status sv_colormap(const char *name, const double **x, const float **rgb, int
     }
   return sv_error(SV_ERR_NOT_FOUND,
                   "no colormap '%s' (viridis, inferno, cool-to-warm, grayscale, rainbow, blue-to-red)", name);
+}
+
+sv_color_space sv_colormap_space(const char *name)
+{
+  for (size_t i = 0; name && i < sizeof maps / sizeof maps[0]; ++i)
+    if (!strcmp(name, maps[i].name))
+      return maps[i].space;
+  return SV_COLOR_RGB;
 }
 
 const char *sv_colormap_name(int i)
@@ -281,11 +301,13 @@ static sv_status pick_preset(const cJSON *root, const char *path, const char *na
 }
 
 sv_status sv_transfer_read_paraview_named(const char *path, const char *name, double **cx, float **rgb, int *nc,
-                                          double **ox, float **a, int *no)
+                                          double **ox, float **a, int *no, sv_color_space *space)
 {
   *cx = *ox = NULL;
   *rgb = *a = NULL;
   *nc = *no = 0;
+  if (space)
+    *space = SV_COLOR_RGB;
   char *text = NULL;
   size_t size = 0;
   SV_CALL(sv_read_whole_file(path, (size_t)1 << 30, &text, &size));
@@ -300,6 +322,11 @@ sv_status sv_transfer_read_paraview_named(const char *path, const char *name, do
     st = numbers_of(cJSON_GetObjectItemCaseSensitive(p, "Points"), 4, path, "Points", ox, a, no, 1);
   if (st == SV_OK && *nc == 0 && *no == 0)
     st = sv_error(SV_ERR_FORMAT, "%s: a preset needs RGBPoints or Points", path);
+  const cJSON *cs = st == SV_OK ? cJSON_GetObjectItemCaseSensitive(p, "ColorSpace") : NULL;
+  if (cs && space && (!cJSON_IsString(cs) || sv_color_space_parse(cs->valuestring, space) != SV_OK))
+    st = sv_error(SV_ERR_FORMAT, "%s: ColorSpace %s%s%s is none of RGB, HSV, Lab, Diverging, Step", path,
+                  cJSON_IsString(cs) ? "'" : "", cJSON_IsString(cs) ? cs->valuestring : "(not a string)",
+                  cJSON_IsString(cs) ? "'" : "");
   cJSON_Delete(root);
   if (st != SV_OK) {
     free(*cx);
@@ -316,7 +343,7 @@ sv_status sv_transfer_read_paraview_named(const char *path, const char *name, do
 sv_status sv_transfer_read_paraview(const char *path, double **cx, float **rgb, int *nc, double **ox, float **a,
                                     int *no)
 {
-  return sv_transfer_read_paraview_named(path, NULL, cx, rgb, nc, ox, a, no);
+  return sv_transfer_read_paraview_named(path, NULL, cx, rgb, nc, ox, a, no, NULL);
 }
 
 sv_status sv_parse_opacity(const char *text, double **x, float **a, int *n)

@@ -12,9 +12,13 @@ struct sv_transfer {
   double *opacity_x;     /* ascending */
   float *opacity_a;      /* in [0, 1] */
   double unit;           /* opacity unit distance (world units) */
+  sv_color_space space;  /* how colours go between their points */
   /* lookup table over [lut_lo, lut_hi]: r, g, b, sigma per entry, linear in between */
   double lut_lo, lut_hi;
   int lut_n;
   float *lut;
   uint64_t serial; /* unique in the process (core/serial.h): a frame tells transfer functions apart by it */
 };
+
+/* The colour at v: between the points as t->space says, clamped outside them (color_space.c). */
+void transfer_color_at(const sv_transfer *t, double v, double rgb[3]);

@@ -131,7 +131,7 @@ static const char *const request_keys[] = {"field", "component", "step", "size",
                                            "azimuth", "elevation", "colormap", "opacity", "opacity-unit", "range",
                                            "background", "ray-step", "termination", "no-cull", "no-skip", "jitter",
                                            "image-tolerance", "image-stride", "preintegrate", "preset-name",
-                                           "preset-absolute", "shade", "subimages", "no-adaptive", NULL};
+                                           "preset-absolute", "color-space", "shade", "subimages", "no-adaptive", NULL};
 
 /* 1 when key (dashes or underscores) is one of the above, exactly. */
 static int known_key(const char *key)

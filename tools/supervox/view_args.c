@@ -86,6 +86,11 @@ int view_parse(const char *cmd, const view_args *a, view *v)
   v->preset = a->preset;
   v->preset_name = a->preset_name;
   v->preset_absolute = a->preset_absolute;
+  v->has_color_space = a->color_space != NULL;
+  if (a->color_space && sv_color_space_parse(a->color_space, &v->color_space) != SV_OK) {
+    cli_say("supervox %s: --color-space: %s\n", cmd, sv_last_error());
+    return 2;
+  }
   if ((a->preset_name || a->preset_absolute) && !a->preset) {
     cli_say("supervox %s: --preset-name and --preset-absolute go with --preset FILE\n", cmd);
     return 2;
@@ -95,7 +100,8 @@ int view_parse(const char *cmd, const view_args *a, view *v)
     double *px = NULL, *qx = NULL;
     float *prgb = NULL, *qa = NULL;
     int pn = 0, qn = 0;
-    const sv_status st = sv_transfer_read_paraview_named(a->preset, a->preset_name, &px, &prgb, &pn, &qx, &qa, &qn);
+    const sv_status st =
+        sv_transfer_read_paraview_named(a->preset, a->preset_name, &px, &prgb, &pn, &qx, &qa, &qn, NULL);
     free(px);
     free(prgb);
     free(qx);
@@ -183,12 +189,13 @@ static void rescale(double *x, int n, double lo, double hi)
 static sv_status make_transfer(const view *v, double unit, double lo, double hi, sv_transfer **out)
 {
   const char *colormap = v->colormap, *preset = v->preset, *opacity = v->opacity;
+  sv_color_space space = SV_COLOR_RGB;
   double *cx = NULL, *ox = NULL;
   float *crgb = NULL, *oa = NULL;
   int nc = 0, no = 0;
   sv_status st = SV_OK;
   if (preset)
-    st = sv_transfer_read_paraview_named(preset, v->preset_name, &cx, &crgb, &nc, &ox, &oa, &no);
+    st = sv_transfer_read_paraview_named(preset, v->preset_name, &cx, &crgb, &nc, &ox, &oa, &no, &space);
   if (st == SV_OK && preset && !v->preset_absolute) {
     rescale(cx, nc, lo, hi);
     rescale(ox, no, lo, hi);
@@ -202,6 +209,7 @@ static sv_status make_transfer(const view *v, double unit, double lo, double hi,
     const float *mrgb;
     int n;
     st = sv_colormap(colormap, &mx, &mrgb, &n);
+    space = sv_colormap_space(colormap);
     if (st == SV_OK && (cx = malloc(sizeof *cx * (size_t)n)) && (crgb = malloc(sizeof *crgb * 3 * (size_t)n))) {
       for (int i = 0; i < n; ++i)
         cx[i] = lo + mx[i] * (hi - lo);
@@ -232,6 +240,8 @@ static sv_status make_transfer(const view *v, double unit, double lo, double hi,
   }
   if (st == SV_OK)
     st = sv_transfer_create(cx, crgb, nc, ox, oa, no, unit, lo, hi, out);
+  if (st == SV_OK) /* the option's colour space, else the preset's */
+    sv_transfer_set_color_space(*out, v->has_color_space ? v->color_space : space);
   free(cx);
   free(crgb);
   free(ox);

@@ -6,7 +6,7 @@
 
 /* The options as given (targets of the option rows below). */
 typedef struct view_args {
-  const char *size, *eye, *at, *up, *colormap, *preset, *preset_name, *opacity, *range, *background;
+  const char *size, *eye, *at, *up, *colormap, *preset, *preset_name, *color_space, *opacity, *range, *background;
   double fov, ortho, azimuth, elevation, unit, step, termination, image_tolerance;
   int no_cull, no_skip, jitter, shade, no_adaptive, subimages, preintegrate, image_stride, preset_absolute;
 } view_args;
@@ -23,6 +23,8 @@ typedef struct view {
   double unit;         /* opacity unit distance; 0: a twentieth of the diagonal */
   const char *colormap, *preset, *preset_name, *opacity;
   int preset_absolute; /* the preset's values as they are, not rescaled to the range */
+  int has_color_space; /* color_space given: it wins over the preset's */
+  sv_color_space color_space;
   sv_render_options render;
 } view;
 
@@ -63,6 +65,8 @@ sv_status view_parse_vec(const char *text, double *out, int n, const char *what)
        0},                                                                                                                \
       {"preset-absolute", 0, CLI_FLAG, &(a).preset_absolute, NULL, NULL,                                               \
        "the preset's values as they are, not rescaled to the range", 1, 0},                                              \
+      {"color-space", 0, CLI_STRING, &(a).color_space, NULL, "SPACE",                                                   \
+       "colours between points: RGB, HSV, Lab, Diverging or Step (default: the preset's ColorSpace, else RGB)", 1, 0},   \
       {"opacity", 0, CLI_STRING, &(a).opacity, NULL, "V:A,...",                                                          \
        "opacity points (default: 0 at the range's low end to 1 at its top)", 1, 0},                                       \
       {"opacity-unit", 0, CLI_DOUBLE, &(a).unit, "0", "L",                                                               \
