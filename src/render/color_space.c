@@ -135,14 +135,7 @@ void transfer_color_at(const sv_transfer *t, double v, double rgb[3])
       rgb[k] = y[3 * end + k];
     return;
   }
-  int lo = 0, hi = n - 1;
-  while (hi - lo > 1) { /* a value at a repeated point takes the last of them (a step in the map) */
-    const int mid = (lo + hi) / 2;
-    if (x[mid] <= v)
-      lo = mid;
-    else
-      hi = mid;
-  }
+  const int lo = transfer_segment(x, n, v), hi = lo + 1;
   const double s = x[hi] > x[lo] ? (v - x[lo]) / (x[hi] - x[lo]) : 1.0;
   const double c1[3] = {y[3 * lo], y[3 * lo + 1], y[3 * lo + 2]}, c2[3] = {y[3 * hi], y[3 * hi + 1], y[3 * hi + 2]};
   switch (t->space) {

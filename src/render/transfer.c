@@ -23,6 +23,19 @@ static const double MAX_OPACITY = 1.0 - 1e-7;
  * the table's width must keep that factor finite in float, and its ends float values. */
 static const double MIN_TABLE_WIDTH = 1e-34;
 
+int transfer_segment(const double *x, int n, double v)
+{
+  int lo = 0, hi = n - 1;
+  while (hi - lo > 1) { /* a value at a repeated point takes the last of them (a step in the map) */
+    const int mid = (lo + hi) / 2;
+    if (x[mid] <= v)
+      lo = mid;
+    else
+      hi = mid;
+  }
+  return lo;
+}
+
 static double pwl(const double *x, const float *y, int stride, int n, double v, int ch)
 {
   if (n == 0)
@@ -31,14 +44,7 @@ static double pwl(const double *x, const float *y, int stride, int n, double v, 
     return y[ch];
   if (v >= x[n - 1])
     return y[stride * (n - 1) + ch];
-  int lo = 0, hi = n - 1;
-  while (hi - lo > 1) {
-    const int mid = (lo + hi) / 2;
-    if (x[mid] <= v)
-      lo = mid;
-    else
-      hi = mid;
-  }
+  const int lo = transfer_segment(x, n, v), hi = lo + 1;
   const double w = x[hi] > x[lo] ? (v - x[lo]) / (x[hi] - x[lo]) : 1.0;
   return (1 - w) * y[stride * lo + ch] + w * y[stride * hi + ch];
 }

@@ -20,5 +20,7 @@ struct sv_transfer {
   uint64_t serial; /* unique in the process (core/serial.h): a frame tells transfer functions apart by it */
 };
 
+/* The segment [x[i], x[i+1]] holding v, x[0] < v < x[n-1] (transfer.c). */
+int transfer_segment(const double *x, int n, double v);
 /* The colour at v: between the points as t->space says, clamped outside them (color_space.c). */
 void transfer_color_at(const sv_transfer *t, double v, double rgb[3]);
