@@ -13,6 +13,7 @@ pkg_check_modules(XXHASH REQUIRED IMPORTED_TARGET libxxhash)
 if(NOT SV_FUZZ)
   find_package(MPI REQUIRED COMPONENTS C)
   find_package(PNG REQUIRED) # libpng-dev: PNG files without OpenImageIO
+  find_package(Freetype REQUIRED) # libfreetype-dev: the text of annotations
   pkg_check_modules(MHD REQUIRED IMPORTED_TARGET libmicrohttpd) # libmicrohttpd-dev: supervox serve
 
   # Debian's libmetis-dev ships neither a pkg-config file nor a CMake package.

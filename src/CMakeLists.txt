@@ -31,7 +31,7 @@ set(SV_RESAMPLE_SOURCES layout/layout.c resample/map.c resample/cell_samples.c r
 set(SV_RENDER_SOURCES render/camera.c render/transfer.c render/color_space.c render/raycast.c render/preintegrate.c render/refine.c render/frame_cast.c render/render.c render/reference.c
     composite/composite.c)
 set(SV_PIPELINE_SOURCES pipeline/choices.c pipeline/cache.c pipeline/source_get.c pipeline/source.c pipeline/frame.c)
-set(SV_IMAGE_SOURCES image/image.c image/png.c)
+set(SV_IMAGE_SOURCES image/image.c image/png.c annotate/annotate.c)
 set(SV_STORE_SOURCES store/hash.c store/fingerprint.c store/store.c store/cleanup.c store/entry_write.c store/entry_read.c store/block_codec.c)
 
 add_library(supervox_lib STATIC volume/volume.c volume/volume_raw.c volume/volume_vti.c volume/volume_vdb.c ${SV_MESH_SOURCES} ${SV_CELL_SOURCES} ${SV_LOCATE_SOURCES} ${SV_IO_SOURCES}
@@ -43,7 +43,7 @@ target_include_directories(supervox_lib PUBLIC ${PROJECT_SOURCE_DIR}/include ${C
 target_compile_options(supervox_lib PRIVATE ${SV_WARNINGS} ${SV_ARCH_FLAGS})
 target_compile_definitions(supervox_lib PRIVATE SV_VERSION="${PROJECT_VERSION}")
 target_link_libraries(supervox_lib PUBLIC sv_core sv_vdbwrap ${SV_IO_LIBS} OpenMP::OpenMP_C MPI::MPI_C METIS::METIS
-                      PkgConfig::CJSON PkgConfig::XXHASH PNG::PNG m)
+                      PkgConfig::CJSON PkgConfig::XXHASH PNG::PNG Freetype::Freetype m)
 set_target_properties(supervox_lib PROPERTIES OUTPUT_NAME supervox)
 # Hidden unless marked SV_API (status.h): the shared library made of these objects exports its
 # public API alone; static linking is unaffected.

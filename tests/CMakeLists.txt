@@ -32,6 +32,7 @@ endforeach()
 sv_test(test_malformed)
 sv_test(test_vdbwrap)
 sv_test(test_image)
+sv_test(test_annotate)
 target_compile_definitions(test_image PRIVATE SV_TEST_MODULE_BUILD_DIR="${SV_MODULE_BUILD_DIR}")
 
 # MPI tests: the same program at several rank counts (oversubscribed beyond the 2 cores).

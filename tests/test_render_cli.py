@@ -87,6 +87,19 @@ def main():
     for bad in ('3', '32'):
         r = run(sv, *base, '-o', 'tol.png', '--image-tolerance', '0.01', '--image-stride', bad)
         check(r.returncode == 2 and 'image-stride' in r.stderr, '--image-stride %s accepted: %s' % (bad, r.stderr))
+    # annotations: a title and a scalar bar drawn in (PNG and EXR), a missing font named
+    run(sv, *base, '-o', 'plain96.png', '--size', '96x72')
+    run(sv, *base, '-o', 'plain96.exr', '--size', '96x72')
+    r = run(sv, *base, '-o', 'ann.png', '--size', '96x72', '--title', 'Box, smooth', '--scalar-bar', '--scalar-bar-title',
+            'smooth (1)')
+    c = compare(sv, 'plain96.png', 'ann.png')
+    check(r.returncode == 0 and c['max'] > 0.5, 'annotations: %s %s' % (r.stderr, c))
+    r = run(sv, *base, '-o', 'ann.exr', '--size', '96x72', '--scalar-bar')
+    check(r.returncode == 0 and compare(sv, 'plain96.exr', 'ann.exr')['max'] > 0.5, 'annotations in EXR: ' + r.stderr)
+    r = run(sv, *base, '-o', 'ann2.png', '--size', '96x72', '--scalar-bar', '--font', 'nofont.ttf')
+    check(r.returncode == 1 and 'nofont.ttf' in r.stderr, 'a missing font: ' + r.stderr)
+    r = run(sv, *base, '-o', 'ann3.png', '--scalar-bar')
+    check(r.returncode == 2 and '48x48' in r.stderr, 'a scalar bar on 67x45: ' + r.stderr)
     # the new viewpoint is a different picture
     run(sv, *base, '-o', 'd.png', '--azimuth', '100')
     check(compare(sv, 'a.png', 'd.png')['rmse'] > 0.005, 'a new viewpoint gave the same picture')

@@ -4,6 +4,7 @@
 #include "commands.h"
 #include "outputs.h"
 
+#include "supervox/annotate.h"
 #include "supervox/image.h"
 #include "supervox/io.h"
 #include "supervox/log.h"
@@ -77,13 +78,19 @@ static int parse_steps(const char *text, int nsteps, int *first, int *last)
 }
 
 /* PNG, TIFF, JPEG: the colour over the background; EXR: premultiplied RGBA of the volume. */
-static sv_status write_image(const char *path, const sv_camera *c, const float *rgba, const float bg[3], float *rgb)
+/* The frame over the view's background (EXR: premultiplied RGBA as cast), its annotations drawn
+ * in (rgba is the frame's buffer, drawn into for EXR: the next frame casts it anew). */
+static sv_status write_image(const char *path, const sv_camera *c, float *rgba, const view *v, const sv_transfer *tf,
+                             const double range[2], const char *field, float *rgb)
 {
   const char *dot = strrchr(path, '.');
-  if (dot && !strcmp(dot, ".exr"))
-    return sv_image_write(path, c->width, c->height, 4, rgba);
-  sv_image_over_background(rgba, c->width, c->height, bg, rgb);
-  return sv_image_write(path, c->width, c->height, 3, rgb);
+  const int exr = dot && !strcmp(dot, ".exr");
+  if (!exr)
+    sv_image_over_background(rgba, c->width, c->height, v->background, rgb);
+  sv_annotations an;
+  view_annotations(v, field, &an);
+  SV_CALL(sv_image_annotate(exr ? rgba : rgb, c->width, c->height, exr ? 4 : 3, &an, tf, range[0], range[1]));
+  return sv_image_write(path, c->width, c->height, exr ? 4 : 3, exr ? rgba : rgb);
 }
 
 int cmd_render(int argc, char **argv)
@@ -393,14 +400,14 @@ int cmd_render(int argc, char **argv)
         st = frame_name(out, series ? ts : -1, frames, f, name, sizeof name);
       if (st == SV_OK && writer)
         st = cli_output_check(&in, name);
-      if (st == SV_OK && writer)
-        st = write_image(name, &cam, rgba, v.background, rgb);
       const char *empty = st == SV_OK && writer && !warned_empty ? view_empty(rgba, wh[0], wh[1], &rs, reference) : NULL;
       if (empty) { /* once: a blank picture is never silent */
         cli_say("supervox render: warning: %s is empty (every pixel the background): %s (values drawn over [%g, %g])\n",
                 name, empty, rg[0], rg[1]);
         warned_empty = 1;
       }
+      if (st == SV_OK && writer)
+        st = write_image(name, &cam, rgba, &v, tf, rg, field, rgb);
       if (spread) /* a file rank 0 cannot write stops every rank */
         st = sv_par_agree(mpi->comm, st);
       t_write += sv_time_now() - t;

@@ -7,6 +7,7 @@
 #include "view_args.h"
 #include "volume_args.h"
 
+#include "supervox/annotate.h"
 #include "supervox/files.h"
 #include "supervox/image.h"
 #include "supervox/io.h"
@@ -131,7 +132,8 @@ static const char *const request_keys[] = {"field", "component", "step", "size",
                                            "azimuth", "elevation", "colormap", "opacity", "opacity-unit", "range",
                                            "background", "ray-step", "termination", "no-cull", "no-skip", "jitter",
                                            "image-tolerance", "image-stride", "preintegrate", "preset-name",
-                                           "preset-absolute", "color-space", "shade", "subimages", "no-adaptive", NULL};
+                                           "preset-absolute", "color-space", "title", "scalar-bar",
+                                           "scalar-bar-title", "shade", "subimages", "no-adaptive", NULL};
 
 /* 1 when key (dashes or underscores) is one of the above, exactly. */
 static int known_key(const char *key)
@@ -246,7 +248,7 @@ static sv_status encode(image_format f, int w, int h, int channels, const float 
  * headers. */
 static void answer_image(serve_state *s, const sv_camera *cam, const view *v, float *rgba, int interactive,
                          image_format format, const sv_source *src, const sv_frame_stats *fs, double t_volume,
-                         serve_answer *a)
+                         const sv_transfer *tf, const double range[2], const char *field, serve_answer *a)
 {
   const double t = sv_time_now();
   const int w = cam->width, h = cam->height;
@@ -254,11 +256,19 @@ static void answer_image(serve_state *s, const sv_camera *cam, const view *v, fl
   void *bytes = NULL;
   size_t n = 0;
   sv_status st = rgb || format == FORMAT_EXR ? SV_OK : sv_error(SV_ERR_NOMEM, "out of memory for a %dx%d image", w, h);
+  const char *empty = view_empty(rgba, w, h, &fs->render, 0); /* a blank picture says why */
+  sv_annotations an; /* as the command draws them (the default font: requests never name files) */
+  view_annotations(v, field, &an);
+  an.font = NULL;
   if (st == SV_OK && format == FORMAT_EXR) { /* premultiplied RGBA, as supervox render writes EXR */
-    st = encode(format, w, h, 4, rgba, &bytes, &n);
+    st = sv_image_annotate(rgba, w, h, 4, &an, tf, range[0], range[1]);
+    if (st == SV_OK)
+      st = encode(format, w, h, 4, rgba, &bytes, &n);
   } else if (st == SV_OK) {
     sv_image_over_background(rgba, w, h, v->background, rgb);
-    st = encode(format, w, h, 3, rgb, &bytes, &n);
+    st = sv_image_annotate(rgb, w, h, 3, &an, tf, range[0], range[1]);
+    if (st == SV_OK)
+      st = encode(format, w, h, 3, rgb, &bytes, &n);
   }
   free(rgb);
   if (st != SV_OK) {
@@ -277,7 +287,6 @@ static void answer_image(serve_state *s, const sv_camera *cam, const view *v, fl
            "X-Supervox-Quality: %s\nX-Supervox-Rendered-Size: %dx%d\nX-Supervox-Display-Size: %dx%d\n",
            sv_origin_name(r->origin), t_volume, fs->seconds, sv_time_now() - t, s->size, (long long)fs->render.samples,
            interactive ? "interactive" : "still", cam->width, cam->height, v->width, v->height);
-  const char *empty = view_empty(rgba, w, h, &fs->render, 0); /* a blank picture says why */
   const size_t used = strlen(a->headers);
   if (empty)
     snprintf(a->headers + used, sizeof a->headers - used, "X-Supervox-Empty: %s\n", empty);
@@ -440,7 +449,8 @@ agree: /* a rank that cannot take the request (its temporary folder, its memory)
     const sv_origin o = sv_source_last(d->source)->origin;
     if ((unsigned)o < 4)
       __atomic_add_fetch(&s->origins[o], 1, __ATOMIC_RELAXED);
-    answer_image(s, &cam, &v, rgba, interactive, format, d->source, &fs, t_volume, a);
+    answer_image(s, &cam, &v, rgba, interactive, format, d->source, &fs, t_volume, tf, rg, q.field ? q.field : d->field,
+                 a);
   }
 done:
   if (preset[0])

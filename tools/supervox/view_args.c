@@ -2,6 +2,7 @@
 #include "view_args.h"
 
 #include "cli.h"
+#include "supervox/annotate.h"
 
 #include <math.h>
 #include <stdlib.h>
@@ -86,6 +87,14 @@ int view_parse(const char *cmd, const view_args *a, view *v)
   v->preset = a->preset;
   v->preset_name = a->preset_name;
   v->preset_absolute = a->preset_absolute;
+  v->title = a->title;
+  v->bar_title = a->bar_title;
+  v->font = a->font;
+  v->scalar_bar = a->scalar_bar;
+  if (a->scalar_bar && (v->width < 48 || v->height < 48)) {
+    cli_say("supervox %s: --scalar-bar needs an image of at least 48x48 pixels, not %dx%d\n", cmd, v->width, v->height);
+    return 2;
+  }
   v->has_color_space = a->color_space != NULL;
   if (a->color_space && sv_color_space_parse(a->color_space, &v->color_space) != SV_OK) {
     cli_say("supervox %s: --color-space: %s\n", cmd, sv_last_error());
@@ -272,4 +281,16 @@ const char *view_empty(const float *rgba, int width, int height, const sv_render
   if (rs->rays == 0)
     return "no ray meets the volume: the camera looks away from it, or it is off screen";
   return "the opacity is too low to show at this size: raise the opacity or lower the opacity unit";
+}
+
+void view_annotations(const view *v, const char *field, sv_annotations *out)
+{
+  sv_annotations_init(out);
+  out->title = v->title;
+  out->scalar_bar = v->scalar_bar;
+  out->bar_title = v->bar_title ? v->bar_title : field;
+  out->font = v->font;
+  const float *bg = v->background, lum = 0.2126f * bg[0] + 0.7152f * bg[1] + 0.0722f * bg[2];
+  for (int k = 0; k < 3; ++k)
+    out->text_rgb[k] = lum < 0.5f ? 1.0f : 0.0f;
 }

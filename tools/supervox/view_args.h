@@ -7,8 +7,9 @@
 /* The options as given (targets of the option rows below). */
 typedef struct view_args {
   const char *size, *eye, *at, *up, *colormap, *preset, *preset_name, *color_space, *opacity, *range, *background;
+  const char *title, *bar_title, *font;
   double fov, ortho, azimuth, elevation, unit, step, termination, image_tolerance;
-  int no_cull, no_skip, jitter, shade, no_adaptive, subimages, preintegrate, image_stride, preset_absolute;
+  int no_cull, no_skip, jitter, shade, no_adaptive, subimages, preintegrate, image_stride, preset_absolute, scalar_bar;
 } view_args;
 
 /* A checked view: what the options say before the volume is known. */
@@ -24,6 +25,8 @@ typedef struct view {
   const char *colormap, *preset, *preset_name, *opacity;
   int preset_absolute; /* the preset's values as they are, not rescaled to the range */
   int has_color_space; /* color_space given: it wins over the preset's */
+  const char *title, *bar_title, *font; /* annotations (supervox/annotate.h) */
+  int scalar_bar;
   sv_color_space color_space;
   sv_render_options render;
 } view;
@@ -43,6 +46,10 @@ sv_status view_transfer(const view *v, const double bounds[6], const double rang
  * reason the image is the background alone, from the frame's counts (the reference renderer,
  * which counts nothing: every likely reason). */
 const char *view_empty(const float *rgba, int width, int height, const sv_render_stats *rs, int reference);
+/* The view's annotations (the bar titled with field unless told otherwise; text white over a
+ * dark background, black over a light one). */
+struct sv_annotations;
+void view_annotations(const view *v, const char *field, struct sv_annotations *out);
 /* "a,b,c" into n finite numbers; SV_ERR_ARG naming what otherwise. */
 sv_status view_parse_vec(const char *text, double *out, int n, const char *what);
 
@@ -73,6 +80,12 @@ sv_status view_parse_vec(const char *text, double *out, int n, const char *what)
        "ParaView's scalar opacity unit distance (0: a twentieth of the diagonal)", 0, 1e300},                            \
       {"range", 0, CLI_STRING, &(a).range, NULL, "LO,HI", "values the colormap spans (default: the data's range)", 1, 0}, \
       {"background", 0, CLI_STRING, &(a).background, "0,0,0", "R,G,B", "background colour in [0, 1]", 1, 0},            \
+      {"title", 0, CLI_STRING, &(a).title, NULL, "TEXT", "a title over the picture", 1, 0},                            \
+      {"scalar-bar", 0, CLI_FLAG, &(a).scalar_bar, NULL, NULL,                                                         \
+       "a scalar bar: the transfer function's colours and opacity, ticks, labels", 1, 0},                               \
+      {"scalar-bar-title", 0, CLI_STRING, &(a).bar_title, NULL, "TEXT", "over the scalar bar (default: the field)", 1,  \
+       0},                                                                                                                \
+      {"font", 0, CLI_STRING, &(a).font, NULL, "FILE", "TrueType font of the annotations (default: DejaVu Sans)", 1, 0}, \
       {"ray-step", 0, CLI_DOUBLE, &(a).step, "0", "H", "ray step in world units (0: the sample spacing)", 0, 1e300},     \
       {"termination", 0, CLI_DOUBLE, &(a).termination, "0.001", "T", "stop a ray when less than T of the light is left", \
        0, 0.999},                                                                                                         \

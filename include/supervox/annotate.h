@@ -1,0 +1,35 @@
+/* supervox: annotations drawn into a rendered image — a title and a scalar bar (the transfer
+ * function's colours and opacity over its value range, ticks, labels and the field's name) —
+ * with text through FreeType in a TrueType font (Debian's DejaVu Sans unless told otherwise).
+ * Not collective. */
+#pragma once
+
+#include "supervox/render.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+typedef struct sv_annotations {
+  const char *title;      /* UTF-8, centred at the top; NULL: none */
+  int scalar_bar;         /* a scalar bar at the right */
+  const char *bar_title;  /* over the bar (the field's name and units); NULL: none */
+  const char *font;       /* a TrueType or OpenType file; NULL: SV_DEFAULT_FONT */
+  float text_rgb[3];      /* the text's and ticks' colour */
+} sv_annotations;
+
+#define SV_DEFAULT_FONT "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf"
+
+/* No title, no bar, the default font, white text. */
+SV_API void sv_annotations_init(sv_annotations *a);
+
+/* Draws a's annotations into pixels (width x height, channels 3: colour, or 4: premultiplied
+ * RGBA, which the drawing makes opaque where it covers), the scalar bar of tf over [lo, hi].
+ * SV_ERR_IO naming the font file when it cannot be loaded; SV_ERR_ARG for an image too small for
+ * what is asked. */
+SV_API sv_status sv_image_annotate(float *pixels, int width, int height, int channels, const sv_annotations *a,
+                                   const sv_transfer *tf, double lo, double hi);
+
+#ifdef __cplusplus
+}
+#endif

@@ -1,0 +1,162 @@
+/* Titles and scalar bars drawn into rendered images, text through FreeType (supervox/annotate.h). */
+#include "supervox/annotate.h"
+
+#include <ft2build.h>
+#include FT_FREETYPE_H
+
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+void sv_annotations_init(sv_annotations *a)
+{
+  memset(a, 0, sizeof *a);
+  a->text_rgb[0] = a->text_rgb[1] = a->text_rgb[2] = 1;
+}
+
+typedef struct canvas {
+  float *px;
+  int w, h, ch;
+} canvas;
+
+/* Colour c over pixel (x, y) with coverage a in [0, 1]; outside the image, nothing. */
+static void blend(const canvas *cv, int x, int y, const float c[3], float a)
+{
+  if (x < 0 || y < 0 || x >= cv->w || y >= cv->h || !(a > 0))
+    return;
+  a = a > 1 ? 1 : a;
+  float *p = &cv->px[(size_t)cv->ch * ((size_t)y * (size_t)cv->w + (size_t)x)];
+  for (int k = 0; k < 3; ++k)
+    p[k] = p[k] * (1 - a) + c[k] * a;
+  if (cv->ch == 4) /* premultiplied: what covers it is opaque */
+    p[3] = p[3] * (1 - a) + a;
+}
+
+/* The next code point of UTF-8 text (a malformed byte stands for itself). */
+static unsigned long next_code(const char **s)
+{
+  const unsigned char *p = (const unsigned char *)*s;
+  unsigned long c = p[0];
+  int extra = c >= 0xF0 ? 3 : c >= 0xE0 ? 2 : c >= 0xC0 ? 1 : 0;
+  if (extra)
+    c &= 0x3F >> extra;
+  int i = 1;
+  for (; i <= extra && (p[i] & 0xC0) == 0x80; ++i)
+    c = (c << 6) | (p[i] & 0x3F);
+  *s += i <= extra ? 1 : i;
+  return i <= extra ? p[0] : c;
+}
+
+/* The width in pixels of text at the face's size. */
+static int text_width(FT_Face face, const char *text)
+{
+  int w = 0;
+  for (const char *s = text; *s;)
+    if (!FT_Load_Char(face, next_code(&s), FT_LOAD_DEFAULT))
+      w += (int)(face->glyph->advance.x >> 6);
+  return w;
+}
+
+/* text with its baseline at y, starting at x. */
+static void draw_text(const canvas *cv, FT_Face face, const char *text, int x, int y, const float c[3])
+{
+  for (const char *s = text; *s;) {
+    if (FT_Load_Char(face, next_code(&s), FT_LOAD_RENDER))
+      continue;
+    const FT_GlyphSlot g = face->glyph;
+    const FT_Bitmap *b = &g->bitmap;
+    for (unsigned r = 0; r < b->rows; ++r)
+      for (unsigned q = 0; q < b->width; ++q)
+        blend(cv, x + g->bitmap_left + (int)q, y - g->bitmap_top + (int)r, c, b->buffer[r * b->pitch + q] / 255.0f);
+    x += (int)(g->advance.x >> 6);
+  }
+}
+
+static void fill_rect(const canvas *cv, int x0, int y0, int x1, int y1, const float c[3])
+{
+  for (int y = y0; y < y1; ++y)
+    for (int x = x0; x < x1; ++x)
+      blend(cv, x, y, c, 1);
+}
+
+/* The bar: top hi, bottom lo, each row the transfer function's colour at its value, and its
+ * opacity as a line across it (left 0, right 1); a frame, ticks and labels at five values. */
+static void scalar_bar(const canvas *cv, FT_Face face, const sv_annotations *a, const sv_transfer *tf, double lo,
+                       double hi, int size)
+{
+  char labels[5][32];
+  int label_w = 0;
+  for (int i = 0; i < 5; ++i) {
+    snprintf(labels[i], sizeof labels[i], "%.4g", hi - (hi - lo) * i / 4);
+    const int tw = text_width(face, labels[i]);
+    label_w = tw > label_w ? tw : label_w;
+  }
+  const int margin = size, bw = size > 8 ? size : 8, bh = cv->h / 2;
+  const int x0 = cv->w - margin - bw, y0 = (cv->h - bh) / 2, x1 = x0 + bw, y1 = y0 + bh;
+  const double unit = sv_transfer_unit(tf);
+  for (int y = y0; y < y1; ++y) {
+    const double v = bh > 1 ? hi - (hi - lo) * (y - y0) / (bh - 1) : lo;
+    double rgb[3], sigma;
+    sv_transfer_eval(tf, v, rgb, &sigma);
+    const float c[3] = {(float)rgb[0], (float)rgb[1], (float)rgb[2]};
+    fill_rect(cv, x0, y, x1, y + 1, c);
+    const double opacity = -expm1(-sigma * unit);
+    const float ink = rgb[0] + rgb[1] + rgb[2] > 1.5 ? 0.0f : 1.0f, line[3] = {ink, ink, ink};
+    blend(cv, x0 + (int)lround(opacity * (bw - 1)), y, line, 1);
+  }
+  const float *t = a->text_rgb;
+  fill_rect(cv, x0 - 1, y0 - 1, x1 + 1, y0, t); /* frame */
+  fill_rect(cv, x0 - 1, y1, x1 + 1, y1 + 1, t);
+  fill_rect(cv, x0 - 1, y0, x0, y1, t);
+  fill_rect(cv, x1, y0, x1 + 1, y1, t);
+  for (int i = 0; i < 5; ++i) {
+    const int y = y0 + (bh - 1) * i / 4;
+    fill_rect(cv, x0 - size / 3 - 1, y, x0 - 1, y + 1, t);
+    draw_text(cv, face, labels[i], x0 - size / 3 - 3 - text_width(face, labels[i]), y + size / 3, t);
+  }
+  if (a->bar_title && *a->bar_title) {
+    const int tw = text_width(face, a->bar_title);
+    int x = x1 - tw; /* right-aligned with the bar, inside the image */
+    x = x < 0 ? 0 : x;
+    draw_text(cv, face, a->bar_title, x, y0 - size / 2 - 2, t);
+  }
+}
+
+sv_status sv_image_annotate(float *pixels, int width, int height, int channels, const sv_annotations *a,
+                            const sv_transfer *tf, double lo, double hi)
+{
+  if (!a->title && !a->scalar_bar)
+    return SV_OK;
+  SV_CHECK(channels == 3 || channels == 4, SV_ERR_ARG, "annotations: %d channels (3 or 4)", channels);
+  SV_CHECK(!a->scalar_bar || (width >= 48 && height >= 48), SV_ERR_ARG,
+           "a scalar bar needs an image of at least 48x48 pixels, not %dx%d", width, height);
+  SV_CHECK(!a->scalar_bar || (tf && isfinite(lo) && isfinite(hi) && lo <= hi), SV_ERR_ARG,
+           "a scalar bar needs a transfer function over a finite range");
+  const char *font = a->font ? a->font : SV_DEFAULT_FONT;
+  FT_Library lib = NULL;
+  FT_Face face = NULL;
+  SV_CHECK(FT_Init_FreeType(&lib) == 0, SV_ERR_EXTERNAL, "FreeType did not start");
+  const FT_Error fe = FT_New_Face(lib, font, 0, &face);
+  if (fe) {
+    FT_Done_FreeType(lib);
+    return sv_error(SV_ERR_IO, "font %s: %s", font,
+                    fe == FT_Err_Cannot_Open_Resource ? "cannot be opened (fonts-dejavu-core gives the default)"
+                                                      : "not a font FreeType reads");
+  }
+  const canvas cv = {pixels, width, height, channels};
+  const int small = height / 40 > 10 ? height / 40 : 10, big = height / 24 > 12 ? height / 24 : 12;
+  sv_status st = SV_OK;
+  if (a->title && *a->title && FT_Set_Pixel_Sizes(face, 0, (FT_UInt)big) == 0) {
+    const int tw = text_width(face, a->title), x = (width - tw) / 2;
+    draw_text(&cv, face, a->title, x > 0 ? x : 0, big + big / 2, a->text_rgb);
+  }
+  if (a->scalar_bar) {
+    if (FT_Set_Pixel_Sizes(face, 0, (FT_UInt)small) == 0)
+      scalar_bar(&cv, face, a, tf, lo, hi, small);
+    else
+      st = sv_error(SV_ERR_EXTERNAL, "font %s: no %d-pixel size", font, small);
+  }
+  FT_Done_Face(face);
+  FT_Done_FreeType(lib);
+  return st;
+}
