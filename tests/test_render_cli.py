@@ -87,6 +87,25 @@ def main():
     for bad in ('3', '32'):
         r = run(sv, *base, '-o', 'tol.png', '--image-tolerance', '0.01', '--image-stride', bad)
         check(r.returncode == 2 and 'image-stride' in r.stderr, '--image-stride %s accepted: %s' % (bad, r.stderr))
+    # the --json record reproduces the run: the same picture again from it alone, an option given
+    # with it wins, and a file that holds none is a usage error
+    r = run(sv, *base, '--azimuth', '70', '--colormap', 'viridis', '-o', 'rec.png', '--json')
+    with open('rec.json', 'w') as f:
+        f.write(r.stdout)
+    rec = json.loads(r.stdout).get('reproduce', {}) if r.returncode == 0 else {}
+    check(all(k in rec.get('options', {}) for k in ('eye', 'at', 'up', 'fov', 'range', 'opacity-unit', 'colormap',
+                                                    'resolution', 'supervoxels')) and
+          rec.get('versions', {}).get('supervox'), 'the record: %s' % rec)
+    os.makedirs('elsewhere', exist_ok=True)
+    r = subprocess.run([sv, 'render', '--replay', '../rec.json', '-o', 'again.png'], cwd='elsewhere', capture_output=True,
+                       text=True)
+    check(r.returncode == 0 and compare(sv, 'rec.png', 'elsewhere/again.png')['rmse'] == 0, 'replay: ' + r.stderr)
+    r = run(sv, 'render', '--replay', 'rec.json', '-o', 'again_small.png', '--size', '32x24')
+    check(r.returncode == 0 and '32x24' in r.stdout, 'replay with --size: ' + r.stdout + r.stderr)
+    with open('norecord.json', 'w') as f:
+        f.write('{"file": "box.vtu"}')
+    r = run(sv, 'render', '--replay', 'norecord.json', '-o', 'x.png')
+    check(r.returncode == 2 and 'no "reproduce" record' in r.stderr, 'replay of a file without a record: ' + r.stderr)
     # annotations: a title and a scalar bar drawn in (PNG and EXR), a missing font named
     run(sv, *base, '-o', 'plain96.png', '--size', '96x72')
     run(sv, *base, '-o', 'plain96.exr', '--size', '96x72')

@@ -1,8 +1,9 @@
 #include "cli.h"
 #include "cli_mpi.h"
 
-#include <errno.h>
+#include <cjson/cJSON.h>
 #include <ctype.h>
+#include <errno.h>
 #include <getopt.h>
 #include <math.h>
 #include <stdarg.h>
@@ -263,4 +264,36 @@ void cli_say(const char *fmt, ...)
     vfprintf(stderr, fmt, ap);
   }
   va_end(ap);
+}
+
+cJSON *cli_options_json(const cli_option *opts, const char *const *skip)
+{
+  cJSON *o = cJSON_CreateObject();
+  for (const cli_option *r = opts; o && r->name; ++r) {
+    int skipped = 0;
+    for (int i = 0; skip && skip[i] && !skipped; ++i)
+      skipped = !strcmp(skip[i], r->name);
+    if (skipped)
+      continue;
+    switch (r->kind) {
+    case CLI_FLAG:
+      if (*(const int *)r->target)
+        cJSON_AddTrueToObject(o, r->name);
+      break;
+    case CLI_INT:
+      cJSON_AddNumberToObject(o, r->name, *(const int *)r->target);
+      break;
+    case CLI_INT64:
+      cJSON_AddNumberToObject(o, r->name, (double)*(const int64_t *)r->target);
+      break;
+    case CLI_DOUBLE:
+      cJSON_AddNumberToObject(o, r->name, *(const double *)r->target);
+      break;
+    case CLI_STRING:
+      if (*(const char *const *)r->target)
+        cJSON_AddStringToObject(o, r->name, *(const char *const *)r->target);
+      break;
+    }
+  }
+  return o;
 }

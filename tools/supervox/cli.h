@@ -37,6 +37,10 @@ typedef struct cli_command {
  * error (printed). */
 int cli_parse(const cli_command *cmd, int argc, char **argv, char ***pos, int *npos);
 void cli_print_help(const cli_command *cmd, FILE *out);
+/* The options' values as parsed, an object of long names (flags only when set, strings only when
+ * given), less the names in skip (NULL-terminated, may be NULL): what reproduces the run. */
+struct cJSON;
+struct cJSON *cli_options_json(const cli_option *opts, const char *const *skip);
 /* The one of names[0..n) closest to word by edit distance (insertions, deletions, substitutions
  * and swaps of neighbours, any case), if near enough to be a slip (at most 1 for words of up to
  * 4 letters, 2 up to 8, 3 beyond); else NULL. For "did you mean ...?". */

@@ -2,6 +2,7 @@
 #include "cli.h"
 #include "cli_mpi.h"
 #include "commands.h"
+#include "json_options.h"
 #include "outputs.h"
 
 #include "supervox/annotate.h"
@@ -13,6 +14,7 @@
 #include "volume_args.h"
 
 #include <cjson/cJSON.h>
+#include <limits.h>
 #include <math.h>
 #include <omp.h>
 #include <stdio.h>
@@ -93,14 +95,64 @@ static sv_status write_image(const char *path, const sv_camera *c, float *rgba, 
   return sv_image_write(path, c->width, c->height, exr ? 4 : 3, exr ? rgba : rgb);
 }
 
+/* key's value in a record, replaced. */
+static void record_set(cJSON *o, const char *key, cJSON *value)
+{
+  cJSON_DeleteItemFromObjectCaseSensitive(o, key);
+  cJSON_AddItemToObject(o, key, value);
+}
+
+/* --replay RECORD.json: the run its "reproduce" object describes (the file and the options as
+ * resolved: camera, range, opacity unit), with the options given here after them (they win). */
+static int replay(const char *record, int argc, char **argv)
+{
+  cJSON *j = NULL;
+  if (json_read_file(record, &j) != SV_OK) {
+    cli_say("supervox render: --replay %s\n", sv_last_error());
+    return 2;
+  }
+  const cJSON *r = cJSON_GetObjectItemCaseSensitive(j, "reproduce");
+  const cJSON *file = cJSON_GetObjectItemCaseSensitive(r, "file"), *o = cJSON_GetObjectItemCaseSensitive(r, "options");
+  json_argv b = {{0}, 0};
+  int status = 2;
+  if (!cJSON_IsString(file) || !cJSON_IsObject(o)) {
+    cli_say("supervox render: --replay %s: no \"reproduce\" record (write one with render --json)\n", record);
+  } else if (!json_argv_push(&b, "render") || !json_argv_push(&b, file->valuestring) ||
+             json_argv_options(&b, o, record, NULL) != SV_OK) {
+    cli_say("supervox render: --replay %s: %s\n", record, sv_last_error());
+  } else {
+    int ok = 1;
+    for (int i = 1; i < argc && ok; ++i) /* the options given here, less --replay itself */
+      if (!strcmp(argv[i], "--replay"))
+        ++i;
+      else if (strncmp(argv[i], "--replay=", 9) != 0)
+        ok = json_argv_push(&b, argv[i]);
+    if (ok)
+      status = cmd_render(b.argc, b.argv);
+    else
+      cli_say("supervox render: --replay: too many options\n");
+  }
+  json_argv_free(&b);
+  cJSON_Delete(j);
+  return status;
+}
+
 int cmd_render(int argc, char **argv)
 {
+  for (int i = 1; i < argc; ++i) /* before anything: the record's options, then these */
+    if (!strcmp(argv[i], "--replay") || !strncmp(argv[i], "--replay=", 9)) {
+      if (argv[i][8] == '=' || i + 1 < argc)
+        return replay(argv[i][8] == '=' ? argv[i] + 9 : argv[i + 1], argc, argv);
+      cli_say("supervox render: --replay needs RECORD.json\n");
+      return 2;
+    }
   const char *field = NULL, *counts = NULL, *res = NULL, *clip = NULL, *out = NULL, *store_dir = NULL;
   const char *orbit_axis = NULL, *gradients = "none", *store_max = NULL;
   const char *time_steps = NULL, *compositing = "direct", *ownership = NULL, *partition = "metis";
   int step_n = 0, component = -1, outside = 0, no_store = 0, json = 0, reference = 0;
   int frames = 1, repeat = 1, no_rebalance = 0, max_cuts = -1;
   double imbalance = 0.05, voxel_size = 0;
+  const char *replay_record = NULL; /* handled before parsing (replay): here for --help */
   view_args vw;
   memset(&vw, 0, sizeof vw);
   cli_option opts[] = {
@@ -122,7 +174,12 @@ int cmd_render(int argc, char **argv)
     {"repeat", 0, CLI_INT, &repeat, "1", "K", "render each frame K times and time the median (a warm process, as a server sees it)", 1, 1000},
     {"gradients", 'g', CLI_STRING, &gradients, "none", "HOW", "sample gradients kept with the volume (none, vertex, central, auto)", 1, 0},
     VOLUME_STORE_OPTIONS(store_dir, no_store, store_max),
-    {"json", 'j', CLI_FLAG, &json, NULL, NULL, "print a summary with stage times as JSON", 1, 0},
+    {"json", 'j', CLI_FLAG, &json, NULL, NULL, "print a summary with stage times as JSON, and what reproduces the run", 1,
+     0},
+    {"replay", 0, CLI_STRING, &replay_record, NULL, "RECORD.json",
+     "render what a --json record reproduces (its file, camera, transfer function, range, lattice); options given "
+     "too win",
+     1, 0},
     {0},
   };
   const cli_command cmd = {"render", "FILE --field NAME -o OUT [options]   or   supervox render CONTROL.json",
@@ -434,6 +491,26 @@ int cmd_render(int argc, char **argv)
   if (json) {
     cJSON *j = cJSON_CreateObject();
     cJSON_AddStringToObject(j, "file", pos[0]);
+    /* what reproduces this run: the options as parsed, the camera, range and unit as resolved */
+    static const char *const not_kept[] = {"output", "json", "repeat", "replay", "azimuth", "elevation", NULL};
+    cJSON *rep = cJSON_AddObjectToObject(j, "reproduce"), *ro = cli_options_json(opts, not_kept);
+    char abs_path[PATH_MAX], buf[160];
+    cJSON_AddStringToObject(rep, "file", realpath(pos[0], abs_path) ? abs_path : pos[0]);
+    snprintf(buf, sizeof buf, "%.17g,%.17g,%.17g", base_eye[0], base_eye[1], base_eye[2]);
+    record_set(ro, "eye", cJSON_CreateString(buf));
+    snprintf(buf, sizeof buf, "%.17g,%.17g,%.17g", cam.at[0], cam.at[1], cam.at[2]);
+    record_set(ro, "at", cJSON_CreateString(buf));
+    snprintf(buf, sizeof buf, "%.17g,%.17g,%.17g", base_up[0], base_up[1], base_up[2]);
+    record_set(ro, "up", cJSON_CreateString(buf));
+    record_set(ro, "fov", cJSON_CreateNumber(cam.fov));
+    record_set(ro, "ortho", cJSON_CreateNumber(cam.ortho_height));
+    snprintf(buf, sizeof buf, "%.17g,%.17g", rg[0], rg[1]);
+    record_set(ro, "range", cJSON_CreateString(buf));
+    if (tf)
+      record_set(ro, "opacity-unit", cJSON_CreateNumber(sv_transfer_unit(tf)));
+    cJSON_AddItemToObject(rep, "options", ro);
+    cJSON *ver = cJSON_AddObjectToObject(rep, "versions");
+    cJSON_AddStringToObject(ver, "supervox", sv_version());
     cJSON_AddStringToObject(j, "output", out);
     cJSON_AddNumberToObject(j, "frames", frames);
     cJSON_AddNumberToObject(j, "ranks", spread ? mpi->size : 1);
