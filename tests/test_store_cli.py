@@ -125,6 +125,19 @@ def export(sv, store):
     printed = int(active_line[0].split(':')[1].replace(',', '')) if active_line else -1
     check(printed == 33 * 29 * 25, 'vdb_print counts %d active voxels, want %d (the box is full)' % (printed, 33 * 29 * 25))
     check('units: K' in p.stdout and 'supervox:field: linear' in p.stdout, 'metadata in vdb_print')
+    # supervox info reads .vdb files too: each grid, its voxels, box, values and units
+    r = run(sv, 'info', 'lin.vdb', '--json')
+    info = json.loads(r.stdout) if r.returncode == 0 else {}
+    g = {x['name']: x for x in info.get('grids', [])}
+    lin = g.get('linear', {})
+    check(r.returncode == 0 and set(g) == {'linear', 'linear_gradient'} and lin.get('type') == 'float' and
+          lin.get('active_voxels') == 33 * 29 * 25 and lin.get('units') == 'K' and
+          max(abs(a - b) for a, b in zip(lin.get('bounds', [9] * 6), [0, 1, 0, 1, 0, 1])) < 1e-9 and
+          max(abs(a - b) for a, b in zip(lin.get('range', [9, 9]), [-5, 7])) < 1e-5 and
+          g['linear_gradient'].get('type') == 'vec3', 'info of a .vdb: %s %s' % (r.stderr, info))
+    r = run(sv, 'info', 'lin.vdb')
+    check(r.returncode == 0 and 'OpenVDB, 2 grid(s)' in r.stdout and 'values [-5, 7] K' in r.stdout,
+          'info of a .vdb as text: ' + r.stdout + r.stderr)
     # pyopenvdb, an independent reader
     grids, meta = vdb.readAll('lin.vdb')
     names = sorted(g.name for g in grids)

@@ -103,6 +103,20 @@ SV_API sv_status sv_volume_write_raw(const sv_volume *v, const char *path);
  * not one lattice (user boxes). */
 SV_API sv_status sv_volume_write_vti(const sv_volume *v, const char *path, const char *name);
 
+/* One grid of a .vdb file, as `supervox info` describes it. */
+typedef struct sv_grid_info {
+  char name[256];
+  int type;                     /* 1: float, 3: vec3, 0: another value type (not read) */
+  int64_t active;               /* active voxels, tiles counted voxel by voxel */
+  double world_lo[3], world_hi[3]; /* the active voxels' centres' world box (axis-aligned grids) */
+  double voxel[3];              /* spacing per axis */
+  int axis_aligned;             /* the transform is a scale and a translation */
+  double vmin, vmax;            /* over active values (vec3: lengths); NaN if none */
+  char units[64];               /* the grid's "units" metadata, or "" */
+} sv_grid_info;
+/* The grids of a .vdb file (*out malloc'ed: free it); each float or vec3 grid read whole. */
+SV_API sv_status sv_vdb_file_grids(const char *path, sv_grid_info **out, int *n);
+
 typedef struct sv_export_options {
   const char *grid_name;      /* NULL: the field's name */
   const char *units;          /* NULL: none (metadata "units") */

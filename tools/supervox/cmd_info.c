@@ -4,7 +4,9 @@
 
 #include "supervox/io.h"
 #include "supervox/log.h"
+#include "supervox/pipeline.h"
 #include "supervox/quality.h"
+#include "supervox/volume.h"
 
 #include <cjson/cJSON.h>
 #include <math.h>
@@ -219,6 +221,56 @@ static void print_text(const char *file, const sv_dataset *ds, const sv_mesh *m,
   }
 }
 
+/* A .vdb file: its grids. */
+static int info_vdb(const char *file, int json)
+{
+  sv_grid_info *g = NULL;
+  int n = 0;
+  if (sv_vdb_file_grids(file, &g, &n) != SV_OK)
+    return report_failure();
+  cJSON *j = json ? cJSON_CreateObject() : NULL, *grids = j ? cJSON_AddArrayToObject(j, "grids") : NULL;
+  if (j)
+    cJSON_AddStringToObject(j, "file", file), cJSON_AddStringToObject(j, "format", "vdb");
+  else
+    printf("%s: OpenVDB, %d grid(s)\n", file, n);
+  for (int i = 0; i < n; ++i) {
+    const char *type = g[i].type == 1 ? "float" : g[i].type == 3 ? "vec3" : "other";
+    if (j) {
+      cJSON *o = cJSON_CreateObject();
+      cJSON_AddStringToObject(o, "name", g[i].name);
+      cJSON_AddStringToObject(o, "type", type);
+      cJSON_AddNumberToObject(o, "active_voxels", (double)g[i].active);
+      cJSON_AddItemToObject(o, "voxel_size", cJSON_CreateDoubleArray(g[i].voxel, 3));
+      const double b[6] = {g[i].world_lo[0], g[i].world_hi[0], g[i].world_lo[1],
+                           g[i].world_hi[1], g[i].world_lo[2], g[i].world_hi[2]};
+      if (g[i].active > 0) {
+        cJSON_AddItemToObject(o, "bounds", cJSON_CreateDoubleArray(b, 6));
+        const double rg[2] = {g[i].vmin, g[i].vmax};
+        cJSON_AddItemToObject(o, "range", cJSON_CreateDoubleArray(rg, 2));
+      }
+      cJSON_AddStringToObject(o, "units", g[i].units);
+      cJSON_AddItemToArray(grids, o);
+    } else if (g[i].type == 0) {
+      printf("  %-28s a grid of another value type (not float or vec3)\n", g[i].name);
+    } else {
+      printf("  %-28s %s, %lld active voxels, voxel %g x %g x %g%s\n", g[i].name, type, (long long)g[i].active,
+             g[i].voxel[0], g[i].voxel[1], g[i].voxel[2], g[i].axis_aligned ? "" : " (rotated or sheared)");
+      if (g[i].active > 0)
+        printf("  %-28s bounds x [%g, %g]  y [%g, %g]  z [%g, %g], values [%g, %g]%s%s\n", "", g[i].world_lo[0],
+               g[i].world_hi[0], g[i].world_lo[1], g[i].world_hi[1], g[i].world_lo[2], g[i].world_hi[2], g[i].vmin,
+               g[i].vmax, g[i].units[0] ? " " : "", g[i].units);
+    }
+  }
+  if (j) {
+    char *text = cJSON_Print(j);
+    puts(text);
+    free(text);
+    cJSON_Delete(j);
+  }
+  free(g);
+  return 0;
+}
+
 int cmd_info(int argc, char **argv)
 {
   int json = 0, no_quality = 0, outside = 0;
@@ -242,6 +294,8 @@ int cmd_info(int argc, char **argv)
   if (r != 0)
     return r > 0 ? 0 : 2;
   const char *file = pos[0];
+  if (sv_file_is_vdb(file))
+    return info_vdb(file, json);
   sv_dataset *ds = NULL;
   sv_mesh *first = NULL;
   array_summary *arr = NULL;
