@@ -34,7 +34,7 @@ set(SV_PIPELINE_SOURCES pipeline/choices.c pipeline/cache.c pipeline/source_get.
 set(SV_IMAGE_SOURCES image/image.c image/png.c annotate/annotate.c)
 set(SV_STORE_SOURCES store/hash.c store/fingerprint.c store/store.c store/cleanup.c store/entry_write.c store/entry_read.c store/block_codec.c)
 
-add_library(supervox_lib STATIC volume/volume.c volume/volume_raw.c volume/volume_vti.c volume/volume_vdb.c volume/vdb_describe.c ${SV_MESH_SOURCES} ${SV_CELL_SOURCES} ${SV_LOCATE_SOURCES} ${SV_IO_SOURCES}
+add_library(supervox_lib STATIC volume/volume.c volume/volume_raw.c volume/volume_vti.c volume/volume_vdb.c volume/vdb_describe.c volume/volume_probe.c ${SV_MESH_SOURCES} ${SV_CELL_SOURCES} ${SV_LOCATE_SOURCES} ${SV_IO_SOURCES}
             ${SV_GEN_SOURCES} ${SV_PARTITION_SOURCES} ${SV_QUALITY_SOURCES} ${SV_PAR_SOURCES}
             ${SV_RESAMPLE_SOURCES} ${SV_STORE_SOURCES} ${SV_RENDER_SOURCES} ${SV_PIPELINE_SOURCES}
             ${SV_IMAGE_SOURCES})

@@ -138,6 +138,16 @@ def export(sv, store):
     r = run(sv, 'info', 'lin.vdb')
     check(r.returncode == 0 and 'OpenVDB, 2 grid(s)' in r.stdout and 'values [-5, 7] K' in r.stdout,
           'info of a .vdb as text: ' + r.stdout + r.stderr)
+    # and probe: trilinear in the grid's voxels, the linear field exactly; nan outside
+    with open('probe_pts.txt', 'w') as f:
+        f.write('0.5 0.5 0.5\n0.13 0.71 0.29\n1 0 1\n1.5 0.5 0.5\n')
+    r = run(sv, 'probe', 'lin.vdb', '-f', 'linear', '--points', 'probe_pts.txt')
+    got = r.stdout.split() if r.returncode == 0 else []
+    want = [-3 + 4 * x + 6 * y - 2 * z for x, y, z in ((0.5, 0.5, 0.5), (0.13, 0.71, 0.29), (1, 0, 1))]
+    check(len(got) == 4 and all(abs(float(a) - b) < 1e-5 for a, b in zip(got, want)) and got[3] == 'nan',
+          'probe of a .vdb: %s (want %s, nan)' % (got, want))
+    r = run(sv, 'probe', 'lin.vdb', '-f', 'nothing', '--points', 'probe_pts.txt')
+    check(r.returncode == 1 and "no grid named 'nothing'" in r.stderr, 'probe of a missing grid: ' + r.stderr)
     # pyopenvdb, an independent reader
     grids, meta = vdb.readAll('lin.vdb')
     names = sorted(g.name for g in grids)

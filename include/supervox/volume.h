@@ -103,6 +103,11 @@ SV_API sv_status sv_volume_write_raw(const sv_volume *v, const char *path);
  * not one lattice (user boxes). */
 SV_API sv_status sv_volume_write_vti(const sv_volume *v, const char *path, const char *name);
 
+/* The volume's values at n world points (pts: x, y, z each): trilinear in the lattice of the
+ * supervoxel holding each, over the samples that have values (NaN outside the mesh or grid).
+ * Not collective: the blocks this process holds. */
+SV_API sv_status sv_volume_probe(const sv_volume *v, const double *pts, int64_t n, double *values);
+
 /* One grid of a .vdb file, as `supervox info` describes it. */
 typedef struct sv_grid_info {
   char name[256];

@@ -6,6 +6,7 @@
 #include "supervox/io.h"
 #include "supervox/locate.h"
 #include "supervox/log.h"
+#include "supervox/pipeline.h"
 
 #include <errno.h>
 #include <math.h>
@@ -79,6 +80,34 @@ static int read_points(const char *path, double **pts, int64_t *n)
   return 0;
 }
 
+/* A grid of a .vdb file at the points: trilinear in its voxels (as OpenVDB's box sampler). */
+static int probe_vdb(const char *path, const char *grid, const double *pts, int64_t n)
+{
+  sv_source_options rq;
+  sv_source_options_init(&rq);
+  rq.field = grid;
+  sv_source *src = NULL;
+  const sv_volume *v = NULL;
+  double *values = malloc(sizeof(double) * (size_t)(n ? n : 1));
+  int status = 0;
+  if (!values) {
+    fprintf(stderr, "supervox: error: out of memory for %lld values\n", (long long)n);
+    status = 1;
+  } else if (sv_source_create_file(MPI_COMM_NULL, path, &rq, &src) != SV_OK || sv_source_volume(src, 0, &v) != SV_OK ||
+             sv_volume_probe(v, pts, n, values) != SV_OK) {
+    status = report_failure();
+  } else {
+    for (int64_t i = 0; i < n; ++i)
+      if (isnan(values[i]))
+        puts("nan");
+      else
+        printf("%.17g\n", values[i]);
+  }
+  free(values);
+  sv_source_destroy(&src);
+  return status;
+}
+
 int cmd_probe(int argc, char **argv)
 {
   const char *field = NULL, *points = NULL;
@@ -109,6 +138,11 @@ int cmd_probe(int argc, char **argv)
   int64_t n = 0;
   if (read_points(points, &pts, &n) != 0)
     return 1;
+  if (sv_file_is_vdb(pos[0])) {
+    const int st = probe_vdb(pos[0], field, pts, n);
+    free(pts);
+    return st;
+  }
   sv_dataset *ds = NULL;
   sv_mesh *m = NULL;
   sv_locator *loc = NULL;
