@@ -223,6 +223,29 @@ def export_vti(sv, store):
           'shell .vti: %d of %d NaN (outside the mesh)' % (nan, s.size))
 
 
+def export_series(sv, store):
+    """--time-steps: one file a step, each with its step and time, the steps different."""
+    run(sv, 'gen', '--shape', 'fault', '--cells', '3000', '--steps', '3', '-o', 'ser.pvd')
+    r = run(sv, 'export', 'ser.pvd', '-f', 'smooth', '-r', '16', '-o', 'ser.vdb', '--store', store, '--time-steps', 'all')
+    check(r.returncode == 0 and all(os.path.exists('ser_t%04d.vdb' % t) for t in range(3)) and
+          not os.path.exists('ser.vdb'), 'a .vdb series: ' + r.stdout + r.stderr)
+    arrays = []
+    for t in range(3):
+        if not os.path.exists('ser_t%04d.vdb' % t):
+            return
+        g, meta = vdb.readAll('ser_t%04d.vdb' % t)
+        a = np.zeros((16, 16, 16), dtype=np.float32)
+        g[0].copyToArray(a)
+        arrays.append(a)
+        check(g[0].metadata.get('supervox:step') == t, 'step %d records step %s' % (t, g[0].metadata.get('supervox:step')))
+    check(np.abs(arrays[1] - arrays[2]).max() > 1e-3, 'the steps of the series are the same')
+    r = run(sv, 'export', 'ser.pvd', '-f', 'smooth', '-r', '16', '-o', 'ser.vti', '--store', store, '--time-steps', '1:2')
+    check(r.returncode == 0 and os.path.exists('ser_t0002.vti') and not os.path.exists('ser_t0000.vti'),
+          'a .vti series: ' + r.stderr)
+    r = run(sv, 'export', 'ser.pvd', '-f', 'smooth', '-r', '16', '-o', 'x.vdb', '--store', store, '--time-steps', '3')
+    check(r.returncode == 2 and 'time-steps' in r.stderr, '--time-steps beyond the series: ' + r.stderr)
+
+
 def import_grid(sv, store):
     # a grid written by pyopenvdb: a linear ramp in an anisotropic, translated lattice, plus an
     # active tile (filled region, not voxels)
@@ -298,6 +321,7 @@ def main():
     check(0 < err <= 2.0 ** -11, 'half floats: error %g' % err)
     export(sv, os.path.join(work, 'store2'))
     export_vti(sv, os.path.join(work, 'store2'))
+    export_series(sv, os.path.join(work, 'store2'))
     import_grid(sv, os.path.join(work, 'store3'))
     print('%d failures' % len(failures))
     return 1 if failures else 0

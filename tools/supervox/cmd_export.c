@@ -3,6 +3,7 @@
 #include "cli.h"
 #include "commands.h"
 #include "outputs.h"
+#include "series.h"
 
 #include "supervox/log.h"
 #include "supervox/pipeline.h"
@@ -19,6 +20,7 @@ int cmd_export(int argc, char **argv)
   const char *field = NULL, *counts = NULL, *res = NULL, *clip = NULL, *gradients = NULL, *out = NULL;
   const char *store_dir = NULL, *store_max = NULL, *compression = NULL, *grid_name = NULL, *units = NULL;
   int step = 0, component = -1, outside = 0, no_store = 0, half = 0;
+  const char *time_steps = NULL;
   double voxel_size = 0;
   cli_option opts[] = {
     {"field", 'f', CLI_STRING, &field, NULL, "NAME", "point or cell array (required)", 1, 0},
@@ -31,6 +33,8 @@ int cmd_export(int argc, char **argv)
     {"units", 0, CLI_STRING, &units, NULL, "U", "units of the values, written as the grid's 'units' metadata", 1, 0},
     {"half", 0, CLI_FLAG, &half, NULL, NULL, "write values as 16-bit floats", 1, 0},
     {"compression", 0, CLI_STRING, &compression, "blosc", "C", "blosc, zip or none", 1, 0},
+    {"time-steps", 0, CLI_STRING, &time_steps, NULL, "all|A:B",
+     "these steps of a series, each its own file (OUT_t0000.vdb, ...), the cells mapped once", 1, 0},
     VOLUME_STORE_OPTIONS(store_dir, no_store, store_max),
     {0},
   };
@@ -57,7 +61,22 @@ int cmd_export(int argc, char **argv)
   const volume_args va = {field, counts, res, clip, gradients, component, step, voxel_size, outside};
   if (volume_options_parse("export", &va, &rq))
     return 2;
-  if (cli_output_check_of(pos[0], outside, out) != SV_OK)
+  int first = step, last = step;
+  if (time_steps) {
+    sv_dataset *ds = NULL;
+    if (sv_dataset_open(pos[0], &(sv_read_options){.allow_outside_pieces = outside}, &ds) != SV_OK)
+      return report_failure();
+    const int nsteps = sv_dataset_steps(ds);
+    sv_dataset_destroy(&ds);
+    if (!parse_steps(time_steps, nsteps, &first, &last)) {
+      fprintf(stderr, "supervox export: --time-steps '%s' is not all, A:B or N within the %d step(s) of %s\n",
+              time_steps, nsteps, pos[0]);
+      return 2;
+    }
+  }
+  char name[4096];
+  if (frame_name(out, time_steps ? first : -1, 1, 0, name, sizeof name) != SV_OK ||
+      cli_output_check_of(pos[0], outside, name) != SV_OK)
     return report_failure();
   sv_export_options eo = {grid_name, units, pos[0], step, 0, SV_COMPRESSION_BLOSC, half};
   if (sv_compression_parse(compression, &eo.compression) != SV_OK) {
@@ -74,35 +93,42 @@ int cmd_export(int argc, char **argv)
     goto done;
   }
   rq.store = store;
-  const double t0 = sv_time_now();
-  if (sv_source_create_file(MPI_COMM_NULL, pos[0], &rq, &src) != SV_OK || sv_source_volume(src, step, &v) != SV_OK) {
-    status = report_failure();
-    goto done;
-  }
-  eo.time = sv_source_last(src)->time;
-  const char *dot = strrchr(out, '.');
-  if (dot && !strcmp(dot, ".vti")) {
-    if (sv_volume_write_vti(v, out, grid_name ? grid_name : field) != SV_OK) {
+  for (int ts = first; ts <= last; ++ts) {
+    const double t0 = sv_time_now();
+    if (frame_name(out, time_steps ? ts : -1, 1, 0, name, sizeof name) != SV_OK ||
+        (ts > first && cli_output_check_of(pos[0], outside, name) != SV_OK) ||
+        (!src && sv_source_create_file(MPI_COMM_NULL, pos[0], &rq, &src) != SV_OK) ||
+        sv_source_volume(src, ts, &v) != SV_OK) {
       status = report_failure();
       goto done;
     }
-    const int64_t *g = v->layout->global_dims;
-    printf("%s: VTK image data '%s' (%lld x %lld x %lld points)%s, %s, in %.2f s\n", out, grid_name ? grid_name : field,
-           (long long)g[0], (long long)g[1], (long long)g[2], v->gradients ? " with its gradient" : "",
-           sv_source_last(src)->origin == SV_ORIGIN_STORE ? "from the store" : "resampled", sv_time_now() - t0);
-    goto done;
+    eo.time = sv_source_last(src)->time;
+    eo.step = ts;
+    const char *dot = strrchr(name, '.');
+    if (dot && !strcmp(dot, ".vti")) {
+      if (sv_volume_write_vti(v, name, grid_name ? grid_name : field) != SV_OK) {
+        status = report_failure();
+        goto done;
+      }
+      const int64_t *g = v->layout->global_dims;
+      printf("%s: VTK image data '%s' (%lld x %lld x %lld points)%s, %s, in %.2f s\n", name,
+             grid_name ? grid_name : field, (long long)g[0], (long long)g[1], (long long)g[2],
+             v->gradients ? " with its gradient" : "",
+             sv_source_last(src)->origin == SV_ORIGIN_STORE ? "from the store" : "resampled", sv_time_now() - t0);
+      continue;
+    }
+    if (sv_volume_export_vdb(v, name, &eo, &active) != SV_OK) {
+      status = report_failure();
+      goto done;
+    }
+    char gname[512];
+    snprintf(gname, sizeof gname, "%s_gradient", grid_name ? grid_name : field);
+    printf("%s: grid '%s' (%lld active voxels of %lld x %lld x %lld)%s%s, %s, in %.2f s\n", name,
+           grid_name ? grid_name : field, (long long)active, (long long)v->layout->global_dims[0],
+           (long long)v->layout->global_dims[1], (long long)v->layout->global_dims[2], v->gradients ? " and " : "",
+           v->gradients ? gname : "", sv_source_last(src)->origin == SV_ORIGIN_STORE ? "from the store" : "resampled",
+           sv_time_now() - t0);
   }
-  if (sv_volume_export_vdb(v, out, &eo, &active) != SV_OK) {
-    status = report_failure();
-    goto done;
-  }
-  char gname[512];
-  snprintf(gname, sizeof gname, "%s_gradient", grid_name ? grid_name : field);
-  printf("%s: grid '%s' (%lld active voxels of %lld x %lld x %lld)%s%s, %s, in %.2f s\n", out,
-         grid_name ? grid_name : field, (long long)active, (long long)v->layout->global_dims[0],
-         (long long)v->layout->global_dims[1], (long long)v->layout->global_dims[2], v->gradients ? " and " : "",
-         v->gradients ? gname : "", sv_source_last(src)->origin == SV_ORIGIN_STORE ? "from the store" : "resampled",
-         sv_time_now() - t0);
 done:
   sv_source_destroy(&src);
   sv_store_close(&store);
