@@ -1,5 +1,6 @@
 /* supervox: annotations drawn into a rendered image — a title and a scalar bar (the transfer
- * function's colours and opacity over its value range, ticks, labels and the field's name) —
+ * function's colours and opacity over its value range, ticks at its ends and round values between,
+ * labels and the field's name) —
  * with text through FreeType in a TrueType font (Debian's DejaVu Sans unless told otherwise).
  * Not collective. */
 #pragma once

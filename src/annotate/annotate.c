@@ -79,18 +79,34 @@ static void fill_rect(const canvas *cv, int x0, int y0, int x1, int y1, const fl
       blend(cv, x, y, c, 1);
 }
 
+/* Tick values: the range's ends and, between them, multiples of a round step (1, 2 or 5 times a
+ * power of ten) giving two to five more, those too near an end (under a tenth of the range)
+ * left out, as ParaView labels its bars. At most 8; returns how many. */
+static int ticks(double lo, double hi, double out[8])
+{
+  int n = 0;
+  out[n++] = hi;
+  const double span = hi - lo;
+  if (span > 0 && isfinite(span)) {
+    double step = pow(10, floor(log10(span / 4)));
+    if (span / step > 8)
+      step *= span / (2 * step) > 8 ? 5 : 2;
+    for (double v = ceil(lo / step) * step; v < hi && n < 7; v += step)
+      if (v - lo > 0.1 * span && hi - v > 0.1 * span)
+        out[n++] = fabs(v) < 1e-12 * span ? 0 : v; /* an exact 0, not 1e-17 */
+  }
+  if (hi > lo)
+    out[n++] = lo;
+  return n;
+}
+
 /* The bar: top hi, bottom lo, each row the transfer function's colour at its value, and its
- * opacity as a line across it (left 0, right 1); a frame, ticks and labels at five values. */
+ * opacity as a line across it (left 0, right 1); a frame, and ticks with labels (ticks). */
 static void scalar_bar(const canvas *cv, FT_Face face, const sv_annotations *a, const sv_transfer *tf, double lo,
                        double hi, int size)
 {
-  char labels[5][32];
-  int label_w = 0;
-  for (int i = 0; i < 5; ++i) {
-    snprintf(labels[i], sizeof labels[i], "%.4g", hi - (hi - lo) * i / 4);
-    const int tw = text_width(face, labels[i]);
-    label_w = tw > label_w ? tw : label_w;
-  }
+  double tv[8];
+  const int nt = ticks(lo, hi, tv);
   const int margin = size, bw = size > 8 ? size : 8, bh = cv->h / 2;
   const int x0 = cv->w - margin - bw, y0 = (cv->h - bh) / 2, x1 = x0 + bw, y1 = y0 + bh;
   const double unit = sv_transfer_unit(tf);
@@ -109,10 +125,12 @@ static void scalar_bar(const canvas *cv, FT_Face face, const sv_annotations *a, 
   fill_rect(cv, x0 - 1, y1, x1 + 1, y1 + 1, t);
   fill_rect(cv, x0 - 1, y0, x0, y1, t);
   fill_rect(cv, x1, y0, x1 + 1, y1, t);
-  for (int i = 0; i < 5; ++i) {
-    const int y = y0 + (bh - 1) * i / 4;
+  for (int i = 0; i < nt; ++i) {
+    const int y = hi > lo ? y0 + (int)lround((bh - 1) * (hi - tv[i]) / (hi - lo)) : y0;
+    char label[32];
+    snprintf(label, sizeof label, "%.4g", tv[i]);
     fill_rect(cv, x0 - size / 3 - 1, y, x0 - 1, y + 1, t);
-    draw_text(cv, face, labels[i], x0 - size / 3 - 3 - text_width(face, labels[i]), y + size / 3, t);
+    draw_text(cv, face, label, x0 - size / 3 - 3 - text_width(face, label), y + size / 3, t);
   }
   if (a->bar_title && *a->bar_title) {
     const int tw = text_width(face, a->bar_title);
