@@ -159,6 +159,11 @@ def main():
         check(compare(sv, 'alone_%d.exr' % t, 'series_t%04d.exr' % t)['max'] == 0,
               'series step %d differs from that step rendered alone' % t)
     check(compare(sv, 'alone_1.exr', 'alone_2.exr')['max'] > 0.01, 'steps 1 and 2 look alike')
+    # --time-label: the step's time at the top left
+    targs = [a for a in sargs if a != '--size' and a != '40x30'] + ['--size', '96x72']
+    run(sv, *targs, '--step', 1, '-o', 'nolabel.png')
+    r = run(sv, *targs, '--step', 1, '--time-label', '-o', 'label.png')
+    check(r.returncode == 0 and compare(sv, 'nolabel.png', 'label.png')['max'] > 0.3, '--time-label: ' + r.stderr)
     run(sv, 'gen', '--shape', 'fault', '--cells', '3000', '-o', 'other.vtu')
     with open('moving.pvd', 'w') as f:
         f.write('<?xml version="1.0"?>\n<VTKFile type="Collection" version="0.1"><Collection>\n'

@@ -15,6 +15,7 @@ typedef struct sv_annotations {
   const char *title;      /* UTF-8, centred at the top; NULL: none */
   int scalar_bar;         /* a scalar bar at the right */
   const char *bar_title;  /* over the bar (the field's name and units); NULL: none */
+  const char *corner;     /* UTF-8, at the top left (the time of the step); NULL: none */
   const char *font;       /* a TrueType or OpenType file; NULL: SV_DEFAULT_FONT */
   float text_rgb[3];      /* the text's and ticks' colour */
 } sv_annotations;

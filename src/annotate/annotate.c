@@ -143,7 +143,7 @@ static void scalar_bar(const canvas *cv, FT_Face face, const sv_annotations *a, 
 sv_status sv_image_annotate(float *pixels, int width, int height, int channels, const sv_annotations *a,
                             const sv_transfer *tf, double lo, double hi)
 {
-  if (!a->title && !a->scalar_bar)
+  if (!a->title && !a->scalar_bar && !a->corner)
     return SV_OK;
   SV_CHECK(channels == 3 || channels == 4, SV_ERR_ARG, "annotations: %d channels (3 or 4)", channels);
   SV_CHECK(!a->scalar_bar || (width >= 48 && height >= 48), SV_ERR_ARG,
@@ -168,6 +168,8 @@ sv_status sv_image_annotate(float *pixels, int width, int height, int channels, 
     const int tw = text_width(face, a->title), x = (width - tw) / 2;
     draw_text(&cv, face, a->title, x > 0 ? x : 0, big + big / 2, a->text_rgb);
   }
+  if (a->corner && *a->corner && FT_Set_Pixel_Sizes(face, 0, (FT_UInt)small) == 0)
+    draw_text(&cv, face, a->corner, small, small + small / 2, a->text_rgb);
   if (a->scalar_bar) {
     if (FT_Set_Pixel_Sizes(face, 0, (FT_UInt)small) == 0)
       scalar_bar(&cv, face, a, tf, lo, hi, small);

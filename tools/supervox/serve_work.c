@@ -133,7 +133,7 @@ static const char *const request_keys[] = {"field", "component", "step", "size",
                                            "background", "ray-step", "termination", "no-cull", "no-skip", "jitter",
                                            "image-tolerance", "image-stride", "preintegrate", "preset-name",
                                            "preset-absolute", "color-space", "title", "scalar-bar",
-                                           "scalar-bar-title", "shade", "subimages", "no-adaptive", NULL};
+                                           "scalar-bar-title", "time-label", "shade", "subimages", "no-adaptive", NULL};
 
 /* 1 when key (dashes or underscores) is one of the above, exactly. */
 static int known_key(const char *key)
@@ -258,7 +258,9 @@ static void answer_image(serve_state *s, const sv_camera *cam, const view *v, fl
   sv_status st = rgb || format == FORMAT_EXR ? SV_OK : sv_error(SV_ERR_NOMEM, "out of memory for a %dx%d image", w, h);
   const char *empty = view_empty(rgba, w, h, &fs->render, 0); /* a blank picture says why */
   sv_annotations an; /* as the command draws them (the default font: requests never name files) */
+  char corner[64];
   view_annotations(v, field, &an);
+  view_time_label(v, sv_source_last(src)->time, corner, sizeof corner, &an);
   an.font = NULL;
   if (st == SV_OK && format == FORMAT_EXR) { /* premultiplied RGBA, as supervox render writes EXR */
     st = sv_image_annotate(rgba, w, h, 4, &an, tf, range[0], range[1]);

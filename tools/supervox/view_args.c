@@ -5,6 +5,7 @@
 #include "supervox/annotate.h"
 
 #include <math.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -91,6 +92,7 @@ int view_parse(const char *cmd, const view_args *a, view *v)
   v->bar_title = a->bar_title;
   v->font = a->font;
   v->scalar_bar = a->scalar_bar;
+  v->time_label = a->time_label;
   if (a->scalar_bar && (v->width < 48 || v->height < 48)) {
     cli_say("supervox %s: --scalar-bar needs an image of at least 48x48 pixels, not %dx%d\n", cmd, v->width, v->height);
     return 2;
@@ -293,4 +295,12 @@ void view_annotations(const view *v, const char *field, sv_annotations *out)
   const float *bg = v->background, lum = 0.2126f * bg[0] + 0.7152f * bg[1] + 0.0722f * bg[2];
   for (int k = 0; k < 3; ++k)
     out->text_rgb[k] = lum < 0.5f ? 1.0f : 0.0f;
+}
+
+void view_time_label(const view *v, double time, char *buf, size_t cap, sv_annotations *out)
+{
+  if (!v->time_label)
+    return;
+  snprintf(buf, cap, "t = %.6g", time);
+  out->corner = buf;
 }

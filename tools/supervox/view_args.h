@@ -9,7 +9,8 @@ typedef struct view_args {
   const char *size, *eye, *at, *up, *colormap, *preset, *preset_name, *color_space, *opacity, *range, *background;
   const char *title, *bar_title, *font;
   double fov, ortho, azimuth, elevation, unit, step, termination, image_tolerance;
-  int no_cull, no_skip, jitter, shade, no_adaptive, subimages, preintegrate, image_stride, preset_absolute, scalar_bar;
+  int no_cull, no_skip, jitter, shade, no_adaptive, subimages, preintegrate, image_stride, preset_absolute, scalar_bar,
+      time_label;
 } view_args;
 
 /* A checked view: what the options say before the volume is known. */
@@ -26,7 +27,7 @@ typedef struct view {
   int preset_absolute; /* the preset's values as they are, not rescaled to the range */
   int has_color_space; /* color_space given: it wins over the preset's */
   const char *title, *bar_title, *font; /* annotations (supervox/annotate.h) */
-  int scalar_bar;
+  int scalar_bar, time_label;
   sv_color_space color_space;
   sv_render_options render;
 } view;
@@ -50,6 +51,8 @@ const char *view_empty(const float *rgba, int width, int height, const sv_render
  * dark background, black over a light one). */
 struct sv_annotations;
 void view_annotations(const view *v, const char *field, struct sv_annotations *out);
+/* With --time-label, "t = TIME" into buf as out's corner text. */
+void view_time_label(const view *v, double time, char *buf, size_t cap, struct sv_annotations *out);
 /* "a,b,c" into n finite numbers; SV_ERR_ARG naming what otherwise. */
 sv_status view_parse_vec(const char *text, double *out, int n, const char *what);
 
@@ -86,6 +89,7 @@ sv_status view_parse_vec(const char *text, double *out, int n, const char *what)
       {"scalar-bar-title", 0, CLI_STRING, &(a).bar_title, NULL, "TEXT", "over the scalar bar (default: the field)", 1,  \
        0},                                                                                                                \
       {"font", 0, CLI_STRING, &(a).font, NULL, "FILE", "TrueType font of the annotations (default: DejaVu Sans)", 1, 0}, \
+      {"time-label", 0, CLI_FLAG, &(a).time_label, NULL, NULL, "the time of the step at the top left", 1, 0},         \
       {"ray-step", 0, CLI_DOUBLE, &(a).step, "0", "H", "ray step in world units (0: the sample spacing)", 0, 1e300},     \
       {"termination", 0, CLI_DOUBLE, &(a).termination, "0.001", "T", "stop a ray when less than T of the light is left", \
        0, 0.999},                                                                                                         \
