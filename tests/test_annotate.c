@@ -100,6 +100,27 @@ int main(void)
     opaque += rgba[4 * i + 3] == 1;
   CHECK(opaque > 1000, "%d opaque pixels over a transparent image", opaque);
 
+  /* a bitmap font (one bit a pixel): drawn, never read past its rows */
+  FILE *bdf = fopen("annotate_test.bdf", "w");
+  REQUIRE_OK(bdf ? SV_OK : SV_ERR_IO);
+  fputs("STARTFONT 2.1\nFONT -test-fixed-medium-r-normal--12-120-75-75-c-80-iso10646-1\nSIZE 12 75 75\n"
+        "FONTBOUNDINGBOX 8 12 0 -2\nSTARTPROPERTIES 2\nFONT_ASCENT 10\nFONT_DESCENT 2\nENDPROPERTIES\n"
+        "CHARS 1\nSTARTCHAR A\nENCODING 65\nSWIDTH 500 0\nDWIDTH 8 0\nBBX 8 12 0 -2\nBITMAP\n"
+        "18\n24\n42\n42\n81\nFF\n81\n81\n81\n81\n00\n00\nENDCHAR\nENDFONT\n", bdf);
+  fclose(bdf);
+  sv_annotations_init(&a);
+  a.title = "AAAA";
+  a.font = "annotate_test.bdf";
+  float *mono = grey(3, 0.5f);
+  const sv_status ms = sv_image_annotate(mono, W, H, 3, &a, tf, 0, 1);
+  const int nm = changed(mono, 3, 0.5f, box);
+  CHECK(ms == SV_OK && nm > 20 && box[3] <= H / 4, "a bitmap font: %s, %d pixels", ms == SV_OK ? "ok" : sv_last_error(),
+        nm);
+  free(mono);
+  remove("annotate_test.bdf");
+  sv_annotations_init(&a);
+  a.scalar_bar = 1;
+
   /* errors */
   a.font = "/nonexistent/font.ttf";
   CHECK(sv_image_annotate(img, W, H, 3, &a, tf, 0, 1) == SV_ERR_IO && strstr(sv_last_error(), "/nonexistent/font.ttf"),

@@ -111,6 +111,9 @@ def main():
     r = run(*mpirun, 2, sv, 'render', 'fault.pvtu', '-f', 'smooth', '--compositing', 'radix', '-o', 'x.png',
             env=mpi_env(1))
     check(r.returncode == 2 and 'compositing' in r.stderr, '--compositing radix: %r' % r.stderr)
+    r = run(*mpirun, 2, sv, 'render', 'fault.pvtu', '-f', 'smooth', '-o', 'x.qqq', env=mpi_env(1))
+    check(r.returncode == 2 and r.stderr.count('no image format') == 1 and 'rank 0' not in r.stderr,
+          'a format nothing writes, over 2 ranks: %d %r' % (r.returncode, r.stderr))
     r = run(*mpirun, 2, sv, 'render', 'fault.pvtu', '-f', 'smooth', '--compositing', 'binary-swap', '--ownership',
             'round-robin', '-o', 'x.png', env=mpi_env(1))
     check(r.returncode == 2 and 'ownership kd' in r.stderr, 'binary swap over round robin: %r' % r.stderr)

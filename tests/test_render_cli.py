@@ -102,6 +102,12 @@ def main():
     check(r.returncode == 0 and compare(sv, 'rec.png', 'elsewhere/again.png')['rmse'] == 0, 'replay: ' + r.stderr)
     r = run(sv, 'render', '--replay', 'rec.json', '-o', 'again_small.png', '--size', '32x24')
     check(r.returncode == 0 and '32x24' in r.stdout, 'replay with --size: ' + r.stdout + r.stderr)
+    loop = json.loads(open('rec.json').read())
+    loop['reproduce']['options']['replay'] = 'rec_loop.json'
+    with open('rec_loop.json', 'w') as f:
+        json.dump(loop, f)
+    r = run(sv, 'render', '--replay', 'rec_loop.json', '-o', 'x.png')
+    check(r.returncode == 2 and 'does not replay another' in r.stderr, 'a record naming --replay: ' + r.stderr)
     with open('norecord.json', 'w') as f:
         f.write('{"file": "box.vtu"}')
     r = run(sv, 'render', '--replay', 'norecord.json', '-o', 'x.png')

@@ -282,11 +282,15 @@ def main():
         c = compare(sv, 'api_half_full.png', 'api_interactive.png')
         check(0 < c['rmse'] <= 0.01, 'the refined interactive frame against every pixel: %s' % c)
 
+        # an interactive frame of a small request leaves its scalar bar to the still frame
+        status, _, _ = raw('api_small_bar.png', dict(VIEW, dataset='box', size=[64, 64], quality='interactive',
+                                                      **{'scalar-bar': True}))
+        check(status == 200, 'a small interactive frame with a scalar bar: %d' % status)
         # a blank picture says why; a picture that shows says nothing
         status, hb, _ = raw('api_blank.png', dict(VIEW, dataset='box', opacity='-1:0,1:0'))
         check(status == 200 and 'transparent' in hb.get('X-Supervox-Empty', '') and
               'X-Supervox-Empty' not in h1, 'an empty picture: %d %s' % (status, hb.get('X-Supervox-Empty')))
-        renders_extra = 1
+        renders_extra = 2
 
         # a ParaView preset inline: the picture of the same preset as a file
         s.render('api_preset.png', dict(preset_view, dataset='box', preset=PRESET))

@@ -213,6 +213,10 @@ def export_vti(sv, store):
     want = -3 + 4 * pts[:, 0] + 6 * pts[:, 1] - 2 * pts[:, 2]  # the generator's linear field on the unit box
     check(np.max(np.abs(a - want)) < 1e-5 and np.max(np.abs(g - [4, 6, -2])) < 1e-3,
           'vti values off by %g, gradients by %g' % (np.max(np.abs(a - want)), np.max(np.abs(g - [4, 6, -2]))))
+    r = run(sv, 'export', 'box.vtu', '-f', 'linear', '-r', '9', '-o', 'lin.raw', '--store', store)
+    check(r.returncode == 2 and '.vdb' in r.stderr and not os.path.exists('lin.raw'), 'export to .raw: ' + r.stderr)
+    r = run(sv, 'export', 'box.vtu', '-f', 'linear', '-r', '9', '-o', 'long.vti', '--store', store, '--grid-name', '&' * 400)
+    check(r.returncode == 1 and 'too long' in r.stderr and not os.path.exists('long.vti'), 'a name too long: ' + r.stderr)
     run(sv, 'gen', '--shape', 'shell', '--cells', '20000', '-o', 'shell_vti.vtu')
     r = run(sv, 'export', 'shell_vti.vtu', '-f', 'smooth', '-r', '24', '-o', 'shell.vti', '--no-store')
     rd.SetFileName('shell.vti')

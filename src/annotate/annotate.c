@@ -5,7 +5,9 @@
 #include FT_FREETYPE_H
 
 #include <math.h>
+#include <stddef.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 void sv_annotations_init(sv_annotations *a)
@@ -47,6 +49,18 @@ static unsigned long next_code(const char **s)
   return i <= extra ? p[0] : c;
 }
 
+/* The face at about px pixels: scaled, or a bitmap font's nearest strike. 0 on success. */
+static int set_size(FT_Face face, int px)
+{
+  if (FT_IS_SCALABLE(face) || face->num_fixed_sizes <= 0)
+    return FT_Set_Pixel_Sizes(face, 0, (FT_UInt)px) != 0;
+  int best = 0;
+  for (int i = 1; i < face->num_fixed_sizes; ++i)
+    if (abs(face->available_sizes[i].height - px) < abs(face->available_sizes[best].height - px))
+      best = i;
+  return FT_Select_Size(face, best) != 0;
+}
+
 /* The width in pixels of text at the face's size. */
 static int text_width(FT_Face face, const char *text)
 {
@@ -65,9 +79,16 @@ static void draw_text(const canvas *cv, FT_Face face, const char *text, int x, i
       continue;
     const FT_GlyphSlot g = face->glyph;
     const FT_Bitmap *b = &g->bitmap;
-    for (unsigned r = 0; r < b->rows; ++r)
-      for (unsigned q = 0; q < b->width; ++q)
-        blend(cv, x + g->bitmap_left + (int)q, y - g->bitmap_top + (int)r, c, b->buffer[r * b->pitch + q] / 255.0f);
+    /* grey (outline fonts) or one bit a pixel (bitmap fonts: BDF, PCF, embedded strikes) */
+    const int mono = b->pixel_mode == FT_PIXEL_MODE_MONO;
+    if (mono || b->pixel_mode == FT_PIXEL_MODE_GRAY)
+      for (unsigned r = 0; r < b->rows; ++r) {
+        const unsigned char *row = b->buffer + (ptrdiff_t)r * b->pitch;
+        for (unsigned q = 0; q < b->width; ++q) {
+          const float cover = mono ? (float)((row[q / 8] >> (7 - q % 8)) & 1) : row[q] / 255.0f;
+          blend(cv, x + g->bitmap_left + (int)q, y - g->bitmap_top + (int)r, c, cover);
+        }
+      }
     x += (int)(g->advance.x >> 6);
   }
 }
@@ -164,14 +185,14 @@ sv_status sv_image_annotate(float *pixels, int width, int height, int channels, 
   const canvas cv = {pixels, width, height, channels};
   const int small = height / 40 > 10 ? height / 40 : 10, big = height / 24 > 12 ? height / 24 : 12;
   sv_status st = SV_OK;
-  if (a->title && *a->title && FT_Set_Pixel_Sizes(face, 0, (FT_UInt)big) == 0) {
+  if (a->title && *a->title && set_size(face, big) == 0) {
     const int tw = text_width(face, a->title), x = (width - tw) / 2;
     draw_text(&cv, face, a->title, x > 0 ? x : 0, big + big / 2, a->text_rgb);
   }
-  if (a->corner && *a->corner && FT_Set_Pixel_Sizes(face, 0, (FT_UInt)small) == 0)
+  if (a->corner && *a->corner && set_size(face, small) == 0)
     draw_text(&cv, face, a->corner, small, small + small / 2, a->text_rgb);
   if (a->scalar_bar) {
-    if (FT_Set_Pixel_Sizes(face, 0, (FT_UInt)small) == 0)
+    if (set_size(face, small) == 0)
       scalar_bar(&cv, face, a, tf, lo, hi, small);
     else
       st = sv_error(SV_ERR_EXTERNAL, "font %s: no %d-pixel size", font, small);

@@ -44,6 +44,9 @@ sv_status sv_image_check_format(const char *path)
 {
   if (png_name(path))
     return SV_OK;
+  const char *slash = strrchr(path, '/'), *dot = strrchr(slash ? slash + 1 : path, '.');
+  SV_CHECK(dot && dot[1], SV_ERR_UNSUPPORTED, "%s: no extension to choose an image format by (.png, .exr, .tif, .jpg)",
+           path);
   const sv_oiio_api *api;
   SV_CALL(oiio(&api));
   return api->writes(path);

@@ -1,5 +1,6 @@
 /* Values of a volume at world points: trilinear in the lattice of the supervoxel that holds each
- * (a .vdb grid's own voxels when the volume is an imported grid: OpenVDB's box sampler). */
+ * (a .vdb grid's own voxels when the volume is an imported grid), over the samples that have
+ * values. */
 #include "supervox/volume.h"
 
 #include <math.h>

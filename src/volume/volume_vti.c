@@ -9,11 +9,13 @@
 #include <stdlib.h>
 #include <string.h>
 
-/* An XML attribute value: the name with &, <, > and " escaped. */
-static void escape(const char *name, char *out, size_t cap)
+/* An XML attribute value: the name with &, <, > and " escaped; 0 when it does not fit cap. */
+static int escape(const char *name, char *out, size_t cap)
 {
   size_t n = 0;
-  for (const char *c = name; *c && n + 7 < cap; ++c) {
+  for (const char *c = name; *c; ++c) {
+    if (n + 7 >= cap)
+      return 0;
     const char *e = *c == '&' ? "&amp;" : *c == '<' ? "&lt;" : *c == '>' ? "&gt;" : *c == '"' ? "&quot;" : NULL;
     if (e) {
       memcpy(out + n, e, strlen(e));
@@ -23,6 +25,7 @@ static void escape(const char *name, char *out, size_t cap)
     }
   }
   out[n] = '\0';
+  return 1;
 }
 
 sv_status sv_volume_write_vti(const sv_volume *v, const char *path, const char *name)
@@ -40,7 +43,8 @@ sv_status sv_volume_write_vti(const sv_volume *v, const char *path, const char *
   for (int k = 0; k < 3; ++k) /* the world position of the lattice's sample 0 */
     origin[k] = s0->origin[k] - (double)s0->offset[k] * s0->spacing[k];
   char esc[1024], header[4096];
-  escape(name, esc, sizeof esc);
+  if (st == SV_OK && !escape(name, esc, sizeof esc))
+    st = sv_error(SV_ERR_ARG, "%s: the array name (%zu characters) is too long for the file", path, strlen(name));
   const uint64_t vbytes = sizeof(float) * (uint64_t)n, gbytes = grad ? 3 * vbytes : 0;
   int len = snprintf(header, sizeof header,
                      "<?xml version=\"1.0\"?>\n"

@@ -13,6 +13,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <strings.h>
 #include <time.h>
 
 int cmd_export(int argc, char **argv)
@@ -61,6 +62,12 @@ int cmd_export(int argc, char **argv)
   const volume_args va = {field, counts, res, clip, gradients, component, step, voxel_size, outside};
   if (volume_options_parse("export", &va, &rq))
     return 2;
+  const char *ext = strrchr(out, '.');
+  const int vti = ext && !strcasecmp(ext, ".vti");
+  if (!vti && !(ext && !strcasecmp(ext, ".vdb"))) {
+    fprintf(stderr, "supervox export: -o %s: write .vdb (OpenVDB) or .vti (VTK image data)\n", out);
+    return 2;
+  }
   int first = step, last = step;
   if (time_steps) {
     sv_dataset *ds = NULL;
@@ -104,8 +111,7 @@ int cmd_export(int argc, char **argv)
     }
     eo.time = sv_source_last(src)->time;
     eo.step = ts;
-    const char *dot = strrchr(name, '.');
-    if (dot && !strcmp(dot, ".vti")) {
+    if (vti) {
       if (sv_volume_write_vti(v, name, grid_name ? grid_name : field) != SV_OK) {
         status = report_failure();
         goto done;

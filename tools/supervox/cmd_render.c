@@ -75,6 +75,7 @@ static void record_set(cJSON *o, const char *key, cJSON *value)
  * resolved: camera, range, opacity unit), with the options given here after them (they win). */
 static int replay(const char *record, int argc, char **argv)
 {
+  static const char *const not_replayed[] = {"output", "json", "repeat", NULL}; /* this run's own */
   cJSON *j = NULL;
   if (json_read_file(record, &j) != SV_OK) {
     cli_say("supervox render: --replay %s\n", sv_last_error());
@@ -86,8 +87,10 @@ static int replay(const char *record, int argc, char **argv)
   int status = 2;
   if (!cJSON_IsString(file) || !cJSON_IsObject(o)) {
     cli_say("supervox render: --replay %s: no \"reproduce\" record (write one with render --json)\n", record);
+  } else if (cJSON_GetObjectItemCaseSensitive(o, "replay")) {
+    cli_say("supervox render: --replay %s: a record does not replay another\n", record);
   } else if (!json_argv_push(&b, "render") || !json_argv_push(&b, file->valuestring) ||
-             json_argv_options(&b, o, record, NULL) != SV_OK) {
+             json_argv_options(&b, o, record, not_replayed) != SV_OK) {
     cli_say("supervox render: --replay %s: %s\n", record, sv_last_error());
   } else {
     int ok = 1;
@@ -240,18 +243,22 @@ int cmd_render(int argc, char **argv)
   sv_status ost = frame_name(out, series ? step_first : -1, frames, 0, first_name, sizeof first_name);
   if (ost == SV_OK && mpi->rank == 0)
     ost = cli_output_check(&in, first_name);
-  /* a format nothing writes is a usage error, found before the work */
-  const sv_status fst = ost == SV_OK && mpi->rank == 0 ? sv_image_check_format(first_name) : SV_OK;
-  if (ost == SV_OK && fst == SV_ERR_UNSUPPORTED)
-    ost = fst;
+  /* a format nothing writes is a usage error, found before the work (rank 0 tells the others) */
+  int bad_format = ost == SV_OK && mpi->rank == 0 && sv_image_check_format(first_name) == SV_ERR_UNSUPPORTED;
+  char format_said[1024] = "";
+  if (bad_format)
+    snprintf(format_said, sizeof format_said, "%s", sv_last_error());
+  if (spread)
+    MPI_Bcast(&bad_format, 1, MPI_INT, 0, mpi->comm);
+  if (bad_format) {
+    cli_inputs_free(&in);
+    cli_say("supervox render: -o %s\n", format_said);
+    return 2;
+  }
   if (spread)
     ost = sv_par_agree(mpi->comm, ost);
   if (ost != SV_OK) {
     cli_inputs_free(&in);
-    if (fst == SV_ERR_UNSUPPORTED) {
-      cli_say("supervox render: -o %s\n", sv_last_error());
-      return 2;
-    }
     return report_failure();
   }
   sv_store *store = NULL;

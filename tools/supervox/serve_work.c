@@ -262,6 +262,8 @@ static void answer_image(serve_state *s, const sv_camera *cam, const view *v, fl
   view_annotations(v, field, &an);
   view_time_label(v, sv_source_last(src)->time, corner, sizeof corner, &an);
   an.font = NULL;
+  if (w < 48 || h < 48) /* an interactive frame of a small request: the still one has the bar */
+    an.scalar_bar = 0;
   if (st == SV_OK && format == FORMAT_EXR) { /* premultiplied RGBA, as supervox render writes EXR */
     st = sv_image_annotate(rgba, w, h, 4, &an, tf, range[0], range[1]);
     if (st == SV_OK)
