@@ -62,12 +62,6 @@ int cmd_export(int argc, char **argv)
   const volume_args va = {field, counts, res, clip, gradients, component, step, voxel_size, outside};
   if (volume_options_parse("export", &va, &rq))
     return 2;
-  const char *ext = strrchr(out, '.');
-  const int vti = ext && !strcasecmp(ext, ".vti");
-  if (!vti && !(ext && !strcasecmp(ext, ".vdb"))) {
-    fprintf(stderr, "supervox export: -o %s: write .vdb (OpenVDB) or .vti (VTK image data)\n", out);
-    return 2;
-  }
   int first = step, last = step;
   if (time_steps) {
     sv_dataset *ds = NULL;
@@ -85,6 +79,12 @@ int cmd_export(int argc, char **argv)
   if (frame_name(out, time_steps ? first : -1, 1, 0, name, sizeof name) != SV_OK ||
       cli_output_check_of(pos[0], outside, name) != SV_OK)
     return report_failure();
+  const char *ext = strrchr(out, '.'); /* after the check that it replaces no input, which says more */
+  const int vti = ext && !strcasecmp(ext, ".vti");
+  if (!vti && !(ext && !strcasecmp(ext, ".vdb"))) {
+    fprintf(stderr, "supervox export: -o %s: write .vdb (OpenVDB) or .vti (VTK image data)\n", out);
+    return 2;
+  }
   sv_export_options eo = {grid_name, units, pos[0], step, 0, SV_COMPRESSION_BLOSC, half};
   if (sv_compression_parse(compression, &eo.compression) != SV_OK) {
     fprintf(stderr, "supervox export: %s\n", sv_last_error());
