@@ -1,6 +1,8 @@
 /* Annotations drawn into images: a title in the top band, a scalar bar whose rows are the
  * transfer function's colours from its top value down to its bottom one, opaque over a
- * transparent EXR, and clear errors for a missing font and an image too small. */
+ * transparent EXR, a box's outline on the pixels its edges project to (orthographic camera:
+ * known columns and rows), an axes triad turned as the camera sees x and y, and clear errors for
+ * a missing font, an image too small and an outline without a camera. */
 #include "supervox/annotate.h"
 
 #include "test_util.h"
@@ -118,6 +120,71 @@ int main(void)
         nm);
   free(mono);
   remove("annotate_test.bdf");
+
+  /* an outline: the camera orthographic from +z, 60 pixels a unit, so the box [-1,1]^2 x [0,1]
+   * has its edges at columns 100, 220 and rows 60, 180 (x right, y up), nothing inside */
+  const sv_camera from_z = {{0, 0, 10}, {0, 0, 0}, {0, 1, 0}, 30, 4.0, W, H};
+  sv_annotations_init(&a);
+  a.outline = 1;
+  a.camera = &from_z;
+  const double box3[6] = {-1, 1, -1, 1, 0, 1};
+  memcpy(a.bounds, box3, sizeof box3);
+  float *ol = grey(3, 0);
+  REQUIRE_OK(sv_image_annotate(ol, W, H, 3, &a, tf, 0, 1));
+  int on_edges = 0, inside = 0, edge_rows = 0;
+  for (int y = 0; y < H; ++y)
+    for (int xx = 0; xx < W; ++xx) {
+      const int lit = ol[3 * (y * W + xx)] > 0.2f;
+      if (xx >= 104 && xx < 216 && y >= 64 && y < 176)
+        inside += lit;
+      if (y >= 64 && y < 176 && (xx == 99 || xx == 100 || xx == 219 || xx == 220))
+        on_edges += lit;
+    }
+  for (int xx = 104; xx < 216; ++xx)
+    edge_rows += (ol[3 * (59 * W + xx)] > 0.2f || ol[3 * (60 * W + xx)] > 0.2f) &&
+                 (ol[3 * (179 * W + xx)] > 0.2f || ol[3 * (180 * W + xx)] > 0.2f);
+  CHECK(inside == 0 && on_edges >= 4 * 112 && edge_rows == 112, "outline: %d lit inside, %d on the side edges, %d of 112 "
+        "columns on the top and bottom edges", inside, on_edges, edge_rows);
+  int labels = 0; /* the coordinates: text just outside the box, below it (the low corner is at its bottom left) */
+  for (int y = 182; y < H; ++y)
+    for (int xx = 0; xx < W; ++xx)
+      labels += ol[3 * (y * W + xx)] > 0.2f;
+  CHECK(labels > 50, "outline: %d pixels of coordinates under the box", labels);
+  free(ol);
+
+  /* a perspective eye inside the box: the edges behind it are cut at the eye, never drawn wrapped */
+  const sv_camera inner = {{0, 0, 0.5}, {0, 0, -1}, {0, 1, 0}, 60, 0, W, H};
+  a.camera = &inner;
+  ol = grey(3, 0);
+  CHECK(sv_image_annotate(ol, W, H, 3, &a, tf, 0, 1) == SV_OK, "outline from inside: %s", sv_last_error());
+  free(ol);
+
+  /* axes from +z with y up: x (red) points right, y (yellow) up, z at the eye (a point) */
+  sv_annotations_init(&a);
+  a.axes = 1;
+  a.camera = &from_z;
+  ol = grey(3, 0);
+  REQUIRE_OK(sv_image_annotate(ol, W, H, 3, &a, tf, 0, 1));
+  double red[3] = {0}, yellow[3] = {0}; /* count, sum x, sum y */
+  int elsewhere = 0;
+  for (int y = 0; y < H; ++y)
+    for (int xx = 0; xx < W; ++xx) {
+      const float *p = &ol[3 * (y * W + xx)];
+      double *acc = p[0] > 0.5f && p[1] < 0.3f ? red : p[0] > 0.5f && p[1] > 0.5f && p[2] < 0.4f ? yellow : NULL;
+      if (acc) {
+        acc[0] += 1, acc[1] += xx, acc[2] += y;
+      }
+      elsewhere += p[0] + p[1] + p[2] > 0 && (xx > W / 3 || y < H / 2);
+    }
+  const double rx = red[1] / fmax(red[0], 1), ry = red[2] / fmax(red[0], 1);
+  const double yx = yellow[1] / fmax(yellow[0], 1), yy = yellow[2] / fmax(yellow[0], 1);
+  CHECK(red[0] > 20 && yellow[0] > 20 && rx > yx + 5 && yy < ry - 5 && elsewhere == 0,
+        "axes: red %.0f px at (%.1f, %.1f), yellow %.0f px at (%.1f, %.1f), %d lit outside the corner", red[0], rx, ry,
+        yellow[0], yx, yy, elsewhere);
+  free(ol);
+  a.camera = NULL;
+  CHECK(sv_image_annotate(img, W, H, 3, &a, tf, 0, 1) == SV_ERR_ARG && strstr(sv_last_error(), "camera"),
+        "axes without a camera: %s", sv_last_error());
   sv_annotations_init(&a);
   a.scalar_bar = 1;
 

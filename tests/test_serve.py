@@ -175,7 +175,8 @@ def main():
     "series": {"file": "series.pvd", "field": "blob", "resolution": [32, 32, 32]}
   }
 }''')
-    for k, v in (('box', VIEW), ('shaded', dict(VIEW, shade=True))):
+    ANNOTATED = dict(VIEW, outline=True, axes=True, title='Box')
+    for k, v in (('box', VIEW), ('shaded', dict(VIEW, shade=True)), ('annotated', ANNOTATED)):
         r = run(sv, 'render', 'box.vtu', '-r', '40', '--gradients', 'central', '--no-store', *cli_args(v), '-o',
                 'cli_%s.png' % k)
         check(r.returncode == 0, 'render %s: %s' % (k, r.stderr))
@@ -232,6 +233,10 @@ def main():
         _, _ = s.render('api_shaded.png', dict(VIEW, dataset='box', shade=True))
         c = compare(sv, 'cli_shaded.png', 'api_shaded.png')
         check(c['max'] <= 1 / 255, 'shaded against supervox render: max %g' % c['max'])
+        s.render('api_annotated.png', dict(ANNOTATED, dataset='box'))
+        c = compare(sv, 'cli_annotated.png', 'api_annotated.png')
+        check(c['max'] <= 1 / 255 and compare(sv, 'cli_box.png', 'cli_annotated.png')['max'] > 0.5,
+              'outline, axes and title against supervox render: max %g' % c['max'])
         q = '&'.join('%s=%s' % (k, ('x' if k == 'size' else ',').join(map(str, v)) if isinstance(v, list) else v)
                      for k, v in VIEW.items())
         status, _, data = s.request('/api/render?dataset=box&' + q)
@@ -290,7 +295,7 @@ def main():
         status, hb, _ = raw('api_blank.png', dict(VIEW, dataset='box', opacity='-1:0,1:0'))
         check(status == 200 and 'transparent' in hb.get('X-Supervox-Empty', '') and
               'X-Supervox-Empty' not in h1, 'an empty picture: %d %s' % (status, hb.get('X-Supervox-Empty')))
-        renders_extra = 2
+        renders_extra = 3  # the small interactive frame, the blank one, the annotated one
 
         # a ParaView preset inline: the picture of the same preset as a file
         s.render('api_preset.png', dict(preset_view, dataset='box', preset=PRESET))
@@ -445,7 +450,7 @@ def main():
     if s.base:
         status, _, data = s.request('/api/health')
         check(status == 200 and json.loads(data)['ranks'] == 3, 'health at 3 ranks: %s' % data)
-        for k, v in (('box', VIEW), ('shaded', dict(VIEW, shade=True))):
+        for k, v in (('box', VIEW), ('shaded', dict(VIEW, shade=True)), ('annotated', ANNOTATED)):
             _, h = s.render('api3_%s.png' % k, dict(v, dataset='box'))
             check(h.get('X-Supervox-Ranks') == '3', 'ranks header %s' % h.get('X-Supervox-Ranks'))
             c = compare(sv, 'cli_%s.png' % k, 'api3_%s.png' % k)

@@ -1,6 +1,6 @@
-/* supervox: annotations drawn into a rendered image — a title and a scalar bar (the transfer
+/* supervox: annotations drawn into a rendered image — a title, a scalar bar (the transfer
  * function's colours and opacity over its value range, ticks at its ends and round values between,
- * labels and the field's name) —
+ * labels and the field's name), the bounding box's outline with its coordinates, an axes triad —
  * with text through FreeType in a TrueType font (Debian's DejaVu Sans unless told otherwise).
  * Not collective. */
 #pragma once
@@ -18,6 +18,10 @@ typedef struct sv_annotations {
   const char *corner;     /* UTF-8, at the top left (the time of the step); NULL: none */
   const char *font;       /* a TrueType or OpenType file; NULL: SV_DEFAULT_FONT */
   float text_rgb[3];      /* the text's and ticks' colour */
+  int outline;            /* the edges of bounds as the camera sees them, its corners' coordinates */
+  int axes;               /* an axes triad at the bottom left, turned as the camera sees x, y, z */
+  const sv_camera *camera;/* the frame's camera: needed by outline and axes */
+  double bounds[6];       /* xmin, xmax, ymin, ymax, zmin, zmax: the outline's box */
 } sv_annotations;
 
 #define SV_DEFAULT_FONT "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf"

@@ -1,4 +1,5 @@
-/* Titles and scalar bars drawn into rendered images, text through FreeType (supervox/annotate.h). */
+/* Titles, scalar bars, outlines and axes drawn into rendered images, text through FreeType
+ * (supervox/annotate.h). */
 #include "supervox/annotate.h"
 
 #include <ft2build.h>
@@ -161,16 +162,164 @@ static void scalar_bar(const canvas *cv, FT_Face face, const sv_annotations *a, 
   }
 }
 
+/* A line from (x0, y0) to (x1, y1), width wide, antialiased: each pixel near it covered by how
+ * far its centre is from the segment. */
+static void draw_line(const canvas *cv, double x0, double y0, double x1, double y1, double width, const float c[3])
+{
+  const double r = 0.5 * width + 0.5, dx = x1 - x0, dy = y1 - y0, len2 = dx * dx + dy * dy;
+  const double lo_x = fmax(fmin(x0, x1) - r, -1), hi_x = fmin(fmax(x0, x1) + r, cv->w);
+  const double lo_y = fmax(fmin(y0, y1) - r, -1), hi_y = fmin(fmax(y0, y1) + r, cv->h);
+  for (int y = (int)floor(lo_y); y <= (int)ceil(hi_y); ++y)
+    for (int x = (int)floor(lo_x); x <= (int)ceil(hi_x); ++x) {
+      const double px = x + 0.5, py = y + 0.5;
+      double t = len2 > 0 ? ((px - x0) * dx + (py - y0) * dy) / len2 : 0;
+      t = t < 0 ? 0 : t > 1 ? 1 : t;
+      const double ex = px - (x0 + t * dx), ey = py - (y0 + t * dy);
+      blend(cv, x, y, c, (float)(r - sqrt(ex * ex + ey * ey)));
+    }
+}
+
+/* Where the camera puts point p: depth along its view direction (perspective) and the image
+ * point, as sv_view_ray casts through it. */
+typedef struct proj {
+  double x, y, depth;
+} proj;
+
+static proj project(const sv_view *v, const double p[3])
+{
+  double d[3], r = 0, u = 0, z = 0;
+  for (int k = 0; k < 3; ++k)
+    d[k] = p[k] - v->eye[k];
+  for (int k = 0; k < 3; ++k) {
+    r += d[k] * v->right[k];
+    u += d[k] * v->up[k];
+    z += d[k] * v->fwd[k];
+  }
+  proj q = {0, 0, z};
+  const double s = v->ortho ? 1 : 1 / z;
+  q.x = (r * s + v->half_w) / v->dx;
+  q.y = (v->half_h - u * s) / v->dy;
+  return q;
+}
+
+/* The segment a-b in the image; in perspective its part in front of the eye (beyond near). */
+static void draw_edge(const canvas *cv, const sv_view *v, const double a[3], const double b[3], double near,
+                      const float c[3])
+{
+  double p[3], q[3];
+  memcpy(p, a, sizeof p);
+  memcpy(q, b, sizeof q);
+  if (!v->ortho) {
+    const double za = project(v, a).depth, zb = project(v, b).depth;
+    if (za < near && zb < near)
+      return;
+    if (za < near || zb < near) { /* clip where depth = near */
+      const double t = (near - za) / (zb - za);
+      double *cut = za < near ? p : q;
+      for (int k = 0; k < 3; ++k)
+        cut[k] = a[k] + t * (b[k] - a[k]);
+    }
+  }
+  const proj pa = project(v, p), pb = project(v, q);
+  draw_line(cv, pa.x, pa.y, pb.x, pb.y, 1.0, c);
+}
+
+/* Corner i of the box (bit 0: x max, bit 1: y max, bit 2: z max). */
+static void corner(const double b[6], int i, double out[3])
+{
+  for (int k = 0; k < 3; ++k)
+    out[k] = b[2 * k + ((i >> k) & 1)];
+}
+
+/* The box's twelve edges, and its extent: the low corner's coordinates there and, at the far
+ * end of each edge leaving it, that axis's high value — each label just outside the box as the
+ * image shows it. */
+static void outline(const canvas *cv, FT_Face face, const sv_view *v, const double b[6], const float c[3])
+{
+  double centre[3], diag = 0;
+  for (int k = 0; k < 3; ++k) {
+    centre[k] = 0.5 * (b[2 * k] + b[2 * k + 1]);
+    diag += (b[2 * k + 1] - b[2 * k]) * (b[2 * k + 1] - b[2 * k]);
+  }
+  double dist = 0;
+  for (int k = 0; k < 3; ++k)
+    dist += (centre[k] - v->eye[k]) * (centre[k] - v->eye[k]);
+  const double near = 1e-6 * (sqrt(dist) + sqrt(diag));
+  for (int i = 0; i < 8; ++i)
+    for (int k = 0; k < 3; ++k)
+      if (!((i >> k) & 1)) { /* the edge from corner i along axis k */
+        double p[3], q[3];
+        corner(b, i, p);
+        corner(b, i | 1 << k, q);
+        draw_edge(cv, v, p, q, near, c);
+      }
+  const proj mid = project(v, centre);
+  for (int i = 0; i < 4; ++i) {
+    const int which = i == 0 ? 0 : 1 << (i - 1);
+    double p[3];
+    corner(b, which, p);
+    const proj at = project(v, p);
+    if (!v->ortho && at.depth < near)
+      continue;
+    char label[96];
+    if (i == 0)
+      snprintf(label, sizeof label, "(%.4g, %.4g, %.4g)", p[0], p[1], p[2]);
+    else
+      snprintf(label, sizeof label, "%c = %.4g", "xyz"[i - 1], p[i - 1]);
+    const int tw = text_width(face, label), th = (int)(face->size->metrics.ascender >> 6);
+    double ox = at.x - mid.x, oy = at.y - mid.y; /* away from the box's middle */
+    const double len = sqrt(ox * ox + oy * oy);
+    ox = len > 0 ? ox / len : 0;
+    oy = len > 0 ? oy / len : 1;
+    int x = (int)lround(at.x + ox * (4 + 0.5 * tw) - 0.5 * tw), y = (int)lround(at.y + oy * (4 + 0.5 * th) + 0.5 * th);
+    x = x < 0 ? 0 : x + tw > cv->w ? cv->w - tw : x; /* kept inside the image */
+    y = y < th ? th : y > cv->h - 2 ? cv->h - 2 : y;
+    draw_text(cv, face, label, x, y, c);
+  }
+}
+
+/* Three arrows at the bottom left, x red, y yellow, z green as in ParaView's orientation axes,
+ * each the direction of its axis as the camera turns it (orthographically: only the camera's
+ * rotation), with its letter at the tip. */
+static void axes(const canvas *cv, FT_Face face, const sv_view *v, int size)
+{
+  static const float colour[3][3] = {{1, 0.15f, 0.15f}, {1, 1, 0.2f}, {0.2f, 1, 0.2f}};
+  const double len = 2.5 * size, cx = size + len, cy = cv->h - size - len;
+  int order[3] = {0, 1, 2}; /* the farthest-pointing axis first, so the nearer ones lie over it */
+  for (int i = 0; i < 3; ++i)
+    for (int j = i + 1; j < 3; ++j)
+      if (v->fwd[order[j]] > v->fwd[order[i]]) {
+        const int t = order[i];
+        order[i] = order[j];
+        order[j] = t;
+      }
+  for (int k = 0; k < 3; ++k) {
+    const int a = order[k];
+    const double ex = v->right[a] * len, ey = -v->up[a] * len;
+    draw_line(cv, cx, cy, cx + ex, cy + ey, 2.0, colour[a]);
+    const char name[2] = {"XYZ"[a], 0};
+    const int tw = text_width(face, name);
+    const double tip = sqrt(ex * ex + ey * ey) > 1e-9 ? 1 : 0;
+    draw_text(cv, face, name, (int)lround(cx + ex * (1 + 0.25 * tip) - 0.5 * tw),
+              (int)lround(cy + ey * (1 + 0.25 * tip) + 0.35 * size), colour[a]);
+  }
+}
+
 sv_status sv_image_annotate(float *pixels, int width, int height, int channels, const sv_annotations *a,
                             const sv_transfer *tf, double lo, double hi)
 {
-  if (!a->title && !a->scalar_bar && !a->corner)
+  if (!a->title && !a->scalar_bar && !a->corner && !a->outline && !a->axes)
     return SV_OK;
   SV_CHECK(channels == 3 || channels == 4, SV_ERR_ARG, "annotations: %d channels (3 or 4)", channels);
   SV_CHECK(!a->scalar_bar || (width >= 48 && height >= 48), SV_ERR_ARG,
            "a scalar bar needs an image of at least 48x48 pixels, not %dx%d", width, height);
   SV_CHECK(!a->scalar_bar || (tf && isfinite(lo) && isfinite(hi) && lo <= hi), SV_ERR_ARG,
            "a scalar bar needs a transfer function over a finite range");
+  SV_CHECK(!(a->outline || a->axes) || (a->camera && sv_camera_check(a->camera) == SV_OK), SV_ERR_ARG,
+           "an outline or axes need the frame's camera");
+  for (int k = 0; a->outline && k < 3; ++k)
+    SV_CHECK(isfinite(a->bounds[2 * k]) && isfinite(a->bounds[2 * k + 1]) && a->bounds[2 * k] <= a->bounds[2 * k + 1],
+             SV_ERR_ARG, "an outline needs finite bounds, low <= high");
   const char *font = a->font ? a->font : SV_DEFAULT_FONT;
   FT_Library lib = NULL;
   FT_Face face = NULL;
@@ -191,7 +340,18 @@ sv_status sv_image_annotate(float *pixels, int width, int height, int channels, 
   }
   if (a->corner && *a->corner && set_size(face, small) == 0)
     draw_text(&cv, face, a->corner, small, small + small / 2, a->text_rgb);
-  if (a->scalar_bar) {
+  if (a->outline || a->axes) {
+    sv_view v;
+    sv_view_init(a->camera, &v);
+    if (set_size(face, small) == 0) {
+      if (a->outline)
+        outline(&cv, face, &v, a->bounds, a->text_rgb);
+      if (a->axes)
+        axes(&cv, face, &v, small);
+    } else
+      st = sv_error(SV_ERR_EXTERNAL, "font %s: no %d-pixel size", font, small);
+  }
+  if (a->scalar_bar && st == SV_OK) {
     if (set_size(face, small) == 0)
       scalar_bar(&cv, face, a, tf, lo, hi, small);
     else

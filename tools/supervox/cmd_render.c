@@ -50,7 +50,7 @@ static void orbit(sv_camera *c, const double base_eye[3], const double base_up[3
 /* The frame over the view's background (EXR: premultiplied RGBA as cast), its annotations drawn
  * in (rgba is the frame's buffer, drawn into for EXR: the next frame casts it anew). */
 static sv_status write_image(const char *path, const sv_camera *c, float *rgba, const view *v, const sv_transfer *tf,
-                             const double range[2], const char *field, double time, float *rgb)
+                             const double range[2], const char *field, double time, const double bounds[6], float *rgb)
 {
   const char *dot = strrchr(path, '.');
   const int exr = dot && !strcmp(dot, ".exr");
@@ -58,7 +58,7 @@ static sv_status write_image(const char *path, const sv_camera *c, float *rgba, 
     sv_image_over_background(rgba, c->width, c->height, v->background, rgb);
   sv_annotations an;
   char corner[64];
-  view_annotations(v, field, &an);
+  view_annotations(v, field, c, bounds, &an);
   view_time_label(v, time, corner, sizeof corner, &an);
   SV_CALL(sv_image_annotate(exr ? rgba : rgb, c->width, c->height, exr ? 4 : 3, &an, tf, range[0], range[1]));
   return sv_image_write(path, c->width, c->height, exr ? 4 : 3, exr ? rgba : rgb);
@@ -440,7 +440,7 @@ int cmd_render(int argc, char **argv)
         warned_empty = 1;
       }
       if (st == SV_OK && writer)
-        st = write_image(name, &cam, rgba, &v, tf, rg, field, src ? sv_source_last(src)->time : 0, rgb);
+        st = write_image(name, &cam, rgba, &v, tf, rg, field, src ? sv_source_last(src)->time : 0, bounds, rgb);
       if (spread) /* a file rank 0 cannot write stops every rank */
         st = sv_par_agree(mpi->comm, st);
       t_write += sv_time_now() - t;

@@ -133,7 +133,8 @@ static const char *const request_keys[] = {"field", "component", "step", "size",
                                            "background", "ray-step", "termination", "no-cull", "no-skip", "jitter",
                                            "image-tolerance", "image-stride", "preintegrate", "preset-name",
                                            "preset-absolute", "color-space", "title", "scalar-bar",
-                                           "scalar-bar-title", "time-label", "shade", "subimages", "no-adaptive", NULL};
+                                           "scalar-bar-title", "time-label", "outline", "axes", "shade", "subimages",
+                                           "no-adaptive", NULL};
 
 /* 1 when key (dashes or underscores) is one of the above, exactly. */
 static int known_key(const char *key)
@@ -259,7 +260,7 @@ static void answer_image(serve_state *s, const sv_camera *cam, const view *v, fl
   const char *empty = view_empty(rgba, w, h, &fs->render, 0); /* a blank picture says why */
   sv_annotations an; /* as the command draws them (the default font: requests never name files) */
   char corner[64];
-  view_annotations(v, field, &an);
+  view_annotations(v, field, cam, sv_source_layout(src)->bounds, &an);
   view_time_label(v, sv_source_last(src)->time, corner, sizeof corner, &an);
   an.font = NULL;
   if (w < 48 || h < 48) /* an interactive frame of a small request: the still one has the bar */

@@ -93,6 +93,8 @@ int view_parse(const char *cmd, const view_args *a, view *v)
   v->font = a->font;
   v->scalar_bar = a->scalar_bar;
   v->time_label = a->time_label;
+  v->outline = a->outline;
+  v->axes = a->axes;
   if (a->scalar_bar && (v->width < 48 || v->height < 48)) {
     cli_say("supervox %s: --scalar-bar needs an image of at least 48x48 pixels, not %dx%d\n", cmd, v->width, v->height);
     return 2;
@@ -285,9 +287,14 @@ const char *view_empty(const float *rgba, int width, int height, const sv_render
   return "the opacity is too low to show at this size: raise the opacity or lower the opacity unit";
 }
 
-void view_annotations(const view *v, const char *field, sv_annotations *out)
+void view_annotations(const view *v, const char *field, const sv_camera *cam, const double bounds[6],
+                      sv_annotations *out)
 {
   sv_annotations_init(out);
+  out->outline = v->outline;
+  out->axes = v->axes;
+  out->camera = cam;
+  memcpy(out->bounds, bounds, sizeof out->bounds);
   out->title = v->title;
   out->scalar_bar = v->scalar_bar;
   out->bar_title = v->bar_title ? v->bar_title : field;

@@ -10,7 +10,7 @@ typedef struct view_args {
   const char *title, *bar_title, *font;
   double fov, ortho, azimuth, elevation, unit, step, termination, image_tolerance;
   int no_cull, no_skip, jitter, shade, no_adaptive, subimages, preintegrate, image_stride, preset_absolute, scalar_bar,
-      time_label;
+      time_label, outline, axes;
 } view_args;
 
 /* A checked view: what the options say before the volume is known. */
@@ -27,7 +27,7 @@ typedef struct view {
   int preset_absolute; /* the preset's values as they are, not rescaled to the range */
   int has_color_space; /* color_space given: it wins over the preset's */
   const char *title, *bar_title, *font; /* annotations (supervox/annotate.h) */
-  int scalar_bar, time_label;
+  int scalar_bar, time_label, outline, axes;
   sv_color_space color_space;
   sv_render_options render;
 } view;
@@ -47,10 +47,11 @@ sv_status view_transfer(const view *v, const double bounds[6], const double rang
  * reason the image is the background alone, from the frame's counts (the reference renderer,
  * which counts nothing: every likely reason). */
 const char *view_empty(const float *rgba, int width, int height, const sv_render_stats *rs, int reference);
-/* The view's annotations (the bar titled with field unless told otherwise; text white over a
- * dark background, black over a light one). */
+/* The view's annotations for a frame of camera cam over a volume of these bounds (the bar titled
+ * with field unless told otherwise; text white over a dark background, black over a light one). */
 struct sv_annotations;
-void view_annotations(const view *v, const char *field, struct sv_annotations *out);
+void view_annotations(const view *v, const char *field, const sv_camera *cam, const double bounds[6],
+                      struct sv_annotations *out);
 /* With --time-label, "t = TIME" into buf as out's corner text. */
 void view_time_label(const view *v, double time, char *buf, size_t cap, struct sv_annotations *out);
 /* "a,b,c" into n finite numbers; SV_ERR_ARG naming what otherwise. */
@@ -90,6 +91,8 @@ sv_status view_parse_vec(const char *text, double *out, int n, const char *what)
        0},                                                                                                                \
       {"font", 0, CLI_STRING, &(a).font, NULL, "FILE", "TrueType font of the annotations (default: DejaVu Sans)", 1, 0}, \
       {"time-label", 0, CLI_FLAG, &(a).time_label, NULL, NULL, "the time of the step at the top left", 1, 0},         \
+      {"outline", 0, CLI_FLAG, &(a).outline, NULL, NULL, "the volume's bounding box, its corners' coordinates", 1, 0},  \
+      {"axes", 0, CLI_FLAG, &(a).axes, NULL, NULL, "an axes triad at the bottom left", 1, 0},                          \
       {"ray-step", 0, CLI_DOUBLE, &(a).step, "0", "H", "ray step in world units (0: the sample spacing)", 0, 1e300},     \
       {"termination", 0, CLI_DOUBLE, &(a).termination, "0.001", "T", "stop a ray when less than T of the light is left", \
        0, 0.999},                                                                                                         \
