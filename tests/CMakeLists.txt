@@ -33,6 +33,7 @@ sv_test(test_malformed)
 sv_test(test_vdbwrap)
 sv_test(test_image)
 sv_test(test_annotate)
+sv_test(test_camera_path)
 target_compile_definitions(test_image PRIVATE SV_TEST_MODULE_BUILD_DIR="${SV_MODULE_BUILD_DIR}")
 
 # MPI tests: the same program at several rank counts (oversubscribed beyond the 2 cores).
@@ -83,6 +84,10 @@ set_tests_properties(test_store_cli PROPERTIES TIMEOUT 600)
 add_test(NAME test_render_cli COMMAND ${SV_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_render_cli.py $<TARGET_FILE:supervox>
          ${CMAKE_CURRENT_BINARY_DIR}/render_cli_work)
 set_tests_properties(test_render_cli PROPERTIES TIMEOUT 600)
+# Camera paths and movies (decoded back with FFmpeg).
+add_test(NAME test_animation COMMAND ${SV_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_animation.py $<TARGET_FILE:supervox>
+         ${CMAKE_CURRENT_BINARY_DIR}/animation_work)
+set_tests_properties(test_animation PROPERTIES TIMEOUT 600)
 
 # The command under mpirun: 1-8 ranks x 1-2 threads against a plain run, and failures.
 add_test(NAME test_mpi_cli COMMAND ${SV_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_mpi_cli.py $<TARGET_FILE:supervox>

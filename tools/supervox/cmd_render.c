@@ -7,9 +7,11 @@
 #include "series.h"
 
 #include "supervox/annotate.h"
+#include "supervox/camera_path.h"
 #include "supervox/image.h"
 #include "supervox/io.h"
 #include "supervox/log.h"
+#include "supervox/movie.h"
 #include "supervox/pipeline.h"
 #include "view_args.h"
 #include "volume_args.h"
@@ -50,10 +52,11 @@ static void orbit(sv_camera *c, const double base_eye[3], const double base_up[3
 /* The frame over the view's background (EXR: premultiplied RGBA as cast), its annotations drawn
  * in (rgba is the frame's buffer, drawn into for EXR: the next frame casts it anew). */
 static sv_status write_image(const char *path, const sv_camera *c, float *rgba, const view *v, const sv_transfer *tf,
-                             const double range[2], const char *field, double time, const double bounds[6], float *rgb)
+                             const double range[2], const char *field, double time, const double bounds[6], float *rgb,
+                             sv_movie *movie)
 {
   const char *dot = strrchr(path, '.');
-  const int exr = dot && !strcmp(dot, ".exr");
+  const int exr = !movie && dot && !strcmp(dot, ".exr");
   if (!exr)
     sv_image_over_background(rgba, c->width, c->height, v->background, rgb);
   sv_annotations an;
@@ -61,6 +64,8 @@ static sv_status write_image(const char *path, const sv_camera *c, float *rgba, 
   view_annotations(v, field, c, bounds, &an);
   view_time_label(v, time, corner, sizeof corner, &an);
   SV_CALL(sv_image_annotate(exr ? rgba : rgb, c->width, c->height, exr ? 4 : 3, &an, tf, range[0], range[1]));
+  if (movie) /* the next frame of the movie */
+    return sv_movie_frame(movie, rgb);
   return sv_image_write(path, c->width, c->height, exr ? 4 : 3, exr ? rgba : rgb);
 }
 
@@ -121,6 +126,8 @@ int cmd_render(int argc, char **argv)
   const char *field = NULL, *counts = NULL, *res = NULL, *clip = NULL, *out = NULL, *store_dir = NULL;
   const char *orbit_axis = NULL, *gradients = "none", *store_max = NULL;
   const char *time_steps = NULL, *compositing = "direct", *ownership = NULL, *partition = "metis";
+  const char *camera_path = NULL;
+  double fps = 24;
   int step_n = 0, component = -1, outside = 0, no_store = 0, json = 0, reference = 0;
   int frames = 1, repeat = 1, no_rebalance = 0, max_cuts = -1;
   double imbalance = 0.05, voxel_size = 0;
@@ -129,7 +136,7 @@ int cmd_render(int argc, char **argv)
   memset(&vw, 0, sizeof vw);
   cli_option opts[] = {
     {"field", 'f', CLI_STRING, &field, NULL, "NAME", "point or cell array (or grid of a .vdb) (required)", 1, 0},
-    {"output", 'o', CLI_STRING, &out, NULL, "OUT", "image file: .png, .tif, .jpg (colour over the background) or .exr (premultiplied RGBA)", 1, 0},
+    {"output", 'o', CLI_STRING, &out, NULL, "OUT", "image file: .png, .tif, .jpg (colour over the background) or .exr (premultiplied RGBA); or a movie of every frame: .mp4 (H.264) or .webm (VP9), through the ffmpeg program", 1, 0},
     VOLUME_LATTICE_OPTIONS(component, step_n, res, voxel_size, counts, clip, outside),
     VIEW_OPTIONS(vw),
     {"compositing", 0, CLI_STRING, &compositing, "direct", "HOW", "with several MPI ranks: direct (each rank composites a strip; supervoxels dealt round robin) or binary-swap (supervoxels in k-d boxes per rank)", 1, 0},
@@ -140,7 +147,9 @@ int cmd_render(int argc, char **argv)
     {"no-rebalance", 0, CLI_FLAG, &no_rebalance, NULL, NULL, "keep every supervoxel on the rank that resampled it", 1, 0},
     VIEW_DETAIL_OPTIONS(vw),
     {"reference", 0, CLI_FLAG, &reference, NULL, NULL, "ray-cast straight through the cells, exactly, in double precision (slow; the ground truth)", 1, 0},
-    {"frames", 0, CLI_INT, &frames, "1", "N", "N images turning once around --orbit (OUT_0000.png, ...)", 1, 100000},
+    {"frames", 0, CLI_INT, &frames, "1", "N", "N images turning once around --orbit, or along --camera-path (OUT_0000.png, ...)", 1, 100000},
+    {"camera-path", 0, CLI_STRING, &camera_path, NULL, "KEYS", "key frames 'eye=X,Y,Z at=X,Y,Z up=X,Y,Z fov=DEG t=T; ...' (each part the previous key's unless given; the first's the camera's) the frames follow, a spline through them; with --time-steps the path spans the whole series", 1, 0},
+    {"fps", 0, CLI_DOUBLE, &fps, "24", "N", "frames a second of a movie (-o .mp4 or .webm)", 0.1, 240},
     {"time-steps", 0, CLI_STRING, &time_steps, NULL, "all|A:B", "render these steps of a series (OUT_t0000.png, ...), mapping the cells once; the colormap keeps the first step's range unless --range", 1, 0},
     {"orbit", 0, CLI_STRING, &orbit_axis, "z", "AXIS", "x, y or z: the axis through --at the frames turn about", 1, 0},
     {"repeat", 0, CLI_INT, &repeat, "1", "K", "render each frame K times and time the median (a warm process, as a server sees it)", 1, 1000},
@@ -233,6 +242,17 @@ int cmd_render(int argc, char **argv)
     cli_say("supervox render: --orbit is x, y or z\n");
     return 2;
   }
+  sv_camera_path path = {0};
+  if (camera_path && sv_camera_path_parse(camera_path, &path) != SV_OK) {
+    cli_say("supervox render: --camera-path: %s\n", sv_last_error());
+    return 2;
+  }
+  const int movie_out = sv_movie_is_movie(out);
+  if (movie_out && reference) {
+    sv_camera_path_free(&path);
+    cli_say("supervox render: --reference writes images, not movies\n");
+    return 2;
+  }
   sv_camera cam;
   const int wh[2] = {v.width, v.height};
   /* the outputs are checked before any work, and each again when it is written */
@@ -240,11 +260,17 @@ int cmd_render(int argc, char **argv)
   cli_inputs_add_dataset(&in, pos[0], &(sv_read_options){.allow_outside_pieces = outside});
   cli_inputs_add(&in, vw.preset);
   char first_name[4096];
-  sv_status ost = frame_name(out, series ? step_first : -1, frames, 0, first_name, sizeof first_name);
+  sv_status ost = movie_out ? (snprintf(first_name, sizeof first_name, "%s", out) < (int)sizeof first_name
+                                   ? SV_OK
+                                   : sv_error(SV_ERR_ARG, "-o %s: name too long", out))
+                            : frame_name(out, series ? step_first : -1, frames, 0, first_name, sizeof first_name);
   if (ost == SV_OK && mpi->rank == 0)
     ost = cli_output_check(&in, first_name);
+  if (ost == SV_OK && mpi->rank == 0 && movie_out) /* ffmpeg and its encoder, before the work */
+    ost = sv_movie_check(out);
   /* a format nothing writes is a usage error, found before the work (rank 0 tells the others) */
-  int bad_format = ost == SV_OK && mpi->rank == 0 && sv_image_check_format(first_name) == SV_ERR_UNSUPPORTED;
+  int bad_format = ost == SV_OK && mpi->rank == 0 && !movie_out &&
+                   sv_image_check_format(first_name) == SV_ERR_UNSUPPORTED;
   char format_said[1024] = "";
   if (bad_format)
     snprintf(format_said, sizeof format_said, "%s", sv_last_error());
@@ -252,6 +278,7 @@ int cmd_render(int argc, char **argv)
     MPI_Bcast(&bad_format, 1, MPI_INT, 0, mpi->comm);
   if (bad_format) {
     cli_inputs_free(&in);
+    sv_camera_path_free(&path);
     cli_say("supervox render: -o %s\n", format_said);
     return 2;
   }
@@ -259,9 +286,11 @@ int cmd_render(int argc, char **argv)
     ost = sv_par_agree(mpi->comm, ost);
   if (ost != SV_OK) {
     cli_inputs_free(&in);
+    sv_camera_path_free(&path);
     return report_failure();
   }
   sv_store *store = NULL;
+  sv_movie *movie = NULL;
   sv_source *src = NULL;
   sv_frame *frame = NULL;
   const sv_volume *vol = NULL;
@@ -342,6 +371,22 @@ int cmd_render(int argc, char **argv)
   }
   const sv_render_options o = v.render;
   const double base_eye[3] = {cam.eye[0], cam.eye[1], cam.eye[2]}, base_up[3] = {cam.up[0], cam.up[1], cam.up[2]};
+  const sv_camera base_cam = cam;
+  const int nframes = frames * (step_last - step_first + 1); /* a camera path spans them all */
+  for (int g = 0; camera_path && g < nframes; ++g) { /* every frame's camera can look, before the work */
+    sv_camera c;
+    if (sv_camera_path_at(&path, &base_cam, nframes > 1 ? (double)g / (nframes - 1) : 0, &c) != SV_OK) {
+      cli_say("supervox render: --camera-path: frame %d of %d: %s\n", g, nframes, sv_last_error());
+      status = 2;
+      goto done;
+    }
+  }
+  if (writer && movie_out && sv_movie_open(out, wh[0], wh[1], fps, &movie) != SV_OK)
+    ist = SV_ERR_EXTERNAL;
+  if ((spread ? sv_par_agree(mpi->comm, ist) : ist) != SV_OK) {
+    status = report_failure();
+    goto done;
+  }
   sv_par_composite_stats cs_total;
   memset(&cs_total, 0, sizeof cs_total);
   /* load repartition: blocks move between ranks for rendering; resampling keeps its owners */
@@ -379,7 +424,11 @@ int cmd_render(int argc, char **argv)
       sv_stage_times_add(&sum.seconds, &p->seconds);
     }
     for (int f = 0; f < frames; ++f) {
-      orbit(&cam, base_eye, base_up, orbit_axis[0], 360.0 * f / frames);
+      const int g = (ts - step_first) * frames + f;
+      if (camera_path)
+        sv_camera_path_at(&path, &base_cam, nframes > 1 ? (double)g / (nframes - 1) : 0, &cam); /* checked above */
+      else
+        orbit(&cam, base_eye, base_up, orbit_axis[0], 360.0 * f / frames);
       char name[4096];
       sv_render_stats rs;
       memset(&rs, 0, sizeof rs);
@@ -429,9 +478,11 @@ int cmd_render(int argc, char **argv)
       total.supervoxels_transparent = rs.supervoxels_transparent;
       total.supervoxels_offscreen = rs.supervoxels_offscreen;
       t = sv_time_now();
-      if (st == SV_OK)
+      if (st == SV_OK && movie_out)
+        snprintf(name, sizeof name, "%s", out);
+      else if (st == SV_OK)
         st = frame_name(out, series ? ts : -1, frames, f, name, sizeof name);
-      if (st == SV_OK && writer)
+      if (st == SV_OK && writer && !movie)
         st = cli_output_check(&in, name);
       const char *empty = st == SV_OK && writer && !warned_empty ? view_empty(rgba, wh[0], wh[1], &rs, reference) : NULL;
       if (empty) { /* once: a blank picture is never silent */
@@ -440,7 +491,8 @@ int cmd_render(int argc, char **argv)
         warned_empty = 1;
       }
       if (st == SV_OK && writer)
-        st = write_image(name, &cam, rgba, &v, tf, rg, field, src ? sv_source_last(src)->time : 0, bounds, rgb);
+        st = write_image(name, &cam, rgba, &v, tf, rg, field, src ? sv_source_last(src)->time : 0, bounds, rgb,
+                         movie);
       if (spread) /* a file rank 0 cannot write stops every rank */
         st = sv_par_agree(mpi->comm, st);
       t_write += sv_time_now() - t;
@@ -453,6 +505,15 @@ int cmd_render(int argc, char **argv)
     }
   }
   sv_progress_end(&bar);
+  if (movie_out) { /* the frames all in: ffmpeg ends the file, which takes its place */
+    const double t = sv_time_now();
+    const sv_status mst = movie ? sv_movie_close(&movie) : SV_OK;
+    t_write += sv_time_now() - t;
+    if ((spread ? sv_par_agree(mpi->comm, mst) : mst) != SV_OK) {
+      status = report_failure();
+      goto done;
+    }
+  }
   /* bytes every rank sent, for the report */
   int64_t bytes_max = cs_total.bytes_sent, bytes_sum = cs_total.bytes_sent;
   int loaded_all = loaded;
@@ -474,12 +535,12 @@ int cmd_render(int argc, char **argv)
     cJSON_AddStringToObject(rep, "file", realpath(pos[0], abs_path) ? abs_path : pos[0]);
     snprintf(buf, sizeof buf, "%.17g,%.17g,%.17g", base_eye[0], base_eye[1], base_eye[2]);
     record_set(ro, "eye", cJSON_CreateString(buf));
-    snprintf(buf, sizeof buf, "%.17g,%.17g,%.17g", cam.at[0], cam.at[1], cam.at[2]);
-    record_set(ro, "at", cJSON_CreateString(buf));
+    snprintf(buf, sizeof buf, "%.17g,%.17g,%.17g", base_cam.at[0], base_cam.at[1], base_cam.at[2]);
+    record_set(ro, "at", cJSON_CreateString(buf)); /* the camera before any path or orbit moved it */
     snprintf(buf, sizeof buf, "%.17g,%.17g,%.17g", base_up[0], base_up[1], base_up[2]);
     record_set(ro, "up", cJSON_CreateString(buf));
-    record_set(ro, "fov", cJSON_CreateNumber(cam.fov));
-    record_set(ro, "ortho", cJSON_CreateNumber(cam.ortho_height));
+    record_set(ro, "fov", cJSON_CreateNumber(base_cam.fov));
+    record_set(ro, "ortho", cJSON_CreateNumber(base_cam.ortho_height));
     snprintf(buf, sizeof buf, "%.17g,%.17g", rg[0], rg[1]);
     record_set(ro, "range", cJSON_CreateString(buf));
     if (tf)
@@ -557,6 +618,8 @@ int cmd_render(int argc, char **argv)
              (long long)total.samples, (long long)total.skipped, (long long)total.terminated);
   }
 done:
+  sv_movie_abort(&movie);
+  sv_camera_path_free(&path);
   cli_inputs_free(&in);
   free(rgba);
   free(rgb);

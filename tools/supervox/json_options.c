@@ -51,6 +51,24 @@ static int value_text(const char *key, const cJSON *v, char *buf, size_t cap)
   int i = 0;
   cJSON_ArrayForEach(x, v)
   {
+    if (cJSON_IsObject(x)) { /* key frames: [{"eye": [3, 0, 1], "fov": 30}, ...] is "eye=3,0,1 fov=30; ..." */
+      const cJSON *y;
+      int j = 0;
+      cJSON_ArrayForEach(y, x)
+      {
+        char part[1024];
+        if (!value_text("", y, part, sizeof part) || cJSON_IsString(y))
+          return 0;
+        const int k = snprintf(buf + at, cap - at, "%s%s=%s", j++ ? " " : i ? "; " : "", y->string, part);
+        if (k < 0 || (size_t)k >= cap - at)
+          return 0;
+        at += (size_t)k;
+      }
+      if (j == 0)
+        return 0;
+      ++i;
+      continue;
+    }
     if (cJSON_IsArray(x)) { /* points: [[-1, 0], [0.5, 0.3]] is -1:0,0.5:0.3 (opacity) */
       const cJSON *y;
       int j = 0;
@@ -94,7 +112,7 @@ sv_status json_argv_options(json_argv *b, const cJSON *o, const char *where, con
     const char *key = v->string;
     if (skipped(key, skip))
       continue;
-    char name[128], text[4096];
+    char name[128], text[16384];
     SV_CHECK(snprintf(name, sizeof name, "--%s", key) < (int)sizeof name, SV_ERR_ARG, "%s: key '%s' too long", where,
              key);
     for (char *p = name + 2; *p; ++p)
@@ -105,7 +123,7 @@ sv_status json_argv_options(json_argv *b, const cJSON *o, const char *where, con
       continue;
     }
     SV_CHECK(value_text(key, v, text, sizeof text), SV_ERR_ARG,
-             "%s: \"%s\" must be a string, a number, true/false, an array of numbers or of points", where, key);
+             "%s: \"%s\" must be a string, a number, true/false, an array of numbers, of points or of key frames", where, key);
     SV_CHECK(json_argv_push(b, name) && json_argv_push(b, text), SV_ERR_RANGE, "%s: too many options", where);
   }
   return SV_OK;

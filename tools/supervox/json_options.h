@@ -3,7 +3,8 @@
  * becomes comma-separated ("eye": [1, 2, 3] is --eye 1,2,3), except size ([w, h] is WxH),
  * resolution and supervoxels ([a, b, c] is AxBxC); true is a flag, false leaves it out. JSON
  * may carry // and block comments. A list of lists of numbers is points, "v:a,v:a"
- * ("opacity": [[-1, 0], [1, 0.8]] is --opacity -1:0,1:0.8). */
+ * ("opacity": [[-1, 0], [1, 0.8]] is --opacity -1:0,1:0.8). A list of objects is key frames
+ * ("camera-path": [{"eye": [3, 0, 1], "fov": 30}, {"t": 1, ...}] is "eye=3,0,1 fov=30; t=1 ..."). */
 #pragma once
 
 #include "supervox/status.h"
