@@ -28,13 +28,20 @@ set(SV_PAR_SOURCES par/par_comm.c par/par_read.c par/par_volume.c par/par_compos
 set(SV_RESAMPLE_SOURCES layout/layout.c resample/map.c resample/cell_samples.c resample/gather.c
     gradient/coloring.c gradient/vertex_gradient.c gradient/voxel_gradient.c
     bono/opacity.c bono/bono.c bono/bono_io.c)
-set(SV_RENDER_SOURCES render/camera.c render/camera_path.c render/transfer.c render/color_space.c render/raycast.c render/preintegrate.c render/refine.c render/frame_cast.c render/render.c render/reference.c
+set(SV_RENDER_SOURCES render/camera.c render/camera_path.c render/transfer.c render/presets.c render/color_space.c render/raycast.c render/preintegrate.c render/refine.c render/frame_cast.c render/render.c render/reference.c
     composite/composite.c)
 set(SV_PIPELINE_SOURCES pipeline/choices.c pipeline/cache.c pipeline/source_get.c pipeline/source.c pipeline/frame.c)
 set(SV_IMAGE_SOURCES image/image.c image/png.c image/movie.c annotate/annotate.c)
 set(SV_STORE_SOURCES store/hash.c store/fingerprint.c store/store.c store/cleanup.c store/entry_write.c store/entry_read.c store/block_codec.c)
 
-add_library(supervox_lib STATIC volume/volume.c volume/volume_raw.c volume/volume_vti.c volume/volume_vdb.c volume/vdb_describe.c volume/volume_probe.c ${SV_MESH_SOURCES} ${SV_CELL_SOURCES} ${SV_LOCATE_SOURCES} ${SV_IO_SOURCES}
+# ParaView's presets (render/paraview_presets.json) built into the library as data.
+set(SV_PRESETS_C ${CMAKE_CURRENT_BINARY_DIR}/paraview_presets_data.c)
+add_custom_command(OUTPUT ${SV_PRESETS_C}
+  COMMAND ${CMAKE_COMMAND} -DINPUT=${CMAKE_CURRENT_SOURCE_DIR}/render/paraview_presets.json -DOUTPUT=${SV_PRESETS_C}
+          -DNAME=sv_paraview_presets_json -P ${CMAKE_CURRENT_SOURCE_DIR}/render/embed_file.cmake
+  DEPENDS render/paraview_presets.json render/embed_file.cmake VERBATIM)
+
+add_library(supervox_lib STATIC ${SV_PRESETS_C} volume/volume.c volume/volume_raw.c volume/volume_vti.c volume/volume_vdb.c volume/vdb_describe.c volume/volume_probe.c ${SV_MESH_SOURCES} ${SV_CELL_SOURCES} ${SV_LOCATE_SOURCES} ${SV_IO_SOURCES}
             ${SV_GEN_SOURCES} ${SV_PARTITION_SOURCES} ${SV_QUALITY_SOURCES} ${SV_PAR_SOURCES}
             ${SV_RESAMPLE_SOURCES} ${SV_STORE_SOURCES} ${SV_RENDER_SOURCES} ${SV_PIPELINE_SOURCES}
             ${SV_IMAGE_SOURCES})

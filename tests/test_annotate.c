@@ -185,6 +185,32 @@ int main(void)
   a.camera = NULL;
   CHECK(sv_image_annotate(img, W, H, 3, &a, tf, 0, 1) == SV_ERR_ARG && strstr(sv_last_error(), "camera"),
         "axes without a camera: %s", sv_last_error());
+  /* a categorical bar: a swatch a category (0 red, 1 green, 2 blue, stepwise), 2 at the top */
+  const double sx[3] = {0.5, 1.5, 3};
+  const float srgb[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1}, sop[3] = {0.5f, 0.5f, 0.5f};
+  sv_transfer *steps = NULL;
+  REQUIRE_OK(sv_transfer_create(sx, srgb, 3, sx, sop, 3, 1.0, 0, 2, &steps));
+  sv_transfer_set_color_space(steps, SV_COLOR_STEP);
+  sv_annotations_init(&a);
+  a.scalar_bar = 1;
+  a.categorical = 1;
+  float *cat = grey(3, 0.5f);
+  REQUIRE_OK(sv_image_annotate(cat, W, H, 3, &a, steps, 0, 2));
+  int seen[3] = {-1, -1, -1}, rows[3] = {0, 0, 0}; /* first row and row count of each colour */
+  const int col = W - 10 - 5;                    /* inside the bar: margin 10, width 10 at 240 rows */
+  for (int y = 0; y < H; ++y) {
+    const float *p = &cat[3 * (y * W + col)];
+    for (int k = 0; k < 3; ++k)
+      if (p[k] == 1 && p[(k + 1) % 3] == 0 && p[(k + 2) % 3] == 0) {
+        seen[k] = seen[k] < 0 ? y : seen[k];
+        ++rows[k];
+      }
+  }
+  CHECK(seen[2] >= 0 && seen[1] > seen[2] && seen[0] > seen[1] && abs(rows[0] - rows[2]) <= 1 && rows[1] > H / 8,
+        "swatches: blue from row %d (%d rows), green %d (%d), red %d (%d)", seen[2], rows[2], seen[1], rows[1], seen[0],
+        rows[0]);
+  free(cat);
+  sv_transfer_destroy(&steps);
   sv_annotations_init(&a);
   a.scalar_bar = 1;
 

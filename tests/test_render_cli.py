@@ -265,7 +265,7 @@ def main():
     for args, code, words in ((['--size', '0x5'], 2, '--size'), (['--size', '4294967305x9'], 2, '--size'),
                               (['--size', '9x9junk'], 2, '--size'), (['--reference', '--shade'], 2, '--reference'),
                               (['--ray-step', '1e-12'], 1, 'ray step'), (['--eye', '1,2,3'], 2, '--at'),
-                              (['--colormap', 'nosuch'], 2, 'viridis'), (['--colormap', 'virdis'], 2, 'did you mean viridis'),
+                              (['--colormap', 'nosuch'], 2, 'viridis'), (['--colormap', 'virdis'], 2, "did you mean 'viridis'"),
                               (['--rnage', '0,1'], 2, 'did you mean --range'), (['-o', 'x.bogus'], 2, 'no image format'),
                               (['--preset', 'missing.json'], 1, 'missing.json'),
                               (['--opacity', '0:0,1'], 2, 'value:opacity'),

@@ -109,6 +109,39 @@ SV_API sv_status sv_colormap(const char *name, const double **x, const float **r
 SV_API sv_color_space sv_colormap_space(const char *name);
 /* The i-th built-in colormap's name (0, 1, ...), NULL past the last. */
 SV_API const char *sv_colormap_name(int i);
+/* A ParaView colour map preset, as its JSON says it (ParaView's own presets and the files its
+ * colour map editor saves: a list of presets or one preset object). */
+typedef struct sv_preset {
+  double *cx;            /* RGBPoints: value, r, g, b */
+  float *rgb;
+  int nc;
+  double *ox;            /* Points: value, opacity, 0.5, 0.0 */
+  float *a;
+  int no;
+  sv_color_space space;  /* ColorSpace (RGB when absent; ParaView's "CIELAB" is Lab) */
+  float *indexed;        /* IndexedColors: r, g, b a category (a categorical map) */
+  int nindexed;
+  double *annotated;     /* Annotations' values (their labels are not kept), in the file's order */
+  int nannotated;
+} sv_preset;
+
+/* The preset of a file whose "Name" is name (NULL: the file's only one; SV_ERR_ARG listing its
+ * names when it holds several, or none of that name). SV_ERR_FORMAT naming the file and the
+ * entry for what is not a preset. */
+SV_API sv_status sv_preset_read(const char *path, const char *name, sv_preset *out);
+/* ParaView's preset of that name built into the library (its 17 default maps, the matplotlib
+ * ones, Turbo, Jet, Grayscale, ... and the categorical KAAMS, Brewer Qualitative, Spectrum, ...:
+ * values as ParaView 5.11 publishes them); SV_ERR_NOT_FOUND when none is. */
+SV_API sv_status sv_preset_builtin(const char *name, sv_preset *out);
+/* The i-th built-in preset's name (0, 1, ...), NULL past the last. */
+SV_API const char *sv_preset_builtin_name(int i);
+SV_API void sv_preset_free(sv_preset *p);
+/* The colour points of a categorical preset (nindexed > 0) over the values [lo, hi], for
+ * SV_COLOR_STEP: each annotated value, or without Annotations each integer in [lo, hi] (at most
+ * 65536), takes the next of its IndexedColors (cycling), a value the colour of the category
+ * nearest it (boundaries halfway between). Malloc'ed; SV_ERR_ARG for no categories in range. */
+SV_API sv_status sv_preset_categories(const sv_preset *p, double lo, double hi, double **cx, float **rgb, int *nc);
+
 /* ParaView's preset JSON (a list of presets or one preset object; RGBPoints as value, r, g, b;
  * Points as value, opacity, 0.5, 0.0), into malloc'ed arrays; either may come back empty. The
  * file's only preset: SV_ERR_ARG listing the names when it holds several. */

@@ -305,6 +305,36 @@ static void axes(const canvas *cv, FT_Face face, const sv_view *v, int size)
   }
 }
 
+/* A categorical bar: a swatch an integer of [lo, hi], the highest at the top, each its value's
+ * colour (the transfer function's at it) and its label at the left. */
+static void category_bar(const canvas *cv, FT_Face face, const sv_annotations *a, const sv_transfer *tf, double first,
+                         int count, int size)
+{
+  const int margin = size, bw = size > 8 ? size : 8, bh = cv->h / 2;
+  const int x0 = cv->w - margin - bw, y0 = (cv->h - bh) / 2, x1 = x0 + bw;
+  const int sh = bh / count > 2 ? bh / count : 2; /* swatch height, a pixel between swatches */
+  const float *t = a->text_rgb;
+  for (int i = 0; i < count; ++i) {
+    const double v = first + (count - 1 - i);
+    double rgb[3], sigma;
+    sv_transfer_eval(tf, v, rgb, &sigma);
+    const float c[3] = {(float)rgb[0], (float)rgb[1], (float)rgb[2]};
+    const int ys = y0 + i * sh;
+    fill_rect(cv, x0 - 1, ys - 1, x1 + 1, ys + sh, t); /* a frame round each */
+    fill_rect(cv, x0, ys, x1, ys + sh - 1, c);
+    char label[32];
+    snprintf(label, sizeof label, "%.10g", v);
+    if (sh >= size / 2 || i % ((size / 2 + sh - 1) / sh) == 0) /* labels that fit */
+      draw_text(cv, face, label, x0 - 4 - text_width(face, label), ys + sh / 2 + size / 3, t);
+  }
+  if (a->bar_title && *a->bar_title) {
+    const int tw = text_width(face, a->bar_title);
+    int x = x1 - tw;
+    x = x < 0 ? 0 : x;
+    draw_text(cv, face, a->bar_title, x, y0 - size / 2 - 2, t);
+  }
+}
+
 sv_status sv_image_annotate(float *pixels, int width, int height, int channels, const sv_annotations *a,
                             const sv_transfer *tf, double lo, double hi)
 {
@@ -351,8 +381,11 @@ sv_status sv_image_annotate(float *pixels, int width, int height, int channels, 
     } else
       st = sv_error(SV_ERR_EXTERNAL, "font %s: no %d-pixel size", font, small);
   }
+  const double first = ceil(lo), count = floor(hi) - first + 1;
   if (a->scalar_bar && st == SV_OK) {
-    if (set_size(face, small) == 0)
+    if (set_size(face, small) == 0 && a->categorical && count >= 1 && count <= 32)
+      category_bar(&cv, face, a, tf, first, (int)count, small);
+    else if (set_size(face, small) == 0)
       scalar_bar(&cv, face, a, tf, lo, hi, small);
     else
       st = sv_error(SV_ERR_EXTERNAL, "font %s: no %d-pixel size", font, small);

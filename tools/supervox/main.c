@@ -25,6 +25,7 @@ static const subcommand subcommands[] = {
   {"resample", cmd_resample, "resample a field into supervoxels with BONO trees, kept in the volume store", 0},
   {"render", cmd_render, "volume-render a field into images (PNG, EXR, TIFF), through the volume store", 1},
   {"serve", cmd_serve, "keep volumes resident and render them on request over HTTP, across MPI ranks", 1},
+  {"colormaps", cmd_colormaps, "list the colour maps --colormap takes, ParaView's presets among them", 0},
   {"compare", cmd_compare, "RMSE, PSNR and largest difference between two images, and a difference image", 0},
   {"export", cmd_export, "write a field as one OpenVDB grid (.vdb) for Blender, Houdini, ParaView", 0},
   {"store", cmd_store, "list, describe, verify and evict what the volume store holds", 0},

@@ -75,15 +75,24 @@ int view_parse(const char *cmd, const view_args *a, view *v)
   const double *cmx;
   const float *cmrgb;
   int cmn;
-  if (a->colormap && sv_colormap(a->colormap, &cmx, &cmrgb, &cmn) != SV_OK) {
-    const char *names[32];
-    int n = 0;
-    for (const char *name; n < 32 && (name = sv_colormap_name(n)); ++n)
-      names[n] = name;
-    const char *near = cli_closest(a->colormap, names, n);
-    cli_say("supervox %s: %s%s%s%s\n", cmd, sv_last_error(), near ? "; did you mean " : "", near ? near : "",
-            near ? "?" : "");
-    return 2;
+  sv_preset builtin;
+  if (a->colormap && sv_colormap(a->colormap, &cmx, &cmrgb, &cmn) != SV_OK) { /* else one of ParaView's by name */
+    if (sv_preset_builtin(a->colormap, &builtin) == SV_OK) {
+      v->categorical = builtin.nindexed > 0 && builtin.nc == 0;
+      sv_preset_free(&builtin);
+    } else {
+      const char *names[128];
+      int n = 0;
+      for (const char *name; n < 64 && (name = sv_colormap_name(n)); ++n)
+        names[n] = name;
+      for (int k = 0; n < 128 && (names[n] = sv_preset_builtin_name(k)); ++k)
+        ++n;
+      const char *near = cli_closest(a->colormap, names, n);
+      cli_say("supervox %s: no colormap '%s' (viridis, inferno, cool-to-warm, grayscale, rainbow, blue-to-red, or "
+              "one of ParaView's presets by its name: supervox colormaps lists them)%s%s%s\n",
+              cmd, a->colormap, near ? "; did you mean '" : "", near ? near : "", near ? "'?" : "");
+      return 2;
+    }
   }
   v->preset = a->preset;
   v->preset_name = a->preset_name;
@@ -110,15 +119,12 @@ int view_parse(const char *cmd, const view_args *a, view *v)
   }
   if (a->preset) { /* which preset of the file: a usage error before any work (a file that cannot be
                       read is a runtime one, said when it is read) */
-    double *px = NULL, *qx = NULL;
-    float *prgb = NULL, *qa = NULL;
-    int pn = 0, qn = 0;
-    const sv_status st =
-        sv_transfer_read_paraview_named(a->preset, a->preset_name, &px, &prgb, &pn, &qx, &qa, &qn, NULL);
-    free(px);
-    free(prgb);
-    free(qx);
-    free(qa);
+    sv_preset p;
+    const sv_status st = sv_preset_read(a->preset, a->preset_name, &p);
+    if (st == SV_OK) {
+      v->categorical = p.nindexed > 0 && p.nc == 0;
+      sv_preset_free(&p);
+    }
     if (st == SV_ERR_ARG) {
       cli_say("supervox %s: --preset %s\n", cmd, sv_last_error());
       return 2;
@@ -205,11 +211,35 @@ static sv_status make_transfer(const view *v, double unit, double lo, double hi,
   sv_color_space space = SV_COLOR_RGB;
   double *cx = NULL, *ox = NULL;
   float *crgb = NULL, *oa = NULL;
-  int nc = 0, no = 0;
+  int nc = 0, no = 0, categorical = 0;
   sv_status st = SV_OK;
-  if (preset)
-    st = sv_transfer_read_paraview_named(preset, v->preset_name, &cx, &crgb, &nc, &ox, &oa, &no, &space);
-  if (st == SV_OK && preset && !v->preset_absolute) {
+  const double *mx;
+  const float *mrgb;
+  int n;
+  sv_preset p = {0};
+  int have = 0; /* a preset: the file's, or ParaView's built-in by the colormap's name */
+  if (preset) {
+    st = sv_preset_read(preset, v->preset_name, &p);
+    have = st == SV_OK;
+  } else if (colormap && sv_colormap(colormap, &mx, &mrgb, &n) != SV_OK) {
+    st = sv_preset_builtin(colormap, &p);
+    have = st == SV_OK;
+  }
+  if (have) {
+    space = p.space;
+    ox = p.ox, oa = p.a, no = p.no;
+    p.ox = NULL, p.a = NULL;
+    if (p.nc == 0 && p.nindexed > 0) { /* categorical: the categories' own values, stepwise */
+      st = sv_preset_categories(&p, lo, hi, &cx, &crgb, &nc);
+      space = SV_COLOR_STEP;
+      categorical = 1;
+    } else {
+      cx = p.cx, crgb = p.rgb, nc = p.nc;
+      p.cx = NULL, p.rgb = NULL;
+    }
+    sv_preset_free(&p);
+  }
+  if (st == SV_OK && have && !categorical && !(preset && v->preset_absolute)) {
     rescale(cx, nc, lo, hi);
     rescale(ox, no, lo, hi);
   }
@@ -218,9 +248,6 @@ static sv_status make_transfer(const view *v, double unit, double lo, double hi,
     free(crgb);
     cx = NULL;
     crgb = NULL;
-    const double *mx;
-    const float *mrgb;
-    int n;
     st = sv_colormap(colormap, &mx, &mrgb, &n);
     space = sv_colormap_space(colormap);
     if (st == SV_OK && (cx = malloc(sizeof *cx * (size_t)n)) && (crgb = malloc(sizeof *crgb * 3 * (size_t)n))) {
@@ -239,13 +266,13 @@ static sv_status make_transfer(const view *v, double unit, double lo, double hi,
     oa = NULL;
     st = sv_parse_opacity(opacity, &ox, &oa, &no);
   }
-  if (st == SV_OK && no == 0) { /* ParaView's default: a ramp over the range */
+  if (st == SV_OK && no == 0) { /* ParaView's default: a ramp over the range (categories: all alike, half) */
     free(ox);
     free(oa);
     ox = malloc(2 * sizeof *ox);
     oa = malloc(2 * sizeof *oa);
     if (ox && oa) {
-      ox[0] = lo, ox[1] = hi, oa[0] = 0, oa[1] = 1;
+      ox[0] = lo, ox[1] = hi, oa[0] = categorical ? 0.5f : 0, oa[1] = categorical ? 0.5f : 1;
       no = 2;
     } else {
       st = sv_error(SV_ERR_NOMEM, "out of memory");
@@ -297,6 +324,7 @@ void view_annotations(const view *v, const char *field, const sv_camera *cam, co
   memcpy(out->bounds, bounds, sizeof out->bounds);
   out->title = v->title;
   out->scalar_bar = v->scalar_bar;
+  out->categorical = v->categorical;
   out->bar_title = v->bar_title ? v->bar_title : field;
   out->font = v->font;
   const float *bg = v->background, lum = 0.2126f * bg[0] + 0.7152f * bg[1] + 0.0722f * bg[2];

@@ -28,6 +28,7 @@ typedef struct view {
   int has_color_space; /* color_space given: it wins over the preset's */
   const char *title, *bar_title, *font; /* annotations (supervox/annotate.h) */
   int scalar_bar, time_label, outline, axes;
+  int categorical;     /* the colour map is categorical (IndexedColors): a bar of swatches */
   sv_color_space color_space;
   sv_render_options render;
 } view;
