@@ -4,7 +4,7 @@ set(SV_CORE_SOURCES core/status.c core/log.c core/alloc.c core/bytes.c core/atom
 set(SV_MESH_SOURCES mesh/scalar.c mesh/mesh.c mesh/mesh_merge.c)
 set(SV_CELL_SOURCES cell/shape.c cell/faces.c cell/locate.c)
 set(SV_LOCATE_SOURCES locate/bvh.c locate/locator.c)
-set(SV_IO_SOURCES io/vtk_cell_types.c io/vtk_cells.c io/decode.c io/binblock.c io/vtu_read.c
+set(SV_IO_SOURCES io/vtk_cell_types.c io/vtk_cells.c io/decode.c io/binblock.c io/structured.c io/vtu_read.c
     io/legacy_read.c io/read_common.c io/dataset.c io/vtu_write.c)
 set(SV_IO_LIBS EXPAT::EXPAT ZLIB::ZLIB PkgConfig::SODIUM PkgConfig::LZ4 PkgConfig::LZMA)
 

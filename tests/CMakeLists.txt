@@ -84,6 +84,9 @@ set_tests_properties(test_store_cli PROPERTIES TIMEOUT 600)
 add_test(NAME test_render_cli COMMAND ${SV_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_render_cli.py $<TARGET_FILE:supervox>
          ${CMAKE_CURRENT_BINARY_DIR}/render_cli_work)
 set_tests_properties(test_render_cli PROPERTIES TIMEOUT 600)
+# VTK image data and structured grids (.vti, .vts) written by VTK itself.
+add_test(NAME test_structured_cli COMMAND ${SV_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_structured_cli.py
+         $<TARGET_FILE:supervox> ${CMAKE_CURRENT_BINARY_DIR}/structured_cli_work)
 # Camera paths and movies (decoded back with FFmpeg).
 add_test(NAME test_animation COMMAND ${SV_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_animation.py $<TARGET_FILE:supervox>
          ${CMAKE_CURRENT_BINARY_DIR}/animation_work)

@@ -11,28 +11,9 @@ usage: test_animation.py SUPERVOX WORKDIR
 import json
 import os
 import shutil
-import subprocess
 import sys
 
-failures = []
-
-
-def check(cond, msg):
-    if not cond:
-        failures.append(msg)
-        print('FAIL', msg, file=sys.stderr)
-
-
-def run(*args, env=None):
-    return subprocess.run([str(a) for a in args], capture_output=True, text=True, env=env)
-
-
-def compare(sv, a, b):
-    r = run(sv, 'compare', a, b, '--json')
-    if r.returncode != 0:
-        check(False, 'compare %s %s: %s' % (a, b, r.stderr))
-        return {'rmse': 1, 'psnr': 0, 'max': 1}
-    return json.loads(r.stdout)
+from cli_util import check, compare, finish, run
 
 
 def probe(path):
@@ -171,10 +152,7 @@ def main():
     check(r.returncode == 2, 'a movie format nothing writes: ' + r.stderr)
 
     print('decoded against PNG frames: mp4 RMSE <= %.4f, webm <= %.4f' % (mp4_err, webm_err))
-    if failures:
-        print('%d failure(s)' % len(failures), file=sys.stderr)
-        sys.exit(1)
-    print('all checks passed')
+    finish()
 
 
 if __name__ == '__main__':

@@ -141,7 +141,34 @@ static void handmade(void)
          SV_OK, "");
   expect("not xml", "hello world", SV_ERR_FORMAT, "neither");
   expect("garbage xml", HEAD "<Piece NumberOfPoints=\"4\" NumberOfCells=\"1\"><Points><<<" TAIL, SV_ERR_FORMAT, "line");
-  expect("image data", "<VTKFile type=\"ImageData\"><ImageData/></VTKFile>", SV_ERR_UNSUPPORTED, "ImageData");
+  expect("rectilinear grid", "<VTKFile type=\"RectilinearGrid\"><RectilinearGrid/></VTKFile>", SV_ERR_UNSUPPORTED,
+         "RectilinearGrid");
+  expect("image data without pieces", "<VTKFile type=\"ImageData\"><ImageData/></VTKFile>", SV_ERR_FORMAT, "no <Piece>");
+  expect("image of no extent", "<VTKFile type=\"ImageData\"><ImageData><Piece/></ImageData></VTKFile>", SV_ERR_FORMAT,
+         "no extent");
+  expect("image extent of letters", "<VTKFile type=\"ImageData\"><ImageData><Piece Extent=\"0 1 a b 0 1\"/></ImageData></VTKFile>",
+         SV_ERR_FORMAT, "not six integers");
+  expect("image extent backwards", "<VTKFile type=\"ImageData\"><ImageData><Piece Extent=\"0 1 3 2 0 1\"/></ImageData></VTKFile>",
+         SV_ERR_FORMAT, "runs backwards");
+  expect("image of absurd extent",
+         "<VTKFile type=\"ImageData\"><ImageData><Piece Extent=\"0 100000 0 100000 0 100000\"/></ImageData></VTKFile>",
+         SV_ERR_FORMAT, "too large");
+  expect("image spacing zero", "<VTKFile type=\"ImageData\"><ImageData Spacing=\"1 0 1\"><Piece Extent=\"0 1 0 1 0 1\"/></ImageData></VTKFile>",
+         SV_ERR_FORMAT, "Spacing");
+  expect("image origin nan", "<VTKFile type=\"ImageData\"><ImageData Origin=\"0 nan 1\"><Piece Extent=\"0 1 0 1 0 1\"/></ImageData></VTKFile>",
+         SV_ERR_FORMAT, "Origin");
+  expect("image direction short", "<VTKFile type=\"ImageData\"><ImageData Direction=\"1 0 0\"><Piece Extent=\"0 1 0 1 0 1\"/></ImageData></VTKFile>",
+         SV_ERR_FORMAT, "Direction");
+  expect("an image of one cell", "<VTKFile type=\"ImageData\"><ImageData><Piece Extent=\"0 1 0 1 0 1\"/></ImageData></VTKFile>",
+         SV_OK, "");
+  expect("structured grid without points",
+         "<VTKFile type=\"StructuredGrid\"><StructuredGrid><Piece Extent=\"0 1 0 1 0 1\"/></StructuredGrid></VTKFile>",
+         SV_ERR_FORMAT, "no Points");
+  expect("structured grid, too few points",
+         "<VTKFile type=\"StructuredGrid\"><StructuredGrid><Piece Extent=\"0 1 0 1 0 1\"><Points>"
+         "<DataArray type=\"Float64\" NumberOfComponents=\"3\">0 0 0 1 0 0</DataArray></Points></Piece>"
+         "</StructuredGrid></VTKFile>",
+         SV_ERR_FORMAT, "expected 24");
   expect("id out of range", HEAD "<Piece NumberOfPoints=\"4\" NumberOfCells=\"1\">" PTS4 CELLS("0 1 2 9", "4", "10") "</Piece>" TAIL,
          SV_ERR_RANGE, "point id 9");
   expect("negative id", HEAD "<Piece NumberOfPoints=\"4\" NumberOfCells=\"1\">" PTS4 CELLS("0 1 -2 3", "4", "10") "</Piece>" TAIL,

@@ -1,7 +1,10 @@
 /* The readers against files VTK itself wrote (tests/fixtures, made by make_fixtures.py): every
- * encoding must give the same mesh, and the values of the formulas the fixtures were made with. */
+ * encoding must give the same mesh, and the values of the formulas the fixtures were made with;
+ * ImageData and StructuredGrid (.vti, .vts) as hexahedra whose points are where VTK put them
+ * and whose cells are VTK's, in VTK's order. */
 #include "supervox/io.h"
 #include "supervox/log.h"
+#include "supervox/quality.h"
 
 #include "test_util.h"
 
@@ -319,6 +322,75 @@ static void test_writer_escapes_and_big_ids(void)
   remove("escapes.vtu");
 }
 
+/* A .vti or .vts: every cell a right-handed hexahedron, 'linear' = 1 + 2x - 3y + 0.5z at our
+ * points (VTK computed it from its own), 'cell_id' our cell index, 'centre' our cell's centre. */
+static void check_structured(const char *name, int64_t npoints, int64_t ncells)
+{
+  sv_mesh *m = NULL;
+  const sv_status st = sv_mesh_read(path_of(name), NULL, &m);
+  CHECK(st == SV_OK, "%s: %s", name, sv_last_error());
+  if (st != SV_OK)
+    return;
+  CHECK(m->npoints == npoints && m->ncells == ncells, "%s: %lld points, %lld cells", name, (long long)m->npoints,
+        (long long)m->ncells);
+  const sv_array *lin = sv_mesh_find_array(m, "linear", SV_POINT_DATA), *id = sv_mesh_find_array(m, "cell_id", SV_CELL_DATA),
+                 *centre = sv_mesh_find_array(m, "centre", SV_CELL_DATA);
+  CHECK(lin && id && centre && centre->ncomp == 3, "%s: arrays linear, cell_id, centre", name);
+  if (!lin || !id || !centre) {
+    sv_mesh_destroy(&m);
+    return;
+  }
+  double worst = 0;
+  for (int64_t p = 0; p < m->npoints; ++p) {
+    const double *x = &m->points[3 * p];
+    worst = fmax(worst, fabs(sv_array_get(lin, p, 0) - (1 + 2 * x[0] - 3 * x[1] + 0.5 * x[2])));
+  }
+  CHECK(worst <= 1e-9 * (1 + 3 * Y0), "%s: linear off our points by %g", name, worst);
+  int hexes = 1, ids = 1;
+  double cworst = 0;
+  for (int64_t c = 0; c < m->ncells; ++c) {
+    hexes &= m->cell_types[c] == SV_HEXAHEDRON && m->cell_offsets[c + 1] - m->cell_offsets[c] == 8;
+    ids &= sv_array_get(id, c, 0) == (double)c;
+    for (int k = 0; k < 3; ++k) {
+      double mean = 0;
+      for (int v = 0; v < 8; ++v)
+        mean += m->points[3 * m->cell_conn[m->cell_offsets[c] + v] + k] / 8;
+      cworst = fmax(cworst, fabs(mean - sv_array_get(centre, c, k)));
+    }
+  }
+  CHECK(hexes && ids && cworst <= 1e-6, "%s: hexahedra %d, cell ids in order %d, centres off by %g", name, hexes, ids,
+        cworst);
+  sv_mesh_quality q;
+  REQUIRE_OK(sv_mesh_quality_compute(m, 1.0, &q));
+  const int h = sv_quality_type_index(SV_HEXAHEDRON);
+  CHECK(q.inverted[h] == 0 && q.zero_volume[h] == 0 && q.duplicate_points == 0 && q.nonmanifold_faces == 0,
+        "%s: %lld inverted, %lld flat, %lld duplicate points", name, (long long)q.inverted[h],
+        (long long)q.zero_volume[h], (long long)q.duplicate_points);
+  sv_mesh_destroy(&m);
+}
+
+static void test_structured(void)
+{
+  static const char *modes[] = {"ascii", "binary", "appended"};
+  for (int i = 0; i < 3; ++i) {
+    char name[64];
+    snprintf(name, sizeof name, "structured_%s.vti", modes[i]);
+    check_structured(name, 36, 12); /* extent 2..5 x -1..1 x 0..2 */
+    snprintf(name, sizeof name, "structured_%s.vts", modes[i]);
+    check_structured(name, 24, 6);
+  }
+  check_structured("structured_mirrored.vti", 36, 12); /* a reflecting Direction: cells right-handed */
+  sv_dataset *ds = NULL;
+  REQUIRE_OK(sv_dataset_open(path_of("structured_appended.vts"), NULL, &ds));
+  CHECK(!strcmp(sv_dataset_kind(ds), "vts") && sv_dataset_steps(ds) == 1, "a .vts dataset: %s", sv_dataset_kind(ds));
+  sv_dataset_destroy(&ds);
+  sv_mesh *m = NULL;
+  const sv_status st = sv_mesh_read(path_of("hostile/flat_image.vti"), NULL, &m);
+  CHECK(st == SV_ERR_UNSUPPORTED && strstr(sv_last_error(), "flat_image.vti") && strstr(sv_last_error(), "no 3D cells"),
+        "a 2D image: %s", sv_last_error());
+  sv_mesh_destroy(&m);
+}
+
 int main(void)
 {
   sv_log_set_level(SV_LOG_ERROR);
@@ -329,6 +401,7 @@ int main(void)
   test_skipped_kinds();
   test_pvtu();
   test_pvd();
+  test_structured();
   test_writer_roundtrip();
   test_writer_escapes_and_big_ids();
   cJSON_Delete(expected);

@@ -40,7 +40,7 @@ void sv_pieces_of_rank(int npieces, int rank, int nranks, int *first, int *count
 
 /* ---- format sniffing ---- */
 
-typedef enum file_kind { KIND_VTU, KIND_PVTU, KIND_PVD, KIND_LEGACY } file_kind;
+typedef enum file_kind { KIND_VTU, KIND_PVTU, KIND_PVD, KIND_LEGACY, KIND_VTI, KIND_VTS } file_kind;
 
 static sv_status sniff(const sv_bytes *src, file_kind *kind)
 {
@@ -72,13 +72,18 @@ static sv_status sniff(const sv_bytes *src, file_kind *kind)
   type[n] = '\0';
   if (strcmp(type, "UnstructuredGrid") == 0)
     *kind = KIND_VTU;
+  else if (strcmp(type, "ImageData") == 0)
+    *kind = KIND_VTI;
+  else if (strcmp(type, "StructuredGrid") == 0)
+    *kind = KIND_VTS;
   else if (strcmp(type, "PUnstructuredGrid") == 0)
     *kind = KIND_PVTU;
   else if (strcmp(type, "Collection") == 0)
     *kind = KIND_PVD;
   else
     return sv_error(SV_ERR_UNSUPPORTED, "%s: a VTK XML '%s' file; supervox reads UnstructuredGrid, "
-                    "PUnstructuredGrid and Collection (.vtu, .pvtu, .pvd)", src->name, type);
+                    "PUnstructuredGrid, ImageData, StructuredGrid and Collection (.vtu, .pvtu, .vti, .vts, .pvd)",
+                    src->name, type);
   return SV_OK;
 }
 
@@ -89,7 +94,8 @@ static sv_status read_mesh_bytes(const sv_bytes *src, const sv_read_options *o, 
   SV_CALL(sniff(src, &k));
   if (k == KIND_LEGACY)
     return sv_read_legacy(src, o, out);
-  SV_CHECK(k == KIND_VTU, SV_ERR_ARG, "%s: a collection, not a mesh file", src->name);
+  SV_CHECK(k == KIND_VTU || k == KIND_VTI || k == KIND_VTS, SV_ERR_ARG, "%s: a collection, not a mesh file",
+           src->name);
   return sv_read_vtu(src, o, out);
 }
 
@@ -482,7 +488,12 @@ sv_status sv_dataset_open(const char *path, const sv_read_options *o, sv_dataset
       free(e[i].file);
     free(e);
   } else if (st == SV_OK) {
-    snprintf(ds->kind, sizeof ds->kind, "%s", k == KIND_PVTU ? "pvtu" : k == KIND_LEGACY ? "vtk" : "vtu");
+    snprintf(ds->kind, sizeof ds->kind, "%s",
+             k == KIND_PVTU     ? "pvtu"
+             : k == KIND_LEGACY ? "vtk"
+             : k == KIND_VTI    ? "vti"
+             : k == KIND_VTS    ? "vts"
+                                : "vtu");
     st = SV_CALLOC(ds->steps, 1, "a time step");
     if (st == SV_OK) {
       ds->nsteps = 1;

@@ -1,4 +1,5 @@
-/* The VTK XML UnstructuredGrid reader.
+/* The VTK XML UnstructuredGrid reader, and of ImageData and StructuredGrid (.vti, .vts), whose
+ * cells become hexahedra (io/structured.h).
  *
  * expat parses the XML; inline data (ascii or base64) is decoded as its characters arrive.
  * For appended data the parser stops at <AppendedData>, whose binary bytes are not XML, and
@@ -7,6 +8,7 @@
  * the connectivity can be allocated exactly. */
 #include "io/binblock.h"
 #include "io/readers.h"
+#include "io/structured.h"
 #include "io/vtk_cells.h"
 
 #include "supervox/log.h"
@@ -14,6 +16,7 @@
 #include "core/alloc.h"
 
 #include <expat.h>
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -43,8 +46,13 @@ typedef struct da_decl {
   int done;
 } da_decl;
 
+/* What the file's grid is. */
+typedef enum grid_kind { GRID_UNSTRUCTURED, GRID_IMAGE, GRID_STRUCTURED } grid_kind;
+static const char *const GRID_NAMES[] = {"UnstructuredGrid", "ImageData", "StructuredGrid"};
+
 typedef struct vtu_piece {
   int64_t npoints, ncells;
+  int64_t extent[6]; /* structured grids: the piece's extent */
   long line;
   char global_ids[256];
   int has_points, has_conn, has_offsets, has_types;
@@ -60,6 +68,8 @@ typedef struct vtu_parser {
   char stack[MAX_DEPTH][24];
   /* <VTKFile> */
   int seen_file, seen_grid, swap, width;
+  grid_kind grid;
+  double origin[3], spacing[3], direction[9]; /* ImageData's */
   vtk_compressor comp;
   /* structure */
   vtu_piece *pieces;
@@ -122,8 +132,14 @@ static sv_status on_vtkfile(vtu_parser *p, const XML_Char **atts)
 {
   const char *type = attr(atts, "type");
   SV_CHECK(type, SV_ERR_FORMAT, "%s: <VTKFile> has no type", p->file);
-  SV_CHECK(strcmp(type, "UnstructuredGrid") == 0, SV_ERR_UNSUPPORTED,
-           "%s: a VTK XML '%s' file; supervox reads UnstructuredGrid", p->file, type);
+  int known = 0;
+  for (int g = 0; g < 3; ++g)
+    if (strcmp(type, GRID_NAMES[g]) == 0) {
+      p->grid = (grid_kind)g;
+      known = 1;
+    }
+  SV_CHECK(known, SV_ERR_UNSUPPORTED,
+           "%s: a VTK XML '%s' file; supervox reads UnstructuredGrid, ImageData and StructuredGrid", p->file, type);
   const char *order = attr(atts, "byte_order");
   const int little = 1 == *(const unsigned char *)&(const int){1};
   if (order && strcmp(order, "BigEndian") == 0)
@@ -144,6 +160,42 @@ static sv_status on_vtkfile(vtu_parser *p, const XML_Char **atts)
   return SV_OK;
 }
 
+/* n numbers of text (an attribute) into out; SV_ERR_FORMAT naming it otherwise. */
+static sv_status parse_numbers(vtu_parser *p, const char *text, const char *what, double *out, int n)
+{
+  const char *s = text;
+  for (int i = 0; s && i < n; ++i) {
+    char *end;
+    out[i] = strtod(s, &end);
+    SV_CHECK(end != s && isfinite(out[i]), SV_ERR_FORMAT, "%s: line %ld: %s '%s' is not %d finite numbers", p->file,
+             line_of(p), what, text, n);
+    s = end;
+  }
+  while (s && (*s == ' ' || *s == '\t' || *s == '\n' || *s == '\r'))
+    ++s;
+  SV_CHECK(s && *s == '\0', SV_ERR_FORMAT, "%s: line %ld: %s '%s' is not %d finite numbers", p->file, line_of(p),
+           what, text ? text : "(missing)", n);
+  return SV_OK;
+}
+
+/* <ImageData Origin Spacing Direction>: where its points are. */
+static sv_status on_image(vtu_parser *p, const XML_Char **atts)
+{
+  static const double identity[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1};
+  memcpy(p->direction, identity, sizeof identity);
+  p->spacing[0] = p->spacing[1] = p->spacing[2] = 1;
+  const char *o = attr(atts, "Origin"), *sp = attr(atts, "Spacing"), *dir = attr(atts, "Direction");
+  if (o)
+    SV_CALL(parse_numbers(p, o, "Origin", p->origin, 3));
+  if (sp)
+    SV_CALL(parse_numbers(p, sp, "Spacing", p->spacing, 3));
+  if (dir)
+    SV_CALL(parse_numbers(p, dir, "Direction", p->direction, 9));
+  for (int d = 0; d < 3; ++d)
+    SV_CHECK(p->spacing[d] != 0, SV_ERR_FORMAT, "%s: line %ld: Spacing '%s' has a zero", p->file, line_of(p), sp);
+  return SV_OK;
+}
+
 static sv_status on_piece(vtu_parser *p, const XML_Char **atts)
 {
   SV_CHECK(p->npieces < 1 << 20, SV_ERR_FORMAT, "%s: too many pieces", p->file);
@@ -151,8 +203,21 @@ static sv_status on_piece(vtu_parser *p, const XML_Char **atts)
   vtu_piece *pc = &p->pieces[p->npieces];
   memset(pc, 0, sizeof *pc);
   pc->line = line_of(p);
-  SV_CALL(parse_count(p, attr(atts, "NumberOfPoints"), "NumberOfPoints", &pc->npoints));
-  SV_CALL(parse_count(p, attr(atts, "NumberOfCells"), "NumberOfCells", &pc->ncells));
+  if (p->grid == GRID_UNSTRUCTURED) {
+    SV_CALL(parse_count(p, attr(atts, "NumberOfPoints"), "NumberOfPoints", &pc->npoints));
+    SV_CALL(parse_count(p, attr(atts, "NumberOfCells"), "NumberOfCells", &pc->ncells));
+  } else { /* the extent says both */
+    char what[64];
+    snprintf(what, sizeof what, "line %ld: Piece", pc->line);
+    SV_CALL(sv_structured_extent(attr(atts, "Extent"), p->file, what, pc->extent));
+    const int64_t np = sv_structured_points(pc->extent);
+    /* every point takes at least one byte somewhere (an image's points none: its values do) */
+    SV_CHECK(np <= p->src->size * (int64_t)SV_MAX_COMPRESSION_RATIO, SV_ERR_FORMAT,
+             "%s: line %ld: an extent of %lld points is more than a %lld-byte file can hold", p->file, pc->line,
+             (long long)np, (long long)p->src->size);
+    pc->npoints = np;
+    pc->ncells = sv_structured_cells(pc->extent);
+  }
   p->npieces++;
   return SV_OK;
 }
@@ -395,9 +460,11 @@ static void XMLCALL on_start(void *user, const XML_Char *name, const XML_Char **
   }
   if (strcmp(name, "VTKFile") == 0 && p->depth == 0)
     st = on_vtkfile(p, atts);
-  else if (strcmp(name, "UnstructuredGrid") == 0 && p->depth == 1)
+  else if (p->depth == 1 && p->seen_file && strcmp(name, GRID_NAMES[p->grid]) == 0) {
     p->seen_grid = 1;
-  else if (strcmp(name, "Piece") == 0 && strcmp(parent(p, 1), "UnstructuredGrid") == 0)
+    if (p->grid == GRID_IMAGE)
+      st = on_image(p, atts);
+  } else if (strcmp(name, "Piece") == 0 && p->depth == 2 && strcmp(parent(p, 1), GRID_NAMES[p->grid]) == 0)
     st = on_piece(p, atts);
   else if (strcmp(name, "DataArray") == 0) {
     if (p->inline_active) {
@@ -557,20 +624,27 @@ static sv_status build_piece(vtu_parser *p, int k, sv_mesh **out)
   sv_status st = SV_OK;
   da_decl *pts = find_decl(p, k, ROLE_POINTS), *conn = find_decl(p, k, ROLE_CONN),
           *off = find_decl(p, k, ROLE_OFFSETS), *typ = find_decl(p, k, ROLE_TYPES);
-  SV_CHECK(pc->npoints == 0 || (pts && pts->done), SV_ERR_FORMAT,
+  SV_CHECK(pc->npoints == 0 || (pts && pts->done) || p->grid == GRID_IMAGE, SV_ERR_FORMAT,
            "%s: line %ld: piece %d has %lld points but no Points array", p->file, pc->line, k,
            (long long)pc->npoints);
-  if (pc->ncells > 0)
-    SV_CHECK(conn && conn->done && off && off->done && typ && typ->done, SV_ERR_FORMAT,
-             "%s: line %ld: piece %d has %lld cells but lacks its connectivity, offsets or types",
-             p->file, pc->line, k, (long long)pc->ncells);
   SV_CALL(sv_mesh_create(&m));
-  m->npoints = pc->npoints;
-  if (pts) {
-    m->points = pts->data;
-    pts->data = NULL;
+  if (p->grid == GRID_IMAGE) { /* an image's points from its origin, spacing and direction */
+    SV_TRY(st, sv_structured_image_points(pc->extent, p->origin, p->spacing, p->direction, m), fail);
+  } else {
+    m->npoints = pc->npoints;
+    if (pts) {
+      m->points = pts->data;
+      pts->data = NULL;
+    }
   }
-  if (pc->ncells > 0) {
+  if (p->grid != GRID_UNSTRUCTURED) { /* a structured grid's cells: hexahedra from its extent */
+    const int mirrored = p->grid == GRID_IMAGE ? sv_structured_image_mirrored(p->spacing, p->direction)
+                                               : m->points && sv_structured_grid_mirrored(pc->extent, m->points);
+    SV_TRY(st, sv_structured_hexahedra(pc->extent, mirrored, m), fail);
+  } else if (pc->ncells > 0) {
+    SV_TRY_CHECK(st, conn && conn->done && off && off->done && typ && typ->done, fail, SV_ERR_FORMAT,
+                 "%s: line %ld: piece %d has %lld cells but lacks its connectivity, offsets or types", p->file,
+                 pc->line, k, (long long)pc->ncells);
     m->ncells = pc->ncells;
     m->cell_offsets = off->data;
     off->data = NULL;
@@ -654,7 +728,7 @@ static sv_status parse_xml(vtu_parser *p)
     st = p->status;
   if (st == SV_OK) {
     SV_TRY_CHECK(st, p->seen_file && p->seen_grid, done, SV_ERR_FORMAT,
-                 "%s: no <VTKFile type=\"UnstructuredGrid\"> with an <UnstructuredGrid>", p->file);
+                 "%s: no <VTKFile type=\"%s\"> with an <%s>", p->file, GRID_NAMES[p->grid], GRID_NAMES[p->grid]);
   }
 done:
   if (p->inline_active) {
