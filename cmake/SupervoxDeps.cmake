@@ -9,6 +9,14 @@ pkg_check_modules(LZ4 REQUIRED IMPORTED_TARGET liblz4)
 pkg_check_modules(LZMA REQUIRED IMPORTED_TARGET liblzma)
 pkg_check_modules(CJSON REQUIRED IMPORTED_TARGET libcjson)
 pkg_check_modules(XXHASH REQUIRED IMPORTED_TARGET libxxhash)
+# Debian's libexodusii-dev: a static libexoIIv2c over netCDF (libnetcdf-dev), no package files.
+find_path(EXODUS_INCLUDE_DIR exodusII.h REQUIRED)
+find_library(EXODUS_LIBRARY exoIIv2c REQUIRED)
+pkg_check_modules(NETCDF REQUIRED IMPORTED_TARGET netcdf)
+add_library(EXODUS::EXODUS UNKNOWN IMPORTED)
+set_target_properties(EXODUS::EXODUS PROPERTIES IMPORTED_LOCATION "${EXODUS_LIBRARY}"
+                      INTERFACE_INCLUDE_DIRECTORIES "${EXODUS_INCLUDE_DIR}"
+                      INTERFACE_LINK_LIBRARIES PkgConfig::NETCDF)
 
 if(NOT SV_FUZZ)
   find_package(MPI REQUIRED COMPONENTS C)

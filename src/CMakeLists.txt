@@ -4,9 +4,9 @@ set(SV_CORE_SOURCES core/status.c core/log.c core/alloc.c core/bytes.c core/atom
 set(SV_MESH_SOURCES mesh/scalar.c mesh/mesh.c mesh/mesh_merge.c)
 set(SV_CELL_SOURCES cell/shape.c cell/faces.c cell/locate.c)
 set(SV_LOCATE_SOURCES locate/bvh.c locate/locator.c)
-set(SV_IO_SOURCES io/vtk_cell_types.c io/vtk_cells.c io/decode.c io/binblock.c io/structured.c io/vtu_read.c
+set(SV_IO_SOURCES io/vtk_cell_types.c io/vtk_cells.c io/decode.c io/binblock.c io/structured.c io/vtu_read.c io/exodus_read.c
     io/legacy_read.c io/read_common.c io/dataset.c io/vtu_write.c)
-set(SV_IO_LIBS EXPAT::EXPAT ZLIB::ZLIB PkgConfig::SODIUM PkgConfig::LZ4 PkgConfig::LZMA)
+set(SV_IO_LIBS EXPAT::EXPAT ZLIB::ZLIB PkgConfig::SODIUM PkgConfig::LZ4 PkgConfig::LZMA EXODUS::EXODUS)
 
 add_library(sv_core STATIC ${SV_CORE_SOURCES})
 target_include_directories(sv_core PUBLIC ${PROJECT_SOURCE_DIR}/include ${CMAKE_CURRENT_SOURCE_DIR})

@@ -34,6 +34,7 @@ sv_test(test_vdbwrap)
 sv_test(test_image)
 sv_test(test_annotate)
 sv_test(test_camera_path)
+sv_test(test_exodus)
 target_compile_definitions(test_image PRIVATE SV_TEST_MODULE_BUILD_DIR="${SV_MODULE_BUILD_DIR}")
 
 # MPI tests: the same program at several rank counts (oversubscribed beyond the 2 cores).
@@ -76,6 +77,9 @@ set_tests_properties(test_realdata_resample PROPERTIES SKIP_RETURN_CODE 77 TIMEO
 add_test(NAME test_realdata_render COMMAND ${SV_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_realdata.py
          $<TARGET_FILE:supervox> ${SV_REALDATA} render ${CMAKE_CURRENT_BINARY_DIR}/realdata_render)
 set_tests_properties(test_realdata_render PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
+add_test(NAME test_realdata_exodus COMMAND ${SV_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_realdata.py
+         $<TARGET_FILE:supervox> ${SV_REALDATA} exodus ${CMAKE_CURRENT_BINARY_DIR}/realdata_exodus)
+set_tests_properties(test_realdata_exodus PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
 
 # The volume store and .vdb export/import through the command, checked with vdb_print and pyopenvdb.
 add_test(NAME test_store_cli COMMAND ${SV_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_store_cli.py $<TARGET_FILE:supervox>

@@ -6,9 +6,11 @@
    non-manifold faces) as its meta.json records them.
 2. `supervox probe` agrees with VTK's own vtkProbeFilter at random points.
 3. `supervox resample` agrees with vtkResampleToImage on the same lattice.
+4. (exodus) the Exodus II originals read directly (libexodusii) are the meshes VTK's Exodus
+   reader made of them: counts, cell types, bounds, no inverted cell, and the same picture.
 Every disagreement must have a reason VTK's own cell evaluation confirms.
 
-usage: test_realdata.py SUPERVOX REALDATA [info|probe|resample WORKDIR]
+usage: test_realdata.py SUPERVOX REALDATA [info|probe|resample|render|exodus WORKDIR]
 """
 import json
 import math
@@ -398,6 +400,47 @@ def check_render(sv, root, work):
     return found
 
 
+EXODUS = [('exodus_fs8_wedges', 'mesh_fs8.exo', 'ObjectId'), ('pylith_ridgecrest3d', '3D_Ridgecrest_mesh_tri.exo', None),
+          ('vtk_disk_out_ref', 'disk_out_ref.ex2', 'Temp')]
+
+
+def check_exodus(sv, root, work):
+    os.makedirs(work, exist_ok=True)
+    found = 0
+    for name, orig, field in EXODUS:
+        exo, vtu = os.path.join(root, name, 'orig', orig), os.path.join(root, name, name + '.vtu')
+        if not (os.path.exists(exo) and os.path.exists(vtu)):
+            continue
+        found += 1
+        a, b = info(sv, exo), info(sv, vtu)
+        if not a or not b:
+            continue
+        for key in ('points', 'cells', 'cell_types'):
+            if a.get(key) != b.get(key):
+                fail('%s: %s %s from the Exodus file, %s from VTK\'s reading of it' % (orig, key, a.get(key), b.get(key)))
+        if any(not close(x, y, 1e-7) for x, y in zip(a['bounds'], b['bounds'])):
+            fail('%s: bounds %s, VTK %s' % (orig, a['bounds'], b['bounds']))
+        q = a.get('quality', {})
+        inverted, flat = q.get('inverted', {}).get('total', 1), q.get('zero_volume', {}).get('total', 1)
+        if inverted or flat:
+            fail('%s: %s inverted, %s flat cells' % (orig, inverted, flat))
+        if field:
+            imgs = []
+            for src in (exo, vtu):
+                img = os.path.join(work, '%s_%s.png' % (name, 'exo' if src == exo else 'vtu'))
+                r = subprocess.run([sv, 'render', src, '--field', field, '--size', '64x48', '--resolution', '48',
+                                    '--no-store', '-o', img], capture_output=True, text=True)
+                if r.returncode:
+                    fail('%s: render failed: %s' % (src, r.stderr))
+                imgs.append(img)
+            c = subprocess.run([sv, 'compare', imgs[0], imgs[1], '--json'], capture_output=True, text=True)
+            worst = json.loads(c.stdout)['max'] if c.returncode == 0 else 1
+            print('%-26s %-28s %s: picture within %.4f of VTK\'s reading' % (name, orig, field, worst), file=sys.stderr)
+            if worst > 1 / 255:
+                fail('%s: the picture of %s differs from the .vtu\'s by %g' % (orig, field, worst))
+    return found
+
+
 def img_source(reader):
     return reader.GetOutput()
 
@@ -414,6 +457,8 @@ def main():
         n = check_probe(sv, root)
     elif what == 'render':
         n = check_render(sv, root, sys.argv[4] if len(sys.argv) > 4 else '/tmp/sv_render')
+    elif what == 'exodus':
+        n = check_exodus(sv, root, sys.argv[4] if len(sys.argv) > 4 else '/tmp/sv_exodus')
     else:
         n = check_resample(sv, root, sys.argv[4] if len(sys.argv) > 4 else '/tmp/sv_resample')
     if n == 0:

@@ -1,4 +1,5 @@
-/* Datasets: one mesh file, a .pvtu of pieces, or a .pvd time series of either.
+/* Datasets: one mesh file, a .pvtu of pieces, a .pvd time series of either, or an Exodus II file
+ * (its time steps the dataset's).
  * Opening parses only the small collection files; meshes are read on demand. */
 #include "io/readers.h"
 
@@ -18,6 +19,7 @@ typedef struct ds_step {
   double time;
   int npieces;
   char **paths;
+  int file_step; /* the step within each piece's file (an Exodus file's time steps), else 0 */
 } ds_step;
 
 struct sv_dataset {
@@ -40,7 +42,7 @@ void sv_pieces_of_rank(int npieces, int rank, int nranks, int *first, int *count
 
 /* ---- format sniffing ---- */
 
-typedef enum file_kind { KIND_VTU, KIND_PVTU, KIND_PVD, KIND_LEGACY, KIND_VTI, KIND_VTS } file_kind;
+typedef enum file_kind { KIND_VTU, KIND_PVTU, KIND_PVD, KIND_LEGACY, KIND_VTI, KIND_VTS, KIND_EXODUS } file_kind;
 
 static sv_status sniff(const sv_bytes *src, file_kind *kind)
 {
@@ -53,6 +55,10 @@ static sv_status sniff(const sv_bytes *src, file_kind *kind)
       head[i] = ' ';
   if (strncmp(head, "# vtk DataFile", 14) == 0) {
     *kind = KIND_LEGACY;
+    return SV_OK;
+  }
+  if (sv_is_exodus_header((const unsigned char *)head, got)) {
+    *kind = KIND_EXODUS;
     return SV_OK;
   }
   const char *tag = strstr(head, "<VTKFile");
@@ -94,6 +100,8 @@ static sv_status read_mesh_bytes(const sv_bytes *src, const sv_read_options *o, 
   SV_CALL(sniff(src, &k));
   if (k == KIND_LEGACY)
     return sv_read_legacy(src, o, out);
+  SV_CHECK(k != KIND_EXODUS, SV_ERR_UNSUPPORTED, "%s: an Exodus II file is read from its path, not from memory",
+           src->name);
   SV_CHECK(k == KIND_VTU || k == KIND_VTI || k == KIND_VTS, SV_ERR_ARG, "%s: a collection, not a mesh file",
            src->name);
   return sv_read_vtu(src, o, out);
@@ -463,7 +471,23 @@ sv_status sv_dataset_open(const char *path, const sv_read_options *o, sv_dataset
     src_open = 1;
   if (st == SV_OK)
     st = sniff(&src, &k);
-  if (st == SV_OK && k == KIND_PVD) {
+  if (st == SV_OK && k == KIND_EXODUS) { /* one file, its own time steps */
+    snprintf(ds->kind, sizeof ds->kind, "exo");
+    double *times = NULL;
+    int n = 0;
+    st = sv_exodus_times(path, &n, &times);
+    if (st == SV_OK)
+      st = SV_CALLOC(ds->steps, (size_t)n, "time steps");
+    for (int i = 0; st == SV_OK && i < n; ++i) {
+      ds->steps[i] = (ds_step){.time = times[i], .file_step = i};
+      ds->nsteps = i + 1;
+      char *copy = NULL;
+      st = sv_strdup(&copy, path);
+      if (st == SV_OK && (st = step_add_path(&ds->steps[i], copy)) != SV_OK)
+        free(copy);
+    }
+    free(times);
+  } else if (st == SV_OK && k == KIND_PVD) {
     snprintf(ds->kind, sizeof ds->kind, "pvd");
     coll_entry *e = NULL;
     int n = 0;
@@ -560,11 +584,18 @@ int sv_dataset_uses_file(const sv_dataset *ds, const char *path)
   return 0;
 }
 
-static sv_status read_piece_file(const char *path, const sv_read_options *o, sv_mesh **out)
+static sv_status read_piece_file(const char *path, int file_step, const sv_read_options *o, sv_mesh **out)
 {
   sv_bytes src;
   SV_CALL(sv_bytes_open_file(&src, path));
-  sv_status st = read_mesh_bytes(&src, o, out);
+  file_kind k;
+  sv_status st = sniff(&src, &k);
+  if (st == SV_OK && k == KIND_EXODUS) {
+    sv_bytes_close(&src);
+    return sv_read_exodus(path, file_step, o, out);
+  }
+  if (st == SV_OK)
+    st = read_mesh_bytes(&src, o, out);
   sv_bytes_close(&src);
   return st;
 }
@@ -599,7 +630,7 @@ sv_status sv_dataset_read(const sv_dataset *ds, int step, const sv_read_options 
   if (st == SV_OK) {
 #pragma omp parallel for schedule(dynamic, 1) if (n > 1)
     for (int i = 0; i < n; ++i) {
-      sv_status r = read_piece_file(s->paths[which[i]], o, &meshes[i]);
+      sv_status r = read_piece_file(s->paths[which[i]], s->file_step, o, &meshes[i]);
       if (r != SV_OK) {
 #pragma omp critical(sv_dataset_read_error)
         if (err.code == SV_OK)
@@ -624,7 +655,7 @@ sv_status sv_dataset_read(const sv_dataset *ds, int step, const sv_read_options 
       }
     }
   }
-  if (st == SV_OK && !strcmp(ds->kind, "pvd")) {
+  if (st == SV_OK && (!strcmp(ds->kind, "pvd") || !strcmp(ds->kind, "exo"))) {
     (*out)->time = s->time;
     (*out)->has_time = 1;
   }

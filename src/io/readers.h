@@ -10,6 +10,14 @@ sv_status sv_read_vtu(const sv_bytes *src, const sv_read_options *o, sv_mesh **o
 /* Legacy VTK UNSTRUCTURED_GRID. */
 sv_status sv_read_legacy(const sv_bytes *src, const sv_read_options *o, sv_mesh **out);
 
+/* Exodus II through libexodusii (a file on disk: it opens it itself). Step 0 when the file has
+ * no time steps. */
+sv_status sv_read_exodus(const char *path, int step, const sv_read_options *o, sv_mesh **out);
+/* The file's time steps (at least 1; times malloc'ed, 0 for a file without any). */
+sv_status sv_exodus_times(const char *path, int *nsteps, double **times);
+/* 1 if these first bytes are a netCDF file's (Exodus II is netCDF). */
+int sv_is_exodus_header(const unsigned char *head, size_t n);
+
 /* 1 if name is among the arrays o asks for (always for ghost and global-id arrays). */
 int sv_read_wants_array(const sv_read_options *o, const char *name);
 

@@ -283,7 +283,7 @@ int cmd_info(int argc, char **argv)
     {0},
   };
   const cli_command cmd = {"info", "FILE [options]",
-                           "Describe a mesh (.vtu, .vti, .vts, .pvtu, .pvd, .vtk): points, cells by type, arrays with "
+                           "Describe a mesh (.vtu, .vti, .vts, .pvtu, .pvd, .vtk, .exo): points, cells by type, arrays with "
                            "their ranges, bounds, time steps, and quality.",
                            "A .pvtu or .pvd describes the whole dataset: all pieces merged (duplicate ghost "
                            "cells dropped), array ranges over every time step.",
