@@ -140,6 +140,14 @@ def main():
     r = run(sv, *base, '--camera-path', 'eye=0.5,0.5,5 at=0.5,0.5,0.5', '-o', 'bad.png')
     check(r.returncode == 2 and 'frame 0' in r.stderr and not os.path.exists('bad.png'),
           'a path whose camera looks along up: ' + r.stderr)
+    r = run(sv, *base, '--camera-path', 'eye=3,0,1; eye=1e12,0,1', '--frames', 3, '-o', 'far.png')
+    check(r.returncode == 2 and 'of 3' in r.stderr and 'diagonal' in r.stderr and not os.path.exists('far_0000.png'),
+          'a path whose eye goes beyond what rays resolve: ' + r.stderr)
+    with open('mixed.json', 'w') as f:
+        f.write('{"datasets": [{"file": "box.vtu", "field": "smooth", "images": [{"output": "m.png", '
+                '"camera_path": [{"fov": 30}, 5]}]}]}')
+    r = run(sv, 'render', 'mixed.json')
+    check(r.returncode == 2 and 'camera_path' in r.stderr, 'key frames mixed with a number: ' + r.stderr)
     r = run(sv, *base, '--reference', '-o', 'ref.mp4')
     check(r.returncode == 2 and 'not movies' in r.stderr, 'a reference movie: ' + r.stderr)
     with open('kept.mp4', 'wb') as f:

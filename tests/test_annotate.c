@@ -159,6 +159,17 @@ int main(void)
   CHECK(sv_image_annotate(ol, W, H, 3, &a, tf, 0, 1) == SV_OK, "outline from inside: %s", sv_last_error());
   free(ol);
 
+  /* a box projected absurdly large (a billionth of a unit high): nothing of it on the image but
+   * clipped edges, drawn at once (the pixels are the image's, not the segment's) */
+  const sv_camera tiny = {{0.3, 0.2, 10}, {0.3, 0.2, 0}, {0, 1, 0}, 30, 1e-9, W, H};
+  sv_annotations_init(&a);
+  a.outline = 1;
+  a.camera = &tiny;
+  memcpy(a.bounds, box3, sizeof box3);
+  ol = grey(3, 0);
+  CHECK(sv_image_annotate(ol, W, H, 3, &a, tf, 0, 1) == SV_OK, "an outline far off the image: %s", sv_last_error());
+  free(ol);
+
   /* axes from +z with y up: x (red) points right, y (yellow) up, z at the eye (a point) */
   sv_annotations_init(&a);
   a.axes = 1;

@@ -90,7 +90,10 @@ int main(void)
   parse_fails("eye=1,2,3 ; eye=1,2,x", "key 2: eye must be X,Y,Z");
   parse_fails("eye=1,2,3,4", "eye must be X,Y,Z");
   parse_fails("eye=1,2,nan", "eye must be X,Y,Z");
-  parse_fails("eye=1,2,3 fov=180", "fov 180 is not in (0, 180)");
+  parse_fails("eye=1,2,3 fov=180", "fov 180 is not in [0.01, 179]");
+  parse_fails("eye=1,2,3 fov=1e-9", "fov 1e-09 is not in [0.01, 179]");
+  parse_fails("t=-1e308 eye=1,2,3; t=1e308 eye=3,2,1", "is no span");
+  parse_fails("t=0 eye=1,2,3; t=1e-320 eye=3,2,1; t=1 eye=1,1,1", "too close to key 1's");
   parse_fails("eye=1,2,3 zoom=2", "unknown item 'zoom'");
   parse_fails("eye", "not name=value");
   parse_fails("eye=1,2,3 eye=1,2,3", "eye given twice");

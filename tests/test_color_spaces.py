@@ -256,6 +256,19 @@ def main():
         each = [float(np.mean(n)) for n in near]
         check(len(cover) > 1000 and share >= 0.97 and min(each) > 0.02,
               'region: %d opaque pixels, %.3f of them a category\'s colour, shares %s' % (len(cover), share, each))
+    # categories the ray caster's table cannot tell apart: a usage error, before any work
+    r = run(sv, 'render', 'box.vtu', '-f', 'region', '--colormap', 'Brewer Qualitative Set1', '--range', '0,5000',
+            '-o', 'x.png')
+    check(r.returncode == 2 and '5001 integers (1 to 1024)' in r.stderr, 'a categorical map of 5001 values: ' + r.stderr)
+    # an opacity-only preset takes its colours from --colormap, ParaView's names included
+    with open('op.json', 'w') as f:
+        json.dump({'Points': [-1, 0, 0.5, 0, 1, 0.8, 0.5, 0]}, f)
+    plain = [a for a in base if a not in ('--opacity', '-1:0.5,1:0.5')]
+    r1 = run(sv, *plain, '--preset', 'op.json', '--colormap', 'Viridis (matplotlib)', '-o', 'op_vir.png')
+    r2 = run(sv, *plain, '--opacity', '-1:0,1:0.8', '--colormap', 'Viridis (matplotlib)', '-o', 'vir_op.png')
+    c = compare(sv, 'op_vir.png', 'vir_op.png')
+    check(r1.returncode == 0 and r2.returncode == 0 and c['max'] <= 1 / 255,
+          'an opacity-only preset with a ParaView colormap: %s %s %s' % (c, r1.stderr, r2.stderr))
     r = run(sv, *base, '--preset', 'ctw_Bogus.json', '-o', 'x.png')
     check(r.returncode == 1 and 'ColorSpace' in r.stderr and 'Bogus' in r.stderr, 'a bad ColorSpace: ' + r.stderr)
     r = run(sv, *base, '--color-space', 'CMYK', '-o', 'x.png')

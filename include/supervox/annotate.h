@@ -22,7 +22,9 @@ typedef struct sv_annotations {
   int axes;               /* an axes triad at the bottom left, turned as the camera sees x, y, z */
   const sv_camera *camera;/* the frame's camera: needed by outline and axes */
   double bounds[6];       /* xmin, xmax, ymin, ymax, zmin, zmax: the outline's box */
-  int categorical;        /* the bar as swatches, one an integer of the range (up to 32; else continuous) */
+  int categorical;        /* the bar as swatches, one a category (up to 32; else continuous): */
+  const double *categories; /* the categories' values, increasing; NULL: every integer of the range */
+  int ncategories;
 } sv_annotations;
 
 #define SV_DEFAULT_FONT "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf"

@@ -31,9 +31,9 @@ typedef struct sv_camera_path {
 } sv_camera_path;
 
 /* Key frames from text: keys separated by ';', each of "name=value" items separated by spaces,
- * names t, eye, at, up (X,Y,Z) and fov (degrees), e.g. "eye=3,0,1 at=0,0,0; eye=0,3,1 fov=40".
- * At least one key; t on every key or none, increasing. SV_ERR_ARG naming the key and the item
- * otherwise. */
+ * names t, eye, at, up (X,Y,Z) and fov (degrees, 0.01 to 179), e.g. "eye=3,0,1 at=0,0,0;
+ * eye=0,3,1 fov=40". At least one key; t on every key or none, increasing (each step at least a
+ * billionth of the span). SV_ERR_ARG naming the key and the item otherwise. */
 SV_API sv_status sv_camera_path_parse(const char *text, sv_camera_path *out);
 SV_API void sv_camera_path_free(sv_camera_path *p);
 /* The camera at s in [0, 1] along the path (0: the first key, 1: the last), the parts no key

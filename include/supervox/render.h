@@ -136,10 +136,15 @@ SV_API sv_status sv_preset_builtin(const char *name, sv_preset *out);
 /* The i-th built-in preset's name (0, 1, ...), NULL past the last. */
 SV_API const char *sv_preset_builtin_name(int i);
 SV_API void sv_preset_free(sv_preset *p);
+/* The most categories a categorical map has: the ray caster's table (4096 entries over the
+ * range) gives each at least 4, so a category's colour is its own but within an entry of a
+ * boundary, where the table interpolates. */
+#define SV_MAX_CATEGORIES 1024
 /* The colour points of a categorical preset (nindexed > 0) over the values [lo, hi], for
  * SV_COLOR_STEP: each annotated value, or without Annotations each integer in [lo, hi] (at most
- * 65536), takes the next of its IndexedColors (cycling), a value the colour of the category
- * nearest it (boundaries halfway between). Malloc'ed; SV_ERR_ARG for no categories in range. */
+ * SV_MAX_CATEGORIES), takes the next of its IndexedColors (cycling), a value the colour of the
+ * category nearest it (boundaries halfway between). Malloc'ed; SV_ERR_ARG for no categories in
+ * range, or too many. */
 SV_API sv_status sv_preset_categories(const sv_preset *p, double lo, double hi, double **cx, float **rgb, int *nc);
 
 /* ParaView's preset JSON (a list of presets or one preset object; RGBPoints as value, r, g, b;

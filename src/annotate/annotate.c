@@ -166,9 +166,14 @@ static void scalar_bar(const canvas *cv, FT_Face face, const sv_annotations *a, 
  * far its centre is from the segment. */
 static void draw_line(const canvas *cv, double x0, double y0, double x1, double y1, double width, const float c[3])
 {
+  if (!isfinite(x0) || !isfinite(y0) || !isfinite(x1) || !isfinite(y1))
+    return;
   const double r = 0.5 * width + 0.5, dx = x1 - x0, dy = y1 - y0, len2 = dx * dx + dy * dy;
+  /* the pixels near it inside the image, both ends clamped (a segment far outside has none) */
   const double lo_x = fmax(fmin(x0, x1) - r, -1), hi_x = fmin(fmax(x0, x1) + r, cv->w);
   const double lo_y = fmax(fmin(y0, y1) - r, -1), hi_y = fmin(fmax(y0, y1) + r, cv->h);
+  if (!(lo_x <= hi_x && lo_y <= hi_y))
+    return;
   for (int y = (int)floor(lo_y); y <= (int)ceil(hi_y); ++y)
     for (int x = (int)floor(lo_x); x <= (int)ceil(hi_x); ++x) {
       const double px = x + 0.5, py = y + 0.5;
@@ -259,8 +264,8 @@ static void outline(const canvas *cv, FT_Face face, const sv_view *v, const doub
     double p[3];
     corner(b, which, p);
     const proj at = project(v, p);
-    if (!v->ortho && at.depth < near)
-      continue;
+    if ((!v->ortho && at.depth < near) || !(at.x >= 0 && at.x <= cv->w && at.y >= 0 && at.y <= cv->h))
+      continue; /* a corner behind the eye or off the image has no label */
     char label[96];
     if (i == 0)
       snprintf(label, sizeof label, "(%.4g, %.4g, %.4g)", p[0], p[1], p[2]);
@@ -269,8 +274,8 @@ static void outline(const canvas *cv, FT_Face face, const sv_view *v, const doub
     const int tw = text_width(face, label), th = (int)(face->size->metrics.ascender >> 6);
     double ox = at.x - mid.x, oy = at.y - mid.y; /* away from the box's middle */
     const double len = sqrt(ox * ox + oy * oy);
-    ox = len > 0 ? ox / len : 0;
-    oy = len > 0 ? oy / len : 1;
+    ox = len > 0 && isfinite(len) ? ox / len : 0;
+    oy = len > 0 && isfinite(len) ? oy / len : 1;
     int x = (int)lround(at.x + ox * (4 + 0.5 * tw) - 0.5 * tw), y = (int)lround(at.y + oy * (4 + 0.5 * th) + 0.5 * th);
     x = x < 0 ? 0 : x + tw > cv->w ? cv->w - tw : x; /* kept inside the image */
     y = y < th ? th : y > cv->h - 2 ? cv->h - 2 : y;
@@ -305,17 +310,17 @@ static void axes(const canvas *cv, FT_Face face, const sv_view *v, int size)
   }
 }
 
-/* A categorical bar: a swatch an integer of [lo, hi], the highest at the top, each its value's
- * colour (the transfer function's at it) and its label at the left. */
-static void category_bar(const canvas *cv, FT_Face face, const sv_annotations *a, const sv_transfer *tf, double first,
-                         int count, int size)
+/* A categorical bar: a swatch a category (values increasing: the highest at the top), each its
+ * value's colour (the transfer function's at it) and its label at the left. */
+static void category_bar(const canvas *cv, FT_Face face, const sv_annotations *a, const sv_transfer *tf,
+                         const double *values, int count, int size)
 {
   const int margin = size, bw = size > 8 ? size : 8, bh = cv->h / 2;
   const int x0 = cv->w - margin - bw, y0 = (cv->h - bh) / 2, x1 = x0 + bw;
   const int sh = bh / count > 2 ? bh / count : 2; /* swatch height, a pixel between swatches */
   const float *t = a->text_rgb;
   for (int i = 0; i < count; ++i) {
-    const double v = first + (count - 1 - i);
+    const double v = values[count - 1 - i];
     double rgb[3], sigma;
     sv_transfer_eval(tf, v, rgb, &sigma);
     const float c[3] = {(float)rgb[0], (float)rgb[1], (float)rgb[2]};
@@ -381,10 +386,18 @@ sv_status sv_image_annotate(float *pixels, int width, int height, int channels, 
     } else
       st = sv_error(SV_ERR_EXTERNAL, "font %s: no %d-pixel size", font, small);
   }
-  const double first = ceil(lo), count = floor(hi) - first + 1;
+  /* the categories: those given, else the range's integers (up to 32 swatches) */
+  double ints[32];
+  const double first = ceil(lo), span = floor(hi) - first + 1;
+  const double *cats = a->categories;
+  int ncats = a->categories ? a->ncategories : span >= 1 && span <= 32 ? (int)span : 0;
+  for (int i = 0; !a->categories && i < ncats; ++i)
+    ints[i] = first + i;
+  if (!a->categories)
+    cats = ints;
   if (a->scalar_bar && st == SV_OK) {
-    if (set_size(face, small) == 0 && a->categorical && count >= 1 && count <= 32)
-      category_bar(&cv, face, a, tf, first, (int)count, small);
+    if (set_size(face, small) == 0 && a->categorical && ncats >= 1 && ncats <= 32)
+      category_bar(&cv, face, a, tf, cats, ncats, small);
     else if (set_size(face, small) == 0)
       scalar_bar(&cv, face, a, tf, lo, hi, small);
     else

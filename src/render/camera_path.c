@@ -54,8 +54,8 @@ static sv_status parse_item(const char *s, const char *end, int k, sv_camera_key
       double *to = (double *)((char *)key + items[i].offset);
       SV_CHECK(numbers(eq + 1, end, to, items[i].n), SV_ERR_ARG, "camera path key %d: %s must be %s, not '%.*s'",
                k + 1, items[i].name, items[i].n == 3 ? "X,Y,Z" : "a number", (int)(end - eq - 1), eq + 1);
-      SV_CHECK(items[i].flag != SV_KEY_FOV || (key->fov > 0 && key->fov < 180), SV_ERR_ARG,
-               "camera path key %d: fov %g is not in (0, 180) degrees", k + 1, key->fov);
+      SV_CHECK(items[i].flag != SV_KEY_FOV || (key->fov >= 0.01 && key->fov <= 179), SV_ERR_ARG,
+               "camera path key %d: fov %g is not in [0.01, 179] degrees", k + 1, key->fov);
       key->given |= items[i].flag;
       return SV_OK;
     }
@@ -106,6 +106,13 @@ sv_status sv_camera_path_parse(const char *text, sv_camera_path *out)
   for (int i = 1; st == SV_OK && with_t && i < n; ++i)
     if (!(keys[i].t > keys[i - 1].t))
       st = sv_error(SV_ERR_ARG, "camera path: t of key %d (%g) is not after key %d's (%g)", i + 1, keys[i].t, i,
+                    keys[i - 1].t);
+  const double span = with_t && n > 1 ? keys[n - 1].t - keys[0].t : 1;
+  if (st == SV_OK && !(isfinite(span) && span > 0))
+    st = sv_error(SV_ERR_ARG, "camera path: t from %g to %g is no span", keys[0].t, keys[n - 1].t);
+  for (int i = 1; st == SV_OK && with_t && i < n; ++i) /* the spline divides by these */
+    if (!(keys[i].t - keys[i - 1].t >= 1e-9 * span))
+      st = sv_error(SV_ERR_ARG, "camera path: t of key %d (%g) is too close to key %d's (%g)", i + 1, keys[i].t, i,
                     keys[i - 1].t);
   for (int i = 0; st == SV_OK && !with_t && i < n; ++i)
     keys[i].t = n > 1 ? (double)i / (n - 1) : 0;

@@ -253,13 +253,15 @@ sv_status sv_preset_categories(const sv_preset *p, double lo, double hi, double 
   SV_CHECK(isfinite(lo) && isfinite(hi) && lo <= hi, SV_ERR_ARG, "categories over [%g, %g]", lo, hi);
   /* the categories' values, increasing, each with its colour index */
   int n = p->nannotated;
+  SV_CHECK(n <= SV_MAX_CATEGORIES, SV_ERR_ARG, "a categorical map of %d annotated values (at most %d)", n,
+           SV_MAX_CATEGORIES);
   double first = 0;
   if (n == 0) {
     first = ceil(lo);
     const double count = floor(hi) - first + 1;
-    SV_CHECK(count >= 1 && count <= 65536, SV_ERR_ARG,
-             "a categorical map over [%g, %g]: %.0f integers (1 to 65536; Annotations name others)", lo, hi,
-             count < 1 ? 0 : count);
+    SV_CHECK(count >= 1 && count <= SV_MAX_CATEGORIES, SV_ERR_ARG,
+             "a categorical map over [%g, %g]: %.0f integers (1 to %d; Annotations name others)", lo, hi,
+             count < 1 ? 0 : count, SV_MAX_CATEGORIES);
     n = (int)count;
   }
   double *v = malloc(sizeof *v * (size_t)n);

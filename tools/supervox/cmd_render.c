@@ -209,6 +209,10 @@ int cmd_render(int argc, char **argv)
     }
     series = 1;
   }
+  if ((int64_t)frames * (step_last - step_first + 1) > 10000000) {
+    cli_say("supervox render: %d frames of %d steps: more than 10^7 images\n", frames, step_last - step_first + 1);
+    return 2;
+  }
   if (vw.shade && rq.gradients == SV_GRADIENTS_NONE)
     rq.gradients = SV_GRADIENTS_AUTO;
   const cli_mpi *mpi = cli_mpi_get();
@@ -372,10 +376,22 @@ int cmd_render(int argc, char **argv)
   const sv_render_options o = v.render;
   const double base_eye[3] = {cam.eye[0], cam.eye[1], cam.eye[2]}, base_up[3] = {cam.up[0], cam.up[1], cam.up[2]};
   const sv_camera base_cam = cam;
-  const int nframes = frames * (step_last - step_first + 1); /* a camera path spans them all */
+  const int nframes = frames * (step_last - step_first + 1); /* a camera path spans them all (checked < 2^31) */
+  double centre[3], diag = 0;
+  for (int k = 0; k < 3; ++k) {
+    centre[k] = 0.5 * (bounds[2 * k] + bounds[2 * k + 1]);
+    diag += (bounds[2 * k + 1] - bounds[2 * k]) * (bounds[2 * k + 1] - bounds[2 * k]);
+  }
+  diag = sqrt(diag);
   for (int g = 0; camera_path && g < nframes; ++g) { /* every frame's camera can look, before the work */
     sv_camera c;
-    if (sv_camera_path_at(&path, &base_cam, nframes > 1 ? (double)g / (nframes - 1) : 0, &c) != SV_OK) {
+    sv_status pst = sv_camera_path_at(&path, &base_cam, nframes > 1 ? (double)g / (nframes - 1) : 0, &c);
+    double far = 0; /* as the renderer refuses an eye beyond a billion diagonals */
+    for (int k = 0; k < 3; ++k)
+      far = fmax(far, fabs(c.eye[k] - centre[k]));
+    if (pst == SV_OK && !reference && far > 1e9 * diag)
+      pst = sv_error(SV_ERR_ARG, "the eye is %.3g times the volume's diagonal away (at most 1e9)", far / diag);
+    if (pst != SV_OK) {
       cli_say("supervox render: --camera-path: frame %d of %d: %s\n", g, nframes, sv_last_error());
       status = 2;
       goto done;

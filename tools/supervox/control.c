@@ -87,8 +87,10 @@ int run_control(const char *path)
         st = json_argv_options(&b, ds, where, control_own_keys);
       if (st == SV_OK)
         st = json_argv_options(&b, im, where, control_own_keys);
-      if (st != SV_OK) {
+      if (st != SV_OK) { /* a value that is no option's is a usage error, as on the command line */
         status = report_failure();
+        if (st == SV_ERR_ARG)
+          status = 2;
       } else {
         sv_progress_enable(0); /* each run's bar would overwrite the last */
         status = cmd_render(b.argc, b.argv);

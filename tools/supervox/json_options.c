@@ -49,15 +49,18 @@ static int value_text(const char *key, const cJSON *v, char *buf, size_t cap)
   buf[0] = '\0';
   const cJSON *x;
   int i = 0;
+  const int frames = cJSON_IsObject(v->child); /* key frames, all of them, or none */
   cJSON_ArrayForEach(x, v)
   {
-    if (cJSON_IsObject(x)) { /* key frames: [{"eye": [3, 0, 1], "fov": 30}, ...] is "eye=3,0,1 fov=30; ..." */
+    if (frames != cJSON_IsObject(x))
+      return 0; /* a mixed array */
+    if (frames) { /* key frames: [{"eye": [3, 0, 1], "fov": 30}, ...] is "eye=3,0,1 fov=30; ..." */
       const cJSON *y;
       int j = 0;
       cJSON_ArrayForEach(y, x)
       {
         char part[1024];
-        if (!value_text("", y, part, sizeof part) || cJSON_IsString(y))
+        if (cJSON_IsObject(y) || !value_text("", y, part, sizeof part))
           return 0;
         const int k = snprintf(buf + at, cap - at, "%s%s=%s", j++ ? " " : i ? "; " : "", y->string, part);
         if (k < 0 || (size_t)k >= cap - at)

@@ -22,6 +22,23 @@ sv_status view_parse_vec(const char *text, double *out, int n, const char *what)
   return SV_OK;
 }
 
+/* Whether the preset giving the colours is categorical, and its annotated values (up to 32, for
+ * the bar's swatches; more: the bar shows the range's integers). */
+static void note_categories(view *v, const sv_preset *p)
+{
+  v->categorical = p->nindexed > 0 && p->nc == 0;
+  v->ncategories = 0;
+  v->annotated = p->nannotated > 0;
+  if (!v->categorical || p->nannotated > 32)
+    return;
+  for (int i = 0; i < p->nannotated; ++i) { /* insertion into increasing order */
+    int j = v->ncategories++;
+    for (; j > 0 && v->categories[j - 1] > p->annotated[i]; --j)
+      v->categories[j] = v->categories[j - 1];
+    v->categories[j] = p->annotated[i];
+  }
+}
+
 int view_parse(const char *cmd, const view_args *a, view *v)
 {
   memset(v, 0, sizeof *v);
@@ -78,7 +95,7 @@ int view_parse(const char *cmd, const view_args *a, view *v)
   sv_preset builtin;
   if (a->colormap && sv_colormap(a->colormap, &cmx, &cmrgb, &cmn) != SV_OK) { /* else one of ParaView's by name */
     if (sv_preset_builtin(a->colormap, &builtin) == SV_OK) {
-      v->categorical = builtin.nindexed > 0 && builtin.nc == 0;
+      note_categories(v, &builtin);
       sv_preset_free(&builtin);
     } else {
       const char *names[128];
@@ -122,7 +139,8 @@ int view_parse(const char *cmd, const view_args *a, view *v)
     sv_preset p;
     const sv_status st = sv_preset_read(a->preset, a->preset_name, &p);
     if (st == SV_OK) {
-      v->categorical = p.nindexed > 0 && p.nc == 0;
+      if (p.nc > 0 || p.nindexed > 0) /* its colours win over --colormap's (opacity alone: the colormap's) */
+        note_categories(v, &p);
       sv_preset_free(&p);
     }
     if (st == SV_ERR_ARG) {
@@ -159,6 +177,14 @@ int view_parse(const char *cmd, const view_args *a, view *v)
     return 2;
   }
   v->render.subimages = a->subimages;
+  if (v->categorical && !v->annotated && v->has_range) { /* categories over a given range: checked now */
+    const double n = floor(v->range[1]) - ceil(v->range[0]) + 1;
+    if (!(n >= 1 && n <= SV_MAX_CATEGORIES)) {
+      cli_say("supervox %s: a categorical map over --range %g,%g: %.0f integers (1 to %d)\n", cmd, v->range[0],
+              v->range[1], n < 1 ? 0 : n, SV_MAX_CATEGORIES);
+      return 2;
+    }
+  }
   return 0;
 }
 
@@ -216,38 +242,36 @@ static sv_status make_transfer(const view *v, double unit, double lo, double hi,
   const double *mx;
   const float *mrgb;
   int n;
-  sv_preset p = {0};
-  int have = 0; /* a preset: the file's, or ParaView's built-in by the colormap's name */
-  if (preset) {
-    st = sv_preset_read(preset, v->preset_name, &p);
-    have = st == SV_OK;
-  } else if (colormap && sv_colormap(colormap, &mx, &mrgb, &n) != SV_OK) {
-    st = sv_preset_builtin(colormap, &p);
-    have = st == SV_OK;
+  /* the file's preset gives the opacity (if it has any) and the colours (if it has any; else the
+   * colormap does: a short name, or one of ParaView's presets by its name) */
+  sv_preset file = {0}, builtin = {0}, *colours = NULL;
+  if (preset && (st = sv_preset_read(preset, v->preset_name, &file)) == SV_OK) {
+    ox = file.ox, oa = file.a, no = file.no;
+    file.ox = NULL, file.a = NULL;
+    if (no > 0 && !v->preset_absolute)
+      rescale(ox, no, lo, hi);
+    if (file.nc > 0 || file.nindexed > 0)
+      colours = &file;
   }
-  if (have) {
-    space = p.space;
-    ox = p.ox, oa = p.a, no = p.no;
-    p.ox = NULL, p.a = NULL;
-    if (p.nc == 0 && p.nindexed > 0) { /* categorical: the categories' own values, stepwise */
-      st = sv_preset_categories(&p, lo, hi, &cx, &crgb, &nc);
+  if (st == SV_OK && !colours && colormap && sv_colormap(colormap, &mx, &mrgb, &n) != SV_OK &&
+      (st = sv_preset_builtin(colormap, &builtin)) == SV_OK)
+    colours = &builtin;
+  if (st == SV_OK && colours) {
+    space = colours->space;
+    if (colours->nc == 0) { /* categorical: the categories' own values, stepwise */
+      st = sv_preset_categories(colours, lo, hi, &cx, &crgb, &nc);
       space = SV_COLOR_STEP;
       categorical = 1;
     } else {
-      cx = p.cx, crgb = p.rgb, nc = p.nc;
-      p.cx = NULL, p.rgb = NULL;
+      cx = colours->cx, crgb = colours->rgb, nc = colours->nc;
+      colours->cx = NULL, colours->rgb = NULL;
+      if (!(colours == &file && v->preset_absolute))
+        rescale(cx, nc, lo, hi);
     }
-    sv_preset_free(&p);
   }
-  if (st == SV_OK && have && !categorical && !(preset && v->preset_absolute)) {
-    rescale(cx, nc, lo, hi);
-    rescale(ox, no, lo, hi);
-  }
+  sv_preset_free(&file);
+  sv_preset_free(&builtin);
   if (st == SV_OK && nc == 0) {
-    free(cx);
-    free(crgb);
-    cx = NULL;
-    crgb = NULL;
     st = sv_colormap(colormap, &mx, &mrgb, &n);
     space = sv_colormap_space(colormap);
     if (st == SV_OK && (cx = malloc(sizeof *cx * (size_t)n)) && (crgb = malloc(sizeof *crgb * 3 * (size_t)n))) {
@@ -325,6 +349,8 @@ void view_annotations(const view *v, const char *field, const sv_camera *cam, co
   out->title = v->title;
   out->scalar_bar = v->scalar_bar;
   out->categorical = v->categorical;
+  out->categories = v->ncategories ? v->categories : NULL;
+  out->ncategories = v->ncategories;
   out->bar_title = v->bar_title ? v->bar_title : field;
   out->font = v->font;
   const float *bg = v->background, lum = 0.2126f * bg[0] + 0.7152f * bg[1] + 0.0722f * bg[2];

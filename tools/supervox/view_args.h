@@ -29,6 +29,9 @@ typedef struct view {
   const char *title, *bar_title, *font; /* annotations (supervox/annotate.h) */
   int scalar_bar, time_label, outline, axes;
   int categorical;     /* the colour map is categorical (IndexedColors): a bar of swatches */
+  double categories[32]; /* its annotated values, increasing (ncategories 0: the range's integers) */
+  int ncategories;
+  int annotated;         /* its categories are annotated values (else every integer of the range) */
   sv_color_space color_space;
   sv_render_options render;
 } view;
