@@ -45,7 +45,8 @@ class Preset(ctypes.Structure):
     _fields_ = [('cx', ctypes.POINTER(ctypes.c_double)), ('rgb', ctypes.POINTER(ctypes.c_float)), ('nc', ctypes.c_int),
                 ('ox', ctypes.POINTER(ctypes.c_double)), ('a', ctypes.POINTER(ctypes.c_float)), ('no', ctypes.c_int),
                 ('space', ctypes.c_int), ('indexed', ctypes.POINTER(ctypes.c_float)), ('nindexed', ctypes.c_int),
-                ('annotated', ctypes.POINTER(ctypes.c_double)), ('nannotated', ctypes.c_int)]
+                ('annotated', ctypes.POINTER(ctypes.c_double)), ('nannotated', ctypes.c_int),
+                ('has_nan', ctypes.c_int), ('nan_rgb', ctypes.c_float * 3)]
 
 
 def library(path):
@@ -95,6 +96,9 @@ def theirs(pts, space, values):
     return np.array([f.GetColor(v) for v in values])
 
 
+NAN_COLORS = {}
+
+
 def builtin_presets(lib):
     """{name: (points [(v, r, g, b)], space, indexed colours [(r, g, b)], annotated values)}"""
     out = {}
@@ -106,6 +110,7 @@ def builtin_presets(lib):
         pts = [(p.cx[k], p.rgb[3 * k], p.rgb[3 * k + 1], p.rgb[3 * k + 2]) for k in range(p.nc)]
         idx = [tuple(p.indexed[3 * k + c] for c in range(3)) for k in range(p.nindexed)]
         out[name] = (pts, p.space, idx, [p.annotated[k] for k in range(p.nannotated)])
+        NAN_COLORS[name] = tuple(p.nan_rgb) if p.has_nan else None
         lib.sv_preset_free(ctypes.byref(p))
         i += 1
     return out
@@ -137,6 +142,9 @@ def check_builtin(lib):
             got = pts[k][1:] if pts else None
             check(got is not None and max(abs(a - b) for a, b in zip(got, rgb)) < 1e-6,
                   '%s point %d: %s, ParaView says %s' % (name, k, got, rgb))
+    check(NAN_COLORS.get('Viridis (matplotlib)') == (1, 0, 0) and NAN_COLORS.get('Cool to Warm') == (1, 1, 0) and
+          NAN_COLORS.get('Jet', 0) is None, 'NanColor as ParaView gives it: %s' % {k: NAN_COLORS.get(k) for k in
+                                                                                 ('Viridis (matplotlib)', 'Cool to Warm', 'Jet')})
     check(presets.get('KAAMS', ([], 0, [], []))[2][:3] == [(1, 1, 1), (1, 0, 0), (0, 1, 0)],
           'KAAMS colours: %s' % presets.get('KAAMS', ([], 0, [], []))[2][:3])
     worst_all = 0
@@ -269,6 +277,10 @@ def main():
     c = compare(sv, 'op_vir.png', 'vir_op.png')
     check(r1.returncode == 0 and r2.returncode == 0 and c['max'] <= 1 / 255,
           'an opacity-only preset with a ParaView colormap: %s %s %s' % (c, r1.stderr, r2.stderr))
+    with open('badnan.json', 'w') as f:
+        json.dump({'RGBPoints': [x for p in pts for x in p], 'NanColor': [2, 0, 0]}, f)
+    r = run(sv, *base, '--preset', 'badnan.json', '-o', 'x.png')
+    check(r.returncode == 1 and 'badnan.json' in r.stderr and 'NanColor' in r.stderr, 'a NanColor of 2: ' + r.stderr)
     r = run(sv, *base, '--preset', 'ctw_Bogus.json', '-o', 'x.png')
     check(r.returncode == 1 and 'ColorSpace' in r.stderr and 'Bogus' in r.stderr, 'a bad ColorSpace: ' + r.stderr)
     r = run(sv, *base, '--color-space', 'CMYK', '-o', 'x.png')

@@ -123,6 +123,8 @@ typedef struct sv_preset {
   int nindexed;
   double *annotated;     /* Annotations' values (their labels are not kept), in the file's order */
   int nannotated;
+  int has_nan;           /* NanColor given: the colour of NaN values on surfaces (volume rendering */
+  float nan_rgb[3];      /* leaves NaN samples transparent, as VTK's volume mappers ignore it too) */
 } sv_preset;
 
 /* The preset of a file whose "Name" is name (NULL: the file's only one; SV_ERR_ARG listing its

@@ -159,6 +159,19 @@ static sv_status preset_of(const cJSON *p, const char *path, sv_preset *out)
   for (int i = 0; st == SV_OK && i < 3 * out->nindexed; ++i)
     if (!(out->indexed[i] >= 0 && out->indexed[i] <= 1))
       st = sv_error(SV_ERR_FORMAT, "%s: IndexedColors entry %d (%g) is not in [0, 1]", path, i, out->indexed[i]);
+  const cJSON *nan = st == SV_OK ? cJSON_GetObjectItemCaseSensitive(p, "NanColor") : NULL;
+  if (nan) {
+    float *c = NULL;
+    int n = 0;
+    st = numbers_of(nan, 3, path, "NanColor", NULL, &c, &n, 3);
+    if (st == SV_OK && (n != 1 || !(c[0] >= 0 && c[0] <= 1 && c[1] >= 0 && c[1] <= 1 && c[2] >= 0 && c[2] <= 1)))
+      st = sv_error(SV_ERR_FORMAT, "%s: NanColor must be r, g, b in [0, 1]", path);
+    if (st == SV_OK) {
+      memcpy(out->nan_rgb, c, sizeof out->nan_rgb);
+      out->has_nan = 1;
+    }
+    free(c);
+  }
   const cJSON *cs = st == SV_OK ? cJSON_GetObjectItemCaseSensitive(p, "ColorSpace") : NULL;
   if (cs && (!cJSON_IsString(cs) || sv_color_space_parse(cs->valuestring, &out->space) != SV_OK))
     st = sv_error(SV_ERR_FORMAT, "%s: ColorSpace %s%s%s is none of RGB, HSV, Lab, Diverging, Step", path,
