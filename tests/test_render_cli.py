@@ -89,12 +89,15 @@ def main():
         check(r.returncode == 2 and 'image-stride' in r.stderr, '--image-stride %s accepted: %s' % (bad, r.stderr))
     # the --json record reproduces the run: the same picture again from it alone, an option given
     # with it wins, and a file that holds none is a usage error
-    r = run(sv, *base, '--azimuth', '70', '--colormap', 'viridis', '-o', 'rec.png', '--json')
+    with open('rec_preset.json', 'w') as f:  # named relatively: the record holds where it is
+        json.dump({'RGBPoints': [0, 0, 0, 1, 1, 1, 1, 0]}, f)
+    r = run(sv, *base, '--azimuth', '70', '--preset', 'rec_preset.json', '-o', 'rec.png', '--json')
     with open('rec.json', 'w') as f:
         f.write(r.stdout)
     rec = json.loads(r.stdout).get('reproduce', {}) if r.returncode == 0 else {}
-    check(all(k in rec.get('options', {}) for k in ('eye', 'at', 'up', 'fov', 'range', 'opacity-unit', 'colormap',
+    check(all(k in rec.get('options', {}) for k in ('eye', 'at', 'up', 'fov', 'range', 'opacity-unit', 'preset',
                                                     'resolution', 'supervoxels')) and
+          os.path.isabs(rec.get('options', {}).get('preset', '')) and
           rec.get('versions', {}).get('supervox'), 'the record: %s' % rec)
     os.makedirs('elsewhere', exist_ok=True)
     r = subprocess.run([sv, 'render', '--replay', '../rec.json', '-o', 'again.png'], cwd='elsewhere', capture_output=True,

@@ -556,6 +556,13 @@ int cmd_render(int argc, char **argv)
     snprintf(buf, sizeof buf, "%.17g,%.17g,%.17g", base_up[0], base_up[1], base_up[2]);
     record_set(ro, "up", cJSON_CreateString(buf));
     record_set(ro, "fov", cJSON_CreateNumber(base_cam.fov));
+    static const char *const files[] = {"preset", "font", "store", NULL}; /* a replay from elsewhere finds them */
+    for (const char *const *k = files; *k; ++k) {
+      const cJSON *given = cJSON_GetObjectItemCaseSensitive(ro, *k);
+      char full[PATH_MAX];
+      if (cJSON_IsString(given) && realpath(given->valuestring, full))
+        record_set(ro, *k, cJSON_CreateString(full));
+    }
     record_set(ro, "ortho", cJSON_CreateNumber(base_cam.ortho_height));
     snprintf(buf, sizeof buf, "%.17g,%.17g", rg[0], rg[1]);
     record_set(ro, "range", cJSON_CreateString(buf));
