@@ -229,6 +229,64 @@ int main(void)
   CHECK(st != SV_OK && strstr(sv_last_error(), "truncated.exo"), "a truncated file: %s", sv_last_error());
   sv_mesh_destroy(&m);
 
+  /* cut short in its records (a run stopped while writing): netCDF would read the rest as zeros */
+  in = fopen(path, "rb");
+  out = fopen("short.exo", "wb");
+  REQUIRE_OK(in && out ? SV_OK : SV_ERR_IO);
+  char all[1 << 16];
+  const size_t whole = fread(all, 1, sizeof all, in);
+  fwrite(all, 1, whole - 64, out);
+  fclose(in);
+  fclose(out);
+  const sv_status sst = sv_mesh_read("short.exo", NULL, &m);
+  CHECK(sst == SV_ERR_FORMAT && strstr(sv_last_error(), "short.exo") && strstr(sv_last_error(), "truncated"),
+        "a file short of its last record: %s", sv_last_error());
+  sv_mesh_destroy(&m);
+
+  /* a netCDF-4 header claiming 10^8 nodes it never stored: refused before any allocation */
+  int cpu4 = 8, io4 = 8;
+  const int big = ex_create("claims.exo", EX_CLOBBER | EX_NETCDF4, &cpu4, &io4);
+  REQUIRE_OK(big >= 0 && ex_put_init(big, "claims", 3, 100000000, 1, 1, 0, 0) >= 0 &&
+                     ex_put_block(big, EX_ELEM_BLOCK, 1, "HEX8", 1, 8, 0, 0, 0) >= 0 && ex_close(big) >= 0
+                 ? SV_OK
+                 : SV_ERR_IO);
+  const sv_status bst = sv_mesh_read("claims.exo", NULL, &m);
+  CHECK(bst == SV_ERR_FORMAT && strstr(sv_last_error(), "claims.exo") && strstr(sv_last_error(), "more than the file"),
+        "10^8 nodes in a small file: %s", sv_last_error());
+  sv_mesh_destroy(&m);
+
+  /* variables named blank or twice: a name of their place, the first of a name kept */
+  const int nv = ex_create("names.exo", EX_CLOBBER, &cpu4, &io4);
+  const double hx[8] = {0, 1, 1, 0, 0, 1, 1, 0}, hy[8] = {0, 0, 1, 1, 0, 0, 1, 1}, hz[8] = {0, 0, 0, 0, 1, 1, 1, 1};
+  const int h8[8] = {1, 2, 3, 4, 5, 6, 7, 8};
+  char *names[3] = {"", "a", "a"};
+  REQUIRE_OK(nv >= 0 && ex_put_init(nv, "names", 3, 8, 1, 1, 0, 0) >= 0 && ex_put_coord(nv, hx, hy, hz) >= 0 &&
+                     ex_put_block(nv, EX_ELEM_BLOCK, 1, "HEX8", 1, 8, 0, 0, 0) >= 0 &&
+                     ex_put_conn(nv, EX_ELEM_BLOCK, 1, h8, NULL, NULL) >= 0 &&
+                     ex_put_variable_param(nv, EX_NODAL, 3) >= 0 && ex_put_variable_names(nv, EX_NODAL, 3, names) >= 0 &&
+                     ex_put_time(nv, 1, &hx[1]) >= 0 && ex_put_var(nv, 1, EX_NODAL, 1, 1, 8, hx) >= 0 &&
+                     ex_put_var(nv, 1, EX_NODAL, 2, 1, 8, hy) >= 0 && ex_put_var(nv, 1, EX_NODAL, 3, 1, 8, hz) >= 0 &&
+                     ex_close(nv) >= 0
+                 ? SV_OK
+                 : SV_ERR_IO);
+  const sv_status nst = sv_mesh_read("names.exo", NULL, &m);
+  const sv_array *first_a = nst == SV_OK ? sv_mesh_find_array(m, "a", SV_POINT_DATA) : NULL;
+  CHECK(nst == SV_OK && sv_mesh_find_array(m, "nodal_1", SV_POINT_DATA) && first_a && m->narrays == 3 &&
+            sv_array_get(first_a, 2, 0) == 1 && sv_array_get(first_a, 0, 0) == 0, /* the first 'a' (y), not z */
+        "blank and repeated names: %s, %d arrays", nst == SV_OK ? "read" : sv_last_error(), nst == SV_OK ? m->narrays : 0);
+  sv_mesh_destroy(&m);
+
+  /* a .pvd naming an Exodus file of several steps: said, not its first step taken silently */
+  FILE *pvd = fopen("steps.pvd", "w");
+  REQUIRE_OK(pvd ? SV_OK : SV_ERR_IO);
+  fprintf(pvd, "<VTKFile type=\"Collection\"><Collection><DataSet timestep=\"0\" file=\"%s\"/></Collection></VTKFile>\n",
+          path);
+  fclose(pvd);
+  const sv_status pst = sv_dataset_open("steps.pvd", NULL, &ds);
+  CHECK(pst == SV_ERR_UNSUPPORTED && strstr(sv_last_error(), "3 time steps"), "a .pvd of a 3-step Exodus file: %s",
+        sv_last_error());
+  sv_dataset_destroy(&ds);
+
   /* a 2D mesh: said so */
   int cpu = 8, io = 8;
   const int id = ex_create("flat.exo", EX_CLOBBER, &cpu, &io);
@@ -244,6 +302,10 @@ int main(void)
         "a 2D mesh: %s", sv_last_error());
   remove(path);
   remove("truncated.exo");
+  remove("short.exo");
+  remove("claims.exo");
+  remove("names.exo");
+  remove("steps.pvd");
   remove("flat.exo");
   TEST_END();
 }

@@ -159,8 +159,16 @@ static void handmade(void)
          SV_ERR_FORMAT, "Origin");
   expect("image direction short", "<VTKFile type=\"ImageData\"><ImageData Direction=\"1 0 0\"><Piece Extent=\"0 1 0 1 0 1\"/></ImageData></VTKFile>",
          SV_ERR_FORMAT, "Direction");
-  expect("an image of one cell", "<VTKFile type=\"ImageData\"><ImageData><Piece Extent=\"0 1 0 1 0 1\"/></ImageData></VTKFile>",
-         SV_OK, "");
+  expect("an image of no data", "<VTKFile type=\"ImageData\"><ImageData><Piece Extent=\"0 1 0 1 0 1\"/></ImageData></VTKFile>",
+         SV_ERR_FORMAT, "nothing to render");
+  expect("an image of one cell", "<VTKFile type=\"ImageData\"><ImageData><Piece Extent=\"0 1 0 1 0 1\"><CellData>"
+         "<DataArray type=\"Float64\" Name=\"c\">7</DataArray></CellData></Piece></ImageData></VTKFile>", SV_OK, "");
+  expect("an image claiming millions of points it holds no data for",
+         "<VTKFile type=\"ImageData\"><ImageData><Piece Extent=\"0 269 0 269 0 269\"/></ImageData></VTKFile>",
+         SV_ERR_FORMAT, "more than a 94-byte file can hold");
+  expect("image direction singular",
+         "<VTKFile type=\"ImageData\"><ImageData Direction=\"0 0 0 0 0 0 0 0 0\"><Piece Extent=\"0 1 0 1 0 1\"/></ImageData></VTKFile>",
+         SV_ERR_FORMAT, "singular");
   expect("structured grid without points",
          "<VTKFile type=\"StructuredGrid\"><StructuredGrid><Piece Extent=\"0 1 0 1 0 1\"/></StructuredGrid></VTKFile>",
          SV_ERR_FORMAT, "no Points");

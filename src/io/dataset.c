@@ -422,6 +422,15 @@ static sv_status add_file_pieces(sv_dataset *ds, ds_step *s, const char *path, i
   sv_status st = sniff(&src, &k);
   if (st == SV_OK && k == KIND_PVD)
     st = sv_error(SV_ERR_FORMAT, "%s: a .pvd inside a collection", path);
+  if (st == SV_OK && k == KIND_EXODUS && strcmp(ds->path, path)) { /* a collection's entry: one step of it */
+    double *times = NULL;
+    int n = 0;
+    st = sv_exodus_times(path, &n, &times);
+    free(times);
+    if (st == SV_OK && n > 1)
+      st = sv_error(SV_ERR_UNSUPPORTED, "%s: an Exodus file of %d time steps named by %s: open the Exodus file itself "
+                    "for its steps", path, n, ds->path);
+  }
   if (st == SV_OK && k == KIND_PVTU) {
     coll_entry *e = NULL;
     int n = 0;
@@ -655,7 +664,7 @@ sv_status sv_dataset_read(const sv_dataset *ds, int step, const sv_read_options 
       }
     }
   }
-  if (st == SV_OK && (!strcmp(ds->kind, "pvd") || !strcmp(ds->kind, "exo"))) {
+  if (st == SV_OK && !strcmp(ds->kind, "pvd")) { /* an Exodus file's reader gives its own times */
     (*out)->time = s->time;
     (*out)->has_time = 1;
   }

@@ -9,16 +9,24 @@
 #include "io/vtk_cells.h"
 
 #include "core/alloc.h"
+#include "supervox/log.h"
 
 #include <ctype.h>
 #include <exodusII.h>
 #include <math.h>
+#include <netcdf.h>
+#include <stdint.h>
+#include <sys/stat.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <strings.h>
 
 enum { VTK_TETRA = 10, VTK_HEXAHEDRON = 12, VTK_WEDGE = 13, VTK_PYRAMID = 14 };
+
+/* How much more than its size a netCDF-4 (HDF5) file may hold: deflate's best ratio. Classic
+ * files store every value uncompressed, so there the size itself bounds what they hold. */
+enum { HDF5_MAX_RATIO = 1032 };
 
 /* The first bytes of a netCDF file: classic ("CDF\1", 64-bit offsets "CDF\2", "CDF\5") or
  * netCDF-4 (HDF5's signature). */
@@ -50,11 +58,150 @@ typedef struct exo_file {
   ex_init_params init;
   int64_t *block_ids;
   int name_len;
+  double budget; /* bytes of values the file can hold (its size, times HDF5_MAX_RATIO for netCDF-4) */
 } exo_file;
+
+/* libexodusii's error (a netCDF code, or its own) in words. */
+static const char *exo_reason(void)
+{
+  return exerrval < 0 ? nc_strerror(exerrval) : "libexodusii could not do it";
+}
 
 static sv_status exo_fail(const exo_file *f, const char *what)
 {
-  return sv_error(SV_ERR_FORMAT, "%s: Exodus: %s failed (libexodusii error %d)", f->path, what, exerrval);
+  return sv_error(SV_ERR_FORMAT, "%s: Exodus: %s failed: %s (error %d)", f->path, what, exo_reason(), exerrval);
+}
+
+/* ---- the end of a classic netCDF file's data, from its header (CDF-1, -2, -5; big-endian) ---- */
+
+typedef struct cdf_reader {
+  FILE *in;
+  int wide;   /* CDF-5: 8-byte counts */
+  int ok;
+} cdf_reader;
+
+static int64_t cdf_int(cdf_reader *r, int bytes)
+{
+  unsigned char b[8];
+  if (!r->ok || fread(b, 1, (size_t)bytes, r->in) != (size_t)bytes) {
+    r->ok = 0;
+    return 0;
+  }
+  uint64_t v = 0;
+  for (int i = 0; i < bytes; ++i)
+    v = v << 8 | b[i];
+  return (int64_t)v;
+}
+
+static int64_t cdf_count(cdf_reader *r) { return cdf_int(r, r->wide ? 8 : 4); }
+
+static void cdf_skip(cdf_reader *r, int64_t n)
+{
+  if (r->ok && (n < 0 || n > (1LL << 40) || fseeko(r->in, (off_t)n, SEEK_CUR) != 0))
+    r->ok = 0;
+}
+
+static void cdf_name(cdf_reader *r) { cdf_skip(r, (cdf_count(r) + 3) / 4 * 4); }
+
+static int cdf_type_size(int64_t t)
+{
+  static const int sizes[] = {0, 1, 1, 2, 4, 4, 8, 1, 2, 4, 8, 8}; /* NC_BYTE .. NC_UINT64 */
+  return t >= 1 && t <= 11 ? sizes[t] : 0;
+}
+
+static void cdf_attributes(cdf_reader *r)
+{
+  const int64_t tag = cdf_int(r, 4), n = cdf_count(r);
+  if (tag == 0 || !r->ok)
+    return;
+  for (int64_t i = 0; i < n && r->ok && i < (1 << 24); ++i) {
+    cdf_name(r);
+    const int size = cdf_type_size(cdf_int(r, 4));
+    const int64_t values = cdf_count(r);
+    if (!size)
+      r->ok = 0;
+    cdf_skip(r, (values * size + 3) / 4 * 4);
+  }
+}
+
+/* Where the last byte of data lies by the header: the furthest fixed variable, and the records. */
+static sv_status classic_data_end(const char *path, int64_t *end, int64_t *nrecs)
+{
+  cdf_reader r = {fopen(path, "rb"), 0, 1};
+  SV_CHECK(r.in, SV_ERR_IO, "%s: cannot open it", path);
+  unsigned char magic[4];
+  if (fread(magic, 1, 4, r.in) != 4)
+    r.ok = 0;
+  r.wide = magic[3] == 5;
+  const int offset_bytes = magic[3] == 1 ? 4 : 8;
+  *nrecs = cdf_count(&r);
+  *end = 0;
+  const int64_t dim_tag = cdf_int(&r, 4), ndims = cdf_count(&r);
+  int64_t *dims = NULL;
+  if (r.ok && ndims > 0 && ndims < (1 << 20))
+    dims = calloc((size_t)ndims, sizeof *dims);
+  for (int64_t i = 0; dim_tag && r.ok && i < ndims; ++i) {
+    cdf_name(&r);
+    const int64_t len = cdf_count(&r);
+    if (dims)
+      dims[i] = len;
+  }
+  cdf_attributes(&r);
+  const int64_t var_tag = cdf_int(&r, 4), nvars = cdf_count(&r);
+  int64_t record_size = 0, first_record = INT64_MAX, record_vars = 0;
+  for (int64_t v = 0; var_tag && r.ok && v < nvars && v < (1 << 24); ++v) {
+    cdf_name(&r);
+    const int64_t nd = cdf_count(&r);
+    int record = 0;
+    for (int64_t d = 0; d < nd && r.ok && d < 1024; ++d) {
+      const int64_t id = cdf_count(&r);
+      if (d == 0 && dims && id >= 0 && id < ndims && dims[id] == 0)
+        record = 1; /* the unlimited dimension has length 0 in the header */
+    }
+    cdf_attributes(&r);
+    cdf_int(&r, 4); /* its type */
+    const int64_t vsize = cdf_count(&r), begin = cdf_int(&r, offset_bytes);
+    if (record) {
+      record_size += vsize;
+      first_record = begin < first_record ? begin : first_record;
+      ++record_vars;
+    } else if (begin + vsize > *end) {
+      *end = begin + vsize;
+    }
+  }
+  free(dims);
+  fclose(r.in);
+  SV_CHECK(r.ok, SV_ERR_FORMAT, "%s: a netCDF header supervox cannot read to its end", path);
+  /* a lone record variable is not padded to 4 bytes, so allow that much a record */
+  if (record_vars > 0 && *nrecs > 0) {
+    const int64_t records = first_record + *nrecs * record_size - (record_vars == 1 ? 3 * *nrecs : 0);
+    *end = records > *end ? records : *end;
+  }
+  return SV_OK;
+}
+
+/* Opened by netCDF first: a file it cannot open is said in its words (libexodusii would print
+ * its own guess to stderr), and its format and size bound the counts its header may claim. */
+static sv_status probe_netcdf(exo_file *f)
+{
+  int nc = -1, format = 0;
+  const int e = nc_open(f->path, NC_NOWRITE, &nc);
+  SV_CHECK(e == NC_NOERR, SV_ERR_FORMAT, "%s: not a netCDF (Exodus II) file netCDF can open: %s", f->path,
+           nc_strerror(e));
+  nc_inq_format(nc, &format);
+  struct stat sb;
+  const int hdf5 = format == NC_FORMAT_NETCDF4 || format == NC_FORMAT_NETCDF4_CLASSIC;
+  nc_close(nc);
+  SV_CHECK(stat(f->path, &sb) == 0, SV_ERR_IO, "%s: cannot stat it", f->path);
+  if (!hdf5) { /* netCDF reads what a truncated classic file lacks as zeros: its header says its end */
+    int64_t end = 0, nrecs = 0;
+    SV_CALL(classic_data_end(f->path, &end, &nrecs));
+    SV_CHECK(end <= (int64_t)sb.st_size, SV_ERR_FORMAT,
+             "%s: truncated: its header (%lld time steps) places data up to byte %lld, the file has %lld", f->path,
+             (long long)nrecs, (long long)end, (long long)sb.st_size);
+  }
+  f->budget = (double)sb.st_size * (hdf5 ? HDF5_MAX_RATIO : 1);
+  return SV_OK;
 }
 
 static sv_status exo_open(const char *path, exo_file *f)
@@ -62,11 +209,13 @@ static sv_status exo_open(const char *path, exo_file *f)
   memset(f, 0, sizeof *f);
   f->id = -1;
   f->path = path;
+  SV_CALL(probe_netcdf(f));
   ex_opts(EX_DEFAULT); /* errors returned, never printed, never an exit */
   int cpu = 8, io = 0;
   float version = 0;
   f->id = ex_open(path, EX_READ | EX_ALL_INT64_API, &cpu, &io, &version);
-  SV_CHECK(f->id >= 0, SV_ERR_FORMAT, "%s: not an Exodus II file libexodusii can open (error %d)", path, exerrval);
+  SV_CHECK(f->id >= 0, SV_ERR_FORMAT, "%s: not an Exodus II file libexodusii can open: %s (error %d)", path,
+           exo_reason(), exerrval);
   const int64_t used = ex_inquire_int(f->id, EX_INQ_DB_MAX_USED_NAME_LENGTH);
   f->name_len = used > 0 && used < 256 ? (int)used : 32;
   ex_set_max_name_length(f->id, f->name_len);
@@ -74,9 +223,14 @@ static sv_status exo_open(const char *path, exo_file *f)
     return exo_fail(f, "reading its header");
   SV_CHECK(f->init.num_dim == 3, SV_ERR_UNSUPPORTED, "%s: a %lld-dimensional Exodus mesh: supervox renders 3D cells",
            path, (long long)f->init.num_dim);
-  SV_CHECK(f->init.num_elem_blk >= 0 && f->init.num_elem_blk < (1 << 20) && f->init.num_nodes >= 0, SV_ERR_FORMAT,
-           "%s: Exodus header: %lld element blocks, %lld nodes", path, (long long)f->init.num_elem_blk,
-           (long long)f->init.num_nodes);
+  SV_CHECK(f->init.num_elem_blk >= 0 && f->init.num_elem_blk < (1 << 20) && f->init.num_nodes >= 0 &&
+               f->init.num_elem >= 0,
+           SV_ERR_FORMAT, "%s: Exodus header: %lld element blocks, %lld nodes, %lld elements", path,
+           (long long)f->init.num_elem_blk, (long long)f->init.num_nodes, (long long)f->init.num_elem);
+  /* each node's coordinates take at least 12 bytes (floats), each element's nodes 4 a corner */
+  SV_CHECK(12.0 * (double)f->init.num_nodes <= f->budget && 4.0 * (double)f->init.num_elem <= f->budget,
+           SV_ERR_FORMAT, "%s: the Exodus header claims %lld nodes and %lld elements, more than the file can hold",
+           path, (long long)f->init.num_nodes, (long long)f->init.num_elem);
   if (f->init.num_elem_blk > 0) {
     SV_CALL(SV_ALLOC(f->block_ids, (size_t)f->init.num_elem_blk, "Exodus block ids"));
     if (ex_get_ids(f->id, EX_ELEM_BLOCK, f->block_ids) < 0)
@@ -98,7 +252,8 @@ static sv_status times_of(exo_file *f, int *nsteps, double **times)
 {
   *times = NULL;
   const int64_t n = ex_inquire_int(f->id, EX_INQ_TIME);
-  SV_CHECK(n >= 0 && n < (1 << 24), SV_ERR_FORMAT, "%s: Exodus: %lld time steps", f->path, (long long)n);
+  SV_CHECK(n >= 0 && n < (1 << 24) && 8.0 * (double)n <= f->budget, SV_ERR_FORMAT,
+           "%s: Exodus: %lld time steps, more than the file can hold", f->path, (long long)n);
   *nsteps = n > 0 ? (int)n : 1;
   SV_CALL(SV_CALLOC(*times, (size_t)*nsteps, "time values"));
   if (n > 0 && ex_get_all_times(f->id, *times) < 0) {
@@ -106,6 +261,13 @@ static sv_status times_of(exo_file *f, int *nsteps, double **times)
     *times = NULL;
     return exo_fail(f, "reading its time values");
   }
+  for (int i = 0; i < n; ++i)
+    if (!isfinite((*times)[i])) {
+      const double t = (*times)[i];
+      free(*times);
+      *times = NULL;
+      return sv_error(SV_ERR_FORMAT, "%s: Exodus time step %d has time %g", f->path, i + 1, t);
+    }
   return SV_OK;
 }
 
@@ -138,7 +300,7 @@ static sv_status variable_names(exo_file *f, ex_entity_type kind, int *n, char *
   SV_CALL(SV_CALLOC(v, (size_t)count, "variable names"));
   sv_status st = SV_OK;
   for (int i = 0; i < count && st == SV_OK; ++i)
-    st = SV_CALLOC(v[i], (size_t)f->name_len + 1, "a variable name");
+    st = SV_CALLOC(v[i], (size_t)(f->name_len > 40 ? f->name_len : 40) + 1, "a variable name");
   if (st == SV_OK && ex_get_variable_names(f->id, kind, count, v) < 0)
     st = exo_fail(f, "reading its variable names");
   if (st != SV_OK) {
@@ -151,6 +313,8 @@ static sv_status variable_names(exo_file *f, ex_entity_type kind, int *n, char *
     size_t len = strlen(v[i]);
     while (len > 0 && v[i][len - 1] == ' ')
       v[i][--len] = '\0';
+    if (len == 0) /* a blank name: the variable's place */
+      snprintf(v[i], 41, "%s_%d", kind == EX_NODAL ? "nodal" : "element", i + 1);
   }
   *names = v;
   *n = count;
@@ -282,7 +446,9 @@ static sv_status read_nodal(exo_file *f, int step, const sv_read_options *o, sv_
   for (int i = 0; i < n && st == SV_OK;) {
     char name[300];
     const int ncomp = group_of(names, n, i, name, sizeof name);
-    if (sv_read_wants_array(o, name)) {
+    if (sv_read_wants_array(o, name) && sv_mesh_find_array(m, name, SV_POINT_DATA)) {
+      SV_WARN("%s: a second nodal variable '%s' (or a vector of that name); the first is kept", f->path, name);
+    } else if (sv_read_wants_array(o, name)) {
       sv_array *a = NULL;
       st = sv_mesh_add_array(m, name, SV_POINT_DATA, SV_FLOAT64, ncomp, &a);
       for (int k = 0; k < ncomp && st == SV_OK; ++k) {
@@ -307,15 +473,24 @@ static sv_status read_elemental(exo_file *f, int step, const sv_read_options *o,
 {
   const int64_t nb = f->init.num_elem_blk;
   sv_status st = SV_OK;
-  if (sv_read_wants_array(o, "ObjectId")) {
-    sv_array *a = NULL;
-    SV_CALL(sv_mesh_add_array(m, "ObjectId", SV_CELL_DATA, SV_INT32, 1, &a));
+  if (sv_read_wants_array(o, "ObjectId")) { /* Int32 as VTK's reader has it, unless an id needs more */
+    int wide = 0;
     for (int64_t b = 0; b < nb; ++b)
-      for (int64_t e = 0; c->block_first[b] >= 0 && e < c->block_count[b]; ++e)
-        ((int32_t *)a->data)[c->block_first[b] + e] = (int32_t)f->block_ids[b];
+      wide |= f->block_ids[b] < INT32_MIN || f->block_ids[b] > INT32_MAX;
+    sv_array *a = NULL;
+    SV_CALL(sv_mesh_add_array(m, "ObjectId", SV_CELL_DATA, wide ? SV_INT64 : SV_INT32, 1, &a));
+    for (int64_t b = 0; b < nb; ++b)
+      for (int64_t e = 0; c->block_first[b] >= 0 && e < c->block_count[b]; ++e) {
+        if (wide)
+          ((int64_t *)a->data)[c->block_first[b] + e] = f->block_ids[b];
+        else
+          ((int32_t *)a->data)[c->block_first[b] + e] = (int32_t)f->block_ids[b];
+      }
   }
   char **names;
   int n;
+  if (step < 0) /* no time steps: ObjectId alone */
+    return SV_OK;
   SV_CALL(variable_names(f, EX_ELEM_BLOCK, &n, &names));
   int *truth = NULL;
   double *one = NULL;
@@ -332,7 +507,10 @@ static sv_status read_elemental(exo_file *f, int step, const sv_read_options *o,
   for (int i = 0; i < n && nb > 0 && st == SV_OK;) {
     char name[300];
     const int ncomp = group_of(names, n, i, name, sizeof name);
-    if (sv_read_wants_array(o, name) && !sv_mesh_find_array(m, name, SV_CELL_DATA)) {
+    if (sv_read_wants_array(o, name) && sv_mesh_find_array(m, name, SV_CELL_DATA)) {
+      SV_WARN("%s: a second element variable '%s' (or ObjectId, or a vector of that name); the first is kept",
+              f->path, name);
+    } else if (sv_read_wants_array(o, name)) {
       sv_array *a = NULL;
       st = sv_mesh_add_array(m, name, SV_CELL_DATA, SV_FLOAT64, ncomp, &a);
       double *dst = st == SV_OK ? a->data : NULL;
@@ -361,15 +539,19 @@ static sv_status read_elemental(exo_file *f, int step, const sv_read_options *o,
   return st;
 }
 
+/* Step step of the file as a mesh of VTK cells (converted outside the lock). */
 static sv_status read_step(exo_file *f, int step, const sv_read_options *o, sv_mesh **out)
 {
-  int nsteps;
-  double *times = NULL;
-  SV_CALL(times_of(f, &nsteps, &times));
-  const double time = step >= 0 && step < nsteps ? times[step] : 0;
-  free(times);
+  const int64_t n = ex_inquire_int(f->id, EX_INQ_TIME);
+  SV_CHECK(n >= 0 && n < (1 << 24) && 8.0 * (double)n <= f->budget, SV_ERR_FORMAT,
+           "%s: Exodus: %lld time steps, more than the file can hold", f->path, (long long)n);
+  const int nsteps = n > 0 ? (int)n : 1;
   SV_CHECK(step >= 0 && step < nsteps, SV_ERR_ARG, "%s: time step %d does not exist (the file has %d)", f->path, step,
            nsteps);
+  double time = 0;
+  if (n > 0 && ex_get_time(f->id, step + 1, &time) < 0)
+    return exo_fail(f, "reading a time value");
+  SV_CHECK(isfinite(time), SV_ERR_FORMAT, "%s: Exodus time step %d has time %g", f->path, step + 1, time);
   sv_mesh *m = NULL;
   SV_CALL(sv_mesh_create(&m));
   exo_cells c = {0};
@@ -389,14 +571,10 @@ static sv_status read_step(exo_file *f, int step, const sv_read_options *o, sv_m
   if (st == SV_OK && m->ncells == 0)
     st = sv_error(SV_ERR_UNSUPPORTED, "%s: no volume cells (%lld lower-dimensional elements skipped)", f->path,
                   (long long)m->skipped.lower_dimensional);
-  if (st == SV_OK)
+  if (st == SV_OK && n > 0) /* variables have values only at time steps */
     st = read_nodal(f, step, o, m);
   if (st == SV_OK)
-    st = read_elemental(f, step, o, &c, m);
-  if (st == SV_OK)
-    st = sv_vtk_cells_convert(m, f->path);
-  if (st == SV_OK)
-    st = sv_read_finish_mesh(m, NULL, f->path);
+    st = read_elemental(f, n > 0 ? step : -1, o, &c, m);
   free(c.block_first);
   free(c.block_count);
   if (st != SV_OK) {
@@ -404,7 +582,7 @@ static sv_status read_step(exo_file *f, int step, const sv_read_options *o, sv_m
     return st;
   }
   m->time = time;
-  m->has_time = nsteps > 1 || time != 0;
+  m->has_time = n > 0;
   *out = m;
   return SV_OK;
 }
@@ -413,13 +591,23 @@ sv_status sv_read_exodus(const char *path, int step, const sv_read_options *o, s
 {
   *out = NULL;
   sv_status st;
+  sv_mesh *m = NULL;
 #pragma omp critical(sv_exodus)
   {
     exo_file f;
     st = exo_open(path, &f);
     if (st == SV_OK)
-      st = read_step(&f, step, o, out);
+      st = read_step(&f, step, o, &m);
     exo_close(&f);
   }
-  return st;
+  if (st == SV_OK) /* the rest needs no library: outside the lock */
+    st = sv_vtk_cells_convert(m, path);
+  if (st == SV_OK)
+    st = sv_read_finish_mesh(m, NULL, path);
+  if (st != SV_OK) {
+    sv_mesh_destroy(&m);
+    return st;
+  }
+  *out = m;
+  return SV_OK;
 }

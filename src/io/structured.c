@@ -3,6 +3,7 @@
 
 #include "core/alloc.h"
 
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 
@@ -68,16 +69,28 @@ int sv_structured_image_mirrored(const double s[3], const double d[9])
 
 int sv_structured_grid_mirrored(const int64_t ext[6], const double *x)
 {
-  const int64_t nx = side(ext, 0), nxy = nx * side(ext, 1);
-  double e[3][3];
-  for (int k = 0; k < 3; ++k) {
-    const int64_t q = k == 0 ? 1 : k == 1 ? nx : nxy;
-    for (int c = 0; c < 3; ++c)
-      e[k][c] = x[3 * q + c] - x[c];
-  }
-  const double det = e[0][0] * (e[1][1] * e[2][2] - e[1][2] * e[2][1]) -
-                     e[0][1] * (e[1][0] * e[2][2] - e[1][2] * e[2][0]) + e[0][2] * (e[1][0] * e[2][1] - e[1][1] * e[2][0]);
-  return det < 0;
+  const int64_t nx = side(ext, 0), ny = side(ext, 1), nxy = nx * ny;
+  /* the first cell whose index axes span a volume at its first corner (a polar grid's axis
+   * cells are flat there) */
+  for (int64_t k = 0; k + 1 < side(ext, 2); ++k)
+    for (int64_t j = 0; j + 1 < ny; ++j)
+      for (int64_t i = 0; i + 1 < nx; ++i) {
+        const int64_t p = i + nx * (j + ny * k);
+        double e[3][3], len = 0;
+        for (int a = 0; a < 3; ++a) {
+          const int64_t q = p + (a == 0 ? 1 : a == 1 ? nx : nxy);
+          for (int c = 0; c < 3; ++c) {
+            e[a][c] = x[3 * q + c] - x[3 * p + c];
+            len = fmax(len, fabs(e[a][c]));
+          }
+        }
+        const double det = e[0][0] * (e[1][1] * e[2][2] - e[1][2] * e[2][1]) -
+                           e[0][1] * (e[1][0] * e[2][2] - e[1][2] * e[2][0]) +
+                           e[0][2] * (e[1][0] * e[2][1] - e[1][1] * e[2][0]);
+        if (fabs(det) > 1e-12 * len * len * len)
+          return det < 0;
+      }
+  return 0;
 }
 
 sv_status sv_structured_hexahedra(const int64_t ext[6], int mirrored, sv_mesh *m)

@@ -193,6 +193,11 @@ static sv_status on_image(vtu_parser *p, const XML_Char **atts)
     SV_CALL(parse_numbers(p, dir, "Direction", p->direction, 9));
   for (int d = 0; d < 3; ++d)
     SV_CHECK(p->spacing[d] != 0, SV_ERR_FORMAT, "%s: line %ld: Spacing '%s' has a zero", p->file, line_of(p), sp);
+  const double *m = p->direction;
+  const double det = m[0] * (m[4] * m[8] - m[5] * m[7]) - m[1] * (m[3] * m[8] - m[5] * m[6]) +
+                     m[2] * (m[3] * m[7] - m[4] * m[6]);
+  SV_CHECK(fabs(det) > 1e-12, SV_ERR_FORMAT, "%s: line %ld: Direction '%s' is singular (flat cells)", p->file,
+           line_of(p), dir);
   return SV_OK;
 }
 
@@ -627,6 +632,14 @@ static sv_status build_piece(vtu_parser *p, int k, sv_mesh **out)
   SV_CHECK(pc->npoints == 0 || (pts && pts->done) || p->grid == GRID_IMAGE, SV_ERR_FORMAT,
            "%s: line %ld: piece %d has %lld points but no Points array", p->file, pc->line, k,
            (long long)pc->npoints);
+  if (p->grid == GRID_IMAGE) { /* its points cost the file nothing: its arrays, read, bound them */
+    int read = 0;
+    for (int i = 0; i < p->ndecls; ++i)
+      read |= p->decls[i].piece == k && p->decls[i].done &&
+              (p->decls[i].role == ROLE_POINT_DATA || p->decls[i].role == ROLE_CELL_DATA);
+    SV_CHECK(read, SV_ERR_FORMAT, "%s: line %ld: an image piece of %lld points with no point or cell data read: "
+             "nothing to render", p->file, pc->line, (long long)pc->npoints);
+  }
   SV_CALL(sv_mesh_create(&m));
   if (p->grid == GRID_IMAGE) { /* an image's points from its origin, spacing and direction */
     SV_TRY(st, sv_structured_image_points(pc->extent, p->origin, p->spacing, p->direction, m), fail);

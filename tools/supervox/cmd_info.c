@@ -104,8 +104,11 @@ static void print_json(const char *file, const sv_dataset *ds, const sv_mesh *m,
     cJSON_AddItemToArray(bounds, m->npoints ? cJSON_CreateNumber(b[i]) : cJSON_CreateNull());
   cJSON *steps = cJSON_AddArrayToObject(root, "time_steps");
   for (int s = 0; s < sv_dataset_steps(ds); ++s)
-    cJSON_AddItemToArray(steps, cJSON_CreateNumber(!strcmp(sv_dataset_kind(ds), "pvd") ? sv_dataset_time(ds, s)
-                                                   : m->has_time ? m->time : 0.0));
+    cJSON_AddItemToArray(steps, cJSON_CreateNumber(!strcmp(sv_dataset_kind(ds), "pvd") ||
+                                                           !strcmp(sv_dataset_kind(ds), "exo")
+                                                       ? sv_dataset_time(ds, s)
+                                                   : m->has_time ? m->time
+                                                                 : 0.0));
   for (int assoc = 0; assoc < 2; ++assoc) {
     cJSON *list = cJSON_AddArrayToObject(root, assoc == 0 ? "point_data" : "cell_data");
     for (int i = 0; i < narr; ++i) {
