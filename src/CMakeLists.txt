@@ -32,6 +32,7 @@ set(SV_RENDER_SOURCES render/camera.c render/camera_path.c render/transfer.c ren
     composite/composite.c)
 set(SV_PIPELINE_SOURCES pipeline/choices.c pipeline/cache.c pipeline/source_get.c pipeline/source.c pipeline/frame.c)
 set(SV_IMAGE_SOURCES image/image.c image/png.c image/movie.c annotate/annotate.c)
+set(SV_SURFACE_SOURCES surface/isosurface.c surface/point_average.c surface/surface_write.c)
 set(SV_STORE_SOURCES store/hash.c store/fingerprint.c store/store.c store/cleanup.c store/entry_write.c store/entry_read.c store/block_codec.c)
 
 # ParaView's presets (render/paraview_presets.json) built into the library as data.
@@ -44,7 +45,7 @@ add_custom_command(OUTPUT ${SV_PRESETS_C}
 add_library(supervox_lib STATIC ${SV_PRESETS_C} volume/volume.c volume/volume_raw.c volume/volume_vti.c volume/volume_vdb.c volume/vdb_describe.c volume/volume_probe.c ${SV_MESH_SOURCES} ${SV_CELL_SOURCES} ${SV_LOCATE_SOURCES} ${SV_IO_SOURCES}
             ${SV_GEN_SOURCES} ${SV_PARTITION_SOURCES} ${SV_QUALITY_SOURCES} ${SV_PAR_SOURCES}
             ${SV_RESAMPLE_SOURCES} ${SV_STORE_SOURCES} ${SV_RENDER_SOURCES} ${SV_PIPELINE_SOURCES}
-            ${SV_IMAGE_SOURCES})
+            ${SV_IMAGE_SOURCES} ${SV_SURFACE_SOURCES})
 target_include_directories(supervox_lib PUBLIC ${PROJECT_SOURCE_DIR}/include ${CMAKE_CURRENT_SOURCE_DIR}
                            ${PROJECT_SOURCE_DIR}/vdbwrap)
 target_compile_options(supervox_lib PRIVATE ${SV_WARNINGS} ${SV_ARCH_FLAGS})

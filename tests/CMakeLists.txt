@@ -35,6 +35,7 @@ sv_test(test_image)
 sv_test(test_annotate)
 sv_test(test_camera_path)
 sv_test(test_exodus)
+sv_test(test_surface)
 target_compile_definitions(test_image PRIVATE SV_TEST_MODULE_BUILD_DIR="${SV_MODULE_BUILD_DIR}")
 
 # MPI tests: the same program at several rank counts (oversubscribed beyond the 2 cores).
@@ -91,6 +92,9 @@ set_tests_properties(test_render_cli PROPERTIES TIMEOUT 600)
 # VTK image data and structured grids (.vti, .vts) written by VTK itself.
 add_test(NAME test_structured_cli COMMAND ${SV_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_structured_cli.py
          $<TARGET_FILE:supervox> ${CMAKE_CURRENT_BINARY_DIR}/structured_cli_work)
+# Isosurfaces as geometry, read back and compared by VTK.
+add_test(NAME test_surface_cli COMMAND ${SV_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_surface_cli.py
+         $<TARGET_FILE:supervox> ${CMAKE_CURRENT_BINARY_DIR}/surface_cli_work)
 # Camera paths and movies (decoded back with FFmpeg).
 add_test(NAME test_animation COMMAND ${SV_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_animation.py $<TARGET_FILE:supervox>
          ${CMAKE_CURRENT_BINARY_DIR}/animation_work)

@@ -15,6 +15,7 @@ int cmd_render(int argc, char **argv);
 int cmd_serve(int argc, char **argv);
 int cmd_compare(int argc, char **argv);
 int cmd_colormaps(int argc, char **argv);
+int cmd_surface(int argc, char **argv);
 
 /* supervox render CONTROL.json: every image a control file lists (tools/supervox/control.c). */
 int run_control(const char *path);

@@ -1,0 +1,52 @@
+/* supervox: surfaces extracted from the cells of a mesh — isosurfaces of a point field, on
+ * tetrahedra, pyramids, wedges and hexahedra alike. Each cell is cut into tetrahedra (a
+ * tetrahedron as it is; the others into one tetrahedron per triangle of their faces and a point
+ * at their centre, each quadrilateral face split along the diagonal from its smallest point id,
+ * so the two cells sharing a face split it alike), and the tetrahedra are contoured (marching
+ * tetrahedra): the surface is crack-free across cells of any types, a vertex on a mesh edge is
+ * one vertex whichever cells meet there (vertices are keyed by the edge, or by the point when
+ * the isovalue is its value), and triangles face up the field (their normal along its gradient).
+ * Not collective. */
+#pragma once
+
+#include "supervox/mesh.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+typedef struct sv_surface {
+  int64_t nverts;
+  double *xyz;          /* 3 a vertex */
+  double *value;        /* a vertex: the contoured field's value there (its isovalue) */
+  double *color;        /* a vertex: the colour field's value, NULL without one */
+  int64_t ntris;
+  int64_t *tris;        /* 3 vertex indices a triangle */
+  int *tri_iso;         /* a triangle: which isovalue it belongs to */
+  /* what was done: cells whose range spans some isovalue (visited), cells skipped for a NaN or
+   * infinite value at a corner, and cells of the mesh */
+  int64_t cells_visited, cells_nonfinite, cells;
+} sv_surface;
+
+SV_API void sv_surface_free(sv_surface *s);
+
+/* The isosurfaces of component comp (-1: the magnitude) of the point array field at the
+ * niso isovalues, in one pass; color (a point array, component 0 or its magnitude; NULL: none)
+ * interpolated onto the vertices. Hidden ghost cells emit nothing. SV_ERR_ARG for a cell array
+ * (give its point average), non-finite isovalues or none. OpenMP over cells; the same surface,
+ * vertex for vertex, on any thread count. */
+SV_API sv_status sv_isosurface(const sv_mesh *m, const sv_array *field, int comp, const double *isovalues, int niso,
+                               const sv_array *color, sv_surface *out);
+
+/* The point average of a cell array (each point the mean over the cells using it; NaN at a
+ * point no cell uses), added to m as point array name. */
+SV_API sv_status sv_mesh_point_average(sv_mesh *m, const sv_array *cells, const char *name, sv_array **out);
+
+/* Writes s atomically as VTK XML PolyData (.vtp: point data "value" and, with a colour field,
+ * its name) or binary PLY (.ply: the colour as a vertex property "value"), by the extension.
+ * color_name names the colour array (NULL: "color"). */
+SV_API sv_status sv_surface_write(const char *path, const sv_surface *s, const char *color_name);
+
+#ifdef __cplusplus
+}
+#endif

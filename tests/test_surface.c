@@ -1,0 +1,230 @@
+/* Isosurfaces on the cells, against analytic answers: the level set r = |x - c| = R on the
+ * generator's hybrid box (tetrahedra, pyramids, wedges, hexahedra; jittered) is a closed,
+ * consistently oriented surface (every edge in exactly two triangles, once each way), with no
+ * two vertices at one place, vertices at distance R to second order in the mesh size, area and
+ * enclosed volume converging to the sphere's; a linear field's level set through lattice points
+ * (isovalues exactly at vertex values) is the exact plane section, area 1; several isovalues in
+ * one pass are the separate surfaces; the same surface on 1 and 2 threads; cells with a NaN
+ * skipped and counted; cells that span no isovalue not visited; bad arguments refused. */
+#include "supervox/gen.h"
+#include "supervox/surface.h"
+
+#include "test_util.h"
+
+#include <omp.h>
+#include <string.h>
+
+static const double C[3] = {0.5, 0.5, 0.5};
+
+static sv_mesh *box(int64_t cells, double jitter)
+{
+  sv_gen_options o;
+  sv_gen_options_init(&o);
+  o.cells = cells;
+  o.jitter = jitter;
+  sv_mesh *m = NULL;
+  REQUIRE_OK(sv_gen_mesh(&o, 0.0, &m));
+  sv_array *r = NULL, *x = NULL;
+  REQUIRE_OK(sv_mesh_add_array(m, "r", SV_POINT_DATA, SV_FLOAT64, 1, &r));
+  REQUIRE_OK(sv_mesh_add_array(m, "x", SV_POINT_DATA, SV_FLOAT64, 1, &x));
+  for (int64_t p = 0; p < m->npoints; ++p) {
+    const double *q = &m->points[3 * p];
+    ((double *)r->data)[p] = sqrt((q[0] - C[0]) * (q[0] - C[0]) + (q[1] - C[1]) * (q[1] - C[1]) + (q[2] - C[2]) * (q[2] - C[2]));
+    ((double *)x->data)[p] = q[0];
+  }
+  return m;
+}
+
+static void tri_vectors(const sv_surface *s, int64_t t, double n[3], const double **p0)
+{
+  const double *a = &s->xyz[3 * s->tris[3 * t]], *b = &s->xyz[3 * s->tris[3 * t + 1]], *c = &s->xyz[3 * s->tris[3 * t + 2]];
+  const double u[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]}, w[3] = {c[0] - a[0], c[1] - a[1], c[2] - a[2]};
+  n[0] = u[1] * w[2] - u[2] * w[1], n[1] = u[2] * w[0] - u[0] * w[2], n[2] = u[0] * w[1] - u[1] * w[0];
+  *p0 = a;
+}
+
+static double area_of(const sv_surface *s)
+{
+  double area = 0;
+  for (int64_t t = 0; t < s->ntris; ++t) {
+    double n[3];
+    const double *p;
+    tri_vectors(s, t, n, &p);
+    area += 0.5 * sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+  }
+  return area;
+}
+
+/* Enclosed volume by the divergence theorem (positive when the normals point out). */
+static double volume_of(const sv_surface *s)
+{
+  double v = 0;
+  for (int64_t t = 0; t < s->ntris; ++t) {
+    double n[3];
+    const double *p;
+    tri_vectors(s, t, n, &p);
+    v += (p[0] * n[0] + p[1] * n[1] + p[2] * n[2]) / 6;
+  }
+  return v;
+}
+
+typedef struct dedge {
+  int64_t a, b;
+} dedge;
+
+static int dedge_cmp(const void *x, const void *y)
+{
+  const dedge *p = x, *q = y;
+  return p->a != q->a ? (p->a < q->a ? -1 : 1) : (p->b > q->b) - (p->b < q->b);
+}
+
+/* Every directed edge exactly once and its reverse exactly once: closed and oriented. */
+static int closed_oriented(const sv_surface *s)
+{
+  dedge *e = malloc(sizeof *e * 3 * (size_t)s->ntris);
+  for (int64_t t = 0; t < s->ntris; ++t)
+    for (int k = 0; k < 3; ++k)
+      e[3 * t + k] = (dedge){s->tris[3 * t + k], s->tris[3 * t + (k + 1) % 3]};
+  qsort(e, 3 * (size_t)s->ntris, sizeof *e, dedge_cmp);
+  int ok = 1;
+  for (int64_t i = 0; i < 3 * s->ntris && ok; ++i) {
+    ok &= i == 0 || dedge_cmp(&e[i - 1], &e[i]) != 0; /* no directed edge twice */
+    const dedge rev = {e[i].b, e[i].a};
+    ok &= bsearch(&rev, e, 3 * (size_t)s->ntris, sizeof *e, dedge_cmp) != NULL;
+  }
+  free(e);
+  return ok;
+}
+
+static int cmp3(const void *x, const void *y)
+{
+  const double *p = x, *q = y;
+  for (int k = 0; k < 3; ++k)
+    if (p[k] != q[k])
+      return p[k] < q[k] ? -1 : 1;
+  return 0;
+}
+
+static int64_t duplicate_positions(const sv_surface *s)
+{
+  double *p = malloc(sizeof *p * 3 * (size_t)s->nverts);
+  memcpy(p, s->xyz, sizeof *p * 3 * (size_t)s->nverts);
+  qsort(p, (size_t)s->nverts, 3 * sizeof *p, cmp3);
+  int64_t dup = 0;
+  for (int64_t i = 1; i < s->nverts; ++i)
+    dup += cmp3(&p[3 * (i - 1)], &p[3 * i]) == 0;
+  free(p);
+  return dup;
+}
+
+static double worst_radius(const sv_surface *s, double R)
+{
+  double worst = 0;
+  for (int64_t i = 0; i < s->nverts; ++i) {
+    const double *q = &s->xyz[3 * i];
+    const double r = sqrt((q[0] - C[0]) * (q[0] - C[0]) + (q[1] - C[1]) * (q[1] - C[1]) + (q[2] - C[2]) * (q[2] - C[2]));
+    worst = fmax(worst, fabs(r - R));
+  }
+  return worst;
+}
+
+int main(void)
+{
+  const double R = 0.3, pi = 3.14159265358979323846;
+  double err[2] = {0, 0}, area[2], vol[2];
+  for (int level = 0; level < 2; ++level) { /* 8x the cells: half the spacing */
+    sv_mesh *m = box(level ? 160000 : 20000, 0.2);
+    sv_surface s;
+    REQUIRE_OK(sv_isosurface(m, sv_mesh_find_array(m, "r", SV_POINT_DATA), -1, &R, 1, NULL, &s));
+    err[level] = worst_radius(&s, R);
+    area[level] = area_of(&s);
+    vol[level] = volume_of(&s);
+    CHECK(s.ntris > 100 && closed_oriented(&s), "level %d: %lld triangles, closed and oriented", level,
+          (long long)s.ntris);
+    CHECK(duplicate_positions(&s) == 0, "level %d: %lld vertices share a place", level,
+          (long long)duplicate_positions(&s));
+    CHECK(s.cells_visited > 0 && s.cells_visited < s.cells / 4 && s.cells_nonfinite == 0,
+          "level %d: %lld of %lld cells visited", level, (long long)s.cells_visited, (long long)s.cells);
+    fprintf(stderr, "level %d: %lld cells, %lld triangles, vertex error %.3g, area %.5f (sphere %.5f), volume %.5f (%.5f)\n",
+            level, (long long)s.cells, (long long)s.ntris, err[level], area[level], 4 * pi * R * R, vol[level],
+            4.0 / 3 * pi * R * R * R);
+    sv_surface_free(&s);
+    sv_mesh_destroy(&m);
+  }
+  CHECK(err[1] < err[0] / 2.5 && err[1] < 2e-3, "vertex distance to the sphere: %.3g then %.3g (second order: /4)",
+        err[0], err[1]);
+  CHECK(fabs(area[1] - 4 * pi * R * R) < fabs(area[0] - 4 * pi * R * R) && fabs(area[1] / (4 * pi * R * R) - 1) < 0.01,
+        "area %.5f then %.5f, sphere %.5f", area[0], area[1], 4 * pi * R * R);
+  CHECK(fabs(vol[1] / (4.0 / 3 * pi * R * R * R) - 1) < 0.01 && vol[0] > 0, "enclosed volume %.5f, %.5f (normals out)",
+        vol[0], vol[1]);
+
+  /* a plane through lattice points (isovalues at vertex values): the exact unit square */
+  sv_mesh *m = box(20000, 0);
+  const sv_array *x = sv_mesh_find_array(m, "x", SV_POINT_DATA);
+  int at_points = 0;
+  for (int64_t p = 0; p < m->npoints; ++p)
+    at_points += sv_array_get(x, p, 0) == 0.5;
+  sv_surface s;
+  const double half = 0.5;
+  REQUIRE_OK(sv_isosurface(m, x, -1, &half, 1, x, &s));
+  CHECK(at_points > 10 && fabs(area_of(&s) - 1) < 1e-12 && duplicate_positions(&s) == 0 && s.color,
+        "x = 0.5 through %d points: area %.15g, %lld duplicate vertices", at_points, area_of(&s),
+        (long long)duplicate_positions(&s));
+  double cworst = 0;
+  for (int64_t i = 0; i < s.nverts; ++i)
+    cworst = fmax(cworst, fabs(s.color[i] - 0.5) + fabs(s.xyz[3 * i] - 0.5));
+  CHECK(cworst < 1e-12, "vertices on the plane, coloured by x: off by %g", cworst);
+  sv_surface_free(&s);
+
+  /* several isovalues in one pass: the surfaces one by one */
+  const double two[2] = {0.2, 0.3};
+  sv_mesh *mr = box(20000, 0.2);
+  const sv_array *r = sv_mesh_find_array(mr, "r", SV_POINT_DATA);
+  sv_surface both, a, b;
+  REQUIRE_OK(sv_isosurface(mr, r, -1, two, 2, NULL, &both));
+  REQUIRE_OK(sv_isosurface(mr, r, -1, &two[0], 1, NULL, &a));
+  REQUIRE_OK(sv_isosurface(mr, r, -1, &two[1], 1, NULL, &b));
+  CHECK(both.ntris == a.ntris + b.ntris && both.nverts == a.nverts + b.nverts &&
+            fabs(area_of(&both) - area_of(&a) - area_of(&b)) < 1e-12,
+        "two isovalues: %lld triangles, %lld + %lld alone", (long long)both.ntris, (long long)a.ntris, (long long)b.ntris);
+  /* the same on 1 and 2 threads, vertex for vertex */
+  omp_set_num_threads(1);
+  sv_surface one;
+  REQUIRE_OK(sv_isosurface(mr, r, -1, two, 2, NULL, &one));
+  omp_set_num_threads(2);
+  CHECK(one.ntris == both.ntris && one.nverts == both.nverts &&
+            !memcmp(one.tris, both.tris, sizeof(int64_t) * 3 * (size_t)one.ntris) &&
+            !memcmp(one.xyz, both.xyz, sizeof(double) * 3 * (size_t)one.nverts),
+        "1 and 2 threads differ");
+  sv_surface_free(&one);
+  sv_surface_free(&both);
+  sv_surface_free(&a);
+  sv_surface_free(&b);
+
+  /* a NaN at a point: its cells skipped and counted, never a crash */
+  double *rv = (double *)r->data;
+  int64_t near = 0;
+  for (int64_t p = 0; p < mr->npoints; ++p)
+    if (fabs(rv[p] - 0.3) < fabs(rv[near] - 0.3))
+      near = p;
+  rv[near] = NAN;
+  REQUIRE_OK(sv_isosurface(mr, r, -1, &two[1], 1, NULL, &s));
+  CHECK(s.cells_nonfinite > 0 && s.ntris > 0, "a NaN point: %lld cells skipped", (long long)s.cells_nonfinite);
+  sv_surface_free(&s);
+
+  /* bad arguments */
+  sv_array *cells = sv_mesh_find_array(mr, "region", SV_CELL_DATA);
+  CHECK(sv_isosurface(mr, cells, -1, &half, 1, NULL, &s) == SV_ERR_ARG && strstr(sv_last_error(), "point average"),
+        "a cell array: %s", sv_last_error());
+  const double bad = NAN;
+  CHECK(sv_isosurface(mr, r, -1, &bad, 1, NULL, &s) == SV_ERR_ARG, "a NaN isovalue: %s", sv_last_error());
+  sv_array *avg = NULL;
+  REQUIRE_OK(sv_mesh_point_average(mr, cells, "region_points", &avg));
+  double lo, hi;
+  int64_t nf;
+  sv_array_range(avg, 0, &lo, &hi, &nf);
+  CHECK(lo >= 0 && hi <= 2 && nf == 0 && lo < hi, "the point average of region over [%g, %g]", lo, hi);
+  sv_mesh_destroy(&mr);
+  sv_mesh_destroy(&m);
+  TEST_END();
+}

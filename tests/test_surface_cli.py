@@ -1,0 +1,90 @@
+#!/usr/bin/python3
+"""supervox surface as a user meets it: an isosurface of the generator's box written as .vtp and
+.ply, read back by VTK (vtkXMLPolyDataReader, vtkPLYReader) with the counts the command says;
+its area within 0.5% of VTK's vtkContourFilter on the same cells and every vertex within a
+fifth of the mesh spacing of VTK's surface; a colour field carried; a cell field through its
+point average; clear errors.
+
+usage: test_surface_cli.py SUPERVOX WORKDIR
+"""
+import json
+import os
+import shutil
+import sys
+
+import vtk
+
+from cli_util import check, finish, run
+
+
+def area(poly):
+    tri = vtk.vtkTriangleFilter()
+    tri.SetInputData(poly)
+    mp = vtk.vtkMassProperties()
+    mp.SetInputConnection(tri.GetOutputPort())
+    mp.Update()
+    return mp.GetSurfaceArea()
+
+
+def main():
+    sv, work = (os.path.abspath(a) for a in sys.argv[1:3])
+    shutil.rmtree(work, ignore_errors=True)
+    os.makedirs(work)
+    os.chdir(work)
+    run(sv, 'gen', '--shape', 'box', '--cells', '30000', '--jitter', '0.2', '-o', 'box.vtu')
+    r = run(sv, 'surface', 'box.vtu', '--isosurface', 'smooth:0.5', '--color-by', 'blob', '-o', 's.vtp', '--json')
+    check(r.returncode == 0, 'surface: ' + r.stderr)
+    got = json.loads(r.stdout) if r.returncode == 0 else {}
+    reader = vtk.vtkXMLPolyDataReader()
+    reader.SetFileName('s.vtp')
+    reader.Update()
+    ours = reader.GetOutput()
+    check(ours.GetNumberOfPoints() == got.get('vertices') and ours.GetNumberOfCells() == got.get('triangles') and
+          ours.GetPointData().GetArray('blob') is not None and ours.GetPointData().GetArray('value') is not None,
+          'the .vtp as VTK reads it: %d points, %d cells, %s' % (ours.GetNumberOfPoints(), ours.GetNumberOfCells(), got))
+    check(0 < got.get('cells_visited', 0) < got.get('cells', 0) / 5, 'cells visited: %s' % got)
+    # against VTK's own contour of the same cells
+    ug = vtk.vtkXMLUnstructuredGridReader()
+    ug.SetFileName('box.vtu')
+    ug.Update()
+    ug.GetOutput().GetPointData().SetActiveScalars('smooth')
+    contour = vtk.vtkContourFilter()
+    contour.SetInputData(ug.GetOutput())
+    contour.SetValue(0, 0.5)
+    contour.Update()
+    theirs = contour.GetOutput()
+    a, b = area(ours), area(theirs)
+    check(abs(a / b - 1) < 0.005, 'area %.6f, vtkContourFilter %.6f' % (a, b))
+    dist = vtk.vtkImplicitPolyDataDistance()
+    dist.SetInput(theirs)
+    worst = max(abs(dist.EvaluateFunction(ours.GetPoint(i))) for i in range(ours.GetNumberOfPoints()))
+    h = (1.0 / 30000) ** (1 / 3)
+    # vertices on mesh edges are VTK's own; those inside hexahedra and wedges (through their centre)
+    # differ from VTK's marching cubes by a fraction of a cell
+    check(worst < 0.2 * h, 'vertices within %.3g of VTK\'s surface (a fifth of the spacing %.3g)' % (worst, h))
+    print('area %.6f vs vtkContourFilter %.6f (%.3f%%), vertices within %.2g of its surface' %
+          (a, b, 100 * (a / b - 1), worst))
+    # PLY, several isovalues, a cell field through its point average
+    r = run(sv, 'surface', 'box.vtu', '--isosurface', 'smooth:-0.5,0.5', '-o', 's.ply', '--json')
+    ply = vtk.vtkPLYReader()
+    ply.SetFileName('s.ply')
+    ply.Update()
+    got = json.loads(r.stdout) if r.returncode == 0 else {}
+    check(r.returncode == 0 and ply.GetOutput().GetNumberOfPoints() == got.get('vertices') and
+          ply.GetOutput().GetNumberOfCells() == got.get('triangles'), 'the .ply as VTK reads it: ' + r.stderr)
+    r = run(sv, 'surface', 'box.vtu', '--isosurface', 'region:0.5', '-o', 'region.vtp')
+    check(r.returncode == 0 and 'triangles' in r.stdout, 'a cell field: ' + r.stderr)
+    # errors
+    os.makedirs('adir.vtp', exist_ok=True)
+    for args, code, words in ((['--isosurface', 'smooth', '-o', 'x.vtp'], 2, 'FIELD:V1'),
+                              (['--isosurface', 'smooth:nan', '-o', 'x.vtp'], 2, 'FIELD:V1'),
+                              (['--isosurface', 'smooth:0.5', '-o', 'x.obj'], 2, '.vtp or .ply'),
+                              (['--isosurface', 'nosuch:1', '-o', 'x.vtp'], 1, 'nosuch'),
+                              (['--isosurface', 'smooth:0.5', '-o', 'adir.vtp'], 1, 'adir.vtp')):
+        r = run(sv, 'surface', 'box.vtu', *args)
+        check(r.returncode == code and words in r.stderr, '%s: exit %d: %s' % (' '.join(args), r.returncode, r.stderr))
+    finish()
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,155 @@
+/* supervox surface: isosurfaces of a field on the cells, as geometry (.vtp, .ply). */
+#include "cli.h"
+#include "commands.h"
+#include "outputs.h"
+
+#include "supervox/io.h"
+#include "supervox/log.h"
+#include "supervox/surface.h"
+
+#include <cjson/cJSON.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <strings.h>
+
+/* "FIELD:V1,V2,..." into the field's name (in name) and its values; 0 when it is not that. */
+static int parse_iso(const char *text, char *name, size_t cap, double *values, int *n)
+{
+  const char *colon = strrchr(text, ':');
+  if (!colon || colon == text || (size_t)(colon - text) >= cap)
+    return 0;
+  snprintf(name, cap, "%.*s", (int)(colon - text), text);
+  *n = 0;
+  for (const char *s = colon + 1; *n < 1024;) {
+    char *end;
+    const double v = strtod(s, &end);
+    if (end == s || !isfinite(v))
+      return 0;
+    values[(*n)++] = v;
+    if (*end == '\0')
+      return 1;
+    if (*end != ',')
+      return 0;
+    s = end + 1;
+  }
+  return 0;
+}
+
+int cmd_surface(int argc, char **argv)
+{
+  const char *iso = NULL, *color_by = NULL, *out = NULL;
+  int step = 0, component = -1, outside = 0, json = 0;
+  cli_option opts[] = {
+    {"isosurface", 'i', CLI_STRING, &iso, NULL, "FIELD:V1,V2", "isosurfaces of a point (or cell: its point average) field at these values (required)", 1, 0},
+    {"color-by", 'c', CLI_STRING, &color_by, NULL, "FIELD", "a point or cell field carried on the vertices (default: none)", 1, 0},
+    {"component", 0, CLI_INT, &component, "-1", "K", "component of a vector field (-1: its magnitude)", -1, 8},
+    {"output", 'o', CLI_STRING, &out, NULL, "OUT", ".vtp (VTK PolyData, ParaView opens it) or .ply (required)", 1, 0},
+    {"step", 0, CLI_INT, &step, "0", "N", "time step of a series", 0, 1e9},
+    {"json", 'j', CLI_FLAG, &json, NULL, NULL, "print counts and times as JSON", 1, 0},
+    CLI_OUTSIDE_PIECES_OPTION(outside),
+    {0},
+  };
+  const cli_command cmd = {"surface", "FILE --isosurface FIELD:V1,V2 -o OUT.vtp|OUT.ply [options]",
+                           "Extract isosurfaces from the mesh's own cells (marching tetrahedra over every cell type, "
+                           "crack-free across cells, one vertex per mesh edge), as geometry.",
+                           "Triangles face up the field (their normal along its gradient). Cells with a NaN at a "
+                           "corner emit nothing and are counted; hidden and ghost cells emit nothing.",
+                           opts, 1, 1};
+  char **pos;
+  int npos;
+  const int r = cli_parse(&cmd, argc, argv, &pos, &npos);
+  if (r != 0)
+    return r > 0 ? 0 : 2;
+  if (!iso || !out) {
+    cli_say("supervox surface: --isosurface and -o are required (see --help)\n");
+    return 2;
+  }
+  char field[256];
+  double values[1024];
+  int niso = 0;
+  if (!parse_iso(iso, field, sizeof field, values, &niso)) {
+    cli_say("supervox surface: --isosurface '%s' is not FIELD:V1,V2,... (finite values)\n", iso);
+    return 2;
+  }
+  const char *dot = strrchr(out, '.');
+  if (!dot || (strcasecmp(dot, ".vtp") && strcasecmp(dot, ".ply"))) {
+    cli_say("supervox surface: -o %s: write .vtp or .ply\n", out);
+    return 2;
+  }
+  cli_inputs in = {0};
+  const sv_read_options check = {.allow_outside_pieces = outside};
+  cli_inputs_add_dataset(&in, pos[0], &check);
+  if (cli_output_check(&in, out) != SV_OK) {
+    cli_inputs_free(&in);
+    return report_failure();
+  }
+  const double t0 = sv_time_now();
+  const char *want[2] = {field, color_by};
+  sv_read_options ro;
+  sv_read_options_init(&ro);
+  ro.arrays = want;
+  ro.narrays = color_by ? 2 : 1;
+  ro.allow_outside_pieces = outside;
+  sv_dataset *ds = NULL;
+  sv_mesh *m = NULL;
+  sv_array *f = NULL, *c = NULL;
+  sv_surface s = {0};
+  int status = 0;
+  sv_status st = sv_dataset_open(pos[0], &ro, &ds);
+  if (st == SV_OK)
+    st = sv_dataset_read(ds, step, &ro, &m);
+  if (st == SV_OK)
+    st = sv_mesh_get_array(m, field, -1, &f);
+  if (st == SV_OK && color_by)
+    st = sv_mesh_get_array(m, color_by, -1, &c);
+  /* cell fields through their point average */
+  if (st == SV_OK && f->assoc == SV_CELL_DATA)
+    st = sv_mesh_point_average(m, f, "(point average)", &f);
+  if (st == SV_OK && c && c->assoc == SV_CELL_DATA)
+    st = sv_mesh_point_average(m, c, "(colour point average)", &c);
+  const double t_read = sv_time_now() - t0;
+  double t_extract = 0, t_write = 0;
+  if (st == SV_OK) {
+    const double t = sv_time_now();
+    st = sv_isosurface(m, f, component, values, niso, c, &s);
+    t_extract = sv_time_now() - t;
+  }
+  if (st == SV_OK) {
+    const double t = sv_time_now();
+    st = sv_surface_write(out, &s, color_by);
+    t_write = sv_time_now() - t;
+  }
+  if (st != SV_OK) {
+    status = report_failure();
+  } else if (json) {
+    cJSON *j = cJSON_CreateObject();
+    cJSON_AddStringToObject(j, "output", out);
+    cJSON_AddNumberToObject(j, "vertices", (double)s.nverts);
+    cJSON_AddNumberToObject(j, "triangles", (double)s.ntris);
+    cJSON_AddNumberToObject(j, "cells", (double)s.cells);
+    cJSON_AddNumberToObject(j, "cells_visited", (double)s.cells_visited);
+    cJSON_AddNumberToObject(j, "cells_nonfinite", (double)s.cells_nonfinite);
+    cJSON *tm = cJSON_AddObjectToObject(j, "seconds");
+    cJSON_AddNumberToObject(tm, "read", t_read);
+    cJSON_AddNumberToObject(tm, "extract", t_extract);
+    cJSON_AddNumberToObject(tm, "write", t_write);
+    char *text = cJSON_Print(j);
+    puts(text);
+    free(text);
+    cJSON_Delete(j);
+  } else {
+    printf("%s: %lld triangles, %lld vertices from %lld of %lld cells (%d isovalue(s) of '%s')\n", out,
+           (long long)s.ntris, (long long)s.nverts, (long long)s.cells_visited, (long long)s.cells, niso, field);
+    printf("time         read %.3f s, extract %.3f s, write %.3f s\n", t_read, t_extract, t_write);
+  }
+  if (status == 0 && s.cells_nonfinite > 0)
+    cli_say("supervox surface: warning: %lld cells with a NaN or infinite value at a corner emitted nothing\n",
+            (long long)s.cells_nonfinite);
+  sv_surface_free(&s);
+  sv_mesh_destroy(&m);
+  sv_dataset_destroy(&ds);
+  cli_inputs_free(&in);
+  return status;
+}
