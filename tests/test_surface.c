@@ -212,6 +212,32 @@ int main(void)
   CHECK(s.cells_nonfinite > 0 && s.ntris > 0, "a NaN point: %lld cells skipped", (long long)s.cells_nonfinite);
   sv_surface_free(&s);
 
+  /* a sheet of points at the isovalue with lower values on both sides (region 2's point average
+   * at 2: the ball's inner points): no boundary there, so nothing twice, the rest closed */
+  sv_array *reg_pts = NULL;
+  REQUIRE_OK(sv_mesh_point_average(mr, sv_mesh_find_array(mr, "region", SV_CELL_DATA), "region_avg", &reg_pts));
+  const double two_exact = 2;
+  REQUIRE_OK(sv_isosurface(mr, reg_pts, -1, &two_exact, 1, NULL, &s));
+  CHECK(s.ntris > 0 && closed_oriented(&s) && duplicate_positions(&s) == 0,
+        "region's point average at 2: %lld triangles, closed %d", (long long)s.ntris, closed_oriented(&s));
+  sv_surface_free(&s);
+  /* values an ulp off the isovalue: at it, not a sliver beside it */
+  sv_mesh *ml = box(5000, 0);
+  const sv_array *lin = sv_mesh_find_array(ml, "linear", SV_POINT_DATA);
+  const double unit_value = 1;
+  REQUIRE_OK(sv_isosurface(ml, lin, -1, &unit_value, 1, NULL, &s));
+  int64_t slivers = 0;
+  for (int64_t t = 0; t < s.ntris; ++t) {
+    double n[3];
+    const double *p0;
+    tri_vectors(&s, t, n, &p0);
+    slivers += sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]) < 1e-20;
+  }
+  CHECK(s.ntris > 0 && duplicate_positions(&s) == 0 && slivers == 0, "linear at 1: %lld duplicate vertices, %lld slivers",
+        (long long)duplicate_positions(&s), (long long)slivers);
+  sv_surface_free(&s);
+  sv_mesh_destroy(&ml);
+
   /* bad arguments */
   sv_array *cells = sv_mesh_find_array(mr, "region", SV_CELL_DATA);
   CHECK(sv_isosurface(mr, cells, -1, &half, 1, NULL, &s) == SV_ERR_ARG && strstr(sv_last_error(), "point average"),

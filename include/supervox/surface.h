@@ -5,8 +5,11 @@
  * so the two cells sharing a face split it alike), and the tetrahedra are contoured (marching
  * tetrahedra): the surface is crack-free across cells of any types, a vertex on a mesh edge is
  * one vertex whichever cells meet there (vertices are keyed by the edge, or by the point when
- * the isovalue is its value), and triangles face up the field (their normal along its gradient).
- * Not collective. */
+ * its value is the isovalue to within 1e-12 of the values' scale), and triangles face up the
+ * field (their normal along its gradient, each tetrahedron's own way round). A sheet of points
+ * at the isovalue with lower values on both sides is no boundary: it is left out. Two cells
+ * sharing a quadrilateral face must agree on it (a face split along the other diagonal by
+ * tetrahedra on one side cracks there: the mesh's own non-conformity). Not collective. */
 #pragma once
 
 #include "supervox/mesh.h"
@@ -42,9 +45,10 @@ SV_API sv_status sv_isosurface(const sv_mesh *m, const sv_array *field, int comp
  * point no cell uses), added to m as point array name. */
 SV_API sv_status sv_mesh_point_average(sv_mesh *m, const sv_array *cells, const char *name, sv_array **out);
 
-/* Writes s atomically as VTK XML PolyData (.vtp: point data "value" and, with a colour field,
- * its name) or binary PLY (.ply: the colour as a vertex property "value"), by the extension.
- * color_name names the colour array (NULL: "color"). */
+/* Writes s atomically as VTK XML PolyData (.vtp: point data "value", the isovalue, and, with a
+ * colour field, that field by its name; cell data "isovalue") or binary little-endian PLY (.ply:
+ * double x, y, z, float value and the colour field by its name made one word), by the
+ * extension. color_name names the colour array (NULL: "color"). */
 SV_API sv_status sv_surface_write(const char *path, const sv_surface *s, const char *color_name);
 
 #ifdef __cplusplus

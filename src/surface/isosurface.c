@@ -34,7 +34,9 @@ typedef struct ctx {
   const sv_mesh *m;
   const double *f;      /* the contoured scalar a point */
   const double *isos;
+  const double *snap;   /* an isovalue's: a node this near it is at it (a node's test alone: crack-free) */
   int niso;
+  int flip;             /* most cells spanning an isovalue are left-handed: every triangle turned */
   const uint8_t *ghosts;
 } ctx;
 
@@ -156,22 +158,15 @@ static int emit(vkey tri[3], int flip, vkey *out)
  * positive with j first (an even permutation): their triangle turns away from j. */
 static const int OTHERS[4][3] = {{1, 2, 3}, {0, 3, 2}, {0, 1, 3}, {0, 2, 1}};
 
-/* Cell c's triangles at every isovalue: counted (out NULL) or written at out, each turned with
- * its normal from where f < iso to where f >= iso: from the tetrahedra's order alone (no
- * rounding decides it), the other way round in a left-handed (inverted) cell. */
+/* Cell c's triangles at every isovalue: counted (out NULL) or written at out, turned from the
+ * tetrahedra's order alone (no rounding decides it), so the winding is coherent over the whole
+ * surface: in right-handed cells the normal points from where f < iso to where f >= iso (in a
+ * warped cell's inverted pieces the geometry folds, the winding stays its neighbours'). */
 static int64_t cell_triangles(const ctx *x, int64_t c, vkey *out, int *tri_iso)
 {
   int64_t tets[12][4];
   const int nt = cell_tets(x, c, tets);
-  int left = 0;
-  if (out) {
-    const sv_mesh *m = x->m;
-    const int type = m->cell_types[c], nn = sv_cell_nodes(type);
-    double X[8][3];
-    for (int k = 0; k < nn; ++k)
-      memcpy(X[k], &m->points[3 * m->cell_conn[m->cell_offsets[c] + k]], sizeof X[k]);
-    left = sv_cell_signed_volume(type, (const double(*)[3])X) < 0;
-  }
+  const int left = x->flip; /* one way round for the whole surface */
   int64_t n = 0;
   for (int k = 0; k < x->niso; ++k) {
     const double iso = x->isos[k];
@@ -181,6 +176,8 @@ static int64_t cell_triangles(const ctx *x, int64_t c, vkey *out, int *tri_iso)
       int nin = 0;
       for (int j = 0; j < 4; ++j) {
         f[j] = node_value(x, q[j]);
+        if (fabs(f[j] - iso) <= x->snap[k])
+          f[j] = iso; /* at the isovalue (within rounding): the vertex is the node */
         nin += f[j] < iso;
       }
       if (nin == 0 || nin == 4)
@@ -235,6 +232,104 @@ static int64_t cell_triangles(const ctx *x, int64_t c, vkey *out, int *tri_iso)
   return n;
 }
 
+/* A triangle's corners in increasing order, and which way round it was. */
+typedef struct tri_key {
+  int64_t v[3];
+  int64_t index;
+  int odd;
+} tri_key;
+
+static int tri_cmp(const void *x, const void *y)
+{
+  const tri_key *p = x, *q = y;
+  for (int k = 0; k < 3; ++k)
+    if (p->v[k] != q->v[k])
+      return p->v[k] < q->v[k] ? -1 : 1;
+  return (p->index > q->index) - (p->index < q->index);
+}
+
+/* A sheet of nodes at the isovalue with lower values on both sides comes from the cells on
+ * either side, once each way round: no boundary there, so both go; a triangle given twice the
+ * same way round stays once. Then the vertices no triangle uses go, the rest keep their order. */
+static sv_status cancel_sheets(sv_surface *s)
+{
+  if (s->ntris == 0)
+    return SV_OK;
+  tri_key *k = NULL;
+  uint8_t *drop = NULL;
+  int64_t *remap = NULL;
+  sv_status st = SV_ALLOC(k, (size_t)s->ntris, "triangle keys");
+  if (st == SV_OK)
+    st = SV_CALLOC(drop, (size_t)s->ntris, "triangle marks");
+  if (st == SV_OK)
+    st = SV_ALLOC(remap, (size_t)s->nverts + 1, "vertex numbers");
+  if (st != SV_OK) {
+    free(k);
+    free(drop);
+    return st;
+  }
+  for (int64_t t = 0; t < s->ntris; ++t) {
+    int64_t *v = k[t].v;
+    memcpy(v, &s->tris[3 * t], 3 * sizeof *v);
+    int odd = 0;
+    for (int a = 0; a < 2; ++a)
+      for (int b = 0; b < 2 - a; ++b)
+        if (v[b] > v[b + 1]) {
+          const int64_t tmp = v[b];
+          v[b] = v[b + 1];
+          v[b + 1] = tmp;
+          odd ^= 1;
+        }
+    k[t].index = t;
+    k[t].odd = odd;
+  }
+  qsort(k, (size_t)s->ntris, sizeof *k, tri_cmp);
+  int64_t dropped = 0;
+  for (int64_t i = 0; i < s->ntris;) {
+    int64_t j = i;
+    int ways[2] = {0, 0};
+    while (j < s->ntris && !memcmp(k[j].v, k[i].v, sizeof k[i].v))
+      ways[k[j++].odd] = 1;
+    for (int64_t q = i; q < j; ++q)
+      if ((ways[0] && ways[1]) || q > i) { /* both ways: all go; one way: the first stays */
+        drop[k[q].index] = 1;
+        ++dropped;
+      }
+    i = j;
+  }
+  if (dropped) {
+    int64_t n = 0;
+    for (int64_t v = 0; v < s->nverts; ++v)
+      remap[v] = -1;
+    for (int64_t t = 0; t < s->ntris; ++t)
+      if (!drop[t]) {
+        memmove(&s->tris[3 * n], &s->tris[3 * t], 3 * sizeof *s->tris);
+        s->tri_iso[n] = s->tri_iso[t];
+        for (int c = 0; c < 3; ++c)
+          remap[s->tris[3 * n + c]] = 0;
+        ++n;
+      }
+    s->ntris = n;
+    int64_t nv = 0;
+    for (int64_t v = 0; v < s->nverts; ++v)
+      if (remap[v] == 0) {
+        remap[v] = nv;
+        memmove(&s->xyz[3 * nv], &s->xyz[3 * v], 3 * sizeof *s->xyz);
+        s->value[nv] = s->value[v];
+        if (s->color)
+          s->color[nv] = s->color[v];
+        ++nv;
+      }
+    s->nverts = nv;
+    for (int64_t t = 0; t < 3 * s->ntris; ++t)
+      s->tris[t] = remap[s->tris[t]];
+  }
+  free(k);
+  free(drop);
+  free(remap);
+  return SV_OK;
+}
+
 void sv_surface_free(sv_surface *s)
 {
   free(s->xyz);
@@ -285,13 +380,21 @@ sv_status sv_isosurface(const sv_mesh *m, const sv_array *field, int comp, const
 #pragma omp parallel for schedule(static)
   for (int64_t p = 0; p < m->npoints; ++p)
     f[p] = scalar_of(field, p, comp);
-  const ctx x = {m, f, isovalues, niso, sv_mesh_cell_ghosts(m)};
-  int64_t visited = 0, nonfinite = 0;
+  double flo = INFINITY, fhi = -INFINITY, snap[1024];
+  for (int64_t p = 0; p < m->npoints; ++p)
+    if (isfinite(f[p])) {
+      flo = fmin(flo, f[p]);
+      fhi = fmax(fhi, f[p]);
+    }
+  for (int k = 0; k < niso; ++k) /* a few ulps of the values' scale */
+    snap[k] = 1e-12 * fmax(fabs(isovalues[k]), fhi > flo ? fhi - flo : 0);
+  ctx x = {m, f, isovalues, snap, niso, 0, sv_mesh_cell_ghosts(m)};
+  int64_t visited = 0, nonfinite = 0, left = 0;
   /* pass 1: which cells span an isovalue, and how many triangles each gives */
-#pragma omp parallel for schedule(dynamic, 256) reduction(+ : visited, nonfinite)
+#pragma omp parallel for schedule(dynamic, 256) reduction(+ : visited, nonfinite, left)
   for (int64_t c = 0; c < m->ncells; ++c) {
     count[c] = 0;
-    if (x.ghosts && x.ghosts[c])
+    if (x.ghosts && (x.ghosts[c] & (SV_GHOST_DUPLICATE_CELL | SV_GHOST_HIDDEN_CELL)))
       continue; /* a ghost (another piece's) or hidden cell emits nothing */
     const int64_t *v = &m->cell_conn[m->cell_offsets[c]];
     const int nv = (int)(m->cell_offsets[c + 1] - m->cell_offsets[c]);
@@ -307,15 +410,21 @@ sv_status sv_isosurface(const sv_mesh *m, const sv_array *field, int comp, const
       ++nonfinite;
       continue;
     }
-    int spans = 0;
+    int spans = 0; /* a corner below the isovalue and one at or above it, nodes snapped as the cells do */
     for (int k = 0; k < niso; ++k)
-      spans |= lo < isovalues[k] && isovalues[k] <= hi;
+      spans |= lo < isovalues[k] - snap[k] && hi >= isovalues[k] - snap[k];
     if (!spans)
       continue;
     use[c] = 2;
     ++visited;
     count[c] = cell_triangles(&x, c, NULL, NULL);
+    const int type = m->cell_types[c];
+    double X[8][3];
+    for (int k = 0; k < nv; ++k)
+      memcpy(X[k], &m->points[3 * v[k]], sizeof X[k]);
+    left += sv_cell_signed_volume(type, (const double(*)[3])X) < 0;
   }
+  x.flip = 2 * left > visited; /* a mesh of left-handed cells (as some writers order them): outward still */
   int64_t ntri = 0;
   for (int64_t c = 0; c < m->ncells; ++c) {
     const int64_t n = count[c];
@@ -397,5 +506,8 @@ sv_status sv_isosurface(const sv_mesh *m, const sv_array *field, int comp, const
   out->cells_visited = visited;
   out->cells_nonfinite = nonfinite;
   out->cells = m->ncells;
-  return SV_OK;
+  st = cancel_sheets(out);
+  if (st != SV_OK)
+    sv_surface_free(out);
+  return st;
 }

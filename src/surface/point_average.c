@@ -22,8 +22,9 @@ sv_status sv_mesh_point_average(sv_mesh *m, const sv_array *cells, const char *n
     return st;
   }
   double *dst = a->data; /* zero-filled */
+  const uint8_t *ghosts = sv_mesh_cell_ghosts(m);
   for (int64_t c = 0; c < m->ncells; ++c) /* serial: points are shared by cells */
-    for (int64_t q = m->cell_offsets[c]; q < m->cell_offsets[c + 1]; ++q) {
+    for (int64_t q = m->cell_offsets[c]; q < m->cell_offsets[c + 1] && !(ghosts && (ghosts[c] & SV_GHOST_HIDDEN_CELL)); ++q) {
       const int64_t p = m->cell_conn[q];
       ++uses[p];
       for (int k = 0; k < nc; ++k)

@@ -32,9 +32,22 @@ static sv_status write_vtp(sv_atomic_file *f, const sv_surface *s, const char *c
                            "NumberOfLines=\"0\" NumberOfStrips=\"0\" NumberOfPolys=\"%llu\">\n<PointData Scalars=\"value\">\n"
                            "<DataArray type=\"Float64\" Name=\"value\" format=\"appended\" offset=\"%llu\"/>\n",
                            (unsigned long long)nv, (unsigned long long)nt, (unsigned long long)off[0]));
-  if (s->color)
+  if (s->color) {
+    char name[256]; /* XML-escaped: the field's name as written */
+    size_t n = 0;
+    for (const char *c = color_name; *c && n + 7 < sizeof name; ++c) {
+      const char *e = *c == '&' ? "&amp;" : *c == '<' ? "&lt;" : *c == '>' ? "&gt;" : *c == '"' ? "&quot;" : NULL;
+      if (e) {
+        memcpy(name + n, e, strlen(e));
+        n += strlen(e);
+      } else {
+        name[n++] = *c;
+      }
+    }
+    name[n] = '\0';
     SV_CALL(sv_atomic_printf(f, "<DataArray type=\"Float64\" Name=\"%s\" format=\"appended\" offset=\"%llu\"/>\n",
-                             color_name, (unsigned long long)off[1]));
+                             name, (unsigned long long)off[1]));
+  }
   SV_CALL(sv_atomic_printf(f,
                            "</PointData>\n<CellData Scalars=\"isovalue\">\n<DataArray type=\"Float64\" Name=\"isovalue\" "
                            "format=\"appended\" offset=\"%llu\"/>\n</CellData>\n<Points>\n<DataArray type=\"Float64\" "
@@ -70,22 +83,24 @@ static sv_status write_vtp(sv_atomic_file *f, const sv_surface *s, const char *c
 
 static sv_status write_ply(sv_atomic_file *f, const sv_surface *s, const char *color_name)
 {
-  char name[64];
+  char name[80];
   snprintf(name, sizeof name, "%s", color_name);
   for (char *c = name; *c; ++c) /* a PLY property name is one word */
     if (!isalnum((unsigned char)*c) && *c != '_')
       *c = '_';
+  if (!strcmp(name, "x") || !strcmp(name, "y") || !strcmp(name, "z") || !strcmp(name, "value"))
+    strcat(name, "_field"); /* not one of the vertex's own properties */
   SV_CALL(sv_atomic_printf(f, "ply\nformat binary_little_endian 1.0\ncomment supervox isosurface\nelement vertex %lld\n"
-                              "property float x\nproperty float y\nproperty float z\nproperty float value\n",
+                              "property double x\nproperty double y\nproperty double z\nproperty float value\n",
                            (long long)s->nverts));
   if (s->color)
     SV_CALL(sv_atomic_printf(f, "property float %s\n", name));
   SV_CALL(sv_atomic_printf(f, "element face %lld\nproperty list uchar int vertex_indices\nend_header\n",
                            (long long)s->ntris));
-  for (int64_t i = 0; i < s->nverts; ++i) {
-    float v[5] = {(float)s->xyz[3 * i], (float)s->xyz[3 * i + 1], (float)s->xyz[3 * i + 2], (float)s->value[i],
-                  s->color ? (float)s->color[i] : 0};
-    SV_CALL(sv_atomic_write(f, v, sizeof(float) * (s->color ? 5 : 4)));
+  for (int64_t i = 0; i < s->nverts; ++i) { /* double coordinates: UTM-sized ones keep their triangles */
+    const float v[2] = {(float)s->value[i], s->color ? (float)s->color[i] : 0};
+    SV_CALL(sv_atomic_write(f, &s->xyz[3 * i], 3 * sizeof(double)));
+    SV_CALL(sv_atomic_write(f, v, sizeof(float) * (s->color ? 2 : 1)));
   }
   for (int64_t t = 0; t < s->ntris; ++t) {
     unsigned char rec[13];
