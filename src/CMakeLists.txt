@@ -1,6 +1,6 @@
 # sv_core: errors, logging, allocation, byte sources, atomic files (no dependencies).
 # supervox: the library, one folder per module.
-set(SV_CORE_SOURCES core/status.c core/log.c core/alloc.c core/bytes.c core/atomic_file.c core/files.c core/select.c core/serial.c)
+set(SV_CORE_SOURCES core/status.c core/log.c core/alloc.c core/bytes.c core/atomic_file.c core/files.c core/select.c core/serial.c core/xml.c)
 set(SV_MESH_SOURCES mesh/scalar.c mesh/mesh.c mesh/mesh_merge.c)
 set(SV_CELL_SOURCES cell/shape.c cell/faces.c cell/locate.c)
 set(SV_LOCATE_SOURCES locate/bvh.c locate/locator.c)

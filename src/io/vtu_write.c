@@ -6,6 +6,7 @@
 #include "core/alloc.h"
 #include "supervox/atomic_file.h"
 #include "io/writers.h"
+#include "core/xml.h"
 
 #include <libgen.h>
 #include <stdio.h>
@@ -28,45 +29,6 @@ typedef struct payload {
   int64_t offset; /* in the appended section */
   int64_t bytes;  /* header + data as written */
 } payload;
-
-/* Length of the valid UTF-8 sequence at s, or 0. */
-static int utf8_length(const unsigned char *s)
-{
-  int n = s[0] < 0x80 ? 1 : (s[0] >> 5) == 6 ? 2 : (s[0] >> 4) == 14 ? 3 : (s[0] >> 3) == 30 ? 4 : 0;
-  for (int i = 1; i < n; ++i)
-    if ((s[i] >> 6) != 2)
-      return 0;
-  return n;
-}
-
-/* An attribute value XML can carry: markup escaped, tabs and line ends as character
- * references, other control characters and invalid UTF-8 (a legacy %XX name may hold any
- * byte) as '?'. */
-static void xml_escape(char *out, size_t cap, const char *in)
-{
-  const unsigned char *s = (const unsigned char *)in;
-  size_t n = 0;
-  while (*s && n + 8 < cap) {
-    const char *r = *s == '&' ? "&amp;" : *s == '<' ? "&lt;" : *s == '>' ? "&gt;" : *s == '"' ? "&quot;"
-                    : *s == '\t' ? "&#9;" : *s == '\n' ? "&#10;" : *s == '\r' ? "&#13;" : NULL;
-    if (r) {
-      memcpy(out + n, r, strlen(r));
-      n += strlen(r);
-      ++s;
-      continue;
-    }
-    int len = *s < 0x20 ? 0 : utf8_length(s);
-    if (len == 0) {
-      out[n++] = '?';
-      ++s;
-      continue;
-    }
-    memcpy(out + n, s, (size_t)len);
-    n += (size_t)len;
-    s += len;
-  }
-  out[n] = '\0';
-}
 
 static sv_status compress_payload(payload *p)
 {
@@ -138,7 +100,7 @@ static sv_status write_ascii_values(sv_atomic_file *f, const payload *p)
 static sv_status write_decl(sv_atomic_file *f, const payload *p, sv_vtu_encoding enc, const char *indent)
 {
   char name[512];
-  xml_escape(name, sizeof name, p->name);
+  sv_xml_escape(name, sizeof name, p->name);
   SV_CALL(sv_atomic_printf(f, "%s<DataArray type=\"%s\" Name=\"%s\"", indent, sv_scalar_name(p->type), name));
   if (p->ncomp != 1)
     SV_CALL(sv_atomic_printf(f, " NumberOfComponents=\"%d\"", p->ncomp));
@@ -293,7 +255,7 @@ static sv_status pvtu_write_into(const char *path, const sv_mesh *ex, int npiece
       const sv_array *a = ex->arrays[i];
       if (a->assoc != assoc)
         continue;
-      xml_escape(name, sizeof name, a->name);
+      sv_xml_escape(name, sizeof name, a->name);
       SV_TRY(st, sv_atomic_printf(f, "      <PDataArray type=\"%s\" Name=\"%s\" NumberOfComponents=\"%d\"/>\n",
                                   sv_scalar_name(a->type), name, a->ncomp), fail);
     }
@@ -304,7 +266,7 @@ static sv_status pvtu_write_into(const char *path, const sv_mesh *ex, int npiece
   SV_TRY(st, sv_atomic_printf(f, "    <PPoints>\n      <PDataArray type=\"Float64\" Name=\"Points\" "
                                  "NumberOfComponents=\"3\"/>\n    </PPoints>\n"), fail);
   for (int i = 0; i < npieces; ++i) {
-    xml_escape(name, sizeof name, files[i]);
+    sv_xml_escape(name, sizeof name, files[i]);
     SV_TRY(st, sv_atomic_printf(f, "    <Piece Source=\"%s\"/>\n", name), fail);
   }
   SV_TRY(st, sv_atomic_printf(f, "  </PUnstructuredGrid>\n</VTKFile>\n"), fail);
@@ -328,7 +290,7 @@ sv_status pvd_write_into(const char *path, int nsteps, const double *times, cons
   SV_TRY(st, sv_atomic_printf(f, "<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\" "
                                  "byte_order=\"LittleEndian\">\n  <Collection>\n"), fail);
   for (int i = 0; i < nsteps; ++i) {
-    xml_escape(name, sizeof name, files[i]);
+    sv_xml_escape(name, sizeof name, files[i]);
     SV_TRY(st, sv_atomic_printf(f, "    <DataSet timestep=\"%.17g\" part=\"0\" file=\"%s\"/>\n", times[i], name), fail);
   }
   SV_TRY(st, sv_atomic_printf(f, "  </Collection>\n</VTKFile>\n"), fail);

@@ -2,6 +2,7 @@
  * written atomically. */
 #include "supervox/surface.h"
 
+#include "core/xml.h"
 #include "supervox/atomic_file.h"
 
 #include <ctype.h>
@@ -33,18 +34,8 @@ static sv_status write_vtp(sv_atomic_file *f, const sv_surface *s, const char *c
                            "<DataArray type=\"Float64\" Name=\"value\" format=\"appended\" offset=\"%llu\"/>\n",
                            (unsigned long long)nv, (unsigned long long)nt, (unsigned long long)off[0]));
   if (s->color) {
-    char name[256]; /* XML-escaped: the field's name as written */
-    size_t n = 0;
-    for (const char *c = color_name; *c && n + 7 < sizeof name; ++c) {
-      const char *e = *c == '&' ? "&amp;" : *c == '<' ? "&lt;" : *c == '>' ? "&gt;" : *c == '"' ? "&quot;" : NULL;
-      if (e) {
-        memcpy(name + n, e, strlen(e));
-        n += strlen(e);
-      } else {
-        name[n++] = *c;
-      }
-    }
-    name[n] = '\0';
+    char name[1024]; /* XML-escaped: the field's name as written */
+    sv_xml_escape(name, sizeof name, color_name);
     SV_CALL(sv_atomic_printf(f, "<DataArray type=\"Float64\" Name=\"%s\" format=\"appended\" offset=\"%llu\"/>\n",
                              name, (unsigned long long)off[1]));
   }

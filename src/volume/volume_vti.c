@@ -3,30 +3,12 @@
  * vtkXMLImageDataReader read). */
 #include "volume/volume_lattice.h"
 
+#include "core/xml.h"
 #include "supervox/atomic_file.h"
 
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-
-/* An XML attribute value: the name with &, <, > and " escaped; 0 when it does not fit cap. */
-static int escape(const char *name, char *out, size_t cap)
-{
-  size_t n = 0;
-  for (const char *c = name; *c; ++c) {
-    if (n + 7 >= cap)
-      return 0;
-    const char *e = *c == '&' ? "&amp;" : *c == '<' ? "&lt;" : *c == '>' ? "&gt;" : *c == '"' ? "&quot;" : NULL;
-    if (e) {
-      memcpy(out + n, e, strlen(e));
-      n += strlen(e);
-    } else {
-      out[n++] = *c;
-    }
-  }
-  out[n] = '\0';
-  return 1;
-}
 
 sv_status sv_volume_write_vti(const sv_volume *v, const char *path, const char *name)
 {
@@ -43,7 +25,7 @@ sv_status sv_volume_write_vti(const sv_volume *v, const char *path, const char *
   for (int k = 0; k < 3; ++k) /* the world position of the lattice's sample 0 */
     origin[k] = s0->origin[k] - (double)s0->offset[k] * s0->spacing[k];
   char esc[1024], header[4096];
-  if (st == SV_OK && !escape(name, esc, sizeof esc))
+  if (st == SV_OK && !sv_xml_escape(esc, sizeof esc, name))
     st = sv_error(SV_ERR_ARG, "%s: the array name (%zu characters) is too long for the file", path, strlen(name));
   const uint64_t vbytes = sizeof(float) * (uint64_t)n, gbytes = grad ? 3 * vbytes : 0;
   int len = snprintf(header, sizeof header,
