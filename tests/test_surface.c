@@ -238,6 +238,56 @@ int main(void)
   sv_surface_free(&s);
   sv_mesh_destroy(&ml);
 
+  /* cross-sections: a plane through the cube's diagonal is a sqrt(2) x 1 rectangle, exactly (its
+   * function is linear; on the unjittered box, whose cells' tetrahedra tile it without folds);
+   * the colour of a linear field and the normals exact on it; a sphere and a cylinder converge
+   * to theirs */
+  sv_slice_kind kind;
+  double sp[7];
+  REQUIRE_OK(sv_slice_parse("plane:0.5,0.5,0.5,1,1,0", &kind, sp));
+  REQUIRE_OK(sv_slice(m, kind, sp, sv_mesh_find_array(m, "x", SV_POINT_DATA), &s));
+  double nworst = 0, cw = 0;
+  for (int64_t i = 0; i < s.nverts; ++i) {
+    nworst = fmax(nworst, fabs(s.normal[3 * i] - sqrt(0.5)) + fabs(s.normal[3 * i + 1] - sqrt(0.5)) +
+                              fabs(s.normal[3 * i + 2]));
+    cw = fmax(cw, fabs(s.color[i] - s.xyz[3 * i]));
+  }
+  CHECK(fabs(area_of(&s) - sqrt(2)) < 1e-12 && nworst < 1e-9 && cw < 1e-12,
+        "the diagonal plane: area %.15g (sqrt 2), normals off by %g, colour off by %g", area_of(&s), nworst, cw);
+  sv_surface_free(&s);
+  REQUIRE_OK(sv_slice_parse("sphere:0.5,0.5,0.5,0.3", &kind, sp));
+  REQUIRE_OK(sv_slice(mr, kind, sp, NULL, &s));
+  double radial = 1;
+  for (int64_t i = 0; i < s.nverts; ++i) {
+    const double *q = &s.xyz[3 * i], *n = &s.normal[3 * i];
+    const double d[3] = {q[0] - 0.5, q[1] - 0.5, q[2] - 0.5}, len = sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+    radial = fmin(radial, (d[0] * n[0] + d[1] * n[1] + d[2] * n[2]) / len);
+  }
+  CHECK(fabs(area_of(&s) / (4 * pi * 0.09) - 1) < 0.01 && closed_oriented(&s) && radial > 0.99,
+        "the sphere slice: area %.5f (%.5f), normals radial to %.4f", area_of(&s), 4 * pi * 0.09, radial);
+  sv_surface_free(&s);
+  REQUIRE_OK(sv_slice_parse("cylinder:0.5,0.5,0,0,0,1,0.3", &kind, sp));
+  REQUIRE_OK(sv_slice(mr, kind, sp, NULL, &s));
+  CHECK(fabs(area_of(&s) / (2 * pi * 0.3) - 1) < 0.01, "the cylinder slice: area %.5f (%.5f)", area_of(&s),
+        2 * pi * 0.3);
+  sv_surface_free(&s);
+  static const char *bad_slices[] = {"plane:0,0,0,0,0,0", "sphere:0,0,0,-1", "cylinder:0,0,0,1,0,0", "cube:1,2,3",
+                                     "plane:1,2,3", "sphere:0,0,0,nan", NULL};
+  for (const char *const *b = bad_slices; *b; ++b)
+    CHECK(sv_slice_parse(*b, &kind, sp) == SV_ERR_ARG, "slice '%s' accepted", *b);
+  /* an isosurface's normals: along the field's gradient (radial for r) */
+  REQUIRE_OK(sv_isosurface(mr, r, -1, &two[1], 1, NULL, &s));
+  REQUIRE_OK(sv_surface_normals(mr, r, -1, &s));
+  radial = 1;
+  for (int64_t i = 0; i < s.nverts; ++i) {
+    const double *q = &s.xyz[3 * i], *n = &s.normal[3 * i];
+    const double d[3] = {q[0] - 0.5, q[1] - 0.5, q[2] - 0.5}, len = sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+    if (n[0] != 0 || n[1] != 0 || n[2] != 0) /* the NaN point's neighbours have none */
+      radial = fmin(radial, (d[0] * n[0] + d[1] * n[1] + d[2] * n[2]) / len);
+  }
+  CHECK(radial > 0.99, "isosurface normals radial to %.4f", radial);
+  sv_surface_free(&s);
+
   /* bad arguments */
   sv_array *cells = sv_mesh_find_array(mr, "region", SV_CELL_DATA);
   CHECK(sv_isosurface(mr, cells, -1, &half, 1, NULL, &s) == SV_ERR_ARG && strstr(sv_last_error(), "point average"),

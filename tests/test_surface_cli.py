@@ -2,8 +2,8 @@
 """supervox surface as a user meets it: an isosurface of the generator's box written as .vtp and
 .ply, read back by VTK (vtkXMLPolyDataReader, vtkPLYReader) with the counts the command says;
 its area within 0.5% of VTK's vtkContourFilter on the same cells and every vertex within a
-fifth of the mesh spacing of VTK's surface; a colour field carried; a cell field through its
-point average; clear errors.
+fifth of the mesh spacing of VTK's surface; a plane slice with the area of vtkCutter's; a
+colour field and normals carried; a cell field through its point average; clear errors.
 
 usage: test_surface_cli.py SUPERVOX WORKDIR
 """
@@ -74,6 +74,32 @@ def main():
           ply.GetOutput().GetNumberOfCells() == got.get('triangles'), 'the .ply as VTK reads it: ' + r.stderr)
     r = run(sv, 'surface', 'box.vtu', '--isosurface', 'region:0.5', '-o', 'region.vtp')
     check(r.returncode == 0 and 'triangles' in r.stdout, 'a cell field: ' + r.stderr)
+    # a plane slice against vtkCutter on the same cells (an unjittered box: its tetrahedra tile it)
+    run(sv, 'gen', '--shape', 'box', '--cells', '30000', '-o', 'flat.vtu')
+    r = run(sv, 'surface', 'flat.vtu', '--slice', 'plane:0.5,0.5,0.5,1,2,0.5', '--color-by', 'smooth', '-o', 'cut.vtp')
+    reader = vtk.vtkXMLPolyDataReader()
+    reader.SetFileName('cut.vtp')
+    reader.Update()
+    cut = reader.GetOutput()
+    ug2 = vtk.vtkXMLUnstructuredGridReader()
+    ug2.SetFileName('flat.vtu')
+    ug2.Update()
+    plane = vtk.vtkPlane()
+    plane.SetOrigin(0.5, 0.5, 0.5)
+    plane.SetNormal(1, 2, 0.5)
+    cutter = vtk.vtkCutter()
+    cutter.SetInputData(ug2.GetOutput())
+    cutter.SetCutFunction(plane)
+    cutter.Update()
+    a, b = area(cut), area(cutter.GetOutput())
+    check(r.returncode == 0 and abs(a / b - 1) < 1e-9 and cut.GetPointData().GetArray('Normals') is not None and
+          cut.GetPointData().GetArray('smooth') is not None,
+          'a plane slice: area %.12f, vtkCutter %.12f; %s' % (a, b, r.stderr))
+    print('plane slice area %.12f vs vtkCutter %.12f' % (a, b))
+    r = run(sv, 'surface', 'box.vtu', '--slice', 'sphere:0.5,0.5,0.5,0', '-o', 'x.vtp')
+    check(r.returncode == 2 and 'radius' in r.stderr, 'a sphere of radius 0: ' + r.stderr)
+    r = run(sv, 'surface', 'box.vtu', '--slice', 'plane:0.5,0.5,0.5,1,0,0', '--isosurface', 'smooth:0', '-o', 'x.vtp')
+    check(r.returncode == 2, 'a slice and an isosurface at once: ' + r.stderr)
     # errors
     os.makedirs('adir.vtp', exist_ok=True)
     for args, code, words in ((['--isosurface', 'smooth', '-o', 'x.vtp'], 2, 'FIELD:V1'),

@@ -23,6 +23,10 @@ typedef struct sv_surface {
   double *xyz;          /* 3 a vertex */
   double *value;        /* a vertex: the contoured field's value there (its isovalue) */
   double *color;        /* a vertex: the colour field's value, NULL without one */
+  double *normal;       /* a vertex: the unit gradient of the contoured field (sv_surface_normals), or NULL */
+  int64_t *edge;        /* a vertex: the two nodes it lies between (point ids, or npoints + c for cell c's
+                           centre; the same node twice at a node), */
+  double *weight;       /* and the weight of the second (for carrying other fields on) */
   int64_t ntris;
   int64_t *tris;        /* 3 vertex indices a triangle */
   int *tri_iso;         /* a triangle: which isovalue it belongs to */
@@ -40,6 +44,24 @@ SV_API void sv_surface_free(sv_surface *s);
  * vertex for vertex, on any thread count. */
 SV_API sv_status sv_isosurface(const sv_mesh *m, const sv_array *field, int comp, const double *isovalues, int niso,
                                const sv_array *color, sv_surface *out);
+
+/* s->normal: at each vertex the field's gradient at its nodes (sv_vertex_gradients; a cell
+ * centre: the mean of its corners'), interpolated along its edge and made unit length, so it
+ * points up the field (smooth shading). field and comp as for sv_isosurface. */
+SV_API sv_status sv_surface_normals(const sv_mesh *m, const sv_array *field, int comp, sv_surface *s);
+
+/* A cross-section of the mesh: the zero set of an implicit function of the position, coloured by
+ * color (a point array, or NULL), with normals (the function's gradient). */
+typedef enum sv_slice_kind {
+  SV_SLICE_PLANE,    /* p: origin x, y, z, normal x, y, z */
+  SV_SLICE_SPHERE,   /* p: centre x, y, z, radius (a depth d below a sphere of radius R: radius R - d) */
+  SV_SLICE_CYLINDER  /* p: a point on the axis x, y, z, the axis direction x, y, z, radius */
+} sv_slice_kind;
+/* "plane:ox,oy,oz,nx,ny,nz", "sphere:cx,cy,cz,r", "cylinder:px,py,pz,ax,ay,az,r" into kind and
+ * p[7]; SV_ERR_ARG saying what is wrong (a zero normal or axis, a radius not above 0). */
+SV_API sv_status sv_slice_parse(const char *text, sv_slice_kind *kind, double p[7]);
+SV_API sv_status sv_slice(const sv_mesh *m, sv_slice_kind kind, const double p[7], const sv_array *color,
+                          sv_surface *out);
 
 /* The point average of a cell array (each point the mean over the cells using it; NaN at a
  * point no cell uses), added to m as point array name. */

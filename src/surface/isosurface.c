@@ -5,6 +5,7 @@
 #include "supervox/surface.h"
 
 #include "core/alloc.h"
+#include "surface/surface_impl.h"
 #include "supervox/cell.h"
 
 #include <math.h>
@@ -85,30 +86,12 @@ static int cell_tets(const ctx *x, int64_t c, int64_t tets[][4])
 /* The value of node id (a point, or a cell's centre: the mean of its corners). */
 static double node_value(const ctx *x, int64_t id)
 {
-  const sv_mesh *m = x->m;
-  if (id < m->npoints)
-    return x->f[id];
-  const int64_t c = id - m->npoints, *v = &m->cell_conn[m->cell_offsets[c]];
-  const int n = (int)(m->cell_offsets[c + 1] - m->cell_offsets[c]);
-  double s = 0;
-  for (int k = 0; k < n; ++k)
-    s += x->f[v[k]];
-  return s / n;
+  double v;
+  sv_node_mean(x->m, x->f, 1, id, &v);
+  return v;
 }
 
-static void node_position(const sv_mesh *m, int64_t id, double p[3])
-{
-  if (id < m->npoints) {
-    memcpy(p, &m->points[3 * id], 3 * sizeof(double));
-    return;
-  }
-  const int64_t c = id - m->npoints, *v = &m->cell_conn[m->cell_offsets[c]];
-  const int n = (int)(m->cell_offsets[c + 1] - m->cell_offsets[c]);
-  p[0] = p[1] = p[2] = 0;
-  for (int k = 0; k < n; ++k)
-    for (int j = 0; j < 3; ++j)
-      p[j] += m->points[3 * v[k] + j] / n;
-}
+static void node_position(const sv_mesh *m, int64_t id, double p[3]) { sv_node_mean(m, m->points, 3, id, p); }
 
 /* The vertex on edge (in, out) at iso: fin < iso <= fout; at the outer node itself when its
  * value is the isovalue. */
@@ -316,6 +299,8 @@ static sv_status cancel_sheets(sv_surface *s)
         remap[v] = nv;
         memmove(&s->xyz[3 * nv], &s->xyz[3 * v], 3 * sizeof *s->xyz);
         s->value[nv] = s->value[v];
+        s->edge[2 * nv] = s->edge[2 * v], s->edge[2 * nv + 1] = s->edge[2 * v + 1];
+        s->weight[nv] = s->weight[v];
         if (s->color)
           s->color[nv] = s->color[v];
         ++nv;
@@ -337,6 +322,9 @@ void sv_surface_free(sv_surface *s)
   free(s->color);
   free(s->tris);
   free(s->tri_iso);
+  free(s->normal);
+  free(s->edge);
+  free(s->weight);
   memset(s, 0, sizeof *s);
 }
 
@@ -462,6 +450,10 @@ sv_status sv_isosurface(const sv_mesh *m, const sv_array *field, int comp, const
     st = SV_ALLOC(out->value, (size_t)nv + 1, "vertex values");
   if (st == SV_OK && color)
     st = SV_ALLOC(out->color, (size_t)nv + 1, "vertex colours");
+  if (st == SV_OK)
+    st = SV_ALLOC(out->edge, 2 * (size_t)nv + 1, "vertex edges");
+  if (st == SV_OK)
+    st = SV_ALLOC(out->weight, (size_t)nv + 1, "vertex weights");
   if (st == SV_OK) {
 #pragma omp parallel for schedule(static)
     for (int64_t i = 0; i < 3 * ntri; ++i) {
@@ -473,6 +465,8 @@ sv_status sv_isosurface(const sv_mesh *m, const sv_array *field, int comp, const
       double t;
       key_place(&x, &uniq[i], &out->xyz[3 * i], &t);
       out->value[i] = isovalues[uniq[i].iso];
+      out->edge[2 * i] = uniq[i].a, out->edge[2 * i + 1] = uniq[i].b;
+      out->weight[i] = t;
       if (color) { /* the colour field along the same edge (a cell's centre: its corners' mean) */
         double ca = 0, cb = 0;
         for (int e = 0; e < 2; ++e) {

@@ -21,9 +21,9 @@ static sv_status block(sv_atomic_file *f, const void *data, uint64_t bytes)
 static sv_status write_vtp(sv_atomic_file *f, const sv_surface *s, const char *color_name)
 {
   const uint64_t nv = (uint64_t)s->nverts, nt = (uint64_t)s->ntris;
-  const uint64_t sizes[6] = {8 * nv, s->color ? 8 * nv : 0, 24 * nv, 24 * nt, 8 * nt, 8 * nt};
-  uint64_t off[6], at = 0;
-  for (int i = 0; i < 6; ++i) {
+  const uint64_t sizes[7] = {8 * nv, s->color ? 8 * nv : 0, 24 * nv, 24 * nt, 8 * nt, 8 * nt, s->normal ? 24 * nv : 0};
+  uint64_t off[7], at = 0;
+  for (int i = 0; i < 7; ++i) {
     off[i] = at;
     at += sizes[i] ? 8 + sizes[i] : 0;
   }
@@ -33,6 +33,11 @@ static sv_status write_vtp(sv_atomic_file *f, const sv_surface *s, const char *c
                            "NumberOfLines=\"0\" NumberOfStrips=\"0\" NumberOfPolys=\"%llu\">\n<PointData Scalars=\"value\">\n"
                            "<DataArray type=\"Float64\" Name=\"value\" format=\"appended\" offset=\"%llu\"/>\n",
                            (unsigned long long)nv, (unsigned long long)nt, (unsigned long long)off[0]));
+  char normals[160] = ""; /* smooth-shading normals, when the surface has them */
+  if (s->normal)
+    snprintf(normals, sizeof normals,
+             "<DataArray type=\"Float64\" Name=\"Normals\" NumberOfComponents=\"3\" format=\"appended\" offset=\"%llu\"/>\n",
+             (unsigned long long)off[6]);
   if (s->color) {
     char name[1024]; /* XML-escaped: the field's name as written */
     sv_xml_escape(name, sizeof name, color_name);
@@ -40,13 +45,13 @@ static sv_status write_vtp(sv_atomic_file *f, const sv_surface *s, const char *c
                              name, (unsigned long long)off[1]));
   }
   SV_CALL(sv_atomic_printf(f,
-                           "</PointData>\n<CellData Scalars=\"isovalue\">\n<DataArray type=\"Float64\" Name=\"isovalue\" "
+                           "%s</PointData>\n<CellData Scalars=\"isovalue\">\n<DataArray type=\"Float64\" Name=\"isovalue\" "
                            "format=\"appended\" offset=\"%llu\"/>\n</CellData>\n<Points>\n<DataArray type=\"Float64\" "
                            "NumberOfComponents=\"3\" format=\"appended\" offset=\"%llu\"/>\n</Points>\n<Polys>\n"
                            "<DataArray type=\"Int64\" Name=\"connectivity\" format=\"appended\" offset=\"%llu\"/>\n"
                            "<DataArray type=\"Int64\" Name=\"offsets\" format=\"appended\" offset=\"%llu\"/>\n</Polys>\n"
                            "</Piece>\n</PolyData>\n<AppendedData encoding=\"raw\">\n_",
-                           (unsigned long long)off[5], (unsigned long long)off[2], (unsigned long long)off[3],
+                           normals, (unsigned long long)off[5], (unsigned long long)off[2], (unsigned long long)off[3],
                            (unsigned long long)off[4]));
   SV_CALL(block(f, s->value, sizes[0]));
   if (s->color)
@@ -69,6 +74,8 @@ static sv_status write_vtp(sv_atomic_file *f, const sv_surface *s, const char *c
       vals[k] = s->value[s->tris[3 * (i + k)]];
     SV_CALL(sv_atomic_write(f, vals, n * sizeof vals[0]));
   }
+  if (s->normal)
+    SV_CALL(block(f, s->normal, sizeof(double) * 3 * nv));
   return sv_atomic_printf(f, "\n</AppendedData>\n</VTKFile>\n");
 }
 
@@ -84,14 +91,21 @@ static sv_status write_ply(sv_atomic_file *f, const sv_surface *s, const char *c
   SV_CALL(sv_atomic_printf(f, "ply\nformat binary_little_endian 1.0\ncomment supervox isosurface\nelement vertex %lld\n"
                               "property double x\nproperty double y\nproperty double z\nproperty float value\n",
                            (long long)s->nverts));
+  if (s->normal)
+    SV_CALL(sv_atomic_printf(f, "property float nx\nproperty float ny\nproperty float nz\n"));
   if (s->color)
     SV_CALL(sv_atomic_printf(f, "property float %s\n", name));
   SV_CALL(sv_atomic_printf(f, "element face %lld\nproperty list uchar int vertex_indices\nend_header\n",
                            (long long)s->ntris));
   for (int64_t i = 0; i < s->nverts; ++i) { /* double coordinates: UTM-sized ones keep their triangles */
-    const float v[2] = {(float)s->value[i], s->color ? (float)s->color[i] : 0};
+    float v[5], *w = v;
+    *w++ = (float)s->value[i];
+    for (int k = 0; s->normal && k < 3; ++k)
+      *w++ = (float)s->normal[3 * i + k];
+    if (s->color)
+      *w++ = (float)s->color[i];
     SV_CALL(sv_atomic_write(f, &s->xyz[3 * i], 3 * sizeof(double)));
-    SV_CALL(sv_atomic_write(f, v, sizeof(float) * (s->color ? 2 : 1)));
+    SV_CALL(sv_atomic_write(f, v, sizeof(float) * (size_t)(w - v)));
   }
   for (int64_t t = 0; t < s->ntris; ++t) {
     unsigned char rec[13];

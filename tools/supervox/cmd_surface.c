@@ -1,4 +1,4 @@
-/* supervox surface: isosurfaces of a field on the cells, as geometry (.vtp, .ply). */
+/* supervox surface: isosurfaces and cross-sections on the cells, as geometry (.vtp, .ply). */
 #include "cli.h"
 #include "commands.h"
 #include "outputs.h"
@@ -39,10 +39,11 @@ static int parse_iso(const char *text, char *name, size_t cap, double *values, i
 
 int cmd_surface(int argc, char **argv)
 {
-  const char *iso = NULL, *color_by = NULL, *out = NULL;
+  const char *iso = NULL, *slice = NULL, *color_by = NULL, *out = NULL;
   int step = 0, component = -1, outside = 0, json = 0;
   cli_option opts[] = {
     {"isosurface", 'i', CLI_STRING, &iso, NULL, "FIELD:V1,V2", "isosurfaces of a point (or cell: its point average) field at these values (required)", 1, 0},
+    {"slice", 's', CLI_STRING, &slice, NULL, "SHAPE", "a cross-section instead: plane:ox,oy,oz,nx,ny,nz, sphere:cx,cy,cz,r (a depth d below a sphere of radius R: r = R - d) or cylinder:px,py,pz,ax,ay,az,r", 1, 0},
     {"color-by", 'c', CLI_STRING, &color_by, NULL, "FIELD", "a point or cell field carried on the vertices (default: none)", 1, 0},
     {"component", 0, CLI_INT, &component, "-1", "K", "component of a vector field (-1: its magnitude)", -1, 8},
     {"output", 'o', CLI_STRING, &out, NULL, "OUT", ".vtp (VTK PolyData, ParaView opens it) or .ply (required)", 1, 0},
@@ -51,9 +52,10 @@ int cmd_surface(int argc, char **argv)
     CLI_OUTSIDE_PIECES_OPTION(outside),
     {0},
   };
-  const cli_command cmd = {"surface", "FILE --isosurface FIELD:V1,V2 -o OUT.vtp|OUT.ply [options]",
-                           "Extract isosurfaces from the mesh's own cells (marching tetrahedra over every cell type, "
-                           "crack-free across cells, one vertex per mesh edge), as geometry.",
+  const cli_command cmd = {"surface", "FILE --isosurface FIELD:V1,V2 | --slice SHAPE -o OUT.vtp|OUT.ply [options]",
+                           "Extract isosurfaces or cross-sections from the mesh's own cells (marching tetrahedra over "
+                           "every cell type, crack-free across cells, one vertex per mesh edge), as geometry with "
+                           "smooth-shading normals (the field's gradient).",
                            "Triangles face up the field (their normal along its gradient). Cells with a NaN at a "
                            "corner emit nothing and are counted; hidden and ghost cells emit nothing.",
                            opts, 1, 1};
@@ -62,15 +64,20 @@ int cmd_surface(int argc, char **argv)
   const int r = cli_parse(&cmd, argc, argv, &pos, &npos);
   if (r != 0)
     return r > 0 ? 0 : 2;
-  if (!iso || !out) {
-    cli_say("supervox surface: --isosurface and -o are required (see --help)\n");
+  if (!out || !iso == !slice) {
+    cli_say("supervox surface: -o and one of --isosurface or --slice are required (see --help)\n");
     return 2;
   }
-  char field[256];
-  double values[1024];
+  char field[256] = "";
+  double values[1024], shape[7];
   int niso = 0;
-  if (!parse_iso(iso, field, sizeof field, values, &niso)) {
+  sv_slice_kind kind = SV_SLICE_PLANE;
+  if (iso && !parse_iso(iso, field, sizeof field, values, &niso)) {
     cli_say("supervox surface: --isosurface '%s' is not FIELD:V1,V2,... (finite values)\n", iso);
+    return 2;
+  }
+  if (slice && sv_slice_parse(slice, &kind, shape) != SV_OK) {
+    cli_say("supervox surface: --slice: %s\n", sv_last_error());
     return 2;
   }
   const char *dot = strrchr(out, '.');
@@ -86,11 +93,11 @@ int cmd_surface(int argc, char **argv)
     return report_failure();
   }
   const double t0 = sv_time_now();
-  const char *want[2] = {field, color_by};
+  const char *want[2] = {iso ? field : color_by, color_by};
   sv_read_options ro;
   sv_read_options_init(&ro);
   ro.arrays = want;
-  ro.narrays = color_by ? 2 : 1;
+  ro.narrays = iso ? (color_by ? 2 : 1) : (color_by ? 1 : 0);
   ro.allow_outside_pieces = outside;
   sv_dataset *ds = NULL;
   sv_mesh *m = NULL;
@@ -100,12 +107,12 @@ int cmd_surface(int argc, char **argv)
   sv_status st = sv_dataset_open(pos[0], &ro, &ds);
   if (st == SV_OK)
     st = sv_dataset_read(ds, step, &ro, &m);
-  if (st == SV_OK)
+  if (st == SV_OK && iso)
     st = sv_mesh_get_array(m, field, -1, &f);
   if (st == SV_OK && color_by)
     st = sv_mesh_get_array(m, color_by, -1, &c);
   /* cell fields through their point average */
-  if (st == SV_OK && f->assoc == SV_CELL_DATA)
+  if (st == SV_OK && f && f->assoc == SV_CELL_DATA)
     st = sv_mesh_point_average(m, f, "(point average)", &f);
   if (st == SV_OK && c && c->assoc == SV_CELL_DATA)
     st = sv_mesh_point_average(m, c, "(colour point average)", &c);
@@ -113,7 +120,13 @@ int cmd_surface(int argc, char **argv)
   double t_extract = 0, t_write = 0;
   if (st == SV_OK) {
     const double t = sv_time_now();
-    st = sv_isosurface(m, f, component, values, niso, c, &s);
+    if (iso) {
+      st = sv_isosurface(m, f, component, values, niso, c, &s);
+      if (st == SV_OK)
+        st = sv_surface_normals(m, f, component, &s);
+    } else {
+      st = sv_slice(m, kind, shape, c, &s);
+    }
     t_extract = sv_time_now() - t;
   }
   if (st == SV_OK) {
@@ -140,8 +153,12 @@ int cmd_surface(int argc, char **argv)
     free(text);
     cJSON_Delete(j);
   } else {
-    printf("%s: %lld triangles, %lld vertices from %lld of %lld cells (%d isovalue(s) of '%s')\n", out,
-           (long long)s.ntris, (long long)s.nverts, (long long)s.cells_visited, (long long)s.cells, niso, field);
+    if (iso)
+      printf("%s: %lld triangles, %lld vertices from %lld of %lld cells (%d isovalue(s) of '%s')\n", out,
+             (long long)s.ntris, (long long)s.nverts, (long long)s.cells_visited, (long long)s.cells, niso, field);
+    else
+      printf("%s: %lld triangles, %lld vertices from %lld of %lld cells (slice %s)\n", out, (long long)s.ntris,
+             (long long)s.nverts, (long long)s.cells_visited, (long long)s.cells, slice);
     printf("time         read %.3f s, extract %.3f s, write %.3f s\n", t_read, t_extract, t_write);
   }
   if (status == 0 && s.cells_nonfinite > 0)

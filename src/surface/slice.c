@@ -1,0 +1,85 @@
+/* Cross-sections: planes, spheres and cylinders as the zero sets of implicit functions of the
+ * position, contoured on the cells like an isosurface (supervox/surface.h). */
+#include "supervox/surface.h"
+
+#include "core/alloc.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+sv_status sv_slice_parse(const char *text, sv_slice_kind *kind, double p[7])
+{
+  static const struct {
+    const char *name;
+    sv_slice_kind kind;
+    int n;
+    const char *form;
+  } kinds[] = {{"plane", SV_SLICE_PLANE, 6, "plane:ox,oy,oz,nx,ny,nz"},
+               {"sphere", SV_SLICE_SPHERE, 4, "sphere:cx,cy,cz,r"},
+               {"cylinder", SV_SLICE_CYLINDER, 7, "cylinder:px,py,pz,ax,ay,az,r"}};
+  SV_CHECK(text, SV_ERR_ARG, "a slice needs a description");
+  const char *colon = strchr(text, ':');
+  for (size_t i = 0; colon && i < sizeof kinds / sizeof kinds[0]; ++i) {
+    if (strlen(kinds[i].name) != (size_t)(colon - text) || strncmp(text, kinds[i].name, (size_t)(colon - text)))
+      continue;
+    const char *s = colon + 1;
+    for (int k = 0; k < kinds[i].n; ++k) {
+      char *end;
+      p[k] = strtod(s, &end);
+      SV_CHECK(end != s && isfinite(p[k]) && (k + 1 == kinds[i].n ? *end == '\0' : *end == ','), SV_ERR_ARG,
+               "slice '%s' is not %s (finite numbers)", text, kinds[i].form);
+      s = end + 1;
+    }
+    *kind = kinds[i].kind;
+    const double *d = &p[3];
+    SV_CHECK(kinds[i].kind == SV_SLICE_SPHERE || d[0] != 0 || d[1] != 0 || d[2] != 0, SV_ERR_ARG,
+             "slice '%s': the %s is zero", text, kinds[i].kind == SV_SLICE_PLANE ? "normal" : "axis");
+    SV_CHECK(kinds[i].kind == SV_SLICE_PLANE || p[kinds[i].n - 1] > 0, SV_ERR_ARG, "slice '%s': the radius is not above 0",
+             text);
+    return SV_OK;
+  }
+  return sv_error(SV_ERR_ARG, "slice '%s' is none of plane:ox,oy,oz,nx,ny,nz, sphere:cx,cy,cz,r, cylinder:px,py,pz,ax,ay,az,r",
+                  text);
+}
+
+/* The implicit function at x: zero on the slice. */
+static double implicit(sv_slice_kind kind, const double p[7], const double x[3])
+{
+  const double d[3] = {x[0] - p[0], x[1] - p[1], x[2] - p[2]};
+  switch (kind) {
+  case SV_SLICE_PLANE: {
+    const double len = sqrt(p[3] * p[3] + p[4] * p[4] + p[5] * p[5]);
+    return (d[0] * p[3] + d[1] * p[4] + d[2] * p[5]) / len;
+  }
+  case SV_SLICE_SPHERE:
+    return sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]) - p[3];
+  default: { /* the distance to the axis, less the radius */
+    const double len = sqrt(p[3] * p[3] + p[4] * p[4] + p[5] * p[5]);
+    const double a[3] = {p[3] / len, p[4] / len, p[5] / len}, along = d[0] * a[0] + d[1] * a[1] + d[2] * a[2];
+    const double r[3] = {d[0] - along * a[0], d[1] - along * a[1], d[2] - along * a[2]};
+    return sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2]) - p[6];
+  }
+  }
+}
+
+sv_status sv_slice(const sv_mesh *m, sv_slice_kind kind, const double p[7], const sv_array *color, sv_surface *out)
+{
+  memset(out, 0, sizeof *out);
+  double *f = NULL;
+  SV_CALL(SV_ALLOC(f, (size_t)(m->npoints ? m->npoints : 1), "slice function"));
+#pragma omp parallel for schedule(static)
+  for (int64_t i = 0; i < m->npoints; ++i)
+    f[i] = implicit(kind, p, &m->points[3 * i]);
+  sv_array a = {.name = "(slice)", .assoc = SV_POINT_DATA, .type = SV_FLOAT64, .ncomp = 1, .ntuples = m->npoints,
+                .data = f};
+  const double zero = 0;
+  sv_status st = sv_isosurface(m, &a, 0, &zero, 1, color, out);
+  if (st == SV_OK)
+    st = sv_surface_normals(m, &a, 0, out);
+  if (st != SV_OK)
+    sv_surface_free(out);
+  free(f);
+  return st;
+}
