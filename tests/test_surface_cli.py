@@ -1,6 +1,7 @@
 #!/usr/bin/python3
-"""supervox surface as a user meets it: an isosurface of the generator's box written as .vtp and
-.ply, read back by VTK (vtkXMLPolyDataReader, vtkPLYReader) with the counts the command says;
+"""supervox surface as a user meets it: an isosurface of the generator's box written as .vtp,
+.ply and .glb, read back by VTK (vtkXMLPolyDataReader, vtkPLYReader, vtkGLTFReader) with the
+counts the command says;
 its area within 0.5% of VTK's vtkContourFilter on the same cells and every vertex within a
 fifth of the mesh spacing of VTK's surface; a plane slice with the area of vtkCutter's; a
 colour field and normals carried; a cell field through its point average; clear errors.
@@ -74,6 +75,25 @@ def main():
           ply.GetOutput().GetNumberOfCells() == got.get('triangles'), 'the .ply as VTK reads it: ' + r.stderr)
     r = run(sv, 'surface', 'box.vtu', '--isosurface', 'region:0.5', '-o', 'region.vtp')
     check(r.returncode == 0 and 'triangles' in r.stdout, 'a cell field: ' + r.stderr)
+    # binary glTF, read back by VTK's own vtkGLTFReader: the same triangles where the .vtp has them
+    r = run(sv, 'surface', 'box.vtu', '--isosurface', 'smooth:0.5', '--color-by', 'blob', '--colormap', 'inferno', '-o',
+            's.glb', '--json')
+    got = json.loads(r.stdout) if r.returncode == 0 else {}
+    gltf = vtk.vtkGLTFReader()
+    gltf.SetFileName('s.glb')
+    gltf.Update()
+    it = gltf.GetOutput().NewIterator()
+    it.InitTraversal()
+    glb = it.GetCurrentDataObject() if not it.IsDoneWithTraversal() else None
+    ok = glb is not None and glb.GetNumberOfPoints() == got.get('vertices') and glb.GetNumberOfCells() == got.get('triangles')
+    if ok:
+        names = [glb.GetPointData().GetArrayName(i) for i in range(glb.GetPointData().GetNumberOfArrays())]
+        ok = all(n in names for n in ('NORMAL', 'COLOR_0', '_VALUE'))
+        bounds_err = max(abs(x - y) for x, y in zip(glb.GetBounds(), ours.GetBounds()))
+        ok = ok and bounds_err < 1e-6
+    check(ok, 'the .glb as vtkGLTFReader reads it: %s %s' % (r.stderr, got))
+    r = run(sv, 'surface', 'box.vtu', '--isosurface', 'smooth:0.5', '--colormap', 'nosuch', '-o', 'x.glb')
+    check(r.returncode == 2 and 'nosuch' in r.stderr, 'an unknown colormap: ' + r.stderr)
     # a plane slice against vtkCutter on the same cells (an unjittered box: its tetrahedra tile it)
     run(sv, 'gen', '--shape', 'box', '--cells', '30000', '-o', 'flat.vtu')
     r = run(sv, 'surface', 'flat.vtu', '--slice', 'plane:0.5,0.5,0.5,1,2,0.5', '--color-by', 'smooth', '-o', 'cut.vtp')
@@ -104,7 +124,7 @@ def main():
     os.makedirs('adir.vtp', exist_ok=True)
     for args, code, words in ((['--isosurface', 'smooth', '-o', 'x.vtp'], 2, 'FIELD:V1'),
                               (['--isosurface', 'smooth:nan', '-o', 'x.vtp'], 2, 'FIELD:V1'),
-                              (['--isosurface', 'smooth:0.5', '-o', 'x.obj'], 2, '.vtp or .ply'),
+                              (['--isosurface', 'smooth:0.5', '-o', 'x.obj'], 2, '.vtp, .ply or .glb'),
                               (['--isosurface', 'nosuch:1', '-o', 'x.vtp'], 1, 'nosuch'),
                               (['--isosurface', 'smooth:0.5', '-o', 'adir.vtp'], 1, 'adir.vtp')):
         r = run(sv, 'surface', 'box.vtu', *args)

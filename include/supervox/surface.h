@@ -72,6 +72,12 @@ SV_API sv_status sv_mesh_point_average(sv_mesh *m, const sv_array *cells, const 
  * double x, y, z, float value and the colour field by its name made one word), by the
  * extension. color_name names the colour array (NULL: "color"). */
 SV_API sv_status sv_surface_write(const char *path, const sv_surface *s, const char *color_name);
+/* Writes s atomically as binary glTF 2.0 (.glb; Blender, three.js): float positions relative to
+ * the surface's centre (the node's translation, in double precision), NORMAL (when s has
+ * normals), COLOR_0 from colormap (a built-in name; NULL: viridis) over the colour field's range
+ * (else the isovalues'), the field as the attribute _VALUE, 32-bit indices, a two-sided matte
+ * material. */
+SV_API sv_status sv_surface_write_glb(const char *path, const sv_surface *s, const char *colormap);
 
 #ifdef __cplusplus
 }

@@ -5,6 +5,7 @@
 
 #include "supervox/io.h"
 #include "supervox/log.h"
+#include "supervox/render.h"
 #include "supervox/surface.h"
 
 #include <cjson/cJSON.h>
@@ -39,14 +40,15 @@ static int parse_iso(const char *text, char *name, size_t cap, double *values, i
 
 int cmd_surface(int argc, char **argv)
 {
-  const char *iso = NULL, *slice = NULL, *color_by = NULL, *out = NULL;
+  const char *iso = NULL, *slice = NULL, *color_by = NULL, *out = NULL, *colormap = "viridis";
   int step = 0, component = -1, outside = 0, json = 0;
   cli_option opts[] = {
     {"isosurface", 'i', CLI_STRING, &iso, NULL, "FIELD:V1,V2", "isosurfaces of a point (or cell: its point average) field at these values (required)", 1, 0},
     {"slice", 's', CLI_STRING, &slice, NULL, "SHAPE", "a cross-section instead: plane:ox,oy,oz,nx,ny,nz, sphere:cx,cy,cz,r (a depth d below a sphere of radius R: r = R - d) or cylinder:px,py,pz,ax,ay,az,r", 1, 0},
     {"color-by", 'c', CLI_STRING, &color_by, NULL, "FIELD", "a point or cell field carried on the vertices (default: none)", 1, 0},
+    {"colormap", 0, CLI_STRING, &colormap, "viridis", "NAME", "the vertex colours of a .glb (viridis, inferno, cool-to-warm, grayscale, rainbow, blue-to-red)", 1, 0},
     {"component", 0, CLI_INT, &component, "-1", "K", "component of a vector field (-1: its magnitude)", -1, 8},
-    {"output", 'o', CLI_STRING, &out, NULL, "OUT", ".vtp (VTK PolyData, ParaView opens it) or .ply (required)", 1, 0},
+    {"output", 'o', CLI_STRING, &out, NULL, "OUT", ".vtp (VTK PolyData, ParaView opens it), .ply or .glb (binary glTF: Blender, three.js) (required)", 1, 0},
     {"step", 0, CLI_INT, &step, "0", "N", "time step of a series", 0, 1e9},
     {"json", 'j', CLI_FLAG, &json, NULL, NULL, "print counts and times as JSON", 1, 0},
     CLI_OUTSIDE_PIECES_OPTION(outside),
@@ -81,8 +83,15 @@ int cmd_surface(int argc, char **argv)
     return 2;
   }
   const char *dot = strrchr(out, '.');
-  if (!dot || (strcasecmp(dot, ".vtp") && strcasecmp(dot, ".ply"))) {
-    cli_say("supervox surface: -o %s: write .vtp or .ply\n", out);
+  if (!dot || (strcasecmp(dot, ".vtp") && strcasecmp(dot, ".ply") && strcasecmp(dot, ".glb"))) {
+    cli_say("supervox surface: -o %s: write .vtp, .ply or .glb\n", out);
+    return 2;
+  }
+  const double *cmx;
+  const float *cmrgb;
+  int cmn;
+  if (sv_colormap(colormap, &cmx, &cmrgb, &cmn) != SV_OK) {
+    cli_say("supervox surface: --colormap: %s\n", sv_last_error());
     return 2;
   }
   cli_inputs in = {0};
@@ -131,7 +140,7 @@ int cmd_surface(int argc, char **argv)
   }
   if (st == SV_OK) {
     const double t = sv_time_now();
-    st = sv_surface_write(out, &s, color_by);
+    st = !strcasecmp(dot, ".glb") ? sv_surface_write_glb(out, &s, colormap) : sv_surface_write(out, &s, color_by);
     t_write = sv_time_now() - t;
   }
   if (st != SV_OK) {
