@@ -81,6 +81,9 @@ set_tests_properties(test_realdata_render PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT
 add_test(NAME test_realdata_exodus COMMAND ${SV_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_realdata.py
          $<TARGET_FILE:supervox> ${SV_REALDATA} exodus ${CMAKE_CURRENT_BINARY_DIR}/realdata_exodus)
 set_tests_properties(test_realdata_exodus PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
+add_test(NAME test_realdata_surface COMMAND ${SV_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_realdata.py
+         $<TARGET_FILE:supervox> ${SV_REALDATA} surface ${CMAKE_CURRENT_BINARY_DIR}/realdata_surface)
+set_tests_properties(test_realdata_surface PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
 
 # The volume store and .vdb export/import through the command, checked with vdb_print and pyopenvdb.
 add_test(NAME test_store_cli COMMAND ${SV_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_store_cli.py $<TARGET_FILE:supervox>

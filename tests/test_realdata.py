@@ -8,9 +8,12 @@
 3. `supervox resample` agrees with vtkResampleToImage on the same lattice.
 4. (exodus) the Exodus II originals read directly (libexodusii) are the meshes VTK's Exodus
    reader made of them: counts, cell types, bounds, no inverted cell, and the same picture.
+5. (surface) `supervox surface` against VTK on the real meshes: an isosurface at the middle of a
+   point field's range with vtkContourFilter's area, and a plane through the middle with
+   vtkCutter's, within stated tolerances; no edge in more than two triangles.
 Every disagreement must have a reason VTK's own cell evaluation confirms.
 
-usage: test_realdata.py SUPERVOX REALDATA [info|probe|resample|render|exodus WORKDIR]
+usage: test_realdata.py SUPERVOX REALDATA [info|probe|resample|render|exodus|surface WORKDIR]
 """
 import json
 import math
@@ -441,6 +444,99 @@ def check_exodus(sv, root, work):
     return found
 
 
+SURFACES = [('vtk_disk_out_ref', 'Temp'), ('gwb_sphere_plume', 'Temperature'), ('vtk_post_tets', 'Pressure'),
+            ('pyvista_notch', 'Nodal Stress-0'), ('vtk_can', 'DISPL')]
+
+
+def poly_area(poly):
+    import vtk
+    tri = vtk.vtkTriangleFilter()
+    tri.SetInputData(poly)
+    mp = vtk.vtkMassProperties()
+    mp.SetInputConnection(tri.GetOutputPort())
+    mp.Update()
+    return mp.GetSurfaceArea()
+
+
+def check_surface(sv, root, work):
+    """Isosurfaces and plane slices against VTK's own filters on the same cells. Both put their
+    vertices on the mesh's edges alike; between them VTK contours a hexahedron by marching cubes
+    and supervox by tetrahedra through its centre and face diagonals, which differ where cells
+    are warped (disk_out_ref's isosurface 2.0%, vtk_can's crushed hexahedra 1.0% for a plane):
+    within 3% (all-tetrahedron meshes: 1e-6, VTK's output points being floats)."""
+    import collections
+    import vtk
+    os.makedirs(work, exist_ok=True)
+    found = 0
+    for name, array in SURFACES:
+        vtu = os.path.join(root, name, name + '.vtu')
+        if not os.path.exists(vtu):
+            continue
+        found += 1
+        ug = vtk.vtkXMLUnstructuredGridReader()
+        ug.SetFileName(vtu)
+        ug.Update()
+        grid = ug.GetOutput()
+        a = grid.GetPointData().GetArray(array)
+        lo, hi = a.GetRange(-1 if a.GetNumberOfComponents() > 1 else 0)
+        iso = 0.5 * (lo + hi)
+        b = grid.GetBounds()
+        centre = [0.5 * (b[2 * k] + b[2 * k + 1]) for k in range(3)]
+        tets_only = all(grid.GetCellType(c) == 10 for c in range(grid.GetNumberOfCells()))
+        for kind in ('iso', 'slice'):
+            out = os.path.join(work, '%s_%s.vtp' % (name, kind))
+            args = (['--isosurface', '%s:%.17g' % (array, iso)] if kind == 'iso' else
+                    ['--slice', 'plane:%.17g,%.17g,%.17g,1,0.7,0.3' % tuple(centre)])
+            r = subprocess.run([sv, 'surface', vtu, *args, '-o', out], capture_output=True, text=True)
+            if r.returncode:
+                fail('%s: surface %s failed: %s' % (name, kind, r.stderr))
+                continue
+            reader = vtk.vtkXMLPolyDataReader()
+            reader.SetFileName(out)
+            reader.Update()
+            ours = reader.GetOutput()
+            if kind == 'iso':
+                if a.GetNumberOfComponents() > 1:
+                    mag = vtk.vtkArrayCalculator()
+                    mag.SetInputData(grid)
+                    mag.AddVectorArrayName(array)
+                    mag.SetFunction('mag(%s)' % array)
+                    mag.SetResultArrayName('mag')
+                    mag.Update()
+                    src = mag.GetOutput()
+                    src.GetPointData().SetActiveScalars('mag')
+                else:
+                    src = grid
+                    src.GetPointData().SetActiveScalars(array)
+                f = vtk.vtkContourFilter()
+                f.SetInputData(src)
+                f.SetValue(0, iso)
+            else:
+                plane = vtk.vtkPlane()
+                plane.SetOrigin(*centre)
+                plane.SetNormal(1, 0.7, 0.3)
+                f = vtk.vtkCutter()
+                f.SetInputData(grid)
+                f.SetCutFunction(plane)
+            f.Update()
+            mine, theirs = poly_area(ours), poly_area(f.GetOutput())
+            tol = 1e-6 if tets_only else 0.03
+            edges = collections.Counter()
+            for c in range(ours.GetNumberOfCells()):
+                ids = ours.GetCell(c).GetPointIds()
+                for k in range(3):
+                    x, y = ids.GetId(k), ids.GetId((k + 1) % 3)
+                    edges[(min(x, y), max(x, y))] += 1
+            over = sum(1 for n in edges.values() if n > 2)
+            rel = abs(mine / theirs - 1) if theirs > 0 else 1
+            print('%-26s %-5s %-16s area %.6g, VTK %.6g (%.2g%%, tolerance %.2g%%), %d edges in >2 triangles' %
+                  (name, kind, array, mine, theirs, 100 * rel, 100 * tol, over), file=sys.stderr)
+            if rel > tol or over:
+                fail('%s %s: area %.9g against VTK %.9g (%.3g%%), %d edges in more than two triangles' %
+                     (name, kind, mine, theirs, 100 * rel, over))
+    return found
+
+
 def img_source(reader):
     return reader.GetOutput()
 
@@ -457,6 +553,8 @@ def main():
         n = check_probe(sv, root)
     elif what == 'render':
         n = check_render(sv, root, sys.argv[4] if len(sys.argv) > 4 else '/tmp/sv_render')
+    elif what == 'surface':
+        n = check_surface(sv, root, sys.argv[4] if len(sys.argv) > 4 else '/tmp/sv_surface')
     elif what == 'exodus':
         n = check_exodus(sv, root, sys.argv[4] if len(sys.argv) > 4 else '/tmp/sv_exodus')
     else:

@@ -41,7 +41,8 @@ def main():
     reader.Update()
     ours = reader.GetOutput()
     check(ours.GetNumberOfPoints() == got.get('vertices') and ours.GetNumberOfCells() == got.get('triangles') and
-          ours.GetPointData().GetArray('blob') is not None and ours.GetPointData().GetArray('value') is not None,
+          ours.GetPointData().GetArray('blob') is not None and ours.GetPointData().GetArray('value') is not None and
+          ours.GetPointData().GetNormals() is not None,  # the shading normals, as the attribute ParaView uses
           'the .vtp as VTK reads it: %d points, %d cells, %s' % (ours.GetNumberOfPoints(), ours.GetNumberOfCells(), got))
     check(0 < got.get('cells_visited', 0) < got.get('cells', 0) / 5, 'cells visited: %s' % got)
     # against VTK's own contour of the same cells

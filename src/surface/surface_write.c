@@ -30,9 +30,11 @@ static sv_status write_vtp(sv_atomic_file *f, const sv_surface *s, const char *c
   SV_CALL(sv_atomic_printf(f,
                            "<?xml version=\"1.0\"?>\n<VTKFile type=\"PolyData\" version=\"1.0\" byte_order=\"LittleEndian\" "
                            "header_type=\"UInt64\">\n<PolyData>\n<Piece NumberOfPoints=\"%llu\" NumberOfVerts=\"0\" "
-                           "NumberOfLines=\"0\" NumberOfStrips=\"0\" NumberOfPolys=\"%llu\">\n<PointData Scalars=\"value\">\n"
+                           "NumberOfLines=\"0\" NumberOfStrips=\"0\" NumberOfPolys=\"%llu\">\n<PointData Scalars=\"value\"%s>\n"
                            "<DataArray type=\"Float64\" Name=\"value\" format=\"appended\" offset=\"%llu\"/>\n",
-                           (unsigned long long)nv, (unsigned long long)nt, (unsigned long long)off[0]));
+                           (unsigned long long)nv, (unsigned long long)nt,
+                           s->normal ? " Normals=\"Normals\"" : "", /* ParaView shades with them */
+                           (unsigned long long)off[0]));
   char normals[160] = ""; /* smooth-shading normals, when the surface has them */
   if (s->normal)
     snprintf(normals, sizeof normals,
