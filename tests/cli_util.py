@@ -1,5 +1,5 @@
-"""What the command-line tests share: checks that collect failures, running supervox, and
-comparing images with `supervox compare`."""
+"""What the command-line tests share: checks that collect failures, running supervox,
+comparing images with `supervox compare`, and areas of VTK polygons."""
 import json
 import subprocess
 import sys
@@ -24,6 +24,17 @@ def compare(sv, a, b):
         check(False, 'compare %s %s: %s' % (a, b, r.stderr))
         return {'rmse': 1, 'psnr': 0, 'max': 1}
     return json.loads(r.stdout)
+
+
+def poly_area(poly):
+    """The area of a vtkPolyData's polygons, as vtkMassProperties measures it."""
+    import vtk
+    tri = vtk.vtkTriangleFilter()
+    tri.SetInputData(poly)
+    mp = vtk.vtkMassProperties()
+    mp.SetInputConnection(tri.GetOutputPort())
+    mp.Update()
+    return mp.GetSurfaceArea()
 
 
 def finish():

@@ -23,6 +23,8 @@ import sys
 
 import numpy as np
 
+from cli_util import poly_area
+
 SKIP = 77
 failures = []
 
@@ -446,16 +448,6 @@ def check_exodus(sv, root, work):
 
 SURFACES = [('vtk_disk_out_ref', 'Temp'), ('gwb_sphere_plume', 'Temperature'), ('vtk_post_tets', 'Pressure'),
             ('pyvista_notch', 'Nodal Stress-0'), ('vtk_can', 'DISPL')]
-
-
-def poly_area(poly):
-    import vtk
-    tri = vtk.vtkTriangleFilter()
-    tri.SetInputData(poly)
-    mp = vtk.vtkMassProperties()
-    mp.SetInputConnection(tri.GetOutputPort())
-    mp.Update()
-    return mp.GetSurfaceArea()
 
 
 def check_surface(sv, root, work):

@@ -15,16 +15,7 @@ import sys
 
 import vtk
 
-from cli_util import check, finish, run
-
-
-def area(poly):
-    tri = vtk.vtkTriangleFilter()
-    tri.SetInputData(poly)
-    mp = vtk.vtkMassProperties()
-    mp.SetInputConnection(tri.GetOutputPort())
-    mp.Update()
-    return mp.GetSurfaceArea()
+from cli_util import check, finish, poly_area as area, run
 
 
 def main():
