@@ -336,6 +336,22 @@ def main():
         check_grid(s, sv, 'served.vdb')
         status, _, data = s.request('/api/datasets/nosuch/volume.vdb')
         error_of(status, data, 404, 'volume.vdb of no dataset')
+        # a surface as glTF: the bytes `supervox surface` writes for the same options
+        run(sv, 'surface', 'box.vtu', '--isosurface', 'smooth:0.5', '--color-by', 'blob', '-o', 'cli_surface.glb')
+        status, hs, data = s.request('/api/datasets/box/surface.glb?isosurface=smooth:0.5&color-by=blob')
+        with open('cli_surface.glb', 'rb') as f:
+            want = f.read()
+        check(status == 200 and hs.get('Content-Type') == 'model/gltf-binary' and data == want and
+              int(hs.get('X-Supervox-Triangles', 0)) > 0,
+              'surface.glb against supervox surface: %d, %d bytes (want %d)' % (status, len(data), len(want)))
+        status, _, data = s.request('/api/datasets/box/surface.glb?slice=plane:0.5,0.5,0.5,0,0,1')
+        check(status == 200 and data[:4] == b'glTF', 'a slice as glTF: %d %s' % (status, data[:60]))
+        for query, want_status, what in (('', 400, 'no surface named'), ('?isosurface=smooth', 400, 'a bad isosurface'),
+                                         ('?isosurface=nosuch:1', 404, 'an unknown field'),
+                                         ('?isosurface=smooth:9', 404, 'an empty surface'),
+                                         ('?slice=cube:1', 400, 'a bad slice')):
+            status, _, data = s.request('/api/datasets/box/surface.glb' + query)
+            error_of(status, data, want_status, 'surface.glb, ' + what)
         status, _, data = s.request('/api/datasets/box/volume.vdb?field=nosuch')
         error_of(status, data, 404, 'volume.vdb of no field')
         status, _, data = s.request('/api/datasets/box/volume.vdb?dataset=series&dataset=series&field=smooth')

@@ -57,6 +57,9 @@ typedef enum sv_slice_kind {
   SV_SLICE_SPHERE,   /* p: centre x, y, z, radius (a depth d below a sphere of radius R: radius R - d) */
   SV_SLICE_CYLINDER  /* p: a point on the axis x, y, z, the axis direction x, y, z, radius */
 } sv_slice_kind;
+/* "FIELD:V1,V2,..." into the field's name (name, cap bytes) and its values (at most max, finite);
+ * SV_ERR_ARG saying what is wrong. */
+SV_API sv_status sv_isovalues_parse(const char *text, char *name, size_t cap, double *values, int max, int *n);
 /* "plane:ox,oy,oz,nx,ny,nz", "sphere:cx,cy,cz,r", "cylinder:px,py,pz,ax,ay,az,r" into kind and
  * p[7]; SV_ERR_ARG saying what is wrong (a zero normal or axis, a radius not above 0). */
 SV_API sv_status sv_slice_parse(const char *text, sv_slice_kind *kind, double p[7]);
@@ -78,6 +81,8 @@ SV_API sv_status sv_surface_write(const char *path, const sv_surface *s, const c
  * (else the isovalues'), the field as the attribute _VALUE, 32-bit indices, a two-sided matte
  * material. */
 SV_API sv_status sv_surface_write_glb(const char *path, const sv_surface *s, const char *colormap);
+/* The same .glb bytes into malloc'ed memory (*bytes; free it): for answering over a network. */
+SV_API sv_status sv_surface_encode_glb(const sv_surface *s, const char *colormap, void **bytes, size_t *size);
 
 #ifdef __cplusplus
 }

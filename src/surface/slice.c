@@ -9,6 +9,26 @@
 #include <stdlib.h>
 #include <string.h>
 
+sv_status sv_isovalues_parse(const char *text, char *name, size_t cap, double *values, int max, int *n)
+{
+  *n = 0;
+  const char *colon = text ? strrchr(text, ':') : NULL;
+  SV_CHECK(colon && colon != text && (size_t)(colon - text) < cap, SV_ERR_ARG,
+           "isosurface '%s' is not FIELD:V1,V2,... (a field's name, a colon, values)", text ? text : "");
+  snprintf(name, cap, "%.*s", (int)(colon - text), text);
+  for (const char *s = colon + 1;;) {
+    char *end;
+    const double v = strtod(s, &end);
+    SV_CHECK(end != s && isfinite(v) && (*end == '\0' || *end == ','), SV_ERR_ARG,
+             "isosurface '%s' is not FIELD:V1,V2,... (finite values)", text);
+    SV_CHECK(*n < max, SV_ERR_ARG, "isosurface '%s': more than %d values", text, max);
+    values[(*n)++] = v;
+    if (*end == '\0')
+      return SV_OK;
+    s = end + 1;
+  }
+}
+
 sv_status sv_slice_parse(const char *text, sv_slice_kind *kind, double p[7])
 {
   static const struct {

@@ -16,8 +16,6 @@
 
 enum { GLB_MAGIC = 0x46546C67, CHUNK_JSON = 0x4E4F534A, CHUNK_BIN = 0x004E4942 };
 
-static sv_status put_u32(sv_atomic_file *f, uint32_t v) { return sv_atomic_write(f, &v, sizeof v); }
-
 /* The vertices' colours: the colour map over the shown values' range (a single value: mid-map). */
 static sv_status vertex_colours(const sv_surface *s, const char *colormap, float *rgb)
 {
@@ -54,10 +52,12 @@ static sv_status vertex_colours(const sv_surface *s, const char *colormap, float
   return SV_OK;
 }
 
-sv_status sv_surface_write_glb(const char *path, const sv_surface *s, const char *colormap)
+sv_status sv_surface_encode_glb(const sv_surface *s, const char *colormap, void **bytes, size_t *size)
 {
-  SV_CHECK(s->nverts > 0 && s->ntris > 0, SV_ERR_ARG, "%s: an empty surface (glTF needs a triangle)", path);
-  SV_CHECK(s->nverts < UINT32_MAX, SV_ERR_ARG, "%s: %lld vertices are more than glTF's 32-bit indices hold", path,
+  *bytes = NULL;
+  *size = 0;
+  SV_CHECK(s->nverts > 0 && s->ntris > 0, SV_ERR_ARG, "an empty surface (glTF needs a triangle)");
+  SV_CHECK(s->nverts < UINT32_MAX, SV_ERR_ARG, "%lld vertices are more than glTF's 32-bit indices hold",
            (long long)s->nverts);
   const int64_t nv = s->nverts, nt = s->ntris;
   double centre[3], lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
@@ -128,42 +128,50 @@ sv_status sv_surface_write_glb(const char *path, const sv_surface *s, const char
         pmax[1], pmax[2], normal_accessor, 1 + shift, (long long)nv, 2 + shift, (long long)nv, 3 + shift,
         (long long)(3 * nt));
     if (len < 0 || len >= 8192)
-      st = sv_error(SV_ERR_INTERNAL, "%s: the glTF JSON does not fit", path);
+      st = sv_error(SV_ERR_INTERNAL, "glTF: the JSON does not fit");
   }
-  sv_atomic_file *f = NULL;
+  unsigned char *glb = NULL;
+  const uint32_t jlen = (uint32_t)((len + 3) & ~3), blen = (uint32_t)((bin_len + 3) & ~(size_t)3);
+  const size_t total = 12 + 8 + (size_t)jlen + 8 + blen;
   if (st == SV_OK)
-    st = sv_atomic_open(&f, path);
+    st = SV_CALLOC(glb, total, "a glTF file");
   if (st == SV_OK) {
-    const uint32_t jlen = (uint32_t)((len + 3) & ~3), blen = (uint32_t)((bin_len + 3) & ~(size_t)3);
-    const uint32_t total = 12 + 8 + jlen + 8 + blen;
-    static const char spaces[4] = {' ', ' ', ' ', ' '}, zeros[4] = {0, 0, 0, 0};
-    st = put_u32(f, GLB_MAGIC);
-    if (st == SV_OK)
-      st = put_u32(f, 2);
-    if (st == SV_OK)
-      st = put_u32(f, total);
-    if (st == SV_OK)
-      st = put_u32(f, jlen);
-    if (st == SV_OK)
-      st = put_u32(f, CHUNK_JSON);
-    if (st == SV_OK)
-      st = sv_atomic_write(f, json, (size_t)len);
-    if (st == SV_OK && jlen > (uint32_t)len)
-      st = sv_atomic_write(f, spaces, jlen - (uint32_t)len); /* JSON pads with spaces */
-    if (st == SV_OK)
-      st = put_u32(f, blen);
-    if (st == SV_OK)
-      st = put_u32(f, CHUNK_BIN);
-    if (st == SV_OK)
-      st = sv_atomic_write(f, bin, bin_len);
-    if (st == SV_OK && blen > bin_len)
-      st = sv_atomic_write(f, zeros, blen - bin_len);
-    if (st == SV_OK)
-      st = sv_atomic_commit(&f);
-    else
-      sv_atomic_abort(&f);
+    const uint32_t head[5] = {GLB_MAGIC, 2, (uint32_t)total, jlen, CHUNK_JSON}, bin_head[2] = {blen, CHUNK_BIN};
+    unsigned char *p = glb;
+    memcpy(p, head, sizeof head);
+    p += sizeof head;
+    memcpy(p, json, (size_t)len);
+    memset(p + len, ' ', jlen - (uint32_t)len); /* JSON pads with spaces, the binary chunk with zeros */
+    p += jlen;
+    memcpy(p, bin_head, sizeof bin_head);
+    p += sizeof bin_head;
+    memcpy(p, bin, bin_len);
+    *bytes = glb;
+    *size = total;
   }
   free(json);
   free(bin);
+  return st;
+}
+
+sv_status sv_surface_write_glb(const char *path, const sv_surface *s, const char *colormap)
+{
+  void *bytes = NULL;
+  size_t n = 0;
+  sv_status st = sv_surface_encode_glb(s, colormap, &bytes, &n);
+  if (st != SV_OK) {
+    char why[512]; /* the message names the file: copied first, sv_error writes where it is */
+    snprintf(why, sizeof why, "%s", sv_last_error());
+    return sv_error(st, "%s: %s", path, why);
+  }
+  sv_atomic_file *f = NULL;
+  st = sv_atomic_open(&f, path);
+  if (st == SV_OK)
+    st = sv_atomic_write(f, bytes, n);
+  if (st == SV_OK)
+    st = sv_atomic_commit(&f);
+  else
+    sv_atomic_abort(&f);
+  free(bytes);
   return st;
 }

@@ -48,6 +48,8 @@ static void lead(serve_state *s, serve_http *h, const cli_mpi *mpi)
     if (serve_job_kind_of(j) == SERVE_JOB_DESCRIBE) {
       serve_dataset *d = serve_config_find(s->config, serve_job_body(j));
       d ? serve_dataset_describe(s, d, &a) : serve_answer_error(&a, 404, "dataset", "no such dataset");
+    } else if (serve_job_kind_of(j) == SERVE_JOB_SURFACE) { /* rank 0's alone: from the file */
+      serve_surface(s, serve_job_body(j), &a);
     } else {
       int kind = serve_job_kind_of(j);
       char *body = serve_job_body(j);

@@ -15,28 +15,6 @@
 #include <string.h>
 #include <strings.h>
 
-/* "FIELD:V1,V2,..." into the field's name (in name) and its values; 0 when it is not that. */
-static int parse_iso(const char *text, char *name, size_t cap, double *values, int *n)
-{
-  const char *colon = strrchr(text, ':');
-  if (!colon || colon == text || (size_t)(colon - text) >= cap)
-    return 0;
-  snprintf(name, cap, "%.*s", (int)(colon - text), text);
-  *n = 0;
-  for (const char *s = colon + 1; *n < 1024;) {
-    char *end;
-    const double v = strtod(s, &end);
-    if (end == s || !isfinite(v))
-      return 0;
-    values[(*n)++] = v;
-    if (*end == '\0')
-      return 1;
-    if (*end != ',')
-      return 0;
-    s = end + 1;
-  }
-  return 0;
-}
 
 int cmd_surface(int argc, char **argv)
 {
@@ -74,8 +52,8 @@ int cmd_surface(int argc, char **argv)
   double values[1024], shape[7];
   int niso = 0;
   sv_slice_kind kind = SV_SLICE_PLANE;
-  if (iso && !parse_iso(iso, field, sizeof field, values, &niso)) {
-    cli_say("supervox surface: --isosurface '%s' is not FIELD:V1,V2,... (finite values)\n", iso);
+  if (iso && sv_isovalues_parse(iso, field, sizeof field, values, 1024, &niso) != SV_OK) {
+    cli_say("supervox surface: --isosurface: %s\n", sv_last_error());
     return 2;
   }
   if (slice && sv_slice_parse(slice, &kind, shape) != SV_OK) {

@@ -87,6 +87,9 @@ void serve_state_close(serve_state *s);
 void serve_render(serve_state *s, char *body, serve_answer *a);
 /* Collective: {"dataset", "field", "component", "step"} as one world-space .vdb grid at rank 0. */
 void serve_export(serve_state *s, char *body, serve_answer *a);
+/* GET /api/datasets/{name}/surface.glb: an isosurface or a slice as glTF (serve_surface.c); rank 0
+ * alone, from the dataset's file. */
+void serve_surface(serve_state *s, char *body, serve_answer *a);
 /* Rank 0 alone: a dataset's description. */
 void serve_dataset_describe(serve_state *s, serve_dataset *d, serve_answer *a);
 
@@ -96,7 +99,8 @@ typedef enum serve_job_kind {
   SERVE_JOB_RENDER = 1,
   SERVE_JOB_DESCRIBE = 2,
   SERVE_JOB_STOP = 3,
-  SERVE_JOB_EXPORT = 4
+  SERVE_JOB_EXPORT = 4,
+  SERVE_JOB_SURFACE = 5
 } serve_job_kind;
 typedef struct serve_job serve_job;
 /* Starts listening; prints nothing. The port actually bound is in *port. */

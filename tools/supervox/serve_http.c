@@ -522,7 +522,8 @@ static void route(serve_http *h, struct MHD_Connection *c, const char *url, cons
   } else if (!strcmp(url, "/api/datasets")) {
     get ? list_datasets(h, a) : serve_answer_error(a, 405, url, "GET only");
   } else if (!strncmp(url, "/api/datasets/", 14) && strchr(url + 14, '/') &&
-             !strcmp(strchr(url + 14, '/'), "/volume.vdb")) {
+             (!strcmp(strchr(url + 14, '/'), "/volume.vdb") || !strcmp(strchr(url + 14, '/'), "/surface.glb"))) {
+    const int surface = !strcmp(strchr(url + 14, '/'), "/surface.glb");
     char name[128];
     snprintf(name, sizeof name, "%.*s", (int)(strchr(url + 14, '/') - (url + 14)), url + 14);
     cJSON *o = cJSON_CreateObject();
@@ -540,7 +541,7 @@ static void route(serve_http *h, struct MHD_Connection *c, const char *url, cons
     else if (!body)
       serve_answer_error(a, 500, url, "out of memory");
     else
-      run_job(h, SERVE_JOB_EXPORT, body, NULL, a);
+      run_job(h, surface ? SERVE_JOB_SURFACE : SERVE_JOB_EXPORT, body, NULL, a);
     free(body);
   } else if (!strncmp(url, "/api/datasets/", 14) && !strchr(url + 14, '/')) {
     if (!get) {
@@ -579,7 +580,9 @@ static void route(serve_http *h, struct MHD_Connection *c, const char *url, cons
   } else if (get && viewer_file(url)) {
     static_file(viewer_file(url), a);
   } else {
-    serve_answer_error(a, 404, url, "no such resource (/api/health, /api/datasets, /api/datasets/NAME, /api/render)");
+    serve_answer_error(a, 404, url,
+                       "no such resource (/api/health, /api/datasets, /api/datasets/NAME, /api/datasets/NAME/volume.vdb, "
+                       "/api/datasets/NAME/surface.glb, /api/render)");
   }
 }
 
