@@ -105,6 +105,15 @@ static int cmp3(const void *x, const void *y)
   return 0;
 }
 
+static int cmp9(const void *x, const void *y)
+{
+  const double *p = x, *q = y;
+  for (int k = 0; k < 9; ++k)
+    if (p[k] != q[k])
+      return p[k] < q[k] ? -1 : 1;
+  return 0;
+}
+
 static int64_t duplicate_positions(const sv_surface *s)
 {
   double *p = malloc(sizeof *p * 3 * (size_t)s->nverts);
@@ -287,6 +296,46 @@ int main(void)
   }
   CHECK(radial > 0.99, "isosurface normals radial to %.4f", radial);
   sv_surface_free(&s);
+
+  /* the pieces' surfaces (each piece with one layer of ghost cells, which emit nothing) are the
+   * whole mesh's, triangle for triangle, at 1 to 4 pieces */
+  sv_surface whole;
+  REQUIRE_OK(sv_isosurface(mr, sv_mesh_find_array(mr, "smooth", SV_POINT_DATA), -1, &two[1], 1, NULL, &whole));
+  for (int np = 1; np <= 4; ++np) {
+    sv_mesh **pieces = NULL;
+    REQUIRE_OK(sv_gen_partition(mr, np, 1, &pieces));
+    int64_t total = 0, matched = 0;
+    double *all = NULL;
+    for (int k = 0; k < np; ++k) {
+      sv_surface ps;
+      REQUIRE_OK(sv_isosurface(pieces[k], sv_mesh_find_array(pieces[k], "smooth", SV_POINT_DATA), -1, &two[1], 1, NULL,
+                               &ps));
+      all = realloc(all, sizeof *all * 9 * (size_t)(total + ps.ntris));
+      for (int64_t t = 0; t < ps.ntris; ++t, ++total)
+        for (int c = 0; c < 3; ++c)
+          memcpy(&all[9 * total + 3 * c], &ps.xyz[3 * ps.tris[3 * t + c]], 3 * sizeof(double));
+      sv_surface_free(&ps);
+      sv_mesh_destroy(&pieces[k]);
+    }
+    free(pieces);
+    double *mine = malloc(sizeof *mine * 9 * (size_t)whole.ntris);
+    for (int64_t t = 0; t < whole.ntris; ++t)
+      for (int c = 0; c < 3; ++c)
+        memcpy(&mine[9 * t + 3 * c], &whole.xyz[3 * whole.tris[3 * t + c]], 3 * sizeof(double));
+    for (int64_t t = 0; t < total; ++t) /* each triangle's corners in order, then the triangles */
+      qsort(&all[9 * t], 3, 3 * sizeof(double), cmp3);
+    for (int64_t t = 0; t < whole.ntris; ++t)
+      qsort(&mine[9 * t], 3, 3 * sizeof(double), cmp3);
+    qsort(all, (size_t)total, 9 * sizeof(double), cmp9);
+    qsort(mine, (size_t)whole.ntris, 9 * sizeof(double), cmp9);
+    for (int64_t t = 0; t < total && t < whole.ntris; ++t)
+      matched += cmp9(&all[9 * t], &mine[9 * t]) == 0;
+    CHECK(total == whole.ntris && matched == total, "%d pieces: %lld triangles, %lld of the whole's %lld the same", np,
+          (long long)total, (long long)matched, (long long)whole.ntris);
+    free(all);
+    free(mine);
+  }
+  sv_surface_free(&whole);
 
   /* bad arguments */
   sv_array *cells = sv_mesh_find_array(mr, "region", SV_CELL_DATA);

@@ -115,13 +115,19 @@ static void key_place(const ctx *x, const vkey *e, double p[3], double *t)
     *t = 0;
     return;
   }
-  const double fa = node_value(x, e->a), fb = node_value(x, e->b), iso = x->isos[e->iso];
-  *t = (iso - fa) / (fb - fa);
-  double pa[3], pb[3];
-  node_position(x->m, e->a, pa);
-  node_position(x->m, e->b, pb);
+  /* from the end of the smaller global id (cell centres last): the same digits in every piece
+   * that holds the edge, so the pieces' surfaces meet exactly */
+  const int64_t *gid = x->m->global_point_ids, np = x->m->npoints;
+  const int64_t ga = e->a < np ? (gid ? gid[e->a] : e->a) : INT64_MAX, gb = e->b < np ? (gid ? gid[e->b] : e->b) : INT64_MAX;
+  const int64_t u = ga <= gb ? e->a : e->b, v = ga <= gb ? e->b : e->a;
+  const double fu = node_value(x, u), fv = node_value(x, v), iso = x->isos[e->iso];
+  const double s = (iso - fu) / (fv - fu);
+  double pu[3], pv[3];
+  node_position(x->m, u, pu);
+  node_position(x->m, v, pv);
   for (int j = 0; j < 3; ++j)
-    p[j] = pa[j] + *t * (pb[j] - pa[j]);
+    p[j] = pu[j] + s * (pv[j] - pu[j]);
+  *t = v == e->b ? s : 1 - s; /* the weight of e->b */
 }
 
 /* A triangle of keys as given (flip: the other way round); none when two corners are one. */
