@@ -337,6 +337,53 @@ int main(void)
   }
   sv_surface_free(&whole);
 
+  /* the boundary: the cube's six faces, closed and facing out (volume 1), area 6; clipped by a
+   * plane and by a box to what lies behind or inside them; a linear colour exact; a mesh's
+   * pieces (ghost layers emitting nothing) the same area */
+  sv_surface bd;
+  REQUIRE_OK(sv_boundary_surface(mr, NULL, 0, sv_mesh_find_array(mr, "x", SV_POINT_DATA), &bd));
+  double bcw = 0;
+  for (int64_t i = 0; i < bd.nverts; ++i)
+    bcw = fmax(bcw, fabs(bd.color[i] - bd.xyz[3 * i]));
+  CHECK(fabs(area_of(&bd) - 6) < 1e-12 && closed_oriented(&bd) && fabs(volume_of(&bd) - 1) < 1e-12 &&
+            duplicate_positions(&bd) == 0 && bcw == 0,
+        "the boundary: area %.15g, volume %.15g, colour off by %g", area_of(&bd), volume_of(&bd), bcw);
+  sv_surface_free(&bd);
+  double planes[36];
+  int npl = 0;
+  REQUIRE_OK(sv_clip_parse("plane:0.3,0,0,1,0,0", planes, &npl));
+  REQUIRE_OK(sv_boundary_surface(mr, planes, npl, sv_mesh_find_array(mr, "x", SV_POINT_DATA), &bd));
+  double xmax = 0;
+  bcw = 0;
+  for (int64_t i = 0; i < bd.nverts; ++i) {
+    xmax = fmax(xmax, bd.xyz[3 * i]);
+    bcw = fmax(bcw, fabs(bd.color[i] - bd.xyz[3 * i]));
+  }
+  CHECK(npl == 1 && fabs(area_of(&bd) - (1 + 4 * 0.3)) < 1e-12 && xmax <= 0.3 && bcw < 1e-15,
+        "clipped at x = 0.3: area %.15g (2.2), x up to %.17g, colour off by %g", area_of(&bd), xmax, bcw);
+  sv_surface_free(&bd);
+  REQUIRE_OK(sv_clip_parse("box:0,0.5,0.25,0.75,0.1,0.6", planes, &npl));
+  REQUIRE_OK(sv_boundary_surface(mr, planes, npl, NULL, &bd));
+  CHECK(npl == 6 && fabs(area_of(&bd) - 0.25) < 1e-12 && duplicate_positions(&bd) == 0,
+        "clipped to a box: area %.15g (0.25: the x = 0 face, 0.5 x 0.5)", area_of(&bd));
+  sv_surface_free(&bd);
+  for (int np = 2; np <= 3; ++np) {
+    sv_mesh **pieces = NULL;
+    REQUIRE_OK(sv_gen_partition(mr, np, 1, &pieces));
+    double sum = 0;
+    for (int k = 0; k < np; ++k) {
+      REQUIRE_OK(sv_boundary_surface(pieces[k], NULL, 0, NULL, &bd));
+      sum += area_of(&bd);
+      sv_surface_free(&bd);
+      sv_mesh_destroy(&pieces[k]);
+    }
+    free(pieces);
+    CHECK(fabs(sum - 6) < 1e-12, "%d pieces' boundaries: area %.15g", np, sum);
+  }
+  static const char *bad_clips[] = {"box:0,1,0,1,0", "box:1,0,0,1,0,1", "plane:0,0,0,0,0,0", "sphere:0,0,0,1", NULL};
+  for (const char *const *b = bad_clips; *b; ++b)
+    CHECK(sv_clip_parse(*b, planes, &npl) == SV_ERR_ARG, "clip '%s' accepted", *b);
+
   /* bad arguments */
   sv_array *cells = sv_mesh_find_array(mr, "region", SV_CELL_DATA);
   CHECK(sv_isosurface(mr, cells, -1, &half, 1, NULL, &s) == SV_ERR_ARG && strstr(sv_last_error(), "point average"),

@@ -112,6 +112,18 @@ def main():
     check(r.returncode == 2 and 'radius' in r.stderr, 'a sphere of radius 0: ' + r.stderr)
     r = run(sv, 'surface', 'box.vtu', '--slice', 'plane:0.5,0.5,0.5,1,0,0', '--isosurface', 'smooth:0', '-o', 'x.vtp')
     check(r.returncode == 2, 'a slice and an isosurface at once: ' + r.stderr)
+    # the boundary, clipped: VTK reads the area supervox says it is
+    r = run(sv, 'surface', 'flat.vtu', '--boundary', '--clip', 'plane:0.25,0,0,1,0,0', '--color-by', 'smooth', '-o',
+            'bd.vtp')
+    reader = vtk.vtkXMLPolyDataReader()
+    reader.SetFileName('bd.vtp')
+    reader.Update()
+    check(r.returncode == 0 and abs(area(reader.GetOutput()) - 2.0) < 1e-9, 'the clipped boundary: area %.12f (2): %s' %
+          (area(reader.GetOutput()), r.stderr))
+    for args, words in ((['--boundary', '--clip', 'box:1,0,0,1,0,1'], 'empty'), (['--slice', 'plane:0,0,0,1,0,0', '--clip',
+                        'box:0,1,0,1,0,1'], 'with --boundary'), (['--boundary', '--slice', 'plane:0,0,0,1,0,0'], 'one of')):
+        r = run(sv, 'surface', 'flat.vtu', *args, '-o', 'x.vtp')
+        check(r.returncode == 2 and words in r.stderr, '%s: %s' % (' '.join(args), r.stderr))
     # errors
     os.makedirs('adir.vtp', exist_ok=True)
     for args, code, words in ((['--isosurface', 'smooth', '-o', 'x.vtp'], 2, 'FIELD:V1'),

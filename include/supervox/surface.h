@@ -66,6 +66,16 @@ SV_API sv_status sv_slice_parse(const char *text, sv_slice_kind *kind, double p[
 SV_API sv_status sv_slice(const sv_mesh *m, sv_slice_kind kind, const double p[7], const sv_array *color,
                           sv_surface *out);
 
+/* The mesh's boundary surface: the faces only one (visible, non-ghost) cell has, quadrilaterals
+ * split as isosurfaces split them, clipped to the side n.(x - o) <= 0 of each of nplanes planes
+ * (6 numbers each: o, then n; 0 to 6 planes), coloured by color (a point array, or NULL). Vertices
+ * are unique by position; no normals. */
+SV_API sv_status sv_boundary_surface(const sv_mesh *m, const double *planes, int nplanes, const sv_array *color,
+                                     sv_surface *out);
+/* "plane:ox,oy,oz,nx,ny,nz" (the part behind the normal kept) or "box:x0,x1,y0,y1,z0,z1" (its
+ * inside kept, as six planes) into planes (at most 6 x 6 numbers) and their count n. */
+SV_API sv_status sv_clip_parse(const char *text, double *planes, int *n);
+
 /* The point average of a cell array (each point the mean over the cells using it; NaN at a
  * point no cell uses), added to m as point array name. */
 SV_API sv_status sv_mesh_point_average(sv_mesh *m, const sv_array *cells, const char *name, sv_array **out);

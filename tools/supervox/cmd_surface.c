@@ -18,11 +18,14 @@
 
 int cmd_surface(int argc, char **argv)
 {
-  const char *iso = NULL, *slice = NULL, *color_by = NULL, *out = NULL, *colormap = "viridis";
+  const char *iso = NULL, *slice = NULL, *color_by = NULL, *out = NULL, *colormap = "viridis", *clip = NULL;
+  int boundary = 0;
   int step = 0, component = -1, outside = 0, json = 0;
   cli_option opts[] = {
     {"isosurface", 'i', CLI_STRING, &iso, NULL, "FIELD:V1,V2", "isosurfaces of a point (or cell: its point average) field at these values (required)", 1, 0},
     {"slice", 's', CLI_STRING, &slice, NULL, "SHAPE", "a cross-section instead: plane:ox,oy,oz,nx,ny,nz, sphere:cx,cy,cz,r (a depth d below a sphere of radius R: r = R - d) or cylinder:px,py,pz,ax,ay,az,r", 1, 0},
+    {"boundary", 'b', CLI_FLAG, &boundary, NULL, NULL, "the mesh's boundary surface instead (its faces only one cell has)", 1, 0},
+    {"clip", 0, CLI_STRING, &clip, NULL, "SHAPE", "with --boundary: keep plane:ox,oy,oz,nx,ny,nz's back (n.(x-o) <= 0) or box:x0,x1,y0,y1,z0,z1's inside", 1, 0},
     {"color-by", 'c', CLI_STRING, &color_by, NULL, "FIELD", "a point or cell field carried on the vertices (default: none)", 1, 0},
     {"colormap", 0, CLI_STRING, &colormap, "viridis", "NAME", "the vertex colours of a .glb (viridis, inferno, cool-to-warm, grayscale, rainbow, blue-to-red)", 1, 0},
     {"component", 0, CLI_INT, &component, "-1", "K", "component of a vector field (-1: its magnitude)", -1, 8},
@@ -44,8 +47,18 @@ int cmd_surface(int argc, char **argv)
   const int r = cli_parse(&cmd, argc, argv, &pos, &npos);
   if (r != 0)
     return r > 0 ? 0 : 2;
-  if (!out || !iso == !slice) {
-    cli_say("supervox surface: -o and one of --isosurface or --slice are required (see --help)\n");
+  if (!out || (iso != NULL) + (slice != NULL) + (boundary != 0) != 1) {
+    cli_say("supervox surface: -o and one of --isosurface, --slice or --boundary are required (see --help)\n");
+    return 2;
+  }
+  double planes[36];
+  int nplanes = 0;
+  if (clip && !boundary) {
+    cli_say("supervox surface: --clip goes with --boundary\n");
+    return 2;
+  }
+  if (clip && sv_clip_parse(clip, planes, &nplanes) != SV_OK) {
+    cli_say("supervox surface: --clip: %s\n", sv_last_error());
     return 2;
   }
   char field[256] = "";
@@ -111,8 +124,10 @@ int cmd_surface(int argc, char **argv)
       st = sv_isosurface(m, f, component, values, niso, c, &s);
       if (st == SV_OK)
         st = sv_surface_normals(m, f, component, &s);
-    } else {
+    } else if (slice) {
       st = sv_slice(m, kind, shape, c, &s);
+    } else {
+      st = sv_boundary_surface(m, planes, nplanes, c, &s);
     }
     t_extract = sv_time_now() - t;
   }
@@ -143,9 +158,12 @@ int cmd_surface(int argc, char **argv)
     if (iso)
       printf("%s: %lld triangles, %lld vertices from %lld of %lld cells (%d isovalue(s) of '%s')\n", out,
              (long long)s.ntris, (long long)s.nverts, (long long)s.cells_visited, (long long)s.cells, niso, field);
-    else
+    else if (slice)
       printf("%s: %lld triangles, %lld vertices from %lld of %lld cells (slice %s)\n", out, (long long)s.ntris,
              (long long)s.nverts, (long long)s.cells_visited, (long long)s.cells, slice);
+    else
+      printf("%s: %lld triangles, %lld vertices: the boundary of %lld cells%s%s\n", out, (long long)s.ntris,
+             (long long)s.nverts, (long long)s.cells, clip ? ", clipped to " : "", clip ? clip : "");
     printf("time         read %.3f s, extract %.3f s, write %.3f s\n", t_read, t_extract, t_write);
   }
   if (status == 0 && s.cells_nonfinite > 0)
