@@ -346,6 +346,19 @@ def main():
               'surface.glb against supervox surface: %d, %d bytes (want %d)' % (status, len(data), len(want)))
         status, _, data = s.request('/api/datasets/box/surface.glb?slice=plane:0.5,0.5,0.5,0,0,1')
         check(status == 200 and data[:4] == b'glTF', 'a slice as glTF: %d %s' % (status, data[:60]))
+        # a step of a series: that step's surface, as the command gives it
+        run(sv, 'surface', 'series.pvd', '--isosurface', 'blob:0.3', '--step', '1', '-o', 'cli_step1.glb')
+        status, _, data = s.request('/api/datasets/series/surface.glb?isosurface=blob:0.3&step=1')
+        status0, _, data0 = s.request('/api/datasets/series/surface.glb?isosurface=blob:0.3&step=0')
+        with open('cli_step1.glb', 'rb') as f:
+            want1 = f.read()
+        check(status == 200 and status0 == 200 and data == want1 and data != data0,
+              'surface.glb of step 1: %d %d, the command\'s %s, step 0\'s differs %s' % (status, status0, data == want1,
+                                                                                   data != data0))
+        for query, want_status, what in (('?isosurface=blob:0.3&step=-1', 400, 'a negative step'),
+                                         ('?isosurface=blob:0.3&step=1.5', 400, 'a fractional step')):
+            status, _, data = s.request('/api/datasets/series/surface.glb' + query)
+            error_of(status, data, want_status, 'surface.glb, ' + what)
         for query, want_status, what in (('', 400, 'no surface named'), ('?isosurface=smooth', 400, 'a bad isosurface'),
                                          ('?isosurface=nosuch:1', 404, 'an unknown field'),
                                          ('?isosurface=smooth:9', 404, 'an empty surface'),

@@ -359,7 +359,7 @@ int main(void)
     xmax = fmax(xmax, bd.xyz[3 * i]);
     bcw = fmax(bcw, fabs(bd.color[i] - bd.xyz[3 * i]));
   }
-  CHECK(npl == 1 && fabs(area_of(&bd) - (1 + 4 * 0.3)) < 1e-12 && xmax <= 0.3 && bcw < 1e-15,
+  CHECK(npl == 1 && fabs(area_of(&bd) - (1 + 4 * 0.3)) < 1e-12 && xmax <= 0.3 + 1e-15 && bcw < 1e-15, /* on it: within rounding */
         "clipped at x = 0.3: area %.15g (2.2), x up to %.17g, colour off by %g", area_of(&bd), xmax, bcw);
   sv_surface_free(&bd);
   REQUIRE_OK(sv_clip_parse("box:0,0.5,0.25,0.75,0.1,0.6", planes, &npl));
@@ -380,6 +380,45 @@ int main(void)
     free(pieces);
     CHECK(fabs(sum - 6) < 1e-12, "%d pieces' boundaries: area %.15g", np, sum);
   }
+  /* hidden cells (vtkGhostType 32) are not there: the visible half's boundary is closed, area 4;
+   * a mirrored (left-handed) mesh's boundary still faces out; a fault's two sides stay two; every
+   * normal unit length */
+  sv_mesh *mh = box(20000, 0);
+  sv_array *gh = NULL;
+  REQUIRE_OK(sv_mesh_add_array(mh, "vtkGhostType", SV_CELL_DATA, SV_UINT8, 1, &gh));
+  for (int64_t c = 0; c < mh->ncells; ++c) {
+    double cx = 0;
+    const int64_t nn = mh->cell_offsets[c + 1] - mh->cell_offsets[c];
+    for (int64_t q = mh->cell_offsets[c]; q < mh->cell_offsets[c + 1]; ++q)
+      cx += mh->points[3 * mh->cell_conn[q]] / (double)nn;
+    ((uint8_t *)gh->data)[c] = cx < 0.5 ? SV_GHOST_HIDDEN_CELL : 0;
+  }
+  REQUIRE_OK(sv_boundary_surface(mh, NULL, 0, NULL, &bd));
+  double unit = 0;
+  for (int64_t i = 0; i < bd.nverts; ++i)
+    unit = fmax(unit, fabs(bd.normal[3 * i] * bd.normal[3 * i] + bd.normal[3 * i + 1] * bd.normal[3 * i + 1] +
+                           bd.normal[3 * i + 2] * bd.normal[3 * i + 2] - 1));
+  CHECK(fabs(area_of(&bd) - 4) < 1e-12 && closed_oriented(&bd) && unit < 1e-12,
+        "the boundary of the visible half: area %.15g (4), closed %d, normals off unit by %g", area_of(&bd),
+        closed_oriented(&bd), unit);
+  sv_surface_free(&bd);
+  sv_mesh_remove_array(mh, "vtkGhostType", SV_CELL_DATA);
+  for (int64_t p = 0; p < mh->npoints; ++p) /* mirrored: every cell left-handed */
+    mh->points[3 * p] = -mh->points[3 * p];
+  REQUIRE_OK(sv_boundary_surface(mh, NULL, 0, NULL, &bd));
+  CHECK(fabs(volume_of(&bd) - 1) < 1e-12, "a mirrored box's boundary: volume %.15g (1: facing out)", volume_of(&bd));
+  sv_surface_free(&bd);
+  sv_mesh_destroy(&mh);
+  sv_gen_options fo;
+  sv_gen_options_init(&fo);
+  fo.shape = SV_GEN_FAULT;
+  fo.cells = 8000;
+  sv_mesh *mf = NULL;
+  REQUIRE_OK(sv_gen_mesh(&fo, 0.0, &mf));
+  REQUIRE_OK(sv_boundary_surface(mf, NULL, 0, sv_mesh_find_array(mf, "slip", SV_POINT_DATA), &bd));
+  CHECK(closed_oriented(&bd), "the fault block's boundary, its two sides apart: closed and oriented");
+  sv_surface_free(&bd);
+  sv_mesh_destroy(&mf);
   static const char *bad_clips[] = {"box:0,1,0,1,0", "box:1,0,0,1,0,1", "plane:0,0,0,0,0,0", "sphere:0,0,0,1", NULL};
   for (const char *const *b = bad_clips; *b; ++b)
     CHECK(sv_clip_parse(*b, planes, &npl) == SV_ERR_ARG, "clip '%s' accepted", *b);

@@ -9,6 +9,7 @@ colour field and normals carried; a cell field through its point average; clear 
 usage: test_surface_cli.py SUPERVOX WORKDIR
 """
 import json
+import math
 import os
 import shutil
 import sys
@@ -84,6 +85,33 @@ def main():
         bounds_err = max(abs(x - y) for x, y in zip(glb.GetBounds(), ours.GetBounds()))
         ok = ok and bounds_err < 1e-6
     check(ok, 'the .glb as vtkGLTFReader reads it: %s %s' % (r.stderr, got))
+    # a colour field with NaN in it: every _VALUE finite, every NORMAL unit length (glTF's rules)
+    grid = vtk.vtkXMLUnstructuredGridReader()
+    grid.SetFileName('box.vtu')
+    grid.Update()
+    g = grid.GetOutput()
+    nanf = vtk.vtkDoubleArray()
+    nanf.SetName('nanf')
+    for i in range(g.GetNumberOfPoints()):
+        nanf.InsertNextValue(float('nan') if g.GetPoint(i)[0] > 0.7 else g.GetPoint(i)[0])
+    g.GetPointData().AddArray(nanf)
+    w = vtk.vtkXMLUnstructuredGridWriter()
+    w.SetInputData(g)
+    w.SetFileName('nan.vtu')
+    w.Write()
+    r = run(sv, 'surface', 'nan.vtu', '--isosurface', 'nanf:0.5', '--color-by', 'nanf', '-o', 'nan.glb')
+    gltf = vtk.vtkGLTFReader()
+    gltf.SetFileName('nan.glb')
+    gltf.Update()
+    it = gltf.GetOutput().NewIterator()
+    it.InitTraversal()
+    pd = it.GetCurrentDataObject() if not it.IsDoneWithTraversal() else None
+    ok = r.returncode == 0 and pd is not None
+    if ok:
+        vals, nrm = pd.GetPointData().GetArray('_VALUE'), pd.GetPointData().GetArray('NORMAL')
+        ok = all(math.isfinite(vals.GetValue(i)) for i in range(vals.GetNumberOfTuples())) and all(
+            abs(sum(c * c for c in nrm.GetTuple3(i)) - 1) < 1e-5 for i in range(nrm.GetNumberOfTuples()))
+    check(ok, 'a .glb of a field with NaN: finite values, unit normals: ' + r.stderr)
     r = run(sv, 'surface', 'box.vtu', '--isosurface', 'smooth:0.5', '--colormap', 'nosuch', '-o', 'x.glb')
     check(r.returncode == 2 and 'nosuch' in r.stderr, 'an unknown colormap: ' + r.stderr)
     # a plane slice against vtkCutter on the same cells (an unjittered box: its tetrahedra tile it)

@@ -49,6 +49,9 @@ SV_API sv_status sv_isosurface(const sv_mesh *m, const sv_array *field, int comp
  * centre: the mean of its corners'), interpolated along its edge and made unit length, so it
  * points up the field (smooth shading). field and comp as for sv_isosurface. */
 SV_API sv_status sv_surface_normals(const sv_mesh *m, const sv_array *field, int comp, sv_surface *s);
+/* s->normal from its triangles (area-weighted, by their winding): every vertex's (only_missing
+ * 0), or those the gradient left zero (1); a vertex of slivers alone gets (0, 0, 1). */
+SV_API sv_status sv_surface_face_normals(sv_surface *s, int only_missing);
 
 /* A cross-section of the mesh: the zero set of an implicit function of the position, coloured by
  * color (a point array, or NULL), with normals (the function's gradient). */

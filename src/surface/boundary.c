@@ -27,12 +27,29 @@ static int rec_cmp(const void *x, const void *y)
   return (a->cell > b->cell) - (a->cell < b->cell);
 }
 
-/* A polygon vertex: where, and the colour there. */
+/* A polygon vertex: where, the colour there, and what it lies on: a mesh point (a == b, its
+ * id), a face edge between points a < b, or the inside of triangle t (a == b == -1 - t). Two
+ * vertices are one when they lie on the same and at the same place: the sides of a fault (two
+ * points at one place) stay apart. */
 typedef struct pv {
+  int64_t a, b;
   double x[3], c;
 } pv;
 
 static int pv_less(const pv *a, const pv *b)
+{
+  if (a->a != b->a)
+    return a->a < b->a;
+  if (a->b != b->b)
+    return a->b < b->b;
+  for (int k = 0; k < 3; ++k)
+    if (a->x[k] != b->x[k])
+      return a->x[k] < b->x[k];
+  return 0;
+}
+
+/* The order of a cut's ends: by place alone, so neighbours compute it alike. */
+static int place_less(const pv *a, const pv *b)
 {
   for (int k = 0; k < 3; ++k)
     if (a->x[k] != b->x[k])
@@ -40,26 +57,60 @@ static int pv_less(const pv *a, const pv *b)
   return 0;
 }
 
-/* Clips polygon in (n corners, at most 9) to d(x) = n.(x - o) <= 0; returns the corners left. */
-static int clip_polygon(const pv *in, int n, const double plane[6], pv *out)
+/* What the segment p-q lies on: the face edge both lie on, else the triangle's inside. */
+static void segment_on(const pv *p, const pv *q, int64_t inside, int64_t *a, int64_t *b)
+{
+  const int64_t ids[4] = {p->a, p->b, q->a, q->b};
+  int64_t u[4];
+  int n = 0;
+  for (int i = 0; i < 4; ++i) {
+    int seen = 0;
+    for (int j = 0; j < n; ++j)
+      seen |= u[j] == ids[i];
+    if (!seen)
+      u[n++] = ids[i];
+  }
+  if (n == 2 && u[0] >= 0 && u[1] >= 0) {
+    *a = u[0] < u[1] ? u[0] : u[1];
+    *b = u[0] < u[1] ? u[1] : u[0];
+  } else {
+    *a = *b = inside;
+  }
+}
+
+/* The signed distance (times |n|) of x from the plane, 0 within rounding of its coordinates, so a
+ * point on the plane is on it for every triangle that has it. */
+static double side(const double plane[6], const double x[3])
+{
+  double d = 0, scale = 0;
+  for (int k = 0; k < 3; ++k) {
+    d += plane[3 + k] * (x[k] - plane[k]);
+    scale += fabs(plane[3 + k]) * (fabs(x[k]) + fabs(plane[k]));
+  }
+  return fabs(d) <= 1e-13 * scale ? 0 : d;
+}
+
+/* Clips polygon in (n corners, at most 9) of a triangle (inside: its own key) to n.(x - o) <= 0;
+ * returns the corners left. */
+static int clip_polygon(const pv *in, int n, const double plane[6], int64_t inside, pv *out)
 {
   int m = 0;
   for (int i = 0; i < n; ++i) {
     const pv *a = &in[i], *b = &in[(i + 1) % n];
-    double da = 0, db = 0;
-    for (int k = 0; k < 3; ++k) {
-      da += plane[3 + k] * (a->x[k] - plane[k]);
-      db += plane[3 + k] * (b->x[k] - plane[k]);
-    }
+    const double da = side(plane, a->x), db = side(plane, b->x);
     if (da <= 0)
       out[m++] = *a;
     if ((da < 0 && db > 0) || (da > 0 && db < 0)) { /* the cut, from the segment's lesser end */
-      const pv *p = pv_less(a, b) ? a : b, *q = p == a ? b : a;
+      const pv *p = place_less(a, b) ? a : b, *q = p == a ? b : a;
       const double dp = p == a ? da : db, dq = p == a ? db : da, t = dp / (dp - dq);
       pv cut;
       for (int k = 0; k < 3; ++k)
         cut.x[k] = p->x[k] + t * (q->x[k] - p->x[k]);
       cut.c = p->c + t * (q->c - p->c);
+      for (int k = 0; k < 3; ++k) /* a plane square to an axis (a box's side): on it exactly */
+        if (plane[3 + k] != 0 && plane[3 + (k + 1) % 3] == 0 && plane[3 + (k + 2) % 3] == 0)
+          cut.x[k] = plane[k];
+      segment_on(p, q, inside, &cut.a, &cut.b);
       out[m++] = cut;
     }
   }
@@ -81,6 +132,7 @@ sv_status sv_boundary_surface(const sv_mesh *m, const double *planes, int nplane
            "a surface is coloured by a point array");
   const uint8_t *ghosts = sv_mesh_cell_ghosts(m);
   const int64_t *gid = m->global_point_ids;
+  int64_t left = 0, boundary_cells = 0; /* a mesh of mostly left-handed cells: its faces turned */
   int64_t nf = 0;
   for (int64_t c = 0; c < m->ncells; ++c) {
     const int (*faces)[4];
@@ -118,8 +170,21 @@ sv_status sv_boundary_surface(const sv_mesh *m, const double *planes, int nplane
     int64_t j = i + 1;
     while (j < nf && !memcmp(rec[j].key, rec[i].key, sizeof rec[i].key))
       ++j;
-    const int64_t c = rec[i].cell;
-    if (j - i == 1 && !(ghosts && (ghosts[c] & (SV_GHOST_DUPLICATE_CELL | SV_GHOST_HIDDEN_CELL)))) {
+    /* the face's cells but the hidden ones: a boundary when one is left and it is no ghost */
+    int64_t shown = 0, c = -1;
+    for (int64_t q = i; q < j; ++q)
+      if (!(ghosts && (ghosts[rec[q].cell] & SV_GHOST_HIDDEN_CELL))) {
+        ++shown;
+        c = rec[q].cell;
+        rec[i].face = rec[q].face;
+      }
+    if (shown == 1 && !(ghosts && (ghosts[c] & SV_GHOST_DUPLICATE_CELL))) {
+      const int nn = sv_cell_nodes(m->cell_types[c]);
+      double X[8][3];
+      for (int k = 0; k < nn; ++k)
+        memcpy(X[k], &m->points[3 * m->cell_conn[m->cell_offsets[c] + k]], sizeof X[k]);
+      left += sv_cell_signed_volume(m->cell_types[c], (const double(*)[3])X) < 0;
+      ++boundary_cells;
       const int (*faces)[4];
       const int *nfn;
       sv_cell_faces(m->cell_types[c], &faces, &nfn);
@@ -140,9 +205,11 @@ sv_status sv_boundary_surface(const sv_mesh *m, const double *planes, int nplane
         for (int k = 0; k < 3; ++k) {
           memcpy(poly[0][k].x, &m->points[3 * tris[t][k]], sizeof poly[0][k].x);
           poly[0][k].c = color ? sv_array_get(color, tris[t][k], 0) : 0;
+          poly[0][k].a = poly[0][k].b = tris[t][k];
         }
+        const int64_t inside = -1 - (2 * i + t); /* this triangle's own: no other shares its inside */
         for (int p = 0; p < nplanes && np >= 3; ++p) {
-          np = clip_polygon(poly[cur], np, &planes[6 * p], poly[1 - cur]);
+          np = clip_polygon(poly[cur], np, &planes[6 * p], inside, poly[1 - cur]);
           cur = 1 - cur;
         }
         for (int k = 1; k + 1 < np && st == SV_OK; ++k) { /* the (convex) polygon as a fan */
@@ -208,7 +275,16 @@ sv_status sv_boundary_surface(const sv_mesh *m, const double *planes, int nplane
   out->nverts = nv;
   out->ntris = ntri;
   out->cells = m->ncells;
-  return SV_OK;
+  if (2 * left > boundary_cells) /* faces list outward for right-handed cells: turned for the others */
+    for (int64_t t = 0; t < ntri; ++t) {
+      const int64_t tmp = out->tris[3 * t + 1];
+      out->tris[3 * t + 1] = out->tris[3 * t + 2];
+      out->tris[3 * t + 2] = tmp;
+    }
+  st = sv_surface_face_normals(out, 0);
+  if (st != SV_OK)
+    sv_surface_free(out);
+  return st;
 }
 
 sv_status sv_clip_parse(const char *text, double *planes, int *n)

@@ -69,15 +69,17 @@ static double implicit(sv_slice_kind kind, const double p[7], const double x[3])
 {
   const double d[3] = {x[0] - p[0], x[1] - p[1], x[2] - p[2]};
   switch (kind) {
-  case SV_SLICE_PLANE: {
-    const double len = sqrt(p[3] * p[3] + p[4] * p[4] + p[5] * p[5]);
-    return (d[0] * p[3] + d[1] * p[4] + d[2] * p[5]) / len;
+  case SV_SLICE_PLANE: { /* the normal scaled by its largest part first: no overflow, no underflow */
+    const double big = fmax(fabs(p[3]), fmax(fabs(p[4]), fabs(p[5])));
+    const double n[3] = {p[3] / big, p[4] / big, p[5] / big}, len = sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+    return (d[0] * n[0] + d[1] * n[1] + d[2] * n[2]) / len;
   }
   case SV_SLICE_SPHERE:
     return sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]) - p[3];
   default: { /* the distance to the axis, less the radius */
-    const double len = sqrt(p[3] * p[3] + p[4] * p[4] + p[5] * p[5]);
-    const double a[3] = {p[3] / len, p[4] / len, p[5] / len}, along = d[0] * a[0] + d[1] * a[1] + d[2] * a[2];
+    const double big = fmax(fabs(p[3]), fmax(fabs(p[4]), fabs(p[5])));
+    const double s[3] = {p[3] / big, p[4] / big, p[5] / big}, len = sqrt(s[0] * s[0] + s[1] * s[1] + s[2] * s[2]);
+    const double a[3] = {s[0] / len, s[1] / len, s[2] / len}, along = d[0] * a[0] + d[1] * a[1] + d[2] * a[2];
     const double r[3] = {d[0] - along * a[0], d[1] - along * a[1], d[2] - along * a[2]};
     return sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2]) - p[6];
   }

@@ -45,8 +45,8 @@ static sv_status vertex_colours(const sv_surface *s, const char *colormap, float
   for (int64_t i = 0; i < s->nverts; ++i) {
     double c[3], sigma;
     sv_transfer_eval(tf, isfinite(shown[i]) ? shown[i] : lo, c, &sigma);
-    for (int k = 0; k < 3; ++k)
-      rgb[3 * i + k] = (float)c[k];
+    for (int k = 0; k < 3; ++k) /* COLOR_0 is linear; the colour maps are sRGB */
+      rgb[3 * i + k] = (float)(c[k] <= 0.04045 ? c[k] / 12.92 : pow((c[k] + 0.055) / 1.055, 2.4));
   }
   sv_transfer_destroy(&tf);
   return SV_OK;
@@ -70,6 +70,9 @@ sv_status sv_surface_encode_glb(const sv_surface *s, const char *colormap, void 
     centre[k] = 0.5 * (lo[k] + hi[k]);
   /* the binary chunk: positions, normals, colours, values (floats), indices (uint32) */
   const size_t vec3 = 12 * (size_t)nv, scal = 4 * (size_t)nv, idx = 12 * (size_t)nt;
+  SV_CHECK((double)vec3 * 3 + (double)scal + (double)idx < 4.0e9, SV_ERR_ARG,
+           "a surface of %lld vertices and %lld triangles is more than a .glb's 32-bit lengths hold", (long long)nv,
+           (long long)nt);
   const size_t off_pos = 0, off_nrm = vec3, off_col = off_nrm + (s->normal ? vec3 : 0), off_val = off_col + vec3,
                off_idx = off_val + scal, bin_len = off_idx + idx;
   unsigned char *bin = NULL;
@@ -88,6 +91,11 @@ sv_status sv_surface_encode_glb(const sv_surface *s, const char *colormap, void 
     }
     val[i] = (float)(s->color ? s->color[i] : s->value[i]);
   }
+  float vlo = INFINITY; /* glTF floats are finite: a NaN value becomes the lowest one there is */
+  for (int64_t i = 0; i < nv; ++i)
+    vlo = isfinite(val[i]) ? fminf(vlo, val[i]) : vlo;
+  for (int64_t i = 0; i < nv; ++i)
+    val[i] = isfinite(val[i]) ? val[i] : isfinite(vlo) ? vlo : 0;
   for (int64_t t = 0; t < 3 * nt; ++t)
     ind[t] = (uint32_t)s->tris[t];
   sv_status st = vertex_colours(s, colormap ? colormap : "viridis", col);

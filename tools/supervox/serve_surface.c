@@ -31,7 +31,7 @@ void serve_surface(serve_state *s, char *body, serve_answer *a)
   }
   const char *name = string_of(req, "dataset"), *iso = string_of(req, "isosurface"), *slice = string_of(req, "slice");
   const char *color_by = string_of(req, "color-by"), *colormap = string_of(req, "colormap");
-  const char *step_text = string_of(req, "step");
+  const cJSON *step_item = cJSON_GetObjectItemCaseSensitive(req, "step"); /* the query's numbers come as numbers */
   serve_dataset *d = name ? serve_config_find(s->config, name) : NULL;
   char field[256] = "";
   double values[64], shape[7];
@@ -40,8 +40,10 @@ void serve_surface(serve_state *s, char *body, serve_answer *a)
   const double *cmx;
   const float *cmrgb;
   int cmn;
-  char *end = NULL;
-  const long step = step_text ? strtol(step_text, &end, 10) : 0;
+  const double step_value = cJSON_IsNumber(step_item) ? step_item->valuedouble : 0;
+  const long step = (long)step_value;
+  const int step_ok = !step_item || (cJSON_IsNumber(step_item) && step_value >= 0 && step_value <= 1e9 &&
+                                     step_value == (double)step);
   if (!d) {
     serve_answer_error(a, 404, "dataset", "no such dataset");
   } else if (!iso == !slice) {
@@ -52,8 +54,8 @@ void serve_surface(serve_state *s, char *body, serve_answer *a)
     serve_answer_error(a, 400, "slice", sv_last_error());
   } else if (colormap && sv_colormap(colormap, &cmx, &cmrgb, &cmn) != SV_OK) {
     serve_answer_error(a, 400, "colormap", sv_last_error());
-  } else if (step_text && (!end || *end || step < 0 || step > 1000000000)) {
-    serve_answer_error(a, 400, "step", "step is a number >= 0");
+  } else if (!step_ok) {
+    serve_answer_error(a, 400, "step", "step is a whole number >= 0");
   }
   if (a->status) {
     cJSON_Delete(req);
@@ -73,8 +75,9 @@ void serve_surface(serve_state *s, char *body, serve_answer *a)
   sv_status st = sv_dataset_open(d->file, &ro, &ds);
   if (st == SV_OK)
     st = sv_dataset_read(ds, (int)step, &ro, &m);
-  if (st != SV_OK) /* a step that is not there, a field the file lacks (named by the reader) */
-    code = st == SV_ERR_ARG ? 400 : st == SV_ERR_NOT_FOUND ? 404 : 500, what = st == SV_ERR_NOT_FOUND ? "field" : "step";
+  if (st != SV_OK) /* a step that is not there, a field the file lacks (named by the reader), a bad file */
+    code = st == SV_ERR_ARG ? 400 : st == SV_ERR_NOT_FOUND ? 404 : 500,
+    what = st == SV_ERR_ARG ? "step" : st == SV_ERR_NOT_FOUND ? "field" : "file";
   if (st == SV_OK && iso && (st = sv_mesh_get_array(m, field, -1, &f)) != SV_OK)
     code = 404, what = "isosurface";
   if (st == SV_OK && color_by && (st = sv_mesh_get_array(m, color_by, -1, &c)) != SV_OK)
