@@ -54,7 +54,7 @@ SV_API sv_status sv_surface_normals(const sv_mesh *m, const sv_array *field, int
 SV_API sv_status sv_surface_face_normals(sv_surface *s, int only_missing);
 
 /* A cross-section of the mesh: the zero set of an implicit function of the position, coloured by
- * color (a point array, or NULL), with normals (the function's gradient). */
+ * color (a point array, or NULL), with normals (the shape's own, exactly). */
 typedef enum sv_slice_kind {
   SV_SLICE_PLANE,    /* p: origin x, y, z, normal x, y, z */
   SV_SLICE_SPHERE,   /* p: centre x, y, z, radius (a depth d below a sphere of radius R: radius R - d) */

@@ -86,6 +86,27 @@ static double implicit(sv_slice_kind kind, const double p[7], const double x[3])
   }
 }
 
+/* The unit gradient of the implicit function at x: the slice's normal, exactly. */
+static void implicit_normal(sv_slice_kind kind, const double p[7], const double x[3], double n[3])
+{
+  const double big = fmax(fabs(p[3]), fmax(fabs(p[4]), fabs(p[5])));
+  const double dir[3] = {p[3] / big, p[4] / big, p[5] / big}, dl = sqrt(dir[0] * dir[0] + dir[1] * dir[1] + dir[2] * dir[2]);
+  double d[3] = {x[0] - p[0], x[1] - p[1], x[2] - p[2]};
+  if (kind == SV_SLICE_PLANE) {
+    for (int k = 0; k < 3; ++k)
+      n[k] = dir[k] / dl;
+    return;
+  }
+  if (kind == SV_SLICE_CYLINDER) { /* away from the axis */
+    const double along = (d[0] * dir[0] + d[1] * dir[1] + d[2] * dir[2]) / (dl * dl);
+    for (int k = 0; k < 3; ++k)
+      d[k] -= along * dir[k];
+  }
+  const double len = sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+  for (int k = 0; k < 3; ++k) /* on the centre or the axis itself: some unit vector */
+    n[k] = len > 0 ? d[k] / len : k == 2;
+}
+
 sv_status sv_slice(const sv_mesh *m, sv_slice_kind kind, const double p[7], const sv_array *color, sv_surface *out)
 {
   memset(out, 0, sizeof *out);
@@ -99,7 +120,9 @@ sv_status sv_slice(const sv_mesh *m, sv_slice_kind kind, const double p[7], cons
   const double zero = 0;
   sv_status st = sv_isosurface(m, &a, 0, &zero, 1, color, out);
   if (st == SV_OK)
-    st = sv_surface_normals(m, &a, 0, out);
+    st = SV_ALLOC(out->normal, 3 * (size_t)out->nverts + 1, "vertex normals");
+  for (int64_t i = 0; st == SV_OK && i < out->nverts; ++i) /* the shape's own: no gradient to estimate */
+    implicit_normal(kind, p, &out->xyz[3 * i], &out->normal[3 * i]);
   if (st != SV_OK)
     sv_surface_free(out);
   free(f);

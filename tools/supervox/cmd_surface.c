@@ -19,13 +19,14 @@
 int cmd_surface(int argc, char **argv)
 {
   const char *iso = NULL, *slice = NULL, *color_by = NULL, *out = NULL, *colormap = "viridis", *clip = NULL;
-  int boundary = 0;
+  int boundary = 0, no_normals = 0;
   int step = 0, component = -1, outside = 0, json = 0;
   cli_option opts[] = {
     {"isosurface", 'i', CLI_STRING, &iso, NULL, "FIELD:V1,V2", "isosurfaces of a point (or cell: its point average) field at these values (required)", 1, 0},
     {"slice", 's', CLI_STRING, &slice, NULL, "SHAPE", "a cross-section instead: plane:ox,oy,oz,nx,ny,nz, sphere:cx,cy,cz,r (a depth d below a sphere of radius R: r = R - d) or cylinder:px,py,pz,ax,ay,az,r", 1, 0},
     {"boundary", 'b', CLI_FLAG, &boundary, NULL, NULL, "the mesh's boundary surface instead (its faces only one cell has)", 1, 0},
     {"clip", 0, CLI_STRING, &clip, NULL, "SHAPE", "with --boundary: keep plane:ox,oy,oz,nx,ny,nz's back (n.(x-o) <= 0) or box:x0,x1,y0,y1,z0,z1's inside", 1, 0},
+    {"no-normals", 0, CLI_FLAG, &no_normals, NULL, NULL, "an isosurface without its gradient normals (a gradient over the whole mesh: for timing, or for flat shading)", 1, 0},
     {"color-by", 'c', CLI_STRING, &color_by, NULL, "FIELD", "a point or cell field carried on the vertices (default: none)", 1, 0},
     {"colormap", 0, CLI_STRING, &colormap, "viridis", "NAME", "the vertex colours of a .glb (viridis, inferno, cool-to-warm, grayscale, rainbow, blue-to-red)", 1, 0},
     {"component", 0, CLI_INT, &component, "-1", "K", "component of a vector field (-1: its magnitude)", -1, 8},
@@ -122,7 +123,7 @@ int cmd_surface(int argc, char **argv)
     const double t = sv_time_now();
     if (iso) {
       st = sv_isosurface(m, f, component, values, niso, c, &s);
-      if (st == SV_OK)
+      if (st == SV_OK && !no_normals)
         st = sv_surface_normals(m, f, component, &s);
     } else if (slice) {
       st = sv_slice(m, kind, shape, c, &s);

@@ -1,0 +1,107 @@
+#!/usr/bin/python3
+"""Surfaces from the cells: supervox against VTK 9.1 on the same mesh, side by side in one run.
+
+  isosurface, one value and three, and a plane slice, of the generator's box (field smooth):
+    supervox: `supervox surface --json` (its extraction time, normals off: VTK's filters compute
+              none for unstructured grids), median of --repeat runs;
+    VTK:      vtkContourFilter (1 and 3 values) and vtkCutter (a plane), on the grid read once,
+              median of --repeat Update() calls on fresh filters.
+  The error of each against the other: the relative difference of their areas (vtkMassProperties).
+  Isovalues avoid values the lattice's points take exactly (smooth is 0 on planes of points), where
+  the two treat a sheet of points at the isovalue differently.
+
+usage: tools/bench/surface_vs_vtk.py [--cells N] [--repeat K]
+Prints a markdown table for docs/benchmarks.md.
+"""
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+
+import vtk
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+SV = os.path.join(ROOT, 'build', 'tools', 'supervox', 'supervox')
+sys.path.insert(0, os.path.join(ROOT, 'tests'))
+from cli_util import poly_area  # noqa: E402
+
+PLANE = ((0.5, 0.5, 0.5), (1.0, 0.7, 0.3))
+
+
+def ours(mesh, args, out, repeat):
+    times, got = [], {}
+    for _ in range(repeat):
+        r = subprocess.run([SV, 'surface', mesh, *args, '--no-normals', '-o', out, '--json'], capture_output=True,
+                           text=True)
+        if r.returncode:
+            sys.exit('supervox surface failed: ' + r.stderr)
+        got = json.loads(r.stdout)
+        times.append(got['seconds']['extract'])
+    reader = vtk.vtkXMLPolyDataReader()
+    reader.SetFileName(out)
+    reader.Update()
+    return statistics.median(times), got['triangles'], poly_area(reader.GetOutput())
+
+
+def theirs(grid, make, repeat):
+    times, poly = [], None
+    for _ in range(repeat):
+        f = make()
+        f.SetInputData(grid)
+        t = time.perf_counter()
+        f.Update()
+        times.append(time.perf_counter() - t)
+        poly = f.GetOutput()
+    return statistics.median(times), poly.GetNumberOfCells(), poly_area(poly)
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument('--cells', type=int, default=2000000)
+    ap.add_argument('--repeat', type=int, default=5)
+    a = ap.parse_args()
+    work = tempfile.mkdtemp(prefix='sv_surface_bench_')
+    mesh = os.path.join(work, 'box.vtu')
+    subprocess.run([SV, 'gen', '--shape', 'box', '--cells', str(a.cells), '-o', mesh], check=True, capture_output=True)
+    reader = vtk.vtkXMLUnstructuredGridReader()
+    reader.SetFileName(mesh)
+    reader.Update()
+    grid = reader.GetOutput()
+    grid.GetPointData().SetActiveScalars('smooth')
+
+    def contour(values):
+        def make():
+            f = vtk.vtkContourFilter()
+            for i, v in enumerate(values):
+                f.SetValue(i, v)
+            return f
+        return make
+
+    def cutter():
+        plane = vtk.vtkPlane()
+        plane.SetOrigin(*PLANE[0])
+        plane.SetNormal(*PLANE[1])
+        f = vtk.vtkCutter()
+        f.SetCutFunction(plane)
+        return f
+
+    cases = [('isosurface, 1 value', ['--isosurface', 'smooth:0.5'], contour([0.5])),
+             ('isosurface, 3 values', ['--isosurface', 'smooth:-0.45,0.05,0.45'], contour([-0.45, 0.05, 0.45])),
+             ('plane slice', ['--slice', 'plane:%g,%g,%g,%g,%g,%g' % (PLANE[0] + PLANE[1])], cutter)]
+    print('%d cells (%s), median of %d' % (grid.GetNumberOfCells(), os.path.basename(mesh), a.repeat))
+    print()
+    print('| case | supervox | triangles | VTK | triangles | VTK / supervox | area difference |')
+    print('|---|---|---|---|---|---|---|')
+    for name, args, make in cases:
+        t_ours, n_ours, a_ours = ours(mesh, args, os.path.join(work, 's.vtp'), a.repeat)
+        t_vtk, n_vtk, a_vtk = theirs(grid, make, a.repeat)
+        print('| %s | %.3f s | %d | %.3f s | %d | %.2f | %.2g%% |' % (name, t_ours, n_ours, t_vtk, n_vtk, t_vtk / t_ours,
+                                                                   100 * abs(a_ours / a_vtk - 1)))
+
+
+if __name__ == '__main__':
+    main()
