@@ -3,6 +3,7 @@
 
 #include "supervox/files.h"
 
+#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -35,6 +36,19 @@ int json_argv_push_path(json_argv *b, const char *dir, const char *path)
   return json_argv_push(b, buf);
 }
 
+/* Appends printf text at buf[*at]; 0 when it does not fit cap. */
+__attribute__((format(printf, 4, 5))) static int append(char *buf, size_t cap, size_t *at, const char *fmt, ...)
+{
+  va_list ap;
+  va_start(ap, fmt);
+  const int k = vsnprintf(buf + *at, cap - *at, fmt, ap);
+  va_end(ap);
+  if (k < 0 || (size_t)k >= cap - *at)
+    return 0;
+  *at += (size_t)k;
+  return 1;
+}
+
 /* One key's value as option text; 0 when it cannot be one (nested objects, mixed arrays). */
 static int value_text(const char *key, const cJSON *v, char *buf, size_t cap)
 {
@@ -54,47 +68,30 @@ static int value_text(const char *key, const cJSON *v, char *buf, size_t cap)
   {
     if (frames != cJSON_IsObject(x))
       return 0; /* a mixed array */
+    const cJSON *y;
+    int j = 0;
     if (frames) { /* key frames: [{"eye": [3, 0, 1], "fov": 30}, ...] is "eye=3,0,1 fov=30; ..." */
-      const cJSON *y;
-      int j = 0;
       cJSON_ArrayForEach(y, x)
       {
         char part[1024];
-        if (cJSON_IsObject(y) || !value_text("", y, part, sizeof part))
+        if (cJSON_IsObject(y) || !value_text("", y, part, sizeof part) ||
+            !append(buf, cap, &at, "%s%s=%s", j++ ? " " : i ? "; " : "", y->string, part))
           return 0;
-        const int k = snprintf(buf + at, cap - at, "%s%s=%s", j++ ? " " : i ? "; " : "", y->string, part);
-        if (k < 0 || (size_t)k >= cap - at)
-          return 0;
-        at += (size_t)k;
       }
-      if (j == 0)
-        return 0;
-      ++i;
-      continue;
-    }
-    if (cJSON_IsArray(x)) { /* points: [[-1, 0], [0.5, 0.3]] is -1:0,0.5:0.3 (opacity) */
-      const cJSON *y;
-      int j = 0;
+    } else if (cJSON_IsArray(x)) { /* points: [[-1, 0], [0.5, 0.3]] is -1:0,0.5:0.3 (opacity) */
       cJSON_ArrayForEach(y, x)
       {
-        if (!cJSON_IsNumber(y))
+        if (!cJSON_IsNumber(y) || !append(buf, cap, &at, "%s%.17g", j++ ? ":" : i ? "," : "", y->valuedouble))
           return 0;
-        const int k = snprintf(buf + at, cap - at, "%s%.17g", j++ ? ":" : i ? "," : "", y->valuedouble);
-        if (k < 0 || (size_t)k >= cap - at)
-          return 0;
-        at += (size_t)k;
       }
-      if (j == 0)
+    } else { /* a list of numbers */
+      if (!cJSON_IsNumber(x) || !append(buf, cap, &at, "%s%.17g", i ? sep : "", x->valuedouble))
         return 0;
-      ++i;
-      continue;
+      j = 1;
     }
-    if (!cJSON_IsNumber(x))
-      return 0;
-    const int k = snprintf(buf + at, cap - at, "%s%.17g", i++ ? sep : "", x->valuedouble);
-    if (k < 0 || (size_t)k >= cap - at)
-      return 0;
-    at += (size_t)k;
+    if (j == 0)
+      return 0; /* an empty key frame or point */
+    ++i;
   }
   return i > 0;
 }
