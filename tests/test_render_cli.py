@@ -11,25 +11,7 @@ import shutil
 import subprocess
 import sys
 
-failures = []
-
-
-def check(cond, msg):
-    if not cond:
-        failures.append(msg)
-        print('FAIL', msg, file=sys.stderr)
-
-
-def run(*args):
-    return subprocess.run([str(a) for a in args], capture_output=True, text=True)
-
-
-def compare(sv, a, b):
-    r = run(sv, 'compare', a, b, '--json')
-    if r.returncode != 0:
-        check(False, 'compare %s %s: %s' % (a, b, r.stderr))
-        return {'rmse': 1, 'psnr': 0, 'max': 1}
-    return json.loads(r.stdout)
+from cli_util import check, compare, failures, run
 
 
 def main():
