@@ -23,6 +23,7 @@ if(NOT SV_FUZZ)
   find_package(PNG REQUIRED) # libpng-dev: PNG files without OpenImageIO
   find_package(Freetype REQUIRED) # libfreetype-dev: the text of annotations
   pkg_check_modules(MHD REQUIRED IMPORTED_TARGET libmicrohttpd) # libmicrohttpd-dev: supervox serve
+  find_package(embree 3 REQUIRED) # libembree-dev: rays against surfaces drawn in the volume
 
   # Debian's libmetis-dev ships neither a pkg-config file nor a CMake package.
   find_path(METIS_INCLUDE_DIR metis.h REQUIRED)

@@ -90,6 +90,6 @@ endforeach()
 string(APPEND SV_PC_LIBS " ${MPI_C_LINK_FLAGS}")
 string(STRIP "${SV_PC_LIBS}" SV_PC_LIBS)
 # OpenVDB and OpenImageIO are the modules' (lib/supervox/), opened at run time, not linked.
-set(SV_PC_PRIVATE "${METIS_LIBRARY} ${EXODUS_LIBRARY} ${OpenMP_C_FLAGS} -lpthread -ldl -lm")
+set(SV_PC_PRIVATE "${METIS_LIBRARY} ${EXODUS_LIBRARY} -lembree3 ${OpenMP_C_FLAGS} -lpthread -ldl -lm")
 configure_file(${CMAKE_CURRENT_LIST_DIR}/supervox.pc.in ${PROJECT_BINARY_DIR}/supervox.pc @ONLY)
 install(FILES ${PROJECT_BINARY_DIR}/supervox.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig COMPONENT development)

@@ -24,15 +24,16 @@ set(SV_GEN_SOURCES gen/rng.c gen/lattice.c gen/fields.c gen/shape_box.c gen/shap
     gen/shape_fault.c gen/partition.c gen/gen.c)
 set(SV_PARTITION_SOURCES partition/cells.c partition/piece.c)
 set(SV_QUALITY_SOURCES mesh/quality.c)
-set(SV_PAR_SOURCES par/par_comm.c par/par_read.c par/par_volume.c par/par_composite.c par/par_render.c par/par_gradient.c par/par_balance.c par/par_split.c par/par_mesh_bytes.c par/par_plan.c par/par_split_heavy.c par/par_block_msg.c par/par_gather.c)
+set(SV_PAR_SOURCES par/par_comm.c par/par_read.c par/par_volume.c par/par_composite.c par/par_render.c par/par_gradient.c par/par_balance.c par/par_split.c par/par_mesh_bytes.c par/par_plan.c par/par_split_heavy.c par/par_block_msg.c par/par_gather.c par/par_surface.c)
 set(SV_RESAMPLE_SOURCES layout/layout.c resample/map.c resample/cell_samples.c resample/gather.c
     gradient/coloring.c gradient/vertex_gradient.c gradient/voxel_gradient.c
     bono/opacity.c bono/bono.c bono/bono_io.c)
-set(SV_RENDER_SOURCES render/camera.c render/camera_path.c render/transfer.c render/presets.c render/color_space.c render/raycast.c render/preintegrate.c render/refine.c render/frame_cast.c render/render.c render/reference.c
+set(SV_RENDER_SOURCES render/camera.c render/camera_path.c render/transfer.c render/presets.c render/color_space.c render/raycast.c render/preintegrate.c render/refine.c render/frame_cast.c render/render.c render/surface_hits.c render/reference.c
     composite/composite.c)
-set(SV_PIPELINE_SOURCES pipeline/choices.c pipeline/cache.c pipeline/source_get.c pipeline/source.c pipeline/frame.c)
+set(SV_PIPELINE_SOURCES pipeline/choices.c pipeline/cache.c pipeline/source_get.c pipeline/source.c pipeline/source_surface.c pipeline/frame.c)
 set(SV_IMAGE_SOURCES image/image.c image/png.c image/movie.c annotate/annotate.c)
-set(SV_SURFACE_SOURCES surface/isosurface.c surface/normals.c surface/slice.c surface/boundary.c surface/point_average.c surface/surface_write.c surface/surface_glb.c)
+set(SV_SURFACE_SOURCES surface/isosurface.c surface/normals.c surface/slice.c surface/boundary.c surface/point_average.c surface/surface_write.c surface/surface_glb.c surface/extract.c
+    scene/scene.c)
 set(SV_STORE_SOURCES store/hash.c store/fingerprint.c store/store.c store/cleanup.c store/entry_write.c store/entry_read.c store/block_codec.c)
 
 # ParaView's presets (render/paraview_presets.json) built into the library as data.
@@ -51,7 +52,7 @@ target_include_directories(supervox_lib PUBLIC ${PROJECT_SOURCE_DIR}/include ${C
 target_compile_options(supervox_lib PRIVATE ${SV_WARNINGS} ${SV_ARCH_FLAGS})
 target_compile_definitions(supervox_lib PRIVATE SV_VERSION="${PROJECT_VERSION}")
 target_link_libraries(supervox_lib PUBLIC sv_core sv_vdbwrap ${SV_IO_LIBS} OpenMP::OpenMP_C MPI::MPI_C METIS::METIS
-                      PkgConfig::CJSON PkgConfig::XXHASH PNG::PNG Freetype::Freetype m)
+                      PkgConfig::CJSON PkgConfig::XXHASH PNG::PNG Freetype::Freetype embree m)
 set_target_properties(supervox_lib PROPERTIES OUTPUT_NAME supervox)
 # Hidden unless marked SV_API (status.h): the shared library made of these objects exports its
 # public API alone; static linking is unaffected.

@@ -58,6 +58,8 @@ sv_mpi_test(test_pipeline 1 2 3 4)
 target_compile_definitions(test_pipeline PRIVATE SV_VERSION_EXPECTED="${PROJECT_VERSION}")
 # supervox's own communicator: made once per user communicator, errors returned (issue 14)
 sv_mpi_test(test_mpi_comm 1 2)
+# surfaces drawn in the volume, whole frames and over ranks (issue 18)
+sv_mpi_test(test_scene 1 2 3)
 
 # The command line, and the real meshes of ../shared/realdata (skipped when absent).
 add_test(NAME test_cli COMMAND ${SV_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_cli.py $<TARGET_FILE:supervox>

@@ -25,6 +25,7 @@
 #include "supervox/mesh.h"
 #include "supervox/volume.h"
 #include "supervox/store.h"
+#include "supervox/surface.h"
 
 #include <mpi.h>
 
@@ -198,6 +199,14 @@ typedef enum sv_par_compositing { SV_PAR_DIRECT_SEND = 0, SV_PAR_BINARY_SWAP = 1
 SV_API sv_status sv_par_render(MPI_Comm comm, const sv_volume *v, const sv_transfer *tf, const sv_camera *cam,
                                const sv_render_options *o, sv_par_compositing how, int root, float *rgba,
                                sv_render_stats *stats, sv_par_composite_stats *cstats);
+
+/* Collective: the union of every rank's surface (each extracted from its own cells) at root, or
+ * at every rank when root is -1 (to draw it: every rank casts rays against all of it); the
+ * other ranks get an empty surface with the counts. Vertices and triangles in rank order;
+ * colours where a rank had none are NaN, normals zero (the triangle's own then); the counts of
+ * cells summed. Vertices two ranks share are there twice (a drawing does not mind; a file keeps
+ * them apart as pieces would). */
+SV_API sv_status sv_par_surface_gather(MPI_Comm comm, const sv_surface *mine, int root, sv_surface *out);
 
 #ifdef __cplusplus
 }

@@ -31,6 +31,7 @@
 #include "supervox/mesh.h"
 #include "supervox/par.h"
 #include "supervox/render.h"
+#include "supervox/surface.h"
 #include "supervox/resample.h"
 #include "supervox/store.h"
 #include "supervox/volume.h"
@@ -163,6 +164,12 @@ SV_API const int *sv_source_owners(const sv_source *s);
  * from the store, a grid or the cache, and after sv_source_set_mesh until the next volume). */
 SV_API const sv_mesh *sv_source_mesh(const sv_source *s);
 SV_API const char *sv_source_name(const sv_source *s);
+/* Collective. The surface spec asks for (supervox/surface.h) on the cells of step: each rank
+ * extracts from its own cells (its pieces of a .pvtu, its part of a mesh in memory; a file of
+ * one piece: rank 0 alone; the volume's cells when they hold the arrays it reads, else read
+ * once and kept for the next surface of the step), joined over the ranks at root, or at every
+ * rank with root -1 (sv_par_surface_gather); alone, the surface itself. */
+SV_API sv_status sv_source_surface(sv_source *s, int step, const sv_surface_spec *spec, int root, sv_surface *out);
 /* 1 when path starts with OpenVDB's magic number (a .vdb file, whatever its name). */
 SV_API int sv_file_is_vdb(const char *path);
 

@@ -187,6 +187,10 @@ typedef struct sv_render_options {
                             exact and its colour the sigma-weighted mean of the colours crossed,
                             so long steps keep thin features of the transfer function */
   float ambient, diffuse, specular, shininess;
+  /* surfaces drawn with the volume (supervox/scene.h; NULL: none), committed; the same scene on
+   * every rank of a distributed frame. Lit with the coefficients above whether or not the
+   * volume is shaded. */
+  const struct sv_scene *scene;
 } sv_render_options;
 SV_API void sv_render_options_init(sv_render_options *o);
 

@@ -83,6 +83,37 @@ SV_API sv_status sv_clip_parse(const char *text, double *planes, int *n);
  * point no cell uses), added to m as point array name. */
 SV_API sv_status sv_mesh_point_average(sv_mesh *m, const sv_array *cells, const char *name, sv_array **out);
 
+/* A surface as the command, the control file and the server ask for it. */
+typedef enum sv_surface_kind {
+  SV_SURFACE_ISOSURFACE, /* field at values */
+  SV_SURFACE_SLICE,      /* slice, shape */
+  SV_SURFACE_BOUNDARY    /* the mesh's boundary, clipped by planes */
+} sv_surface_kind;
+enum { SV_SURFACE_MAX_VALUES = 256 };
+typedef struct sv_surface_spec {
+  sv_surface_kind kind;
+  char field[256];       /* the contoured field (a cell field: its point average) */
+  int component;         /* of a vector field; -1: its magnitude */
+  double values[SV_SURFACE_MAX_VALUES];
+  int nvalues;
+  sv_slice_kind slice;
+  double shape[7];
+  double planes[36];     /* a boundary's clip planes, 6 numbers each */
+  int nplanes;
+  char color_by[256];    /* a point or cell field carried on the vertices ("": none) */
+  int no_normals;        /* an isosurface without its gradient normals */
+} sv_surface_spec;
+SV_API void sv_surface_spec_init(sv_surface_spec *spec);
+/* "FIELD:V1,V2" (sv_isovalues_parse) or a slice's shape (sv_slice_parse) into spec; SV_ERR_ARG
+ * saying what is wrong. */
+SV_API sv_status sv_surface_spec_isosurface(sv_surface_spec *spec, const char *text);
+SV_API sv_status sv_surface_spec_slice(sv_surface_spec *spec, const char *text);
+/* The arrays spec reads from a mesh (the contoured field, the colour field), at most 2, into names. */
+SV_API int sv_surface_spec_arrays(const sv_surface_spec *spec, const char **names);
+/* spec's surface of m (cell fields through their point average, m left as it is): SV_ERR_NOT_FOUND
+ * naming a field m lacks. */
+SV_API sv_status sv_surface_extract(const sv_mesh *m, const sv_surface_spec *spec, sv_surface *out);
+
 /* Writes s atomically as VTK XML PolyData (.vtp: point data "value", the isovalue, and, with a
  * colour field, that field by its name; cell data "isovalue") or binary little-endian PLY (.ply:
  * double x, y, z, float value and the colour field by its name made one word), by the

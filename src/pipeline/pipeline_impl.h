@@ -59,6 +59,29 @@ typedef struct pl_result {
   sv_key geometry;           /* of use's points and cells when mapped: what a next step must match */
 } pl_result;
 
+/* A source (source.c): its input, options and last volume. */
+struct sv_source {
+  MPI_Comm comm;        /* supervox's own of the caller's (sv_par_comm), or MPI_COMM_NULL alone */
+  int nranks;
+  char *path, *name, *field;
+  const sv_mesh *memory;
+  double memory_time;
+  int memory_changed;   /* sv_source_set_mesh or sv_source_select since the last volume */
+  int mesh_replaced;    /* sv_source_set_mesh since the last volume: res.use may be gone */
+  sv_status pending;    /* a failure of a local call (select) the next collective one agrees on */
+  sv_source_options o;  /* o.field points at field; o.store and o.cache are references */
+  int steps;
+  int have, step;       /* res holds the volume of step (and the field) */
+  pl_result res;
+  sv_source_report rep;
+  int64_t generation;
+  /* surfaces (source_surface.c): this rank's cells of step surface_step (-1: none) with the
+   * arrays named in surface_arrays, read for them; NULL for a mesh in memory or a rank without cells */
+  sv_mesh *surface_mesh;
+  int surface_step;
+  char surface_arrays[520];
+};
+
 /* source_get.c: SV_OK with *out filled, or a failure with its message. A damaged store entry is
  * reported as a warning, removed, and rebuilt; a failure to write the store is a warning.
  * Collective over r->comm with more than one rank. */

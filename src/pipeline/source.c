@@ -12,22 +12,6 @@
 #include <stdlib.h>
 #include <string.h>
 
-struct sv_source {
-  MPI_Comm comm;        /* supervox's own of the caller's (sv_par_comm), or MPI_COMM_NULL alone */
-  int nranks;
-  char *path, *name, *field;
-  const sv_mesh *memory;
-  double memory_time;
-  int memory_changed;   /* sv_source_set_mesh or sv_source_select since the last volume */
-  int mesh_replaced;    /* sv_source_set_mesh since the last volume: res.use may be gone */
-  sv_status pending;    /* a failure of a local call (select) the next collective one agrees on */
-  sv_source_options o;  /* o.field points at field; o.store and o.cache are references */
-  int steps;
-  int have, step;       /* res holds the volume of step (and the field) */
-  pl_result res;
-  sv_source_report rep;
-  int64_t generation;
-};
 
 void sv_source_options_init(sv_source_options *o)
 {
@@ -92,6 +76,7 @@ static sv_status make(MPI_Comm comm, const char *path, const sv_mesh *m, const c
   s->memory = m;
   s->memory_time = m ? m->time : 0;
   s->steps = 1;
+  s->surface_step = -1;
   if (st == SV_OK && path && !sv_file_is_vdb(path)) { /* its steps, and that it is a dataset at all */
     sv_dataset *ds = NULL;
     st = sv_dataset_open(path, &(sv_read_options){.allow_outside_pieces = o->allow_outside_pieces}, &ds);
@@ -135,6 +120,7 @@ sv_status sv_source_set_mesh(sv_source *s, const sv_mesh *m, double time)
   s->memory_time = time;
   s->memory_changed = 1;
   s->mesh_replaced = 1;
+  s->surface_step = -1; /* surfaces from the new mesh */
   return SV_OK;
 }
 
@@ -144,6 +130,7 @@ void sv_source_destroy(sv_source **sp)
   if (!s)
     return;
   pl_result_free(&s->res);
+  sv_mesh_destroy(&s->surface_mesh);
   sv_store_close(&s->o.store);
   sv_cache_destroy(&s->o.cache);
   free(s->path);

@@ -56,12 +56,24 @@ static void tiles_batch(const void *self, int t, const int (*xy)[2], int np, flo
       seg[k] = (segment){t0, t1, b};
     }
     float T = 1, C[3] = {0, 0, 0};
-    for (int k = 0; k < ns; ++k) {
+    const sv_scene_hit *h = NULL;
+    const int nh = hit ? pixel_hits(cx, x, y, &h, NULL) : 0;
+    int kh = 0, done = 0; /* hits before kh are composited */
+    for (int k = 0; k < ns && !done; ++k) {
       const sv_block *blk = &v->blocks[seg[k].block];
-      if (march_segment(cx, blk, cx->node_flags[seg[k].block], &v->layout->sv[blk->supervoxel], &r, seg[k].t0,
-                        seg[k].t1, &T, C, c))
-        break;
+      int a = kh, b;
+      while (a < nh && h[a].t < seg[k].t0) /* between drawn supervoxels */
+        ++a;
+      done = composite_hits(cx, h + kh, a - kh, &T, C);
+      for (b = a; b < nh && h[b].t < seg[k].t1; ++b)
+        ;
+      kh = b;
+      if (!done)
+        done = march_hits(cx, blk, cx->node_flags[seg[k].block], &v->layout->sv[blk->supervoxel], &r, seg[k].t0,
+                          seg[k].t1, h + a, b - a, &T, C, c);
     }
+    if (!done)
+      composite_hits(cx, h + kh, nh - kh, &T, C);
     put_pixel(&rgba[4 * p], C, T);
   }
 }
@@ -166,6 +178,8 @@ typedef struct walker {
   double t, tb, tnext[3];
   int cell[3], stepd[3], x, y, live;
   float T, C[3];
+  const sv_scene_hit *h; /* the pixel's surface hits, those before kh composited */
+  int nh, kh;
 } walker;
 
 /* What casting a pixel needs on one lattice of supervoxels (render_grid). */
@@ -201,8 +215,10 @@ static void grid_batch(const void *self, int tile, const int (*xy)[2], int np, f
       r->T = 1;
       r->C[0] = r->C[1] = r->C[2] = 0;
       r->live = 0;
+      r->nh = r->kh = 0;
       if (!in_rect(gc->bounds_rect, r->x, r->y) || !ray_steps_init(cx, r->x, r->y, &r->r))
         continue;
+      r->nh = pixel_hits(cx, r->x, r->y, &r->h, NULL);
       const double *o = r->r.o, *d = r->r.d;
       r->t = r->r.t0;
       r->tb = r->r.t1;
@@ -232,12 +248,20 @@ static void grid_batch(const void *self, int tile, const int (*xy)[2], int np, f
         const int k = r->tnext[0] <= r->tnext[1] && r->tnext[0] <= r->tnext[2] ? 0 : r->tnext[1] <= r->tnext[2] ? 1 : 2;
         const double t_end = r->tnext[k] < r->tb ? r->tnext[k] : r->tb;
         const int b = gc->block[r->cell[0] + n[0] * (r->cell[1] + n[1] * r->cell[2])];
-        int done = 0;
+        int stop = 0, e = r->kh; /* stop: opaque enough */
+        while (e < r->nh && r->h[e].t < t_end) /* the surface hits in this supervoxel */
+          ++e;
         if (b >= 0 && t_end > r->t) {
           const sv_block *blk = &gc->v->blocks[b];
-          done = march_segment(cx, blk, cx->node_flags[b], &l->sv[blk->supervoxel], &r->r, r->t, t_end, &r->T, r->C,
-                               c);
+          stop = e > r->kh ? march_hits(cx, blk, cx->node_flags[b], &l->sv[blk->supervoxel], &r->r, r->t, t_end,
+                                        r->h + r->kh, e - r->kh, &r->T, r->C, c)
+                           : march_segment(cx, blk, cx->node_flags[b], &l->sv[blk->supervoxel], &r->r, r->t, t_end,
+                                           &r->T, r->C, c);
+        } else {
+          stop = composite_hits(cx, r->h + r->kh, e - r->kh, &r->T, r->C);
         }
+        r->kh = e;
+        int done = stop;
         if (!done && r->tnext[k] < r->tb) {
           r->t = r->tnext[k];
           r->cell[k] += r->stepd[k];
@@ -248,6 +272,8 @@ static void grid_batch(const void *self, int tile, const int (*xy)[2], int np, f
           done = 1;
         }
         if (done) {
+          if (!stop) /* leaving the bounds: what lies on their far faces */
+            composite_hits(cx, r->h + r->kh, r->nh - r->kh, &r->T, r->C);
           r->live = 0;
           --live;
         }

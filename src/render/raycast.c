@@ -639,6 +639,34 @@ int ray_steps_init(const cast_ctx *cx, int x, int y, ray_steps *r)
   return 1;
 }
 
+int composite_hits(const cast_ctx *cx, const sv_scene_hit *h, int n, float *T, float C[3])
+{
+  for (int i = 0; i < n; ++i) {
+    for (int k = 0; k < 3; ++k)
+      C[k] += *T * h[i].rgba[k];
+    *T *= 1 - h[i].rgba[3];
+    if (*T <= 0 || *T < cx->o->termination)
+      return 1;
+  }
+  return 0;
+}
+
+int march_hits(const cast_ctx *cx, const sv_block *blk, const uint8_t *flags, const sv_supervoxel *s,
+               const ray_steps *r, double ta, double tb, const sv_scene_hit *h, int n, float *T, float C[3],
+               cast_counts *cnt)
+{
+  double t = ta;
+  for (int i = 0; i < n; ++i) {
+    const double th = h[i].t < t ? t : h[i].t > tb ? tb : h[i].t;
+    if (th > t && march_segment(cx, blk, flags, s, r, t, th, T, C, cnt))
+      return 1;
+    if (composite_hits(cx, &h[i], 1, T, C))
+      return 1;
+    t = th;
+  }
+  return tb > t && march_segment(cx, blk, flags, s, r, t, tb, T, C, cnt);
+}
+
 void cast_tile(const cast_ctx *cx, const sv_block *blk, const uint8_t *flags, const sv_supervoxel *s,
                const sv_subimage *sub, int x0, int y0, int x1, int y1, cast_counts *cnt)
 {
@@ -648,13 +676,31 @@ void cast_tile(const cast_ctx *cx, const sv_block *blk, const uint8_t *flags, co
       float *out = &sub->rgba[4 * p];
       out[0] = out[1] = out[2] = out[3] = 0;
       sub->depth[p] = INFINITY;
+      /* the surface hits in this supervoxel (every rank finds the same) */
+      const sv_scene_hit *all;
+      const int32_t *owner;
+      sv_scene_hit mine[8];
+      int nh = 0;
+      const int na = pixel_hits(cx, x, y, &all, &owner);
+      for (int i = 0; i < na && nh < 8; ++i)
+        if (owner[i] == s->id)
+          mine[nh++] = all[i];
       ray_steps r;
       double t0, t1;
-      if (!ray_steps_init(cx, x, y, &r) || !ray_segment(cx, s, &r, &t0, &t1))
-        continue;
-      sub->depth[p] = (float)t0;
       float T = 1, C[3] = {0, 0, 0};
-      march_segment(cx, blk, flags, s, &r, t0, t1, &T, C, cnt);
+      if (!ray_steps_init(cx, x, y, &r) || !ray_segment(cx, s, &r, &t0, &t1)) {
+        if (nh == 0) /* a hit on a face the ray only grazes: drawn all the same */
+          continue;
+        sub->depth[p] = (float)mine[0].t;
+        composite_hits(cx, mine, nh, &T, C);
+        put_pixel(out, C, T);
+        continue;
+      }
+      sub->depth[p] = (float)t0;
+      if (nh)
+        march_hits(cx, blk, flags, s, &r, t0, t1, mine, nh, &T, C, cnt);
+      else
+        march_segment(cx, blk, flags, s, &r, t0, t1, &T, C, cnt);
       put_pixel(out, C, T);
     }
 }

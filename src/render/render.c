@@ -26,6 +26,7 @@ void sv_render_options_init(sv_render_options *o)
   o->diffuse = 0.75f;
   o->specular = 0.2f;
   o->shininess = 20.0f;
+  o->scene = NULL;
 }
 
 /* The pixels a box can cover: the bounding rectangle of its projected corners, one pixel wider;
@@ -84,7 +85,7 @@ static cast_ctx ctx_of(const sv_view *view, const sv_transfer *tf, const sv_opac
   cast_ctx cx = {view, tf, table, o, step, 1.0 / step, {l->bounds[0], l->bounds[2], l->bounds[4]},
                  {l->bounds[1], l->bounds[3], l->bounds[5]}, (const int(*)[3])closed,
                  (const double(*)[3])inv_spacing, l->uniform && l->n > 0, {0, 0, 0}, {0, 0, 0},
-                 (float)((tf->lut_n - 1) / (tf->lut_hi - tf->lut_lo)), step_lut, flags, pre_lut, tau_lut};
+                 (float)((tf->lut_n - 1) / (tf->lut_hi - tf->lut_lo)), step_lut, flags, pre_lut, tau_lut, NULL};
   for (int k = 0; cx.uniform && k < 3; ++k) {
     cx.origin[k] = l->sv[0].origin[k];
     cx.inv_lattice[k] = inv_spacing[0][k];
@@ -107,6 +108,7 @@ typedef struct frame {
   sv_subimage *rects; /* per block */
   int64_t pixels;     /* in all rectangles */
   int drawn;
+  surface_hits hits;  /* o->scene's */
   sv_render_stats stats;
 } frame;
 
@@ -122,6 +124,7 @@ static void frame_free(const sv_volume *v, frame *f)
     free(f->flags[b]);
   free(f->flags);
   sv_opacity_table_destroy(&f->table);
+  surface_hits_free(&f->hits);
   memset(f, 0, sizeof *f);
 }
 
@@ -217,11 +220,17 @@ static sv_status frame_setup(const sv_volume *v, const sv_transfer *tf, const sv
           break;
       }
     }
+  if (st == SV_OK && o->scene) { /* the surfaces first: a supervoxel they lie in is drawn */
+    const cast_ctx cx = ctx_of(&f->view, tf, f->table, o, f->step, l, f->closed, f->inv_spacing, f->step_lut,
+                               f->flags, f->pre_lut, f->tau_lut);
+    st = surface_hits_trace(&cx, l, (const int(*)[3])f->closed, &f->hits);
+  }
   for (int b = 0; st == SV_OK && b < v->nblocks; ++b) {
     const sv_block *blk = &v->blocks[b];
     const sv_supervoxel *s = &l->sv[blk->supervoxel];
     int r[4] = {0, 0, cam->width, cam->height};
-    if (!blk->active || (blk->tree && o->skip && sv_bono_transparent(blk->tree, 0, f->table))) {
+    const int surfaced = f->hits.owns && f->hits.owns[blk->supervoxel];
+    if (!surfaced && (!blk->active || (blk->tree && o->skip && sv_bono_transparent(blk->tree, 0, f->table)))) {
       ++f->stats.supervoxels_transparent;
       continue;
     }
@@ -241,8 +250,10 @@ static sv_status frame_setup(const sv_volume *v, const sv_transfer *tf, const sv
 
 static cast_ctx frame_ctx(const frame *f, const sv_volume *v, const sv_transfer *tf, const sv_render_options *o)
 {
-  return ctx_of(&f->view, tf, f->table, o, f->step, v->layout, f->closed, f->inv_spacing, f->step_lut, f->flags,
-                f->pre_lut, f->tau_lut);
+  cast_ctx cx = ctx_of(&f->view, tf, f->table, o, f->step, v->layout, f->closed, f->inv_spacing, f->step_lut,
+                       f->flags, f->pre_lut, f->tau_lut);
+  cx.hits = o->scene ? &f->hits : NULL;
+  return cx;
 }
 
 /* Every drawn block cast into its sub-image, tiles of o->tile pixels as OpenMP work items. The

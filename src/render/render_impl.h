@@ -4,6 +4,19 @@
 #include "supervox/composite.h"
 #include "supervox/render.h"
 #include "render/transfer_impl.h"
+#include "supervox/scene.h"
+
+/* The surfaces' hits of a frame's rays (surface_hits.c), traced once per pixel before the volume:
+ * per pixel of rect its hits, nearest first, and the supervoxel each lies in (the one whose
+ * sub-image composites it, so every rank places it alike). */
+typedef struct surface_hits {
+  int rect[4];         /* pixels [x0, x1) x [y0, y1) */
+  int max;             /* hits a pixel holds */
+  uint8_t *count;      /* per pixel of rect */
+  sv_scene_hit *hit;   /* max a pixel */
+  int32_t *owner;      /* per hit */
+  uint8_t *owns;       /* per supervoxel: some hit lies in it */
+} surface_hits;
 
 typedef struct cast_ctx {
   const sv_view *view;
@@ -22,7 +35,21 @@ typedef struct cast_ctx {
   const double *pre_lut;     /* pre-integration (o->preintegrate): per table entry the integrals from
                                 entry 0 of r, g, b times sigma and of sigma, over table entries; NULL: off */
   const float *tau_lut;      /* and 1 - exp(-tau) with its colour weight over tau (raycast.c) */
+  const surface_hits *hits;  /* NULL: no surfaces */
 } cast_ctx;
+
+/* Pixel (x, y)'s surface hits (their owners in *owner); 0 without any. */
+static inline int pixel_hits(const cast_ctx *cx, int x, int y, const sv_scene_hit **h, const int32_t **owner)
+{
+  const surface_hits *s = cx->hits;
+  if (!s || x < s->rect[0] || x >= s->rect[2] || y < s->rect[1] || y >= s->rect[3])
+    return 0;
+  const int64_t p = (int64_t)(y - s->rect[1]) * (s->rect[2] - s->rect[0]) + (x - s->rect[0]);
+  *h = s->hit + p * s->max;
+  if (owner)
+    *owner = s->owner + p * s->max;
+  return s->count[p];
+}
 
 
 /* A ray and its steps: a grid of steps of the same length from where the ray enters the
@@ -64,6 +91,18 @@ int ray_steps_init(const cast_ctx *cx, int x, int y, ray_steps *r);
  * it leaves it, through the samples between. */
 int march_segment(const cast_ctx *cx, const sv_block *blk, const uint8_t *flags, const sv_supervoxel *s,
                   const ray_steps *r, double ta, double tb, float *T, float C[3], cast_counts *cnt);
+/* march_segment with the surface hits h[0..n) (nearest first, within [ta, tb]) composited in
+ * their places along the ray. */
+int march_hits(const cast_ctx *cx, const sv_block *blk, const uint8_t *flags, const sv_supervoxel *s,
+               const ray_steps *r, double ta, double tb, const sv_scene_hit *h, int n, float *T, float C[3],
+               cast_counts *cnt);
+/* Hits composited behind what the ray holds; 1 when it is then opaque enough to stop. */
+int composite_hits(const cast_ctx *cx, const sv_scene_hit *h, int n, float *T, float C[3]);
+/* The frame's surface hits (surface_hits.c): every pixel of the layout's rectangle traced against
+ * cx->o->scene, each hit given the supervoxel of l (closed: their upper faces) it lies in. */
+sv_status surface_hits_trace(const cast_ctx *cx, const sv_layout *l, const int (*closed)[3], surface_hits *out);
+void surface_hits_free(surface_hits *h);
+
 /* The pre-integration tables of tf (cast_ctx.pre_lut, tau_lut), malloc'ed (preintegrate.c). */
 sv_status pre_lut_of(const sv_transfer *tf, double **pre, float **tau);
 /* The flags of every node of tree under the opacity table (NULL when none is worth a query).

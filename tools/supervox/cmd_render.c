@@ -188,8 +188,9 @@ int cmd_render(int argc, char **argv)
   const volume_args va = {field, counts, res, clip, gradients, component, step_n, voxel_size, outside};
   if (volume_options_parse("render", &va, &rq))
     return 2;
-  if (reference && (clip || vw.shade || vw.jitter || time_steps)) {
-    cli_say("supervox render: --reference takes neither --clip, --shade, --jitter nor --time-steps\n");
+  if (reference && (clip || vw.shade || vw.jitter || time_steps || vw.isosurface || vw.slice)) {
+    cli_say("supervox render: --reference takes neither --clip, --shade, --jitter, --time-steps, --isosurface nor "
+            "--slice\n");
     return 2;
   }
   int step_first = step_n, step_last = step_n, series = 0;
@@ -297,6 +298,7 @@ int cmd_render(int argc, char **argv)
   sv_movie *movie = NULL;
   sv_source *src = NULL;
   sv_frame *frame = NULL;
+  sv_scene *scene = NULL;
   const sv_volume *vol = NULL;
   sv_transfer *tf = NULL;
   sv_mesh *mesh = NULL;
@@ -373,6 +375,18 @@ int cmd_render(int argc, char **argv)
     status = report_failure();
     goto done;
   }
+  /* the surfaces drawn with the volume, from the cells of the step (every rank's part) */
+  int64_t surface_triangles = 0;
+  double t_surfaces = 0;
+  if (!reference && v.nsurfaces) {
+    const double t = sv_time_now();
+    if (view_scene(&v, src, step_first, field, tf, bounds, &scene, &surface_triangles) != SV_OK) {
+      status = report_failure();
+      goto done;
+    }
+    t_surfaces += sv_time_now() - t;
+    v.render.scene = scene;
+  }
   const sv_render_options o = v.render;
   const double base_eye[3] = {cam.eye[0], cam.eye[1], cam.eye[2]}, base_up[3] = {cam.up[0], cam.up[1], cam.up[2]};
   const sv_camera base_cam = cam;
@@ -438,6 +452,21 @@ int cmd_render(int argc, char **argv)
       }
       const sv_source_report *p = sv_source_last(src);
       sv_stage_times_add(&sum.seconds, &p->seconds);
+      if (scene) { /* this step's surfaces */
+        const double t = sv_time_now();
+        sv_scene *next = NULL;
+        if (view_scene(&v, src, ts, field, tf, bounds, &next, &surface_triangles) != SV_OK) {
+          sv_progress_end(&bar);
+          status = report_failure();
+          goto done;
+        }
+        t_surfaces += sv_time_now() - t;
+        sv_render_options ro = o;
+        ro.scene = next;
+        sv_frame_set_render(frame, &ro);
+        sv_scene_destroy(&scene);
+        scene = next;
+      }
     }
     for (int f = 0; f < frames; ++f) {
       const int g = (ts - step_first) * frames + f;
@@ -604,6 +633,7 @@ int cmd_render(int argc, char **argv)
     cJSON_AddNumberToObject(j, "terminated", (double)total.terminated);
     cJSON_AddNumberToObject(j, "pixels_cast", (double)total.pixels_cast);
     cJSON_AddNumberToObject(j, "pixels_interpolated", (double)total.pixels_interpolated);
+    cJSON_AddNumberToObject(j, "surface_triangles", (double)surface_triangles);
     /* the cast's time per sample, of the frame and of all the cores that cast it */
     const double cores = (double)omp_get_max_threads() * (spread ? mpi->size : 1);
     cJSON_AddNumberToObject(j, "ns_per_sample", total.samples > 0 ? 1e9 * t_cast / (double)total.samples : 0);
@@ -615,6 +645,7 @@ int cmd_render(int argc, char **argv)
     cJSON_AddNumberToObject(tm, "gradients", sum.seconds.gradients);
     cJSON_AddNumberToObject(tm, "bono", sum.seconds.bono);
     cJSON_AddNumberToObject(tm, "store", sum.seconds.store);
+    cJSON_AddNumberToObject(tm, "surfaces", t_surfaces);
     cJSON_AddNumberToObject(tm, "before_render", before);
     cJSON_AddNumberToObject(tm, "render", t_render);
     cJSON_AddNumberToObject(tm, "render_first", t_first);
@@ -633,6 +664,8 @@ int cmd_render(int argc, char **argv)
            reference                                                   ? ", reference (through the cells)"
            : sv_source_last(src)->origin == SV_ORIGIN_STORE ? ", volume from the store"
                                                                        : "");
+    if (surface_triangles)
+      printf("surfaces     %lld triangles, extracted in %.3f s\n", (long long)surface_triangles, t_surfaces);
     printf("time         before rendering %.3f s, render %.3f s (%.1f ms per frame), write %.3f s\n", before,
            t_render, 1e3 * t_render / frames, t_write);
     if (!reference)
@@ -649,6 +682,7 @@ done:
   sv_transfer_destroy(&tf);
   sv_mesh_destroy(&mesh);
   sv_frame_destroy(&frame);
+  sv_scene_destroy(&scene);
   sv_source_destroy(&src);
   sv_store_close(&store);
   return status;

@@ -39,6 +39,56 @@ static void note_categories(view *v, const sv_preset *p)
   }
 }
 
+/* --isosurface, --slice and how they are drawn. */
+static int view_parse_surfaces(const char *cmd, const view_args *a, view *v)
+{
+  if (a->isosurface) {
+    sv_surface_spec_init(&v->surfaces[v->nsurfaces]);
+    if (sv_surface_spec_isosurface(&v->surfaces[v->nsurfaces], a->isosurface) != SV_OK) {
+      cli_say("supervox %s: --isosurface: %s\n", cmd, sv_last_error());
+      return 2;
+    }
+    ++v->nsurfaces;
+  }
+  if (a->slice) {
+    sv_surface_spec_init(&v->surfaces[v->nsurfaces]);
+    if (sv_surface_spec_slice(&v->surfaces[v->nsurfaces], a->slice) != SV_OK) {
+      cli_say("supervox %s: --slice: %s\n", cmd, sv_last_error());
+      return 2;
+    }
+    ++v->nsurfaces;
+  }
+  if (!v->nsurfaces && (a->color_by || a->surface_color || a->surface_only || a->surface_opacity != 1)) {
+    cli_say("supervox %s: --color-by, --surface-color, --surface-opacity and --surface-only go with --isosurface or "
+            "--slice\n",
+            cmd);
+    return 2;
+  }
+  if (a->color_by && (!*a->color_by || strlen(a->color_by) >= sizeof v->surfaces[0].color_by)) {
+    cli_say("supervox %s: --color-by: a field's name\n", cmd);
+    return 2;
+  }
+  if (a->color_by && a->surface_color) {
+    cli_say("supervox %s: --color-by or --surface-color, not both\n", cmd);
+    return 2;
+  }
+  v->color_by = a->color_by;
+  v->surface_opacity = (float)a->surface_opacity;
+  v->surface_only = a->surface_only;
+  if (a->surface_color) {
+    double c[3];
+    if (view_parse_vec(a->surface_color, c, 3, "--surface-color") != SV_OK || !(c[0] >= 0 && c[0] <= 1) ||
+        !(c[1] >= 0 && c[1] <= 1) || !(c[2] >= 0 && c[2] <= 1)) {
+      cli_say("supervox %s: --surface-color %s: R,G,B each in [0, 1]\n", cmd, a->surface_color);
+      return 2;
+    }
+    v->has_surface_color = 1;
+    for (int k = 0; k < 3; ++k)
+      v->surface_rgb[k] = (float)c[k];
+  }
+  return 0;
+}
+
 int view_parse(const char *cmd, const view_args *a, view *v)
 {
   memset(v, 0, sizeof *v);
@@ -111,6 +161,8 @@ int view_parse(const char *cmd, const view_args *a, view *v)
       return 2;
     }
   }
+  if (view_parse_surfaces(cmd, a, v))
+    return 2;
   v->preset = a->preset;
   v->preset_name = a->preset_name;
   v->preset_absolute = a->preset_absolute;
@@ -302,6 +354,8 @@ static sv_status make_transfer(const view *v, double unit, double lo, double hi,
       st = sv_error(SV_ERR_NOMEM, "out of memory");
     }
   }
+  for (int i = 0; st == SV_OK && v->surface_only && i < no; ++i)
+    oa[i] = 0; /* the surfaces alone: the volume's colours stay (surfaces take them) */
   if (st == SV_OK)
     st = sv_transfer_create(cx, crgb, nc, ox, oa, no, unit, lo, hi, out);
   if (st == SV_OK) /* the option's colour space, else the preset's */

@@ -2,12 +2,17 @@
  * option-table rows and one parser, so a request's keys are the command's long options. */
 #pragma once
 
+#include "supervox/pipeline.h"
 #include "supervox/render.h"
+#include "supervox/scene.h"
 
 /* The options as given (targets of the option rows below). */
 typedef struct view_args {
   const char *size, *eye, *at, *up, *colormap, *preset, *preset_name, *color_space, *opacity, *range, *background;
   const char *title, *bar_title, *font;
+  const char *isosurface, *slice, *color_by, *surface_color;
+  double surface_opacity;
+  int surface_only;
   double fov, ortho, azimuth, elevation, unit, step, termination, image_tolerance;
   int no_cull, no_skip, jitter, shade, no_adaptive, subimages, preintegrate, image_stride, preset_absolute, scalar_bar,
       time_label, outline, axes;
@@ -33,6 +38,14 @@ typedef struct view {
   int ncategories;
   int annotated;         /* its categories are annotated values (else every integer of the range) */
   sv_color_space color_space;
+  /* surfaces drawn in the volume (view_scene.c) */
+  sv_surface_spec surfaces[2];
+  int nsurfaces;
+  const char *color_by;  /* the surfaces' colour field (NULL: isosurfaces their value, slices the volume's field) */
+  float surface_opacity;
+  int has_surface_color;
+  float surface_rgb[3];
+  int surface_only;      /* the volume transparent: the surfaces alone */
   sv_render_options render;
 } view;
 
@@ -58,6 +71,13 @@ void view_annotations(const view *v, const char *field, const sv_camera *cam, co
                       struct sv_annotations *out);
 /* With --time-label, "t = TIME" into buf as out's corner text. */
 void view_time_label(const view *v, double time, char *buf, size_t cap, struct sv_annotations *out);
+/* The view's surfaces of the source's step, coloured and committed as a scene for the renderer
+ * (*out NULL when the view asks for none). Collective over the source's ranks. field: the
+ * volume's (what slices are coloured by unless --color-by says); tf: the volume's colours, which
+ * a surface coloured by that field takes (another field: the colormap over its values on the
+ * surfaces, as ParaView colours a filter's output). *triangles: how many were drawn. */
+sv_status view_scene(const view *v, sv_source *src, int step, const char *field, const sv_transfer *tf,
+                     const double bounds[6], sv_scene **out, int64_t *triangles);
 /* "a,b,c" into n finite numbers; SV_ERR_ARG naming what otherwise. */
 sv_status view_parse_vec(const char *text, double *out, int n, const char *what);
 
@@ -97,6 +117,18 @@ sv_status view_parse_vec(const char *text, double *out, int n, const char *what)
       {"time-label", 0, CLI_FLAG, &(a).time_label, NULL, NULL, "the time of the step at the top left", 1, 0},         \
       {"outline", 0, CLI_FLAG, &(a).outline, NULL, NULL, "the volume's bounding box, its corners' coordinates", 1, 0},  \
       {"axes", 0, CLI_FLAG, &(a).axes, NULL, NULL, "an axes triad at the bottom left", 1, 0},                          \
+      {"isosurface", 0, CLI_STRING, &(a).isosurface, NULL, "FIELD:V1,V2",                                         \
+       "isosurfaces of a point (or cell) field drawn in the volume, from the cells", 1, 0},                               \
+      {"slice", 0, CLI_STRING, &(a).slice, NULL, "SHAPE",                                                                 \
+       "a cross-section drawn in the volume: plane:ox,oy,oz,nx,ny,nz, sphere:cx,cy,cz,r or cylinder:px,py,pz,ax,ay,az,r", \
+       1, 0},                                                                                                             \
+      {"color-by", 0, CLI_STRING, &(a).color_by, NULL, "FIELD",                                                          \
+       "colour the surfaces by this field (default: isosurfaces by their value, slices by the rendered field)", 1, 0},    \
+      {"surface-opacity", 0, CLI_DOUBLE, &(a).surface_opacity, "1", "A", "the surfaces' opacity, in (0, 1]", 1e-6, 1},   \
+      {"surface-color", 0, CLI_STRING, &(a).surface_color, NULL, "R,G,B", "one colour for the surfaces (in [0, 1])", 1,  \
+       0},                                                                                                                \
+      {"surface-only", 0, CLI_FLAG, &(a).surface_only, NULL, NULL, "draw the surfaces alone (the volume transparent)", 1, \
+       0},                                                                                                                \
       {"ray-step", 0, CLI_DOUBLE, &(a).step, "0", "H", "ray step in world units (0: the sample spacing)", 0, 1e300},     \
       {"termination", 0, CLI_DOUBLE, &(a).termination, "0.001", "T", "stop a ray when less than T of the light is left", \
        0, 0.999},                                                                                                         \

@@ -1,0 +1,109 @@
+/* Surfaces of a source's cells: each rank extracts from its own cells (its pieces; a mesh in
+ * memory, each rank's part; a file of one piece, rank 0 alone), and the surfaces are joined over
+ * the ranks. The cells read for a surface are kept for the next one of the same step. */
+#include "pipeline/pipeline_impl.h"
+
+#include "supervox/io.h"
+#include "supervox/par.h"
+
+#include <stdio.h>
+#include <string.h>
+
+/* The arrays' names joined, to know the kept cells hold them. */
+static void arrays_key(const char *const *names, int n, char *key, size_t cap)
+{
+  key[0] = 0;
+  for (int i = 0; i < n; ++i) {
+    strncat(key, names[i], cap - strlen(key) - 2);
+    strncat(key, "\n", cap - strlen(key) - 1);
+  }
+}
+
+/* This rank's cells for the surface (NULL: none here), read unless kept. */
+static sv_status cells_of(sv_source *s, int step, const char **names, int n, const sv_mesh **out)
+{
+  *out = NULL;
+  int rank = 0;
+  if (s->nranks > 1)
+    MPI_Comm_rank(s->comm, &rank);
+  if (s->memory) {
+    *out = s->memory;
+    return SV_OK;
+  }
+  /* the volume's own cells when they hold every array the surface reads (the volume's field) */
+  const sv_mesh *vm = sv_source_mesh(s);
+  int all = vm && s->step == step && (s->nranks == 1 || s->res.distributed);
+  for (int i = 0; all && i < n; ++i)
+    all = sv_mesh_find_array(vm, names[i], -1) != NULL;
+  if (all) {
+    *out = vm;
+    return SV_OK;
+  }
+  char key[sizeof s->surface_arrays];
+  arrays_key(names, n, key, sizeof key);
+  if (s->surface_step == step && !strcmp(key, s->surface_arrays)) {
+    *out = s->surface_mesh;
+    return SV_OK;
+  }
+  sv_mesh_destroy(&s->surface_mesh);
+  s->surface_step = -1;
+  sv_read_options ro;
+  sv_read_options_init(&ro);
+  ro.arrays = names;
+  ro.narrays = n;
+  ro.allow_outside_pieces = s->o.allow_outside_pieces;
+  sv_dataset *ds = NULL;
+  sv_status st = sv_dataset_open(s->path, &ro, &ds);
+  int pieces = st == SV_OK ? sv_dataset_pieces(ds, step) : 1;
+  if (s->nranks > 1) { /* rank 0's count decides the way for all */
+    st = sv_par_agree(s->comm, st);
+    if (st == SV_OK && MPI_Bcast(&pieces, 1, MPI_INT, 0, s->comm) != MPI_SUCCESS)
+      st = sv_error(SV_ERR_MPI, "%s: sharing the piece count failed", s->name);
+  }
+  if (st == SV_OK && s->nranks > 1 && pieces > 1)
+    st = sv_par_read(s->comm, s->path, step, &ro, &s->surface_mesh);
+  else if (st == SV_OK && rank == 0)
+    st = sv_dataset_read(ds, step, &ro, &s->surface_mesh);
+  sv_dataset_destroy(&ds);
+  if (s->nranks > 1)
+    st = sv_par_agree(s->comm, st);
+  SV_CALL(st);
+  s->surface_step = step;
+  snprintf(s->surface_arrays, sizeof s->surface_arrays, "%s", key);
+  *out = s->surface_mesh;
+  return SV_OK;
+}
+
+sv_status sv_source_surface(sv_source *s, int step, const sv_surface_spec *spec, int root, sv_surface *out)
+{
+  memset(out, 0, sizeof *out);
+  SV_CHECK(step >= 0 && step < s->steps, SV_ERR_ARG, "%s: no step %d (it has %d)", s->name, step, s->steps);
+  SV_CHECK(s->path == NULL || !sv_file_is_vdb(s->path), SV_ERR_ARG,
+           "%s: a .vdb file has no cells to extract surfaces from", s->name);
+  if (s->memory)
+    step = 0;
+  const char *names[2];
+  const int n = sv_surface_spec_arrays(spec, names);
+  const sv_mesh *m = NULL;
+  SV_CALL(cells_of(s, step, names, n, &m));
+  sv_surface mine;
+  memset(&mine, 0, sizeof mine);
+  sv_status st = m && m->ncells > 0 ? sv_surface_extract(m, spec, &mine) : SV_OK;
+  if (st != SV_OK && m) { /* which input, as the other readers say */
+    char msg[1024];
+    snprintf(msg, sizeof msg, "%s", sv_last_error());
+    st = sv_error(st, "%s: %s", s->name, msg);
+  }
+  if (s->nranks > 1)
+    st = sv_par_agree(s->comm, st);
+  if (st != SV_OK || s->nranks == 1) {
+    if (st == SV_OK)
+      *out = mine;
+    else
+      sv_surface_free(&mine);
+    return st;
+  }
+  st = sv_par_surface_gather(s->comm, &mine, root, out);
+  sv_surface_free(&mine);
+  return st;
+}

@@ -1,0 +1,119 @@
+/* Surfaces in a frame: each pixel's ray traced against the scene once, before any volume, and
+ * each hit given to the supervoxel it lies in. Sub-images (ranks) then composite a hit in the
+ * sub-image of that supervoxel, at its place along the ray: the volume in front of it over it,
+ * and behind it under it, wherever the supervoxels are rendered. */
+#include "render/render_impl.h"
+
+#include "core/alloc.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+void surface_hits_free(surface_hits *h)
+{
+  free(h->count);
+  free(h->hit);
+  free(h->owner);
+  free(h->owns);
+  memset(h, 0, sizeof *h);
+}
+
+/* The supervoxel holding p: on a grid by its planes, else the first box holding it (upper faces
+ * where closed), else the nearest box (a hit a rounding outside every box). */
+static int32_t owner_of(const sv_layout *l, const int (*closed)[3], const double *const planes[3], const double p[3])
+{
+  if (planes[0]) {
+    int idx[3];
+    for (int k = 0; k < 3; ++k) {
+      int lo = 0, hi = l->counts[k] - 1; /* the last plane at or below p */
+      while (lo < hi) {
+        const int mid = (lo + hi + 1) / 2;
+        if (planes[k][mid] <= p[k])
+          lo = mid;
+        else
+          hi = mid - 1;
+      }
+      idx[k] = lo;
+    }
+    return idx[0] + l->counts[0] * (idx[1] + l->counts[1] * idx[2]);
+  }
+  int32_t best = 0;
+  double best_d = INFINITY;
+  for (int32_t i = 0; i < l->n; ++i) {
+    const sv_supervoxel *s = &l->sv[i];
+    double d = 0;
+    int inside = 1;
+    for (int k = 0; k < 3; ++k) {
+      const double below = s->lo[k] - p[k], above = p[k] - s->hi[k];
+      inside &= below <= 0 && (above < 0 || (above == 0 && closed[i][k]));
+      d += below > 0 ? below * below : above > 0 ? above * above : 0;
+    }
+    if (inside)
+      return i;
+    if (d < best_d) {
+      best_d = d;
+      best = i;
+    }
+  }
+  return best;
+}
+
+sv_status surface_hits_trace(const cast_ctx *cx, const sv_layout *l, const int (*closed)[3], surface_hits *out)
+{
+  memset(out, 0, sizeof *out);
+  const sv_scene *sc = cx->o->scene;
+  layout_rect(cx, out->rect);
+  const int w = out->rect[2] - out->rect[0], h = out->rect[3] - out->rect[1];
+  out->max = sv_scene_translucent(sc) ? 8 : 1; /* past eight layers a translucent stack is not seen */
+  const int64_t np = w > 0 && h > 0 ? (int64_t)w * h : 0;
+  double *planes[3] = {NULL, NULL, NULL};
+  sv_status st = SV_CALLOC(out->count, (size_t)np + 1, "surface hit counts");
+  if (st == SV_OK)
+    st = SV_ALLOC(out->hit, (size_t)(np * out->max) + 1, "surface hits");
+  if (st == SV_OK)
+    st = SV_ALLOC(out->owner, (size_t)(np * out->max) + 1, "surface hit owners");
+  if (st == SV_OK)
+    st = SV_CALLOC(out->owns, (size_t)l->n + 1, "supervoxels with surfaces");
+  if (st == SV_OK && sv_layout_is_grid(l))
+    for (int d = 0; d < 3 && st == SV_OK; ++d) {
+      st = SV_ALLOC(planes[d], (size_t)l->counts[d], "supervoxel planes");
+      for (int i = 0; st == SV_OK && i < l->counts[d]; ++i) {
+        const int idx[3] = {d == 0 ? i : 0, d == 1 ? i : 0, d == 2 ? i : 0};
+        planes[d][i] = l->sv[idx[0] + l->counts[0] * (idx[1] + l->counts[1] * idx[2])].lo[d];
+      }
+    }
+  if (st != SV_OK) {
+    for (int d = 0; d < 3; ++d)
+      free(planes[d]);
+    surface_hits_free(out);
+    return st;
+  }
+  const double *const pl[3] = {planes[0], planes[1], planes[2]};
+#pragma omp parallel for schedule(dynamic, 1)
+  for (int y = out->rect[1]; y < out->rect[3]; ++y)
+    for (int x = out->rect[0]; x < out->rect[2]; ++x) {
+      const int64_t p = (int64_t)(y - out->rect[1]) * w + (x - out->rect[0]);
+      ray_steps r;
+      if (!ray_steps_init(cx, x, y, &r))
+        continue;
+      /* the surfaces lie in the layout's bounds: from the eye to a little past where the ray leaves them */
+      const double tmax = r.t1 + 1e-6 * (r.t1 - r.t0) + 1e-9 * fabs(r.t1);
+      sv_scene_hit *hp = out->hit + p * out->max;
+      const int n = sv_scene_trace(sc, r.o, r.d, 0, tmax, cx->o, hp, out->max);
+      out->count[p] = (uint8_t)n;
+      for (int i = 0; i < n; ++i) {
+        double q[3];
+        for (int k = 0; k < 3; ++k) { /* the point, inside the bounds whatever the rounding */
+          q[k] = r.o[k] + hp[i].t * r.d[k];
+          q[k] = q[k] < cx->lo[k] ? cx->lo[k] : q[k] > cx->hi[k] ? cx->hi[k] : q[k];
+        }
+        const int32_t s = owner_of(l, closed, pl, q);
+        out->owner[p * out->max + i] = s;
+        out->owns[s] = 1; /* the same value from any thread */
+      }
+    }
+  for (int d = 0; d < 3; ++d)
+    free(planes[d]);
+  return SV_OK;
+}

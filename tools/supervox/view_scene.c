@@ -1,0 +1,79 @@
+/* The view's surfaces as a scene: extracted over the ranks, coloured, committed. */
+#include "view_args.h"
+
+#include "supervox/log.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+/* The finite range of s's colour values (its colour field, else its values). */
+static void colour_range(const sv_surface *s, double out[2])
+{
+  const double *c = s->color ? s->color : s->value;
+  out[0] = INFINITY;
+  out[1] = -INFINITY;
+  for (int64_t i = 0; c && i < s->nverts; ++i)
+    if (isfinite(c[i])) {
+      out[0] = fmin(out[0], c[i]);
+      out[1] = fmax(out[1], c[i]);
+    }
+  if (!(out[0] <= out[1])) {
+    out[0] = 0;
+    out[1] = 1;
+  } else if (out[0] == out[1]) { /* one value: the middle of the colours */
+    const double w = fmax(fabs(out[0]), 1) / 2;
+    out[0] -= w;
+    out[1] += w;
+  }
+}
+
+sv_status view_scene(const view *v, sv_source *src, int step, const char *field, const sv_transfer *tf,
+                     const double bounds[6], sv_scene **out, int64_t *triangles)
+{
+  *out = NULL;
+  *triangles = 0;
+  if (!v->nsurfaces)
+    return SV_OK;
+  sv_scene *sc = NULL;
+  SV_CALL(sv_scene_create(&sc));
+  sv_status st = SV_OK;
+  for (int i = 0; st == SV_OK && i < v->nsurfaces; ++i) {
+    sv_surface_spec spec = v->surfaces[i];
+    if (v->color_by)
+      snprintf(spec.color_by, sizeof spec.color_by, "%s", v->color_by);
+    else if (spec.kind == SV_SURFACE_SLICE && !v->has_surface_color)
+      snprintf(spec.color_by, sizeof spec.color_by, "%s", field);
+    const char *colour_field = spec.color_by[0] ? spec.color_by : spec.field;
+    sv_surface s;
+    st = sv_source_surface(src, step, &spec, -1, &s);
+    if (st != SV_OK)
+      break;
+    sv_scene_style style = {tf, {0, 0, 0}, v->surface_opacity};
+    sv_transfer *own = NULL;
+    if (v->has_surface_color) {
+      style.colors = NULL;
+      memcpy(style.rgb, v->surface_rgb, sizeof style.rgb);
+    } else if (strcmp(colour_field, field)) { /* another field: the colormap over its own values */
+      double rg[2];
+      colour_range(&s, rg);
+      view plain = *v;
+      plain.surface_only = 0;
+      st = view_transfer(&plain, bounds, rg, &own);
+      style.colors = own;
+    }
+    if (st == SV_OK)
+      st = sv_scene_add(sc, &s, &style);
+    sv_transfer_destroy(&own);
+    sv_surface_free(&s);
+  }
+  if (st == SV_OK)
+    st = sv_scene_commit(sc);
+  if (st != SV_OK) {
+    sv_scene_destroy(&sc);
+    return st;
+  }
+  *triangles = sv_scene_triangles(sc);
+  *out = sc;
+  return SV_OK;
+}
