@@ -2,9 +2,12 @@
 #include "cli.h"
 #include "commands.h"
 #include "outputs.h"
+#include "cli_mpi.h"
 
 #include "supervox/io.h"
 #include "supervox/log.h"
+#include "supervox/par.h"
+#include "supervox/pipeline.h"
 #include "supervox/render.h"
 #include "supervox/surface.h"
 
@@ -86,51 +89,69 @@ int cmd_surface(int argc, char **argv)
     cli_say("supervox surface: --colormap: %s\n", sv_last_error());
     return 2;
   }
+  sv_surface_spec spec;
+  sv_surface_spec_init(&spec);
+  spec.kind = iso ? SV_SURFACE_ISOSURFACE : slice ? SV_SURFACE_SLICE : SV_SURFACE_BOUNDARY;
+  snprintf(spec.field, sizeof spec.field, "%s", field);
+  spec.component = component;
+  memcpy(spec.values, values, sizeof(double) * (size_t)niso);
+  spec.nvalues = niso;
+  spec.slice = kind;
+  memcpy(spec.shape, shape, sizeof shape);
+  memcpy(spec.planes, planes, sizeof(double) * 6 * (size_t)nplanes);
+  spec.nplanes = nplanes;
+  if (color_by && strlen(color_by) >= sizeof spec.color_by) {
+    cli_say("supervox surface: --color-by: a field's name\n");
+    return 2;
+  }
+  snprintf(spec.color_by, sizeof spec.color_by, "%s", color_by ? color_by : "");
+  spec.no_normals = no_normals;
+  const cli_mpi *mpi = cli_mpi_get();
+  const int spread = mpi->size > 1; /* each rank its own pieces, the surface joined at rank 0 */
   cli_inputs in = {0};
   const sv_read_options check = {.allow_outside_pieces = outside};
   cli_inputs_add_dataset(&in, pos[0], &check);
-  if (cli_output_check(&in, out) != SV_OK) {
+  sv_status ost = mpi->rank == 0 ? cli_output_check(&in, out) : SV_OK;
+  if ((spread ? sv_par_agree(mpi->comm, ost) : ost) != SV_OK) {
     cli_inputs_free(&in);
     return report_failure();
   }
   const double t0 = sv_time_now();
-  const char *want[2] = {iso ? field : color_by, color_by};
-  sv_read_options ro;
-  sv_read_options_init(&ro);
-  ro.arrays = want;
-  ro.narrays = iso ? (color_by ? 2 : 1) : (color_by ? 1 : 0);
-  ro.allow_outside_pieces = outside;
   sv_dataset *ds = NULL;
   sv_mesh *m = NULL;
-  sv_array *f = NULL, *c = NULL;
+  sv_source *src = NULL;
   sv_surface s = {0};
   int status = 0;
-  sv_status st = sv_dataset_open(pos[0], &ro, &ds);
-  if (st == SV_OK)
-    st = sv_dataset_read(ds, step, &ro, &m);
-  if (st == SV_OK && iso)
-    st = sv_mesh_get_array(m, field, -1, &f);
-  if (st == SV_OK && color_by)
-    st = sv_mesh_get_array(m, color_by, -1, &c);
-  /* cell fields through their point average */
-  if (st == SV_OK && f && f->assoc == SV_CELL_DATA)
-    st = sv_mesh_point_average(m, f, "(point average)", &f);
-  if (st == SV_OK && c && c->assoc == SV_CELL_DATA)
-    st = sv_mesh_point_average(m, c, "(colour point average)", &c);
-  const double t_read = sv_time_now() - t0;
-  double t_extract = 0, t_write = 0;
-  if (st == SV_OK) {
+  sv_status st = SV_OK;
+  double t_read = 0, t_extract = 0, t_write = 0;
+  if (spread) {
+    sv_source_options so;
+    sv_source_options_init(&so);
+    so.field = iso ? field : color_by ? color_by : "(surface)"; /* no volume is made */
+    so.allow_outside_pieces = outside;
+    st = sv_source_create_file(mpi->comm, pos[0], &so, &src);
+    if (st == SV_OK)
+      st = sv_source_surface(src, step, &spec, 0, &s);
+    t_extract = sv_time_now() - t0;
+  } else {
+    const char *want[2];
+    sv_read_options ro;
+    sv_read_options_init(&ro);
+    ro.arrays = want;
+    ro.narrays = sv_surface_spec_arrays(&spec, want);
+    ro.allow_outside_pieces = outside;
+    st = sv_dataset_open(pos[0], &ro, &ds);
+    if (st == SV_OK)
+      st = sv_dataset_read(ds, step, &ro, &m);
+    t_read = sv_time_now() - t0;
     const double t = sv_time_now();
-    if (iso) {
-      st = sv_isosurface(m, f, component, values, niso, c, &s);
-      if (st == SV_OK && !no_normals)
-        st = sv_surface_normals(m, f, component, &s);
-    } else if (slice) {
-      st = sv_slice(m, kind, shape, c, &s);
-    } else {
-      st = sv_boundary_surface(m, planes, nplanes, c, &s);
-    }
+    if (st == SV_OK)
+      st = sv_surface_extract(m, &spec, &s);
     t_extract = sv_time_now() - t;
+  }
+  if (mpi->rank > 0) { /* rank 0 writes, and says what failed */
+    status = st == SV_OK ? 0 : 1;
+    goto done;
   }
   if (st == SV_OK) {
     const double t = sv_time_now();
@@ -147,9 +168,14 @@ int cmd_surface(int argc, char **argv)
     cJSON_AddNumberToObject(j, "cells", (double)s.cells);
     cJSON_AddNumberToObject(j, "cells_visited", (double)s.cells_visited);
     cJSON_AddNumberToObject(j, "cells_nonfinite", (double)s.cells_nonfinite);
+    cJSON_AddNumberToObject(j, "ranks", mpi->size);
     cJSON *tm = cJSON_AddObjectToObject(j, "seconds");
-    cJSON_AddNumberToObject(tm, "read", t_read);
-    cJSON_AddNumberToObject(tm, "extract", t_extract);
+    if (spread) { /* each rank reads its pieces and extracts: one stage */
+      cJSON_AddNumberToObject(tm, "read_and_extract", t_extract);
+    } else {
+      cJSON_AddNumberToObject(tm, "read", t_read);
+      cJSON_AddNumberToObject(tm, "extract", t_extract);
+    }
     cJSON_AddNumberToObject(tm, "write", t_write);
     char *text = cJSON_Print(j);
     puts(text);
@@ -165,14 +191,19 @@ int cmd_surface(int argc, char **argv)
     else
       printf("%s: %lld triangles, %lld vertices: the boundary of %lld cells%s%s\n", out, (long long)s.ntris,
              (long long)s.nverts, (long long)s.cells, clip ? ", clipped to " : "", clip ? clip : "");
-    printf("time         read %.3f s, extract %.3f s, write %.3f s\n", t_read, t_extract, t_write);
+    if (spread)
+      printf("time         read and extract over %d ranks %.3f s, write %.3f s\n", mpi->size, t_extract, t_write);
+    else
+      printf("time         read %.3f s, extract %.3f s, write %.3f s\n", t_read, t_extract, t_write);
   }
   if (status == 0 && s.cells_nonfinite > 0)
     cli_say("supervox surface: warning: %lld cells with a NaN or infinite value at a corner emitted nothing\n",
             (long long)s.cells_nonfinite);
+done:
   sv_surface_free(&s);
   sv_mesh_destroy(&m);
   sv_dataset_destroy(&ds);
+  sv_source_destroy(&src);
   cli_inputs_free(&in);
   return status;
 }

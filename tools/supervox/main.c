@@ -24,7 +24,7 @@ static const subcommand subcommands[] = {
   {"partition", cmd_partition, "cut a mesh into pieces with overlap (METIS) for MPI runs, as a .pvtu", 0},
   {"resample", cmd_resample, "resample a field into supervoxels with BONO trees, kept in the volume store", 0},
   {"render", cmd_render, "volume-render a field into images (PNG, EXR, TIFF), through the volume store", 1},
-  {"surface", cmd_surface, "extract isosurfaces from the cells as geometry (.vtp for ParaView, .ply)", 0},
+  {"surface", cmd_surface, "isosurfaces, slices and boundaries from the cells as geometry (.vtp, .ply, .glb)", 1},
   {"serve", cmd_serve, "keep volumes resident and render them on request over HTTP, across MPI ranks", 1},
   {"colormaps", cmd_colormaps, "list the colour maps --colormap takes, ParaView's presets among them", 0},
   {"compare", cmd_compare, "RMSE, PSNR and largest difference between two images, and a difference image", 0},

@@ -8,6 +8,7 @@
 #pragma once
 
 #include "supervox/pipeline.h"
+#include "supervox/scene.h"
 
 #include <stddef.h>
 #include <stdint.h>
@@ -21,6 +22,8 @@ typedef struct serve_dataset {
   /* on every rank, made on first use */
   sv_source *source;
   sv_frame *frame;
+  sv_scene *scene;                     /* the last request's surfaces, and what made them */
+  char *scene_key;
   char *info;                          /* rank 0: GET /api/datasets/{name}'s JSON, made once */
 } serve_dataset;
 

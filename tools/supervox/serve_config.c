@@ -315,6 +315,8 @@ void serve_config_free(serve_config *c)
   for (int i = 0; i < c->ndatasets; ++i) {
     serve_dataset *d = &c->datasets[i];
     sv_frame_destroy(&d->frame);
+    sv_scene_destroy(&d->scene);
+    free(d->scene_key);
     sv_source_destroy(&d->source);
     free(d->name);
     free(d->file);

@@ -97,6 +97,9 @@ static sv_status dataset_ready(serve_state *s, serve_dataset *d)
   if (d->source && d->frame)
     return SV_OK;
   sv_frame_destroy(&d->frame);
+  sv_scene_destroy(&d->scene);
+  free(d->scene_key);
+  d->scene_key = NULL;
   sv_source_destroy(&d->source);
   if (!d->field)
     SV_CALL(default_field(s, d));
@@ -134,7 +137,50 @@ static const char *const request_keys[] = {"field", "component", "step", "size",
                                            "image-tolerance", "image-stride", "preintegrate", "preset-name",
                                            "preset-absolute", "color-space", "title", "scalar-bar",
                                            "scalar-bar-title", "time-label", "outline", "axes", "shade", "subimages",
-                                           "no-adaptive", NULL};
+                                           "no-adaptive", "isosurface", "slice", "color-by", "surface-opacity",
+                                           "surface-color", "surface-only", NULL};
+
+/* What a request's surfaces depend on (their shape, their colours), to draw the same ones
+ * again without extracting them: the keys that say so as the request gives them, the field,
+ * the step and the colours' range. */
+static char *scene_key(const cJSON *req, const char *field, int step, const double rg[2])
+{
+  static const char *const keys[] = {"isosurface", "slice", "color-by", "surface-color", "surface-opacity",
+                                     "surface-only", "colormap", "preset", "preset-name", "preset-absolute",
+                                     "color-space", "component", NULL};
+  size_t cap = 256, used = 0;
+  char *key = malloc(cap);
+  if (!key)
+    return NULL;
+  used = (size_t)snprintf(key, cap, "%s\n%d\n%.17g\n%.17g\n", field, step, rg[0], rg[1]);
+  for (const cJSON *k = req->child; k; k = k->next) /* the request's order: the same request, the same key */
+    for (int i = 0; keys[i]; ++i) {
+      char name[64];
+      snprintf(name, sizeof name, "%s", k->string);
+      for (char *c = name; *c; ++c)
+        *c = *c == '_' ? '-' : *c;
+      if (strcmp(name, keys[i]))
+        continue;
+      char *text = cJSON_PrintUnformatted(k);
+      const size_t n = text ? strlen(text) : 0;
+      if (!text || used + n + 2 > cap) {
+        cap = 2 * (used + n + 2);
+        char *grown = realloc(key, cap);
+        if (!text || !grown) {
+          free(text);
+          free(grown ? grown : key);
+          return NULL;
+        }
+        key = grown;
+      }
+      memcpy(key + used, text, n);
+      used += n;
+      key[used++] = '\n';
+      key[used] = 0;
+      free(text);
+    }
+  return key;
+}
 
 /* 1 when key (dashes or underscores) is one of the above, exactly. */
 static int known_key(const char *key)
@@ -442,6 +488,30 @@ agree: /* a rank that cannot take the request (its temporary folder, its memory)
   if (st != SV_OK) {
     serve_answer_error(a, status_of(st), "view", sv_last_error());
     goto done;
+  }
+  if (v.nsurfaces) { /* the surfaces, extracted again only when they change */
+    const char *fname = q.field ? q.field : d->field;
+    char *key = scene_key(req, fname, q.step, rg);
+    st = key ? SV_OK : sv_error(SV_ERR_NOMEM, "out of memory for a request's key");
+    if (s->size > 1)
+      st = sv_par_agree(s->comm, st);
+    if (st == SV_OK && (!d->scene || strcmp(key, d->scene_key))) {
+      sv_scene_destroy(&d->scene);
+      free(d->scene_key);
+      d->scene_key = NULL;
+      int64_t ntri = 0;
+      st = view_scene(&v, d->source, q.step, fname, tf, l->bounds, &d->scene, &ntri);
+      if (st == SV_OK) {
+        d->scene_key = key;
+        key = NULL;
+      }
+    }
+    free(key);
+    if (st != SV_OK) {
+      serve_answer_error(a, status_of(st), "surface", sv_last_error());
+      goto done;
+    }
+    cast.render.scene = d->scene;
   }
   sv_frame_set_render(d->frame, &cast.render);
   sv_frame_stats fs;
