@@ -100,6 +100,10 @@ add_test(NAME test_structured_cli COMMAND ${SV_PYTHON} ${CMAKE_CURRENT_SOURCE_DI
 # Isosurfaces as geometry, read back and compared by VTK.
 add_test(NAME test_surface_cli COMMAND ${SV_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_surface_cli.py
          $<TARGET_FILE:supervox> ${CMAKE_CURRENT_BINARY_DIR}/surface_cli_work)
+# Surfaces drawn in the volume by the command, a control file and ranks (issue 18).
+add_test(NAME test_render_surfaces COMMAND ${SV_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_render_surfaces.py
+         $<TARGET_FILE:supervox> ${MPIEXEC_EXECUTABLE} ${CMAKE_CURRENT_BINARY_DIR}/render_surfaces_work)
+set_tests_properties(test_render_surfaces PROPERTIES TIMEOUT 600 PROCESSORS 2)
 # Camera paths and movies (decoded back with FFmpeg).
 add_test(NAME test_animation COMMAND ${SV_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_animation.py $<TARGET_FILE:supervox>
          ${CMAKE_CURRENT_BINARY_DIR}/animation_work)

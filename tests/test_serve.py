@@ -176,7 +176,11 @@ def main():
   }
 }''')
     ANNOTATED = dict(VIEW, outline=True, axes=True, title='Box')
-    for k, v in (('box', VIEW), ('shaded', dict(VIEW, shade=True)), ('annotated', ANNOTATED)):
+    # surfaces in the volume: a translucent isosurface and an opaque slice coloured by another field
+    SURFACES = dict(VIEW, isosurface='smooth:0.5', slice='plane:0.5,0.5,0.4,0,0,1', **{'color-by': 'blob'})
+    for k, v in (('box', VIEW), ('shaded', dict(VIEW, shade=True)), ('annotated', ANNOTATED),
+                 ('surfaces', SURFACES), ('translucent', dict(VIEW, isosurface='smooth:-0.5,0.5',
+                                                              **{'surface-opacity': 0.5}))):
         r = run(sv, 'render', 'box.vtu', '-r', '40', '--gradients', 'central', '--no-store', *cli_args(v), '-o',
                 'cli_%s.png' % k)
         check(r.returncode == 0, 'render %s: %s' % (k, r.stderr))
@@ -295,7 +299,7 @@ def main():
         status, hb, _ = raw('api_blank.png', dict(VIEW, dataset='box', opacity='-1:0,1:0'))
         check(status == 200 and 'transparent' in hb.get('X-Supervox-Empty', '') and
               'X-Supervox-Empty' not in h1, 'an empty picture: %d %s' % (status, hb.get('X-Supervox-Empty')))
-        renders_extra = 3  # the small interactive frame, the blank one, the annotated one
+        renders_extra = 6  # the small interactive frame, the blank one, the annotated one, three with surfaces
 
         # a ParaView preset inline: the picture of the same preset as a file
         s.render('api_preset.png', dict(preset_view, dataset='box', preset=PRESET))
@@ -365,6 +369,30 @@ def main():
                                          ('?slice=cube:1', 400, 'a bad slice')):
             status, _, data = s.request('/api/datasets/box/surface.glb' + query)
             error_of(status, data, want_status, 'surface.glb, ' + what)
+        # surfaces drawn in a render request: the command's picture; made once, drawn again from
+        # another viewpoint; a request's errors said
+        _, h = s.render('api_surfaces.png', dict(SURFACES, dataset='box'))
+        c = compare(sv, 'cli_surfaces.png', 'api_surfaces.png')
+        check(c['max'] <= 1 / 255 and compare(sv, 'cli_box.png', 'cli_surfaces.png')['max'] > 0.3 and
+              int(h.get('X-Supervox-Surface-Triangles', 0)) > 0 and float(h.get('X-Supervox-Surface-Seconds', 0)) > 0,
+              'surfaces against supervox render: max %g, headers %s' % (c['max'], h))
+        _, h = s.render('api_surfaces2.png', dict(SURFACES, dataset='box', azimuth=120))
+        check(float(h.get('X-Supervox-Surface-Seconds', 1)) == 0 and
+              h.get('X-Supervox-Surface-Triangles') == h.get('X-Supervox-Surface-Triangles'),
+              'another viewpoint extracts the surfaces again: %s' % h)
+        s.render('api_translucent.png', dict(VIEW, dataset='box', isosurface='smooth:-0.5,0.5',
+                                             **{'surface-opacity': 0.5}))
+        c = compare(sv, 'cli_translucent.png', 'api_translucent.png')
+        check(c['max'] <= 1 / 255, 'translucent isosurfaces against supervox render: max %g' % c['max'])
+        for body, want_status, what in (({'isosurface': 'nosuch:1'}, 404, 'an isosurface of no field'),
+                                        ({'isosurface': 'smooth'}, 400, 'an isosurface without values'),
+                                        ({'slice': 'cube:1'}, 400, 'a bad slice'),
+                                        ({'surface-only': True}, 400, 'surface-only without a surface'),
+                                        ({'isosurface': 'smooth:0.5', 'surface-opacity': 0}, 400, 'opacity 0')):
+            status, _, data = s.request('/api/render', json.dumps(dict(body, dataset='box')))
+            err = error_of(status, data, want_status, 'render, ' + what)
+            if want_status == 404:
+                check('nosuch' in err, 'the unknown field named: %s' % err)
         status, _, data = s.request('/api/datasets/box/volume.vdb?field=nosuch')
         error_of(status, data, 404, 'volume.vdb of no field')
         status, _, data = s.request('/api/datasets/box/volume.vdb?dataset=series&dataset=series&field=smooth')
@@ -479,7 +507,8 @@ def main():
     if s.base:
         status, _, data = s.request('/api/health')
         check(status == 200 and json.loads(data)['ranks'] == 3, 'health at 3 ranks: %s' % data)
-        for k, v in (('box', VIEW), ('shaded', dict(VIEW, shade=True)), ('annotated', ANNOTATED)):
+        for k, v in (('box', VIEW), ('shaded', dict(VIEW, shade=True)), ('annotated', ANNOTATED),
+                     ('surfaces', SURFACES)):
             _, h = s.render('api3_%s.png' % k, dict(v, dataset='box'))
             check(h.get('X-Supervox-Ranks') == '3', 'ranks header %s' % h.get('X-Supervox-Ranks'))
             c = compare(sv, 'cli_%s.png' % k, 'api3_%s.png' % k)

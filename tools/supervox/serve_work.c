@@ -489,6 +489,7 @@ agree: /* a rank that cannot take the request (its temporary folder, its memory)
     serve_answer_error(a, status_of(st), "view", sv_last_error());
     goto done;
   }
+  double t_surfaces = 0; /* 0 when the last request's surfaces were drawn again */
   if (v.nsurfaces) { /* the surfaces, extracted again only when they change */
     const char *fname = q.field ? q.field : d->field;
     char *key = scene_key(req, fname, q.step, rg);
@@ -500,7 +501,9 @@ agree: /* a rank that cannot take the request (its temporary folder, its memory)
       free(d->scene_key);
       d->scene_key = NULL;
       int64_t ntri = 0;
+      const double ts = sv_time_now();
       st = view_scene(&v, d->source, q.step, fname, tf, l->bounds, &d->scene, &ntri);
+      t_surfaces = sv_time_now() - ts;
       if (st == SV_OK) {
         d->scene_key = key;
         key = NULL;
@@ -526,6 +529,12 @@ agree: /* a rank that cannot take the request (its temporary folder, its memory)
       __atomic_add_fetch(&s->origins[o], 1, __ATOMIC_RELAXED);
     answer_image(s, &cam, &v, rgba, interactive, format, d->source, &fs, t_volume, tf, rg, q.field ? q.field : d->field,
                  a);
+    if (v.nsurfaces && a->status == 200) { /* the surfaces drawn, and whether they were made for this request */
+      const size_t used = strlen(a->headers);
+      snprintf(a->headers + used, sizeof a->headers - used,
+               "X-Supervox-Surface-Triangles: %lld\nX-Supervox-Surface-Seconds: %.6f\n",
+               (long long)sv_scene_triangles(d->scene), t_surfaces);
+    }
   }
 done:
   if (preset[0])
