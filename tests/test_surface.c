@@ -206,6 +206,49 @@ int main(void)
             !memcmp(one.xyz, both.xyz, sizeof(double) * 3 * (size_t)one.nverts),
         "1 and 2 threads differ");
   sv_surface_free(&one);
+  /* through the interval structure: the same surface, vertex for vertex, cells visited alike
+   * (the scan's, up to the float ranges' rounding), at values between every point's and beyond
+   * them; a structure of another mesh or component refused; the cache builds it at the second
+   * isosurface of a field and gives the same surface each time */
+  sv_intervals *iv = NULL;
+  REQUIRE_OK(sv_intervals_build(mr, r, -1, &iv));
+  const double probes[4][2] = {{0.2, 0.3}, {0.05, 0.61}, {-1, 5}, {0.4, 0.4}};
+  for (int k = 0; k < 4; ++k) {
+    sv_surface scan, idx;
+    REQUIRE_OK(sv_isosurface(mr, r, -1, probes[k], 2, NULL, &scan));
+    REQUIRE_OK(sv_isosurface_indexed(mr, r, -1, iv, probes[k], 2, NULL, &idx));
+    CHECK(scan.ntris == idx.ntris && scan.nverts == idx.nverts &&
+              !memcmp(scan.tris, idx.tris, sizeof(int64_t) * 3 * (size_t)scan.ntris) &&
+              !memcmp(scan.xyz, idx.xyz, sizeof(double) * 3 * (size_t)scan.nverts) &&
+              idx.cells_visited >= scan.cells_visited && idx.cells_visited <= scan.cells_visited + 16,
+          "isovalues %g, %g through the interval structure: %lld triangles (scan %lld), %lld cells (scan %lld)",
+          probes[k][0], probes[k][1], (long long)idx.ntris, (long long)scan.ntris, (long long)idx.cells_visited,
+          (long long)scan.cells_visited);
+    sv_surface_free(&scan);
+    sv_surface_free(&idx);
+  }
+  CHECK(sv_intervals_bytes(iv) > 0 && sv_isosurface_indexed(mr, r, 0, iv, two, 2, NULL, &s) == SV_ERR_ARG,
+        "a structure of another component taken");
+  sv_mesh *other = box(5000, 0);
+  CHECK(sv_isosurface_indexed(other, sv_mesh_find_array(other, "r", SV_POINT_DATA), -1, iv, two, 2, NULL, &s) ==
+                SV_ERR_ARG &&
+            strstr(sv_last_error(), "another mesh"),
+        "a structure of another mesh: %s", sv_last_error());
+  sv_mesh_destroy(&other);
+  sv_intervals_destroy(&iv);
+  sv_surface_cache *cache = NULL;
+  REQUIRE_OK(sv_surface_cache_create(&cache));
+  sv_surface_spec spec;
+  sv_surface_spec_init(&spec);
+  REQUIRE_OK(sv_surface_spec_isosurface(&spec, "r:0.2,0.3"));
+  spec.no_normals = 1;
+  for (int k = 0; k < 3; ++k) { /* scanned, then built and used, then used */
+    REQUIRE_OK(sv_surface_extract_cached(mr, &spec, cache, &s));
+    CHECK(s.ntris == both.ntris && !memcmp(s.xyz, both.xyz, sizeof(double) * 3 * (size_t)s.nverts),
+          "the cache's isosurface %d: %lld triangles (%lld)", k, (long long)s.ntris, (long long)both.ntris);
+    sv_surface_free(&s);
+  }
+  sv_surface_cache_destroy(&cache);
   sv_surface_free(&both);
   sv_surface_free(&a);
   sv_surface_free(&b);
@@ -288,13 +331,22 @@ int main(void)
   REQUIRE_OK(sv_isosurface(mr, r, -1, &two[1], 1, NULL, &s));
   REQUIRE_OK(sv_surface_normals(mr, r, -1, &s));
   radial = 1;
+  double mean = 0;
+  int64_t counted = 0;
   for (int64_t i = 0; i < s.nverts; ++i) {
     const double *q = &s.xyz[3 * i], *n = &s.normal[3 * i];
     const double d[3] = {q[0] - 0.5, q[1] - 0.5, q[2] - 0.5}, len = sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
-    if (n[0] != 0 || n[1] != 0 || n[2] != 0) /* the NaN point's neighbours have none */
-      radial = fmin(radial, (d[0] * n[0] + d[1] * n[1] + d[2] * n[2]) / len);
+    if (n[0] != 0 || n[1] != 0 || n[2] != 0) { /* the NaN point's neighbours have none */
+      const double cosine = (d[0] * n[0] + d[1] * n[1] + d[2] * n[2]) / len;
+      radial = fmin(radial, cosine);
+      mean += cosine;
+      ++counted;
+    }
   }
-  CHECK(radial > 0.99, "isosurface normals radial to %.4f", radial);
+  mean /= counted ? (double)counted : 1;
+  /* a vertex's normal is the nodes' gradients along its edge: on a face's diagonal through a
+   * warped wedge (1.4 spacings long) up to 12 degrees off; all but a few within a degree */
+  CHECK(radial > 0.975 && mean > 0.9995, "isosurface normals radial to %.4f (mean %.6f)", radial, mean);
   sv_surface_free(&s);
 
   /* the pieces' surfaces (each piece with one layer of ghost cells, which emit nothing) are the

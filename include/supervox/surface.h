@@ -45,6 +45,19 @@ SV_API void sv_surface_free(sv_surface *s);
 SV_API sv_status sv_isosurface(const sv_mesh *m, const sv_array *field, int comp, const double *isovalues, int niso,
                                const sv_array *color, sv_surface *out);
 
+/* An interval structure over the cells for one point field (component comp): every visible,
+ * non-ghost cell's range of corner values (rounded outwards to float), sorted by its low end, so
+ * an isosurface visits only the cells whose range spans an isovalue without looking at the
+ * others (a bisection, then a scan of the lower ends' prefix for the high ends). Built once per
+ * field (O(cells), a radix sort); kept for the next isosurfaces of the same mesh and field. */
+typedef struct sv_intervals sv_intervals;
+SV_API sv_status sv_intervals_build(const sv_mesh *m, const sv_array *field, int comp, sv_intervals **out);
+SV_API void sv_intervals_destroy(sv_intervals **iv);
+SV_API size_t sv_intervals_bytes(const sv_intervals *iv);
+/* sv_isosurface through iv (built from this mesh and field; NULL: sv_isosurface): the same surface. */
+SV_API sv_status sv_isosurface_indexed(const sv_mesh *m, const sv_array *field, int comp, const sv_intervals *iv,
+                                       const double *isovalues, int niso, const sv_array *color, sv_surface *out);
+
 /* s->normal: at each vertex the field's gradient at its nodes (sv_vertex_gradients; a cell
  * centre: the mean of its corners'), interpolated along its edge and made unit length, so it
  * points up the field (smooth shading). field and comp as for sv_isosurface. */
@@ -113,6 +126,17 @@ SV_API int sv_surface_spec_arrays(const sv_surface_spec *spec, const char **name
 /* spec's surface of m (cell fields through their point average, m left as it is): SV_ERR_NOT_FOUND
  * naming a field m lacks. */
 SV_API sv_status sv_surface_extract(const sv_mesh *m, const sv_surface_spec *spec, sv_surface *out);
+
+/* Structures kept for the next surfaces of one mesh: the interval structure of each contoured
+ * field (built the second time an isosurface of it is asked for; up to 8 fields). Clear it
+ * when the mesh changes. */
+typedef struct sv_surface_cache sv_surface_cache;
+SV_API sv_status sv_surface_cache_create(sv_surface_cache **out);
+SV_API void sv_surface_cache_clear(sv_surface_cache *c);
+SV_API void sv_surface_cache_destroy(sv_surface_cache **c);
+/* sv_surface_extract through the structures c keeps for m (NULL: sv_surface_extract): the same surface. */
+SV_API sv_status sv_surface_extract_cached(const sv_mesh *m, const sv_surface_spec *spec, sv_surface_cache *c,
+                                           sv_surface *out);
 
 /* Writes s atomically as VTK XML PolyData (.vtp: point data "value", the isovalue, and, with a
  * colour field, that field by its name; cell data "isovalue") or binary little-endian PLY (.ply:

@@ -80,6 +80,12 @@ struct sv_source {
   sv_mesh *surface_mesh;
   int surface_step;
   char surface_arrays[520];
+  /* and what the surfaces of one file's cells keep for the next ones (interval structures, the
+   * cells' hierarchy): of cache_mesh at cache_step (a mesh in memory keeps none: its values
+   * change in place) */
+  sv_surface_cache *surface_cache;
+  const sv_mesh *cache_mesh;
+  int cache_step;
 };
 
 /* source_get.c: SV_OK with *out filled, or a failure with its message. A damaged store entry is

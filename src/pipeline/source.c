@@ -131,6 +131,7 @@ void sv_source_destroy(sv_source **sp)
     return;
   pl_result_free(&s->res);
   sv_mesh_destroy(&s->surface_mesh);
+  sv_surface_cache_destroy(&s->surface_cache);
   sv_store_close(&s->o.store);
   sv_cache_destroy(&s->o.cache);
   free(s->path);

@@ -46,6 +46,7 @@ static sv_status cells_of(sv_source *s, int step, const char **names, int n, con
     return SV_OK;
   }
   sv_mesh_destroy(&s->surface_mesh);
+  s->cache_mesh = NULL; /* what was kept of those cells goes with them */
   s->surface_step = -1;
   sv_read_options ro;
   sv_read_options_init(&ro);
@@ -86,9 +87,18 @@ sv_status sv_source_surface(sv_source *s, int step, const sv_surface_spec *spec,
   const int n = sv_surface_spec_arrays(spec, names);
   const sv_mesh *m = NULL;
   SV_CALL(cells_of(s, step, names, n, &m));
+  sv_status st = SV_OK;
+  if (s->path && m && (m != s->cache_mesh || step != s->cache_step)) { /* other cells: nothing kept holds */
+    sv_surface_cache_clear(s->surface_cache);
+    s->cache_mesh = m;
+    s->cache_step = step;
+  }
+  if (s->path && !s->surface_cache)
+    st = sv_surface_cache_create(&s->surface_cache);
   sv_surface mine;
   memset(&mine, 0, sizeof mine);
-  sv_status st = m && m->ncells > 0 ? sv_surface_extract(m, spec, &mine) : SV_OK;
+  if (st == SV_OK && m && m->ncells > 0)
+    st = sv_surface_extract_cached(m, spec, s->path ? s->surface_cache : NULL, &mine);
   if (st != SV_OK && m) { /* which input, as the other readers say */
     char msg[1024];
     snprintf(msg, sizeof msg, "%s", sv_last_error());

@@ -97,10 +97,10 @@ sv_status surface_hits_trace(const cast_ctx *cx, const sv_layout *l, const int (
       ray_steps r;
       if (!ray_steps_init(cx, x, y, &r))
         continue;
-      /* the surfaces lie in the layout's bounds: from the eye to a little past where the ray leaves them */
-      const double tmax = r.t1 + 1e-6 * (r.t1 - r.t0) + 1e-9 * fabs(r.t1);
+      /* within the layout's bounds (a clip window clips the surfaces too), a rounding wider */
+      const double pad = 1e-6 * (r.t1 - r.t0) + 1e-9 * fabs(r.t1);
       sv_scene_hit *hp = out->hit + p * out->max;
-      const int n = sv_scene_trace(sc, r.o, r.d, 0, tmax, cx->o, hp, out->max);
+      const int n = sv_scene_trace(sc, r.o, r.d, r.t0 - pad, r.t1 + pad, cx->o, hp, out->max);
       out->count[p] = (uint8_t)n;
       for (int i = 0; i < n; ++i) {
         double q[3];

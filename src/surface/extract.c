@@ -44,33 +44,102 @@ static sv_status point_array(const sv_mesh *m, sv_mesh *tmp, const char *name, c
   return sv_mesh_point_average(tmp, *out, avg, out);
 }
 
-static sv_status extract(const sv_mesh *m, sv_mesh *tmp, const sv_surface_spec *spec, sv_surface *out)
+sv_status sv_surface_extract(const sv_mesh *m, const sv_surface_spec *spec, sv_surface *out)
+{
+  return sv_surface_extract_cached(m, spec, NULL, out);
+}
+
+/* ---- structures kept for the next surfaces of the same mesh ---- */
+
+enum { CACHE_FIELDS = 8 };
+struct sv_surface_cache {
+  struct {
+    char field[256];
+    int comp, uses;
+    sv_intervals *iv;
+  } fields[CACHE_FIELDS];
+  int nfields;
+};
+
+sv_status sv_surface_cache_create(sv_surface_cache **out)
+{
+  *out = calloc(1, sizeof **out);
+  SV_CHECK(*out, SV_ERR_NOMEM, "out of memory for a surface cache");
+  return SV_OK;
+}
+
+void sv_surface_cache_clear(sv_surface_cache *c)
+{
+  if (!c)
+    return;
+  for (int i = 0; i < c->nfields; ++i)
+    sv_intervals_destroy(&c->fields[i].iv);
+  memset(c, 0, sizeof *c);
+}
+
+void sv_surface_cache_destroy(sv_surface_cache **c)
+{
+  if (!c || !*c)
+    return;
+  sv_surface_cache_clear(*c);
+  free(*c);
+  *c = NULL;
+}
+
+/* The interval structure of (name, comp) of f, built the second time it is asked for. */
+static sv_status field_intervals(sv_surface_cache *c, const sv_mesh *m, const sv_array *f, const char *name, int comp,
+                                 const sv_intervals **out)
+{
+  *out = NULL;
+  int i = 0;
+  while (i < c->nfields && !(c->fields[i].comp == comp && !strcmp(c->fields[i].field, name)))
+    ++i;
+  if (i == c->nfields) {
+    if (c->nfields == CACHE_FIELDS) { /* the oldest goes */
+      sv_intervals_destroy(&c->fields[0].iv);
+      memmove(&c->fields[0], &c->fields[1], sizeof c->fields[0] * (CACHE_FIELDS - 1));
+      i = --c->nfields;
+    }
+    memset(&c->fields[i], 0, sizeof c->fields[i]);
+    snprintf(c->fields[i].field, sizeof c->fields[i].field, "%s", name);
+    c->fields[i].comp = comp;
+    ++c->nfields;
+  }
+  if (!c->fields[i].iv && c->fields[i].uses++ >= 1)
+    SV_CALL(sv_intervals_build(m, f, comp, &c->fields[i].iv));
+  *out = c->fields[i].iv;
+  return SV_OK;
+}
+
+static sv_status extract_cached(const sv_mesh *m, sv_mesh *tmp, const sv_surface_spec *spec, sv_surface_cache *cache,
+                                sv_surface *out)
 {
   sv_array *f = NULL, *c = NULL;
   if (spec->kind == SV_SURFACE_ISOSURFACE)
     SV_CALL(point_array(m, tmp, spec->field, " (contoured point average)", &f));
   if (spec->color_by[0])
     SV_CALL(point_array(m, tmp, spec->color_by, " (colour point average)", &c));
-  switch (spec->kind) {
-  case SV_SURFACE_ISOSURFACE:
-    SV_CALL(sv_isosurface(m, f, spec->component, spec->values, spec->nvalues, c, out));
+  if (spec->kind == SV_SURFACE_ISOSURFACE) {
+    const sv_intervals *iv = NULL;
+    if (cache)
+      SV_CALL(field_intervals(cache, m, f, spec->field, spec->component, &iv));
+    SV_CALL(sv_isosurface_indexed(m, f, spec->component, iv, spec->values, spec->nvalues, c, out));
     return spec->no_normals ? SV_OK : sv_surface_normals(m, f, spec->component, out);
-  case SV_SURFACE_SLICE:
-    return sv_slice(m, spec->slice, spec->shape, c, out);
-  case SV_SURFACE_BOUNDARY:
-    return sv_boundary_surface(m, spec->planes, spec->nplanes, c, out);
   }
-  return sv_error(SV_ERR_ARG, "no such surface kind (%d)", (int)spec->kind);
+  if (spec->kind == SV_SURFACE_SLICE)
+    return sv_slice(m, spec->slice, spec->shape, c, out);
+  return sv_boundary_surface(m, spec->planes, spec->nplanes, c, out);
 }
 
-sv_status sv_surface_extract(const sv_mesh *m, const sv_surface_spec *spec, sv_surface *out)
+sv_status sv_surface_extract_cached(const sv_mesh *m, const sv_surface_spec *spec, sv_surface_cache *cache,
+                                    sv_surface *out)
 {
   memset(out, 0, sizeof *out);
   sv_mesh tmp = *m; /* the same cells and arrays; averages go on its own list */
   tmp.arrays = malloc(sizeof(sv_array *) * (size_t)(m->narrays + 1));
   SV_CHECK(tmp.arrays, SV_ERR_NOMEM, "out of memory for a mesh's array list");
   memcpy(tmp.arrays, m->arrays, sizeof(sv_array *) * (size_t)m->narrays);
-  const sv_status st = extract(m, &tmp, spec, out);
+  const sv_status st = extract_cached(m, &tmp, spec, cache, out);
   if (st != SV_OK)
     sv_surface_free(out);
   sv_mesh_remove_array(&tmp, " (contoured point average)", SV_POINT_DATA);

@@ -3,6 +3,7 @@
 #include "supervox/surface.h"
 
 #include "core/alloc.h"
+#include "surface/surface_impl.h"
 
 #include <math.h>
 #include <stdio.h>
@@ -107,24 +108,68 @@ static void implicit_normal(sv_slice_kind kind, const double p[7], const double 
     n[k] = len > 0 ? d[k] / len : k == 2;
 }
 
-sv_status sv_slice(const sv_mesh *m, sv_slice_kind kind, const double p[7], const sv_array *color, sv_surface *out)
+/* The diagonal of the box of m's points: the scale a node must be within 1e-12 of a slice to be on it. */
+static double mesh_scale(const sv_mesh *m)
 {
-  memset(out, 0, sizeof *out);
-  double *f = NULL;
-  SV_CALL(SV_ALLOC(f, (size_t)(m->npoints ? m->npoints : 1), "slice function"));
+  double x0 = INFINITY, y0 = INFINITY, z0 = INFINITY, x1 = -INFINITY, y1 = -INFINITY, z1 = -INFINITY;
+#pragma omp parallel for schedule(static) reduction(min : x0, y0, z0) reduction(max : x1, y1, z1)
+  for (int64_t i = 0; i < m->npoints; ++i) {
+    const double *p = &m->points[3 * i];
+    x0 = p[0] < x0 ? p[0] : x0, x1 = p[0] > x1 ? p[0] : x1;
+    y0 = p[1] < y0 ? p[1] : y0, y1 = p[1] > y1 ? p[1] : y1;
+    z0 = p[2] < z0 ? p[2] : z0, z1 = p[2] > z1 ? p[2] : z1;
+  }
+  const double d = sqrt((x1 - x0) * (x1 - x0) + (y1 - y0) * (y1 - y0) + (z1 - z0) * (z1 - z0));
+  return isfinite(d) ? d : 0;
+}
+
+/* The slice through the marked cells with f the implicit function at the points: the cells whose
+ * corners it spans, contoured at 0, with the shape's own normals. */
+static sv_status slice_cells(const sv_mesh *m, sv_slice_kind kind, const double p[7], double scale, double *f,
+                             uint8_t *marks, const sv_array *color, sv_surface *out)
+{
+  const double zero = 0, snap = 1e-12 * scale;
 #pragma omp parallel for schedule(static)
   for (int64_t i = 0; i < m->npoints; ++i)
     f[i] = implicit(kind, p, &m->points[3 * i]);
-  sv_array a = {.name = "(slice)", .assoc = SV_POINT_DATA, .type = SV_FLOAT64, .ncomp = 1, .ntuples = m->npoints,
-                .data = f};
-  const double zero = 0;
-  sv_status st = sv_isosurface(m, &a, 0, &zero, 1, color, out);
-  if (st == SV_OK)
-    st = SV_ALLOC(out->normal, 3 * (size_t)out->nverts + 1, "vertex normals");
-  for (int64_t i = 0; st == SV_OK && i < out->nverts; ++i) /* the shape's own: no gradient to estimate */
-    implicit_normal(kind, p, &out->xyz[3 * i], &out->normal[3 * i]);
+#pragma omp parallel for schedule(static)
+  for (int64_t c = 0; c < m->ncells; ++c) {
+    double lo, hi;
+    marks[c] = marks[c] && surface_cell_range(m, f, c, &lo, &hi) && surface_spans(lo, hi, &zero, &snap, 1);
+  }
+  int64_t *cells = NULL, kept = 0;
+  SV_CALL(surface_marked(marks, m->ncells, &cells, &kept));
+  sv_status st = surface_contour(m, f, &zero, &snap, 1, cells, kept, color, out);
+  free(cells);
+  SV_CALL(st);
+  st = SV_ALLOC(out->normal, 3 * (size_t)out->nverts + 1, "vertex normals");
+  if (st == SV_OK) {
+#pragma omp parallel for schedule(static)
+    for (int64_t i = 0; i < out->nverts; ++i) /* the shape's own: no gradient to estimate */
+      implicit_normal(kind, p, &out->xyz[3 * i], &out->normal[3 * i]);
+  }
   if (st != SV_OK)
     sv_surface_free(out);
+  return st;
+}
+
+sv_status sv_slice(const sv_mesh *m, sv_slice_kind kind, const double p[7], const sv_array *color, sv_surface *out)
+{
+  memset(out, 0, sizeof *out);
+  SV_CHECK(!color || (color->assoc == SV_POINT_DATA && color->ntuples == m->npoints), SV_ERR_ARG,
+           "a surface is coloured by a point array");
+  double *f = NULL;
+  uint8_t *marks = NULL;
+  SV_CALL(SV_ALLOC(f, (size_t)(m->npoints ? m->npoints : 1), "slice function"));
+  sv_status st = SV_ALLOC(marks, (size_t)m->ncells + 1, "cell marks");
+  if (st == SV_OK) { /* every visible, non-ghost cell */
+    const uint8_t *ghosts = sv_mesh_cell_ghosts(m);
+#pragma omp parallel for schedule(static)
+    for (int64_t c = 0; c < m->ncells; ++c)
+      marks[c] = !(ghosts && (ghosts[c] & (SV_GHOST_DUPLICATE_CELL | SV_GHOST_HIDDEN_CELL)));
+    st = slice_cells(m, kind, p, mesh_scale(m), f, marks, color, out);
+  }
+  free(marks);
   free(f);
   return st;
 }

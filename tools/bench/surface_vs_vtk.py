@@ -2,8 +2,10 @@
 """Surfaces from the cells: supervox against VTK 9.1 on the same mesh, side by side in one run.
 
   isosurface, one value and three, and a plane slice, of the generator's box (field smooth):
-    supervox: `supervox surface --json` (its extraction time, normals off: VTK's filters compute
-              none for unstructured grids), median of --repeat runs;
+    supervox: tools/bench/bench_surface on the mesh read once, median of --repeat calls (normals
+              off: VTK's filters compute none for unstructured grids): every cell looked at, and
+              through the interval structure (its build time once); and `supervox surface --json`'s
+              extraction time in a fresh process (the first call pays for fresh memory);
     VTK:      vtkContourFilter (1 and 3 values) and vtkCutter (a plane), on the grid read once,
               median of --repeat Update() calls on fresh filters.
   The error of each against the other: the relative difference of their areas (vtkMassProperties).
@@ -26,6 +28,7 @@ import vtk
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 SV = os.path.join(ROOT, 'build', 'tools', 'supervox', 'supervox')
+BENCH = os.path.join(ROOT, 'build', 'tools', 'bench', 'bench_surface')
 sys.path.insert(0, os.path.join(ROOT, 'tests'))
 from cli_util import poly_area  # noqa: E402
 
@@ -33,18 +36,24 @@ PLANE = ((0.5, 0.5, 0.5), (1.0, 0.7, 0.3))
 
 
 def ours(mesh, args, out, repeat):
-    times, got = [], {}
-    for _ in range(repeat):
-        r = subprocess.run([SV, 'surface', mesh, *args, '--no-normals', '-o', out, '--json'], capture_output=True,
-                           text=True)
-        if r.returncode:
-            sys.exit('supervox surface failed: ' + r.stderr)
-        got = json.loads(r.stdout)
-        times.append(got['seconds']['extract'])
+    """The command's extraction time in a fresh process, its triangles and the area of its .vtp."""
+    r = subprocess.run([SV, 'surface', mesh, *args, '--no-normals', '-o', out, '--json'], capture_output=True, text=True)
+    if r.returncode:
+        sys.exit('supervox surface failed: ' + r.stderr)
+    got = json.loads(r.stdout)
     reader = vtk.vtkXMLPolyDataReader()
     reader.SetFileName(out)
     reader.Update()
-    return statistics.median(times), got['triangles'], poly_area(reader.GetOutput())
+    return got['seconds']['extract'], got['triangles'], poly_area(reader.GetOutput())
+
+
+def warm(mesh, isovalues, repeat):
+    """bench_surface's medians: scan, interval build, indexed, slice."""
+    r = subprocess.run([BENCH, mesh, 'smooth', ','.join('%g' % v for v in isovalues), str(repeat)], capture_output=True,
+                       text=True)
+    if r.returncode:
+        sys.exit('bench_surface failed: ' + r.stderr)
+    return json.loads(r.stdout)
 
 
 def theirs(grid, make, repeat):
@@ -89,18 +98,29 @@ def main():
         f.SetCutFunction(plane)
         return f
 
-    cases = [('isosurface, 1 value', ['--isosurface', 'smooth:0.5'], contour([0.5])),
-             ('isosurface, 3 values', ['--isosurface', 'smooth:-0.45,0.05,0.45'], contour([-0.45, 0.05, 0.45])),
-             ('plane slice', ['--slice', 'plane:%g,%g,%g,%g,%g,%g' % (PLANE[0] + PLANE[1])], cutter)]
-    print('%d cells (%s), median of %d' % (grid.GetNumberOfCells(), os.path.basename(mesh), a.repeat))
+    cases = [('isosurface, 1 value', ['--isosurface', 'smooth:0.5'], contour([0.5]), [0.5]),
+             ('isosurface, 3 values', ['--isosurface', 'smooth:-0.45,0.05,0.45'], contour([-0.45, 0.05, 0.45]),
+              [-0.45, 0.05, 0.45]),
+             ('plane slice', ['--slice', 'plane:%g,%g,%g,%g,%g,%g' % (PLANE[0] + PLANE[1])], cutter, None)]
+    print('%d cells (%s), median of %d, side by side in one run' % (grid.GetNumberOfCells(), os.path.basename(mesh),
+                                                                   a.repeat))
     print()
-    print('| case | supervox | triangles | VTK | triangles | VTK / supervox | area difference |')
-    print('|---|---|---|---|---|---|---|')
-    for name, args, make in cases:
-        t_ours, n_ours, a_ours = ours(mesh, args, os.path.join(work, 's.vtp'), a.repeat)
+    print('| case | supervox, every cell | supervox, interval structure (its build) | command, fresh process '
+          '| triangles | VTK | triangles | VTK / supervox (every cell, structure) | area difference |')
+    print('|---|---|---|---|---|---|---|---|---|')
+    for name, args, make, isos in cases:
+        t_cmd, n_ours, a_ours = ours(mesh, args, os.path.join(work, 's.vtp'), a.repeat)
+        w = warm(mesh, isos or [0.5], a.repeat)
         t_vtk, n_vtk, a_vtk = theirs(grid, make, a.repeat)
-        print('| %s | %.3f s | %d | %.3f s | %d | %.2f | %.2g%% |' % (name, t_ours, n_ours, t_vtk, n_vtk, t_vtk / t_ours,
-                                                                   100 * abs(a_ours / a_vtk - 1)))
+        if isos:
+            t_scan, t_idx = w['scan_seconds'], w['indexed_seconds']
+            idx = '%.4f s (%.3f s)' % (t_idx, w['intervals_build_seconds'])
+            ratio = '%.1f, %.1f' % (t_vtk / t_scan, t_vtk / t_idx)
+        else:
+            t_scan = w['slice_seconds']
+            idx, ratio = '-', '%.1f' % (t_vtk / t_scan)
+        print('| %s | %.4f s | %s | %.3f s | %d | %.4f s | %d | %s | %.2g%% |' % (
+            name, t_scan, idx, t_cmd, n_ours, t_vtk, n_vtk, ratio, 100 * abs(a_ours / a_vtk - 1)))
 
 
 if __name__ == '__main__':
