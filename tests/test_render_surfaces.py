@@ -4,7 +4,8 @@ alone covers exactly the pixels whose rays meet the .vtp `supervox surface` writ
 vtkOBBTree casts them); a slice seen head on has the lit colour exactly; an opaque slice hides
 the volume behind it and keeps the volume in front; a control file draws what the command
 draws; each step of a series its own surface; 1 and 3 ranks the same picture (within 1/255) of
-the same triangles, and `supervox surface` under mpirun the same surface; clear errors.
+the same triangles, and `supervox surface` under mpirun (2-4 ranks) the same triangle set; clear
+errors.
 
 usage: test_render_surfaces.py SUPERVOX MPIEXEC WORKDIR
 """
@@ -15,7 +16,7 @@ import sys
 
 import vtk
 
-from cli_util import check, compare, finish, poly_area, run
+from cli_util import check, compare, finish, run
 
 W = 60
 DOWN = ['--eye', '0.5,0.5,3', '--at', '0.5,0.5,0', '--up', '0,1,0', '--ortho', '1.2', '--size', '%dx%d' % (W, W),
@@ -33,6 +34,20 @@ def pixels(path):
     n = sc.GetNumberOfComponents()
     return [[tuple(int(sc.GetComponent((h - 1 - j) * w + i, k)) for k in range(3)) for i in range(w)]
             for j in range(h)] if n >= 3 else []
+
+
+def triangle_set(path):
+    """A .vtp's triangles as a set of their corners' coordinates (sorted within each triangle)."""
+    rd = vtk.vtkXMLPolyDataReader()
+    rd.SetFileName(path)
+    rd.Update()
+    poly = rd.GetOutput()
+    out = set()
+    ids = vtk.vtkIdList()
+    for c in range(poly.GetNumberOfCells()):
+        poly.GetCellPoints(c, ids)
+        out.add(tuple(sorted(poly.GetPoint(ids.GetId(k)) for k in range(ids.GetNumberOfIds()))))
+    return out
 
 
 def centre(i, j):
@@ -146,18 +161,15 @@ def main():
         check(c['max'] <= 1 / 255 + 1e-6 and t1 == t3 and t1 > 0, '%s at 3 ranks: max %g, triangles %s and %s %s' %
               (name, c['max'], t1, t3, three.stderr[-300:]))
         r1 = run(sv, 'surface', name, '--isosurface', 'smooth:0.5', '-o', 's1.vtp', '--json')
-        r3 = run(mpiexec, '-n', '3', '--oversubscribe', sv, 'surface', name, '--isosurface', 'smooth:0.5', '-o',
-                 's3.vtp', '--json', env=env)
-        areas = []
-        for f in ('s1.vtp', 's3.vtp'):
-            rd = vtk.vtkXMLPolyDataReader()
-            rd.SetFileName(f)
-            rd.Update()
-            areas.append((rd.GetOutput().GetNumberOfCells(), poly_area(rd.GetOutput())))
-        j3 = json.loads(r3.stdout) if r3.returncode == 0 else {}
-        check(r1.returncode == 0 and r3.returncode == 0 and areas[0][0] == areas[1][0] and
-              abs(areas[0][1] - areas[1][1]) < 1e-12 * areas[0][1] and j3.get('ranks') == 3,
-              'supervox surface %s at 3 ranks: %s %s' % (name, areas, r3.stderr[-300:]))
+        one_set = triangle_set('s1.vtp')
+        for n in ((2, 3, 4) if name == 'pieces.pvtu' else (3,)):
+            rn = run(mpiexec, '-n', str(n), '--oversubscribe', sv, 'surface', name, '--isosurface', 'smooth:0.5',
+                     '-o', 's%d.vtp' % n, '--json', env=env)
+            jn = json.loads(rn.stdout) if rn.returncode == 0 else {}
+            got = triangle_set('s%d.vtp' % n) if rn.returncode == 0 else set()
+            check(r1.returncode == 0 and rn.returncode == 0 and got == one_set and len(got) > 1000 and
+                  jn.get('ranks') == n, 'supervox surface %s at %d ranks: %d triangles, %d of one process\'s %d %s' %
+                  (name, n, len(got), len(got & one_set), len(one_set), rn.stderr[-300:]))
 
     # errors
     for args, code, says in (

@@ -150,7 +150,7 @@ static void closed_form(void)
         quad q;
         quad_init(&q, 0, 1, 0, 1, z0, 0);
         quad *qs[1] = {&q};
-        const sv_scene_style st = {NULL, {0, 0, 1}, (float)a};
+        const sv_scene_style st = {.rgb = {0, 0, 1}, .opacity = (float)a};
         sv_scene *sc = scene_of(qs, &st, 1);
         sv_render_options o;
         sv_render_options_init(&o);
@@ -199,7 +199,7 @@ static void surface_only(void)
   quad q;
   quad_init(&q, 0.2, 0.8, 0.3, 0.7, 0.55, 0);
   quad *qs[1] = {&q};
-  const sv_scene_style st = {NULL, {1, 0.5, 0}, 1};
+  const sv_scene_style st = {.rgb = {1, 0.5, 0}, .opacity = 1};
   sv_scene *sc = scene_of(qs, &st, 1);
   for (int path = 0; path < 3; ++path) {
     sv_render_options o;
@@ -249,7 +249,7 @@ static void over_ranks(void)
   quad_init(&tilted, 0.05, 0.95, 0.1, 0.9, 0.2, 0.5);
   quad_init(&flat, 0.1, 0.9, 0.05, 0.6, 0.25, 0); /* z = 1/4: the face between the first two layers */
   quad *qs[2] = {&tilted, &flat};
-  const sv_scene_style st[2] = {{tf, {0, 0, 0}, 0.45f}, {NULL, {0.9f, 0.9f, 0.9f}, 1}};
+  const sv_scene_style st[2] = {{.colors = tf, .opacity = 0.45f}, {.rgb = {0.9f, 0.9f, 0.9f}, .opacity = 1}};
   sv_scene *sc = scene_of(qs, st, 2);
   CHECK(sv_scene_triangles(sc) == 4 && sv_scene_translucent(sc), "%lld triangles", (long long)sv_scene_triangles(sc));
   sv_render_options o;
@@ -284,7 +284,7 @@ static void bad_surfaces(void)
   quad_init(&q, 0, 1, 0, 1, 0.5, 0);
   sv_scene *sc = NULL;
   REQUIRE_OK(sv_scene_create(&sc));
-  sv_scene_style st = {NULL, {1, 1, 1}, 0};
+  sv_scene_style st = {.rgb = {1, 1, 1}, .opacity = 0};
   CHECK(sv_scene_add(sc, &q.s, &st) == SV_ERR_ARG, "opacity 0 taken");
   st.opacity = 1.5f;
   CHECK(sv_scene_add(sc, &q.s, &st) == SV_ERR_ARG, "opacity 1.5 taken");
@@ -310,6 +310,29 @@ static void bad_surfaces(void)
   const int n1 = sv_scene_trace(sc, o1, d1, 0, 10, &ro, h, 4), n2 = sv_scene_trace(sc, o2, d2, 0, 10, &ro, h, 4);
   CHECK(n1 <= 1 && n2 == 0, "grazing %d, missing %d hits", n1, n2);
   sv_scene_destroy(&sc);
+  /* values that are NaN: the map's NaN colour (a preset's NanColor), else grey; lit head on */
+  sv_transfer *tf = flat_tf(0, 0, 1, 1, 1);
+  for (int k = 0; k < 4; ++k)
+    q.value[k] = NAN;
+  for (int given = 0; given < 2; ++given) {
+    const sv_scene_style ns = {tf, {0, 0, 0}, 1, given, {1, 0, 0}};
+    REQUIRE_OK(sv_scene_create(&sc));
+    REQUIRE_OK(sv_scene_add(sc, &q.s, &ns));
+    REQUIRE_OK(sv_scene_commit(sc));
+    const double o3[3] = {0.5, 0.5, 3}, d3[3] = {0, 0, -1};
+    const int n3 = sv_scene_trace(sc, o3, d3, 0, 10, &ro, h, 4);
+    const float want[3] = {given ? 1.0f : 0.7f, given ? 0.2f : 0.7f, given ? 0.2f : 0.7f};
+    CHECK(n3 == 1 && fabs(h[0].t - 2.5) < 1e-6 && fabsf(h[0].rgba[0] - want[0]) < 1e-6f &&
+              fabsf(h[0].rgba[1] - want[1]) < 1e-6f && fabsf(h[0].rgba[3] - 1) < 1e-6f,
+          "NaN values %s: %d hits at %g, colour %g %g %g", given ? "with a NaN colour" : "without", n3, n3 ? h[0].t : 0,
+          n3 ? (double)h[0].rgba[0] : 0, n3 ? (double)h[0].rgba[1] : 0, n3 ? (double)h[0].rgba[2] : 0);
+    sv_scene_destroy(&sc);
+  }
+  REQUIRE_OK(sv_scene_create(&sc));
+  const sv_scene_style bad_nan = {tf, {0, 0, 0}, 1, 1, {2, 0, 0}};
+  CHECK(sv_scene_add(sc, &q.s, &bad_nan) == SV_ERR_ARG, "a NaN colour of 2 taken");
+  sv_scene_destroy(&sc);
+  sv_transfer_destroy(&tf);
 }
 
 int main(int argc, char **argv)

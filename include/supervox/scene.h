@@ -16,11 +16,14 @@ extern "C" {
 typedef struct sv_scene sv_scene;
 
 /* How a surface is drawn: each vertex coloured by its colour value (s->color, else s->value)
- * through colors' colours (sv_transfer_eval), or rgb when colors is NULL; opacity in (0, 1]. */
+ * through colors' colours (sv_transfer_eval), or rgb when colors is NULL; a vertex whose value
+ * is NaN takes nan_rgb when has_nan (a preset's NanColor), else grey; opacity in (0, 1]. */
 typedef struct sv_scene_style {
   const sv_transfer *colors;
   float rgb[3];
   float opacity;
+  int has_nan;
+  float nan_rgb[3];
 } sv_scene_style;
 
 SV_API sv_status sv_scene_create(sv_scene **out);

@@ -73,6 +73,9 @@ sv_status sv_scene_add(sv_scene *sc, const sv_surface *s, const sv_scene_style *
   for (int k = 0; !style->colors && k < 3; ++k)
     SV_CHECK(style->rgb[k] >= 0 && style->rgb[k] <= 1, SV_ERR_ARG, "surface colour %g is not in [0, 1]",
              (double)style->rgb[k]);
+  for (int k = 0; style->has_nan && k < 3; ++k)
+    SV_CHECK(style->nan_rgb[k] >= 0 && style->nan_rgb[k] <= 1, SV_ERR_ARG, "NaN colour %g is not in [0, 1]",
+             (double)style->nan_rgb[k]);
   const int64_t nv = sc->nverts + s->nverts, nt = sc->ntris + s->ntris;
   SV_CHECK(nv < UINT32_MAX && nt < (INT64_C(1) << 31), SV_ERR_RANGE,
            "%lld vertices and %lld triangles are more than a scene holds (2^32, 2^31)", (long long)nv,
@@ -106,8 +109,9 @@ sv_status sv_scene_add(sv_scene *sc, const sv_surface *s, const sv_scene_style *
       sv_transfer_eval(style->colors, val[i], rgb, &sigma);
       for (int k = 0; k < 3; ++k)
         c[k] = (float)rgb[k];
-    } else if (style->colors) { /* no value (NaN): grey, as ParaView's default NaN colour is not */
-      c[0] = c[1] = c[2] = 0.5f;
+    } else if (style->colors) { /* no value (NaN): the map's NaN colour, else grey */
+      for (int k = 0; k < 3; ++k)
+        c[k] = style->has_nan ? style->nan_rgb[k] : 0.5f;
     } else {
       for (int k = 0; k < 3; ++k)
         c[k] = style->rgb[k];

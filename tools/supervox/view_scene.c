@@ -28,6 +28,21 @@ static void colour_range(const sv_surface *s, double out[2])
   }
 }
 
+/* The NaN colour of the view's ParaView preset (a file's, or one built in by name), if it gives one. */
+static void nan_color(const view *v, sv_scene_style *style)
+{
+  sv_preset p;
+  memset(&p, 0, sizeof p);
+  const sv_status st = v->preset ? sv_preset_read(v->preset, v->preset_name, &p)
+                       : v->colormap ? sv_preset_builtin(v->colormap, &p)
+                                     : SV_ERR_NOT_FOUND;
+  if (st == SV_OK && p.has_nan) {
+    style->has_nan = 1;
+    memcpy(style->nan_rgb, p.nan_rgb, sizeof style->nan_rgb);
+  }
+  sv_preset_free(&p);
+}
+
 sv_status view_scene(const view *v, sv_source *src, int step, const char *field, const sv_transfer *tf,
                      const double bounds[6], sv_scene **out, int64_t *triangles)
 {
@@ -35,6 +50,8 @@ sv_status view_scene(const view *v, sv_source *src, int step, const char *field,
   *triangles = 0;
   if (!v->nsurfaces)
     return SV_OK;
+  sv_scene_style nan_style = {NULL, {0, 0, 0}, 1, 0, {0, 0, 0}};
+  nan_color(v, &nan_style);
   sv_scene *sc = NULL;
   SV_CALL(sv_scene_create(&sc));
   sv_status st = SV_OK;
@@ -49,7 +66,8 @@ sv_status view_scene(const view *v, sv_source *src, int step, const char *field,
     st = sv_source_surface(src, step, &spec, -1, &s);
     if (st != SV_OK)
       break;
-    sv_scene_style style = {tf, {0, 0, 0}, v->surface_opacity};
+    sv_scene_style style = {tf, {0, 0, 0}, v->surface_opacity, nan_style.has_nan,
+                            {nan_style.nan_rgb[0], nan_style.nan_rgb[1], nan_style.nan_rgb[2]}};
     sv_transfer *own = NULL;
     if (v->has_surface_color) {
       style.colors = NULL;
