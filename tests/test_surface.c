@@ -96,6 +96,12 @@ static int closed_oriented(const sv_surface *s)
   return ok;
 }
 
+static int cmp_id(const void *x, const void *y)
+{
+  const int64_t a = *(const int64_t *)x, b = *(const int64_t *)y;
+  return (a > b) - (a < b);
+}
+
 static int cmp3(const void *x, const void *y)
 {
   const double *p = x, *q = y;
@@ -206,8 +212,8 @@ int main(void)
             !memcmp(one.xyz, both.xyz, sizeof(double) * 3 * (size_t)one.nverts),
         "1 and 2 threads differ");
   sv_surface_free(&one);
-  /* through the interval structure: the same surface, vertex for vertex, cells visited alike
-   * (the scan's, up to the float ranges' rounding), at values between every point's and beyond
+  /* through the interval structure: the same surface, vertex for vertex, the same cells visited
+   * (the float ranges' few more tested as the scan tests them), at values between every point's and beyond
    * them; a structure of another mesh or component refused; the cache builds it at the second
    * isosurface of a field and gives the same surface each time */
   sv_intervals *iv = NULL;
@@ -220,7 +226,7 @@ int main(void)
     CHECK(scan.ntris == idx.ntris && scan.nverts == idx.nverts &&
               !memcmp(scan.tris, idx.tris, sizeof(int64_t) * 3 * (size_t)scan.ntris) &&
               !memcmp(scan.xyz, idx.xyz, sizeof(double) * 3 * (size_t)scan.nverts) &&
-              idx.cells_visited >= scan.cells_visited && idx.cells_visited <= scan.cells_visited + 16,
+              idx.cells_visited == scan.cells_visited,
           "isovalues %g, %g through the interval structure: %lld triangles (scan %lld), %lld cells (scan %lld)",
           probes[k][0], probes[k][1], (long long)idx.ntris, (long long)scan.ntris, (long long)idx.cells_visited,
           (long long)scan.cells_visited);
@@ -474,6 +480,42 @@ int main(void)
   static const char *bad_clips[] = {"box:0,1,0,1,0", "box:1,0,0,1,0,1", "plane:0,0,0,0,0,0", "sphere:0,0,0,1", NULL};
   for (const char *const *b = bad_clips; *b; ++b)
     CHECK(sv_clip_parse(*b, planes, &npl) == SV_ERR_ARG, "clip '%s' accepted", *b);
+
+  /* a wedge with a node twice (a pyramid written as a wedge: its edge 2-5 collapsed), cut by the
+   * plane z = 0.5 of a linear field: the pyramid's section, area 0.375, no triangle twice */
+  {
+    sv_mesh *mw = NULL;
+    REQUIRE_OK(sv_mesh_create(&mw));
+    REQUIRE_OK(sv_mesh_alloc_points(mw, 5));
+    const double P[5][3] = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}, {1, 0, 1}};
+    memcpy(mw->points, P, sizeof P);
+    REQUIRE_OK(sv_mesh_alloc_cells(mw, 1, 6));
+    const int64_t conn[6] = {0, 1, 2, 3, 4, 2};
+    memcpy(mw->cell_conn, conn, sizeof conn);
+    mw->cell_types[0] = SV_WEDGE;
+    mw->cell_offsets[0] = 0;
+    mw->cell_offsets[1] = 6;
+    sv_array *z = NULL;
+    REQUIRE_OK(sv_mesh_add_array(mw, "z", SV_POINT_DATA, SV_FLOAT64, 1, &z));
+    for (int k = 0; k < 5; ++k)
+      ((double *)z->data)[k] = P[k][2];
+    sv_surface ws;
+    REQUIRE_OK(sv_isosurface(mw, z, -1, &half, 1, NULL, &ws));
+    int64_t twice = 0;
+    for (int64_t t = 0; t < ws.ntris; ++t)
+      for (int64_t u = t + 1; u < ws.ntris; ++u) {
+        int64_t a[3], b[3];
+        memcpy(a, &ws.tris[3 * t], sizeof a);
+        memcpy(b, &ws.tris[3 * u], sizeof b);
+        qsort(a, 3, sizeof *a, cmp_id);
+        qsort(b, 3, sizeof *b, cmp_id);
+        twice += !memcmp(a, b, sizeof a);
+      }
+    CHECK(fabs(area_of(&ws) - 0.375) < 1e-12 && twice == 0, "a collapsed wedge: area %.15g (0.375), %lld twice",
+          area_of(&ws), (long long)twice);
+    sv_surface_free(&ws);
+    sv_mesh_destroy(&mw);
+  }
 
   /* bad arguments */
   sv_array *cells = sv_mesh_find_array(mr, "region", SV_CELL_DATA);

@@ -1,8 +1,9 @@
 /* supervox: surfaces extracted from the cells of a mesh — isosurfaces of a point field, on
  * tetrahedra, pyramids, wedges and hexahedra alike. Each cell is cut into tetrahedra (a
- * tetrahedron as it is; the others into one tetrahedron per triangle of their faces and a point
- * at their centre, each quadrilateral face split along the diagonal from its smallest point id,
- * so the two cells sharing a face split it alike), and the tetrahedra are contoured (marching
+ * tetrahedron as it is; a pyramid into two, a wedge into three (Dompierre et al. 1999); a
+ * hexahedron, or a cell with a node twice, into one per triangle of its faces and a point at its
+ * centre; each quadrilateral face split along the diagonal from its smallest point id, so the
+ * two cells sharing a face split it alike), and the tetrahedra are contoured (marching
  * tetrahedra): the surface is crack-free across cells of any types, a vertex on a mesh edge is
  * one vertex whichever cells meet there (vertices are keyed by the edge, or by the point when
  * its value is the isovalue to within 1e-12 of the values' scale), and triangles face up the
@@ -25,7 +26,7 @@ typedef struct sv_surface {
   double *color;        /* a vertex: the colour field's value, NULL without one */
   double *normal;       /* a vertex: the unit gradient of the contoured field (sv_surface_normals), or NULL */
   int64_t *edge;        /* a vertex: the two nodes it lies between (point ids, or npoints + c for cell c's
-                           centre; the same node twice at a node), */
+                           centre: a hexahedron's; the same node twice at a node), */
   double *weight;       /* and the weight of the second (for carrying other fields on) */
   int64_t ntris;
   int64_t *tris;        /* 3 vertex indices a triangle */

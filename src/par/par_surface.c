@@ -26,6 +26,7 @@ static sv_status gather_doubles(MPI_Comm comm, int root, int rank, int P, const 
     st = sv_error(SV_ERR_RANGE, "a surface of %lld numbers is more than one MPI message holds", (long long)total);
   if (st == SV_OK && (root < 0 || rank == root))
     st = SV_ALLOC(*out, (size_t)total + 1, "a gathered surface");
+  st = sv_par_agree(comm, st); /* every rank sends, or none: a rank short of memory stops them all here */
   if (st == SV_OK) {
     const int rc = root < 0 ? MPI_Allgatherv(mine, cnt[rank], MPI_DOUBLE, *out, cnt, at, MPI_DOUBLE, comm)
                             : MPI_Gatherv(mine, cnt[rank], MPI_DOUBLE, rank == root ? *out : NULL, cnt, at,
@@ -48,9 +49,13 @@ sv_status sv_par_surface_gather(MPI_Comm user_comm, const sv_surface *mine, int 
   int64_t mine7[7] = {mine->nverts,         mine->ntris,          mine->color != NULL, mine->normal != NULL,
                       mine->cells,          mine->cells_visited,  mine->cells_nonfinite};
   int64_t *all = malloc(sizeof(int64_t) * 7 * (size_t)P);
-  SV_CHECK(all, SV_ERR_NOMEM, "out of memory for surface counts");
-  sv_status st = par_mpi_check(MPI_Allgather(mine7, 7, MPI_INT64_T, all, 7, MPI_INT64_T, comm),
-                               "gathering surface counts");
+  sv_status st = sv_par_agree(comm, all ? SV_OK : sv_error(SV_ERR_NOMEM, "out of memory for surface counts"));
+  if (st != SV_OK) {
+    free(all);
+    return st;
+  }
+  st = par_mpi_check(MPI_Allgather(mine7, 7, MPI_INT64_T, all, 7, MPI_INT64_T, comm), "gathering surface counts");
+  /* from here every rank takes the same steps, each collective after an agreement */
   int64_t nv[1024], nt[1024], *nvp = P <= 1024 ? nv : malloc(sizeof(int64_t) * (size_t)P),
                                *ntp = P <= 1024 ? nt : malloc(sizeof(int64_t) * (size_t)P);
   if (st == SV_OK && (!nvp || !ntp))
@@ -91,6 +96,7 @@ sv_status sv_par_surface_gather(MPI_Comm user_comm, const sv_surface *mine, int 
       tri[3 * i + k] = (double)(mine->tris[3 * i + k] + before); /* exact below 2^53 */
     iso[i] = mine->tri_iso ? mine->tri_iso[i] : 0;
   }
+  st = sv_par_agree(comm, st); /* this rank's buffers, before the first collective */
   const double nothing = 0;
   const double *value = mine->value ? mine->value : &nothing;
   double *g_tri = NULL, *g_iso = NULL;

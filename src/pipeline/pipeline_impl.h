@@ -80,12 +80,11 @@ struct sv_source {
   sv_mesh *surface_mesh;
   int surface_step;
   char surface_arrays[520];
-  /* and what the surfaces of one file's cells keep for the next ones (interval structures, the
-   * cells' hierarchy): of cache_mesh at cache_step (a mesh in memory keeps none: its values
-   * change in place) */
+  /* and what the surfaces of cells read for them keep for the next ones (interval structures):
+   * of the read cache_cells names (minus its count), never of the volume's cells (they live with
+   * the volume) or a mesh in memory (its values change in place) */
   sv_surface_cache *surface_cache;
-  const sv_mesh *cache_mesh;
-  int cache_step;
+  int64_t cache_cells, surface_reads;
 };
 
 /* source_get.c: SV_OK with *out filled, or a failure with its message. A damaged store entry is

@@ -19,10 +19,13 @@ static void arrays_key(const char *const *names, int n, char *key, size_t cap)
   }
 }
 
-/* This rank's cells for the surface (NULL: none here), read unless kept. */
-static sv_status cells_of(sv_source *s, int step, const char **names, int n, const sv_mesh **out)
+/* This rank's cells for the surface (NULL: none here), read unless kept, and which cells they
+ * are (*cells: a number no other cells read for surfaces get; 0 for the volume's own cells and a
+ * mesh in memory, of which nothing is kept). */
+static sv_status cells_of(sv_source *s, int step, const char **names, int n, const sv_mesh **out, int64_t *cells)
 {
   *out = NULL;
+  *cells = 0;
   int rank = 0;
   if (s->nranks > 1)
     MPI_Comm_rank(s->comm, &rank);
@@ -36,17 +39,17 @@ static sv_status cells_of(sv_source *s, int step, const char **names, int n, con
   for (int i = 0; all && i < n; ++i)
     all = sv_mesh_find_array(vm, names[i], -1) != NULL;
   if (all) {
-    *out = vm;
+    *out = vm; /* its life is the volume's: nothing kept of it (*cells 0) */
     return SV_OK;
   }
   char key[sizeof s->surface_arrays];
   arrays_key(names, n, key, sizeof key);
   if (s->surface_step == step && !strcmp(key, s->surface_arrays)) {
     *out = s->surface_mesh;
+    *cells = -s->surface_reads;
     return SV_OK;
   }
   sv_mesh_destroy(&s->surface_mesh);
-  s->cache_mesh = NULL; /* what was kept of those cells goes with them */
   s->surface_step = -1;
   sv_read_options ro;
   sv_read_options_init(&ro);
@@ -72,6 +75,7 @@ static sv_status cells_of(sv_source *s, int step, const char **names, int n, con
   s->surface_step = step;
   snprintf(s->surface_arrays, sizeof s->surface_arrays, "%s", key);
   *out = s->surface_mesh;
+  *cells = -++s->surface_reads;
   return SV_OK;
 }
 
@@ -86,19 +90,20 @@ sv_status sv_source_surface(sv_source *s, int step, const sv_surface_spec *spec,
   const char *names[2];
   const int n = sv_surface_spec_arrays(spec, names);
   const sv_mesh *m = NULL;
-  SV_CALL(cells_of(s, step, names, n, &m));
+  int64_t cells = 0;
+  SV_CALL(cells_of(s, step, names, n, &m, &cells));
   sv_status st = SV_OK;
-  if (s->path && m && (m != s->cache_mesh || step != s->cache_step)) { /* other cells: nothing kept holds */
+  const int keep = s->path && m && cells != 0;
+  if (keep && cells != s->cache_cells) { /* other cells: nothing kept holds */
     sv_surface_cache_clear(s->surface_cache);
-    s->cache_mesh = m;
-    s->cache_step = step;
+    s->cache_cells = cells;
   }
-  if (s->path && !s->surface_cache)
+  if (keep && !s->surface_cache)
     st = sv_surface_cache_create(&s->surface_cache);
   sv_surface mine;
   memset(&mine, 0, sizeof mine);
   if (st == SV_OK && m && m->ncells > 0)
-    st = sv_surface_extract_cached(m, spec, s->path ? s->surface_cache : NULL, &mine);
+    st = sv_surface_extract_cached(m, spec, keep ? s->surface_cache : NULL, &mine);
   if (st != SV_OK && m) { /* which input, as the other readers say */
     char msg[1024];
     snprintf(msg, sizeof msg, "%s", sv_last_error());

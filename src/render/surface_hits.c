@@ -108,11 +108,12 @@ sv_status surface_hits_trace(const cast_ctx *cx, const sv_layout *l, const int (
           q[k] = r.o[k] + hp[i].t * r.d[k];
           q[k] = q[k] < cx->lo[k] ? cx->lo[k] : q[k] > cx->hi[k] ? cx->hi[k] : q[k];
         }
-        const int32_t s = owner_of(l, closed, pl, q);
-        out->owner[p * out->max + i] = s;
-        out->owns[s] = 1; /* the same value from any thread */
+        out->owner[p * out->max + i] = owner_of(l, closed, pl, q);
       }
     }
+  for (int64_t p = 0; p < np; ++p) /* the supervoxels holding hits, which are drawn */
+    for (int i = 0; i < out->count[p]; ++i)
+      out->owns[out->owner[p * out->max + i]] = 1;
   for (int d = 0; d < 3; ++d)
     free(planes[d]);
   return SV_OK;

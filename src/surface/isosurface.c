@@ -1,7 +1,7 @@
-/* Isosurfaces on the cells by marching tetrahedra (supervox/surface.h). Two passes over the
- * cells: the first counts each cell's triangles, the second writes them at the cell's place, so
- * the triangles come in cell order on any thread count; their corners are keys (an edge and an
- * isovalue, or a point), sorted and made unique into the vertices. */
+/* Isosurfaces on the cells by marching tetrahedra (supervox/surface.h): the cells to contour (a
+ * scan of every cell's corner range, or the interval structure), each thread an equal run of
+ * them into its own buffer, so the triangles come in cell order on any thread count; their
+ * corners are keys (an edge and an isovalue, or a point), numbered into the vertices. */
 #include "supervox/surface.h"
 
 #include "core/alloc.h"
@@ -141,9 +141,16 @@ static int cell_tets(const ctx *x, int64_t c, int64_t tets[][4])
   const int (*faces)[4];
   const int *nfn;
   const int nf = sv_cell_faces(type, &faces, &nfn);
-  if (type == SV_PYRAMID || type == SV_WEDGE)
+  int distinct = 1; /* a collapsed cell (a node twice, as some meshers write a pyramid as a wedge) */
+  const int nv = sv_cell_nodes(type);
+  for (int a = 0; a < nv; ++a)
+    for (int b = a + 1; b < nv; ++b)
+      distinct &= v[a] != v[b];
+  if ((type == SV_PYRAMID || type == SV_WEDGE) && distinct)
     return split_tets(x, c, v, faces, nfn, nf, tets);
-  int64_t tri[12][3]; /* a hexahedron: its centre over each triangle of its faces */
+  /* a hexahedron, or a collapsed cell: its centre over each triangle of its faces (a collapsed
+   * face's pieces have no volume) */
+  int64_t tri[12][3];
   const int n = face_triangles(m, v, faces, nfn, nf, tri);
   for (int t = 0; t < n; ++t)
     tets[t][0] = m->npoints + c, tets[t][1] = tri[t][0], tets[t][2] = tri[t][1], tets[t][3] = tri[t][2];
@@ -224,8 +231,10 @@ static int64_t cell_triangles(const ctx *x, int64_t c, vkey *out, int *tri_iso)
   const int nt = cell_tets(x, c, tets);
   const int left = x->flip; /* one way round for the whole surface */
   const int64_t np = x->m->npoints;
-  const int type = x->m->cell_types[c];
-  const double fc = type == SV_HEXAHEDRON ? node_value(x, np + c) : 0; /* its centre's, once (only a hexahedron has one) */
+  int centred = 0; /* a hexahedron's (or a collapsed cell's) tetrahedra have its centre: its value once */
+  for (int t = 0; t < nt && !centred; ++t)
+    centred = tets[t][0] >= np;
+  const double fc = centred ? node_value(x, np + c) : 0;
   int64_t n = 0;
   for (int k = 0; k < x->niso; ++k) {
     const double iso = x->isos[k];
@@ -720,9 +729,11 @@ static void buffer_cell(tri_buffer *b, const vkey *keys, const int *iso, int64_t
       const int inner = k->a >= npoints || k->b >= npoints; /* on an edge to the centre, or the centre */
       vkey *list = inner ? b->inner : b->shared;
       const int64_t from = inner ? i0 : s0, to = inner ? b->ni : b->ns;
-      int64_t at = to - 1; /* this cell's keys of this kind, newest first (the same isovalue's) */
-      while (at >= from && !key_eq(&list[at], k))
+      int64_t at = to - 1; /* this cell's keys of this kind at this isovalue, newest first */
+      while (at >= from && list[at].iso == k->iso && !key_eq(&list[at], k))
         --at;
+      if (at >= from && list[at].iso != k->iso)
+        at = from - 1;
       if (at < from) {
         at = to;
         list[at] = *k;
@@ -920,7 +931,7 @@ sv_status surface_contour(const sv_mesh *m, const double *f, const double *isova
   const int64_t most = (int64_t)niso * 24; /* triangles a cell may give */
   const int64_t visited = ncand;
   int nt_used = nthreads;
-  const int64_t stride = visited > 4096 ? visited / 4096 : 1;
+  const int64_t stride = (visited + 4095) / 4096; /* at most 4096 cells' handedness */
   /* each thread an equal run of those cells: its triangles in cell order, the runs in thread order */
 #pragma omp parallel num_threads(nt_used)
   {
@@ -977,7 +988,8 @@ sv_status surface_contour(const sv_mesh *m, const double *f, const double *isova
   if (st == SV_OK)
     st = SV_ALLOC(out->tris, 3 * (size_t)ntri + 1, "triangles");
   for (int64_t t = 0, at = 0; st == SV_OK && t < nt_used; at += buf[t].ns, ++t)
-    memcpy(shared + at, buf[t].shared, sizeof *shared * (size_t)buf[t].ns);
+    if (buf[t].ns) /* a thread without cells has no buffers */
+      memcpy(shared + at, buf[t].shared, sizeof *shared * (size_t)buf[t].ns);
   /* the shared vertices numbered over all cells, the inner ones after them in cell order */
   if (st == SV_OK)
     st = number_vertices(shared, ns, shared_vertex, &uniq, &nvs);
@@ -992,8 +1004,10 @@ sv_status surface_contour(const sv_mesh *m, const double *f, const double *isova
     int64_t tri_at = 0, s_at = 0, i_at = nvs;
     for (int t = 0; t < nt_used; ++t) {
       const tri_buffer *b = &buf[t];
-      memcpy(uniq + i_at, b->inner, sizeof *uniq * (size_t)b->ni);
-      memcpy(out->tri_iso + tri_at, b->iso, sizeof(int) * (size_t)b->n);
+      if (b->ni)
+        memcpy(uniq + i_at, b->inner, sizeof *uniq * (size_t)b->ni);
+      if (b->n)
+        memcpy(out->tri_iso + tri_at, b->iso, sizeof(int) * (size_t)b->n);
       for (int64_t q = 0; q < b->n; ++q)
         for (int j = 0; j < 3; ++j) {
           const int64_t c = b->corner[3 * q + j];
@@ -1116,6 +1130,15 @@ static sv_status isosurface_any(const sv_mesh *m, const sv_array *field, int com
       surface_scan(m, f, isovalues, snap, niso, marks, &nonfinite);
     int64_t *cells = NULL, n = 0;
     st = surface_marked(marks, m->ncells, &cells, &n);
+    if (st == SV_OK && iv) { /* the float ranges hold a few more: the scan's own test on those, so the same cells */
+      int64_t kept = 0;
+      for (int64_t i = 0; i < n; ++i) {
+        double lo, hi;
+        if (surface_cell_range(m, f, cells[i], &lo, &hi) && surface_spans(lo, hi, isovalues, snap, niso))
+          cells[kept++] = cells[i];
+      }
+      n = kept;
+    }
     if (st == SV_OK)
       st = surface_contour(m, f, isovalues, snap, niso, cells, n, color, out);
     free(cells);
