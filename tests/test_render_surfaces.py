@@ -4,8 +4,9 @@ alone covers exactly the pixels whose rays meet the .vtp `supervox surface` writ
 vtkOBBTree casts them); a slice seen head on has the lit colour exactly; an opaque slice hides
 the volume behind it and keeps the volume in front; a control file draws what the command
 draws; each step of a series its own surface; 1 and 3 ranks the same picture (within 1/255) of
-the same triangles, and `supervox surface` under mpirun (2-4 ranks) the same triangle set; clear
-errors.
+the same triangles, and `supervox surface` under mpirun (2-4 ranks) the same triangle set (a
+boundary too); a rank without a piece, supervoxels cut by repartition, image-space refinement
+and a far eye keep the picture; clear errors.
 
 usage: test_render_surfaces.py SUPERVOX MPIEXEC WORKDIR
 """
@@ -170,6 +171,43 @@ def main():
             check(r1.returncode == 0 and rn.returncode == 0 and got == one_set and len(got) > 1000 and
                   jn.get('ranks') == n, 'supervox surface %s at %d ranks: %d triangles, %d of one process\'s %d %s' %
                   (name, n, len(got), len(got & one_set), len(one_set), rn.stderr[-300:]))
+
+    # a rank without a piece (3 ranks, 2 pieces), supervoxels cut by repartition, the boundary over
+    # ranks (the faces between pieces are not the mesh's), image-space refinement, a far eye
+    run(sv, 'gen', '--shape', 'box', '--cells', '20000', '--pieces', '2', '-o', 'two.pvtu')
+    r = run(sv, 'render', 'two.pvtu', *opts, '--no-store', '-o', 'two1.png')
+    r3 = run(mpiexec, '-n', '3', '--oversubscribe', sv, 'render', 'two.pvtu', *opts, '--no-store', '-o', 'two3.png',
+             env=env)
+    c = compare(sv, 'two1.png', 'two3.png') if r.returncode == 0 and r3.returncode == 0 else {'max': 1}
+    check(c['max'] <= 1 / 255 + 1e-6, '3 ranks over 2 pieces: max %g %s' % (c['max'], r3.stderr[-300:]))
+    r2 = run(mpiexec, '-n', '2', '--oversubscribe', sv, 'render', 'box.vtu', *opts, '--no-store', '--imbalance', '0',
+             '--cuts', '4', '--json', '-o', 'cut.png', env=env)
+    cuts = json.loads(r2.stdout).get('rebalance', {}).get('cuts', 0) if r2.returncode == 0 else -1
+    c = compare(sv, 'cmd.png', 'cut.png') if r2.returncode == 0 else {'max': 1}
+    check(c['max'] <= 1 / 255 + 1e-6 and cuts > 0, 'supervoxels cut at 2 ranks (%d cuts): max %g %s' %
+          (cuts, c['max'], r2.stderr[-300:]))
+    one_b = run(sv, 'surface', 'pieces.pvtu', '--boundary', '-o', 'b1.vtp')
+    two_b = run(mpiexec, '-n', '2', '--oversubscribe', sv, 'surface', 'pieces.pvtu', '--boundary', '-o', 'b2.vtp',
+                env=env)
+    got = triangle_set('b2.vtp') if two_b.returncode == 0 else set()
+    check(one_b.returncode == 0 and got == triangle_set('b1.vtp') and len(got) > 100,
+          'the boundary at 2 ranks: %d triangles, one process %d %s' % (len(got), len(triangle_set('b1.vtp')),
+                                                                     two_b.stderr[-300:]))
+    # a slice one pixel wide, in the column between the coarse grid's corners and middles
+    thin = ['-f', 'smooth', '--slice', 'plane:0.509,0.5,0.5,1,0,0.004', '--surface-only',
+            *[a if a != '%dx%d' % (W, W) else '200x200' for a in DOWN]]
+    run(sv, 'render', 'box.vtu', *thin, '-o', 'thin.png')
+    run(sv, 'render', 'box.vtu', *thin, '--image-tolerance', '0.05', '-o', 'thin_refined.png')
+    c = compare(sv, 'thin.png', 'thin_refined.png')
+    lit = sum(1 for row in pixels('thin.png') for p in row if max(p) > 0)
+    check(c['max'] == 0 and lit > 20, 'a thin slice with image-space refinement: max %g, %d pixels lit' %
+          (c['max'], lit))
+    far = [a if a != '0.5,0.5,3' else '0.5,0.5,1e7' for a in DOWN]
+    sphere = ['-f', 'smooth', '--slice', 'sphere:0.5,0.5,0.5,0.3', '--surface-only']
+    run(sv, 'render', 'box.vtu', *sphere, *DOWN, '-o', 'near.png')
+    run(sv, 'render', 'box.vtu', *sphere, *far, '-o', 'far.png')
+    c = compare(sv, 'near.png', 'far.png')
+    check(c['max'] <= 2 / 255, 'a sphere slice seen from 1e7 away (orthographic): max %g off the near view' % c['max'])
 
     # errors
     for args, code, says in (

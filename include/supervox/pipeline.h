@@ -166,7 +166,7 @@ SV_API const sv_mesh *sv_source_mesh(const sv_source *s);
 SV_API const char *sv_source_name(const sv_source *s);
 /* Collective. The surface spec asks for (supervox/surface.h) on the cells of step: each rank
  * extracts from its own cells (its pieces of a .pvtu, its part of a mesh in memory; a file of
- * one piece: rank 0 alone; the volume's cells when they hold the arrays it reads, else read
+ * one piece, and any mesh's boundary (pieces would add the faces between them): rank 0 alone; the volume's cells when they hold the arrays it reads, else read
  * once and kept for the next surface of the step), joined over the ranks at root, or at every
  * rank with root -1 (sv_par_surface_gather); alone, the surface itself. */
 SV_API sv_status sv_source_surface(sv_source *s, int step, const sv_surface_spec *spec, int root, sv_surface *out);

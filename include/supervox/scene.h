@@ -45,7 +45,8 @@ typedef struct sv_scene_hit {
 } sv_scene_hit;
 
 /* The first hits along o + t d (d unit length) with t in [tmin, tmax], nearest first, up to max
- * and up to the first opaque one (a hit on an edge two triangles share counts once), shaded
+ * and up to the first opaque one (hits within a millionth of the scene's size of the last one
+ * count once: a hit on an edge two triangles share, or two surfaces that touch), shaded
  * with ambient, diffuse, specular and shininess as the volume (the light at the eye). Returns
  * how many. */
 SV_API int sv_scene_trace(const sv_scene *sc, const double o[3], const double d[3], double tmin, double tmax,

@@ -22,7 +22,8 @@ static void arrays_key(const char *const *names, int n, char *key, size_t cap)
 /* This rank's cells for the surface (NULL: none here), read unless kept, and which cells they
  * are (*cells: a number no other cells read for surfaces get; 0 for the volume's own cells and a
  * mesh in memory, of which nothing is kept). */
-static sv_status cells_of(sv_source *s, int step, const char **names, int n, const sv_mesh **out, int64_t *cells)
+static sv_status cells_of(sv_source *s, int step, const char **names, int n, int whole, const sv_mesh **out,
+                         int64_t *cells)
 {
   *out = NULL;
   *cells = 0;
@@ -35,15 +36,20 @@ static sv_status cells_of(sv_source *s, int step, const char **names, int n, con
   }
   /* the volume's own cells when they hold every array the surface reads (the volume's field) */
   const sv_mesh *vm = sv_source_mesh(s);
-  int all = vm && s->step == step && (s->nranks == 1 || s->res.distributed);
+  int all = !whole && vm && s->step == step && (s->nranks == 1 || s->res.distributed);
   for (int i = 0; all && i < n; ++i)
     all = sv_mesh_find_array(vm, names[i], -1) != NULL;
+  if (s->nranks > 1 && /* every rank the same way (one without a piece has no volume cells) */
+      MPI_Allreduce(MPI_IN_PLACE, &all, 1, MPI_INT, MPI_MIN, s->comm) != MPI_SUCCESS)
+    return sv_error(SV_ERR_MPI, "%s: agreeing on the cells for a surface failed", s->name);
   if (all) {
     *out = vm; /* its life is the volume's: nothing kept of it (*cells 0) */
     return SV_OK;
   }
   char key[sizeof s->surface_arrays];
   arrays_key(names, n, key, sizeof key);
+  if (whole) /* rank 0's whole mesh, not this rank's pieces */
+    strncat(key, "(whole)", sizeof key - strlen(key) - 1);
   if (s->surface_step == step && !strcmp(key, s->surface_arrays)) {
     *out = s->surface_mesh;
     *cells = -s->surface_reads;
@@ -64,7 +70,7 @@ static sv_status cells_of(sv_source *s, int step, const char **names, int n, con
     if (st == SV_OK && MPI_Bcast(&pieces, 1, MPI_INT, 0, s->comm) != MPI_SUCCESS)
       st = sv_error(SV_ERR_MPI, "%s: sharing the piece count failed", s->name);
   }
-  if (st == SV_OK && s->nranks > 1 && pieces > 1)
+  if (st == SV_OK && s->nranks > 1 && pieces > 1 && !whole)
     st = sv_par_read(s->comm, s->path, step, &ro, &s->surface_mesh);
   else if (st == SV_OK && rank == 0)
     st = sv_dataset_read(ds, step, &ro, &s->surface_mesh);
@@ -91,7 +97,9 @@ sv_status sv_source_surface(sv_source *s, int step, const sv_surface_spec *spec,
   const int n = sv_surface_spec_arrays(spec, names);
   const sv_mesh *m = NULL;
   int64_t cells = 0;
-  SV_CALL(cells_of(s, step, names, n, &m, &cells));
+  /* a boundary from pieces would have the faces between them: rank 0 takes the whole mesh's */
+  const int whole = spec->kind == SV_SURFACE_BOUNDARY && s->nranks > 1;
+  SV_CALL(cells_of(s, step, names, n, whole, &m, &cells));
   sv_status st = SV_OK;
   const int keep = s->path && m && cells != 0;
   if (keep && cells != s->cache_cells) { /* other cells: nothing kept holds */

@@ -64,15 +64,17 @@ static void tiles_batch(const void *self, int t, const int (*xy)[2], int np, flo
       int a = kh, b;
       while (a < nh && h[a].t < seg[k].t0) /* between drawn supervoxels */
         ++a;
-      done = composite_hits(cx, h + kh, a - kh, &T, C);
+      done = a > kh && composite_hits(cx, h + kh, a - kh, &T, C);
       for (b = a; b < nh && h[b].t < seg[k].t1; ++b)
         ;
       kh = b;
       if (!done)
-        done = march_hits(cx, blk, cx->node_flags[seg[k].block], &v->layout->sv[blk->supervoxel], &r, seg[k].t0,
-                          seg[k].t1, h + a, b - a, &T, C, c);
+        done = b > a ? march_hits(cx, blk, cx->node_flags[seg[k].block], &v->layout->sv[blk->supervoxel], &r,
+                                  seg[k].t0, seg[k].t1, h + a, b - a, &T, C, c)
+                     : march_segment(cx, blk, cx->node_flags[seg[k].block], &v->layout->sv[blk->supervoxel], &r,
+                                     seg[k].t0, seg[k].t1, &T, C, c);
     }
-    if (!done)
+    if (!done && nh > kh)
       composite_hits(cx, h + kh, nh - kh, &T, C);
     put_pixel(&rgba[4 * p], C, T);
   }
@@ -82,8 +84,20 @@ static void tiles_batch(const void *self, int t, const int (*xy)[2], int np, flo
  * orphaned omp for, so every thread must reach it: ws NULL, a thread that could not allocate,
  * takes none); each thread's counts added to its sums[6] (rays, samples, skipped, terminated,
  * pixels cast, pixels interpolated). */
-static void cast_tiles(const pixel_caster *pc, refine_work *ws, int tile, int W, int H, const sv_render_options *o,
-                       float *rgba, int64_t sums[6])
+/* 1 when a pixel of [x0, x1) x [y0, y1) (the row and column after it too) meets a surface. */
+static int tile_has_hits(const cast_ctx *cx, int x0, int y0, int x1, int y1)
+{
+  for (int y = y0; cx->hits && y <= y1; ++y)
+    for (int x = x0; x <= x1; ++x) {
+      const sv_scene_hit *h;
+      if (pixel_hits(cx, x, y, &h, NULL))
+        return 1;
+    }
+  return 0;
+}
+
+static void cast_tiles(const cast_ctx *cx, const pixel_caster *pc, refine_work *ws, int tile, int W, int H,
+                       const sv_render_options *o, float *rgba, int64_t sums[6])
 {
   const int tx = (W + tile - 1) / tile, ntiles = tx * ((H + tile - 1) / tile);
 #pragma omp for schedule(dynamic, 1)
@@ -93,8 +107,10 @@ static void cast_tiles(const pixel_caster *pc, refine_work *ws, int tile, int W,
     cast_counts c = {0, 0, 0, 0};
     refine_counts rc = {0, 0};
     const int x0 = (t % tx) * tile, y0 = (t / tx) * tile;
-    refine_tile(pc, t, x0, y0, x0 + tile, y0 + tile, W, H, o->image_tolerance, o->image_stride ? o->image_stride : 4, ws,
-                rgba, &c, &rc);
+    /* a tile a surface crosses is cast whole: interpolation would lose a surface thinner than the grid */
+    const float tol = o->image_tolerance > 0 && tile_has_hits(cx, x0, y0, x0 + tile, y0 + tile) ? 0 : o->image_tolerance;
+    refine_tile(pc, t, x0, y0, x0 + tile, y0 + tile, W, H, tol, o->image_stride ? o->image_stride : 4, ws, rgba, &c,
+                &rc);
     const int64_t add[6] = {c.rays, c.samples, c.skipped, c.terminated, rc.cast, rc.interpolated};
     for (int k = 0; k < 6; ++k)
       sums[k] += add[k];
@@ -157,7 +173,7 @@ sv_status render_tiles(const sv_volume *v, const cast_ctx *cx, const sv_subimage
       const pixel_caster pc = {tiles_batch, &tc};
       refine_work *ws = NULL;
       failed = tc.seg == NULL || refine_work_create(tile, &ws) != SV_OK;
-      cast_tiles(&pc, failed ? NULL : ws, tile, W, H, cx->o, rgba, sums);
+      cast_tiles(cx, &pc, failed ? NULL : ws, tile, W, H, cx->o, rgba, sums);
       refine_work_destroy(&ws);
       free(tc.seg);
     }
@@ -257,7 +273,7 @@ static void grid_batch(const void *self, int tile, const int (*xy)[2], int np, f
                                         r->h + r->kh, e - r->kh, &r->T, r->C, c)
                            : march_segment(cx, blk, cx->node_flags[b], &l->sv[blk->supervoxel], &r->r, r->t, t_end,
                                            &r->T, r->C, c);
-        } else {
+        } else if (e > r->kh) {
           stop = composite_hits(cx, r->h + r->kh, e - r->kh, &r->T, r->C);
         }
         r->kh = e;
@@ -272,7 +288,7 @@ static void grid_batch(const void *self, int tile, const int (*xy)[2], int np, f
           done = 1;
         }
         if (done) {
-          if (!stop) /* leaving the bounds: what lies on their far faces */
+          if (!stop && r->nh > r->kh) /* leaving the bounds: what lies on their far faces */
             composite_hits(cx, r->h + r->kh, r->nh - r->kh, &r->T, r->C);
           r->live = 0;
           --live;
@@ -325,7 +341,7 @@ sv_status render_grid(const sv_volume *v, const cast_ctx *cx, const sv_subimage 
     const pixel_caster pc = {grid_batch, &gc};
     refine_work *ws = NULL;
     failed = refine_work_create(REFINE_TILE, &ws) != SV_OK;
-    cast_tiles(&pc, failed ? NULL : ws, REFINE_TILE, W, H, cx->o, rgba, sums);
+    cast_tiles(cx, &pc, failed ? NULL : ws, REFINE_TILE, W, H, cx->o, rgba, sums);
     refine_work_destroy(&ws);
   }
   for (int d = 0; d < 3; ++d)

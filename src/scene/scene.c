@@ -19,6 +19,7 @@ struct sv_scene {
   float *rgba;     /* 4 a vertex, straight (not premultiplied) */
   uint32_t *tris;  /* 3 a triangle */
   double centre[3];
+  double diagonal; /* of the triangles' box: a hit this near the last one is that one again */
 };
 
 sv_status sv_scene_create(sv_scene **out)
@@ -141,9 +142,13 @@ sv_status sv_scene_commit(sv_scene *sc)
       lo[k] = fmin(lo[k], sc->xyz[3 * i + k]);
       hi[k] = fmax(hi[k], sc->xyz[3 * i + k]);
     }
-  for (int k = 0; k < 3; ++k)
+  sc->diagonal = 0;
+  for (int k = 0; k < 3; ++k) {
     sc->centre[k] = sc->nverts ? 0.5 * (lo[k] + hi[k]) : 0;
-  sc->device = rtcNewDevice("threads=1"); /* traced from the renderer's OpenMP threads */
+    sc->diagonal += sc->nverts ? (hi[k] - lo[k]) * (hi[k] - lo[k]) : 0;
+  }
+  sc->diagonal = sqrt(sc->diagonal);
+  sc->device = rtcNewDevice(NULL);
   SV_CHECK(sc->device, SV_ERR_EXTERNAL, "Embree: no device (error %d)", (int)rtcGetDeviceError(NULL));
   sc->scene = rtcNewScene(sc->device);
   if (!sc->scene)
@@ -200,7 +205,9 @@ static void shade_hit(const sv_scene *sc, const struct RTCHit *h, const double d
   }
   const float nl = n2 > 0 ? fabsf((float)(n[0] * d[0] + n[1] * d[1] + n[2] * d[2])) / sqrtf(n2) : 1.0f;
   const float lit = o->ambient + o->diffuse * nl, spec = o->specular * powf(nl, o->shininess);
-  const float a = c[3] < 0 ? 0 : c[3] > 1 ? 1 : c[3];
+  /* opaque where its corners are (the interpolation can round just below 1, which would not end the ray) */
+  const int opaque = sc->rgba[4 * tri[0] + 3] >= 1 && sc->rgba[4 * tri[1] + 3] >= 1 && sc->rgba[4 * tri[2] + 3] >= 1;
+  const float a = opaque ? 1 : c[3] < 0 ? 0 : c[3] > 1 ? 1 : c[3];
   for (int k = 0; k < 3; ++k) {
     const float x = c[k] * lit + spec;
     out[k] = a * (x < 1 ? x : 1);
@@ -215,18 +222,26 @@ int sv_scene_trace(const sv_scene *sc, const double o[3], const double d[3], dou
     return 0;
   struct RTCIntersectContext ctx;
   rtcInitIntersectContext(&ctx);
+  /* from where the ray's interval begins, in double, about the scene's centre: float keeps the
+   * detail however far the eye is */
+  const double base = tmin > 0 ? tmin : 0, span = tmax - base;
+  const double org[3] = {o[0] + base * d[0] - sc->centre[0], o[1] + base * d[1] - sc->centre[1],
+                         o[2] + base * d[2] - sc->centre[2]};
+  /* past a hit by a millionth of the scene: the same point on an edge two triangles share, found
+   * again a rounding further on, is not another hit */
+  const double gap = 1e-6 * sc->diagonal;
   int n = 0;
-  float tnear = (float)(tmin > 0 ? tmin : 0);
-  while (n < max) {
+  float tnear = 0;
+  while (n < max && tnear <= span) {
     struct RTCRayHit rh;
-    rh.ray.org_x = (float)(o[0] - sc->centre[0]);
-    rh.ray.org_y = (float)(o[1] - sc->centre[1]);
-    rh.ray.org_z = (float)(o[2] - sc->centre[2]);
+    rh.ray.org_x = (float)org[0];
+    rh.ray.org_y = (float)org[1];
+    rh.ray.org_z = (float)org[2];
     rh.ray.dir_x = (float)d[0];
     rh.ray.dir_y = (float)d[1];
     rh.ray.dir_z = (float)d[2];
     rh.ray.tnear = tnear;
-    rh.ray.tfar = (float)tmax;
+    rh.ray.tfar = (float)span;
     rh.ray.time = 0;
     rh.ray.mask = UINT32_MAX;
     rh.ray.id = 0;
@@ -237,12 +252,12 @@ int sv_scene_trace(const sv_scene *sc, const double o[3], const double d[3], dou
     if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID)
       break;
     sv_scene_hit *h = &hits[n++];
-    h->t = rh.ray.tfar;
+    h->t = base + rh.ray.tfar;
     shade_hit(sc, &rh.hit, d, shading, h->rgba);
     if (h->rgba[3] >= 1)
       break;
-    /* on past this hit: the same point on a shared edge, found again, would count twice */
-    tnear = nextafterf(rh.ray.tfar, INFINITY);
+    const float next = (float)(rh.ray.tfar + gap);
+    tnear = next > rh.ray.tfar ? next : nextafterf(rh.ray.tfar, INFINITY);
   }
   return n;
 }

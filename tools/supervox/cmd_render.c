@@ -380,7 +380,8 @@ int cmd_render(int argc, char **argv)
   double t_surfaces = 0;
   if (!reference && v.nsurfaces) {
     const double t = sv_time_now();
-    if (view_scene(&v, src, step_first, field, tf, bounds, &scene, &surface_triangles) != SV_OK) {
+    const sv_status sst = view_scene(&v, src, step_first, field, component, tf, bounds, &scene, &surface_triangles);
+    if ((spread ? sv_par_agree(mpi->comm, sst) : sst) != SV_OK) { /* every rank stops, not only the one that failed */
       status = report_failure();
       goto done;
     }
@@ -455,7 +456,9 @@ int cmd_render(int argc, char **argv)
       if (scene) { /* this step's surfaces */
         const double t = sv_time_now();
         sv_scene *next = NULL;
-        if (view_scene(&v, src, ts, field, tf, bounds, &next, &surface_triangles) != SV_OK) {
+        const sv_status sst = view_scene(&v, src, ts, field, component, tf, bounds, &next, &surface_triangles);
+        if ((spread ? sv_par_agree(mpi->comm, sst) : sst) != SV_OK) {
+          sv_scene_destroy(&next);
           sv_progress_end(&bar);
           status = report_failure();
           goto done;

@@ -502,7 +502,11 @@ agree: /* a rank that cannot take the request (its temporary folder, its memory)
       d->scene_key = NULL;
       int64_t ntri = 0;
       const double ts = sv_time_now();
-      st = view_scene(&v, d->source, q.step, fname, tf, l->bounds, &d->scene, &ntri);
+      st = view_scene(&v, d->source, q.step, fname, q.component, tf, l->bounds, &d->scene, &ntri);
+      if (s->size > 1) /* a rank that could not build its scene stops them all */
+        st = sv_par_agree(s->comm, st);
+      if (st != SV_OK)
+        sv_scene_destroy(&d->scene);
       t_surfaces = sv_time_now() - ts;
       if (st == SV_OK) {
         d->scene_key = key;

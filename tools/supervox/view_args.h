@@ -75,8 +75,10 @@ void view_time_label(const view *v, double time, char *buf, size_t cap, struct s
  * (*out NULL when the view asks for none). Collective over the source's ranks. field: the
  * volume's (what slices are coloured by unless --color-by says); tf: the volume's colours, which
  * a surface coloured by that field takes (another field: the colormap over its values on the
- * surfaces, as ParaView colours a filter's output). *triangles: how many were drawn. */
-sv_status view_scene(const view *v, sv_source *src, int step, const char *field, const sv_transfer *tf,
+ * surfaces, as ParaView colours a filter's output); component: the volume's (-1: magnitude), which
+ * its field's isosurfaces take. *triangles: how many were drawn. Not collective beyond
+ * sv_source_surface: the callers agree on its result over the ranks. */
+sv_status view_scene(const view *v, sv_source *src, int step, const char *field, int component, const sv_transfer *tf,
                      const double bounds[6], sv_scene **out, int64_t *triangles);
 /* "a,b,c" into n finite numbers; SV_ERR_ARG naming what otherwise. */
 sv_status view_parse_vec(const char *text, double *out, int n, const char *what);

@@ -43,7 +43,7 @@ static void nan_color(const view *v, sv_scene_style *style)
   sv_preset_free(&p);
 }
 
-sv_status view_scene(const view *v, sv_source *src, int step, const char *field, const sv_transfer *tf,
+sv_status view_scene(const view *v, sv_source *src, int step, const char *field, int component, const sv_transfer *tf,
                      const double bounds[6], sv_scene **out, int64_t *triangles)
 {
   *out = NULL;
@@ -57,6 +57,8 @@ sv_status view_scene(const view *v, sv_source *src, int step, const char *field,
   sv_status st = SV_OK;
   for (int i = 0; st == SV_OK && i < v->nsurfaces; ++i) {
     sv_surface_spec spec = v->surfaces[i];
+    if (spec.kind == SV_SURFACE_ISOSURFACE && !strcmp(spec.field, field))
+      spec.component = component; /* the rendered field's component, as its colours are */
     if (v->color_by)
       snprintf(spec.color_by, sizeof spec.color_by, "%s", v->color_by);
     else if (spec.kind == SV_SURFACE_SLICE && !v->has_surface_color)
