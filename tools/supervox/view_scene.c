@@ -91,6 +91,11 @@ sv_status view_scene(const view *v, sv_source *src, int step, const char *field,
     st = sv_scene_commit(sc);
   if (st != SV_OK) {
     sv_scene_destroy(&sc);
+    if (strncmp(sv_last_error(), sv_source_name(src), strlen(sv_source_name(src)))) { /* say whose surfaces */
+      char said[1024];
+      snprintf(said, sizeof said, "%s", sv_last_error());
+      return sv_error(st, "%s: surfaces: %s", sv_source_name(src), said);
+    }
     return st;
   }
   *triangles = sv_scene_triangles(sc);
