@@ -1,7 +1,7 @@
 #!/usr/bin/python3
 """The web viewer (tools/viewer) in headless Chromium, driven through Selenium against a
 `supervox serve` on 127.0.0.1: the page shows a picture; a drag on it, an opacity point dragged on
-the editor's canvas, a colormap and shading change the picture, the wheel zooms and a shift-drag
+the editor's canvas, a colormap, shading and an isosurface change the picture, the wheel zooms and a shift-drag
 pans; a long drag never has two renders in flight; the page's URL reproduces the picture on a
 fresh load; the PNG the page shows is, within 1/255, the one the API gives for the
 request the page reports (window.viewerState()); the first view is the server's default camera.
@@ -248,6 +248,22 @@ def main():
         shown('shaded.png')
         check(s3.get('shade') is True, 'shading state: %s' % s3)
         check(compare(sv, 'colormap.png', 'shaded.png')['rmse'] > 0.002, 'shading did not change the picture')
+        # ---- an isosurface drawn in the volume, through the page's surface controls ----
+        iso = driver.find_element(By.ID, 'iso')
+        iso.clear()
+        iso.send_keys('0.5' + Keys.TAB)
+        serial = settle(serial)
+        so = driver.find_element(By.ID, 'surface-opacity')
+        so.send_keys(Keys.CONTROL, 'a')  # typed over, as a user would (clear() fires a change of its own)
+        so.send_keys('0.7' + Keys.TAB)
+        WebDriverWait(driver, WAIT).until(lambda d: (state() or {}).get('surface-opacity') == 0.7 and
+                                          d.execute_script('return viewerIdle()'))
+        serial = driver.execute_script('return viewerSerial()')
+        s3 = state()
+        shown('surface.png')
+        check(s3.get('isosurface') == s3.get('field', '') + ':0.5' and s3.get('surface-opacity') == 0.7,
+              'isosurface state: %s' % s3)
+        check(compare(sv, 'shaded.png', 'surface.png')['rmse'] > 0.002, 'the isosurface did not change the picture')
 
         # ---- the URL reproduces the picture on a fresh load ----
         url = driver.current_url
@@ -258,7 +274,7 @@ def main():
         s4 = state()
         shown('reloaded.png')
         check(s4 == s3, 'the reloaded state differs: %s against %s' % (s4, s3))
-        c = compare(sv, 'shaded.png', 'reloaded.png')
+        c = compare(sv, 'surface.png', 'reloaded.png')
         check(c['max'] <= 1 / 255, 'the reloaded picture differs: %s' % c)
 
         # ---- the page's PNG is the API's for the request the page reports ----

@@ -6,7 +6,7 @@
   const ui = {};
   for (const id of ['dataset', 'field', 'step', 'step-label', 'colormap', 'tf', 'tf-remove', 'tf-reset',
                     'range-lo', 'range-hi', 'scalarbar', 'shade', 'width', 'height', 'camera-reset',
-                    'status', 'view'])
+                    'iso', 'slice', 'surface-opacity', 'status', 'view'])
     ui[id] = $(id);
 
   // One session per page load: the server drops this page's older waiting requests, not others'.
@@ -17,7 +17,8 @@
   let info = null;     // the dataset's description
   let fieldInfo = null;
   const state = {dataset: '', field: '', step: 0, size: [512, 512], eye: [0, -1, 0], at: [0, 0, 0], up: [0, 0, 1],
-                 fov: 30, colormap: '', range: [0, 1], opacity: [[0, 0], [1, 1]], shade: false};
+                 fov: 30, colormap: '', range: [0, 1], opacity: [[0, 0], [1, 1]], shade: false,
+                 iso: '', slice: '', surfaceOpacity: 1}; // surfaces drawn in the volume (iso: values of the field)
 
   // --- small vector helpers -------------------------------------------------------------------
   const add = (a, b) => a.map((x, i) => x + b[i]);
@@ -67,6 +68,12 @@
                opacity: state.opacity.map(([v, a]) => `${round(v)}:${round(a)}`).join(',')};
     if (state.shade)
       b.shade = true;
+    if (state.iso)
+      b.isosurface = `${state.field}:${state.iso}`;
+    if (state.slice)
+      b.slice = state.slice;
+    if ((state.iso || state.slice) && state.surfaceOpacity < 1)
+      b['surface-opacity'] = round(state.surfaceOpacity);
     if (dragged)
       b.quality = 'interactive'; // while a drag goes on: a quarter of the samples, shown at full size
     return b;
@@ -75,6 +82,12 @@
     const keep = (s) => encodeURIComponent(s).replace(/%2C/g, ',').replace(/%3A/g, ':');
     const p = {dataset: b.dataset, field: b.field, step: b.step, size: b.size, eye: b.eye, at: b.at, up: b.up,
                fov: b.fov, colormap: b.colormap, range: b.range, opacity: b.opacity, shade: b.shade ? 1 : 0};
+    if (b.isosurface)
+      p.iso = b.isosurface.slice(b.isosurface.lastIndexOf(':') + 1);
+    if (b.slice)
+      p.slice = b.slice;
+    if (b['surface-opacity'])
+      p['surface-opacity'] = b['surface-opacity'];
     return '#' + Object.entries(p).map(([k, v]) => `${k}=${keep(String(v))}`).join('&');
   }
 
@@ -347,6 +360,9 @@
     ui['range-lo'].value = round(state.range[0]);
     ui['range-hi'].value = round(state.range[1]);
     ui.shade.checked = state.shade;
+    ui.iso.value = state.iso;
+    ui.slice.value = state.slice;
+    ui['surface-opacity'].value = state.surfaceOpacity;
     ui.width.value = state.size[0];
     ui.height.value = state.size[1];
   }
@@ -375,6 +391,10 @@
     const cm = hash.get('colormap');
     state.colormap = colormaps.some((c) => c.name === cm) ? cm : state.colormap || colormaps[0].name;
     state.shade = hash.get('shade') === '1';
+    state.iso = (hash.get('iso') || '').replace(/\s+/g, '');
+    state.slice = hash.get('slice') || '';
+    const so = parseFloat(hash.get('surface-opacity'));
+    state.surfaceOpacity = so > 0 && so <= 1 ? so : 1;
     const field = hash.get('field');
     selectField(info.fields.some((f) => f.name === field) ? field : info.field || info.fields[0].name, hash);
   }
@@ -398,6 +418,12 @@
   onInput(ui['range-lo'], () => { state.range[0] = parseFloat(ui['range-lo'].value) || 0; });
   onInput(ui['range-hi'], () => { state.range[1] = parseFloat(ui['range-hi'].value) || 0; });
   onInput(ui.shade, () => { state.shade = ui.shade.checked; });
+  onInput(ui.iso, () => { state.iso = ui.iso.value.replace(/\s+/g, ''); });
+  onInput(ui.slice, () => { state.slice = ui.slice.value.trim(); });
+  onInput(ui['surface-opacity'], () => {
+    const a = parseFloat(ui['surface-opacity'].value);
+    state.surfaceOpacity = a > 0 && a <= 1 ? a : 1;
+  });
   onInput(ui.width, () => { state.size[0] = clamp(Math.round(+ui.width.value) || 512, 16, 4096); });
   onInput(ui.height, () => { state.size[1] = clamp(Math.round(+ui.height.value) || 512, 16, 4096); });
   ui['camera-reset'].addEventListener('click', () => { if (info) { fitCamera(); changed(); } });
