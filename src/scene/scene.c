@@ -6,6 +6,8 @@
 
 #include <embree3/rtcore.h>
 #include <math.h>
+#include <omp.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -148,7 +150,9 @@ sv_status sv_scene_commit(sv_scene *sc)
     sc->diagonal += sc->nverts ? (hi[k] - lo[k]) * (hi[k] - lo[k]) : 0;
   }
   sc->diagonal = sqrt(sc->diagonal);
-  sc->device = rtcNewDevice(NULL);
+  char config[64]; /* the build's threads: this rank's share of the cores, as OpenMP has it */
+  snprintf(config, sizeof config, "threads=%d", omp_get_max_threads());
+  sc->device = rtcNewDevice(config);
   SV_CHECK(sc->device, SV_ERR_EXTERNAL, "Embree: no device (error %d)", (int)rtcGetDeviceError(NULL));
   sc->scene = rtcNewScene(sc->device);
   if (!sc->scene)

@@ -52,10 +52,11 @@ sv_status view_scene(const view *v, sv_source *src, int step, const char *field,
     return SV_OK;
   sv_scene_style nan_style = {NULL, {0, 0, 0}, 1, 0, {0, 0, 0}};
   nan_color(v, &nan_style);
+  /* every rank takes every surface's collective extraction (a failure of its own, st, only skips
+   * its own work), so the ranks' collectives match until the caller agrees on the result */
   sv_scene *sc = NULL;
-  SV_CALL(sv_scene_create(&sc));
-  sv_status st = SV_OK;
-  for (int i = 0; st == SV_OK && i < v->nsurfaces; ++i) {
+  sv_status st = sv_scene_create(&sc), agreed = SV_OK;
+  for (int i = 0; agreed == SV_OK && i < v->nsurfaces; ++i) {
     sv_surface_spec spec = v->surfaces[i];
     if (spec.kind == SV_SURFACE_ISOSURFACE && !strcmp(spec.field, field))
       spec.component = component; /* the rendered field's component, as its colours are */
@@ -65,9 +66,11 @@ sv_status view_scene(const view *v, sv_source *src, int step, const char *field,
       snprintf(spec.color_by, sizeof spec.color_by, "%s", field);
     const char *colour_field = spec.color_by[0] ? spec.color_by : spec.field;
     sv_surface s;
-    st = sv_source_surface(src, step, &spec, -1, &s);
-    if (st != SV_OK)
-      break;
+    agreed = sv_source_surface(src, step, &spec, -1, &s); /* the same on every rank */
+    if (agreed != SV_OK || st != SV_OK) {
+      sv_surface_free(&s);
+      continue;
+    }
     sv_scene_style style = {tf, {0, 0, 0}, v->surface_opacity, nan_style.has_nan,
                             {nan_style.nan_rgb[0], nan_style.nan_rgb[1], nan_style.nan_rgb[2]}};
     sv_transfer *own = NULL;
@@ -87,6 +90,8 @@ sv_status view_scene(const view *v, sv_source *src, int step, const char *field,
     sv_transfer_destroy(&own);
     sv_surface_free(&s);
   }
+  if (agreed != SV_OK)
+    st = agreed;
   if (st == SV_OK)
     st = sv_scene_commit(sc);
   if (st != SV_OK) {
