@@ -348,6 +348,13 @@ def main():
         check(status == 200 and hs.get('Content-Type') == 'model/gltf-binary' and data == want and
               int(hs.get('X-Supervox-Triangles', 0)) > 0,
               'surface.glb against supervox surface: %d, %d bytes (want %d)' % (status, len(data), len(want)))
+        # the cells kept for the next request: another isovalue (its interval structure built now)
+        # and a third, each the command's bytes
+        for value in ('0.3', '-0.2'):
+            run(sv, 'surface', 'box.vtu', '--isosurface', 'smooth:' + value, '--color-by', 'blob', '-o', 'cli_s.glb')
+            status, _, data = s.request('/api/datasets/box/surface.glb?isosurface=smooth:%s&color-by=blob' % value)
+            with open('cli_s.glb', 'rb') as f:
+                check(status == 200 and data == f.read(), 'surface.glb at %s (cells kept) against the command' % value)
         status, _, data = s.request('/api/datasets/box/surface.glb?slice=plane:0.5,0.5,0.5,0,0,1')
         check(status == 200 and data[:4] == b'glTF', 'a slice as glTF: %d %s' % (status, data[:60]))
         # a step of a series: that step's surface, as the command gives it

@@ -24,6 +24,11 @@ typedef struct serve_dataset {
   sv_frame *frame;
   sv_scene *scene;                     /* the last request's surfaces, and what made them */
   char *scene_key;
+  /* rank 0: the cells surface.glb read last (of glb_step, with their arrays) and what their
+   * surfaces keep (interval structures) */
+  sv_mesh *glb_mesh;
+  int glb_step;
+  sv_surface_cache *glb_cache;
   char *info;                          /* rank 0: GET /api/datasets/{name}'s JSON, made once */
 } serve_dataset;
 

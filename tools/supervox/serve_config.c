@@ -317,6 +317,8 @@ void serve_config_free(serve_config *c)
     sv_frame_destroy(&d->frame);
     sv_scene_destroy(&d->scene);
     free(d->scene_key);
+    sv_mesh_destroy(&d->glb_mesh);
+    sv_surface_cache_destroy(&d->glb_cache);
     sv_source_destroy(&d->source);
     free(d->name);
     free(d->file);

@@ -1,6 +1,7 @@
 /* GET /api/datasets/{name}/surface.glb?isosurface=FIELD:V1,V2 (or slice=SHAPE), color-by,
  * colormap, step: the surface `supervox surface` writes, as glTF bytes, so a web client shows and
- * turns it without a round trip a frame. Rank 0 alone, from the dataset's file (docs/server.md). */
+ * turns it without a round trip a frame. Rank 0 alone, from the dataset's file, whose cells it keeps
+ * for the next request of the same step (and their interval structures: docs/server.md). */
 #include "json_options.h"
 #include "serve.h"
 
@@ -61,38 +62,46 @@ void serve_surface(serve_state *s, char *body, serve_answer *a)
     cJSON_Delete(req);
     return;
   }
-  const char *want[2] = {iso ? field : color_by, color_by};
-  sv_read_options ro;
-  sv_read_options_init(&ro);
-  ro.arrays = want;
-  ro.narrays = iso ? (color_by ? 2 : 1) : (color_by ? 1 : 0);
-  sv_dataset *ds = NULL;
-  sv_mesh *m = NULL;
-  sv_array *f = NULL, *c = NULL;
+  sv_surface_spec spec;
+  sv_surface_spec_init(&spec);
+  spec.kind = iso ? SV_SURFACE_ISOSURFACE : SV_SURFACE_SLICE;
+  snprintf(spec.field, sizeof spec.field, "%s", field);
+  memcpy(spec.values, values, sizeof(double) * (size_t)niso);
+  spec.nvalues = niso;
+  spec.slice = kind;
+  memcpy(spec.shape, shape, sizeof shape);
+  snprintf(spec.color_by, sizeof spec.color_by, "%s", color_by ? color_by : "");
+  const char *want[2];
+  const int nwant = sv_surface_spec_arrays(&spec, want);
   sv_surface surf = {0};
   int code = 500;
   const char *what = "surface";
-  sv_status st = sv_dataset_open(d->file, &ro, &ds);
-  if (st == SV_OK)
-    st = sv_dataset_read(ds, (int)step, &ro, &m);
-  if (st != SV_OK) /* a step that is not there, a field the file lacks (named by the reader), a bad file */
-    code = st == SV_ERR_ARG ? 400 : st == SV_ERR_NOT_FOUND ? 404 : 500,
-    what = st == SV_ERR_ARG ? "step" : st == SV_ERR_NOT_FOUND ? "field" : "file";
-  if (st == SV_OK && iso && (st = sv_mesh_get_array(m, field, -1, &f)) != SV_OK)
-    code = 404, what = "isosurface";
-  if (st == SV_OK && color_by && (st = sv_mesh_get_array(m, color_by, -1, &c)) != SV_OK)
-    code = 404, what = "color-by";
-  if (st == SV_OK && f && f->assoc == SV_CELL_DATA)
-    st = sv_mesh_point_average(m, f, "(point average)", &f);
-  if (st == SV_OK && c && c->assoc == SV_CELL_DATA)
-    st = sv_mesh_point_average(m, c, "(colour point average)", &c);
-  if (st == SV_OK && iso) {
-    st = sv_isosurface(m, f, -1, values, niso, c, &surf);
+  sv_status st = SV_OK;
+  /* the cells read last, when they are of this step and hold these arrays; else read again */
+  int kept = d->glb_mesh && d->glb_step == (int)step;
+  for (int i = 0; kept && i < nwant; ++i)
+    kept = sv_mesh_find_array(d->glb_mesh, want[i], -1) != NULL;
+  if (!kept) {
+    sv_mesh_destroy(&d->glb_mesh);
+    sv_surface_cache_clear(d->glb_cache); /* what was kept of the last cells goes with them */
+    sv_read_options ro;
+    sv_read_options_init(&ro);
+    ro.arrays = want;
+    ro.narrays = nwant;
+    sv_dataset *ds = NULL;
+    st = sv_dataset_open(d->file, &ro, &ds);
     if (st == SV_OK)
-      st = sv_surface_normals(m, f, -1, &surf);
-  } else if (st == SV_OK) {
-    st = sv_slice(m, kind, shape, c, &surf);
+      st = sv_dataset_read(ds, (int)step, &ro, &d->glb_mesh);
+    sv_dataset_destroy(&ds);
+    if (st != SV_OK) /* a step that is not there, a field the file lacks (named by the reader), a bad file */
+      code = st == SV_ERR_ARG ? 400 : st == SV_ERR_NOT_FOUND ? 404 : 500,
+      what = st == SV_ERR_ARG ? "step" : st == SV_ERR_NOT_FOUND ? "field" : "file";
+    d->glb_step = (int)step;
   }
+  if (st == SV_OK && !d->glb_cache)
+    st = sv_surface_cache_create(&d->glb_cache);
+  if (st == SV_OK && (st = sv_surface_extract_cached(d->glb_mesh, &spec, d->glb_cache, &surf)) != SV_OK)
+    code = st == SV_ERR_NOT_FOUND ? 404 : st == SV_ERR_ARG ? 400 : 500, what = iso ? "isosurface" : "slice";
   void *bytes = NULL;
   size_t n = 0;
   if (st == SV_OK && surf.ntris == 0) { /* an empty surface is an answer, not a failure */
@@ -108,8 +117,6 @@ void serve_surface(serve_state *s, char *body, serve_answer *a)
   if (st != SV_OK)
     serve_answer_error(a, code, what, sv_last_error());
   sv_surface_free(&surf);
-  sv_mesh_destroy(&m);
-  sv_dataset_destroy(&ds);
   cJSON_Delete(req);
   (void)s;
 }
