@@ -168,9 +168,12 @@ def main():
                      '-o', 's%d.vtp' % n, '--json', env=env)
             jn = json.loads(rn.stdout) if rn.returncode == 0 else {}
             got = triangle_set('s%d.vtp' % n) if rn.returncode == 0 else set()
+            j1 = json.loads(r1.stdout) if r1.returncode == 0 else {}
             check(r1.returncode == 0 and rn.returncode == 0 and got == one_set and len(got) > 1000 and
-                  jn.get('ranks') == n, 'supervox surface %s at %d ranks: %d triangles, %d of one process\'s %d %s' %
-                  (name, n, len(got), len(got & one_set), len(one_set), rn.stderr[-300:]))
+                  jn.get('ranks') == n and jn.get('cells') == j1.get('cells'),
+                  'supervox surface %s at %d ranks: %d triangles, %d of one process\'s %d, cells %s and %s %s' %
+                  (name, n, len(got), len(got & one_set), len(one_set), jn.get('cells'), j1.get('cells'),
+                   rn.stderr[-300:]))
 
     # a rank without a piece (3 ranks, 2 pieces), supervoxels cut by repartition, the boundary over
     # ranks (the faces between pieces are not the mesh's), image-space refinement, a far eye

@@ -32,7 +32,8 @@ typedef struct sv_surface {
   int64_t *tris;        /* 3 vertex indices a triangle */
   int *tri_iso;         /* a triangle: which isovalue it belongs to */
   /* what was done: cells whose range spans some isovalue (visited), cells skipped for a NaN or
-   * infinite value at a corner, and cells of the mesh */
+   * infinite value at a corner, and cells of the mesh (its own: duplicate ghost cells, another
+   * piece's, not counted) */
   int64_t cells_visited, cells_nonfinite, cells;
 } sv_surface;
 

@@ -7,6 +7,7 @@
 
 #include "core/alloc.h"
 #include "supervox/cell.h"
+#include "surface/surface_impl.h"
 
 #include <math.h>
 #include <stdlib.h>
@@ -274,7 +275,7 @@ sv_status sv_boundary_surface(const sv_mesh *m, const double *planes, int nplane
   }
   out->nverts = nv;
   out->ntris = ntri;
-  out->cells = m->ncells;
+  out->cells = sv_own_cells(m);
   if (2 * left > boundary_cells) /* faces list outward for right-handed cells: turned for the others */
     for (int64_t t = 0; t < ntri; ++t) {
       const int64_t tmp = out->tris[3 * t + 1];

@@ -1074,7 +1074,7 @@ sv_status surface_contour(const sv_mesh *m, const double *f, const double *isova
   out->nverts = nv;
   out->ntris = ntri;
   out->cells_visited = visited;
-  out->cells = m->ncells;
+  out->cells = sv_own_cells(m);
   st = cancel_sheets(out, &x);
   if (st != SV_OK)
     sv_surface_free(out);

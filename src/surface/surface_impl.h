@@ -37,3 +37,14 @@ sv_status surface_marked(const uint8_t *marks, int64_t ncells, int64_t **cells, 
  * order, the same on any thread count; out->cells_visited is n. */
 sv_status surface_contour(const sv_mesh *m, const double *f, const double *isovalues, const double *snap, int niso,
                           const int64_t *cells, int64_t n, const sv_array *color, sv_surface *out);
+
+/* m's own cells: all but the duplicate ghosts (another piece's copies), so the pieces' counts
+ * add up to the whole mesh's. */
+static inline int64_t sv_own_cells(const sv_mesh *m)
+{
+  const uint8_t *g = sv_mesh_cell_ghosts(m);
+  int64_t n = m->ncells;
+  for (int64_t c = 0; g && c < m->ncells; ++c)
+    n -= (g[c] & SV_GHOST_DUPLICATE_CELL) != 0;
+  return n;
+}
