@@ -6,12 +6,10 @@
 #include "supervox/gradient.h"
 #include "supervox/render.h"
 
-#include "test_util.h"
+#include "test_lattice.h"
 
 #include <omp.h>
 #include <string.h>
-
-typedef double (*field_fn)(const double x[3]);
 
 static double constant(const double x[3]) { (void)x; return 0.5; }
 static double height(const double x[3]) { return x[2]; }
@@ -19,42 +17,12 @@ static double top_slab(const double x[3]) { return x[2] > 0.93 ? 1 : 0; }
 static double bump(const double x[3]) { return exp(-8 * ((x[0] - .5) * (x[0] - .5) + (x[1] - .4) * (x[1] - .4) + (x[2] - .6) * (x[2] - .6))); }
 
 /* The volume of layout l sampled from f, with trees. */
-static sv_volume *fill(const sv_layout *l, field_fn f)
-{
-  sv_volume *v = NULL;
-  REQUIRE_OK(sv_volume_create(l, NULL, 0, 0, &v));
-  for (int i = 0; i < v->nblocks; ++i) {
-    sv_block *blk = &v->blocks[i];
-    const sv_supervoxel *s = &l->sv[blk->supervoxel];
-    float lo = INFINITY, hi = -INFINITY;
-    for (int k = 0; k < s->dims[2]; ++k)
-      for (int j = 0; j < s->dims[1]; ++j)
-        for (int q = 0; q < s->dims[0]; ++q) {
-          double x[3];
-          sv_supervoxel_sample(s, q, j, k, x);
-          const float val = (float)f(x);
-          blk->values[q + s->dims[0] * (j + s->dims[1] * k)] = val;
-          lo = fminf(lo, val);
-          hi = fmaxf(hi, val);
-        }
-    blk->active = (int64_t)s->dims[0] * s->dims[1] * s->dims[2];
-    blk->vmin = lo;
-    blk->vmax = hi;
-  }
-  sv_volume_finish(v);
-  REQUIRE_OK(sv_volume_build_trees(v, 4, 0.0f));
-  return v;
-}
+static sv_volume *fill(const sv_layout *l, field_fn f) { return fill_some(l, f, NULL, 0); }
 
 /* A volume over [0,1]^3 sampled from f, with trees. */
 static sv_volume *volume_of(int counts, int res, field_fn f, sv_layout **lp)
 {
-  const double b[6] = {0, 1, 0, 1, 0, 1};
-  sv_layout_options o;
-  sv_layout_options_init(&o);
-  o.counts[0] = o.counts[1] = o.counts[2] = counts;
-  o.resolution[0] = o.resolution[1] = o.resolution[2] = res;
-  REQUIRE_OK(sv_layout_create(b, &o, lp));
+  *lp = unit_layout(counts, res);
   return fill(*lp, f);
 }
 

@@ -8,55 +8,15 @@
 #include "supervox/render.h"
 #include "supervox/scene.h"
 
+#include "test_lattice.h"
 #include "test_mpi_util.h"
 
 #include <string.h>
 
-typedef double (*field_fn)(const double x[3]);
 static double constant(const double x[3]) { (void)x; return 0.5; }
 static double bump(const double x[3])
 {
   return exp(-8 * ((x[0] - .5) * (x[0] - .5) + (x[1] - .4) * (x[1] - .4) + (x[2] - .6) * (x[2] - .6)));
-}
-
-/* The blocks of l this rank owns (which: supervoxel ids, n of them; NULL: all) sampled from f. */
-static sv_volume *fill(const sv_layout *l, field_fn f, const int *which, int n)
-{
-  sv_volume *v = NULL;
-  REQUIRE_OK(sv_volume_create(l, which, n, 0, &v));
-  for (int i = 0; i < v->nblocks; ++i) {
-    sv_block *blk = &v->blocks[i];
-    const sv_supervoxel *s = &l->sv[blk->supervoxel];
-    float lo = INFINITY, hi = -INFINITY;
-    for (int k = 0; k < s->dims[2]; ++k)
-      for (int j = 0; j < s->dims[1]; ++j)
-        for (int q = 0; q < s->dims[0]; ++q) {
-          double x[3];
-          sv_supervoxel_sample(s, q, j, k, x);
-          const float val = (float)f(x);
-          blk->values[q + s->dims[0] * (j + s->dims[1] * k)] = val;
-          lo = fminf(lo, val);
-          hi = fmaxf(hi, val);
-        }
-    blk->active = (int64_t)s->dims[0] * s->dims[1] * s->dims[2];
-    blk->vmin = lo;
-    blk->vmax = hi;
-  }
-  sv_volume_finish(v);
-  REQUIRE_OK(sv_volume_build_trees(v, 4, 0.0f));
-  return v;
-}
-
-static sv_layout *unit_layout(int counts, int res)
-{
-  const double b[6] = {0, 1, 0, 1, 0, 1};
-  sv_layout_options o;
-  sv_layout_options_init(&o);
-  o.counts[0] = o.counts[1] = o.counts[2] = counts;
-  o.resolution[0] = o.resolution[1] = o.resolution[2] = res;
-  sv_layout *l = NULL;
-  REQUIRE_OK(sv_layout_create(b, &o, &l));
-  return l;
 }
 
 /* A quadrilateral [x0, x1] x [y0, y1] at height z + slope x, as two triangles. */
@@ -112,7 +72,7 @@ static float *frame(const sv_layout *l, field_fn f, const sv_transfer *tf, const
   for (int i = 0; i < l->n; ++i)
     if (!distributed || i % size == rank)
       mine[n++] = i;
-  sv_volume *v = fill(l, f, mine, n);
+  sv_volume *v = fill_some(l, f, mine, n);
   float *img = calloc(4 * (size_t)c->width * c->height, sizeof(float));
   if (distributed)
     REQUIRE_OK(sv_par_render(MPI_COMM_WORLD, v, tf, c, o, SV_PAR_DIRECT_SEND, 0, img, NULL, NULL));
