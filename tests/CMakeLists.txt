@@ -36,6 +36,7 @@ sv_test(test_annotate)
 sv_test(test_camera_path)
 sv_test(test_exodus)
 sv_test(test_surface)
+sv_test(test_slice)
 target_compile_definitions(test_image PRIVATE SV_TEST_MODULE_BUILD_DIR="${SV_MODULE_BUILD_DIR}")
 
 # MPI tests: the same program at several rank counts (oversubscribed beyond the 2 cores).

@@ -68,8 +68,16 @@ SV_API sv_status sv_surface_normals(const sv_mesh *m, const sv_array *field, int
  * 0), or those the gradient left zero (1); a vertex of slivers alone gets (0, 0, 1). */
 SV_API sv_status sv_surface_face_normals(sv_surface *s, int only_missing);
 
-/* A cross-section of the mesh: the zero set of an implicit function of the position, coloured by
- * color (a point array, or NULL), with normals (the shape's own, exactly). */
+/* A cross-section of the mesh: the zero set of a function of the position (a plane's signed
+ * distance, a sphere's or cylinder's distance less its radius), cut straight through each cell
+ * whose corners span it: the points where its edges cross (by linear interpolation along the
+ * edge; keyed by the edge, or by a point within 1e-12 of the points' scale of the slice) joined
+ * face by face into the cell's polygon (a quadrilateral crossed four times paired by the sign at
+ * its centre), fanned from its vertex of smallest global ids. Crack-free across cells of any
+ * types (a face's crossings are its own), planar faces cut exactly; triangles face along the
+ * function's gradient (a mesh of left-handed cells too); coloured by color (a point array, or
+ * NULL), with normals (the shape's own, exactly). Hidden and duplicate ghost cells emit nothing.
+ * Not collective; the same surface, vertex for vertex, on any thread count. */
 typedef enum sv_slice_kind {
   SV_SLICE_PLANE,    /* p: origin x, y, z, normal x, y, z */
   SV_SLICE_SPHERE,   /* p: centre x, y, z, radius (a depth d below a sphere of radius R: radius R - d) */
@@ -83,6 +91,18 @@ SV_API sv_status sv_isovalues_parse(const char *text, char *name, size_t cap, do
 SV_API sv_status sv_slice_parse(const char *text, sv_slice_kind *kind, double p[7]);
 SV_API sv_status sv_slice(const sv_mesh *m, sv_slice_kind kind, const double p[7], const sv_array *color,
                           sv_surface *out);
+
+/* A uniform grid of bins over the cells, for slices: each visible, non-ghost cell in the bin of
+ * its box's centre (about 64 cells a bin), each bin the box of its cells, so a slice looks only
+ * at the cells of the bins it passes through (any shape, any position). Built once per mesh
+ * (O(cells)); kept for the next slices of the same cells. */
+typedef struct sv_cell_bins sv_cell_bins;
+SV_API sv_status sv_cell_bins_build(const sv_mesh *m, sv_cell_bins **out);
+SV_API void sv_cell_bins_destroy(sv_cell_bins **b);
+SV_API size_t sv_cell_bins_bytes(const sv_cell_bins *b);
+/* sv_slice through bins (built from this mesh; NULL: sv_slice): the same surface. */
+SV_API sv_status sv_slice_indexed(const sv_mesh *m, const sv_cell_bins *bins, sv_slice_kind kind, const double p[7],
+                                  const sv_array *color, sv_surface *out);
 
 /* The mesh's boundary surface: the faces only one (visible, non-ghost) cell has, quadrilaterals
  * split as isosurfaces split them, clipped to the side n.(x - o) <= 0 of each of nplanes planes
@@ -130,8 +150,8 @@ SV_API int sv_surface_spec_arrays(const sv_surface_spec *spec, const char **name
 SV_API sv_status sv_surface_extract(const sv_mesh *m, const sv_surface_spec *spec, sv_surface *out);
 
 /* Structures kept for the next surfaces of one mesh: the interval structure of each contoured
- * field (built the second time an isosurface of it is asked for; up to 8 fields). Clear it
- * when the mesh changes. */
+ * field (built the second time an isosurface of it is asked for; up to 8 fields) and the cell
+ * bins (built at the second slice). Clear it when the mesh changes. */
 typedef struct sv_surface_cache sv_surface_cache;
 SV_API sv_status sv_surface_cache_create(sv_surface_cache **out);
 SV_API void sv_surface_cache_clear(sv_surface_cache *c);

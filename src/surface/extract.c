@@ -59,6 +59,8 @@ struct sv_surface_cache {
     sv_intervals *iv;
   } fields[CACHE_FIELDS];
   int nfields;
+  sv_cell_bins *bins;
+  int slices;
 };
 
 sv_status sv_surface_cache_create(sv_surface_cache **out)
@@ -74,6 +76,7 @@ void sv_surface_cache_clear(sv_surface_cache *c)
     return;
   for (int i = 0; i < c->nfields; ++i)
     sv_intervals_destroy(&c->fields[i].iv);
+  sv_cell_bins_destroy(&c->bins);
   memset(c, 0, sizeof *c);
 }
 
@@ -126,8 +129,11 @@ static sv_status extract_cached(const sv_mesh *m, sv_mesh *tmp, const sv_surface
     SV_CALL(sv_isosurface_indexed(m, f, spec->component, iv, spec->values, spec->nvalues, c, out));
     return spec->no_normals ? SV_OK : sv_surface_normals(m, f, spec->component, out);
   }
-  if (spec->kind == SV_SURFACE_SLICE)
-    return sv_slice(m, spec->slice, spec->shape, c, out);
+  if (spec->kind == SV_SURFACE_SLICE) {
+    if (cache && !cache->bins && cache->slices++ >= 1) /* the second slice of these cells */
+      SV_CALL(sv_cell_bins_build(m, &cache->bins));
+    return sv_slice_indexed(m, cache ? cache->bins : NULL, spec->slice, spec->shape, c, out);
+  }
   return sv_boundary_surface(m, spec->planes, spec->nplanes, c, out);
 }
 

@@ -13,14 +13,9 @@
 #include <stdlib.h>
 #include <string.h>
 
-/* A surface vertex before it has an index: on the segment between nodes a < b (point ids, or
- * npoints + c for cell c's centre) at isovalue iso; a == b when it is that node itself. */
-typedef struct vkey {
-  int64_t a, b;
-  int32_t iso, pad;
-} vkey;
-
-static int key_eq(const vkey *p, const vkey *q) { return p->a == q->a && p->b == q->b && p->iso == q->iso; }
+/* Below this many items a loop runs on one thread: waking the others costs more than they save
+ * (the same results either way). */
+enum { SMALL_WORK = 131072 };
 
 typedef struct ctx {
   const sv_mesh *m;
@@ -319,12 +314,12 @@ static int tri_cmp(const void *x, const void *y)
 /* A sheet of nodes at the isovalue with lower values on both sides comes from the cells on
  * either side, once each way round: no boundary there, so both go; a triangle given twice the
  * same way round stays once. Then the vertices no triangle uses go, the rest keep their order. */
-static sv_status cancel_sheets(sv_surface *s, const ctx *x)
+sv_status surface_cancel_sheets(sv_surface *s)
 {
-  (void)x;
   /* only a triangle whose corners are all nodes can come twice (one with a vertex inside an edge
    * belongs to the one tetrahedron holding its three edges): none, nothing to do */
   int64_t at_nodes = 0;
+#pragma omp parallel for schedule(static) reduction(+ : at_nodes) if (s->ntris >= SMALL_WORK)
   for (int64_t t = 0; t < s->ntris; ++t) {
     const int64_t *v = &s->tris[3 * t];
     at_nodes += s->edge[2 * v[0]] == s->edge[2 * v[0] + 1] && s->edge[2 * v[1]] == s->edge[2 * v[1] + 1] &&
@@ -395,6 +390,8 @@ static sv_status cancel_sheets(sv_surface *s, const ctx *x)
         s->value[nv] = s->value[v];
         s->edge[2 * nv] = s->edge[2 * v], s->edge[2 * nv + 1] = s->edge[2 * v + 1];
         s->weight[nv] = s->weight[v];
+        if (s->normal)
+          memmove(&s->normal[3 * nv], &s->normal[3 * v], 3 * sizeof *s->normal);
         if (s->color)
           s->color[nv] = s->color[v];
         ++nv;
@@ -407,6 +404,18 @@ static sv_status cancel_sheets(sv_surface *s, const ctx *x)
   free(drop);
   free(remap);
   return SV_OK;
+}
+
+sv_status surface_alloc_vertices(sv_surface *out, int64_t nv, int color, int normals)
+{
+  SV_CALL(SV_ALLOC(out->xyz, 3 * (size_t)nv + 1, "vertex positions"));
+  if (normals)
+    SV_CALL(SV_ALLOC(out->normal, 3 * (size_t)nv + 1, "vertex normals"));
+  SV_CALL(SV_ALLOC(out->value, (size_t)nv + 1, "vertex values"));
+  if (color)
+    SV_CALL(SV_ALLOC(out->color, (size_t)nv + 1, "vertex colours"));
+  SV_CALL(SV_ALLOC(out->edge, 2 * (size_t)nv + 1, "vertex edges"));
+  return SV_ALLOC(out->weight, (size_t)nv + 1, "vertex weights");
 }
 
 void sv_surface_free(sv_surface *s)
@@ -423,7 +432,7 @@ void sv_surface_free(sv_surface *s)
 }
 
 /* Component comp of a's tuple i, or its magnitude (comp < 0 or a has one component: its value). */
-static double scalar_of(const sv_array *a, int64_t i, int comp)
+double surface_scalar(const sv_array *a, int64_t i, int comp)
 {
   if (a->ncomp == 1)
     return sv_array_get(a, i, 0);
@@ -446,7 +455,7 @@ static sv_status field_values(const sv_mesh *m, const sv_array *field, int comp,
   SV_CALL(SV_ALLOC(*owned, (size_t)(m->npoints ? m->npoints : 1), "field values"));
 #pragma omp parallel for schedule(static)
   for (int64_t p = 0; p < m->npoints; ++p)
-    (*owned)[p] = scalar_of(field, p, comp);
+    (*owned)[p] = surface_scalar(field, p, comp);
   *f = *owned;
   return SV_OK;
 }
@@ -684,39 +693,25 @@ typedef struct tri_buffer {
   int *iso;
   int64_t n, cap;
   vkey *shared, *inner;
+  recent_key *recent; /* the shared keys met last */
   int64_t ns, scap, ni, icap;
   int64_t left, sampled;
   int failed;
 } tri_buffer;
 
-static int grow(void **p, int64_t *cap, int64_t need, size_t per)
-{
-  if (need <= *cap)
-    return 1;
-  int64_t c = *cap ? 2 * *cap : 4096;
-  while (c < need)
-    c *= 2;
-  void *q = realloc(*p, per * (size_t)c);
-  if (!q)
-    return 0;
-  *p = q;
-  *cap = c;
-  return 1;
-}
-
 /* Room for more triangles and as many new vertices of each kind. */
 static int buffer_room(tri_buffer *b, int64_t more)
 {
   int64_t c = b->cap;
-  int ok = grow((void **)&b->corner, &c, b->n + more, 3 * sizeof(int64_t));
+  int ok = surface_grow((void **)&b->corner, &c, b->n + more, 3 * sizeof(int64_t));
   if (ok) {
     c = b->cap;
-    ok = grow((void **)&b->iso, &c, b->n + more, sizeof(int));
+    ok = surface_grow((void **)&b->iso, &c, b->n + more, sizeof(int));
     if (ok)
       b->cap = c;
   }
-  return ok && grow((void **)&b->shared, &b->scap, b->ns + 3 * more, sizeof(vkey)) &&
-         grow((void **)&b->inner, &b->icap, b->ni + 3 * more, sizeof(vkey));
+  return ok && surface_grow((void **)&b->shared, &b->scap, b->ns + 3 * more, sizeof(vkey)) &&
+         surface_grow((void **)&b->inner, &b->icap, b->ni + 3 * more, sizeof(vkey));
 }
 
 /* A cell's triangles (keys, iso) into b: each key once in the cell, inner or shared. */
@@ -727,6 +722,11 @@ static void buffer_cell(tri_buffer *b, const vkey *keys, const int *iso, int64_t
     for (int j = 0; j < 3; ++j) {
       const vkey *k = &keys[3 * t + j];
       const int inner = k->a >= npoints || k->b >= npoints; /* on an edge to the centre, or the centre */
+      recent_key *r = inner ? NULL : &b->recent[recent_slot(k)];
+      if (r && r->index >= 0 && key_eq(&r->key, k)) { /* met in this cell or one just before */
+        b->corner[3 * (b->n + t) + j] = r->index;
+        continue;
+      }
       vkey *list = inner ? b->inner : b->shared;
       const int64_t from = inner ? i0 : s0, to = inner ? b->ni : b->ns;
       int64_t at = to - 1; /* this cell's keys of this kind at this isovalue, newest first */
@@ -743,13 +743,15 @@ static void buffer_cell(tri_buffer *b, const vkey *keys, const int *iso, int64_t
           ++b->ns;
       }
       b->corner[3 * (b->n + t) + j] = inner ? -1 - at : at;
+      if (r)
+        r->key = *k, r->index = at;
     }
     b->iso[b->n + t] = iso[t];
   }
   b->n += n;
 }
 
-/* Open addressing over the keys: each distinct key's vertex, numbered as first met. */
+/* A key's hash, for the open addressing that numbers the vertices. */
 static inline uint64_t key_hash(const vkey *k)
 {
   uint64_t h = (uint64_t)k->a * 0x9E3779B97F4A7C15ull ^ ((uint64_t)k->b + 0x632BE59BD9B4E019ull) * 0xC2B2AE3D27D4EB4Full;
@@ -759,11 +761,11 @@ static inline uint64_t key_hash(const vkey *k)
   return h ^ (h >> 32);
 }
 
-/* The vertices: keys[0..nk) numbered into tris, their keys into *uniq. The keys are split by
- * their hash into a fixed number of parts, each numbered by first appearance (a table of its
- * own, a thread a part), the parts one after another: the same numbers on any thread count. */
+/* The keys are split by their hash into a fixed number of parts, each numbered by first
+ * appearance (a table of its own, a thread a part), the parts one after another: the same
+ * numbers on any thread count. */
 enum { VERTEX_PARTS = 256 };
-static sv_status number_vertices(const vkey *keys, int64_t nk, int64_t *tris, vkey **uniq, int64_t *nv)
+sv_status surface_number_vertices(const vkey *keys, int64_t nk, int64_t *tris, vkey **uniq, int64_t *nv)
 {
   *uniq = NULL;
   *nv = 0;
@@ -781,7 +783,7 @@ static sv_status number_vertices(const vkey *keys, int64_t nk, int64_t *tris, vk
   int failed = 0;
   int used = 1;
   if (st == SV_OK) {
-#pragma omp parallel reduction(| : failed)
+#pragma omp parallel reduction(| : failed) if (nk >= SMALL_WORK)
     {
       const int t = omp_get_thread_num(), nt = omp_get_num_threads();
       const int64_t i0 = nk * t / nt, i1 = nk * (t + 1) / nt;
@@ -860,13 +862,13 @@ static sv_status number_vertices(const vkey *keys, int64_t nk, int64_t *tris, vk
   }
   if (st == SV_OK) {
     const int64_t *last = start + (size_t)(used - 1) * VERTEX_PARTS; /* each part's end among the keys */
-#pragma omp parallel for schedule(dynamic, 4)
+#pragma omp parallel for schedule(dynamic, 4) if (nk >= SMALL_WORK)
     for (int q = 0; q < VERTEX_PARTS; ++q) {
       const int64_t b0 = q ? last[q - 1] : 0;
       for (int64_t j = 0; j < ustart[q + 1] - ustart[q]; ++j)
         u[ustart[q] + j] = keys[order[b0 + j]];
     }
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) if (nk >= SMALL_WORK)
     for (int64_t i = 0; i < nk; ++i)
       tris[i] += ustart[part[i]];
   }
@@ -936,11 +938,14 @@ sv_status surface_contour(const sv_mesh *m, const double *f, const double *isova
 #pragma omp parallel num_threads(nt_used)
   {
     const int t = omp_get_thread_num(), T = omp_get_num_threads();
-    tri_buffer *b = &buf[t];
+    tri_buffer local = buf[t], *b = &local; /* the threads' buffers share cache lines: work on a copy */
     const int64_t i0 = visited * t / T, i1 = visited * (t + 1) / T;
     vkey *scratch = malloc(sizeof *scratch * 3 * (size_t)most);
     int *scratch_iso = malloc(sizeof *scratch_iso * (size_t)most);
-    b->failed = !scratch || !scratch_iso;
+    b->recent = malloc(sizeof *b->recent * SV_RECENT_KEYS);
+    b->failed = !scratch || !scratch_iso || !b->recent;
+    for (int k = 0; b->recent && k < SV_RECENT_KEYS; ++k)
+      b->recent[k].index = -1;
     for (int64_t i = i0; i < i1 && !b->failed; ++i) {
       const int64_t c = cells[i];
       if (!buffer_room(b, most)) {
@@ -961,6 +966,9 @@ sv_status surface_contour(const sv_mesh *m, const double *f, const double *isova
     }
     free(scratch);
     free(scratch_iso);
+    free(b->recent);
+    b->recent = NULL;
+    buf[t] = local;
   }
   int64_t ntri = 0, left = 0, sampled = 0;
   int failed = 0;
@@ -992,7 +1000,7 @@ sv_status surface_contour(const sv_mesh *m, const double *f, const double *isova
       memcpy(shared + at, buf[t].shared, sizeof *shared * (size_t)buf[t].ns);
   /* the shared vertices numbered over all cells, the inner ones after them in cell order */
   if (st == SV_OK)
-    st = number_vertices(shared, ns, shared_vertex, &uniq, &nvs);
+    st = surface_number_vertices(shared, ns, shared_vertex, &uniq, &nvs);
   const int64_t nv = nvs + ni;
   if (st == SV_OK) {
     vkey *all = realloc(uniq, sizeof *all * (size_t)(nv + 1));
@@ -1030,15 +1038,7 @@ sv_status surface_contour(const sv_mesh *m, const double *f, const double *isova
   free(shared);
   free(shared_vertex);
   if (st == SV_OK)
-    st = SV_ALLOC(out->xyz, 3 * (size_t)nv + 1, "vertex positions");
-  if (st == SV_OK)
-    st = SV_ALLOC(out->value, (size_t)nv + 1, "vertex values");
-  if (st == SV_OK && color)
-    st = SV_ALLOC(out->color, (size_t)nv + 1, "vertex colours");
-  if (st == SV_OK)
-    st = SV_ALLOC(out->edge, 2 * (size_t)nv + 1, "vertex edges");
-  if (st == SV_OK)
-    st = SV_ALLOC(out->weight, (size_t)nv + 1, "vertex weights");
+    st = surface_alloc_vertices(out, nv, color != NULL, 0);
   if (st == SV_OK) {
 #pragma omp parallel for schedule(static)
     for (int64_t i = 0; i < nv; ++i) {
@@ -1053,12 +1053,12 @@ sv_status surface_contour(const sv_mesh *m, const double *f, const double *isova
           const int64_t id = e ? uniq[i].b : uniq[i].a;
           double cv = 0;
           if (id < m->npoints) {
-            cv = scalar_of(color, id, -1);
+            cv = surface_scalar(color, id, -1);
           } else {
             const int64_t c = id - m->npoints, *v = &m->cell_conn[m->cell_offsets[c]];
             const int n = (int)(m->cell_offsets[c + 1] - m->cell_offsets[c]);
             for (int k = 0; k < n; ++k)
-              cv += scalar_of(color, v[k], -1) / n;
+              cv += surface_scalar(color, v[k], -1) / n;
           }
           *(e ? &cb : &ca) = cv;
         }
@@ -1075,7 +1075,7 @@ sv_status surface_contour(const sv_mesh *m, const double *f, const double *isova
   out->ntris = ntri;
   out->cells_visited = visited;
   out->cells = sv_own_cells(m);
-  st = cancel_sheets(out, &x);
+  st = surface_cancel_sheets(out);
   if (st != SV_OK)
     sv_surface_free(out);
   return st;

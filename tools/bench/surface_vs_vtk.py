@@ -4,10 +4,12 @@
   isosurface, one value and three, and a plane slice, of the generator's box (field smooth):
     supervox: tools/bench/bench_surface on the mesh read once, median of --repeat calls (normals
               off: VTK's filters compute none for unstructured grids): every cell looked at, and
-              through the interval structure (its build time once); and `supervox surface --json`'s
-              extraction time in a fresh process (the first call pays for fresh memory);
+              through the interval structure (isosurfaces) or the cell bins (the slice), their build
+              time once; and `supervox surface --json`'s extraction time in a fresh process (the
+              first call pays for fresh memory);
     VTK:      vtkContourFilter (1 and 3 values) and vtkCutter (a plane), on the grid read once,
-              median of --repeat Update() calls on fresh filters.
+              median and fastest of --repeat Update() calls on fresh filters (VTK's times here
+              spread 1-5x between calls: both are given, and the ratios against both).
   The error of each against the other: the relative difference of their areas (vtkMassProperties).
   Isovalues avoid values the lattice's points take exactly (smooth is 0 on planes of points), where
   the two treat a sheet of points at the isovalue differently.
@@ -65,7 +67,7 @@ def theirs(grid, make, repeat):
         f.Update()
         times.append(time.perf_counter() - t)
         poly = f.GetOutput()
-    return statistics.median(times), poly.GetNumberOfCells(), poly_area(poly)
+    return statistics.median(times), min(times), poly.GetNumberOfCells(), poly_area(poly)
 
 
 def main():
@@ -105,22 +107,22 @@ def main():
     print('%d cells (%s), median of %d, side by side in one run' % (grid.GetNumberOfCells(), os.path.basename(mesh),
                                                                    a.repeat))
     print()
-    print('| case | supervox, every cell | supervox, interval structure (its build) | command, fresh process '
-          '| triangles | VTK | triangles | VTK / supervox (every cell, structure) | area difference |')
+    print('| case | supervox, every cell | supervox, interval structure or cell bins (its build) | command, fresh process '
+          '| triangles | VTK median (fastest) | triangles | VTK / supervox (every cell, structure) | area difference |')
     print('|---|---|---|---|---|---|---|---|---|')
     for name, args, make, isos in cases:
         t_cmd, n_ours, a_ours = ours(mesh, args, os.path.join(work, 's.vtp'), a.repeat)
         w = warm(mesh, isos or [0.5], a.repeat)
-        t_vtk, n_vtk, a_vtk = theirs(grid, make, a.repeat)
+        t_vtk, t_best, n_vtk, a_vtk = theirs(grid, make, a.repeat)
         if isos:
             t_scan, t_idx = w['scan_seconds'], w['indexed_seconds']
             idx = '%.4f s (%.3f s)' % (t_idx, w['intervals_build_seconds'])
-            ratio = '%.1f, %.1f' % (t_vtk / t_scan, t_vtk / t_idx)
         else:
-            t_scan = w['slice_seconds']
-            idx, ratio = '-', '%.1f' % (t_vtk / t_scan)
-        print('| %s | %.4f s | %s | %.3f s | %d | %.4f s | %d | %s | %.2g%% |' % (
-            name, t_scan, idx, t_cmd, n_ours, t_vtk, n_vtk, ratio, 100 * abs(a_ours / a_vtk - 1)))
+            t_scan, t_idx = w['slice_seconds'], w['slice_bins_seconds']
+            idx = '%.4f s (%.3f s)' % (t_idx, w['bins_build_seconds'])
+        ratio = '%.1f, %.1f (fastest: %.1f, %.1f)' % (t_vtk / t_scan, t_vtk / t_idx, t_best / t_scan, t_best / t_idx)
+        print('| %s | %.4f s | %s | %.3f s | %d | %.4f s (%.4f s) | %d | %s | %.2g%% |' % (
+            name, t_scan, idx, t_cmd, n_ours, t_vtk, t_best, n_vtk, ratio, 100 * abs(a_ours / a_vtk - 1)))
 
 
 if __name__ == '__main__':
