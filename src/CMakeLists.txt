@@ -32,9 +32,9 @@ set(SV_RENDER_SOURCES render/camera.c render/camera_path.c render/transfer.c ren
     composite/composite.c)
 set(SV_PIPELINE_SOURCES pipeline/choices.c pipeline/cache.c pipeline/source_get.c pipeline/source.c pipeline/source_surface.c pipeline/frame.c)
 set(SV_IMAGE_SOURCES image/image.c image/png.c image/movie.c annotate/annotate.c)
-set(SV_SURFACE_SOURCES surface/isosurface.c surface/normals.c surface/slice.c surface/slice_polygons.c surface/cell_bins.c surface/boundary.c surface/point_average.c surface/surface_write.c surface/surface_glb.c surface/extract.c
+set(SV_SURFACE_SOURCES surface/isosurface.c surface/normals.c surface/slice.c surface/slice_polygons.c surface/cell_bins.c surface/boundary.c surface/point_average.c surface/surface_write.c surface/surface_glb.c surface/extract.c surface/intervals_io.c
     scene/scene.c)
-set(SV_STORE_SOURCES store/hash.c store/fingerprint.c store/store.c store/cleanup.c store/entry_write.c store/entry_read.c store/block_codec.c)
+set(SV_STORE_SOURCES store/hash.c store/fingerprint.c store/store.c store/index.c store/cleanup.c store/entry_write.c store/entry_read.c store/block_codec.c)
 
 # ParaView's presets (render/paraview_presets.json) built into the library as data.
 set(SV_PRESETS_C ${CMAKE_CURRENT_BINARY_DIR}/paraview_presets_data.c)

@@ -37,6 +37,7 @@ sv_test(test_camera_path)
 sv_test(test_exodus)
 sv_test(test_surface)
 sv_test(test_slice)
+sv_test(test_surface_store)
 target_compile_definitions(test_image PRIVATE SV_TEST_MODULE_BUILD_DIR="${SV_MODULE_BUILD_DIR}")
 
 # MPI tests: the same program at several rank counts (oversubscribed beyond the 2 cores).

@@ -355,6 +355,13 @@ def main():
             status, _, data = s.request('/api/datasets/box/surface.glb?isosurface=smooth:%s&color-by=blob' % value)
             with open('cli_s.glb', 'rb') as f:
                 check(status == 200 and data == f.read(), 'surface.glb at %s (cells kept) against the command' % value)
+        # the interval structure built at the second isovalue is in the store for later runs: listed
+        # as a surface index and verified
+        r = run(sv, 'store', 'ls', '--store', 'store', '--json')
+        kinds = [e.get('kind') for e in json.loads(r.stdout)] if r.returncode == 0 else []
+        v = run(sv, 'store', 'verify', '--store', 'store')
+        check(kinds.count('surface index') == 1 and v.returncode == 0 and '1 surface indexes checked, 0 damaged' in v.stdout,
+              'the server\'s interval structure in the store: %s; %s' % (kinds, v.stdout[-200:]))
         status, _, data = s.request('/api/datasets/box/surface.glb?slice=plane:0.5,0.5,0.5,0,0,1')
         check(status == 200 and data[:4] == b'glTF', 'a slice as glTF: %d %s' % (status, data[:60]))
         # a step of a series: that step's surface, as the command gives it

@@ -89,6 +89,9 @@ typedef struct sv_volume_params {
   int half;               /* stored as 16-bit floats: other voxels, another key */
 } sv_volume_params;
 SV_API void sv_volume_key(const sv_volume_params *p, sv_key *out);
+/* What a surface index (kind "intervals": of a field's component; "bins": of the mesh alone, field
+ * NULL) is keyed by. */
+SV_API void sv_surface_index_key(const char *kind, const sv_key *mesh, const sv_key *field, int comp, sv_key *out);
 
 /* ---- the store ---- */
 
@@ -187,19 +190,38 @@ SV_API sv_status sv_store_discard_broken(sv_store *s, const sv_key *key);
 /* Removes an entry (atomically: readers holding files open keep reading them). */
 SV_API sv_status sv_store_remove(sv_store *s, const sv_key *key);
 
+typedef enum sv_store_kind {
+  SV_STORE_VOLUME, /* a volume entry: entries/HEX */
+  SV_STORE_INDEX   /* a surface index: indexes/HEX.svx */
+} sv_store_kind;
 typedef struct sv_store_item {
   sv_key key;
   int64_t bytes;       /* on disk */
   double last_used;    /* seconds since the epoch */
   int no_index;        /* debris under the key's name: no index (a broken write), or a plain file */
+  sv_store_kind kind;
 } sv_store_item;
 /* Every entry, least recently used first, debris under an entry's name included (no_index).
  * *items is malloc'ed. */
 SV_API sv_status sv_store_list(sv_store *s, sv_store_item **items, int *n);
 /* Removes debris (what is in entries/ but is no entry, see sv_store_item.no_index), leftovers of
- * writers that are gone, then least recently used entries until the rest take at most
- * max_bytes. Reports what went (entries and debris). */
+ * writers that are gone, then least recently used entries and surface indexes until the rest
+ * take at most max_bytes. Reports what went (entries, indexes and debris). */
 SV_API sv_status sv_store_gc(sv_store *s, int64_t max_bytes, int *removed, int64_t *freed);
+
+/* Surface indexes (an isosurface's interval structure over the cells, a slice's cell bins): bytes
+ * another module encodes, keyed by what they were built from (content hashes, so a changed mesh
+ * or field is another key), kept in indexes/ beside the entries: written atomically (then the
+ * least recently used go, as after an entry), listed, verified and evicted with them. */
+SV_API sv_status sv_store_index_put(sv_store *s, const sv_key *key, const void *bytes, size_t n);
+/* The bytes (malloc'ed) of index key, now the last to be evicted; SV_ERR_NOT_FOUND when there is
+ * none, or a damaged one (its frame, size or checksum: removed, with a warning). */
+SV_API sv_status sv_store_index_get(sv_store *s, const sv_key *key, void **bytes, size_t *n);
+/* SV_ERR_CORRUPT (naming the file and what is wrong) for a damaged index; removes nothing. */
+SV_API sv_status sv_store_index_verify(sv_store *s, const sv_key *key);
+SV_API sv_status sv_store_index_remove(sv_store *s, const sv_key *key);
+/* Every surface index (kind SV_STORE_INDEX), in no order; *items is malloc'ed. */
+SV_API sv_status sv_store_index_list(sv_store *s, sv_store_item **items, int *n);
 
 #ifdef __cplusplus
 }

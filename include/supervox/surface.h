@@ -56,6 +56,11 @@ typedef struct sv_intervals sv_intervals;
 SV_API sv_status sv_intervals_build(const sv_mesh *m, const sv_array *field, int comp, sv_intervals **out);
 SV_API void sv_intervals_destroy(sv_intervals **iv);
 SV_API size_t sv_intervals_bytes(const sv_intervals *iv);
+/* iv as bytes (malloc'ed), and back for mesh m and component comp: SV_ERR_CORRUPT saying what is
+ * wrong when the bytes are not one, or one of another mesh (its cell and point counts), another
+ * component, out of order, or with a cell that is no cell of m's (the volume store keeps them). */
+SV_API sv_status sv_intervals_encode(const sv_intervals *iv, void **bytes, size_t *size);
+SV_API sv_status sv_intervals_decode(const sv_mesh *m, int comp, const void *bytes, size_t size, sv_intervals **out);
 /* sv_isosurface through iv (built from this mesh and field; NULL: sv_isosurface): the same surface. */
 SV_API sv_status sv_isosurface_indexed(const sv_mesh *m, const sv_array *field, int comp, const sv_intervals *iv,
                                        const double *isovalues, int niso, const sv_array *color, sv_surface *out);
@@ -156,6 +161,15 @@ typedef struct sv_surface_cache sv_surface_cache;
 SV_API sv_status sv_surface_cache_create(sv_surface_cache **out);
 SV_API void sv_surface_cache_clear(sv_surface_cache *c);
 SV_API void sv_surface_cache_destroy(sv_surface_cache **c);
+/* Keep c's interval structures in a volume store too (NULL: none; c holds a reference): the second
+ * isosurface of a field takes the store's instead of building one (keyed by the mesh's and the
+ * field's content, so it fits these cells or is not found; a damaged one is removed with a warning
+ * and built again), and one built is put there for later runs. (The first looks at every cell:
+ * as fast as reading the structure back.) */
+typedef struct sv_store sv_store;
+SV_API void sv_surface_cache_set_store(sv_surface_cache *c, sv_store *store);
+/* How many interval structures c built and how many it took from the store, in its life. */
+SV_API void sv_surface_cache_counts(const sv_surface_cache *c, int *built, int *loaded);
 /* sv_surface_extract through the structures c keeps for m (NULL: sv_surface_extract): the same surface. */
 SV_API sv_status sv_surface_extract_cached(const sv_mesh *m, const sv_surface_spec *spec, sv_surface_cache *c,
                                            sv_surface *out);

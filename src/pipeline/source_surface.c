@@ -106,8 +106,11 @@ sv_status sv_source_surface(sv_source *s, int step, const sv_surface_spec *spec,
     sv_surface_cache_clear(s->surface_cache);
     s->cache_cells = cells;
   }
-  if (keep && !s->surface_cache)
+  if (keep && !s->surface_cache) {
     st = sv_surface_cache_create(&s->surface_cache);
+    if (st == SV_OK) /* its interval structures kept for later runs too */
+      sv_surface_cache_set_store(s->surface_cache, s->o.store);
+  }
   sv_surface mine;
   memset(&mine, 0, sizeof mine);
   if (st == SV_OK && m && m->ncells > 0)

@@ -117,6 +117,7 @@ void store_remove_leftovers(sv_store *s)
   sweep(s, "tmp", NULL, writer_gone, NULL);
   sweep(s, "trash", NULL, older_than, &at_once);
   sweep(s, "inputs", ".tmp-", older_than, &an_hour); /* temporaries of input records whose writer died */
+  sweep(s, "indexes", ".tmp-", older_than, &an_hour); /* and of surface indexes */
   sv_error_clear();
 }
 

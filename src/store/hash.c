@@ -129,3 +129,15 @@ void sv_volume_key(const sv_volume_params *p, sv_key *out)
   }
   key_from(XXH3_128bits_digest(&s), out);
 }
+
+void sv_surface_index_key(const char *kind, const sv_key *mesh, const sv_key *field, int comp, sv_key *out)
+{
+  XXH3_state_t s;
+  XXH3_128bits_reset(&s);
+  add_str(&s, "supervox surface index 1");
+  add_str(&s, kind);
+  add(&s, mesh->bytes, sizeof mesh->bytes);
+  add(&s, field ? field->bytes : (const uint8_t *)"", field ? sizeof field->bytes : 0);
+  add_i64(&s, comp);
+  key_from(XXH3_128bits_digest(&s), out);
+}

@@ -233,8 +233,8 @@ sv_status sv_store_open(const sv_store_options *o, sv_store **out)
                "store %s: bad options", s->dir);
   SV_TRY(st, make_dirs(s->dir), fail);
   SV_TRY(st, check_manifest(s->dir), fail);
-  static const char *const subdirs[] = {"inputs", "entries", "tmp", "trash"};
-  for (int i = 0; i < 4; ++i) {
+  static const char *const subdirs[] = {"inputs", "entries", "indexes", "tmp", "trash"};
+  for (size_t i = 0; i < sizeof subdirs / sizeof subdirs[0]; ++i) {
     char path[PATH_MAX];
     SV_TRY(st, sv_format(path, sizeof path, "%s/%s", s->dir, subdirs[i]), fail);
     SV_TRY(st, make_dir(path), fail);
@@ -398,6 +398,7 @@ sv_status sv_store_list(sv_store *s, sv_store_item **items, int *n)
     const struct timespec *m = no_index ? &db.st_mtim : &sb.st_mtim;
     list[count].last_used = (double)m->tv_sec + 1e-9 * (double)m->tv_nsec;
     list[count].no_index = no_index;
+    list[count].kind = SV_STORE_VOLUME;
     ++count;
   }
   if (count > 1)
@@ -417,17 +418,32 @@ sv_status store_gc_except(sv_store *s, int64_t max_bytes, const sv_key *keep, in
   *freed = 0;
   store_remove_leftovers(s);
   SV_CALL(store_remove_debris(s, removed, freed));
-  sv_store_item *items = NULL;
-  int n = 0;
+  sv_store_item *items = NULL, *indexes = NULL;
+  int n = 0, ni = 0;
   SV_CALL(sv_store_list(s, &items, &n));
+  sv_status st = sv_store_index_list(s, &indexes, &ni);
+  if (st == SV_OK && ni) { /* entries and indexes together, least recently used first */
+    sv_store_item *all = realloc(items, sizeof *all * (size_t)(n + ni));
+    st = all ? SV_OK : sv_error(SV_ERR_NOMEM, "out of memory for a store listing");
+    if (all) {
+      memcpy(all + n, indexes, sizeof *all * (size_t)ni);
+      items = all;
+      n += ni;
+      qsort(items, (size_t)n, sizeof *items, by_last_use);
+    }
+  }
+  free(indexes);
+  if (st != SV_OK) {
+    free(items);
+    return st;
+  }
   int64_t total = 0;
   for (int i = 0; i < n; ++i)
     total += items[i].bytes;
-  sv_status st = SV_OK;
   for (int i = 0; i < n && total > max_bytes; ++i) {
     if (keep && !memcmp(keep->bytes, items[i].key.bytes, 16))
       continue; /* just written: in use */
-    st = sv_store_remove(s, &items[i].key);
+    st = items[i].kind == SV_STORE_INDEX ? sv_store_index_remove(s, &items[i].key) : sv_store_remove(s, &items[i].key);
     if (st != SV_OK)
       break;
     total -= items[i].bytes;

@@ -36,8 +36,8 @@ int store_entry_whole_at(const char *dir, const sv_key *key);
  * fd, or -1 with a message). Closing the fd lets go. */
 int store_tmp_hold(const char *dir);
 /* Removes tmp/ directories whose writer is gone (their lock is free, and their process has
- * ended or they are older than a minute), trash/ leftovers, and input records' temporaries
- * older than an hour. Never fails: what cannot be removed now is left for the next time. */
+ * ended or they are older than a minute), trash/ leftovers, and input records' and surface
+ * indexes' temporaries older than an hour. Never fails: what cannot be removed now is left for the next time. */
 void store_remove_leftovers(sv_store *s);
 /* Removes what is in entries/ but is no entry: names that are not keys, plain files, and
  * directories without an index. Counts them into *removed and *freed. */

@@ -1,6 +1,9 @@
 /* Surfaces by request: which arrays they read, cell fields through their point average, normals. */
 #include "supervox/surface.h"
 
+#include "supervox/log.h"
+#include "supervox/store.h"
+
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -61,6 +64,10 @@ struct sv_surface_cache {
   int nfields;
   sv_cell_bins *bins;
   int slices;
+  sv_store *store; /* NULL: none; a reference */
+  sv_key mesh;     /* the mesh's content hash, once known */
+  int have_mesh;
+  int built, loaded; /* interval structures so far */
 };
 
 sv_status sv_surface_cache_create(sv_surface_cache **out)
@@ -77,7 +84,24 @@ void sv_surface_cache_clear(sv_surface_cache *c)
   for (int i = 0; i < c->nfields; ++i)
     sv_intervals_destroy(&c->fields[i].iv);
   sv_cell_bins_destroy(&c->bins);
+  sv_store *store = c->store;
+  const int built = c->built, loaded = c->loaded;
   memset(c, 0, sizeof *c);
+  c->store = store, c->built = built, c->loaded = loaded;
+}
+
+void sv_surface_cache_counts(const sv_surface_cache *c, int *built, int *loaded)
+{
+  *built = c ? c->built : 0;
+  *loaded = c ? c->loaded : 0;
+}
+
+void sv_surface_cache_set_store(sv_surface_cache *c, sv_store *store)
+{
+  if (c->store == store)
+    return;
+  sv_store_close(&c->store);
+  c->store = store ? sv_store_retain(store) : NULL;
 }
 
 void sv_surface_cache_destroy(sv_surface_cache **c)
@@ -85,11 +109,57 @@ void sv_surface_cache_destroy(sv_surface_cache **c)
   if (!c || !*c)
     return;
   sv_surface_cache_clear(*c);
+  sv_store_close(&(*c)->store);
   free(*c);
   *c = NULL;
 }
 
-/* The interval structure of (name, comp) of f, built the second time it is asked for. */
+/* The key of the interval structure of f (component comp) of m in c's store. */
+static void intervals_key(sv_surface_cache *c, const sv_mesh *m, const sv_array *f, int comp, sv_key *key)
+{
+  if (!c->have_mesh) { /* one pass over the mesh, once for these cells */
+    sv_hash_mesh(m, &c->mesh);
+    c->have_mesh = 1;
+  }
+  sv_key field;
+  sv_hash_array(f, &field);
+  sv_surface_index_key("intervals", &c->mesh, &field, comp, key);
+}
+
+/* The store's interval structure of f, if it has one fit for m (a damaged one removed). */
+static sv_intervals *stored_intervals(sv_surface_cache *c, const sv_mesh *m, const sv_array *f, int comp)
+{
+  sv_key key;
+  intervals_key(c, m, f, comp, &key);
+  void *bytes = NULL;
+  size_t n = 0;
+  sv_intervals *iv = NULL;
+  if (sv_store_index_get(c->store, &key, &bytes, &n) == SV_OK && sv_intervals_decode(m, comp, bytes, n, &iv) != SV_OK) {
+    char hex[33];
+    sv_key_hex(&key, hex);
+    SV_WARN("%s/indexes/%s.svx: %s (removed)", sv_store_dir(c->store), hex, sv_last_error());
+    sv_store_index_remove(c->store, &key);
+  }
+  free(bytes);
+  sv_error_clear();
+  return iv;
+}
+
+/* iv into c's store; a failure is a warning (the surface is right without it). */
+static void store_intervals(sv_surface_cache *c, const sv_mesh *m, const sv_array *f, int comp, const sv_intervals *iv)
+{
+  sv_key key;
+  intervals_key(c, m, f, comp, &key);
+  void *bytes = NULL;
+  size_t n = 0;
+  if (sv_intervals_encode(iv, &bytes, &n) != SV_OK || sv_store_index_put(c->store, &key, bytes, n) != SV_OK)
+    SV_WARN("the interval structure of '%s' not kept in the store: %s", f->name, sv_last_error());
+  free(bytes);
+  sv_error_clear();
+}
+
+/* The interval structure of (name, comp) of f from the second time it is asked for: the store's
+ * when it has one, else built (and put in the store). */
 static sv_status field_intervals(sv_surface_cache *c, const sv_mesh *m, const sv_array *f, const char *name, int comp,
                                  const sv_intervals **out)
 {
@@ -108,8 +178,19 @@ static sv_status field_intervals(sv_surface_cache *c, const sv_mesh *m, const sv
     c->fields[i].comp = comp;
     ++c->nfields;
   }
-  if (!c->fields[i].iv && c->fields[i].uses++ >= 1)
-    SV_CALL(sv_intervals_build(m, f, comp, &c->fields[i].iv));
+  /* the first isosurface looks at every cell (as fast as reading the structure back); from the
+   * second on, the store's or one built (and stored) */
+  if (!c->fields[i].iv && c->fields[i].uses++ >= 1) {
+    if (c->store)
+      c->fields[i].iv = stored_intervals(c, m, f, comp);
+    c->loaded += c->fields[i].iv != NULL;
+    if (!c->fields[i].iv) {
+      SV_CALL(sv_intervals_build(m, f, comp, &c->fields[i].iv));
+      ++c->built;
+      if (c->store)
+        store_intervals(c, m, f, comp, c->fields[i].iv);
+    }
+  }
   *out = c->fields[i].iv;
   return SV_OK;
 }

@@ -526,16 +526,6 @@ void surface_scan(const sv_mesh *m, const double *f, const double *isos, const d
 
 /* ---- the interval structure: every cell's range, sorted by its low end ---- */
 
-struct sv_intervals {
-  int64_t ncells, npoints; /* of the mesh it was built on */
-  int comp;
-  int64_t n;               /* cells with a range (visible, not a duplicate ghost, finite corners) */
-  float *lo, *hi;          /* sorted by lo; rounded outwards */
-  int64_t *cell;
-  int64_t nonfinite;
-  double flo, fhi;         /* the field's finite range at the points */
-};
-
 /* A float's bits as an unsigned integer in the float's order. */
 static inline uint32_t float_order(float x)
 {

@@ -95,6 +95,17 @@ sv_status surface_alloc_vertices(sv_surface *out, int64_t nv, int color, int nor
  * and the vertices no triangle uses. */
 sv_status surface_cancel_sheets(sv_surface *s);
 
+/* The interval structure (sv_intervals_build; encoded for the store by intervals_io.c). */
+struct sv_intervals {
+  int64_t ncells, npoints; /* of the mesh it was built on */
+  int comp;
+  int64_t n;               /* cells with a range (visible, not a duplicate ghost, finite corners) */
+  float *lo, *hi;          /* sorted by lo; rounded outwards */
+  int64_t *cell;
+  int64_t nonfinite;
+  double flo, fhi;         /* the field's finite range at the points */
+};
+
 /* m's own cells: all but the duplicate ghosts (another piece's copies), so the pieces' counts
  * add up to the whole mesh's. */
 static inline int64_t sv_own_cells(const sv_mesh *m)

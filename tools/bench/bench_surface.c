@@ -2,9 +2,12 @@
  * by looking at every cell, the interval structure's build, the same isosurface through it, and
  * a plane slice by looking at every cell and through the cell bins (their build once); as JSON
  * (seconds, triangles, cells visited).
- * usage: bench_surface FILE FIELD ISO[,ISO...] [K] */
+ * With STORE (a directory), also the interval structure's trip through a volume store: its key
+ * (the mesh's and field's content hashes), encoded and written, read and decoded.
+ * usage: bench_surface FILE FIELD ISO[,ISO...] [K [STORE]] */
 #include "supervox/io.h"
 #include "supervox/log.h"
+#include "supervox/store.h"
 #include "supervox/surface.h"
 
 #include <stdio.h>
@@ -87,6 +90,49 @@ int main(int argc, char **argv)
          (long long)m->ncells, niso, median(ts[0], K), build, sv_intervals_bytes(iv), median(ts[1], K),
          median(ts[2], K), bins_build, sv_cell_bins_bytes(bins), median(ts[3], K), (long long)tris[0],
          (long long)tris[1], (long long)tris[2], (long long)tris[3], (long long)visited[0], (long long)visited[2]);
+  if (argc > 5 && iv) { /* the structure through a store, the median of K trips */
+    sv_store_options so;
+    sv_store_options_init(&so);
+    so.dir = argv[5];
+    sv_store *st = NULL;
+    double tk[64], tp[64], tg[64];
+    if (sv_store_open(&so, &st) != SV_OK) {
+      fprintf(stderr, "bench_surface: %s\n", sv_last_error());
+      return 1;
+    }
+    for (int k = 0; k < K && k < 64; ++k) {
+      sv_key mk, fk, key;
+      double t0 = sv_time_now();
+      sv_hash_mesh(m, &mk);
+      sv_hash_array(f, &fk);
+      sv_surface_index_key("intervals", &mk, &fk, -1, &key);
+      tk[k] = sv_time_now() - t0;
+      void *bytes = NULL;
+      size_t n = 0;
+      t0 = sv_time_now();
+      sv_status ok = sv_intervals_encode(iv, &bytes, &n);
+      if (ok == SV_OK)
+        ok = sv_store_index_put(st, &key, bytes, n);
+      tp[k] = sv_time_now() - t0;
+      free(bytes);
+      sv_intervals *back = NULL;
+      t0 = sv_time_now();
+      if (ok == SV_OK)
+        ok = sv_store_index_get(st, &key, &bytes, &n);
+      if (ok == SV_OK)
+        ok = sv_intervals_decode(m, -1, bytes, n, &back);
+      tg[k] = sv_time_now() - t0;
+      free(bytes);
+      sv_intervals_destroy(&back);
+      if (ok != SV_OK) {
+        fprintf(stderr, "bench_surface: %s\n", sv_last_error());
+        return 1;
+      }
+    }
+    printf("{\"store_key_seconds\": %.6f, \"store_put_seconds\": %.6f, \"store_get_seconds\": %.6f}\n", median(tk, K),
+           median(tp, K), median(tg, K));
+    sv_store_close(&st);
+  }
   sv_cell_bins_destroy(&bins);
   sv_intervals_destroy(&iv);
   sv_mesh_destroy(&m);

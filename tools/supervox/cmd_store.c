@@ -66,15 +66,39 @@ static int do_ls(sv_store *s, int json)
     }
     sv_store_entry_close(&e);
   }
+  free(items);
+  /* the surface indexes (interval structures), after the volumes */
+  int ni = 0;
+  if (sv_store_index_list(s, &items, &ni) != SV_OK)
+    return report_failure();
+  for (int i = 0; i < ni; ++i) {
+    char hex[33], t[32];
+    sv_key_hex(&items[i].key, hex);
+    when(items[i].last_used, t, sizeof t);
+    total += items[i].bytes;
+    const int ok = sv_store_index_verify(s, &items[i].key) == SV_OK;
+    if (json) {
+      cJSON *o = cJSON_CreateObject();
+      cJSON_AddStringToObject(o, "key", hex);
+      cJSON_AddStringToObject(o, "kind", "surface index");
+      cJSON_AddNumberToObject(o, "bytes", (double)items[i].bytes);
+      cJSON_AddNumberToObject(o, "last_used", items[i].last_used);
+      cJSON_AddBoolToObject(o, "readable", ok);
+      cJSON_AddItemToArray(arr, o);
+    } else {
+      printf("%-32s  %10.2f  %-19s  %5s  %-16s  %s\n", hex, (double)items[i].bytes / 1e6, t, "-",
+             ok ? "(surface index)" : "(damaged)", ok ? "an isosurface's interval structure" : sv_last_error());
+    }
+  }
+  free(items);
   if (json) {
     char *text = cJSON_Print(arr);
     puts(text);
     free(text);
     cJSON_Delete(arr);
   } else {
-    printf("%d entries, %.2f MB in %s\n", n, (double)total / 1e6, sv_store_dir(s));
+    printf("%d entries, %d surface indexes, %.2f MB in %s\n", n, ni, (double)total / 1e6, sv_store_dir(s));
   }
-  free(items);
   return 0;
 }
 
@@ -128,7 +152,13 @@ static int do_verify(sv_store *s, const char *hex, int remove_bad)
       if (!memcmp(items[i].key.bytes, only.bytes, 16))
         items[k++] = items[i];
     n = k;
-    if (n == 0) {
+    sv_store_item *idx = NULL;
+    int ni = 0, found = 0;
+    if (n == 0 && sv_store_index_list(s, &idx, &ni) == SV_OK)
+      for (int i = 0; i < ni; ++i)
+        found |= !memcmp(idx[i].key.bytes, only.bytes, 16);
+    free(idx);
+    if (n == 0 && !found) {
       free(items);
       fprintf(stderr, "supervox: error: store %s has no entry %s\n", sv_store_dir(s), hex);
       return 1;
@@ -158,8 +188,30 @@ static int do_verify(sv_store *s, const char *hex, int remove_bad)
       fprintf(stderr, "supervox: warning: %s\n", sv_last_error());
   }
   free(items);
-  printf("%d entries checked, %d damaged\n", n, bad);
-  return bad ? 1 : 0;
+  int ni = 0, ibad = 0; /* and the surface indexes: their frame and checksum */
+  if (sv_store_index_list(s, &items, &ni) != SV_OK)
+    return report_failure();
+  int checked = 0;
+  for (int i = 0; i < ni; ++i) {
+    if (hex && memcmp(items[i].key.bytes, only.bytes, 16))
+      continue;
+    char k[33];
+    sv_key_hex(&items[i].key, k);
+    ++checked;
+    const sv_status st = sv_store_index_verify(s, &items[i].key);
+    if (st == SV_OK) {
+      printf("ok       %s (surface index)\n", k);
+      continue;
+    }
+    ++ibad;
+    printf("%s %s: %s%s\n", st == SV_ERR_CORRUPT ? "damaged " : "unread  ", k, sv_last_error(),
+           remove_bad && st == SV_ERR_CORRUPT ? " (removed)" : "");
+    if (remove_bad && st == SV_ERR_CORRUPT && sv_store_index_remove(s, &items[i].key) != SV_OK)
+      fprintf(stderr, "supervox: warning: %s\n", sv_last_error());
+  }
+  free(items);
+  printf("%d entries checked, %d damaged; %d surface indexes checked, %d damaged\n", n, bad, checked, ibad);
+  return bad || ibad ? 1 : 0;
 }
 
 int cmd_store(int argc, char **argv)

@@ -98,8 +98,8 @@ void serve_surface(serve_state *s, char *body, serve_answer *a)
       what = st == SV_ERR_ARG ? "step" : st == SV_ERR_NOT_FOUND ? "field" : "file";
     d->glb_step = (int)step;
   }
-  if (st == SV_OK && !d->glb_cache)
-    st = sv_surface_cache_create(&d->glb_cache);
+  if (st == SV_OK && !d->glb_cache && (st = sv_surface_cache_create(&d->glb_cache)) == SV_OK)
+    sv_surface_cache_set_store(d->glb_cache, s->store); /* interval structures for later runs too */
   if (st == SV_OK && (st = sv_surface_extract_cached(d->glb_mesh, &spec, d->glb_cache, &surf)) != SV_OK)
     code = st == SV_ERR_NOT_FOUND ? 404 : st == SV_ERR_ARG ? 400 : 500, what = iso ? "isosurface" : "slice";
   void *bytes = NULL;

@@ -1,0 +1,183 @@
+/* Interval structures in the volume store: encoded and decoded back to the same structure (the
+ * same isosurface through it); bytes that are no structure of this mesh (short, another mesh or
+ * component, out of order, a cell out of range) refused with SV_ERR_CORRUPT; a surface cache with
+ * a store builds one at a field's second isosurface and puts it there, and a later cache (a later
+ * run) takes it instead of building; a damaged file is removed with a warning and built again;
+ * indexes are listed, verified and evicted by gc with the entries. */
+#include "supervox/gen.h"
+#include "supervox/log.h"
+#include "supervox/store.h"
+#include "supervox/surface.h"
+
+#include "test_surface_util.h"
+#include "test_util.h"
+
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+static const char *DIR_ = "surface_store_test";
+
+static int same_surface(const sv_surface *a, const sv_surface *b)
+{
+  return a->nverts == b->nverts && a->ntris == b->ntris && !memcmp(a->tris, b->tris, sizeof *a->tris * 3 * (size_t)a->ntris) &&
+         !memcmp(a->xyz, b->xyz, sizeof *a->xyz * 3 * (size_t)a->nverts);
+}
+
+static sv_store *open_store(int64_t max)
+{
+  sv_store_options o;
+  sv_store_options_init(&o);
+  o.dir = DIR_;
+  o.max_bytes = max;
+  sv_store *s = NULL;
+  REQUIRE_OK(sv_store_open(&o, &s));
+  return s;
+}
+
+/* The one surface index of the store, its path into path. */
+static int only_index(sv_store *s, char *path, size_t cap)
+{
+  sv_store_item *items = NULL;
+  int n = 0;
+  REQUIRE_OK(sv_store_index_list(s, &items, &n));
+  if (n == 1) {
+    char hex[33];
+    sv_key_hex(&items[0].key, hex);
+    snprintf(path, cap, "%s/indexes/%s.svx", DIR_, hex);
+  }
+  const int ok = n == 1 && items[0].kind == SV_STORE_INDEX && items[0].bytes > 0;
+  free(items);
+  return ok;
+}
+
+/* Two isosurfaces of r through a fresh cache on s: the second through the interval structure. */
+static void two_isosurfaces(const sv_mesh *m, sv_store *s, int *built, int *loaded, sv_surface *second)
+{
+  sv_surface_cache *c = NULL;
+  REQUIRE_OK(sv_surface_cache_create(&c));
+  sv_surface_cache_set_store(c, s);
+  sv_surface_spec spec;
+  sv_surface_spec_init(&spec);
+  spec.no_normals = 1;
+  REQUIRE_OK(sv_surface_spec_isosurface(&spec, "r:0.2"));
+  sv_surface first;
+  REQUIRE_OK(sv_surface_extract_cached(m, &spec, c, &first));
+  sv_surface_free(&first);
+  REQUIRE_OK(sv_surface_spec_isosurface(&spec, "r:0.3"));
+  REQUIRE_OK(sv_surface_extract_cached(m, &spec, c, second));
+  sv_surface_cache_counts(c, built, loaded);
+  sv_surface_cache_destroy(&c);
+}
+
+int main(void)
+{
+  if (system("rm -rf surface_store_test") != 0)
+    return 1;
+  sv_mesh *m = box(20000, 0.3), *other = box(5000, 0.3);
+  const sv_array *r = sv_mesh_find_array(m, "r", SV_POINT_DATA);
+  const double iso = 0.3;
+  sv_surface scan;
+  REQUIRE_OK(sv_isosurface(m, r, -1, &iso, 1, NULL, &scan));
+
+  /* encoded and back: the same isosurface through it */
+  sv_intervals *iv = NULL, *back = NULL;
+  REQUIRE_OK(sv_intervals_build(m, r, -1, &iv));
+  void *bytes = NULL;
+  size_t n = 0;
+  REQUIRE_OK(sv_intervals_encode(iv, &bytes, &n));
+  REQUIRE_OK(sv_intervals_decode(m, -1, bytes, n, &back));
+  sv_surface s;
+  REQUIRE_OK(sv_isosurface_indexed(m, r, -1, back, &iso, 1, NULL, &s));
+  CHECK(same_surface(&scan, &s) && sv_intervals_bytes(back) == sv_intervals_bytes(iv),
+        "decoded: %lld triangles (scan %lld)", (long long)s.ntris, (long long)scan.ntris);
+  sv_surface_free(&s);
+  sv_intervals_destroy(&back);
+
+  /* what is no structure of this mesh */
+  unsigned char *bad = malloc(n);
+  enum { HEADER = 64 }; /* magic, 5 counts, 2 values; then the low ends, the high ends, the cells */
+  CHECK(sv_intervals_decode(m, -1, bytes, 40, &back) == SV_ERR_CORRUPT && !back, "a short one: %s", sv_last_error());
+  CHECK(sv_intervals_decode(m, -1, bytes, n - 4, &back) == SV_ERR_CORRUPT && strstr(sv_last_error(), "size"),
+        "a cut one: %s", sv_last_error());
+  CHECK(sv_intervals_decode(other, -1, bytes, n, &back) == SV_ERR_CORRUPT && strstr(sv_last_error(), "not this mesh"),
+        "another mesh's: %s", sv_last_error());
+  CHECK(sv_intervals_decode(m, 0, bytes, n, &back) == SV_ERR_CORRUPT && strstr(sv_last_error(), "component"),
+        "another component's: %s", sv_last_error());
+  memcpy(bad, bytes, n);
+  bad[0] ^= 1;
+  CHECK(sv_intervals_decode(m, -1, bad, n, &back) == SV_ERR_CORRUPT, "another magic: %s", sv_last_error());
+  /* the first low end made larger than the others: out of order */
+  memcpy(bad, bytes, n);
+  const float huge = 1e30f;
+  memcpy(bad + HEADER, &huge, sizeof huge);
+  CHECK(sv_intervals_decode(m, -1, bad, n, &back) == SV_ERR_CORRUPT && strstr(sv_last_error(), "out of order"),
+        "out of order: %s", sv_last_error());
+  memcpy(bad, bytes, n); /* the first cell id (after both ends) past the mesh's cells */
+  const int64_t far = m->ncells + 5, count = (int64_t)((n - HEADER) / 16);
+  memcpy(bad + HEADER + 8 * (size_t)count, &far, sizeof far);
+  CHECK(sv_intervals_decode(m, -1, bad, n, &back) == SV_ERR_CORRUPT && strstr(sv_last_error(), "no cell"),
+        "a cell out of range: %s", sv_last_error());
+  free(bad);
+  free(bytes);
+  sv_intervals_destroy(&iv);
+
+  /* a run builds one at its second isosurface and keeps it; a later run takes it */
+  sv_store *st = open_store(0);
+  int built = 0, loaded = 0;
+  char path[4096] = "";
+  two_isosurfaces(m, st, &built, &loaded, &s);
+  CHECK(built == 1 && loaded == 0 && same_surface(&scan, &s) && only_index(st, path, sizeof path),
+        "the first run: built %d, loaded %d, one index %d", built, loaded, only_index(st, path, sizeof path));
+  sv_surface_free(&s);
+  two_isosurfaces(m, st, &built, &loaded, &s);
+  CHECK(built == 0 && loaded == 1 && same_surface(&scan, &s), "a later run: built %d, loaded %d", built, loaded);
+  sv_surface_free(&s);
+  CHECK(sv_store_index_verify(st, &(sv_key){{0}}) != SV_OK, "no such index verified");
+  sv_store_item *items = NULL;
+  int ni = 0;
+  REQUIRE_OK(sv_store_index_list(st, &items, &ni));
+  CHECK(ni == 1 && sv_store_index_verify(st, &items[0].key) == SV_OK, "the index verified");
+
+  /* another mesh's cells: another key, nothing taken */
+  two_isosurfaces(other, st, &built, &loaded, &s);
+  CHECK(built == 1 && loaded == 0, "another mesh: built %d, loaded %d", built, loaded);
+  sv_surface_free(&s);
+
+  /* damaged on disk: removed with a warning, built again, the same surface */
+  FILE *f = fopen(path, "r+b");
+  CHECK(f != NULL, "%s opened", path);
+  if (f) {
+    fseek(f, 100, SEEK_SET);
+    fputc(0x5a, f);
+    fclose(f);
+  }
+  CHECK(sv_store_index_verify(st, &items[0].key) == SV_ERR_CORRUPT && strstr(sv_last_error(), "checksum"),
+        "a damaged index: %s", sv_last_error());
+  two_isosurfaces(m, st, &built, &loaded, &s);
+  CHECK(built == 1 && loaded == 0 && same_surface(&scan, &s) && sv_store_index_verify(st, &items[0].key) == SV_OK,
+        "after damage: built %d, loaded %d, rewritten %d", built, loaded, sv_store_index_verify(st, &items[0].key) == SV_OK);
+  sv_surface_free(&s);
+  free(items);
+
+  /* evicted with the entries: gc to nothing removes both indexes */
+  int removed = 0;
+  int64_t freed = 0;
+  REQUIRE_OK(sv_store_gc(st, 0, &removed, &freed));
+  REQUIRE_OK(sv_store_index_list(st, &items, &ni));
+  CHECK(removed == 2 && freed > 0 && ni == 0, "gc: %d removed, %lld bytes, %d left", removed, (long long)freed, ni);
+  free(items);
+  sv_store_close(&st);
+
+  /* a store limited to less than one index keeps the one just written */
+  st = open_store(1000);
+  two_isosurfaces(m, st, &built, &loaded, &s);
+  CHECK(built == 1 && only_index(st, path, sizeof path), "a small store keeps the index just written");
+  sv_surface_free(&s);
+  sv_store_close(&st);
+
+  sv_surface_free(&scan);
+  sv_mesh_destroy(&m);
+  sv_mesh_destroy(&other);
+  TEST_END();
+}
