@@ -5,8 +5,9 @@
  * hexagon (4 triangles), on left-handed cells too; a plane through a sheet of points is cut once
  * (area 1); a collapsed wedge's sections are the pyramid's; spheres and cylinders are closed and
  * oriented; the cell bins give the same surface, vertex for vertex, as looking at every cell, on
- * 1, 2 and 3 threads; degenerate cells and points not finite never crash; bins of another mesh
- * are refused. */
+ * 1, 2 and 3 threads, also for a point half not finite, coordinates beyond float's range and a
+ * nearly flat mesh (whose bins stay few); degenerate cells and points not finite never crash;
+ * bins of another mesh are refused. */
 #include "supervox/gen.h"
 #include "supervox/surface.h"
 
@@ -302,6 +303,43 @@ int main(void)
   sv_surface_free(&s);
   sv_cell_bins_destroy(&bsmall);
   sv_cell_bins_destroy(&bsmall); /* twice: a no-op */
+
+  /* meshes the bins must not get wrong: a point with one coordinate not finite and another far
+   * (the same scale both ways), coordinates beyond float's range, a nearly flat mesh (few bins) */
+  {
+    sv_mesh *odd = box(3000, 0.2), *far = box(3000, 0.2), *thin = box(3000, 0.2);
+    odd->points[0] = NAN, odd->points[1] = 1e6;
+    for (int64_t q = 0; q < 3 * far->npoints; ++q)
+      far->points[q] *= 1e39;
+    for (int64_t q = 0; q < thin->npoints; ++q)
+      thin->points[3 * q + 2] *= 1e-9;
+    sv_cell_bins *bo = NULL, *bf = NULL, *bt = NULL;
+    REQUIRE_OK(sv_cell_bins_build(odd, &bo));
+    REQUIRE_OK(sv_cell_bins_build(far, &bf));
+    REQUIRE_OK(sv_cell_bins_build(thin, &bt));
+    /* a plane a hair from a sheet of points: where the snap's scale decides */
+    char near[96];
+    snprintf(near, sizeof near, "plane:%.17g,0,0,1,0,0", odd->points[3 * 7] + 1e-9);
+    check_paths(odd, bo, near, NULL, &s);
+    sv_surface_free(&s);
+    check_paths(far, bf, "plane:5e38,5e38,5e38,1,0.7,0.3", NULL, &s);
+    CHECK(s.ntris > 0, "coordinates of 1e39: %lld triangles", (long long)s.ntris);
+    sv_surface_free(&s);
+    check_paths(far, bf, "sphere:5e38,5e38,5e38,3e38", NULL, &s);
+    CHECK(s.ntris > 0, "a sphere at 1e39: %lld triangles", (long long)s.ntris);
+    sv_surface_free(&s);
+    check_paths(thin, bt, "plane:0.5,0.5,0.5,1,0.7,0.3", NULL, &s);
+    CHECK(s.ntris > 0 && sv_cell_bins_bytes(bt) < 100 * (size_t)thin->ncells,
+          "a mesh 1e-9 thin: %lld triangles, %zu bytes of bins for %lld cells", (long long)s.ntris, sv_cell_bins_bytes(bt),
+          (long long)thin->ncells);
+    sv_surface_free(&s);
+    sv_cell_bins_destroy(&bo);
+    sv_cell_bins_destroy(&bf);
+    sv_cell_bins_destroy(&bt);
+    sv_mesh_destroy(&odd);
+    sv_mesh_destroy(&far);
+    sv_mesh_destroy(&thin);
+  }
 
   sv_mesh_destroy(&small);
   sv_cell_bins_destroy(&bflat);

@@ -56,11 +56,15 @@ typedef struct sv_intervals sv_intervals;
 SV_API sv_status sv_intervals_build(const sv_mesh *m, const sv_array *field, int comp, sv_intervals **out);
 SV_API void sv_intervals_destroy(sv_intervals **iv);
 SV_API size_t sv_intervals_bytes(const sv_intervals *iv);
-/* iv as bytes (malloc'ed), and back for mesh m and component comp: SV_ERR_CORRUPT saying what is
- * wrong when the bytes are not one, or one of another mesh (its cell and point counts), another
- * component, out of order, or with a cell that is no cell of m's (the volume store keeps them). */
+/* iv as bytes (malloc'ed), and back for mesh m's point array field (component comp): SV_ERR_CORRUPT
+ * saying what is wrong unless the bytes are exactly what sv_intervals_build makes of them (checked
+ * against the cells and the field: a pass over the cells, no sort). The volume store keeps them. */
 SV_API sv_status sv_intervals_encode(const sv_intervals *iv, void **bytes, size_t *size);
-SV_API sv_status sv_intervals_decode(const sv_mesh *m, int comp, const void *bytes, size_t size, sv_intervals **out);
+/* The kind of an interval structure in the store's keys (sv_surface_index_key): it names the
+ * builder's version, bumped whenever the builder changes. */
+#define SV_INTERVALS_KIND "intervals 1"
+SV_API sv_status sv_intervals_decode(const sv_mesh *m, const sv_array *field, int comp, const void *bytes, size_t size,
+                                     sv_intervals **out);
 /* sv_isosurface through iv (built from this mesh and field; NULL: sv_isosurface): the same surface. */
 SV_API sv_status sv_isosurface_indexed(const sv_mesh *m, const sv_array *field, int comp, const sv_intervals *iv,
                                        const double *isovalues, int niso, const sv_array *color, sv_surface *out);
@@ -78,11 +82,14 @@ SV_API sv_status sv_surface_face_normals(sv_surface *s, int only_missing);
  * whose corners span it: the points where its edges cross (by linear interpolation along the
  * edge; keyed by the edge, or by a point within 1e-12 of the points' scale of the slice) joined
  * face by face into the cell's polygon (a quadrilateral crossed four times paired by the sign at
- * its centre), fanned from its vertex of smallest global ids. Crack-free across cells of any
- * types (a face's crossings are its own), planar faces cut exactly; triangles face along the
- * function's gradient (a mesh of left-handed cells too); coloured by color (a point array, or
- * NULL), with normals (the shape's own, exactly). Hidden and duplicate ghost cells emit nothing.
- * Not collective; the same surface, vertex for vertex, on any thread count. */
+ * its centre), fanned from its first crossing (from its point of smallest global id when all its
+ * vertices are points on the slice). Crack-free across cells of any types (a face's crossings are
+ * its own), planar faces cut exactly; the winding follows the cells' faces, so triangles face
+ * along the function's gradient in right-handed cells (and in a mesh of left-handed ones: most
+ * of a sample facing against it turns them all; cells written the other way round among right-
+ * handed ones keep their reversed triangles); coloured by color (a point array, or NULL), with
+ * normals (the shape's own, exactly). Hidden and duplicate ghost cells emit nothing. Not
+ * collective; the same surface, vertex for vertex, on any thread count. */
 typedef enum sv_slice_kind {
   SV_SLICE_PLANE,    /* p: origin x, y, z, normal x, y, z */
   SV_SLICE_SPHERE,   /* p: centre x, y, z, radius (a depth d below a sphere of radius R: radius R - d) */
@@ -165,7 +172,7 @@ SV_API void sv_surface_cache_destroy(sv_surface_cache **c);
  * isosurface of a field takes the store's instead of building one (keyed by the mesh's and the
  * field's content, so it fits these cells or is not found; a damaged one is removed with a warning
  * and built again), and one built is put there for later runs. (The first looks at every cell:
- * as fast as reading the structure back.) */
+ * faster than reading the structure back.) */
 typedef struct sv_store sv_store;
 SV_API void sv_surface_cache_set_store(sv_surface_cache *c, sv_store *store);
 /* How many interval structures c built and how many it took from the store, in its life. */

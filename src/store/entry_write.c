@@ -261,7 +261,7 @@ sv_status sv_store_put(sv_store *s, const sv_key *key, const sv_volume *v, const
   if (st == SV_OK && s->o.max_bytes > 0) {
     int removed = 0;
     int64_t freed = 0;
-    if (store_gc_except(s, s->o.max_bytes, key, &removed, &freed) == SV_OK && removed)
+    if (store_gc_except(s, s->o.max_bytes, key, 0, &removed, &freed) == SV_OK && removed)
       SV_INFO("store %s: evicted %d entries (%.1f MB) to stay under %.1f MB", s->dir, removed, (double)freed / 1e6,
               (double)s->o.max_bytes / 1e6);
   }

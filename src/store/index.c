@@ -29,10 +29,32 @@ static sv_status index_path(const sv_store *s, const sv_key *key, char *buf, siz
   return sv_format(buf, cap, "%s/indexes/%s.svx", s->dir, hex);
 }
 
+/* Bytes of the volume entries: what an index must leave room for under the store's limit. */
+static sv_status entries_bytes(sv_store *s, int64_t *total)
+{
+  sv_store_item *items = NULL;
+  int n = 0;
+  *total = 0;
+  SV_CALL(sv_store_list(s, &items, &n));
+  for (int i = 0; i < n; ++i)
+    *total += items[i].bytes;
+  free(items);
+  return SV_OK;
+}
+
 sv_status sv_store_index_put(sv_store *s, const sv_key *key, const void *bytes, size_t n)
 {
   char path[PATH_MAX];
   SV_CALL(index_path(s, key, path, sizeof path));
+  if (s->o.max_bytes > 0) { /* volumes first: an index that fits only by evicting one is not kept */
+    int64_t volumes = 0;
+    SV_CALL(entries_bytes(s, &volumes));
+    if (volumes + (int64_t)(n + INDEX_FRAME) > s->o.max_bytes) {
+      SV_INFO("%s: a surface index of %.1f MB not kept: the store's limit (%.1f MB) holds its volumes first", path,
+              (double)n / 1e6, (double)s->o.max_bytes / 1e6);
+      return SV_OK;
+    }
+  }
   const uint64_t size = n, sum = XXH3_64bits(bytes, n);
   sv_atomic_file *f = NULL;
   SV_CALL(sv_atomic_open(&f, path));
@@ -48,10 +70,11 @@ sv_status sv_store_index_put(sv_store *s, const sv_key *key, const void *bytes, 
     return st;
   }
   SV_CALL(sv_atomic_commit(&f));
-  if (s->o.max_bytes > 0) { /* as after an entry's write: the least recently used go */
-    int removed;
-    int64_t freed;
-    SV_CALL(store_gc_except(s, s->o.max_bytes, key, &removed, &freed));
+  int removed;
+  int64_t freed;
+  if (s->o.max_bytes > 0 && store_gc_except(s, s->o.max_bytes, key, 1, &removed, &freed) != SV_OK) {
+    SV_WARN("%s written; evicting older surface indexes failed: %s", path, sv_last_error()); /* it is kept */
+    sv_error_clear();
   }
   return SV_OK;
 }
@@ -88,12 +111,17 @@ sv_status sv_store_index_get(sv_store *s, const sv_key *key, void **bytes, size_
   *n = 0;
   char path[PATH_MAX];
   SV_CALL(index_path(s, key, path, sizeof path));
+  struct stat before, after;
+  const int known = stat(path, &before) == 0;
   const sv_status st = read_index(path, bytes, n);
   if (st == SV_ERR_CORRUPT) {
     char msg[1024];
     snprintf(msg, sizeof msg, "%s", sv_last_error());
-    SV_WARN("%s (removed)", msg);
-    unlink(path);
+    /* only the file read: a writer's good copy renamed in meanwhile is another inode */
+    const int same = known && stat(path, &after) == 0 && after.st_ino == before.st_ino && after.st_dev == before.st_dev;
+    SV_WARN("%s%s", msg, same ? " (removed)" : "");
+    if (same)
+      unlink(path);
     return sv_error(SV_ERR_NOT_FOUND, "%s", msg);
   }
   if (st == SV_OK)

@@ -412,7 +412,18 @@ done:
   return st;
 }
 
-sv_status store_gc_except(sv_store *s, int64_t max_bytes, const sv_key *keep, int *removed, int64_t *freed)
+/* Surface indexes go before volume entries (a fraction of a second to build again, against a
+ * resampling), each kind least recently used first. */
+static int by_worth(const void *a, const void *b)
+{
+  const sv_store_item *x = a, *y = b;
+  if (x->kind != y->kind)
+    return x->kind == SV_STORE_INDEX ? -1 : 1;
+  return by_last_use(a, b);
+}
+
+sv_status store_gc_except(sv_store *s, int64_t max_bytes, const sv_key *keep, int keep_entries, int *removed,
+                          int64_t *freed)
 {
   *removed = 0;
   *freed = 0;
@@ -422,14 +433,14 @@ sv_status store_gc_except(sv_store *s, int64_t max_bytes, const sv_key *keep, in
   int n = 0, ni = 0;
   SV_CALL(sv_store_list(s, &items, &n));
   sv_status st = sv_store_index_list(s, &indexes, &ni);
-  if (st == SV_OK && ni) { /* entries and indexes together, least recently used first */
+  if (st == SV_OK && ni) { /* entries and indexes together: indexes first */
     sv_store_item *all = realloc(items, sizeof *all * (size_t)(n + ni));
     st = all ? SV_OK : sv_error(SV_ERR_NOMEM, "out of memory for a store listing");
     if (all) {
       memcpy(all + n, indexes, sizeof *all * (size_t)ni);
       items = all;
       n += ni;
-      qsort(items, (size_t)n, sizeof *items, by_last_use);
+      qsort(items, (size_t)n, sizeof *items, by_worth);
     }
   }
   free(indexes);
@@ -443,6 +454,8 @@ sv_status store_gc_except(sv_store *s, int64_t max_bytes, const sv_key *keep, in
   for (int i = 0; i < n && total > max_bytes; ++i) {
     if (keep && !memcmp(keep->bytes, items[i].key.bytes, 16))
       continue; /* just written: in use */
+    if (keep_entries && items[i].kind == SV_STORE_VOLUME)
+      break; /* an index's write evicts indexes only */
     st = items[i].kind == SV_STORE_INDEX ? sv_store_index_remove(s, &items[i].key) : sv_store_remove(s, &items[i].key);
     if (st != SV_OK)
       break;
@@ -456,5 +469,5 @@ sv_status store_gc_except(sv_store *s, int64_t max_bytes, const sv_key *keep, in
 
 sv_status sv_store_gc(sv_store *s, int64_t max_bytes, int *removed, int64_t *freed)
 {
-  return store_gc_except(s, max_bytes, NULL, removed, freed);
+  return store_gc_except(s, max_bytes, NULL, 0, removed, freed);
 }

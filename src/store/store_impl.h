@@ -44,5 +44,7 @@ void store_remove_leftovers(sv_store *s);
 sv_status store_remove_debris(sv_store *s, int *removed, int64_t *freed);
 /* Bytes of the plain files in a directory. */
 int64_t store_dir_bytes(const char *dir);
-/* sv_store_gc that never removes entry `keep` (NULL: none). */
-sv_status store_gc_except(sv_store *s, int64_t max_bytes, const sv_key *keep, int *removed, int64_t *freed);
+/* sv_store_gc that never removes entry or index `keep` (NULL: none), nor (keep_entries) any
+ * volume entry. Surface indexes go first, then entries, each least recently used first. */
+sv_status store_gc_except(sv_store *s, int64_t max_bytes, const sv_key *keep, int keep_entries, int *removed,
+                          int64_t *freed);

@@ -1,5 +1,5 @@
 /* A uniform grid of bins over the cells (supervox/surface.h): each visible, non-ghost cell in
- * the bin of its box's centre, each bin the box of its cells (float, rounded outwards) and each
+ * the bin of its box's centre, each bin the box of its cells and each
  * cell its box in 8 bits a side within its bin's (rounded outwards), so a slice reads only the
  * cells of the bins it passes through and then the corners of the cells whose boxes it meets. */
 #include "core/alloc.h"
@@ -15,24 +15,13 @@ struct sv_cell_bins {
   int64_t nbins;
   int64_t *start;          /* bin b's cells: cells[start[b] .. start[b + 1]), increasing */
   int64_t *cells;
-  float *box;              /* 6 a bin: lo, then hi (an empty bin: lo > hi) */
-  uint8_t *cell_box;       /* 6 a cell of cells[]: lo, hi in 255ths of its bin's box */
+  double *box;             /* 6 a bin: lo, then hi (an empty bin: lo > hi) */
+  uint8_t *cell_box;       /* 6 a cell of cells[]: lo, hi in 255ths of its bin's box (rounded outwards) */
   double scale;            /* the diagonal of the points' box */
+  int everything;          /* a box too large to measure (its extent overflows): every cell a candidate */
 };
 
 enum { CELLS_PER_BIN = 64 };
-
-static inline float below(double x)
-{
-  const float f = (float)x;
-  return (double)f > x ? nextafterf(f, -INFINITY) : f;
-}
-
-static inline float above(double x)
-{
-  const float f = (float)x;
-  return (double)f < x ? nextafterf(f, INFINITY) : f;
-}
 
 /* Cell c's box; 0 when a corner is not finite. */
 static int cell_box(const sv_mesh *m, int64_t c, double lo[3], double hi[3])
@@ -52,39 +41,63 @@ static int cell_box(const sv_mesh *m, int64_t c, double lo[3], double hi[3])
   return finite;
 }
 
-/* The bins along each axis: about ncells / CELLS_PER_BIN in all, shared by the box's extents. */
+/* The bins along each axis: about ncells / CELLS_PER_BIN in all, shared by the box's extents (an
+ * extent below a thousandth of the largest counted as that: a thin mesh gets no more bins). */
 static void bin_counts(const double lo[3], const double hi[3], int64_t ncells, int n[3])
 {
   const double want = fmax(1, (double)ncells / CELLS_PER_BIN);
-  double e[3], vol = 1;
+  double e[3], vol = 1, emax = 0;
   int dims = 0;
-  for (int j = 0; j < 3; ++j) {
-    e[j] = hi[j] - lo[j];
+  for (int j = 0; j < 3; ++j)
+    e[j] = hi[j] - lo[j], emax = fmax(emax, e[j]);
+  for (int j = 0; j < 3; ++j)
     if (e[j] > 0)
-      vol *= e[j], ++dims;
-  }
+      vol *= fmax(e[j], 1e-3 * emax), ++dims;
   const double per = dims ? pow(want / vol, 1.0 / dims) : 0; /* bins a unit of length */
   for (int j = 0; j < 3; ++j)
     n[j] = e[j] > 0 ? (int)fmin(1024, fmax(1, floor(e[j] * per + 0.5))) : 1;
+  while ((double)n[0] * n[1] * n[2] > 4 * want + 8) { /* never many more than asked */
+    const int k = n[0] >= n[1] && n[0] >= n[2] ? 0 : n[1] >= n[2] ? 1 : 2;
+    n[k] = (n[k] + 1) / 2;
+  }
+}
+
+double slice_points_box(const sv_mesh *m, double lo[3], double hi[3])
+{
+  double x0 = INFINITY, y0 = INFINITY, z0 = INFINITY, x1 = -INFINITY, y1 = -INFINITY, z1 = -INFINITY;
+#pragma omp parallel for schedule(static) reduction(min : x0, y0, z0) reduction(max : x1, y1, z1)
+  for (int64_t i = 0; i < m->npoints; ++i) { /* each coordinate that is finite */
+    const double *p = &m->points[3 * i];
+    if (p[0] - p[0] == 0)
+      x0 = p[0] < x0 ? p[0] : x0, x1 = p[0] > x1 ? p[0] : x1;
+    if (p[1] - p[1] == 0)
+      y0 = p[1] < y0 ? p[1] : y0, y1 = p[1] > y1 ? p[1] : y1;
+    if (p[2] - p[2] == 0)
+      z0 = p[2] < z0 ? p[2] : z0, z1 = p[2] > z1 ? p[2] : z1;
+  }
+  lo[0] = x0, lo[1] = y0, lo[2] = z0, hi[0] = x1, hi[1] = y1, hi[2] = z1;
+  double e[3], big = 0;
+  for (int j = 0; j < 3; ++j)
+    e[j] = hi[j] > lo[j] ? hi[j] - lo[j] : 0, big = fmax(big, e[j]);
+  if (!(big > 0) || !isfinite(big))
+    return 0; /* one point, none, or a box whose extent overflows */
+  const double d = big * sqrt((e[0] / big) * (e[0] / big) + (e[1] / big) * (e[1] / big) + (e[2] / big) * (e[2] / big));
+  return isfinite(d) ? d : 0;
 }
 
 sv_status sv_cell_bins_build(const sv_mesh *m, sv_cell_bins **out)
 {
   *out = NULL;
-  double lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
-  for (int64_t p = 0; p < m->npoints; ++p)
-    for (int j = 0; j < 3; ++j) {
-      const double x = m->points[3 * p + j];
-      if (x - x == 0)
-        lo[j] = x < lo[j] ? x : lo[j], hi[j] = x > hi[j] ? x : hi[j];
-    }
+  double lo[3], hi[3];
   sv_cell_bins *b = calloc(1, sizeof *b);
   SV_CHECK(b, SV_ERR_NOMEM, "out of memory for cell bins");
   b->ncells = m->ncells, b->npoints = m->npoints;
-  const double d = sqrt((hi[0] - lo[0]) * (hi[0] - lo[0]) + (hi[1] - lo[1]) * (hi[1] - lo[1]) +
-                        (hi[2] - lo[2]) * (hi[2] - lo[2]));
-  b->scale = isfinite(d) ? d : 0;
-  if (!(b->scale > 0))
+  b->scale = slice_points_box(m, lo, hi);
+  int wide = 0; /* an extent that overflows: one bin, every cell a candidate */
+  for (int j = 0; j < 3; ++j)
+    wide |= !(hi[j] >= lo[j]) || !isfinite(hi[j] - lo[j]) || !isfinite((hi[j] - lo[j]) / 255);
+  b->everything = wide;
+  if (!(b->scale > 0) || wide)
     for (int j = 0; j < 3; ++j)
       lo[j] = hi[j] = 0;
   bin_counts(lo, hi, m->ncells, b->n);
@@ -146,14 +159,14 @@ sv_status sv_cell_bins_build(const sv_mesh *m, sv_cell_bins **out)
         blo[j] = fmin(blo[j], clo[j]), bhi[j] = fmax(bhi[j], chi[j]);
     }
     for (int j = 0; j < 3; ++j)
-      b->box[6 * q + j] = b->start[q] < b->start[q + 1] ? below(blo[j]) : 1, /* empty: lo > hi */
-          b->box[6 * q + 3 + j] = b->start[q] < b->start[q + 1] ? above(bhi[j]) : 0;
+      b->box[6 * q + j] = b->start[q] < b->start[q + 1] ? blo[j] : 1, /* empty: lo > hi */
+          b->box[6 * q + 3 + j] = b->start[q] < b->start[q + 1] ? bhi[j] : 0;
     for (int64_t i = b->start[q]; i < b->start[q + 1]; ++i) {
       double clo[3], chi[3];
       cell_box(m, b->cells[i], clo, chi);
       uint8_t *qb = &b->cell_box[6 * i];
       for (int j = 0; j < 3; ++j) {
-        const double lo = b->box[6 * q + j], step = ((double)b->box[6 * q + 3 + j] - lo) / 255;
+        const double lo = b->box[6 * q + j], step = (b->box[6 * q + 3 + j] - lo) / 255;
         qb[j] = step > 0 ? (uint8_t)fmax(0, fmin(255, floor((clo[j] - lo) / step))) : 0;
         qb[3 + j] = step > 0 ? (uint8_t)fmax(0, fmin(255, ceil((chi[j] - lo) / step))) : 255;
       }
@@ -178,7 +191,7 @@ void sv_cell_bins_destroy(sv_cell_bins **bp)
 size_t sv_cell_bins_bytes(const sv_cell_bins *b)
 {
   return b ? sizeof *b + sizeof(int64_t) * (size_t)(b->nbins + 2 + b->start[b->nbins]) +
-                 sizeof(float) * 6 * (size_t)b->nbins + 6 * (size_t)b->start[b->nbins]
+                 sizeof(double) * 6 * (size_t)b->nbins + 6 * (size_t)b->start[b->nbins]
            : 0;
 }
 
@@ -191,11 +204,16 @@ double cell_bins_scale(const sv_cell_bins *b) { return b->scale; }
  * corner in steps along each axis. */
 static int64_t bin_candidates(const sv_cell_bins *b, int64_t q, const slice_shape *s, double margin, int64_t *out)
 {
-  const float *box = &b->box[6 * q];
+  const double *box = &b->box[6 * q];
   double step[3];
   for (int j = 0; j < 3; ++j)
-    step[j] = ((double)box[3 + j] - box[j]) / 255;
+    step[j] = (box[3 + j] - box[j]) / 255;
   int64_t n = 0;
+  if (b->everything) { /* boxes too large to measure: every cell goes to the cut's own test */
+    for (int64_t i = b->start[q]; i < b->start[q + 1]; ++i)
+      out[n++] = b->cells[i];
+    return n;
+  }
   if (s->kind == SV_SLICE_PLANE) {
     const double lo[3] = {box[0], box[1], box[2]}, f0 = slice_value(s, lo);
     double d[3];
@@ -251,8 +269,8 @@ static int64_t run_bins(const sv_cell_bins *b, int64_t q0, int64_t q1, const sli
 {
   int64_t nm = 0, cells = 0;
   for (int64_t q = q0; q < q1; ++q) {
-    const float *box = &b->box[6 * q];
-    if (box[0] <= box[3] && slice_meets_box(s, box, box + 3, margin)) {
+    const double *box = &b->box[6 * q];
+    if (box[0] <= box[3] && (b->everything || slice_meets_box_d(s, box, box + 3, margin))) {
       met[nm++] = q;
       cells += b->start[q + 1] - b->start[q];
     }

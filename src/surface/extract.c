@@ -123,7 +123,7 @@ static void intervals_key(sv_surface_cache *c, const sv_mesh *m, const sv_array 
   }
   sv_key field;
   sv_hash_array(f, &field);
-  sv_surface_index_key("intervals", &c->mesh, &field, comp, key);
+  sv_surface_index_key(SV_INTERVALS_KIND, &c->mesh, &field, comp, key);
 }
 
 /* The store's interval structure of f, if it has one fit for m (a damaged one removed). */
@@ -134,7 +134,7 @@ static sv_intervals *stored_intervals(sv_surface_cache *c, const sv_mesh *m, con
   void *bytes = NULL;
   size_t n = 0;
   sv_intervals *iv = NULL;
-  if (sv_store_index_get(c->store, &key, &bytes, &n) == SV_OK && sv_intervals_decode(m, comp, bytes, n, &iv) != SV_OK) {
+  if (sv_store_index_get(c->store, &key, &bytes, &n) == SV_OK && sv_intervals_decode(m, f, comp, bytes, n, &iv) != SV_OK) {
     char hex[33];
     sv_key_hex(&key, hex);
     SV_WARN("%s/indexes/%s.svx: %s (removed)", sv_store_dir(c->store), hex, sv_last_error());
@@ -178,7 +178,7 @@ static sv_status field_intervals(sv_surface_cache *c, const sv_mesh *m, const sv
     c->fields[i].comp = comp;
     ++c->nfields;
   }
-  /* the first isosurface looks at every cell (as fast as reading the structure back); from the
+  /* the first isosurface looks at every cell (faster than reading the structure back); from the
    * second on, the store's or one built (and stored) */
   if (!c->fields[i].iv && c->fields[i].uses++ >= 1) {
     if (c->store)

@@ -445,7 +445,7 @@ double surface_scalar(const sv_array *a, int64_t i, int comp)
 }
 
 /* The field's values a point as doubles: the array's own when it is that already. */
-static sv_status field_values(const sv_mesh *m, const sv_array *field, int comp, const double **f, double **owned)
+sv_status surface_field_values(const sv_mesh *m, const sv_array *field, int comp, const double **f, double **owned)
 {
   *owned = NULL;
   if (field->type == SV_FLOAT64 && field->ncomp == 1) {
@@ -461,7 +461,7 @@ static sv_status field_values(const sv_mesh *m, const sv_array *field, int comp,
 }
 
 /* The finite range of f over the points. */
-static void finite_range(const double *f, int64_t n, double *lo, double *hi)
+void surface_finite_range(const double *f, int64_t n, double *lo, double *hi)
 {
   double a = INFINITY, b = -INFINITY;
 #pragma omp parallel for schedule(static) reduction(min : a) reduction(max : b)
@@ -534,18 +534,6 @@ static inline uint32_t float_order(float x)
   return u & 0x80000000u ? ~u : u | 0x80000000u;
 }
 
-static inline float below(double x)
-{
-  float y = (float)x;
-  return (double)y > x ? nextafterf(y, -INFINITY) : y;
-}
-
-static inline float above(double x)
-{
-  float y = (float)x;
-  return (double)y < x ? nextafterf(y, INFINITY) : y;
-}
-
 sv_status sv_intervals_build(const sv_mesh *m, const sv_array *field, int comp, sv_intervals **out)
 {
   *out = NULL;
@@ -554,7 +542,7 @@ sv_status sv_intervals_build(const sv_mesh *m, const sv_array *field, int comp, 
   SV_CHECK(comp < field->ncomp, SV_ERR_ARG, "'%s' has %d components, not %d", field->name, field->ncomp, comp + 1);
   const double *f;
   double *owned;
-  SV_CALL(field_values(m, field, comp, &f, &owned));
+  SV_CALL(surface_field_values(m, field, comp, &f, &owned));
   sv_intervals *iv = NULL;
   typedef struct {
     uint32_t key;
@@ -588,8 +576,8 @@ sv_status sv_intervals_build(const sv_mesh *m, const sv_array *field, int comp, 
       ++bad;
       continue;
     }
-    lo[c] = below(l);
-    hi[c] = above(h);
+    lo[c] = surface_below(l);
+    hi[c] = surface_above(h);
     a[c].key = float_order(lo[c]);
     a[c].cell = c;
   }
@@ -615,7 +603,7 @@ sv_status sv_intervals_build(const sv_mesh *m, const sv_array *field, int comp, 
   iv->comp = comp;
   iv->n = n;
   iv->nonfinite = bad;
-  finite_range(f, m->npoints, &iv->flo, &iv->fhi);
+  surface_finite_range(f, m->npoints, &iv->flo, &iv->fhi);
   st = SV_ALLOC(iv->lo, (size_t)n + 1, "cell ranges");
   if (st == SV_OK)
     st = SV_ALLOC(iv->hi, (size_t)n + 1, "cell ranges");
@@ -1103,12 +1091,12 @@ static sv_status isosurface_any(const sv_mesh *m, const sv_array *field, int com
            iv ? (long long)iv->ncells : 0LL, iv ? iv->comp : 0, (long long)m->ncells, comp);
   const double *f;
   double *owned;
-  SV_CALL(field_values(m, field, comp, &f, &owned));
+  SV_CALL(surface_field_values(m, field, comp, &f, &owned));
   double flo, fhi, snap[1024];
   if (iv)
     flo = iv->flo, fhi = iv->fhi;
   else
-    finite_range(f, m->npoints, &flo, &fhi);
+    surface_finite_range(f, m->npoints, &flo, &fhi);
   snaps(isovalues, niso, flo, fhi, snap);
   uint8_t *marks = NULL;
   int64_t nonfinite = iv ? iv->nonfinite : 0;

@@ -67,23 +67,6 @@ sv_status sv_slice_parse(const char *text, sv_slice_kind *kind, double p[7])
                   text);
 }
 
-/* The diagonal of the box of m's points: the scale a node must be within 1e-12 of a slice to be on it. */
-static double mesh_scale(const sv_mesh *m)
-{
-  double x0 = INFINITY, y0 = INFINITY, z0 = INFINITY, x1 = -INFINITY, y1 = -INFINITY, z1 = -INFINITY;
-#pragma omp parallel for schedule(static) reduction(min : x0, y0, z0) reduction(max : x1, y1, z1)
-  for (int64_t i = 0; i < m->npoints; ++i) {
-    const double *p = &m->points[3 * i];
-    if (!(p[0] - p[0] == 0 && p[1] - p[1] == 0 && p[2] - p[2] == 0))
-      continue; /* as the bins measure it */
-    x0 = p[0] < x0 ? p[0] : x0, x1 = p[0] > x1 ? p[0] : x1;
-    y0 = p[1] < y0 ? p[1] : y0, y1 = p[1] > y1 ? p[1] : y1;
-    z0 = p[2] < z0 ? p[2] : z0, z1 = p[2] > z1 ? p[2] : z1;
-  }
-  const double d = sqrt((x1 - x0) * (x1 - x0) + (y1 - y0) * (y1 - y0) + (z1 - z0) * (z1 - z0));
-  return isfinite(d) ? d : 0;
-}
-
 /* marks[c] for every visible, non-ghost cell whose corners span the slice, by looking at all. */
 static sv_status scan_cells(const sv_mesh *m, const slice_shape *s, double snap, uint8_t *marks)
 {
@@ -113,7 +96,8 @@ sv_status sv_slice_indexed(const sv_mesh *m, const sv_cell_bins *bins, sv_slice_
   SV_CHECK(!bins || cell_bins_fit(bins, m), SV_ERR_ARG, "cell bins built on another mesh than this one of %lld cells",
            (long long)m->ncells);
   const slice_shape s = slice_shape_of(kind, p);
-  const double snap = 1e-12 * (bins ? cell_bins_scale(bins) : mesh_scale(m));
+  double lo[3], hi[3];
+  const double snap = 1e-12 * (bins ? cell_bins_scale(bins) : slice_points_box(m, lo, hi));
   int64_t *cells = NULL, n = 0;
   sv_status st = SV_OK;
   if (bins) { /* the cells whose boxes it meets; the cut skips those that do not span it */

@@ -72,19 +72,16 @@ static inline int slice_meets_box_d(const slice_shape *s, const double lo[3], co
   return fabs(f) <= sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2]) + margin;
 }
 
-static inline int slice_meets_box(const slice_shape *s, const float lo[3], const float hi[3], double margin)
-{
-  const double l[3] = {lo[0], lo[1], lo[2]}, h[3] = {hi[0], hi[1], hi[2]};
-  return slice_meets_box_d(s, l, h, margin);
-}
-
 /* slice_polygons.c: the slice through cells[0..n) (increasing), in cell order, the same on any
  * thread count; out->cells_visited counts the cells whose corners span it. */
 sv_status slice_cut(const sv_mesh *m, const slice_shape *s, double snap, const int64_t *cells, int64_t n,
                     const sv_array *color, sv_surface *out);
 
-/* cell_bins.c: whether b was built on m's cells; the diagonal of m's points' box; the cells whose
- * boxes the slice may meet (within margin), increasing, into *cells (malloc'ed). */
+/* cell_bins.c: the box of m's finite coordinates into lo, hi and its diagonal (0 for a point, or a
+ * box whose extent overflows): the scale both ways of slicing snap by; whether b was built on
+ * m's cells; its scale; the cells whose boxes the slice may meet (within margin), increasing,
+ * into *cells (malloc'ed). */
+double slice_points_box(const sv_mesh *m, double lo[3], double hi[3]);
 int cell_bins_fit(const sv_cell_bins *b, const sv_mesh *m);
 double cell_bins_scale(const sv_cell_bins *b);
 sv_status cell_bins_candidates(const sv_cell_bins *b, const slice_shape *s, double margin, int64_t **cells, int64_t *n);

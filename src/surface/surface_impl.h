@@ -4,6 +4,7 @@
 #include "supervox/mesh.h"
 #include "supervox/surface.h"
 
+#include <math.h>
 #include <stdlib.h>
 
 /* The ncomp values of node id: a point's (values + ncomp * id), or cell (id - npoints)'s centre,
@@ -53,6 +54,21 @@ static inline uint64_t recent_slot(const vkey *k)
 /* isosurface.c, for the other surfaces that are contours (slices): */
 /* Point i's value of a: component comp, or (comp < 0) the magnitude of a vector. */
 double surface_scalar(const sv_array *a, int64_t i, int comp);
+/* The field's values a point as doubles (*owned: a copy to free, or NULL: the array's own). */
+sv_status surface_field_values(const sv_mesh *m, const sv_array *field, int comp, const double **f, double **owned);
+/* The finite range of f over n points. */
+void surface_finite_range(const double *f, int64_t n, double *lo, double *hi);
+/* x as a float rounded down, and up: a cell's range in the interval structure holds its own. */
+static inline float surface_below(double x)
+{
+  float y = (float)x;
+  return (double)y > x ? nextafterf(y, -INFINITY) : y;
+}
+static inline float surface_above(double x)
+{
+  float y = (float)x;
+  return (double)y < x ? nextafterf(y, INFINITY) : y;
+}
 /* Cell c's corner values' range; 0 when one is not finite. */
 int surface_cell_range(const sv_mesh *m, const double *f, int64_t c, double *lo, double *hi);
 /* A range [lo, hi] holds a corner below an isovalue and one at or above it (nodes within snap

@@ -105,7 +105,7 @@ int main(int argc, char **argv)
       double t0 = sv_time_now();
       sv_hash_mesh(m, &mk);
       sv_hash_array(f, &fk);
-      sv_surface_index_key("intervals", &mk, &fk, -1, &key);
+      sv_surface_index_key(SV_INTERVALS_KIND, &mk, &fk, -1, &key);
       tk[k] = sv_time_now() - t0;
       void *bytes = NULL;
       size_t n = 0;
@@ -120,7 +120,7 @@ int main(int argc, char **argv)
       if (ok == SV_OK)
         ok = sv_store_index_get(st, &key, &bytes, &n);
       if (ok == SV_OK)
-        ok = sv_intervals_decode(m, -1, bytes, n, &back);
+        ok = sv_intervals_decode(m, f, -1, bytes, n, &back);
       tg[k] = sv_time_now() - t0;
       free(bytes);
       sv_intervals_destroy(&back);

@@ -50,6 +50,7 @@ static int do_ls(sv_store *s, int json)
     if (json) {
       cJSON *o = cJSON_CreateObject();
       cJSON_AddStringToObject(o, "key", hex);
+      cJSON_AddStringToObject(o, "kind", "volume");
       cJSON_AddNumberToObject(o, "bytes", (double)items[i].bytes);
       cJSON_AddNumberToObject(o, "last_used", items[i].last_used);
       cJSON_AddBoolToObject(o, "readable", ok);
