@@ -9,8 +9,8 @@
 4. (exodus) the Exodus II originals read directly (libexodusii) are the meshes VTK's Exodus
    reader made of them: counts, cell types, bounds, no inverted cell, and the same picture.
 5. (surface) `supervox surface` against VTK on the real meshes: an isosurface at the middle of a
-   point field's range with vtkContourFilter's area, and a plane through the middle with
-   vtkCutter's, within stated tolerances; no edge in more than two triangles.
+   point field's range with vtkContourFilter's area (1e-6 on tetrahedra, else 3%), and a plane
+   through the middle with vtkCutter's (1e-6); no edge in more than two triangles.
 Every disagreement must have a reason VTK's own cell evaluation confirms.
 
 usage: test_realdata.py SUPERVOX REALDATA [info|probe|resample|render|exodus|surface WORKDIR]
@@ -512,7 +512,9 @@ def check_surface(sv, root, work):
                 f.SetCutFunction(plane)
             f.Update()
             mine, theirs = poly_area(ours), poly_area(f.GetOutput())
-            tol = 1e-6 if tets_only else 0.03
+            # a slice is cut as vtkCutter cuts linear cells (edge crossings joined face by face): its
+            # area to VTK's float output; an isosurface through centre tetrahedra only on tetrahedra
+            tol = 1e-6 if tets_only or kind == 'slice' else 0.03
             edges = collections.Counter()
             for c in range(ours.GetNumberOfCells()):
                 ids = ours.GetCell(c).GetPointIds()
