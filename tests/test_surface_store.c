@@ -12,6 +12,7 @@
 #include "supervox/store.h"
 #include "supervox/surface.h"
 
+#include "test_lattice.h"
 #include "test_surface_util.h"
 #include "test_util.h"
 
@@ -207,14 +208,7 @@ int main(void)
   /* volumes first: under a limit that holds a volume but not also the index, the index is not
    * kept (the volume stays); gc takes indexes before volumes */
   {
-    double bnd[6];
-    sv_mesh_bounds(m, bnd);
-    sv_layout_options lo;
-    sv_layout_options_init(&lo);
-    lo.counts[0] = lo.counts[1] = lo.counts[2] = 2;
-    lo.resolution[0] = lo.resolution[1] = lo.resolution[2] = 24;
-    sv_layout *l = NULL;
-    REQUIRE_OK(sv_layout_create(bnd, &lo, &l));
+    sv_layout *l = unit_layout(2, 24); /* the box's cube */
     sv_field fld = {"r", -1, -1};
     sv_resample_map *map = NULL;
     sv_volume *v = NULL;
