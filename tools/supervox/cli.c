@@ -1,125 +1,39 @@
 #include "cli.h"
 #include "cli_mpi.h"
 
-#include <cjson/cJSON.h>
-#include <ctype.h>
-#include <errno.h>
 #include <getopt.h>
-#include <math.h>
 #include <stdarg.h>
 #include <stdlib.h>
 #include <string.h>
 
-static int set_value(const cli_command *cmd, const cli_option *o, const char *text)
+/* o's value from text, or a usage error said as the command says it. */
+static int set_value(const cli_command *cmd, const sv_option *o, const char *text)
 {
-  char *end;
-  errno = 0;
-  switch (o->kind) {
-  case CLI_FLAG:
-    *(int *)o->target = text ? atoi(text) : 1;
+  if (sv_option_set(o, text) == SV_OK)
     return 0;
-  case CLI_STRING:
-    *(const char **)o->target = text;
-    return 0;
-  case CLI_INT:
-  case CLI_INT64: {
-    long long v = strtoll(text, &end, 10);
-    if (end == text || *end != '\0' || errno) {
-      /* Allow "2e6" for counts: exact integers written in floating form. */
-      double d = strtod(text, &end);
-      if (end == text || *end != '\0' || d != floor(d) || fabs(d) > 9e18) {
-        cli_say("supervox %s: --%s expects an integer, not '%s'\n", cmd->name, o->name, text);
-        return -1;
-      }
-      v = (long long)d;
-    }
-    if (o->min <= o->max && (v < o->min || v > o->max)) {
-      cli_say("supervox %s: --%s %lld is outside [%.15g, %.15g]\n", cmd->name, o->name, v, o->min, o->max);
-      return -1;
-    }
-    if (o->kind == CLI_INT)
-      *(int *)o->target = (int)v;
-    else
-      *(int64_t *)o->target = v;
-    return 0;
-  }
-  case CLI_DOUBLE: {
-    double v = strtod(text, &end);
-    if (end == text || *end != '\0' || !isfinite(v)) {
-      cli_say("supervox %s: --%s expects a finite number, not '%s'\n", cmd->name, o->name, text);
-      return -1;
-    }
-    if (o->min <= o->max && (v < o->min || v > o->max)) {
-      cli_say("supervox %s: --%s %g is outside [%g, %g]\n", cmd->name, o->name, v, o->min, o->max);
-      return -1;
-    }
-    *(double *)o->target = v;
-    return 0;
-  }
-  }
+  cli_say("supervox %s: %s\n", cmd->name, sv_last_error());
   return -1;
 }
 
 void cli_print_help(const cli_command *cmd, FILE *out)
 {
   fprintf(out, "usage: supervox %s %s\n\n%s\n\noptions:\n", cmd->name, cmd->usage, cmd->summary);
-  for (const cli_option *o = cmd->options; o && o->name; ++o) {
+  for (const sv_option *o = cmd->options; o && o->name; ++o) {
     char left[96];
-    if (o->kind == CLI_FLAG)
+    if (o->kind == SV_OPTION_FLAG)
       snprintf(left, sizeof left, "%s%c%s--%s", o->short_name ? "-" : "", o->short_name ? o->short_name : ' ',
                o->short_name ? ", " : "  ", o->name);
     else
       snprintf(left, sizeof left, "%s%c%s--%s %s", o->short_name ? "-" : "", o->short_name ? o->short_name : ' ',
                o->short_name ? ", " : "  ", o->name, o->arg ? o->arg : "VALUE");
     fprintf(out, "  %-28s %s", left, o->help);
-    if (o->def && o->kind != CLI_FLAG)
+    if (o->def && o->kind != SV_OPTION_FLAG)
       fprintf(out, " (default %s)", o->def);
     fputc('\n', out);
   }
   fprintf(out, "  %-28s %s\n", "-h, --help", "show this help");
   if (cmd->details)
     fprintf(out, "\n%s\n", cmd->details);
-}
-
-/* Optimal string alignment distance, case-insensitive; words longer than 63 are not compared. */
-static int edit_distance(const char *a, const char *b)
-{
-  const size_t na = strlen(a), nb = strlen(b);
-  if (na > 63 || nb > 63)
-    return 1 << 20;
-  int d[64][64];
-  for (size_t i = 0; i <= na; ++i)
-    d[i][0] = (int)i;
-  for (size_t j = 0; j <= nb; ++j)
-    d[0][j] = (int)j;
-  for (size_t i = 1; i <= na; ++i)
-    for (size_t j = 1; j <= nb; ++j) {
-      const int same = tolower((unsigned char)a[i - 1]) == tolower((unsigned char)b[j - 1]);
-      int v = d[i - 1][j - 1] + !same;
-      v = d[i - 1][j] + 1 < v ? d[i - 1][j] + 1 : v;
-      v = d[i][j - 1] + 1 < v ? d[i][j - 1] + 1 : v;
-      if (i > 1 && j > 1 && tolower((unsigned char)a[i - 1]) == tolower((unsigned char)b[j - 2]) &&
-          tolower((unsigned char)a[i - 2]) == tolower((unsigned char)b[j - 1]) && d[i - 2][j - 2] + 1 < v)
-        v = d[i - 2][j - 2] + 1; /* two neighbours swapped */
-      d[i][j] = v;
-    }
-  return d[na][nb];
-}
-
-const char *cli_closest(const char *word, const char *const *names, int n)
-{
-  const size_t len = strlen(word);
-  const int limit = len <= 4 ? 1 : len <= 8 ? 2 : 3;
-  const char *best = NULL;
-  int best_d = limit + 1;
-  for (int i = 0; i < n; ++i) {
-    const int dist = edit_distance(word, names[i]);
-    if (dist < best_d) {
-      best_d = dist;
-      best = names[i];
-    }
-  }
-  return best;
 }
 
 /* " (did you mean --NAME?)" for an unknown long option given as arg ("--rnage" or "--rnage=1,2"),
@@ -133,10 +47,10 @@ static void suggest_option(const cli_command *cmd, const char *arg, char *out, s
   snprintf(word, sizeof word, "%.*s", (int)strcspn(arg + 2, "="), arg + 2);
   const char *names[256];
   int n = 0;
-  for (const cli_option *o = cmd->options; o && o->name && n < 255; ++o)
+  for (const sv_option *o = cmd->options; o && o->name && n < 255; ++o)
     names[n++] = o->name;
   names[n++] = "help";
-  const char *best = cli_closest(word, names, n);
+  const char *best = sv_closest_name(word, names, n);
   if (best)
     snprintf(out, cap, "; did you mean --%s?", best);
 }
@@ -144,7 +58,7 @@ static void suggest_option(const cli_command *cmd, const char *arg, char *out, s
 int cli_parse(const cli_command *cmd, int argc, char **argv, char ***pos, int *npos)
 {
   int n = 0;
-  for (const cli_option *o = cmd->options; o && o->name; ++o)
+  for (const sv_option *o = cmd->options; o && o->name; ++o)
     ++n;
   struct option *lo = calloc((size_t)n + 2, sizeof *lo);
   char **given = malloc(sizeof(char *) * ((size_t)argc + 1)); /* argv as given: getopt permutes it */
@@ -158,16 +72,16 @@ int cli_parse(const cli_command *cmd, int argc, char **argv, char ***pos, int *n
   char shorts[128] = "h";
   size_t ns = 1;
   for (int i = 0; i < n; ++i) {
-    const cli_option *o = &cmd->options[i];
+    const sv_option *o = &cmd->options[i];
     if (o->def && set_value(cmd, o, o->def) != 0) {
       free(lo);
       free(given);
       return -1;
     }
-    lo[i] = (struct option){o->name, o->kind == CLI_FLAG ? no_argument : required_argument, NULL, 256 + i};
+    lo[i] = (struct option){o->name, o->kind == SV_OPTION_FLAG ? no_argument : required_argument, NULL, 256 + i};
     if (o->short_name && ns + 3 < sizeof shorts) {
       shorts[ns++] = o->short_name;
-      if (o->kind != CLI_FLAG)
+      if (o->kind != SV_OPTION_FLAG)
         shorts[ns++] = ':';
     }
   }
@@ -186,7 +100,7 @@ int cli_parse(const cli_command *cmd, int argc, char **argv, char ***pos, int *n
       result = 1;
       break;
     }
-    const cli_option *o = NULL;
+    const sv_option *o = NULL;
     if (c >= 256)
       o = &cmd->options[c - 256];
     for (int i = 0; !o && i < n; ++i)
@@ -203,7 +117,7 @@ int cli_parse(const cli_command *cmd, int argc, char **argv, char ***pos, int *n
       result = -1;
       break;
     }
-    if (set_value(cmd, o, o->kind == CLI_FLAG ? NULL : optarg) != 0) {
+    if (set_value(cmd, o, o->kind == SV_OPTION_FLAG ? NULL : optarg) != 0) {
       result = -1;
       break;
     }
@@ -221,9 +135,9 @@ int cli_parse(const cli_command *cmd, int argc, char **argv, char ***pos, int *n
     for (int i = 1; i < argc; ++i)
       if (given[i] == extra)
         before = given[i - 1];
-    const cli_option *flag = NULL;
-    for (const cli_option *o = cmd->options; before && !strncmp(before, "--", 2) && o->name; ++o)
-      if (o->kind == CLI_FLAG && !strcmp(before + 2, o->name))
+    const sv_option *flag = NULL;
+    for (const sv_option *o = cmd->options; before && !strncmp(before, "--", 2) && o->name; ++o)
+      if (o->kind == SV_OPTION_FLAG && !strcmp(before + 2, o->name))
         flag = o;
     if (flag)
       cli_say("supervox %s: %s takes no value, but '%s' follows it (a flag: give it alone, or true in a control "
@@ -264,36 +178,4 @@ void cli_say(const char *fmt, ...)
     vfprintf(stderr, fmt, ap);
   }
   va_end(ap);
-}
-
-cJSON *cli_options_json(const cli_option *opts, const char *const *skip)
-{
-  cJSON *o = cJSON_CreateObject();
-  for (const cli_option *r = opts; o && r->name; ++r) {
-    int skipped = 0;
-    for (int i = 0; skip && skip[i] && !skipped; ++i)
-      skipped = !strcmp(skip[i], r->name);
-    if (skipped)
-      continue;
-    switch (r->kind) {
-    case CLI_FLAG:
-      if (*(const int *)r->target)
-        cJSON_AddTrueToObject(o, r->name);
-      break;
-    case CLI_INT:
-      cJSON_AddNumberToObject(o, r->name, *(const int *)r->target);
-      break;
-    case CLI_INT64:
-      cJSON_AddNumberToObject(o, r->name, (double)*(const int64_t *)r->target);
-      break;
-    case CLI_DOUBLE:
-      cJSON_AddNumberToObject(o, r->name, *(const double *)r->target);
-      break;
-    case CLI_STRING:
-      if (*(const char *const *)r->target)
-        cJSON_AddStringToObject(o, r->name, *(const char *const *)r->target);
-      break;
-    }
-  }
-  return o;
 }

@@ -2,34 +2,24 @@
  * and --help, so what --help prints is what the command does. */
 #pragma once
 
+#include "supervox/options.h"
+
 #include <stdint.h>
 #include <stdio.h>
 
-typedef enum cli_kind { CLI_FLAG, CLI_INT, CLI_INT64, CLI_DOUBLE, CLI_STRING } cli_kind;
-
-typedef struct cli_option {
-  const char *name;     /* long name, without "--" */
-  char short_name;      /* 0 for none */
-  cli_kind kind;
-  void *target;         /* int*, int64_t*, double*, const char** */
-  const char *def;      /* default, as text; NULL for none */
-  const char *arg;      /* name of the value in --help ("N", "FILE") */
-  const char *help;
-  double min, max;      /* allowed range for numbers (min > max: unchecked) */
-} cli_option;
 
 typedef struct cli_command {
   const char *name;
   const char *usage;    /* "FILE [options]" */
   const char *summary;  /* one line */
   const char *details;  /* paragraphs after the options, or NULL */
-  cli_option *options;  /* terminated by {0} */
+  sv_option *options;  /* terminated by {0} */
   int min_args, max_args;
 } cli_command;
 
 /* The option row of --allow-outside-pieces (sv_read_options.allow_outside_pieces). */
 #define CLI_OUTSIDE_PIECES_OPTION(flag)                                                                    \
-  {"allow-outside-pieces", 0, CLI_FLAG, &(flag), NULL, NULL,                                               \
+  {"allow-outside-pieces", 0, SV_OPTION_FLAG, &(flag), NULL, NULL,                                               \
    "read pieces and steps a .pvtu or .pvd names by absolute paths or outside its folder", 1, 0}
 
 /* Parses argv (argv[0] is the subcommand). Sets defaults first. Positional arguments are
@@ -37,15 +27,6 @@ typedef struct cli_command {
  * error (printed). */
 int cli_parse(const cli_command *cmd, int argc, char **argv, char ***pos, int *npos);
 void cli_print_help(const cli_command *cmd, FILE *out);
-/* The options' values as parsed, an object of long names (flags only when set, strings only when
- * given), less the names in skip (NULL-terminated, may be NULL): what reproduces the run. */
-struct cJSON;
-struct cJSON *cli_options_json(const cli_option *opts, const char *const *skip);
-/* The one of names[0..n) closest to word by edit distance (insertions, deletions, substitutions
- * and swaps of neighbours, any case), if near enough to be a slip (at most 1 for words of up to
- * 4 letters, 2 up to 8, 3 beyond); else NULL. For "did you mean ...?". */
-const char *cli_closest(const char *word, const char *const *names, int n);
-
 /* Prints to stderr on rank 0 only: usage errors, which every rank of an MPI job finds alike,
  * are said once. */
 void cli_say(const char *fmt, ...) __attribute__((format(printf, 1, 2)));

@@ -10,7 +10,7 @@ static const char *const SPACE_NAMES[] = {"RGB", "HSV", "Lab", "Diverging", "Ste
 
 int cmd_colormaps(int argc, char **argv)
 {
-  cli_option opts[] = {{0}};
+  sv_option opts[] = {{0}};
   const cli_command cmd = {"colormaps", "",
                            "The colour maps --colormap takes: supervox's short names, and ParaView's presets built "
                            "in under their ParaView names (continuous ones are rescaled to the value range; "

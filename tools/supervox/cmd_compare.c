@@ -15,9 +15,9 @@ int cmd_compare(int argc, char **argv)
 {
   const char *diff = NULL;
   int json = 0;
-  cli_option opts[] = {
-    {"diff", 'd', CLI_STRING, &diff, NULL, "OUT", "write |A - B| per pixel, scaled so the largest difference is white", 1, 0},
-    {"json", 'j', CLI_FLAG, &json, NULL, NULL, "print JSON", 1, 0},
+  sv_option opts[] = {
+    {"diff", 'd', SV_OPTION_STRING, &diff, NULL, "OUT", "write |A - B| per pixel, scaled so the largest difference is white", 1, 0},
+    {"json", 'j', SV_OPTION_FLAG, &json, NULL, NULL, "print JSON", 1, 0},
     {0},
   };
   const cli_command cmd = {"compare", "A B [--diff OUT]",

@@ -23,18 +23,18 @@ int cmd_export(int argc, char **argv)
   int step = 0, component = -1, outside = 0, no_store = 0, half = 0;
   const char *time_steps = NULL;
   double voxel_size = 0;
-  cli_option opts[] = {
-    {"field", 'f', CLI_STRING, &field, NULL, "NAME", "point or cell array (required)", 1, 0},
-    {"output", 'o', CLI_STRING, &out, NULL, "OUT.vdb|OUT.vti", "the file to write (required): OpenVDB or VTK image data", 1,
+  sv_option opts[] = {
+    {"field", 'f', SV_OPTION_STRING, &field, NULL, "NAME", "point or cell array (required)", 1, 0},
+    {"output", 'o', SV_OPTION_STRING, &out, NULL, "OUT.vdb|OUT.vti", "the file to write (required): OpenVDB or VTK image data", 1,
      0},
-    {"grid-name", 0, CLI_STRING, &grid_name, NULL, "NAME", "name of the grid (default: the field's; Blender: density)", 1, 0},
+    {"grid-name", 0, SV_OPTION_STRING, &grid_name, NULL, "NAME", "name of the grid (default: the field's; Blender: density)", 1, 0},
     VOLUME_LATTICE_OPTIONS(component, step, res, voxel_size, counts, clip, outside),
-    {"gradients", 'g', CLI_STRING, &gradients, "none", "HOW",
+    {"gradients", 'g', SV_OPTION_STRING, &gradients, "none", "HOW",
      "also write a vec3 grid NAME_gradient: vertex, central or auto; none for no gradient grid", 1, 0},
-    {"units", 0, CLI_STRING, &units, NULL, "U", "units of the values, written as the grid's 'units' metadata", 1, 0},
-    {"half", 0, CLI_FLAG, &half, NULL, NULL, "write values as 16-bit floats", 1, 0},
-    {"compression", 0, CLI_STRING, &compression, "blosc", "C", "blosc, zip or none", 1, 0},
-    {"time-steps", 0, CLI_STRING, &time_steps, NULL, "all|A:B",
+    {"units", 0, SV_OPTION_STRING, &units, NULL, "U", "units of the values, written as the grid's 'units' metadata", 1, 0},
+    {"half", 0, SV_OPTION_FLAG, &half, NULL, NULL, "write values as 16-bit floats", 1, 0},
+    {"compression", 0, SV_OPTION_STRING, &compression, "blosc", "C", "blosc, zip or none", 1, 0},
+    {"time-steps", 0, SV_OPTION_STRING, &time_steps, NULL, "all|A:B",
      "these steps of a series, each its own file (OUT_t0000.vdb, ...), the cells mapped once", 1, 0},
     VOLUME_STORE_OPTIONS(store_dir, no_store, store_max),
     {0},

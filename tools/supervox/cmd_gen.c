@@ -30,17 +30,17 @@ int cmd_gen(int argc, char **argv)
   sv_gen_options_init(&o);
   const char *shape = NULL, *out = NULL, *encoding = NULL;
   int64_t seed = 1;
-  cli_option opts[] = {
-    {"shape", 's', CLI_STRING, &shape, "box", "SHAPE", "box, shell or fault", 1, 0},
-    {"cells", 'n', CLI_INT64, &o.cells, "100000", "N", "about this many cells", 1, 2e9},
-    {"seed", 0, CLI_INT64, &seed, "1", "S", "seed of the jitter", 0, 9e18},
-    {"jitter", 0, CLI_DOUBLE, &o.jitter, "0", "A", "move interior points up to A times the spacing (warped cells)", 0, 1},
-    {"hemisphere", 0, CLI_FLAG, &o.hemisphere, NULL, NULL, "shell: keep only z >= 0", 1, 0},
-    {"steps", 't', CLI_INT, &o.steps, "1", "T", "time steps (t = 0, 1, ...); writes a .pvd", 1, 100000},
-    {"pieces", 'p', CLI_INT, &o.pieces, "1", "P", "pieces; writes a .pvtu", 1, 65536},
-    {"overlap", 0, CLI_INT, &o.overlap, "0", "L", "layers (0 or 1) of duplicate ghost cells around pieces", 0, 1},
-    {"encoding", 'e', CLI_STRING, &encoding, "raw", "ENC", "raw (appended binary), zlib, or ascii", 1, 0},
-    {"output", 'o', CLI_STRING, &out, NULL, "OUT", "output .vtu, .pvtu (pieces) or .pvd (steps) (required)", 1, 0},
+  sv_option opts[] = {
+    {"shape", 's', SV_OPTION_STRING, &shape, "box", "SHAPE", "box, shell or fault", 1, 0},
+    {"cells", 'n', SV_OPTION_INT64, &o.cells, "100000", "N", "about this many cells", 1, 2e9},
+    {"seed", 0, SV_OPTION_INT64, &seed, "1", "S", "seed of the jitter", 0, 9e18},
+    {"jitter", 0, SV_OPTION_DOUBLE, &o.jitter, "0", "A", "move interior points up to A times the spacing (warped cells)", 0, 1},
+    {"hemisphere", 0, SV_OPTION_FLAG, &o.hemisphere, NULL, NULL, "shell: keep only z >= 0", 1, 0},
+    {"steps", 't', SV_OPTION_INT, &o.steps, "1", "T", "time steps (t = 0, 1, ...); writes a .pvd", 1, 100000},
+    {"pieces", 'p', SV_OPTION_INT, &o.pieces, "1", "P", "pieces; writes a .pvtu", 1, 65536},
+    {"overlap", 0, SV_OPTION_INT, &o.overlap, "0", "L", "layers (0 or 1) of duplicate ghost cells around pieces", 0, 1},
+    {"encoding", 'e', SV_OPTION_STRING, &encoding, "raw", "ENC", "raw (appended binary), zlib, or ascii", 1, 0},
+    {"output", 'o', SV_OPTION_STRING, &out, NULL, "OUT", "output .vtu, .pvtu (pieces) or .pvd (steps) (required)", 1, 0},
     {0},
   };
   const cli_command cmd = {"gen", "-o OUT [options]",

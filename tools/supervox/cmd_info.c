@@ -278,10 +278,10 @@ int cmd_info(int argc, char **argv)
 {
   int json = 0, no_quality = 0, outside = 0;
   double warp_tol = 1.0;
-  cli_option opts[] = {
-    {"json", 'j', CLI_FLAG, &json, NULL, NULL, "print JSON (fields documented in docs/commands.md)", 1, 0},
-    {"no-quality", 0, CLI_FLAG, &no_quality, NULL, NULL, "skip the quality checks (faster on big meshes)", 1, 0},
-    {"warp-tol", 0, CLI_DOUBLE, &warp_tol, "1", "DEG", "a quad face bent more than this is warped", 0, 180},
+  sv_option opts[] = {
+    {"json", 'j', SV_OPTION_FLAG, &json, NULL, NULL, "print JSON (fields documented in docs/commands.md)", 1, 0},
+    {"no-quality", 0, SV_OPTION_FLAG, &no_quality, NULL, NULL, "skip the quality checks (faster on big meshes)", 1, 0},
+    {"warp-tol", 0, SV_OPTION_DOUBLE, &warp_tol, "1", "DEG", "a quad face bent more than this is warped", 0, 180},
     CLI_OUTSIDE_PIECES_OPTION(outside),
     {0},
   };

@@ -39,13 +39,13 @@ int cmd_partition(int argc, char **argv)
 {
   const char *out = NULL, *method = "metis", *encoding = "raw";
   int pieces = 0, overlap = 1, step = 0, outside = 0;
-  cli_option opts[] = {
-    {"pieces", 'p', CLI_INT, &pieces, NULL, "P", "pieces to cut the mesh into (required), one per MPI rank or more", 2, 65536},
-    {"method", 'm', CLI_STRING, &method, "metis", "HOW", "metis (METIS's vertex-based partition) or rcb (coordinate bisection of cell centres)", 1, 0},
-    {"overlap", 0, CLI_INT, &overlap, "1", "L", "layers (0 or 1) of overlapping cells around each piece, flagged as duplicate ghosts", 0, 1},
-    {"step", 't', CLI_INT, &step, "0", "N", "time step of a .pvd series", 0, 1e9},
-    {"encoding", 'e', CLI_STRING, &encoding, "raw", "ENC", "raw (appended binary), zlib, or ascii", 1, 0},
-    {"output", 'o', CLI_STRING, &out, NULL, "OUT", "output .vtu pieces in a folder beside OUT.pvtu (required)", 1, 0},
+  sv_option opts[] = {
+    {"pieces", 'p', SV_OPTION_INT, &pieces, NULL, "P", "pieces to cut the mesh into (required), one per MPI rank or more", 2, 65536},
+    {"method", 'm', SV_OPTION_STRING, &method, "metis", "HOW", "metis (METIS's vertex-based partition) or rcb (coordinate bisection of cell centres)", 1, 0},
+    {"overlap", 0, SV_OPTION_INT, &overlap, "1", "L", "layers (0 or 1) of overlapping cells around each piece, flagged as duplicate ghosts", 0, 1},
+    {"step", 't', SV_OPTION_INT, &step, "0", "N", "time step of a .pvd series", 0, 1e9},
+    {"encoding", 'e', SV_OPTION_STRING, &encoding, "raw", "ENC", "raw (appended binary), zlib, or ascii", 1, 0},
+    {"output", 'o', SV_OPTION_STRING, &out, NULL, "OUT", "output .vtu pieces in a folder beside OUT.pvtu (required)", 1, 0},
     CLI_OUTSIDE_PIECES_OPTION(outside),
     {0},
   };

@@ -112,10 +112,10 @@ int cmd_probe(int argc, char **argv)
 {
   const char *field = NULL, *points = NULL;
   int step = 0, outside = 0;
-  cli_option opts[] = {
-    {"field", 'f', CLI_STRING, &field, NULL, "NAME", "the point or cell array to probe (required)", 1, 0},
-    {"points", 'p', CLI_STRING, &points, NULL, "PTS", "file of 'x y z' lines, or - for standard input (required)", 1, 0},
-    {"step", 0, CLI_INT, &step, "0", "N", "time step of a .pvd series", 0, 1e9},
+  sv_option opts[] = {
+    {"field", 'f', SV_OPTION_STRING, &field, NULL, "NAME", "the point or cell array to probe (required)", 1, 0},
+    {"points", 'p', SV_OPTION_STRING, &points, NULL, "PTS", "file of 'x y z' lines, or - for standard input (required)", 1, 0},
+    {"step", 0, SV_OPTION_INT, &step, "0", "N", "time step of a .pvd series", 0, 1e9},
     CLI_OUTSIDE_PIECES_OPTION(outside),
     {0},
   };

@@ -13,7 +13,7 @@
 #include "supervox/log.h"
 #include "supervox/movie.h"
 #include "supervox/pipeline.h"
-#include "view_args.h"
+#include "supervox/picture.h"
 #include "volume_args.h"
 
 #include <cjson/cJSON.h>
@@ -48,27 +48,6 @@ static void orbit(sv_camera *c, const double base_eye[3], const double base_up[3
 }
 
 
-/* PNG, TIFF, JPEG: the colour over the background; EXR: premultiplied RGBA of the volume. */
-/* The frame over the view's background (EXR: premultiplied RGBA as cast), its annotations drawn
- * in (rgba is the frame's buffer, drawn into for EXR: the next frame casts it anew). */
-static sv_status write_image(const char *path, const sv_camera *c, float *rgba, const view *v, const sv_transfer *tf,
-                             const double range[2], const char *field, double time, const double bounds[6], float *rgb,
-                             sv_movie *movie)
-{
-  const char *dot = strrchr(path, '.');
-  const int exr = !movie && dot && !strcmp(dot, ".exr");
-  if (!exr)
-    sv_image_over_background(rgba, c->width, c->height, v->background, rgb);
-  sv_annotations an;
-  char corner[64];
-  view_annotations(v, field, c, bounds, &an);
-  view_time_label(v, time, corner, sizeof corner, &an);
-  SV_CALL(sv_image_annotate(exr ? rgba : rgb, c->width, c->height, exr ? 4 : 3, &an, tf, range[0], range[1]));
-  if (movie) /* the next frame of the movie */
-    return sv_movie_frame(movie, rgb);
-  return sv_image_write(path, c->width, c->height, exr ? 4 : 3, exr ? rgba : rgb);
-}
-
 /* key's value in a record, replaced. */
 static void record_set(cJSON *o, const char *key, cJSON *value)
 {
@@ -82,7 +61,7 @@ static int replay(const char *record, int argc, char **argv)
 {
   static const char *const not_replayed[] = {"output", "json", "repeat", NULL}; /* this run's own */
   cJSON *j = NULL;
-  if (json_read_file(record, &j) != SV_OK) {
+  if (sv_json_read_file(record, &j) != SV_OK) {
     cli_say("supervox render: --replay %s\n", sv_last_error());
     return 2;
   }
@@ -132,32 +111,32 @@ int cmd_render(int argc, char **argv)
   int frames = 1, repeat = 1, no_rebalance = 0, max_cuts = -1;
   double imbalance = 0.05, voxel_size = 0;
   const char *replay_record = NULL; /* handled before parsing (replay): here for --help */
-  view_args vw;
+  sv_picture_args vw;
   memset(&vw, 0, sizeof vw);
-  cli_option opts[] = {
-    {"field", 'f', CLI_STRING, &field, NULL, "NAME", "point or cell array (or grid of a .vdb) (required)", 1, 0},
-    {"output", 'o', CLI_STRING, &out, NULL, "OUT", "image file: .png, .tif, .jpg (colour over the background) or .exr (premultiplied RGBA); or a movie of every frame: .mp4 (H.264) or .webm (VP9), through the ffmpeg program", 1, 0},
+  sv_option opts[] = {
+    {"field", 'f', SV_OPTION_STRING, &field, NULL, "NAME", "point or cell array (or grid of a .vdb) (required)", 1, 0},
+    {"output", 'o', SV_OPTION_STRING, &out, NULL, "OUT", "image file: .png, .tif, .jpg (colour over the background) or .exr (premultiplied RGBA); or a movie of every frame: .mp4 (H.264) or .webm (VP9), through the ffmpeg program", 1, 0},
     VOLUME_LATTICE_OPTIONS(component, step_n, res, voxel_size, counts, clip, outside),
-    VIEW_OPTIONS(vw),
-    {"compositing", 0, CLI_STRING, &compositing, "direct", "HOW", "with several MPI ranks: direct (each rank composites a strip; supervoxels dealt round robin) or binary-swap (supervoxels in k-d boxes per rank)", 1, 0},
-    {"ownership", 0, CLI_STRING, &ownership, NULL, "HOW", "with several MPI ranks: round-robin or kd (boxes of supervoxels per rank, as a spatial partition; binary-swap needs it) (default: round-robin for direct, kd for binary-swap)", 1, 0},
-    {"partition", 0, CLI_STRING, &partition, "metis", "HOW", "with several MPI ranks and a single mesh file: metis (rank 0 reads it and sends each rank a METIS piece with one layer of overlapping cells), rcb (the same by coordinate bisection) or replicate (every rank reads the whole file)", 1, 0},
-    {"imbalance", 0, CLI_DOUBLE, &imbalance, "0.05", "T", "with several MPI ranks (direct compositing): before each frame, move supervoxels off ranks that render more than 1 + T times the average", 0, 1e6},
-    {"cuts", 0, CLI_INT, &max_cuts, "-1", "N", "with several MPI ranks: supervoxels a repartition may cut in two per frame when moving whole ones cannot balance (-1: twice the ranks; 0: none)", -1, 1 << 20},
-    {"no-rebalance", 0, CLI_FLAG, &no_rebalance, NULL, NULL, "keep every supervoxel on the rank that resampled it", 1, 0},
-    VIEW_DETAIL_OPTIONS(vw),
-    {"reference", 0, CLI_FLAG, &reference, NULL, NULL, "ray-cast straight through the cells, exactly, in double precision (slow; the ground truth)", 1, 0},
-    {"frames", 0, CLI_INT, &frames, "1", "N", "N images turning once around --orbit, or along --camera-path (OUT_0000.png, ...)", 1, 100000},
-    {"camera-path", 0, CLI_STRING, &camera_path, NULL, "KEYS", "key frames 'eye=X,Y,Z at=X,Y,Z up=X,Y,Z fov=DEG t=T; ...' (each part the previous key's unless given; the first's the camera's) the frames follow, a spline through them; with --time-steps the path spans the whole series", 1, 0},
-    {"fps", 0, CLI_DOUBLE, &fps, "24", "N", "frames a second of a movie (-o .mp4 or .webm)", 0.1, 240},
-    {"time-steps", 0, CLI_STRING, &time_steps, NULL, "all|A:B", "render these steps of a series (OUT_t0000.png, ...), mapping the cells once; the colormap keeps the first step's range unless --range", 1, 0},
-    {"orbit", 0, CLI_STRING, &orbit_axis, "z", "AXIS", "x, y or z: the axis through --at the frames turn about", 1, 0},
-    {"repeat", 0, CLI_INT, &repeat, "1", "K", "render each frame K times and time the median (a warm process, as a server sees it)", 1, 1000},
-    {"gradients", 'g', CLI_STRING, &gradients, "none", "HOW", "sample gradients kept with the volume (none, vertex, central, auto)", 1, 0},
+    SV_PICTURE_OPTIONS(vw),
+    {"compositing", 0, SV_OPTION_STRING, &compositing, "direct", "HOW", "with several MPI ranks: direct (each rank composites a strip; supervoxels dealt round robin) or binary-swap (supervoxels in k-d boxes per rank)", 1, 0},
+    {"ownership", 0, SV_OPTION_STRING, &ownership, NULL, "HOW", "with several MPI ranks: round-robin or kd (boxes of supervoxels per rank, as a spatial partition; binary-swap needs it) (default: round-robin for direct, kd for binary-swap)", 1, 0},
+    {"partition", 0, SV_OPTION_STRING, &partition, "metis", "HOW", "with several MPI ranks and a single mesh file: metis (rank 0 reads it and sends each rank a METIS piece with one layer of overlapping cells), rcb (the same by coordinate bisection) or replicate (every rank reads the whole file)", 1, 0},
+    {"imbalance", 0, SV_OPTION_DOUBLE, &imbalance, "0.05", "T", "with several MPI ranks (direct compositing): before each frame, move supervoxels off ranks that render more than 1 + T times the average", 0, 1e6},
+    {"cuts", 0, SV_OPTION_INT, &max_cuts, "-1", "N", "with several MPI ranks: supervoxels a repartition may cut in two per frame when moving whole ones cannot balance (-1: twice the ranks; 0: none)", -1, 1 << 20},
+    {"no-rebalance", 0, SV_OPTION_FLAG, &no_rebalance, NULL, NULL, "keep every supervoxel on the rank that resampled it", 1, 0},
+    SV_PICTURE_DETAIL_OPTIONS(vw),
+    {"reference", 0, SV_OPTION_FLAG, &reference, NULL, NULL, "ray-cast straight through the cells, exactly, in double precision (slow; the ground truth)", 1, 0},
+    {"frames", 0, SV_OPTION_INT, &frames, "1", "N", "N images turning once around --orbit, or along --camera-path (OUT_0000.png, ...)", 1, 100000},
+    {"camera-path", 0, SV_OPTION_STRING, &camera_path, NULL, "KEYS", "key frames 'eye=X,Y,Z at=X,Y,Z up=X,Y,Z fov=DEG t=T; ...' (each part the previous key's unless given; the first's the camera's) the frames follow, a spline through them; with --time-steps the path spans the whole series", 1, 0},
+    {"fps", 0, SV_OPTION_DOUBLE, &fps, "24", "N", "frames a second of a movie (-o .mp4 or .webm)", 0.1, 240},
+    {"time-steps", 0, SV_OPTION_STRING, &time_steps, NULL, "all|A:B", "render these steps of a series (OUT_t0000.png, ...), mapping the cells once; the colormap keeps the first step's range unless --range", 1, 0},
+    {"orbit", 0, SV_OPTION_STRING, &orbit_axis, "z", "AXIS", "x, y or z: the axis through --at the frames turn about", 1, 0},
+    {"repeat", 0, SV_OPTION_INT, &repeat, "1", "K", "render each frame K times and time the median (a warm process, as a server sees it)", 1, 1000},
+    {"gradients", 'g', SV_OPTION_STRING, &gradients, "none", "HOW", "sample gradients kept with the volume (none, vertex, central, auto)", 1, 0},
     VOLUME_STORE_OPTIONS(store_dir, no_store, store_max),
-    {"json", 'j', CLI_FLAG, &json, NULL, NULL, "print a summary with stage times as JSON, and what reproduces the run", 1,
+    {"json", 'j', SV_OPTION_FLAG, &json, NULL, NULL, "print a summary with stage times as JSON, and what reproduces the run", 1,
      0},
-    {"replay", 0, CLI_STRING, &replay_record, NULL, "RECORD.json",
+    {"replay", 0, SV_OPTION_STRING, &replay_record, NULL, "RECORD.json",
      "render what a --json record reproduces (its file, camera, transfer function, range, lattice); options given "
      "too win",
      1, 0},
@@ -240,9 +219,11 @@ int cmd_render(int argc, char **argv)
     return 2;
   }
 
-  view v;
-  if (view_parse("render", &vw, &v))
+  sv_picture v;
+  if (sv_picture_parse(&vw, &v) != SV_OK) {
+    cli_say("supervox render: %s\n", sv_last_error());
     return 2;
+  }
   if (strlen(orbit_axis) != 1 || !strchr("xyz", orbit_axis[0])) {
     cli_say("supervox render: --orbit is x, y or z\n");
     return 2;
@@ -352,7 +333,7 @@ int cmd_render(int argc, char **argv)
   }
   double rg[2];
   int warned_empty = 0;
-  view_range(&v, lo, hi, rg);
+  sv_picture_range(&v, lo, hi, rg);
   lo = rg[0];
   hi = rg[1];
   if (!isfinite(lo) || !isfinite(hi)) {
@@ -360,7 +341,7 @@ int cmd_render(int argc, char **argv)
     status = 1;
     goto done;
   }
-  if (view_transfer(&v, bounds, rg, &tf) != SV_OK || view_camera(&v, bounds, &cam) != SV_OK) {
+  if (sv_picture_transfer(&v, bounds, rg, &tf) != SV_OK || sv_picture_camera(&v, bounds, &cam) != SV_OK) {
     status = report_failure();
     goto done;
   }
@@ -380,7 +361,7 @@ int cmd_render(int argc, char **argv)
   double t_surfaces = 0;
   if (!reference && v.nsurfaces) {
     const double t = sv_time_now();
-    const sv_status sst = view_scene(&v, src, step_first, field, component, tf, bounds, &scene, &surface_triangles);
+    const sv_status sst = sv_picture_scene(&v, src, step_first, field, component, tf, bounds, &scene, &surface_triangles);
     if ((spread ? sv_par_agree(mpi->comm, sst) : sst) != SV_OK) { /* every rank stops, not only the one that failed */
       status = report_failure();
       goto done;
@@ -456,7 +437,7 @@ int cmd_render(int argc, char **argv)
       if (scene) { /* this step's surfaces */
         const double t = sv_time_now();
         sv_scene *next = NULL;
-        const sv_status sst = view_scene(&v, src, ts, field, component, tf, bounds, &next, &surface_triangles);
+        const sv_status sst = sv_picture_scene(&v, src, ts, field, component, tf, bounds, &next, &surface_triangles);
         if ((spread ? sv_par_agree(mpi->comm, sst) : sst) != SV_OK) {
           sv_scene_destroy(&next);
           sv_progress_end(&bar);
@@ -532,15 +513,15 @@ int cmd_render(int argc, char **argv)
         st = frame_name(out, series ? ts : -1, frames, f, name, sizeof name);
       if (st == SV_OK && writer && !movie)
         st = cli_output_check(&in, name);
-      const char *empty = st == SV_OK && writer && !warned_empty ? view_empty(rgba, wh[0], wh[1], &rs, reference) : NULL;
+      const char *empty = st == SV_OK && writer && !warned_empty ? sv_picture_empty(rgba, wh[0], wh[1], &rs, reference) : NULL;
       if (empty) { /* once: a blank picture is never silent */
         cli_say("supervox render: warning: %s is empty (every pixel the background): %s (values drawn over [%g, %g])\n",
                 name, empty, rg[0], rg[1]);
         warned_empty = 1;
       }
       if (st == SV_OK && writer)
-        st = write_image(name, &cam, rgba, &v, tf, rg, field, src ? sv_source_last(src)->time : 0, bounds, rgb,
-                         movie);
+        st = sv_picture_write_image(&v, name, &cam, rgba, rgb, tf, rg, field, src ? sv_source_last(src)->time : 0, bounds,
+                                 movie);
       if (spread) /* a file rank 0 cannot write stops every rank */
         st = sv_par_agree(mpi->comm, st);
       t_write += sv_time_now() - t;
@@ -578,7 +559,7 @@ int cmd_render(int argc, char **argv)
     cJSON_AddStringToObject(j, "file", pos[0]);
     /* what reproduces this run: the options as parsed, the camera, range and unit as resolved */
     static const char *const not_kept[] = {"output", "json", "repeat", "replay", "azimuth", "elevation", NULL};
-    cJSON *rep = cJSON_AddObjectToObject(j, "reproduce"), *ro = cli_options_json(opts, not_kept);
+    cJSON *rep = cJSON_AddObjectToObject(j, "reproduce"), *ro = sv_options_json(opts, not_kept);
     char abs_path[PATH_MAX], buf[160];
     cJSON_AddStringToObject(rep, "file", realpath(pos[0], abs_path) ? abs_path : pos[0]);
     snprintf(buf, sizeof buf, "%.17g,%.17g,%.17g", base_eye[0], base_eye[1], base_eye[2]);

@@ -153,18 +153,18 @@ int cmd_resample(int argc, char **argv)
   const char *store_dir = NULL, *store_max = NULL, *compression = NULL;
   int step = 0, component = -1, outside = 0, leaf = 8, json = 0, no_store = 0, half = 0;
   double voxel_size = 0, tol = 0;
-  cli_option opts[] = {
-    {"field", 'f', CLI_STRING, &field, NULL, "NAME", "point or cell array to resample, or grid of a .vdb (required)", 1, 0},
+  sv_option opts[] = {
+    {"field", 'f', SV_OPTION_STRING, &field, NULL, "NAME", "point or cell array to resample, or grid of a .vdb (required)", 1, 0},
     VOLUME_LATTICE_OPTIONS(component, step, res, voxel_size, counts, clip, outside),
-    {"gradients", 'g', CLI_STRING, &gradients, "none", "HOW",
+    {"gradients", 'g', SV_OPTION_STRING, &gradients, "none", "HOW",
      "none, vertex (interpolated vertex gradients), central, or auto (the more accurate of the two here)", 1, 0},
-    {"leaf", 0, CLI_INT, &leaf, "8", "L", "BONO leaf size in cells (a power of two)", 2, 64},
-    {"tolerance", 0, CLI_DOUBLE, &tol, "0", "T", "BONO: merge nodes whose values vary by at most T", 0, 1e300},
+    {"leaf", 0, SV_OPTION_INT, &leaf, "8", "L", "BONO leaf size in cells (a power of two)", 2, 64},
+    {"tolerance", 0, SV_OPTION_DOUBLE, &tol, "0", "T", "BONO: merge nodes whose values vary by at most T", 0, 1e300},
     VOLUME_STORE_OPTIONS(store_dir, no_store, store_max),
-    {"compression", 0, CLI_STRING, &compression, "blosc", "C", "store grids with blosc, zip or none", 1, 0},
-    {"half", 0, CLI_FLAG, &half, NULL, NULL, "store values as 16-bit floats (lossy; kept apart from full entries)", 1, 0},
-    {"raw", 0, CLI_STRING, &raw, NULL, "OUT", "write the lattice as raw float32, x fastest, NaN outside", 1, 0},
-    {"json", 'j', CLI_FLAG, &json, NULL, NULL, "print the summary as JSON", 1, 0},
+    {"compression", 0, SV_OPTION_STRING, &compression, "blosc", "C", "store grids with blosc, zip or none", 1, 0},
+    {"half", 0, SV_OPTION_FLAG, &half, NULL, NULL, "store values as 16-bit floats (lossy; kept apart from full entries)", 1, 0},
+    {"raw", 0, SV_OPTION_STRING, &raw, NULL, "OUT", "write the lattice as raw float32, x fastest, NaN outside", 1, 0},
+    {"json", 'j', SV_OPTION_FLAG, &json, NULL, NULL, "print the summary as JSON", 1, 0},
     {0},
   };
   const cli_command cmd = {"resample", "FILE --field NAME [options]",

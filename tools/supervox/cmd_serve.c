@@ -87,16 +87,16 @@ int cmd_serve(int argc, char **argv)
   const char *listen = NULL, *store = NULL, *memory = NULL, *field = NULL, *res = NULL, *counts = NULL, *token = NULL;
   const char *compositing = NULL;
   int no_store = 0;
-  cli_option opts[] = {
-    {"listen", 'l', CLI_STRING, &listen, NULL, "HOST:PORT", "address to listen on (default 127.0.0.1:8080; port 0: any free one)", 1, 0},
-    {"token", 0, CLI_STRING, &token, NULL, "TOKEN", "bearer token clients must send (required to listen beyond loopback)", 1, 0},
-    {"field", 'f', CLI_STRING, &field, NULL, "NAME", "default field of the files given (default: their first point array)", 1, 0},
-    {"resolution", 'r', CLI_STRING, &res, NULL, "NxNxN", "samples per axis of the files given (default 128)", 1, 0},
-    {"supervoxels", 's', CLI_STRING, &counts, NULL, "NxNxN", "supervoxels per axis of the files given (default auto)", 1, 0},
-    {"memory", 'm', CLI_STRING, &memory, NULL, "SIZE", "bytes of resident volumes per rank, least recently used out first (default 2G)", 1, 0},
-    {"store", 0, CLI_STRING, &store, NULL, "DIR", "volume store (default $SUPERVOX_STORE, else $XDG_CACHE_HOME/supervox, else ~/.cache/supervox)", 1, 0},
-    {"no-store", 0, CLI_FLAG, &no_store, NULL, NULL, "neither read nor write the store", 1, 0},
-    {"compositing", 0, CLI_STRING, &compositing, NULL, "HOW", "with several MPI ranks: direct (default; with load repartition) or binary-swap", 1, 0},
+  sv_option opts[] = {
+    {"listen", 'l', SV_OPTION_STRING, &listen, NULL, "HOST:PORT", "address to listen on (default 127.0.0.1:8080; port 0: any free one)", 1, 0},
+    {"token", 0, SV_OPTION_STRING, &token, NULL, "TOKEN", "bearer token clients must send (required to listen beyond loopback)", 1, 0},
+    {"field", 'f', SV_OPTION_STRING, &field, NULL, "NAME", "default field of the files given (default: their first point array)", 1, 0},
+    {"resolution", 'r', SV_OPTION_STRING, &res, NULL, "NxNxN", "samples per axis of the files given (default 128)", 1, 0},
+    {"supervoxels", 's', SV_OPTION_STRING, &counts, NULL, "NxNxN", "supervoxels per axis of the files given (default auto)", 1, 0},
+    {"memory", 'm', SV_OPTION_STRING, &memory, NULL, "SIZE", "bytes of resident volumes per rank, least recently used out first (default 2G)", 1, 0},
+    {"store", 0, SV_OPTION_STRING, &store, NULL, "DIR", "volume store (default $SUPERVOX_STORE, else $XDG_CACHE_HOME/supervox, else ~/.cache/supervox)", 1, 0},
+    {"no-store", 0, SV_OPTION_FLAG, &no_store, NULL, NULL, "neither read nor write the store", 1, 0},
+    {"compositing", 0, SV_OPTION_STRING, &compositing, NULL, "HOW", "with several MPI ranks: direct (default; with load repartition) or binary-swap", 1, 0},
     {0},
   };
   const cli_command cmd = {"serve", "CONFIG.json   or   supervox serve FILE... [options]",

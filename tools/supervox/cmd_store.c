@@ -219,12 +219,12 @@ int cmd_store(int argc, char **argv)
 {
   const char *dir = NULL, *max = NULL;
   int json = 0, remove_bad = 0;
-  cli_option opts[] = {
-    {"store", 0, CLI_STRING, &dir, NULL, "DIR",
+  sv_option opts[] = {
+    {"store", 0, SV_OPTION_STRING, &dir, NULL, "DIR",
      "volume store (default $SUPERVOX_STORE, else $XDG_CACHE_HOME/supervox, else ~/.cache/supervox)", 1, 0},
-    {"max", 0, CLI_STRING, &max, NULL, "SIZE", "gc: evict least recently used entries beyond SIZE (500M, 2G)", 1, 0},
-    {"remove", 0, CLI_FLAG, &remove_bad, NULL, NULL, "verify: remove damaged entries", 1, 0},
-    {"json", 'j', CLI_FLAG, &json, NULL, NULL, "ls: print JSON", 1, 0},
+    {"max", 0, SV_OPTION_STRING, &max, NULL, "SIZE", "gc: evict least recently used entries beyond SIZE (500M, 2G)", 1, 0},
+    {"remove", 0, SV_OPTION_FLAG, &remove_bad, NULL, NULL, "verify: remove damaged entries", 1, 0},
+    {"json", 'j', SV_OPTION_FLAG, &json, NULL, NULL, "ls: print JSON", 1, 0},
     {0},
   };
   const cli_command cmd = {"store", "ls|info KEY|verify [KEY]|gc [options]",

@@ -24,18 +24,18 @@ int cmd_surface(int argc, char **argv)
   const char *iso = NULL, *slice = NULL, *color_by = NULL, *out = NULL, *colormap = "viridis", *clip = NULL;
   int boundary = 0, no_normals = 0;
   int step = 0, component = -1, outside = 0, json = 0;
-  cli_option opts[] = {
-    {"isosurface", 'i', CLI_STRING, &iso, NULL, "FIELD:V1,V2", "isosurfaces of a point (or cell: its point average) field at these values (required)", 1, 0},
-    {"slice", 's', CLI_STRING, &slice, NULL, "SHAPE", "a cross-section instead: plane:ox,oy,oz,nx,ny,nz, sphere:cx,cy,cz,r (a depth d below a sphere of radius R: r = R - d) or cylinder:px,py,pz,ax,ay,az,r", 1, 0},
-    {"boundary", 'b', CLI_FLAG, &boundary, NULL, NULL, "the mesh's boundary surface instead (its faces only one cell has)", 1, 0},
-    {"clip", 0, CLI_STRING, &clip, NULL, "SHAPE", "with --boundary: keep plane:ox,oy,oz,nx,ny,nz's back (n.(x-o) <= 0) or box:x0,x1,y0,y1,z0,z1's inside", 1, 0},
-    {"no-normals", 0, CLI_FLAG, &no_normals, NULL, NULL, "an isosurface without its gradient normals (a gradient over the whole mesh: for timing, or for flat shading)", 1, 0},
-    {"color-by", 'c', CLI_STRING, &color_by, NULL, "FIELD", "a point or cell field carried on the vertices (default: none)", 1, 0},
-    {"colormap", 0, CLI_STRING, &colormap, "viridis", "NAME", "the vertex colours of a .glb (viridis, inferno, cool-to-warm, grayscale, rainbow, blue-to-red)", 1, 0},
-    {"component", 0, CLI_INT, &component, "-1", "K", "component of a vector field (-1: its magnitude)", -1, 8},
-    {"output", 'o', CLI_STRING, &out, NULL, "OUT", ".vtp (VTK PolyData, ParaView opens it), .ply or .glb (binary glTF: Blender, three.js) (required)", 1, 0},
-    {"step", 0, CLI_INT, &step, "0", "N", "time step of a series", 0, 1e9},
-    {"json", 'j', CLI_FLAG, &json, NULL, NULL, "print counts and times as JSON", 1, 0},
+  sv_option opts[] = {
+    {"isosurface", 'i', SV_OPTION_STRING, &iso, NULL, "FIELD:V1,V2", "isosurfaces of a point (or cell: its point average) field at these values (required)", 1, 0},
+    {"slice", 's', SV_OPTION_STRING, &slice, NULL, "SHAPE", "a cross-section instead: plane:ox,oy,oz,nx,ny,nz, sphere:cx,cy,cz,r (a depth d below a sphere of radius R: r = R - d) or cylinder:px,py,pz,ax,ay,az,r", 1, 0},
+    {"boundary", 'b', SV_OPTION_FLAG, &boundary, NULL, NULL, "the mesh's boundary surface instead (its faces only one cell has)", 1, 0},
+    {"clip", 0, SV_OPTION_STRING, &clip, NULL, "SHAPE", "with --boundary: keep plane:ox,oy,oz,nx,ny,nz's back (n.(x-o) <= 0) or box:x0,x1,y0,y1,z0,z1's inside", 1, 0},
+    {"no-normals", 0, SV_OPTION_FLAG, &no_normals, NULL, NULL, "an isosurface without its gradient normals (a gradient over the whole mesh: for timing, or for flat shading)", 1, 0},
+    {"color-by", 'c', SV_OPTION_STRING, &color_by, NULL, "FIELD", "a point or cell field carried on the vertices (default: none)", 1, 0},
+    {"colormap", 0, SV_OPTION_STRING, &colormap, "viridis", "NAME", "the vertex colours of a .glb (viridis, inferno, cool-to-warm, grayscale, rainbow, blue-to-red)", 1, 0},
+    {"component", 0, SV_OPTION_INT, &component, "-1", "K", "component of a vector field (-1: its magnitude)", -1, 8},
+    {"output", 'o', SV_OPTION_STRING, &out, NULL, "OUT", ".vtp (VTK PolyData, ParaView opens it), .ply or .glb (binary glTF: Blender, three.js) (required)", 1, 0},
+    {"step", 0, SV_OPTION_INT, &step, "0", "N", "time step of a series", 0, 1e9},
+    {"json", 'j', SV_OPTION_FLAG, &json, NULL, NULL, "print counts and times as JSON", 1, 0},
     CLI_OUTSIDE_PIECES_OPTION(outside),
     {0},
   };

@@ -41,7 +41,7 @@ static const char *const control_own_keys[] = {"file", "images", "output", NULL}
 int run_control(const char *path)
 {
   cJSON *root = NULL;
-  if (json_read_file(path, &root) != SV_OK)
+  if (sv_json_read_file(path, &root) != SV_OK)
     return report_failure();
   char dir[4096] = "";
   const char *slash = strrchr(path, '/');

@@ -7,7 +7,7 @@
  * ("camera-path": [{"eye": [3, 0, 1], "fov": 30}, {"t": 1, ...}] is "eye=3,0,1 fov=30; t=1 ..."). */
 #pragma once
 
-#include "supervox/status.h"
+#include "supervox/options.h"
 
 #include <cjson/cJSON.h>
 #include <stddef.h>
@@ -28,8 +28,3 @@ int json_argv_push_path(json_argv *b, const char *dir, const char *path);
 /* Appends the options of object o, leaving out the keys in skip (NULL-terminated, may be NULL).
  * SV_ERR_ARG naming `where` and the key for a value that is no option (an object, a mixed array). */
 sv_status json_argv_options(json_argv *b, const cJSON *o, const char *where, const char *const *skip);
-
-/* A JSON file (at most 64 MiB) with comments; SV_ERR_FORMAT naming the file and the line. */
-sv_status json_read_file(const char *path, cJSON **out);
-/* The same from text (changed in place: comments become spaces); name goes into messages. */
-sv_status json_parse_text(char *text, const char *name, cJSON **out);

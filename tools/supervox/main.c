@@ -91,7 +91,7 @@ int main(int argc, char **argv)
   const char *names[sizeof subcommands / sizeof subcommands[0]];
   for (size_t i = 0; i < sizeof subcommands / sizeof subcommands[0]; ++i)
     names[i] = subcommands[i].name;
-  const char *near = cli_closest(argv[1], names, (int)(sizeof names / sizeof names[0]));
+  const char *near = sv_closest_name(argv[1], names, (int)(sizeof names / sizeof names[0]));
   if (near) {
     fprintf(stderr, "supervox: unknown command '%s'; did you mean '%s'? (supervox --help lists them)\n", argv[1], near);
     return 2;

@@ -235,7 +235,7 @@ int serve_config_read(const char *path, serve_config *c)
 {
   defaults(c);
   cJSON *root = NULL;
-  if (json_read_file(path, &root) != SV_OK) {
+  if (sv_json_read_file(path, &root) != SV_OK) {
     cli_say("supervox serve: %s\n", sv_last_error());
     return 2;
   }

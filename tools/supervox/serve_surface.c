@@ -25,7 +25,7 @@ void serve_surface(serve_state *s, char *body, serve_answer *a)
 {
   memset(a, 0, sizeof *a);
   cJSON *req = NULL;
-  if (json_parse_text(body, "the request", &req) != SV_OK || !cJSON_IsObject(req)) {
+  if (sv_json_parse_text(body, "the request", &req) != SV_OK || !cJSON_IsObject(req)) {
     serve_answer_error(a, 400, "query", "not a set of parameters");
     cJSON_Delete(req);
     return;

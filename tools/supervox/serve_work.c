@@ -4,7 +4,7 @@
 #include "cli.h"
 #include "json_options.h"
 #include "serve.h"
-#include "view_args.h"
+#include "supervox/picture.h"
 #include "volume_args.h"
 
 #include "supervox/annotate.h"
@@ -130,7 +130,7 @@ static sv_status dataset_ready(serve_state *s, serve_dataset *d)
 /* The keys of a request that are the server's, not the render command's options. */
 static const char *const server_keys[] = {"dataset", "format", "session", "quality", "preset", NULL};
 
-/* The render command's options a request may carry (VIEW_OPTIONS less preset, which comes inline). */
+/* The render command's options a request may carry (SV_PICTURE_OPTIONS less preset, which comes inline). */
 static const char *const request_keys[] = {"field", "component", "step", "size", "eye", "at", "up", "fov", "ortho",
                                            "azimuth", "elevation", "colormap", "opacity", "opacity-unit", "range",
                                            "background", "ray-step", "termination", "no-cull", "no-skip", "jitter",
@@ -236,18 +236,18 @@ static int inline_preset(const cJSON *p, char *path, size_t cap, serve_answer *a
 typedef struct render_request {
   const char *field;
   int component, step;
-  view_args vw;
+  sv_picture_args vw;
 } render_request;
 
 static int parse_request(json_argv *b, render_request *q)
 {
   memset(q, 0, sizeof *q);
-  cli_option opts[] = {
-    {"field", 'f', CLI_STRING, &q->field, NULL, "NAME", "point or cell array", 1, 0},
-    {"component", 'c', CLI_INT, &q->component, "-1", "C", "component; -1 for the magnitude", -1, 8},
-    {"step", 't', CLI_INT, &q->step, "0", "N", "time step", 0, 1e9},
-    VIEW_OPTIONS(q->vw),
-    VIEW_DETAIL_OPTIONS(q->vw),
+  sv_option opts[] = {
+    {"field", 'f', SV_OPTION_STRING, &q->field, NULL, "NAME", "point or cell array", 1, 0},
+    {"component", 'c', SV_OPTION_INT, &q->component, "-1", "C", "component; -1 for the magnitude", -1, 8},
+    {"step", 't', SV_OPTION_INT, &q->step, "0", "N", "time step", 0, 1e9},
+    SV_PICTURE_OPTIONS(q->vw),
+    SV_PICTURE_DETAIL_OPTIONS(q->vw),
     {0},
   };
   const cli_command cmd = {"render request", "", "", NULL, opts, 0, 0};
@@ -293,7 +293,7 @@ static sv_status encode(image_format f, int w, int h, int channels, const float 
 /* Rank 0's rendered picture (at cam's size: an interactive frame's is half the requested one a
  * side, for the client to show at the requested size) as the format's bytes, with the answer's
  * headers. */
-static void answer_image(serve_state *s, const sv_camera *cam, const view *v, float *rgba, int interactive,
+static void answer_image(serve_state *s, const sv_camera *cam, const sv_picture *v, float *rgba, int interactive,
                          image_format format, const sv_source *src, const sv_frame_stats *fs, double t_volume,
                          const sv_transfer *tf, const double range[2], const char *field, serve_answer *a)
 {
@@ -303,11 +303,11 @@ static void answer_image(serve_state *s, const sv_camera *cam, const view *v, fl
   void *bytes = NULL;
   size_t n = 0;
   sv_status st = rgb || format == FORMAT_EXR ? SV_OK : sv_error(SV_ERR_NOMEM, "out of memory for a %dx%d image", w, h);
-  const char *empty = view_empty(rgba, w, h, &fs->render, 0); /* a blank picture says why */
+  const char *empty = sv_picture_empty(rgba, w, h, &fs->render, 0); /* a blank picture says why */
   sv_annotations an; /* as the command draws them (the default font: requests never name files) */
   char corner[64];
-  view_annotations(v, field, cam, sv_source_layout(src)->bounds, &an);
-  view_time_label(v, sv_source_last(src)->time, corner, sizeof corner, &an);
+  sv_picture_annotations(v, field, cam, sv_source_layout(src)->bounds, &an);
+  sv_picture_time_label(v, sv_source_last(src)->time, corner, sizeof corner, &an);
   an.font = NULL;
   if (w < 48 || h < 48) /* an interactive frame of a small request: the still one has the bar */
     an.scalar_bar = 0;
@@ -351,14 +351,14 @@ void serve_render(serve_state *s, char *body, serve_answer *a)
   image_format format = FORMAT_PNG;
   serve_dataset *d = NULL;
   render_request q;
-  view v;
+  sv_picture v;
   memset(&q, 0, sizeof q);
   memset(&v, 0, sizeof v);
   cJSON *req = NULL;
   json_argv b = {{NULL}, 0};
   sv_transfer *tf = NULL;
   float *rgba = NULL;
-  if (json_parse_text(body, "the request", &req) != SV_OK || !cJSON_IsObject(req)) {
+  if (sv_json_parse_text(body, "the request", &req) != SV_OK || !cJSON_IsObject(req)) {
     serve_answer_error(a, 400, "body", req ? "the request must be a JSON object" : sv_last_error());
     goto agree;
   }
@@ -390,7 +390,7 @@ void serve_render(serve_state *s, char *body, serve_answer *a)
         names[n++] = request_keys[i];
       for (int i = 0; server_keys[i] && n < 64; ++i)
         names[n++] = server_keys[i];
-      const char *near = k->string ? cli_closest(k->string, names, n) : NULL;
+      const char *near = k->string ? sv_closest_name(k->string, names, n) : NULL;
       snprintf(said, sizeof said, "unknown key \"%s\"%s%s%s (docs/server.md lists them)", k->string ? k->string : "",
                near ? "; did you mean \"" : "", near ? near : "", near ? "\"?" : "");
       serve_answer_error(a, 400, "options", said);
@@ -401,7 +401,11 @@ void serve_render(serve_state *s, char *body, serve_answer *a)
   cli_capture(said, sizeof said);
   sv_status st = json_argv_push(&b, "render") ? json_argv_options(&b, req, "the request", server_keys)
                                               : sv_error(SV_ERR_NOMEM, "out of memory");
-  const int bad = st != SV_OK || parse_request(&b, &q) != 0 || view_parse("render request", &q.vw, &v) != 0;
+  int bad = st != SV_OK || parse_request(&b, &q) != 0;
+  if (!bad && sv_picture_parse(&q.vw, &v) != SV_OK) {
+    cli_say("supervox render request: %s\n", sv_last_error());
+    bad = 1;
+  }
   cli_capture(NULL, 0);
   if (bad) {
     serve_answer_error(a, 400, "options", st != SV_OK ? sv_last_error() : said);
@@ -447,17 +451,17 @@ agree: /* a rank that cannot take the request (its temporary folder, its memory)
   }
   const double t_volume = sv_time_now() - t0;
   double rg[2];
-  view_range(&v, vol->range[0], vol->range[1], rg);
+  sv_picture_range(&v, vol->range[0], vol->range[1], rg);
   sv_camera cam;
   st = isfinite(rg[0]) && isfinite(rg[1]) ? SV_OK : sv_error(SV_ERR_RANGE, "'%s' has no finite values to render", vol->field);
   if (st == SV_OK)
-    st = view_transfer(&v, sv_source_layout(d->source)->bounds, rg, &tf);
+    st = sv_picture_transfer(&v, sv_source_layout(d->source)->bounds, rg, &tf);
   if (st != SV_OK && preset[0] && !strncmp(sv_last_error(), preset, strlen(preset))) /* our file, its fault */
     st = sv_error(SV_ERR_ARG, "the inline preset%s", sv_last_error() + strlen(preset));
   /* what is cast: an interactive frame has half the pixels a side, twice the step and, unless the
    * request says otherwise, image-space refinement at 0.01 (docs/benchmarks.md: 37 -> 14 ms at
    * 256^3, RMSE 1.7/255 from the still frame) */
-  view cast = v;
+  sv_picture cast = v;
   const sv_layout *l = sv_source_layout(d->source);
   double finest = INFINITY;
   for (int i = 0; i < l->n; ++i)
@@ -480,7 +484,7 @@ agree: /* a rank that cannot take the request (its temporary folder, its memory)
                   "server's limit of %.3g: a larger ray-step or a smaller size",
                   samples, cast.width, cast.height, step, diagonal, (double)s->config->limits.samples);
   if (st == SV_OK)
-    st = view_camera(&cast, sv_source_layout(d->source)->bounds, &cam);
+    st = sv_picture_camera(&cast, sv_source_layout(d->source)->bounds, &cam);
   if (st == SV_OK && s->rank == 0 && !(rgba = malloc(sizeof(float) * 4 * (size_t)cam.width * (size_t)cam.height)))
     st = sv_error(SV_ERR_NOMEM, "out of memory for a %dx%d image", cam.width, cam.height);
   if (s->size > 1)
@@ -502,7 +506,7 @@ agree: /* a rank that cannot take the request (its temporary folder, its memory)
       d->scene_key = NULL;
       int64_t ntri = 0;
       const double ts = sv_time_now();
-      st = view_scene(&v, d->source, q.step, fname, q.component, tf, l->bounds, &d->scene, &ntri);
+      st = sv_picture_scene(&v, d->source, q.step, fname, q.component, tf, l->bounds, &d->scene, &ntri);
       if (s->size > 1) /* a rank that could not build its scene stops them all */
         st = sv_par_agree(s->comm, st);
       if (st != SV_OK)
@@ -587,7 +591,7 @@ void serve_export(serve_state *s, char *body, serve_answer *a)
 {
   memset(a, 0, sizeof *a);
   cJSON *req = NULL;
-  if (json_parse_text(body, "the request", &req) != SV_OK || !cJSON_IsObject(req)) {
+  if (sv_json_parse_text(body, "the request", &req) != SV_OK || !cJSON_IsObject(req)) {
     serve_answer_error(a, 400, "body", "not a JSON object");
     cJSON_Delete(req);
     return;

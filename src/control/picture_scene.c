@@ -1,5 +1,5 @@
 /* The view's surfaces as a scene: extracted over the ranks, coloured, committed. */
-#include "view_args.h"
+#include "supervox/picture.h"
 
 #include "supervox/log.h"
 
@@ -29,7 +29,7 @@ static void colour_range(const sv_surface *s, double out[2])
 }
 
 /* The NaN colour of the view's ParaView preset (a file's, or one built in by name), if it gives one. */
-static void nan_color(const view *v, sv_scene_style *style)
+static void nan_color(const sv_picture *v, sv_scene_style *style)
 {
   sv_preset p;
   memset(&p, 0, sizeof p);
@@ -43,7 +43,7 @@ static void nan_color(const view *v, sv_scene_style *style)
   sv_preset_free(&p);
 }
 
-sv_status view_scene(const view *v, sv_source *src, int step, const char *field, int component, const sv_transfer *tf,
+sv_status sv_picture_scene(const sv_picture *v, sv_source *src, int step, const char *field, int component, const sv_transfer *tf,
                      const double bounds[6], sv_scene **out, int64_t *triangles)
 {
   *out = NULL;
@@ -80,9 +80,9 @@ sv_status view_scene(const view *v, sv_source *src, int step, const char *field,
     } else if (strcmp(colour_field, field)) { /* another field: the colormap over its own values */
       double rg[2];
       colour_range(&s, rg);
-      view plain = *v;
+      sv_picture plain = *v;
       plain.surface_only = 0;
-      st = view_transfer(&plain, bounds, rg, &own);
+      st = sv_picture_transfer(&plain, bounds, rg, &own);
       style.colors = own;
     }
     if (st == SV_OK)

@@ -1,15 +1,16 @@
-/* The picture options shared by `supervox render` and the server (view_args.h). */
-#include "view_args.h"
+/* The picture options shared by `supervox render` and the server (sv_picture_args.h). */
+#include "supervox/picture.h"
 
-#include "cli.h"
 #include "supervox/annotate.h"
+#include "supervox/image.h"
+#include "supervox/movie.h"
 
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
-sv_status view_parse_vec(const char *text, double *out, int n, const char *what)
+sv_status sv_picture_parse_vec(const char *text, double *out, int n, const char *what)
 {
   const char *p = text;
   for (int i = 0; i < n; ++i) {
@@ -24,7 +25,7 @@ sv_status view_parse_vec(const char *text, double *out, int n, const char *what)
 
 /* Whether the preset giving the colours is categorical, and its annotated values (up to 32, for
  * the bar's swatches; more: the bar shows the range's integers). */
-static void note_categories(view *v, const sv_preset *p)
+static void note_categories(sv_picture *v, const sv_preset *p)
 {
   v->categorical = p->nindexed > 0 && p->nc == 0;
   v->ncategories = 0;
@@ -40,97 +41,84 @@ static void note_categories(view *v, const sv_preset *p)
 }
 
 /* --isosurface, --slice and how they are drawn. */
-static int view_parse_surfaces(const char *cmd, const view_args *a, view *v)
+static sv_status view_parse_surfaces(const sv_picture_args *a, sv_picture *v)
 {
   if (a->isosurface) {
     sv_surface_spec_init(&v->surfaces[v->nsurfaces]);
     if (sv_surface_spec_isosurface(&v->surfaces[v->nsurfaces], a->isosurface) != SV_OK) {
-      cli_say("supervox %s: --isosurface: %s\n", cmd, sv_last_error());
-      return 2;
+      return sv_error_prefix(SV_ERR_ARG, "--isosurface");
     }
     ++v->nsurfaces;
   }
   if (a->slice) {
     sv_surface_spec_init(&v->surfaces[v->nsurfaces]);
     if (sv_surface_spec_slice(&v->surfaces[v->nsurfaces], a->slice) != SV_OK) {
-      cli_say("supervox %s: --slice: %s\n", cmd, sv_last_error());
-      return 2;
+      return sv_error_prefix(SV_ERR_ARG, "--slice");
     }
     ++v->nsurfaces;
   }
   if (!v->nsurfaces && (a->color_by || a->surface_color || a->surface_only || a->surface_opacity != 1)) {
-    cli_say("supervox %s: --color-by, --surface-color, --surface-opacity and --surface-only go with --isosurface or "
-            "--slice\n",
-            cmd);
-    return 2;
+    return sv_error(SV_ERR_ARG, "--color-by, --surface-color, --surface-opacity and --surface-only go with --isosurface or "
+            "--slice");
   }
   if (a->color_by && (!*a->color_by || strlen(a->color_by) >= sizeof v->surfaces[0].color_by)) {
-    cli_say("supervox %s: --color-by: a field's name\n", cmd);
-    return 2;
+    return sv_error(SV_ERR_ARG, "--color-by: a field's name");
   }
   if (a->color_by && a->surface_color) {
-    cli_say("supervox %s: --color-by or --surface-color, not both\n", cmd);
-    return 2;
+    return sv_error(SV_ERR_ARG, "--color-by or --surface-color, not both");
   }
   v->color_by = a->color_by;
   v->surface_opacity = (float)a->surface_opacity;
   v->surface_only = a->surface_only;
   if (a->surface_color) {
     double c[3];
-    if (view_parse_vec(a->surface_color, c, 3, "--surface-color") != SV_OK || !(c[0] >= 0 && c[0] <= 1) ||
+    if (sv_picture_parse_vec(a->surface_color, c, 3, "--surface-color") != SV_OK || !(c[0] >= 0 && c[0] <= 1) ||
         !(c[1] >= 0 && c[1] <= 1) || !(c[2] >= 0 && c[2] <= 1)) {
-      cli_say("supervox %s: --surface-color %s: R,G,B each in [0, 1]\n", cmd, a->surface_color);
-      return 2;
+      return sv_error(SV_ERR_ARG, "--surface-color %s: R,G,B each in [0, 1]", a->surface_color);
     }
     v->has_surface_color = 1;
     for (int k = 0; k < 3; ++k)
       v->surface_rgb[k] = (float)c[k];
   }
-  return 0;
+  return SV_OK;
 }
 
-int view_parse(const char *cmd, const view_args *a, view *v)
+sv_status sv_picture_parse(const sv_picture_args *a, sv_picture *v)
 {
   memset(v, 0, sizeof *v);
   double bg[3];
-  if (view_parse_vec(a->background, bg, 3, "--background") != SV_OK ||
-      (a->range && view_parse_vec(a->range, v->range, 2, "--range") != SV_OK) ||
-      (a->eye && view_parse_vec(a->eye, v->eye, 3, "--eye") != SV_OK) ||
-      (a->at && view_parse_vec(a->at, v->at, 3, "--at") != SV_OK) || view_parse_vec(a->up, v->up, 3, "--up") != SV_OK) {
-    cli_say("supervox %s: %s\n", cmd, sv_last_error());
-    return 2;
+  if (sv_picture_parse_vec(a->background, bg, 3, "--background") != SV_OK ||
+      (a->range && sv_picture_parse_vec(a->range, v->range, 2, "--range") != SV_OK) ||
+      (a->eye && sv_picture_parse_vec(a->eye, v->eye, 3, "--eye") != SV_OK) ||
+      (a->at && sv_picture_parse_vec(a->at, v->at, 3, "--at") != SV_OK) || sv_picture_parse_vec(a->up, v->up, 3, "--up") != SV_OK) {
+    return SV_ERR_ARG; /* the message says which */
   }
   for (int k = 0; k < 3; ++k) {
     if (!(bg[k] >= 0 && bg[k] <= 1)) {
-      cli_say("supervox %s: --background %s: each of R, G, B must be in [0, 1]\n", cmd, a->background);
-      return 2;
+      return sv_error(SV_ERR_ARG, "--background %s: each of R, G, B must be in [0, 1]", a->background);
     }
     v->background[k] = (float)bg[k];
   }
   v->has_range = a->range != NULL;
   if (v->has_range && !(v->range[0] <= v->range[1])) {
-    cli_say("supervox %s: --range %s: LO must not exceed HI\n", cmd, a->range);
-    return 2;
+    return sv_error(SV_ERR_ARG, "--range %s: LO must not exceed HI", a->range);
   }
   char *xend = NULL, *yend = NULL;
   const long sw = strtol(a->size, &xend, 10), sh = xend && *xend == 'x' ? strtol(xend + 1, &yend, 10) : -1;
   v->width = sw >= 1 && sw <= 32768 ? (int)sw : 0;
   v->height = sh >= 1 && sh <= 32768 ? (int)sh : 0;
   if (!v->width || !v->height || !yend || *yend) {
-    cli_say("supervox %s: --size '%s' is not WxH with sides in 1..32768\n", cmd, a->size);
-    return 2;
+    return sv_error(SV_ERR_ARG, "--size '%s' is not WxH with sides in 1..32768", a->size);
   }
   if ((a->eye != NULL) != (a->at != NULL)) {
-    cli_say("supervox %s: give --eye with --at\n", cmd);
-    return 2;
+    return sv_error(SV_ERR_ARG, "give --eye with --at");
   }
   v->has_eye = a->eye != NULL;
   if (v->has_eye) { /* a camera that cannot look: a usage error too */
     sv_camera cam = {{v->eye[0], v->eye[1], v->eye[2]}, {v->at[0], v->at[1], v->at[2]}, {v->up[0], v->up[1], v->up[2]},
                      a->fov, a->ortho, v->width, v->height};
     if (sv_camera_check(&cam) != SV_OK) {
-      cli_say("supervox %s: %s\n", cmd, sv_last_error());
-      return 2;
+      return SV_ERR_ARG; /* the message says which */
     }
   }
   v->fov = a->fov;
@@ -154,15 +142,12 @@ int view_parse(const char *cmd, const view_args *a, view *v)
         names[n] = name;
       for (int k = 0; n < 128 && (names[n] = sv_preset_builtin_name(k)); ++k)
         ++n;
-      const char *near = cli_closest(a->colormap, names, n);
-      cli_say("supervox %s: no colormap '%s' (viridis, inferno, cool-to-warm, grayscale, rainbow, blue-to-red, or "
-              "one of ParaView's presets by its name: supervox colormaps lists them)%s%s%s\n",
-              cmd, a->colormap, near ? "; did you mean '" : "", near ? near : "", near ? "'?" : "");
-      return 2;
+      const char *near = sv_closest_name(a->colormap, names, n);
+      return sv_error(SV_ERR_ARG, "no colormap '%s' (viridis, inferno, cool-to-warm, grayscale, rainbow, blue-to-red, or "
+              "one of ParaView's presets by its name: supervox colormaps lists them)%s%s%s", a->colormap, near ? "; did you mean '" : "", near ? near : "", near ? "'?" : "");
     }
   }
-  if (view_parse_surfaces(cmd, a, v))
-    return 2;
+  SV_CALL(view_parse_surfaces(a, v));
   v->preset = a->preset;
   v->preset_name = a->preset_name;
   v->preset_absolute = a->preset_absolute;
@@ -174,17 +159,14 @@ int view_parse(const char *cmd, const view_args *a, view *v)
   v->outline = a->outline;
   v->axes = a->axes;
   if (a->scalar_bar && (v->width < 48 || v->height < 48)) {
-    cli_say("supervox %s: --scalar-bar needs an image of at least 48x48 pixels, not %dx%d\n", cmd, v->width, v->height);
-    return 2;
+    return sv_error(SV_ERR_ARG, "--scalar-bar needs an image of at least 48x48 pixels, not %dx%d", v->width, v->height);
   }
   v->has_color_space = a->color_space != NULL;
   if (a->color_space && sv_color_space_parse(a->color_space, &v->color_space) != SV_OK) {
-    cli_say("supervox %s: --color-space: %s\n", cmd, sv_last_error());
-    return 2;
+    return sv_error_prefix(SV_ERR_ARG, "--color-space");
   }
   if ((a->preset_name || a->preset_absolute) && !a->preset) {
-    cli_say("supervox %s: --preset-name and --preset-absolute go with --preset FILE\n", cmd);
-    return 2;
+    return sv_error(SV_ERR_ARG, "--preset-name and --preset-absolute go with --preset FILE");
   }
   if (a->preset) { /* which preset of the file: a usage error before any work (a file that cannot be
                       read is a runtime one, said when it is read) */
@@ -196,8 +178,9 @@ int view_parse(const char *cmd, const view_args *a, view *v)
       sv_preset_free(&p);
     }
     if (st == SV_ERR_ARG) {
-      cli_say("supervox %s: --preset %s\n", cmd, sv_last_error());
-      return 2;
+      char said[1024];
+      snprintf(said, sizeof said, "%s", sv_last_error());
+      return sv_error(SV_ERR_ARG, "--preset %s", said);
     }
   }
   v->opacity = a->opacity;
@@ -209,8 +192,7 @@ int view_parse(const char *cmd, const view_args *a, view *v)
     free(ox);
     free(oa);
     if (st != SV_OK) {
-      cli_say("supervox %s: --opacity: %s\n", cmd, sv_last_error());
-      return 2;
+      return sv_error_prefix(SV_ERR_ARG, "--opacity");
     }
   }
   sv_render_options_init(&v->render);
@@ -225,22 +207,19 @@ int view_parse(const char *cmd, const view_args *a, view *v)
   v->render.preintegrate = a->preintegrate;
   v->render.image_stride = a->image_stride;
   if (a->image_stride & (a->image_stride - 1)) {
-    cli_say("supervox %s: --image-stride %d: give 2, 4, 8 or 16\n", cmd, a->image_stride);
-    return 2;
+    return sv_error(SV_ERR_ARG, "--image-stride %d: give 2, 4, 8 or 16", a->image_stride);
   }
   v->render.subimages = a->subimages;
   if (v->categorical && !v->annotated && v->has_range) { /* categories over a given range: checked now */
     const double n = floor(v->range[1]) - ceil(v->range[0]) + 1;
     if (!(n >= 1 && n <= SV_MAX_CATEGORIES)) {
-      cli_say("supervox %s: a categorical map over --range %g,%g: %.0f integers (1 to %d)\n", cmd, v->range[0],
-              v->range[1], n < 1 ? 0 : n, SV_MAX_CATEGORIES);
-      return 2;
+      return sv_error(SV_ERR_ARG, "a categorical map over --range %g,%g: %.0f integers (1 to %d)", v->range[0], v->range[1], n < 1 ? 0 : n, SV_MAX_CATEGORIES);
     }
   }
-  return 0;
+  return SV_OK;
 }
 
-void view_range(const view *v, double lo, double hi, double out[2])
+void sv_picture_range(const sv_picture *v, double lo, double hi, double out[2])
 {
   out[0] = v->has_range ? v->range[0] : lo;
   out[1] = v->has_range ? v->range[1] : hi;
@@ -251,7 +230,7 @@ void view_range(const view *v, double lo, double hi, double out[2])
   }
 }
 
-sv_status view_camera(const view *v, const double bounds[6], sv_camera *cam)
+sv_status sv_picture_camera(const sv_picture *v, const double bounds[6], sv_camera *cam)
 {
   memset(cam, 0, sizeof *cam);
   if (v->has_eye) {
@@ -283,7 +262,7 @@ static void rescale(double *x, int n, double lo, double hi)
   x[n - 1] = b > a ? hi : x[n - 1]; /* exactly the end, whatever the rounding */
 }
 
-static sv_status make_transfer(const view *v, double unit, double lo, double hi, sv_transfer **out)
+static sv_status make_transfer(const sv_picture *v, double unit, double lo, double hi, sv_transfer **out)
 {
   const char *colormap = v->colormap, *preset = v->preset, *opacity = v->opacity;
   sv_color_space space = SV_COLOR_RGB;
@@ -367,7 +346,7 @@ static sv_status make_transfer(const view *v, double unit, double lo, double hi,
   return st;
 }
 
-sv_status view_transfer(const view *v, const double bounds[6], const double range[2], sv_transfer **tf)
+sv_status sv_picture_transfer(const sv_picture *v, const double bounds[6], const double range[2], sv_transfer **tf)
 {
   double unit = v->unit;
   if (unit == 0)
@@ -376,7 +355,7 @@ sv_status view_transfer(const view *v, const double bounds[6], const double rang
   return make_transfer(v, unit, range[0], range[1], tf);
 }
 
-const char *view_empty(const float *rgba, int width, int height, const sv_render_stats *rs, int reference)
+const char *sv_picture_empty(const float *rgba, int width, int height, const sv_render_stats *rs, int reference)
 {
   for (int64_t p = 0; p < (int64_t)width * height; ++p)
     if (rgba[4 * p + 3] >= 0.5f / 255)
@@ -392,7 +371,7 @@ const char *view_empty(const float *rgba, int width, int height, const sv_render
   return "the opacity is too low to show at this size: raise the opacity or lower the opacity unit";
 }
 
-void view_annotations(const view *v, const char *field, const sv_camera *cam, const double bounds[6],
+void sv_picture_annotations(const sv_picture *v, const char *field, const sv_camera *cam, const double bounds[6],
                       sv_annotations *out)
 {
   sv_annotations_init(out);
@@ -412,10 +391,28 @@ void view_annotations(const view *v, const char *field, const sv_camera *cam, co
     out->text_rgb[k] = lum < 0.5f ? 1.0f : 0.0f;
 }
 
-void view_time_label(const view *v, double time, char *buf, size_t cap, sv_annotations *out)
+void sv_picture_time_label(const sv_picture *v, double time, char *buf, size_t cap, sv_annotations *out)
 {
   if (!v->time_label)
     return;
   snprintf(buf, cap, "t = %.6g", time);
   out->corner = buf;
+}
+
+sv_status sv_picture_write_image(const sv_picture *v, const char *path, const sv_camera *cam, float *rgba, float *rgb,
+                              const sv_transfer *tf, const double range[2], const char *field, double time,
+                              const double bounds[6], sv_movie *movie)
+{
+  const char *dot = strrchr(path, '.');
+  const int exr = !movie && dot && !strcmp(dot, ".exr");
+  if (!exr)
+    sv_image_over_background(rgba, cam->width, cam->height, v->background, rgb);
+  sv_annotations an;
+  char corner[64];
+  sv_picture_annotations(v, field, cam, bounds, &an);
+  sv_picture_time_label(v, time, corner, sizeof corner, &an);
+  SV_CALL(sv_image_annotate(exr ? rgba : rgb, cam->width, cam->height, exr ? 4 : 3, &an, tf, range[0], range[1]));
+  if (movie) /* the next frame of the movie */
+    return sv_movie_frame(movie, rgb);
+  return sv_image_write(path, cam->width, cam->height, exr ? 4 : 3, exr ? rgba : rgb);
 }
