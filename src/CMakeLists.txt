@@ -30,7 +30,8 @@ set(SV_RESAMPLE_SOURCES layout/layout.c resample/map.c resample/cell_samples.c r
     bono/opacity.c bono/bono.c bono/bono_io.c)
 set(SV_RENDER_SOURCES render/camera.c render/camera_path.c render/transfer.c render/presets.c render/color_space.c render/raycast.c render/preintegrate.c render/refine.c render/frame_cast.c render/render.c render/surface_hits.c render/reference.c
     composite/composite.c)
-set(SV_CONTROL_SOURCES control/options.c control/json_options.c control/picture.c control/picture_scene.c)
+set(SV_CONTROL_SOURCES control/options.c control/json_options.c control/source_options.c control/picture.c control/picture_scene.c)
+set(SV_INSITU_SOURCES insitu/insitu.c insitu/insitu_control.c)
 set(SV_PIPELINE_SOURCES pipeline/choices.c pipeline/cache.c pipeline/source_get.c pipeline/source.c pipeline/source_surface.c pipeline/frame.c)
 set(SV_IMAGE_SOURCES image/image.c image/png.c image/movie.c annotate/annotate.c)
 set(SV_SURFACE_SOURCES surface/isosurface.c surface/normals.c surface/slice.c surface/slice_polygons.c surface/cell_bins.c surface/boundary.c surface/point_average.c surface/surface_write.c surface/surface_glb.c surface/extract.c surface/intervals_io.c
@@ -46,7 +47,7 @@ add_custom_command(OUTPUT ${SV_PRESETS_C}
 
 add_library(supervox_lib STATIC ${SV_PRESETS_C} volume/volume.c volume/volume_raw.c volume/volume_vti.c volume/volume_vdb.c volume/vdb_describe.c volume/volume_probe.c ${SV_MESH_SOURCES} ${SV_CELL_SOURCES} ${SV_LOCATE_SOURCES} ${SV_IO_SOURCES}
             ${SV_GEN_SOURCES} ${SV_PARTITION_SOURCES} ${SV_QUALITY_SOURCES} ${SV_PAR_SOURCES}
-            ${SV_RESAMPLE_SOURCES} ${SV_STORE_SOURCES} ${SV_RENDER_SOURCES} ${SV_PIPELINE_SOURCES} ${SV_CONTROL_SOURCES}
+            ${SV_RESAMPLE_SOURCES} ${SV_STORE_SOURCES} ${SV_RENDER_SOURCES} ${SV_PIPELINE_SOURCES} ${SV_CONTROL_SOURCES} ${SV_INSITU_SOURCES}
             ${SV_IMAGE_SOURCES} ${SV_SURFACE_SOURCES})
 target_include_directories(supervox_lib PUBLIC ${PROJECT_SOURCE_DIR}/include ${CMAKE_CURRENT_SOURCE_DIR}
                            ${PROJECT_SOURCE_DIR}/vdbwrap)

@@ -17,11 +17,6 @@ typedef struct cli_command {
   int min_args, max_args;
 } cli_command;
 
-/* The option row of --allow-outside-pieces (sv_read_options.allow_outside_pieces). */
-#define CLI_OUTSIDE_PIECES_OPTION(flag)                                                                    \
-  {"allow-outside-pieces", 0, SV_OPTION_FLAG, &(flag), NULL, NULL,                                               \
-   "read pieces and steps a .pvtu or .pvd names by absolute paths or outside its folder", 1, 0}
-
 /* Parses argv (argv[0] is the subcommand). Sets defaults first. Positional arguments are
  * returned in pos/npos. Returns 0 on success, 1 after printing help (exit 0), -1 on a usage
  * error (printed). */

@@ -7,7 +7,7 @@
 
 #include "supervox/log.h"
 #include "supervox/pipeline.h"
-#include "volume_args.h"
+#include "supervox/source_options.h"
 
 #include <limits.h>
 #include <stdio.h>
@@ -28,7 +28,7 @@ int cmd_export(int argc, char **argv)
     {"output", 'o', SV_OPTION_STRING, &out, NULL, "OUT.vdb|OUT.vti", "the file to write (required): OpenVDB or VTK image data", 1,
      0},
     {"grid-name", 0, SV_OPTION_STRING, &grid_name, NULL, "NAME", "name of the grid (default: the field's; Blender: density)", 1, 0},
-    VOLUME_LATTICE_OPTIONS(component, step, res, voxel_size, counts, clip, outside),
+    SV_VOLUME_LATTICE_OPTIONS(component, step, res, voxel_size, counts, clip, outside),
     {"gradients", 'g', SV_OPTION_STRING, &gradients, "none", "HOW",
      "also write a vec3 grid NAME_gradient: vertex, central or auto; none for no gradient grid", 1, 0},
     {"units", 0, SV_OPTION_STRING, &units, NULL, "U", "units of the values, written as the grid's 'units' metadata", 1, 0},
@@ -36,7 +36,7 @@ int cmd_export(int argc, char **argv)
     {"compression", 0, SV_OPTION_STRING, &compression, "blosc", "C", "blosc, zip or none", 1, 0},
     {"time-steps", 0, SV_OPTION_STRING, &time_steps, NULL, "all|A:B",
      "these steps of a series, each its own file (OUT_t0000.vdb, ...), the cells mapped once", 1, 0},
-    VOLUME_STORE_OPTIONS(store_dir, no_store, store_max),
+    SV_VOLUME_STORE_OPTIONS(store_dir, no_store, store_max),
     {0},
   };
   const cli_command cmd = {"export", "FILE --field NAME -o OUT.vdb|OUT.vti [options]",
@@ -59,9 +59,11 @@ int cmd_export(int argc, char **argv)
     return 2;
   }
   sv_source_options rq;
-  const volume_args va = {field, counts, res, clip, gradients, component, step, voxel_size, outside};
-  if (volume_options_parse("export", &va, &rq))
+  const sv_volume_args va = {field, counts, res, clip, gradients, component, step, voxel_size, outside};
+  if (sv_volume_args_parse(&va, &rq) != SV_OK) {
+    cli_say("supervox export: %s\n", sv_last_error());
     return 2;
+  }
   int first = step, last = step;
   if (time_steps) {
     sv_dataset *ds = NULL;
@@ -95,7 +97,7 @@ int cmd_export(int argc, char **argv)
   const sv_volume *v = NULL;
   int status = 0;
   int64_t active = 0;
-  if (volume_open_store(store_dir, no_store, store_max, "blosc", 0, &store) != SV_OK) {
+  if (sv_volume_open_store(store_dir, no_store, store_max, "blosc", 0, &store) != SV_OK) {
     status = report_failure();
     goto done;
   }

@@ -1,5 +1,6 @@
 /* supervox info: what a mesh file holds, as text or JSON. */
 #include "cli.h"
+#include "supervox/source_options.h"
 #include "commands.h"
 
 #include "supervox/io.h"
@@ -282,7 +283,7 @@ int cmd_info(int argc, char **argv)
     {"json", 'j', SV_OPTION_FLAG, &json, NULL, NULL, "print JSON (fields documented in docs/commands.md)", 1, 0},
     {"no-quality", 0, SV_OPTION_FLAG, &no_quality, NULL, NULL, "skip the quality checks (faster on big meshes)", 1, 0},
     {"warp-tol", 0, SV_OPTION_DOUBLE, &warp_tol, "1", "DEG", "a quad face bent more than this is warped", 0, 180},
-    CLI_OUTSIDE_PIECES_OPTION(outside),
+    SV_OUTSIDE_PIECES_OPTION(outside),
     {0},
   };
   const cli_command cmd = {"info", "FILE [options]",

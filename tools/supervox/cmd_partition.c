@@ -2,6 +2,7 @@
  * point ids, written as a .pvtu, as GeoFEM's partitioner prepared its runs: afterwards each MPI
  * rank reads only its own pieces from disk. */
 #include "cli.h"
+#include "supervox/source_options.h"
 #include "commands.h"
 #include "outputs.h"
 
@@ -46,7 +47,7 @@ int cmd_partition(int argc, char **argv)
     {"step", 't', SV_OPTION_INT, &step, "0", "N", "time step of a .pvd series", 0, 1e9},
     {"encoding", 'e', SV_OPTION_STRING, &encoding, "raw", "ENC", "raw (appended binary), zlib, or ascii", 1, 0},
     {"output", 'o', SV_OPTION_STRING, &out, NULL, "OUT", "output .vtu pieces in a folder beside OUT.pvtu (required)", 1, 0},
-    CLI_OUTSIDE_PIECES_OPTION(outside),
+    SV_OUTSIDE_PIECES_OPTION(outside),
     {0},
   };
   const cli_command cmd = {"partition", "FILE -o OUT.pvtu --pieces P [options]",

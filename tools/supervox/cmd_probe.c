@@ -1,5 +1,6 @@
 /* supervox probe: field values at points, like ParaView's Probe filter. */
 #include "cli.h"
+#include "supervox/source_options.h"
 #include "supervox/files.h"
 #include "commands.h"
 
@@ -116,7 +117,7 @@ int cmd_probe(int argc, char **argv)
     {"field", 'f', SV_OPTION_STRING, &field, NULL, "NAME", "the point or cell array to probe (required)", 1, 0},
     {"points", 'p', SV_OPTION_STRING, &points, NULL, "PTS", "file of 'x y z' lines, or - for standard input (required)", 1, 0},
     {"step", 0, SV_OPTION_INT, &step, "0", "N", "time step of a .pvd series", 0, 1e9},
-    CLI_OUTSIDE_PIECES_OPTION(outside),
+    SV_OUTSIDE_PIECES_OPTION(outside),
     {0},
   };
   const cli_command cmd = {"probe", "FILE --field NAME --points PTS [options]",

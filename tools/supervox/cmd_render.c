@@ -14,7 +14,7 @@
 #include "supervox/movie.h"
 #include "supervox/pipeline.h"
 #include "supervox/picture.h"
-#include "volume_args.h"
+#include "supervox/source_options.h"
 
 #include <cjson/cJSON.h>
 #include <limits.h>
@@ -116,7 +116,7 @@ int cmd_render(int argc, char **argv)
   sv_option opts[] = {
     {"field", 'f', SV_OPTION_STRING, &field, NULL, "NAME", "point or cell array (or grid of a .vdb) (required)", 1, 0},
     {"output", 'o', SV_OPTION_STRING, &out, NULL, "OUT", "image file: .png, .tif, .jpg (colour over the background) or .exr (premultiplied RGBA); or a movie of every frame: .mp4 (H.264) or .webm (VP9), through the ffmpeg program", 1, 0},
-    VOLUME_LATTICE_OPTIONS(component, step_n, res, voxel_size, counts, clip, outside),
+    SV_VOLUME_LATTICE_OPTIONS(component, step_n, res, voxel_size, counts, clip, outside),
     SV_PICTURE_OPTIONS(vw),
     {"compositing", 0, SV_OPTION_STRING, &compositing, "direct", "HOW", "with several MPI ranks: direct (each rank composites a strip; supervoxels dealt round robin) or binary-swap (supervoxels in k-d boxes per rank)", 1, 0},
     {"ownership", 0, SV_OPTION_STRING, &ownership, NULL, "HOW", "with several MPI ranks: round-robin or kd (boxes of supervoxels per rank, as a spatial partition; binary-swap needs it) (default: round-robin for direct, kd for binary-swap)", 1, 0},
@@ -133,7 +133,7 @@ int cmd_render(int argc, char **argv)
     {"orbit", 0, SV_OPTION_STRING, &orbit_axis, "z", "AXIS", "x, y or z: the axis through --at the frames turn about", 1, 0},
     {"repeat", 0, SV_OPTION_INT, &repeat, "1", "K", "render each frame K times and time the median (a warm process, as a server sees it)", 1, 1000},
     {"gradients", 'g', SV_OPTION_STRING, &gradients, "none", "HOW", "sample gradients kept with the volume (none, vertex, central, auto)", 1, 0},
-    VOLUME_STORE_OPTIONS(store_dir, no_store, store_max),
+    SV_VOLUME_STORE_OPTIONS(store_dir, no_store, store_max),
     {"json", 'j', SV_OPTION_FLAG, &json, NULL, NULL, "print a summary with stage times as JSON, and what reproduces the run", 1,
      0},
     {"replay", 0, SV_OPTION_STRING, &replay_record, NULL, "RECORD.json",
@@ -164,9 +164,11 @@ int cmd_render(int argc, char **argv)
     return 2;
   }
   sv_source_options rq;
-  const volume_args va = {field, counts, res, clip, gradients, component, step_n, voxel_size, outside};
-  if (volume_options_parse("render", &va, &rq))
+  const sv_volume_args va = {field, counts, res, clip, gradients, component, step_n, voxel_size, outside};
+  if (sv_volume_args_parse(&va, &rq) != SV_OK) {
+    cli_say("supervox render: %s\n", sv_last_error());
     return 2;
+  }
   if (reference && (clip || vw.shade || vw.jitter || time_steps || vw.isosurface || vw.slice)) {
     cli_say("supervox render: --reference takes neither --clip, --shade, --jitter, --time-steps, --isosurface nor "
             "--slice\n");
@@ -317,7 +319,7 @@ int cmd_render(int argc, char **argv)
     /* the value itself for scalars (as the renderers take it), the magnitude for vectors */
     sv_array_range(fa, fa->ncomp == 1 ? 0 : component, &lo, &hi, &nf);
   } else {
-    const sv_status ost = volume_open_store(store_dir, no_store, store_max, "blosc", 0, &store);
+    const sv_status ost = sv_volume_open_store(store_dir, no_store, store_max, "blosc", 0, &store);
     if ((spread ? sv_par_agree(mpi->comm, ost) : ost) != SV_OK) { /* every rank has the store, or none goes on */
       status = report_failure();
       goto done;

@@ -5,7 +5,7 @@
 
 #include "supervox/log.h"
 #include "supervox/pipeline.h"
-#include "volume_args.h"
+#include "supervox/source_options.h"
 
 #include <cjson/cJSON.h>
 #include <math.h>
@@ -155,12 +155,12 @@ int cmd_resample(int argc, char **argv)
   double voxel_size = 0, tol = 0;
   sv_option opts[] = {
     {"field", 'f', SV_OPTION_STRING, &field, NULL, "NAME", "point or cell array to resample, or grid of a .vdb (required)", 1, 0},
-    VOLUME_LATTICE_OPTIONS(component, step, res, voxel_size, counts, clip, outside),
+    SV_VOLUME_LATTICE_OPTIONS(component, step, res, voxel_size, counts, clip, outside),
     {"gradients", 'g', SV_OPTION_STRING, &gradients, "none", "HOW",
      "none, vertex (interpolated vertex gradients), central, or auto (the more accurate of the two here)", 1, 0},
     {"leaf", 0, SV_OPTION_INT, &leaf, "8", "L", "BONO leaf size in cells (a power of two)", 2, 64},
     {"tolerance", 0, SV_OPTION_DOUBLE, &tol, "0", "T", "BONO: merge nodes whose values vary by at most T", 0, 1e300},
-    VOLUME_STORE_OPTIONS(store_dir, no_store, store_max),
+    SV_VOLUME_STORE_OPTIONS(store_dir, no_store, store_max),
     {"compression", 0, SV_OPTION_STRING, &compression, "blosc", "C", "store grids with blosc, zip or none", 1, 0},
     {"half", 0, SV_OPTION_FLAG, &half, NULL, NULL, "store values as 16-bit floats (lossy; kept apart from full entries)", 1, 0},
     {"raw", 0, SV_OPTION_STRING, &raw, NULL, "OUT", "write the lattice as raw float32, x fastest, NaN outside", 1, 0},
@@ -185,9 +185,11 @@ int cmd_resample(int argc, char **argv)
     return 2;
   }
   sv_source_options rq;
-  const volume_args va = {field, counts, res, clip, gradients, component, step, voxel_size, outside};
-  if (volume_options_parse("resample", &va, &rq))
+  const sv_volume_args va = {field, counts, res, clip, gradients, component, step, voxel_size, outside};
+  if (sv_volume_args_parse(&va, &rq) != SV_OK) {
+    cli_say("supervox resample: %s\n", sv_last_error());
     return 2;
+  }
   if (raw && cli_output_check_of(pos[0], outside, raw) != SV_OK)
     return report_failure();
   rq.leaf = leaf;
@@ -196,7 +198,7 @@ int cmd_resample(int argc, char **argv)
   sv_source *src = NULL;
   const sv_volume *v = NULL;
   int status = 0;
-  if (volume_open_store(store_dir, no_store, store_max, compression, half, &store) != SV_OK) {
+  if (sv_volume_open_store(store_dir, no_store, store_max, compression, half, &store) != SV_OK) {
     status = report_failure();
     goto done;
   }

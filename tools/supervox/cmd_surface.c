@@ -1,5 +1,6 @@
 /* supervox surface: isosurfaces and cross-sections on the cells, as geometry (.vtp, .ply). */
 #include "cli.h"
+#include "supervox/source_options.h"
 #include "commands.h"
 #include "outputs.h"
 #include "cli_mpi.h"
@@ -36,7 +37,7 @@ int cmd_surface(int argc, char **argv)
     {"output", 'o', SV_OPTION_STRING, &out, NULL, "OUT", ".vtp (VTK PolyData, ParaView opens it), .ply or .glb (binary glTF: Blender, three.js) (required)", 1, 0},
     {"step", 0, SV_OPTION_INT, &step, "0", "N", "time step of a series", 0, 1e9},
     {"json", 'j', SV_OPTION_FLAG, &json, NULL, NULL, "print counts and times as JSON", 1, 0},
-    CLI_OUTSIDE_PIECES_OPTION(outside),
+    SV_OUTSIDE_PIECES_OPTION(outside),
     {0},
   };
   const cli_command cmd = {"surface", "FILE --isosurface FIELD:V1,V2 | --slice SHAPE -o OUT.vtp|OUT.ply [options]",

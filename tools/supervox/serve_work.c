@@ -5,7 +5,7 @@
 #include "json_options.h"
 #include "serve.h"
 #include "supervox/picture.h"
-#include "volume_args.h"
+#include "supervox/source_options.h"
 
 #include "supervox/annotate.h"
 #include "supervox/files.h"
@@ -26,7 +26,7 @@ sv_status serve_state_open(serve_config *c, MPI_Comm comm, int rank, int size, s
   s->comm = comm;
   s->rank = rank;
   s->size = size;
-  sv_status st = volume_open_store(c->store, c->no_store, NULL, "blosc", 0, &s->store);
+  sv_status st = sv_volume_open_store(c->store, c->no_store, NULL, "blosc", 0, &s->store);
   if (size > 1)
     st = sv_par_agree(comm, st);
   if (st == SV_OK)
@@ -104,14 +104,11 @@ static sv_status dataset_ready(serve_state *s, serve_dataset *d)
   if (!d->field)
     SV_CALL(default_field(s, d));
   /* gradients by default, so a shaded request finds them: an unshaded picture does not use them */
-  const volume_args va = {d->field, d->supervoxels ? d->supervoxels : "auto", d->resolution ? d->resolution : "128",
+  const sv_volume_args va = {d->field, d->supervoxels ? d->supervoxels : "auto", d->resolution ? d->resolution : "128",
                           d->clip, d->gradients ? d->gradients : "auto", -1, 0, d->voxel_size, 0};
   sv_source_options o;
-  char said[1024];
-  cli_capture(said, sizeof said);
-  const int bad = volume_options_parse("serve", &va, &o);
-  cli_capture(NULL, 0);
-  SV_CHECK(!bad, SV_ERR_ARG, "dataset %s: %s", d->name, said);
+  if (sv_volume_args_parse(&va, &o) != SV_OK)
+    return sv_error_prefix(SV_ERR_ARG, "dataset %s", d->name);
   o.store = s->store;
   o.cache = s->cache;
   const int swap = s->config->compositing == SV_PAR_BINARY_SWAP; /* needs a box of supervoxels per rank */

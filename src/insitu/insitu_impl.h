@@ -1,0 +1,68 @@
+/* What the in situ files share: the control file's plan and the context. */
+#pragma once
+
+#include "supervox/insitu.h"
+#include "supervox/picture.h"
+#include "supervox/pipeline.h"
+#include "supervox/source_options.h"
+
+#include <mpi.h>
+
+/* The settings of one image (or of a dataset: its first image's, less the picture), the targets
+ * of the option rows (insitu_control.c). */
+typedef struct insitu_args {
+  sv_picture_args pic;
+  const char *field, *counts, *resolution, *clip, *gradients, *store_dir, *store_max, *compositing, *name, *output;
+  int component, step, outside, no_store, no_rebalance, max_cuts, every;
+  double voxel_size, imbalance;
+} insitu_args;
+
+typedef struct insitu_image {
+  char *output;          /* the control file's, relative to its folder */
+  int vdb;               /* .vdb: the volume, not a picture */
+  char *field;           /* NULL: the dataset's */
+  int component;
+  sv_picture pic;
+  sv_frame *frame;       /* made at the first image */
+  sv_scene *scene;       /* this step's surfaces */
+} insitu_image;
+
+typedef struct insitu_dataset {
+  char where[64];        /* "datasets[0]" */
+  char *name;            /* in messages and the store */
+  int every;
+  sv_source_options o;   /* o.field is field */
+  char *field;
+  sv_par_compositing compositing;
+  int rebalance, max_cuts;
+  double imbalance;
+  insitu_image *images;
+  int nimages;
+  sv_source *src;        /* made at the first execute that is due */
+  size_t volume_bytes;   /* of its last volume */
+} insitu_dataset;
+
+struct sv_insitu {
+  MPI_Comm comm;         /* supervox's own of the caller's, or MPI_COMM_NULL alone */
+  int rank, size;
+  char *control;
+  insitu_dataset *datasets;
+  int ndatasets;
+  char **strings;        /* option values kept for the args (sv_option_set keeps pointers) */
+  int nstrings, cap_strings;
+  /* the caller's mesh, as supervox reads it: its pointers, or copies where the layout differs */
+  sv_mesh mesh;
+  int have_mesh;
+  int64_t *own_offsets, *own_conn; /* copies (numbered from 1 in the caller's) */
+  sv_array *ghost_array;
+  sv_array **fields;     /* the arrays mesh.arrays lists: the ghost flags first, then the fields */
+  int nfields, cap_fields;
+  float *rgba, *rgb;     /* the root's image buffers */
+  size_t image_pixels;
+  sv_insitu_stats last;
+};
+
+/* insitu_control.c: the control file's datasets and images into ctx (every rank alike). */
+/* outputs relative to output_dir (NULL: the control file's folder) */
+sv_status insitu_control_read(sv_insitu *ctx, const char *path, const char *output_dir);
+void insitu_control_free(sv_insitu *ctx);
