@@ -23,6 +23,11 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
 include(GNUInstallDirs)
 include(SupervoxDeps)
+if(NOT SV_FUZZ)
+  # The Fortran module over the in situ API (src/fortran) and the Fortran heat example: gfortran.
+  enable_language(Fortran)
+  find_package(MPI REQUIRED COMPONENTS Fortran)
+endif()
 
 # OpenVDB and OpenImageIO sit in modules the library opens on first use (vdbwrap/module.h):
 # built into SV_MODULE_BUILD_DIR, installed into SV_MODULE_INSTALL_DIR.

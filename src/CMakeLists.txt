@@ -31,7 +31,7 @@ set(SV_RESAMPLE_SOURCES layout/layout.c resample/map.c resample/cell_samples.c r
 set(SV_RENDER_SOURCES render/camera.c render/camera_path.c render/transfer.c render/presets.c render/color_space.c render/raycast.c render/preintegrate.c render/refine.c render/frame_cast.c render/render.c render/surface_hits.c render/reference.c
     composite/composite.c)
 set(SV_CONTROL_SOURCES control/options.c control/json_options.c control/source_options.c control/picture.c control/picture_scene.c)
-set(SV_INSITU_SOURCES insitu/insitu.c insitu/insitu_control.c)
+set(SV_INSITU_SOURCES insitu/insitu.c insitu/insitu_control.c insitu/insitu_write.c insitu/insitu_fortran.c)
 set(SV_PIPELINE_SOURCES pipeline/choices.c pipeline/cache.c pipeline/source_get.c pipeline/source.c pipeline/source_surface.c pipeline/frame.c)
 set(SV_IMAGE_SOURCES image/image.c image/png.c image/movie.c annotate/annotate.c)
 set(SV_SURFACE_SOURCES surface/isosurface.c surface/normals.c surface/slice.c surface/slice_polygons.c surface/cell_bins.c surface/boundary.c surface/point_average.c surface/surface_write.c surface/surface_glb.c surface/extract.c surface/intervals_io.c
@@ -56,6 +56,14 @@ target_compile_definitions(supervox_lib PRIVATE SV_VERSION="${PROJECT_VERSION}")
 target_link_libraries(supervox_lib PUBLIC sv_core sv_vdbwrap ${SV_IO_LIBS} OpenMP::OpenMP_C MPI::MPI_C METIS::METIS
                       PkgConfig::CJSON PkgConfig::XXHASH PNG::PNG Freetype::Freetype embree m)
 set_target_properties(supervox_lib PROPERTIES OUTPUT_NAME supervox)
+# The Fortran 2008 module over the in situ API (use supervox_insitu): libsupervox_fortran, its
+# .mod in build/fortran (installed beside the headers).
+add_library(supervox_fortran_lib STATIC fortran/supervox_insitu.f90)
+set_target_properties(supervox_fortran_lib PROPERTIES OUTPUT_NAME supervox_fortran
+                      Fortran_MODULE_DIRECTORY ${PROJECT_BINARY_DIR}/fortran)
+target_include_directories(supervox_fortran_lib INTERFACE ${PROJECT_BINARY_DIR}/fortran)
+target_link_libraries(supervox_fortran_lib PUBLIC supervox_lib)
+
 # Hidden unless marked SV_API (status.h): the shared library made of these objects exports its
 # public API alone; static linking is unaffected.
 set_target_properties(sv_core supervox_lib PROPERTIES C_VISIBILITY_PRESET hidden)

@@ -167,6 +167,46 @@ if pictures and options:
         print("%-17s against supervox render: max difference %g" % (name, d))
         check(d <= 1 / 255 + 1e-6, "%s: max difference %g > 1/255" % (name, d))
 
+# ---- the Fortran module: through the CMake package, and by hand with mpif90 ----
+fortran = os.path.join(consumers, "fortran")
+mpif90 = shutil.which("mpif90")
+check(os.path.exists(os.path.join(prefix, "include", "supervox", "supervox_insitu.mod")), "include/supervox/supervox_insitu.mod")
+fortran_runs = {}
+try:
+    d = os.path.join(work, "fortran_cmake")
+    shutil.copytree(fortran, d)
+    run([cmake, "-S", d, "-B", os.path.join(d, "build"), "-DCMAKE_PREFIX_PATH=" + prefix] + generator)
+    run([cmake, "--build", os.path.join(d, "build")])
+    fortran_runs["fortran_cmake"] = (os.path.join(d, "build", "insitu_box"), d)
+    if mpif90:
+        d = os.path.join(work, "fortran_mpif90")
+        shutil.copytree(fortran, d)
+        exe = os.path.join(d, "insitu_box")
+        run([mpif90, "-I" + os.path.join(prefix, "include", "supervox"), os.path.join(d, "insitu_box.f90"), "-o", exe,
+             "-L" + lib, "-lsupervox_fortran", "-lsupervox", "-Wl,-rpath," + lib])
+        fortran_runs["fortran_mpif90"] = (exe, d)
+except RuntimeError as e:
+    check(False, "building the Fortran consumer: %s" % e)
+supervox = os.path.join(prefix, "bin", "supervox")
+picture_options = {"size": [96, 80], "range": [0, 6], "opacity": "0:0.2,6:0.9", "azimuth": 40}
+for name, (exe, d) in sorted(fortran_runs.items()):
+    with open(os.path.join(d, "vis.json"), "w") as f:
+        json.dump({"datasets": [{"field": "f", "resolution": 24, "images": [dict(picture_options, output="box.png")]}]}, f)
+    try:
+        out = run([exe, os.path.join(d, "vis.json"), os.path.join(d, "box.vtu")], cwd=d)
+    except RuntimeError as e:
+        check(False, "%s: %s" % (name, e))
+        continue
+    check("bad field: status" in out and "components" in out and "status 0" not in out,
+          "%s: a bad call returns its status and message: %s" % (name, out.strip()))
+    post = os.path.join(d, "post.png")
+    run([supervox, "render", os.path.join(d, "box.vtu"), "--field", "f", "--size", "96x80", "--range", "0,6",
+         "--opacity", "0:0.2,6:0.9", "--azimuth", "40", "--resolution", "24", "--no-store", "-o", post])
+    diff = json.loads(run([supervox, "compare", os.path.join(d, "box_t0007.png"), post, "--json"]))["max"]
+    print("%s: in situ against supervox render of its .vtu: max difference %g" % (name, diff))
+    check(diff <= 1 / 255 + 1e-6, "%s: in situ image differs from post hoc by %g > 1/255" % (name, diff))
+check(len(fortran_runs) == (2 if mpif90 else 1), "the Fortran consumers ran: %s" % sorted(fortran_runs))
+
 if failures:
     print("%d failure(s); files kept in %s" % (len(failures), work))
     sys.exit(1)

@@ -55,6 +55,9 @@ SV_API sv_status sv_insitu_init(MPI_Comm comm, const char *control, sv_insitu **
 /* The same with the outputs' relative names taken in output_dir (NULL: the control file's
  * folder), as a run's -o DIR puts them. */
 SV_API sv_status sv_insitu_init_in(MPI_Comm comm, const char *control, const char *output_dir, sv_insitu **out);
+/* sv_insitu_init_in with the communicator as Fortran holds it (an integer handle), for the
+ * Fortran module (use supervox_insitu). */
+SV_API sv_status sv_insitu_init_fortran(int comm, const char *control, const char *output_dir, sv_insitu **out);
 /* Not collective (every rank gives its part). The rank's mesh: npoints points (x, y, z), ncells
  * cells of VTK types (tetra 10, hexahedron 12, wedge 13, pyramid 14) whose nodes are
  * connectivity[offsets[c] - base .. offsets[c + 1] - base) (numbered from base, 0 or 1; offsets
@@ -69,6 +72,11 @@ SV_API sv_status sv_insitu_field(sv_insitu *ctx, const char *name, const double 
 /* Collective. The control file's work for simulation step `step` at `time`: every dataset whose
  * "every" divides step makes its volume and its outputs. SV_OK also when nothing was due. */
 SV_API sv_status sv_insitu_execute(sv_insitu *ctx, int64_t step, double time);
+
+/* Collective. The rank's mesh with its fields as they are now, for the post hoc path or a
+ * restart: path.pvtu names one piece a rank, written beside it as path_R.vtu (its ghost flags
+ * kept, so readers drop the overlap); path.vtu alone. Each file atomic, the .pvtu last. */
+SV_API sv_status sv_insitu_write(sv_insitu *ctx, const char *path);
 
 /* What the last execute did, in seconds on this rank (the volume's stages: sv_stage_times). */
 typedef struct sv_insitu_stats {

@@ -6,7 +6,7 @@
  *
  * The temperature T starts as two warm blobs in the unit box (insulated walls) and diffuses:
  * dT/dt = kappa lap T, linear elements with a lumped mass, explicit Euler steps at 0.9 of the
- * stability bound. --vtu-every N also writes every Nth step as a .pvtu (each rank its piece), so
+ * stability bound. --vtu-every N also writes every Nth step as a .pvtu (sv_insitu_write: each rank its piece), so
  * the post hoc path (write, then `supervox render`) can be timed and compared. */
 #include "heat.h"
 
@@ -145,30 +145,6 @@ static sv_status make_piece(const heat_args *a, int rank, int size, sv_mesh **ou
   return SV_OK;
 }
 
-/* Step `step` as DIR/heat_tNNNN.pvtu, each rank its piece. Collective. */
-static sv_status write_step(const heat_args *a, const sv_mesh *piece, int rank, int size, int step, double *seconds)
-{
-  const double t0 = sv_time_now();
-  char path[4096], file[4096];
-  snprintf(file, sizeof file, "%s/heat_t%04d_%d.vtu", a->out, step, rank);
-  sv_status st = sv_vtu_write(piece, file, SV_VTU_APPENDED);
-  int ok = st == SV_OK;
-  MPI_Allreduce(MPI_IN_PLACE, &ok, 1, MPI_INT, MPI_MIN, MPI_COMM_WORLD);
-  if (ok && rank == 0) {
-    char names[64][64];
-    const char *files[64];
-    for (int r = 0; r < size && r < 64; ++r) {
-      snprintf(names[r], sizeof names[r], "heat_t%04d_%d.vtu", step, r);
-      files[r] = names[r];
-    }
-    snprintf(path, sizeof path, "%s/heat_t%04d.pvtu", a->out, step);
-    st = sv_pvtu_write(path, piece, size, files, size > 1);
-  }
-  MPI_Bcast(&st, 1, MPI_INT, 0, MPI_COMM_WORLD);
-  *seconds += sv_time_now() - t0;
-  return ok ? st : SV_ERR_IO;
-}
-
 int main(int argc, char **argv)
 {
   MPI_Init(&argc, &argv);
@@ -260,11 +236,15 @@ int main(int argc, char **argv)
         vis_bytes = s.bytes;
       }
     }
-    if (a.vtu_every && step % a.vtu_every == 0) {
-      if (write_step(&a, piece, rank, size, step, &vtu_seconds) != SV_OK && rank == 0)
+    if (vis && a.vtu_every && step % a.vtu_every == 0) { /* for the post hoc path */
+      char path[4096];
+      snprintf(path, sizeof path, "%s/heat_t%04d.pvtu", a.out, step);
+      const double t = sv_time_now();
+      st = sv_insitu_write(vis, path);
+      vtu_seconds += sv_time_now() - t;
+      if (st != SV_OK && rank == 0)
         fprintf(stderr, "heat: step %d: %s\n", step, sv_last_error());
-      else
-        ++written;
+      written += st == SV_OK;
     }
   }
   const double wall = sv_time_now() - t_start;
