@@ -62,6 +62,7 @@ target_compile_definitions(test_pipeline PRIVATE SV_VERSION_EXPECTED="${PROJECT_
 sv_mpi_test(test_mpi_comm 1 2)
 # surfaces drawn in the volume, whole frames and over ranks (issue 18)
 sv_mpi_test(test_scene 1 2 3)
+sv_mpi_test(test_insitu 1 2 3)
 
 # The command line, and the real meshes of ../shared/realdata (skipped when absent).
 add_test(NAME test_cli COMMAND ${SV_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_cli.py $<TARGET_FILE:supervox>
@@ -115,6 +116,12 @@ set_tests_properties(test_animation PROPERTIES TIMEOUT 600)
 add_test(NAME test_mpi_cli COMMAND ${SV_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_mpi_cli.py $<TARGET_FILE:supervox>
          ${MPIEXEC_EXECUTABLE} ${CMAKE_CURRENT_BINARY_DIR}/mpi_cli_work)
 set_tests_properties(test_mpi_cli PROPERTIES TIMEOUT 600 PROCESSORS 2)
+
+# In situ as a simulation uses it: the C and Fortran heat examples at 1-3 ranks against the post
+# hoc path (each step written as .pvtu, then supervox render), and failures reaching the solver.
+add_test(NAME test_insitu_examples COMMAND ${SV_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_insitu.py $<TARGET_FILE:supervox>
+         $<TARGET_FILE:heat> $<TARGET_FILE:heat_f> ${MPIEXEC_EXECUTABLE} ${CMAKE_CURRENT_BINARY_DIR}/insitu_work)
+set_tests_properties(test_insitu_examples PROPERTIES TIMEOUT 600 PROCESSORS 2)
 
 # What the hostile review found (issue 13): outputs over inputs and non-regular files, pieces
 # outside a .pvtu's folder, FIFO inputs, store entries of another key and debris, killed writers,

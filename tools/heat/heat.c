@@ -225,7 +225,7 @@ int main(int argc, char **argv)
       if (st != SV_OK) {
         ++failures;
         if (rank == 0)
-          fprintf(stderr, "heat: step %d: in situ: %s\n", step, sv_last_error());
+          fprintf(stderr, "heat: %s\n", sv_last_error()); /* it names the step */
       } else if (s.datasets) {
         vis_t[executed++] = s.total;
         vis_volume += s.volume;

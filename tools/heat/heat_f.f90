@@ -147,7 +147,7 @@ program heat_f
       call sv_insitu_last(vis, s)
       if (st /= SV_OK) then
         failures = failures + 1
-        if (rank == 0) write (0, '(a, i0, a)') "heat_f: step ", step, ": in situ: " // sv_last_error_message()
+        if (rank == 0) write (0, '(a)') "heat_f: " // sv_last_error_message()  ! it names the step
       else if (s%datasets > 0) then
         executed = executed + 1
         insitu = insitu + s%total
