@@ -23,7 +23,7 @@
 
 typedef struct heat_args {
   long long cells;
-  int steps, vtu_every, json;
+  int steps, vtu_every, json, trace;
   double kappa;
   const char *control, *out, *shape;
 } heat_args;
@@ -33,19 +33,19 @@ static int usage(int rank, const char *why)
   if (rank == 0)
     fprintf(stderr,
             "heat: %s\nusage: heat [--cells N] [--steps S] [--control CONTROL.json] [-o DIR] [--vtu-every N] "
-            "[--kappa K] [--shape box|shell|fault] [--json]\n",
+            "[--kappa K] [--shape box|shell|fault] [--json] [--trace]\n",
             why);
   return 2;
 }
 
 static int parse(int argc, char **argv, int rank, heat_args *a)
 {
-  *a = (heat_args){100000, 20, 0, 0, 1.0, NULL, ".", "box"};
+  *a = (heat_args){100000, 20, 0, 0, 0, 1.0, NULL, ".", "box"};
   for (int i = 1; i < argc; ++i) {
     const char *k = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
     char *end = NULL;
-    if (!strcmp(k, "--json")) {
-      a->json = 1;
+    if (!strcmp(k, "--json") || !strcmp(k, "--trace")) { /* --trace: each execute's stages on stderr */
+      *(k[2] == 'j' ? &a->json : &a->trace) = 1;
       continue;
     }
     if (!v)
@@ -227,6 +227,10 @@ int main(int argc, char **argv)
         if (rank == 0)
           fprintf(stderr, "heat: %s\n", sv_last_error()); /* it names the step */
       } else if (s.datasets) {
+        if (a.trace && rank == 0)
+          fprintf(stderr, "heat: step %d: in situ %.4f s: volume %.4f (gather %.4f), surfaces %.4f, cast %.4f, "
+                  "composite %.4f, write %.4f%s\n", step, s.total, s.volume, s.gather, s.surfaces, s.cast, s.composite,
+                  s.write, s.remapped ? " (cells mapped)" : "");
         vis_t[executed++] = s.total;
         vis_volume += s.volume;
         vis_cast += s.cast;
