@@ -162,7 +162,7 @@ sv_status sv_insitu_field(sv_insitu *ctx, const char *name, const double *values
   SV_CHECK(ncomp >= 1 && ncomp <= SV_MAX_COMPONENTS, SV_ERR_ARG, "in situ field %s: %d components (1 to %d)", name, ncomp,
            SV_MAX_COMPONENTS);
   SV_CHECK(assoc == SV_POINT_DATA || assoc == SV_CELL_DATA, SV_ERR_ARG, "in situ field %s: point or cell data", name);
-  SV_CHECK(!strcmp(name, "vtkGhostType") ? 0 : 1, SV_ERR_ARG, "in situ field %s: a name of VTK's own", name);
+  SV_CHECK(strcmp(name, "vtkGhostType") != 0, SV_ERR_ARG, "in situ field %s: VTK's name for ghost flags", name);
   const int64_t n = assoc == SV_POINT_DATA ? ctx->mesh.npoints : ctx->mesh.ncells;
   SV_CHECK(values || n == 0, SV_ERR_ARG, "in situ field %s: no values", name);
   sv_array *a = NULL;
@@ -210,7 +210,8 @@ static sv_status source_of(sv_insitu *ctx, insitu_dataset *d, double time)
 /* The volume of an image's field: gathered (or resampled) once per field and step. */
 static sv_status volume_of(sv_insitu *ctx, insitu_dataset *d, const insitu_image *img, const sv_volume **v)
 {
-  SV_CALL(sv_source_select(d->src, img->field, img->component));
+  /* not returned early: a failure here fails the collective volume below on every rank */
+  (void)sv_source_select(d->src, img->field, img->component);
   const double t = sv_time_now();
   SV_CALL(sv_source_volume(d->src, 0, v));
   const sv_source_report *rep = sv_source_last(d->src);

@@ -69,20 +69,40 @@ static sv_status from_rank0(const pl_request *r, void *buf, int bytes)
 }
 
 /* The points and cells of m, hashed: a next step maps through the same map only when they match
- * (the caller's mesh in memory may be freed or changed in place between steps). */
+ * (the caller's mesh in memory may be freed or changed in place between steps). In a fixed
+ * number of pieces hashed side by side (a simulation's step pays it), whatever the threads. */
 static sv_key geometry_of(const sv_mesh *m)
 {
+  enum { PIECES = 16 };
+  const int64_t counts[2] = {m->npoints, m->ncells};
+  const void *at[4] = {m->points, m->cell_offsets, m->cell_conn, m->cell_types};
+  const size_t len[4] = {m->npoints > 0 ? sizeof(double) * 3 * (size_t)m->npoints : 0,
+                         m->ncells > 0 ? sizeof(int64_t) * (size_t)(m->ncells + 1) : 0,
+                         m->ncells > 0 ? sizeof(int64_t) * (size_t)m->cell_offsets[m->ncells] : 0,
+                         m->ncells > 0 ? (size_t)m->ncells : 0};
+  size_t total = 0;
+  for (int r = 0; r < 4; ++r)
+    total += len[r];
+  XXH128_hash_t part[PIECES];
+  const size_t each = total / PIECES + 1;
+#pragma omp parallel for schedule(static) if (total > ((size_t)8 << 20))
+  for (int p = 0; p < PIECES; ++p) { /* bytes [p each, (p + 1) each) of the regions one after another */
+    XXH3_state_t st;
+    XXH3_128bits_reset(&st);
+    const size_t lo = (size_t)p * each < total ? (size_t)p * each : total, hi = lo + each < total ? lo + each : total;
+    size_t base = 0;
+    for (int r = 0; r < 4; base += len[r], ++r) { /* region r is bytes [base, base + len[r]) */
+      const size_t a = lo > base ? lo : base, b = hi < base + len[r] ? hi : base + len[r];
+      if (a < b)
+        XXH3_128bits_update(&st, (const char *)at[r] + (a - base), b - a);
+    }
+    part[p] = XXH3_128bits_digest(&st);
+  }
   XXH3_state_t st;
   XXH3_128bits_reset(&st);
-  const int64_t counts[2] = {m->npoints, m->ncells};
   XXH3_128bits_update(&st, counts, sizeof counts);
-  if (m->npoints > 0)
-    XXH3_128bits_update(&st, m->points, sizeof(double) * 3 * (size_t)m->npoints);
-  if (m->ncells > 0) {
-    XXH3_128bits_update(&st, m->cell_offsets, sizeof(int64_t) * (size_t)(m->ncells + 1));
-    XXH3_128bits_update(&st, m->cell_conn, sizeof(int64_t) * (size_t)m->cell_offsets[m->ncells]);
-    XXH3_128bits_update(&st, m->cell_types, (size_t)m->ncells);
-  }
+  XXH3_128bits_update(&st, len, sizeof len);
+  XXH3_128bits_update(&st, part, sizeof part);
   XXH128_canonical_t c;
   XXH128_canonicalFromHash(&c, XXH3_128bits_digest(&st));
   sv_key k;

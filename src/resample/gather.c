@@ -16,21 +16,26 @@
  * Samples are floats: a finite value (or magnitude) beyond float range is refused here, by
  * name, rather than becoming a hole labelled NaN. Interpolation cannot leave the range of the
  * nodes' values (the weights are convex), so checking the nodes is enough. */
-static sv_status field_values(const sv_array *a, int comp, double **out, int *k)
+static sv_status field_values(const sv_array *a, int comp, const double **out, double **own, int *k)
 {
   const int all = comp < 0 && a->ncomp > 1;
   *k = all ? a->ncomp : 1;
   const int c0 = comp < 0 ? 0 : comp;
-  double *v;
-  SV_CALL(SV_ALLOC(v, (size_t)a->ntuples * (size_t)*k, "field values"));
+  /* doubles laid out as the gather reads them (a simulation's, in situ) are read where they lie */
+  const int as_is = a->type == SV_FLOAT64 && (a->ncomp == 1 || all);
+  double *v = NULL;
+  if (!as_is)
+    SV_CALL(SV_ALLOC(v, (size_t)a->ntuples * (size_t)*k, "field values"));
+  const double *in = as_is ? a->data : NULL;
   const int kk = *k;
   double largest = 0;
 #pragma omp parallel for schedule(static) reduction(max : largest)
   for (int64_t i = 0; i < a->ntuples; ++i) {
     double s2 = 0, m = 0;
     for (int c = 0; c < kk; ++c) {
-      const double x = sv_array_get(a, i, all ? c : c0);
-      v[i * kk + c] = x;
+      const double x = in ? in[i * kk + c] : sv_array_get(a, i, all ? c : c0);
+      if (v)
+        v[i * kk + c] = x;
       m = fmax(m, isfinite(x) ? fabs(x) : 0);
       s2 += isfinite(x) ? (x / FLT_MAX) * (x / FLT_MAX) : 0; /* scaled: the sum of squares of 1e300s overflows */
     }
@@ -44,7 +49,8 @@ static sv_status field_values(const sv_array *a, int comp, double **out, int *k)
                     a->name, largest, kk > 1 ? " (magnitude)" : "", largest > FLT_MAX ? "beyond" : "below the range of",
                     largest > FLT_MAX ? "3.4e38" : "their smallest normal value is 1.2e-38");
   }
-  *out = v;
+  *out = as_is ? in : v;
+  *own = v;
   return SV_OK;
 }
 
@@ -62,6 +68,11 @@ static inline int weights(int type, const float *pcf, double w[SV_CELL_MAX_NODES
     w[0] = rm * sm * tm; w[1] = r * sm * tm; w[2] = r * s * tm; w[3] = rm * s * tm;
     w[4] = rm * sm * t; w[5] = r * sm * t; w[6] = r * s * t; w[7] = rm * s * t;
     return 8;
+  }
+  case SV_WEDGE: { /* as sv_cell_shape: the triangle's barycentric weights times t's */
+    const double u = 1.0 - r - s, tm = 1.0 - t;
+    w[0] = u * tm; w[1] = r * tm; w[2] = s * tm; w[3] = u * t; w[4] = r * t; w[5] = s * t;
+    return 6;
   }
   default: {
     const double pc[3] = {r, s, t};
@@ -87,11 +98,11 @@ static sv_status gather_begin(const sv_mesh *m, const sv_field *f, const sv_layo
   g->m = m;
   g->name = a->name;
   g->cell_data = a->assoc == SV_CELL_DATA;
-  SV_CALL(field_values(a, f->component, &g->vals, &g->k));
+  SV_CALL(field_values(a, f->component, &g->vals, &g->own, &g->k));
   sv_volume *v = NULL;
   sv_status st = sv_volume_create(l, which, n, 0, &v);
   if (st != SV_OK) {
-    free(g->vals);
+    free(g->own);
     return st;
   }
   snprintf(v->field, sizeof v->field, "%s", f->name);
@@ -111,8 +122,16 @@ void gather_block(const gather_ctx *g, const map_block *mb, sv_block *blk)
   int64_t prev = -1;
   int type = 0;
   double node[SV_CELL_MAX_NODES * SV_MAX_COMPONENTS];
-  for (int64_t s = 0; s < mb->nsamples; ++s) {
+  const int64_t n = mb->nsamples;
+  for (int64_t s = 0; s < n; ++s) {
     const int64_t cell = mb->cell[s];
+    if (!g->cell_data) { /* the cells ahead: their node lists (and the offsets that find them) are misses */
+      const int64_t far = s + 32 < n ? mb->cell[s + 32] : -1, near = s + 16 < n ? mb->cell[s + 16] : -1;
+      if (far >= 0)
+        __builtin_prefetch(&m->cell_offsets[far]);
+      if (near >= 0)
+        __builtin_prefetch(&m->cell_conn[m->cell_offsets[near]]);
+    }
     if (cell < 0) {
       blk->values[s] = NAN;
       continue;
@@ -174,7 +193,8 @@ void gather_block(const gather_ctx *g, const map_block *mb, sv_block *blk)
 /* The volume's totals from its blocks; frees what gather_begin took. */
 static void gather_end(gather_ctx *g, sv_volume *v)
 {
-  free(g->vals);
+  free(g->own);
+  g->own = NULL;
   g->vals = NULL;
   if (!v)
     return;

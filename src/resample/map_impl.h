@@ -26,7 +26,8 @@ struct sv_resample_map {
 typedef struct gather_ctx {
   const sv_mesh *m;
   const char *name;
-  double *vals;  /* the field as doubles: k per tuple */
+  const double *vals; /* the field as doubles: k per tuple */
+  double *own;        /* vals when converted (NULL: the array's own doubles) */
   int k;
   int cell_data;
 } gather_ctx;

@@ -201,8 +201,10 @@ int main(int argc, char **argv)
       sv_insitu_finalize(&vis);
     }
   }
-  double *solve = calloc((size_t)a.steps + 1, sizeof *solve), *vis_t = calloc((size_t)a.steps + 1, sizeof *vis_t);
-  double vtu_seconds = 0, vis_volume = 0, vis_cast = 0, vis_composite = 0, vis_write = 0, vis_surfaces = 0;
+  /* per execute after the first (which maps the cells): total, volume, gather, surfaces, cast, composite, write */
+  enum { STAGES = 7 };
+  double *solve = calloc((size_t)a.steps + 1, sizeof *solve), *vis_t = calloc(STAGES * ((size_t)a.steps + 1), sizeof *vis_t);
+  double vtu_seconds = 0, vis_first = 0;
   int executed = 0, failures = 0, written = 0;
   size_t vis_bytes = 0;
   const double t_start = sv_time_now();
@@ -231,12 +233,13 @@ int main(int argc, char **argv)
           fprintf(stderr, "heat: step %d: in situ %.4f s: volume %.4f (gather %.4f), surfaces %.4f, cast %.4f, "
                   "composite %.4f, write %.4f%s\n", step, s.total, s.volume, s.gather, s.surfaces, s.cast, s.composite,
                   s.write, s.remapped ? " (cells mapped)" : "");
-        vis_t[executed++] = s.total;
-        vis_volume += s.volume;
-        vis_cast += s.cast;
-        vis_composite += s.composite;
-        vis_write += s.write;
-        vis_surfaces += s.surfaces;
+        if (executed++ == 0) {
+          vis_first = s.total;
+        } else {
+          const double stage[STAGES] = {s.total, s.volume, s.gather, s.surfaces, s.cast, s.composite, s.write};
+          for (int k = 0; k < STAGES; ++k)
+            vis_t[k * (a.steps + 1) + executed - 2] = stage[k];
+        }
         vis_bytes = s.bytes;
       }
     }
@@ -252,9 +255,11 @@ int main(int argc, char **argv)
     }
   }
   const double wall = sv_time_now() - t_start;
-  double per_step = median(solve, a.steps), per_vis = median(vis_t, executed);
-  double sums[2] = {per_step, per_vis};
-  MPI_Allreduce(MPI_IN_PLACE, sums, 2, MPI_DOUBLE, MPI_MAX, MPI_COMM_WORLD); /* the slowest rank sets the pace */
+  /* medians on each rank, then the slowest rank's: it sets the pace */
+  double m[2 + STAGES] = {median(solve, a.steps), vis_first};
+  for (int k = 0; k < STAGES; ++k)
+    m[2 + k] = median(vis_t + k * (a.steps + 1), executed > 1 ? executed - 1 : 0);
+  MPI_Allreduce(MPI_IN_PLACE, m, 2 + STAGES, MPI_DOUBLE, MPI_MAX, MPI_COMM_WORLD);
   double bytes = (double)vis_bytes;
   MPI_Allreduce(MPI_IN_PLACE, &bytes, 1, MPI_DOUBLE, MPI_MAX, MPI_COMM_WORLD);
   int64_t cells = 0, own = piece->ncells;
@@ -264,15 +269,15 @@ int main(int argc, char **argv)
   MPI_Allreduce(&own, &cells, 1, MPI_INT64_T, MPI_SUM, MPI_COMM_WORLD);
   if (rank == 0 && a.json)
     printf("{\"ranks\": %d, \"cells\": %lld, \"steps\": %d, \"dt\": %.6g, \"solver_step\": %.6g, \"insitu_executes\": %d, "
-           "\"insitu_step\": %.6g, \"insitu_volume\": %.6g, \"insitu_surfaces\": %.6g, \"insitu_cast\": %.6g, "
-           "\"insitu_composite\": %.6g, \"insitu_write\": %.6g, \"insitu_bytes\": %.0f, \"insitu_failures\": %d, "
-           "\"vtu_written\": %d, \"vtu_seconds\": %.6g, \"wall\": %.6g}\n",
-           size, (long long)cells, a.steps, dt, sums[0], executed, sums[1], vis_volume, vis_surfaces, vis_cast,
-           vis_composite, vis_write, bytes, failures, written, vtu_seconds, wall);
+           "\"insitu_first\": %.6g, \"insitu_step\": %.6g, \"insitu_volume\": %.6g, \"insitu_gather\": %.6g, "
+           "\"insitu_surfaces\": %.6g, \"insitu_cast\": %.6g, \"insitu_composite\": %.6g, \"insitu_write\": %.6g, "
+           "\"insitu_bytes\": %.0f, \"insitu_failures\": %d, \"vtu_written\": %d, \"vtu_seconds\": %.6g, \"wall\": %.6g}\n",
+           size, (long long)cells, a.steps, dt, m[0], executed, m[1], m[2], m[3], m[4], m[5], m[6], m[7], m[8], bytes,
+           failures, written, vtu_seconds, wall);
   else if (rank == 0)
     printf("heat: %lld cells on %d rank(s), %d steps of %.3g: solver %.4f s a step; in situ %d time(s), %.4f s each "
-           "(%.0f MB held)%s%s\n",
-           (long long)cells, size, a.steps, dt, sums[0], executed, sums[1], bytes / 1e6, failures ? "; in situ failed" : "",
+           "after the first's %.4f (%.0f MB held)%s%s\n",
+           (long long)cells, size, a.steps, dt, m[0], executed, m[2], m[1], bytes / 1e6, failures ? "; in situ failed" : "",
            written ? "; steps written as .pvtu" : "");
   free(solve);
   free(vis_t);
