@@ -272,8 +272,10 @@ static sv_status draw(sv_insitu *ctx, insitu_dataset *d, insitu_image *img, cons
            (long long)step, img->field);
   sv_transfer *tf = NULL;
   sv_camera cam;
-  SV_CALL(sv_picture_transfer(p, bounds, range, &tf));
-  sv_status st = sv_picture_camera(p, bounds, &cam);
+  sv_status st = sv_picture_transfer(p, bounds, range, &tf); /* a preset file read on every rank */
+  if (st == SV_OK)
+    st = sv_picture_camera(p, bounds, &cam);
+  st = agree(ctx, st);
   if (st == SV_OK)
     st = image_buffers(ctx, cam.width, cam.height);
   if (st == SV_OK && p->nsurfaces) { /* the step's surfaces, from its cells */
@@ -312,7 +314,8 @@ static sv_status draw(sv_insitu *ctx, insitu_dataset *d, insitu_image *img, cons
   if (st == SV_OK)
     st = step_name(img->output, step, name, sizeof name);
   if (st == SV_OK && ctx->rank == 0) {
-    const char *empty = sv_picture_empty(ctx->rgba, cam.width, cam.height, &fs.render, 0);
+    const char *empty = img->warned_empty ? NULL : sv_picture_empty(ctx->rgba, cam.width, cam.height, &fs.render, 0);
+    img->warned_empty |= empty != NULL; /* once an image: a blank picture is never silent, nor said every step */
     if (empty)
       SV_WARN("in situ: %s is empty (every pixel the background): %s (values drawn over [%g, %g])", name, empty,
               range[0], range[1]);

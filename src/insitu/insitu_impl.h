@@ -25,6 +25,7 @@ typedef struct insitu_image {
   sv_picture pic;
   sv_frame *frame;       /* made at the first image */
   sv_scene *scene;       /* this step's surfaces */
+  int warned_empty;      /* an empty picture was said */
 } insitu_image;
 
 typedef struct insitu_dataset {

@@ -137,7 +137,9 @@ def main():
         share = ex / 10 / solver
         post = '%.2f + %.2f s' % (m['post_write'], m['post_render']) if 'post_render' in m else ''
         ratio = '%.0f×' % ((m['post_write'] + m['post_render']) / ex) if 'post_render' in m else ''
-        err = ('max %.3g vs post hoc' % m['error']) if 'error' in m else ('%.1f dB vs full' % m['psnr']) if 'psnr' in m else ''
+        err = ('max %.3g vs post hoc' % m['error']) if 'error' in m else ''
+        if 'psnr' in m:  # over ranks the frame casts every pixel: the same picture
+            err = '%.1f dB vs full' % m['psnr'] if m['psnr'] < 900 else 'identical: not refined over ranks'
         print('| %s | %d | %d%s | %.1f ms | %.1f ms (%.1f / %.1f, %.1f, %.1f, %.1f) | %.0f%% | %.2f s | %s | %s | %.0f MB | '
               '%.0f MB | %s |' % ('%dk' % (cells // 1000) if cells < 1e6 else '%gM' % (cells / 1e6), ranks, images,
                                  ' (tol 0.02)' if tol else '', 1e3 * solver, 1e3 * ex, 1e3 * m['insitu_volume'],
