@@ -45,28 +45,23 @@ static sv_status view_parse_surfaces(const sv_picture_args *a, sv_picture *v)
 {
   if (a->isosurface) {
     sv_surface_spec_init(&v->surfaces[v->nsurfaces]);
-    if (sv_surface_spec_isosurface(&v->surfaces[v->nsurfaces], a->isosurface) != SV_OK) {
+    if (sv_surface_spec_isosurface(&v->surfaces[v->nsurfaces], a->isosurface) != SV_OK)
       return sv_error_prefix(SV_ERR_ARG, "--isosurface");
-    }
     ++v->nsurfaces;
   }
   if (a->slice) {
     sv_surface_spec_init(&v->surfaces[v->nsurfaces]);
-    if (sv_surface_spec_slice(&v->surfaces[v->nsurfaces], a->slice) != SV_OK) {
+    if (sv_surface_spec_slice(&v->surfaces[v->nsurfaces], a->slice) != SV_OK)
       return sv_error_prefix(SV_ERR_ARG, "--slice");
-    }
     ++v->nsurfaces;
   }
-  if (!v->nsurfaces && (a->color_by || a->surface_color || a->surface_only || a->surface_opacity != 1)) {
-    return sv_error(SV_ERR_ARG, "--color-by, --surface-color, --surface-opacity and --surface-only go with --isosurface or "
-            "--slice");
-  }
-  if (a->color_by && (!*a->color_by || strlen(a->color_by) >= sizeof v->surfaces[0].color_by)) {
+  if (!v->nsurfaces && (a->color_by || a->surface_color || a->surface_only || a->surface_opacity != 1))
+    return sv_error(SV_ERR_ARG,
+                    "--color-by, --surface-color, --surface-opacity and --surface-only go with --isosurface or --slice");
+  if (a->color_by && (!*a->color_by || strlen(a->color_by) >= sizeof v->surfaces[0].color_by))
     return sv_error(SV_ERR_ARG, "--color-by: a field's name");
-  }
-  if (a->color_by && a->surface_color) {
+  if (a->color_by && a->surface_color)
     return sv_error(SV_ERR_ARG, "--color-by or --surface-color, not both");
-  }
   v->color_by = a->color_by;
   v->surface_opacity = (float)a->surface_opacity;
   v->surface_only = a->surface_only;
@@ -90,36 +85,31 @@ sv_status sv_picture_parse(const sv_picture_args *a, sv_picture *v)
   if (sv_picture_parse_vec(a->background, bg, 3, "--background") != SV_OK ||
       (a->range && sv_picture_parse_vec(a->range, v->range, 2, "--range") != SV_OK) ||
       (a->eye && sv_picture_parse_vec(a->eye, v->eye, 3, "--eye") != SV_OK) ||
-      (a->at && sv_picture_parse_vec(a->at, v->at, 3, "--at") != SV_OK) || sv_picture_parse_vec(a->up, v->up, 3, "--up") != SV_OK) {
+      (a->at && sv_picture_parse_vec(a->at, v->at, 3, "--at") != SV_OK) ||
+      sv_picture_parse_vec(a->up, v->up, 3, "--up") != SV_OK)
     return SV_ERR_ARG; /* the message says which */
-  }
   for (int k = 0; k < 3; ++k) {
-    if (!(bg[k] >= 0 && bg[k] <= 1)) {
+    if (!(bg[k] >= 0 && bg[k] <= 1))
       return sv_error(SV_ERR_ARG, "--background %s: each of R, G, B must be in [0, 1]", a->background);
-    }
     v->background[k] = (float)bg[k];
   }
   v->has_range = a->range != NULL;
-  if (v->has_range && !(v->range[0] <= v->range[1])) {
+  if (v->has_range && !(v->range[0] <= v->range[1]))
     return sv_error(SV_ERR_ARG, "--range %s: LO must not exceed HI", a->range);
-  }
   char *xend = NULL, *yend = NULL;
   const long sw = strtol(a->size, &xend, 10), sh = xend && *xend == 'x' ? strtol(xend + 1, &yend, 10) : -1;
   v->width = sw >= 1 && sw <= 32768 ? (int)sw : 0;
   v->height = sh >= 1 && sh <= 32768 ? (int)sh : 0;
-  if (!v->width || !v->height || !yend || *yend) {
+  if (!v->width || !v->height || !yend || *yend)
     return sv_error(SV_ERR_ARG, "--size '%s' is not WxH with sides in 1..32768", a->size);
-  }
-  if ((a->eye != NULL) != (a->at != NULL)) {
+  if ((a->eye != NULL) != (a->at != NULL))
     return sv_error(SV_ERR_ARG, "give --eye with --at");
-  }
   v->has_eye = a->eye != NULL;
   if (v->has_eye) { /* a camera that cannot look: a usage error too */
     sv_camera cam = {{v->eye[0], v->eye[1], v->eye[2]}, {v->at[0], v->at[1], v->at[2]}, {v->up[0], v->up[1], v->up[2]},
                      a->fov, a->ortho, v->width, v->height};
-    if (sv_camera_check(&cam) != SV_OK) {
+    if (sv_camera_check(&cam) != SV_OK)
       return SV_ERR_ARG; /* the message says which */
-    }
   }
   v->fov = a->fov;
   v->ortho = a->ortho;
@@ -143,8 +133,10 @@ sv_status sv_picture_parse(const sv_picture_args *a, sv_picture *v)
       for (int k = 0; n < 128 && (names[n] = sv_preset_builtin_name(k)); ++k)
         ++n;
       const char *near = sv_closest_name(a->colormap, names, n);
-      return sv_error(SV_ERR_ARG, "no colormap '%s' (viridis, inferno, cool-to-warm, grayscale, rainbow, blue-to-red, or "
-              "one of ParaView's presets by its name: supervox colormaps lists them)%s%s%s", a->colormap, near ? "; did you mean '" : "", near ? near : "", near ? "'?" : "");
+      return sv_error(SV_ERR_ARG,
+                      "no colormap '%s' (viridis, inferno, cool-to-warm, grayscale, rainbow, blue-to-red, or one of "
+                      "ParaView's presets by its name: supervox colormaps lists them)%s%s%s",
+                      a->colormap, near ? "; did you mean '" : "", near ? near : "", near ? "'?" : "");
     }
   }
   SV_CALL(view_parse_surfaces(a, v));
@@ -158,16 +150,13 @@ sv_status sv_picture_parse(const sv_picture_args *a, sv_picture *v)
   v->time_label = a->time_label;
   v->outline = a->outline;
   v->axes = a->axes;
-  if (a->scalar_bar && (v->width < 48 || v->height < 48)) {
+  if (a->scalar_bar && (v->width < 48 || v->height < 48))
     return sv_error(SV_ERR_ARG, "--scalar-bar needs an image of at least 48x48 pixels, not %dx%d", v->width, v->height);
-  }
   v->has_color_space = a->color_space != NULL;
-  if (a->color_space && sv_color_space_parse(a->color_space, &v->color_space) != SV_OK) {
+  if (a->color_space && sv_color_space_parse(a->color_space, &v->color_space) != SV_OK)
     return sv_error_prefix(SV_ERR_ARG, "--color-space");
-  }
-  if ((a->preset_name || a->preset_absolute) && !a->preset) {
+  if ((a->preset_name || a->preset_absolute) && !a->preset)
     return sv_error(SV_ERR_ARG, "--preset-name and --preset-absolute go with --preset FILE");
-  }
   if (a->preset) { /* which preset of the file: a usage error before any work (a file that cannot be
                       read is a runtime one, said when it is read) */
     sv_preset p;
@@ -191,9 +180,8 @@ sv_status sv_picture_parse(const sv_picture_args *a, sv_picture *v)
     const sv_status st = sv_parse_opacity(a->opacity, &ox, &oa, &no);
     free(ox);
     free(oa);
-    if (st != SV_OK) {
+    if (st != SV_OK)
       return sv_error_prefix(SV_ERR_ARG, "--opacity");
-    }
   }
   sv_render_options_init(&v->render);
   v->render.step = a->step;
@@ -206,15 +194,14 @@ sv_status sv_picture_parse(const sv_picture_args *a, sv_picture *v)
   v->render.image_tolerance = (float)a->image_tolerance;
   v->render.preintegrate = a->preintegrate;
   v->render.image_stride = a->image_stride;
-  if (a->image_stride & (a->image_stride - 1)) {
+  if (a->image_stride & (a->image_stride - 1))
     return sv_error(SV_ERR_ARG, "--image-stride %d: give 2, 4, 8 or 16", a->image_stride);
-  }
   v->render.subimages = a->subimages;
   if (v->categorical && !v->annotated && v->has_range) { /* categories over a given range: checked now */
     const double n = floor(v->range[1]) - ceil(v->range[0]) + 1;
-    if (!(n >= 1 && n <= SV_MAX_CATEGORIES)) {
-      return sv_error(SV_ERR_ARG, "a categorical map over --range %g,%g: %.0f integers (1 to %d)", v->range[0], v->range[1], n < 1 ? 0 : n, SV_MAX_CATEGORIES);
-    }
+    if (!(n >= 1 && n <= SV_MAX_CATEGORIES))
+      return sv_error(SV_ERR_ARG, "a categorical map over --range %g,%g: %.0f integers (1 to %d)", v->range[0],
+                      v->range[1], n < 1 ? 0 : n, SV_MAX_CATEGORIES);
   }
   return SV_OK;
 }

@@ -43,8 +43,8 @@ static void nan_color(const sv_picture *v, sv_scene_style *style)
   sv_preset_free(&p);
 }
 
-sv_status sv_picture_scene(const sv_picture *v, sv_source *src, int step, const char *field, int component, const sv_transfer *tf,
-                     const double bounds[6], sv_scene **out, int64_t *triangles)
+sv_status sv_picture_scene(const sv_picture *v, sv_source *src, int step, const char *field, int component,
+                           const sv_transfer *tf, const double bounds[6], sv_scene **out, int64_t *triangles)
 {
   *out = NULL;
   *triangles = 0;

@@ -33,18 +33,18 @@ static int listed(const char *name, const char *const *list)
 }
 
 /* The rows of everything in situ takes, aimed at a. */
-#define INSITU_ROWS(a)                                                                                                  \
+#define INSITU_ROWS(a)                                                                                                 \
   {"field", 'f', SV_OPTION_STRING, &(a).field, NULL, "NAME", "the field drawn (required)", 1, 0},                      \
-      SV_VOLUME_LATTICE_OPTIONS((a).component, (a).step, (a).resolution, (a).voxel_size, (a).counts, (a).clip,       \
-                                (a).outside),                                                                           \
-      SV_PICTURE_OPTIONS((a).pic), SV_PICTURE_DETAIL_OPTIONS((a).pic),                                                  \
-      {"gradients", 'g', SV_OPTION_STRING, &(a).gradients, "none", "HOW", "none, vertex, central, auto", 1, 0},      \
-      SV_VOLUME_STORE_OPTIONS((a).store_dir, (a).no_store, (a).store_max),                                              \
-      {"compositing", 0, SV_OPTION_STRING, &(a).compositing, "direct", "HOW", "direct or binary-swap", 1, 0},        \
-      {"imbalance", 0, SV_OPTION_DOUBLE, &(a).imbalance, "0.05", "T", "repartition threshold", 0, 1e6},             \
-      {"cuts", 0, SV_OPTION_INT, &(a).max_cuts, "-1", "N", "supervoxels a repartition may cut", -1, 1 << 20},       \
-      {"no-rebalance", 0, SV_OPTION_FLAG, &(a).no_rebalance, NULL, NULL, "no load repartition", 1, 0},              \
-      {"every", 0, SV_OPTION_INT, &(a).every, "1", "N", "make the outputs every N simulation steps", 1, 1e9},       \
+      SV_VOLUME_LATTICE_OPTIONS((a).component, (a).step, (a).resolution, (a).voxel_size, (a).counts, (a).clip,         \
+                                (a).outside),                                                                          \
+      SV_PICTURE_OPTIONS((a).pic), SV_PICTURE_DETAIL_OPTIONS((a).pic),                                                 \
+      {"gradients", 'g', SV_OPTION_STRING, &(a).gradients, "none", "HOW", "none, vertex, central, auto", 1, 0},        \
+      SV_VOLUME_STORE_OPTIONS((a).store_dir, (a).no_store, (a).store_max),                                             \
+      {"compositing", 0, SV_OPTION_STRING, &(a).compositing, "direct", "HOW", "direct or binary-swap", 1, 0},          \
+      {"imbalance", 0, SV_OPTION_DOUBLE, &(a).imbalance, "0.05", "T", "repartition threshold", 0, 1e6},                \
+      {"cuts", 0, SV_OPTION_INT, &(a).max_cuts, "-1", "N", "supervoxels a repartition may cut", -1, 1 << 20},          \
+      {"no-rebalance", 0, SV_OPTION_FLAG, &(a).no_rebalance, NULL, NULL, "no load repartition", 1, 0},                 \
+      {"every", 0, SV_OPTION_INT, &(a).every, "1", "N", "make the outputs every N simulation steps", 1, 1e9},          \
       {"name", 0, SV_OPTION_STRING, &(a).name, NULL, "NAME", "the simulation's name in messages and the store", 1, 0}
 
 typedef struct visit_state {

@@ -31,21 +31,30 @@ sv_status heat_halo_setup(MPI_Comm comm, const sv_mesh *m, const uint8_t *needs,
   h->send_displs = calloc((size_t)size + 1, sizeof(int));
   h->recv_counts = calloc((size_t)size, sizeof(int));
   h->recv_displs = calloc((size_t)size + 1, sizeof(int));
-  if (!counts || !displs || !h->send_counts || !h->send_displs || !h->recv_counts || !h->recv_displs)
-    goto nomem;
+  int64_t *wanted = NULL, *local = malloc(sizeof *local * ((size_t)mine + 1));
+  int64_t *ids = malloc(sizeof *ids * ((size_t)mine + 1)), *at = NULL;
+  int *provider = NULL;
+  id_at *own = malloc(sizeof *own * ((size_t)m->npoints + 1));
+  sv_status st = SV_OK;
+  /* every rank goes on to the collectives, or none does */
+  int ok = counts && displs && h->send_counts && h->send_displs && h->recv_counts && h->recv_displs && local && ids && own;
+  MPI_Allreduce(MPI_IN_PLACE, &ok, 1, MPI_INT, MPI_MIN, comm);
+  if (!ok) {
+    st = sv_error(SV_ERR_NOMEM, "heat: out of memory for the halo");
+    goto done;
+  }
   MPI_Allgather(&mine, 1, MPI_INT, counts, 1, MPI_INT, comm);
   for (int r = 0; r < size; ++r)
     displs[r + 1] = displs[r] + counts[r];
   const int total = displs[size];
-  int64_t *wanted = malloc(sizeof *wanted * ((size_t)total + 1)), *local = malloc(sizeof *local * ((size_t)mine + 1));
-  int *provider = malloc(sizeof *provider * ((size_t)total + 1));
-  id_at *own = malloc(sizeof *own * ((size_t)m->npoints + 1));
-  if (!wanted || !local || !provider || !own) {
-    free(wanted);
-    free(local);
-    free(provider);
-    free(own);
-    goto nomem;
+  wanted = malloc(sizeof *wanted * ((size_t)total + 1));
+  provider = malloc(sizeof *provider * ((size_t)total + 1));
+  at = malloc(sizeof *at * ((size_t)total + 1)); /* where a provider finds each wanted point */
+  ok = wanted && provider && at;
+  MPI_Allreduce(MPI_IN_PLACE, &ok, 1, MPI_INT, MPI_MIN, comm);
+  if (!ok) {
+    st = sv_error(SV_ERR_NOMEM, "heat: out of memory for the halo");
+    goto done;
   }
   int k = 0;
   int64_t nown = 0;
@@ -54,14 +63,11 @@ sv_status heat_halo_setup(MPI_Comm comm, const sv_mesh *m, const uint8_t *needs,
       local[k++] = i;
     else
       own[nown++] = (id_at){m->global_point_ids[i], i};
-  int64_t *ids = malloc(sizeof *ids * ((size_t)mine + 1)); /* every rank allocates, so every rank gathers */
-  for (int i = 0; ids && i < mine; ++i)
+  for (int i = 0; i < mine; ++i)
     ids[i] = m->global_point_ids[local[i]];
-  MPI_Allgatherv(ids ? ids : wanted, ids ? mine : 0, MPI_INT64_T, wanted, counts, displs, MPI_INT64_T, comm);
-  free(ids);
+  MPI_Allgatherv(ids, mine, MPI_INT64_T, wanted, counts, displs, MPI_INT64_T, comm);
   qsort(own, (size_t)nown, sizeof *own, by_id);
-  int64_t *at = malloc(sizeof *at * ((size_t)total + 1)); /* where a provider finds each wanted point */
-  for (int r = 0; at && r < size; ++r)
+  for (int r = 0; r < size; ++r)
     for (int e = displs[r]; e < displs[r + 1]; ++e) {
       const id_at key = {wanted[e], 0}, *hit = r == rank ? NULL : bsearch(&key, own, (size_t)nown, sizeof *own, by_id);
       provider[e] = hit ? rank : INT_MAX;
@@ -73,18 +79,12 @@ sv_status heat_halo_setup(MPI_Comm comm, const sv_mesh *m, const uint8_t *needs,
     missing |= provider[e] == INT_MAX;
   h->send_points = malloc(sizeof(int64_t) * ((size_t)total + 1));
   h->recv_points = malloc(sizeof(int64_t) * ((size_t)mine + 1));
-  if (!at || missing || !h->send_points || !h->recv_points) {
-    free(at);
-    free(wanted);
-    free(local);
-    free(provider);
-    free(own);
-    free(counts);
-    free(displs);
-    heat_halo_free(h);
-    return missing ? sv_error(SV_ERR_ARG, "heat: a point of the overlap belongs to no rank's own cells")
-                   : sv_error(SV_ERR_NOMEM, "heat: out of memory for the halo");
-  }
+  if (missing) /* alike on every rank: the providers were reduced over all */
+    st = sv_error(SV_ERR_ARG, "heat: a point of the overlap belongs to no rank's own cells");
+  else if (!h->send_points || !h->recv_points)
+    st = sv_error(SV_ERR_NOMEM, "heat: out of memory for the halo");
+  if (st != SV_OK)
+    goto done;
   int ns = 0;
   for (int r = 0; r < size; ++r) { /* what I send to r: its wanted points I provide, in its order */
     h->send_displs[r] = ns;
@@ -105,6 +105,10 @@ sv_status heat_halo_setup(MPI_Comm comm, const sv_mesh *m, const uint8_t *needs,
   h->recv_displs[size] = nr;
   h->send_buf = malloc(sizeof(double) * ((size_t)ns + 1));
   h->recv_buf = malloc(sizeof(double) * ((size_t)nr + 1));
+  if (!h->send_buf || !h->recv_buf)
+    st = sv_error(SV_ERR_NOMEM, "heat: out of memory for the halo");
+done:
+  free(ids);
   free(at);
   free(wanted);
   free(local);
@@ -112,16 +116,9 @@ sv_status heat_halo_setup(MPI_Comm comm, const sv_mesh *m, const uint8_t *needs,
   free(own);
   free(counts);
   free(displs);
-  if (!h->send_buf || !h->recv_buf) {
+  if (st != SV_OK)
     heat_halo_free(h);
-    return sv_error(SV_ERR_NOMEM, "heat: out of memory for the halo");
-  }
-  return SV_OK;
-nomem:
-  free(counts);
-  free(displs);
-  heat_halo_free(h);
-  return sv_error(SV_ERR_NOMEM, "heat: out of memory for the halo");
+  return st;
 }
 
 sv_status heat_halo_exchange(heat_halo *h, double *u)
