@@ -23,10 +23,19 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
 include(GNUInstallDirs)
 include(SupervoxDeps)
+# The Fortran module over the in situ API (src/fortran) and the Fortran heat example, when a
+# Fortran compiler is there (tools/deps installs gfortran): the rest needs C and C++ alone.
+set(SV_FORTRAN OFF)
 if(NOT SV_FUZZ)
-  # The Fortran module over the in situ API (src/fortran) and the Fortran heat example: gfortran.
-  enable_language(Fortran)
-  find_package(MPI REQUIRED COMPONENTS Fortran)
+  include(CheckLanguage)
+  check_language(Fortran)
+  if(CMAKE_Fortran_COMPILER)
+    enable_language(Fortran)
+    find_package(MPI REQUIRED COMPONENTS Fortran)
+    set(SV_FORTRAN ON)
+  else()
+    message(WARNING "no Fortran compiler: the Fortran module (use supervox_insitu) and heat_f are not built")
+  endif()
 endif()
 
 # OpenVDB and OpenImageIO sit in modules the library opens on first use (vdbwrap/module.h):

@@ -1,6 +1,7 @@
 # What `cmake --install` puts under the prefix: the public headers, libsupervox.so and
 # libsupervox.a (each the objects of supervox_lib, sv_core and sv_vdbwrap, compiled once), the
-# Fortran module (supervox_insitu.mod, libsupervox_fortran.so and .a: supervox::supervox_fortran), the
+# Fortran module when gfortran is there (fortran/supervox_insitu.mod, libsupervox_fortran.so and .a:
+# supervox::supervox_fortran), the
 # supervox command, the docs, a CMake package (find_package(supervox): supervox::supervox, and
 # with COMPONENTS static supervox::supervox_static) and a pkg-config file.
 include(GNUInstallDirs)
@@ -49,32 +50,37 @@ set_target_properties(supervox_static PROPERTIES EXPORT_NAME supervox_static)
 add_library(supervox::supervox ALIAS supervox_shared)
 
 # The Fortran module's library (use supervox_insitu), over libsupervox, and its .mod beside the
-# headers: gfortran's modules are the compiler's own, so they go with the library that made them.
-foreach(kind SHARED STATIC)
-  string(TOLOWER ${kind} k)
-  add_library(supervox_fortran_${k} ${kind} $<TARGET_OBJECTS:supervox_fortran_lib>)
-  add_library(supervox::supervox_fortran_${k} ALIAS supervox_fortran_${k})
-  target_include_directories(supervox_fortran_${k} INTERFACE $<BUILD_INTERFACE:${PROJECT_BINARY_DIR}/fortran>
-                             $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/supervox>)
-  target_link_libraries(supervox_fortran_${k} PUBLIC supervox_${k})
-  set_target_properties(supervox_fortran_${k} PROPERTIES OUTPUT_NAME supervox_fortran LINKER_LANGUAGE Fortran
-                        LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/lib ARCHIVE_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/lib)
-endforeach()
-# $ORIGIN: a program's RUNPATH does not reach the libraries its libraries need (libsupervox.so)
-set_target_properties(supervox_fortran_shared PROPERTIES EXPORT_NAME supervox_fortran VERSION ${PROJECT_VERSION}
-                      SOVERSION ${SV_SOVERSION} INSTALL_RPATH "$ORIGIN")
-set_target_properties(supervox_fortran_static PROPERTIES EXPORT_NAME supervox_fortran_static)
+# headers, in a folder of its own (a C file of the consumer sees no short header names through it):
+# gfortran's modules are the compiler's own, so they go with the library that made them.
+if(SV_FORTRAN)
+  foreach(kind SHARED STATIC)
+    string(TOLOWER ${kind} k)
+    add_library(supervox_fortran_${k} ${kind} $<TARGET_OBJECTS:supervox_fortran_lib>)
+    add_library(supervox::supervox_fortran_${k} ALIAS supervox_fortran_${k})
+    target_include_directories(supervox_fortran_${k} INTERFACE $<BUILD_INTERFACE:${PROJECT_BINARY_DIR}/fortran>
+                               $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/supervox/fortran>)
+    target_link_libraries(supervox_fortran_${k} PUBLIC supervox_${k})
+    set_target_properties(supervox_fortran_${k} PROPERTIES OUTPUT_NAME supervox_fortran LINKER_LANGUAGE Fortran
+                          LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/lib ARCHIVE_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/lib)
+  endforeach()
+  # $ORIGIN: a program's RUNPATH does not reach the libraries its libraries need (libsupervox.so)
+  set_target_properties(supervox_fortran_shared PROPERTIES EXPORT_NAME supervox_fortran VERSION ${PROJECT_VERSION}
+                        SOVERSION ${SV_SOVERSION} INSTALL_RPATH "$ORIGIN")
+  set_target_properties(supervox_fortran_static PROPERTIES EXPORT_NAME supervox_fortran_static)
+endif()
 
 set(SV_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/supervox)
 install(TARGETS supervox_shared EXPORT supervoxTargets
         LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR} COMPONENT runtime NAMELINK_COMPONENT development)
 install(TARGETS supervox_static EXPORT supervoxStaticTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} COMPONENT development)
-install(TARGETS supervox_fortran_shared EXPORT supervoxTargets
-        LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR} COMPONENT runtime NAMELINK_COMPONENT development)
-install(TARGETS supervox_fortran_static EXPORT supervoxStaticTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
-        COMPONENT development)
-install(FILES ${PROJECT_BINARY_DIR}/fortran/supervox_insitu.mod DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/supervox
-        COMPONENT development)
+if(SV_FORTRAN)
+  install(TARGETS supervox_fortran_shared EXPORT supervoxTargets
+          LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR} COMPONENT runtime NAMELINK_COMPONENT development)
+  install(TARGETS supervox_fortran_static EXPORT supervoxStaticTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+          COMPONENT development)
+  install(FILES ${PROJECT_BINARY_DIR}/fortran/supervox_insitu.mod DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/supervox/fortran
+          COMPONENT development)
+endif()
 install(TARGETS supervox RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT runtime)
 install(DIRECTORY ${PROJECT_SOURCE_DIR}/include/supervox DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} COMPONENT development
         FILES_MATCHING PATTERN "*.h")

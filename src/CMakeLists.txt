@@ -57,12 +57,14 @@ target_link_libraries(supervox_lib PUBLIC sv_core sv_vdbwrap ${SV_IO_LIBS} OpenM
                       PkgConfig::CJSON PkgConfig::XXHASH PNG::PNG Freetype::Freetype embree m)
 set_target_properties(supervox_lib PROPERTIES OUTPUT_NAME supervox)
 # The Fortran 2008 module over the in situ API (use supervox_insitu): libsupervox_fortran, its
-# .mod in build/fortran (installed beside the headers).
-add_library(supervox_fortran_lib STATIC fortran/supervox_insitu.f90)
-set_target_properties(supervox_fortran_lib PROPERTIES OUTPUT_NAME supervox_fortran
-                      Fortran_MODULE_DIRECTORY ${PROJECT_BINARY_DIR}/fortran)
-target_include_directories(supervox_fortran_lib INTERFACE ${PROJECT_BINARY_DIR}/fortran)
-target_link_libraries(supervox_fortran_lib PUBLIC supervox_lib)
+# .mod in build/fortran (installed in include/supervox/fortran).
+if(SV_FORTRAN)
+  add_library(supervox_fortran_lib STATIC fortran/supervox_insitu.f90)
+  set_target_properties(supervox_fortran_lib PROPERTIES OUTPUT_NAME supervox_fortran
+                        Fortran_MODULE_DIRECTORY ${PROJECT_BINARY_DIR}/fortran)
+  target_include_directories(supervox_fortran_lib INTERFACE ${PROJECT_BINARY_DIR}/fortran)
+  target_link_libraries(supervox_fortran_lib PUBLIC supervox_lib)
+endif()
 
 # Hidden unless marked SV_API (status.h): the shared library made of these objects exports its
 # public API alone; static linking is unaffected.

@@ -119,8 +119,13 @@ set_tests_properties(test_mpi_cli PROPERTIES TIMEOUT 600 PROCESSORS 2)
 
 # In situ as a simulation uses it: the C and Fortran heat examples at 1-3 ranks against the post
 # hoc path (each step written as .pvtu, then supervox render), and failures reaching the solver.
+if(SV_FORTRAN)
+  set(SV_HEAT_F $<TARGET_FILE:heat_f>)
+else()
+  set(SV_HEAT_F none) # no Fortran compiler: the Fortran example is left out (said in the test's output)
+endif()
 add_test(NAME test_insitu_examples COMMAND ${SV_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_insitu.py $<TARGET_FILE:supervox>
-         $<TARGET_FILE:heat> $<TARGET_FILE:heat_f> ${MPIEXEC_EXECUTABLE} ${CMAKE_CURRENT_BINARY_DIR}/insitu_work)
+         $<TARGET_FILE:heat> ${SV_HEAT_F} ${MPIEXEC_EXECUTABLE} ${CMAKE_CURRENT_BINARY_DIR}/insitu_work)
 set_tests_properties(test_insitu_examples PROPERTIES TIMEOUT 600 PROCESSORS 2)
 
 # What the hostile review found (issue 13): outputs over inputs and non-regular files, pieces

@@ -288,7 +288,40 @@ static void test_errors(void)
   st = sv_insitu_mesh(ctx, m->npoints, m->points, m->ncells, m->cell_offsets, bad, m->cell_types, NULL, NULL, 0);
   CHECK(st != SV_OK && strstr(sv_last_error(), "in situ mesh"), "a node beyond the points: %s", sv_last_error());
   free(bad);
-  check_agreed(sv_insitu_execute(ctx, 2, 0), "no mesh", "an execute after a refused mesh");
+  /* the calls that are not collective keep their first failure for the next execute, on every rank */
+  check_agreed(sv_insitu_execute(ctx, 2, 0), "0 components", "the execute after the refused calls");
+  check_agreed(sv_insitu_execute(ctx, 3, 0), "no mesh", "an execute after a refused mesh");
+  sv_insitu_finalize(&ctx);
+
+  /* a failure on the last rank alone reaches every rank, with that rank's message */
+  REQUIRE_OK(sv_insitu_init(MPI_COMM_WORLD, path_of("other.json"), &ctx));
+  REQUIRE_OK(give_mesh(ctx, m));
+  st = sv_insitu_field(ctx, "pressure", smooth_of(m), rank == size - 1 ? 10 : 1, SV_POINT_DATA);
+  CHECK((st == SV_OK) == (rank != size - 1), "rank %d: a field of 10 components: %d", rank, (int)st);
+  char said[64];
+  snprintf(said, sizeof said, "10 components");
+  check_agreed(sv_insitu_execute(ctx, 0, 0), said, "a failure on the last rank alone");
+  if (size > 1) {
+    snprintf(said, sizeof said, "rank %d", size - 1);
+    CHECK(strstr(sv_last_error(), said) != NULL, "the message '%s' does not name %s", sv_last_error(), said);
+  }
+  REQUIRE_OK(sv_insitu_field(ctx, "pressure", smooth_of(m), 1, SV_POINT_DATA)); /* said once: then it works */
+  st = sv_insitu_execute(ctx, 1, 0);
+  CHECK(st == SV_OK, "after the failure was said, the field given right: %s", sv_last_error());
+  /* a name given as point and as cell data in one step is one the control file cannot mean */
+  REQUIRE_OK(sv_insitu_field(ctx, "pressure", smooth_of(m), 1, SV_POINT_DATA));
+  st = sv_insitu_field(ctx, "pressure", smooth_of(m), 1, SV_CELL_DATA);
+  CHECK(st == SV_ERR_ARG && strstr(sv_last_error(), "point data too"), "a name of two associations: %s",
+        sv_last_error());
+  sv_insitu_finalize(&ctx);
+  /* a NaN coordinate is refused by name, as the readers refuse it */
+  REQUIRE_OK(sv_insitu_init(MPI_COMM_WORLD, path_of("other.json"), &ctx));
+  const double saved = m->points[4];
+  m->points[4] = NAN;
+  st = give_mesh(ctx, m);
+  m->points[4] = saved;
+  CHECK(st == SV_ERR_RANGE && strstr(sv_last_error(), "point 1 has a non-finite coordinate"), "a NaN point: %s",
+        sv_last_error());
   sv_insitu_finalize(&ctx);
   CHECK(sv_insitu_execute(NULL, 0, 0) == SV_ERR_ARG, "a NULL context taken");
 

@@ -57,7 +57,10 @@ def main():
     control = os.path.join(work, 'vis.json')
     with open(control, 'w') as f:
         json.dump({'datasets': [dict(DATASET, images=IMAGES)]}, f)
-    for name, exe, stem in [('heat', heat, 'heat'), ('heat_f', heat_f, 'heat_f')]:
+    examples = [('heat', heat, 'heat')] + ([('heat_f', heat_f, 'heat_f')] if heat_f != 'none' else [])
+    if heat_f == 'none':
+        print('heat_f left out: supervox was built without a Fortran compiler')
+    for name, exe, stem in examples:
         pictures = {}
         for ranks in (1, 2, 3):
             out = os.path.join(work, '%s_np%d' % (name, ranks))
@@ -90,8 +93,9 @@ def main():
             for other in files[1:]:
                 d = compare(sv, files[0], other)['max']
                 check(d <= 1 / 255 + 1e-6, '%s %s: %s against %s, max difference %g' % (name, key, files[0], other, d))
-        lit = compare(sv, pictures[(10, 'T.png')][0], pictures[(10, 'T.png')][0])
-        check(lit['max'] == 0, 'an image differs from itself')
+        first, last = pictures.get((5, 'T.png'), [None])[0], pictures.get((10, 'T.png'), [None])[0]
+        if first and last:  # the heat moved between the steps: the pictures show it
+            check(compare(sv, first, last)['max'] > 2 / 255, '%s: steps 5 and 10 drew the same picture' % name)
 
     # a .vdb of the step's volume, gathered over the ranks
     vdb_control = os.path.join(work, 'vdb.json')
@@ -110,7 +114,7 @@ def main():
         json.dump({'datasets': [{'field': 'U', 'every': 2, 'images': [{'output': 'U.png'}]}]}, f)
     out = os.path.join(work, 'bad_field')
     os.makedirs(out)
-    for name, exe in [('heat', heat), ('heat_f', heat_f)]:
+    for name, exe, _ in examples:
         r = run(*mpirun, 2, exe, '--cells', 5000, '--steps', 4, '--control', bad_field, '-o', out, env=mpi_env())
         check(r.returncode == 3, '%s: a failing in situ should exit 3 after the run, not %d' % (name, r.returncode))
         check(r.stderr.count("'U'") >= 3 or r.stderr.count('U:') >= 3 or r.stderr.count(' U') >= 3,

@@ -170,9 +170,13 @@ if pictures and options:
 # ---- the Fortran module: through the CMake package, and by hand with mpif90 ----
 fortran = os.path.join(consumers, "fortran")
 mpif90 = shutil.which("mpif90")
-check(os.path.exists(os.path.join(prefix, "include", "supervox", "supervox_insitu.mod")), "include/supervox/supervox_insitu.mod")
+gfortran = shutil.which("gfortran")
+check(not gfortran or os.path.exists(os.path.join(prefix, "include", "supervox", "fortran", "supervox_insitu.mod")),
+      "include/supervox/fortran/supervox_insitu.mod")
 fortran_runs = {}
 try:
+    if not gfortran:
+        raise StopIteration  # no Fortran compiler: supervox built no module
     d = os.path.join(work, "fortran_cmake")
     shutil.copytree(fortran, d)
     run([cmake, "-S", d, "-B", os.path.join(d, "build"), "-DCMAKE_PREFIX_PATH=" + prefix] + generator)
@@ -182,9 +186,11 @@ try:
         d = os.path.join(work, "fortran_mpif90")
         shutil.copytree(fortran, d)
         exe = os.path.join(d, "insitu_box")
-        run([mpif90, "-I" + os.path.join(prefix, "include", "supervox"), os.path.join(d, "insitu_box.f90"), "-o", exe,
+        run([mpif90, "-I" + os.path.join(prefix, "include", "supervox", "fortran"), os.path.join(d, "insitu_box.f90"), "-o", exe,
              "-L" + lib, "-lsupervox_fortran", "-lsupervox", "-Wl,-rpath," + lib])
         fortran_runs["fortran_mpif90"] = (exe, d)
+except StopIteration:
+    print("the Fortran module left out: no gfortran")
 except RuntimeError as e:
     check(False, "building the Fortran consumer: %s" % e)
 supervox = os.path.join(prefix, "bin", "supervox")
@@ -199,13 +205,19 @@ for name, (exe, d) in sorted(fortran_runs.items()):
         continue
     check("bad field: status" in out and "components" in out and "status 0" not in out,
           "%s: a bad call returns its status and message: %s" % (name, out.strip()))
+    check("section: status 1" in out and "not contiguous" in out,
+          "%s: a section that is not contiguous is refused: %s" % (name, out.strip()))
+    check("short offsets: status 1" in out and "offsets for" in out,
+          "%s: offsets of the wrong size are refused: %s" % (name, out.strip()))
+    check("execute after them: status 1" in out and "components" in out,
+          "%s: the next execute returns the first failure: %s" % (name, out.strip()))
     post = os.path.join(d, "post.png")
     run([supervox, "render", os.path.join(d, "box.vtu"), "--field", "f", "--size", "96x80", "--range", "0,6",
          "--opacity", "0:0.2,6:0.9", "--azimuth", "40", "--resolution", "24", "--no-store", "-o", post])
     diff = json.loads(run([supervox, "compare", os.path.join(d, "box_t0007.png"), post, "--json"]))["max"]
     print("%s: in situ against supervox render of its .vtu: max difference %g" % (name, diff))
     check(diff <= 1 / 255 + 1e-6, "%s: in situ image differs from post hoc by %g > 1/255" % (name, diff))
-check(len(fortran_runs) == (2 if mpif90 else 1), "the Fortran consumers ran: %s" % sorted(fortran_runs))
+check(not gfortran or len(fortran_runs) == (2 if mpif90 else 1), "the Fortran consumers ran: %s" % sorted(fortran_runs))
 
 if failures:
     print("%d failure(s); files kept in %s" % (len(failures), work))

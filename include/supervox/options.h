@@ -29,9 +29,10 @@ typedef struct sv_option {
   double min, max;      /* allowed range for numbers (min > max: unchecked) */
 } sv_option;
 
-/* Sets o's target from text (a flag: NULL is on, else the text's number); a string option keeps
- * the pointer (text must outlive the target). SV_ERR_ARG "--NAME expects ..." or "... is outside
- * [min, max]" otherwise, the target unchanged. */
+/* Sets o's target from text: a flag is on for NULL, "1" or "true", off for "0" or "false"; any
+ * other option needs a text (NULL, a JSON true, is refused); a string option keeps the pointer
+ * (text must outlive the target). SV_ERR_ARG "--NAME expects ...", "... takes a value" or "... is
+ * outside [min, max]" otherwise, the target unchanged. */
 SV_API sv_status sv_option_set(const sv_option *o, const char *text);
 /* Every row's default (a table ends with a row whose name is NULL). */
 SV_API sv_status sv_options_set_defaults(const sv_option *table);

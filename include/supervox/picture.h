@@ -2,7 +2,7 @@
  * requests and of in situ control files: one set of option-table rows (options.h) and one
  * parser, so every one of them takes the command's long options with the same meaning.
  *
- * The options go into an sv_picture_args (the rows' targets), sv_view_parse checks them into an
+ * The options go into an sv_picture_args (the rows' targets), sv_picture_parse checks them into an
  * sv_picture before the volume is known, and the volume's bounds and range then give the camera,
  * the transfer function, the surfaces and the annotations of its pictures.
  */

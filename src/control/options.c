@@ -13,15 +13,18 @@ sv_status sv_option_set(const sv_option *o, const char *text)
   char *end;
   errno = 0;
   switch (o->kind) {
-  case SV_OPTION_FLAG:
-    *(int *)o->target = text ? atoi(text) : 1;
+  case SV_OPTION_FLAG: /* on (no value, 1, true) or off (0, false): nothing else means either */
+    SV_CHECK(!text || !strcmp(text, "1") || !strcmp(text, "0") || !strcmp(text, "true") || !strcmp(text, "false"),
+             SV_ERR_ARG, "--%s is a flag: true or false, not '%s'", o->name, text);
+    *(int *)o->target = !text || !strcmp(text, "1") || !strcmp(text, "true");
     return SV_OK;
   case SV_OPTION_STRING:
+    SV_CHECK(text, SV_ERR_ARG, "--%s takes a value (%s), not true", o->name, o->arg ? o->arg : "text");
     *(const char **)o->target = text;
     return SV_OK;
   case SV_OPTION_INT:
   case SV_OPTION_INT64: {
-    SV_CHECK(text, SV_ERR_ARG, "--%s expects an integer", o->name);
+    SV_CHECK(text, SV_ERR_ARG, "--%s takes a value (an integer), not true", o->name);
     long long v = strtoll(text, &end, 10);
     if (end == text || *end != '\0' || errno) {
       /* "2e6" for counts: exact integers written in floating form */
@@ -39,7 +42,7 @@ sv_status sv_option_set(const sv_option *o, const char *text)
     return SV_OK;
   }
   case SV_OPTION_DOUBLE: {
-    SV_CHECK(text, SV_ERR_ARG, "--%s expects a number", o->name);
+    SV_CHECK(text, SV_ERR_ARG, "--%s takes a value (a number), not true", o->name);
     const double v = strtod(text, &end);
     SV_CHECK(end != text && *end == '\0' && isfinite(v), SV_ERR_ARG, "--%s expects a finite number, not '%s'", o->name,
              text);

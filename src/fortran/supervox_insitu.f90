@@ -12,9 +12,11 @@
 !   end do
 !   call sv_insitu_finalize(vis)
 !
-! Every function returns supervox's status (SV_OK = 0). The arrays are used where they lie:
-! give contiguous arrays with the TARGET (or ALLOCATABLE, module) attribute that stay alive and
-! unchanged from the call that gives them to the next execute. comm is an integer handle (the mpi
+! Every function returns supervox's status (SV_OK = 0). The arrays are used where they lie: give
+! whole contiguous arrays with the TARGET attribute (or ALLOCATABLE ones with TARGET), never
+! sections or expressions, whose temporary copies are gone when the call returns (a section that
+! is not contiguous is refused). The mesh's arrays stay alive and unchanged until the mesh is
+! given again or finalize; a field's until the next step's first field (or finalize). comm is an integer handle (the mpi
 ! module's; with mpi_f08 pass comm%MPI_VAL). Node numbers run from 1 as Fortran counts (copied
 ! once to supervox's numbering from 0); pass base = 0 for arrays already numbered from 0 (no copy).
 module supervox_insitu
@@ -35,6 +37,11 @@ module supervox_insitu
   end type sv_insitu_stats
 
   public :: sv_insitu_init, sv_insitu_mesh, sv_insitu_field, sv_insitu_execute, sv_insitu_write
+
+  ! values(ncomp * n) or values(ncomp, n)
+  interface sv_insitu_field
+    module procedure field_1, field_2
+  end interface sv_insitu_field
   public :: sv_insitu_last, sv_insitu_finalize, sv_last_error_message
 
   interface
@@ -46,19 +53,21 @@ module supervox_insitu
       type(c_ptr), intent(out) :: ctx
       integer(c_int) :: st
     end function c_init
-    function c_mesh(ctx, npoints, points, ncells, offsets, conn, types, ghosts, gids, base) &
-        bind(c, name="sv_insitu_mesh") result(st)
+    function c_mesh(ctx, dim, npoints, points, noffsets, offsets, nconn, conn, ncells, types, nghosts, ghosts, &
+                    nids, gids, base, not_contiguous) bind(c, name="sv_insitu_mesh_fortran") result(st)
       import :: c_int, c_int64_t, c_ptr
       type(c_ptr), value :: ctx, points, offsets, conn, types, ghosts, gids
-      integer(c_int64_t), value :: npoints, ncells
-      integer(c_int), value :: base
+      integer(c_int64_t), value :: dim, npoints, noffsets, nconn, ncells, nghosts, nids
+      integer(c_int), value :: base, not_contiguous
       integer(c_int) :: st
     end function c_mesh
-    function c_field(ctx, name, values, ncomp, assoc) bind(c, name="sv_insitu_field") result(st)
-      import :: c_int, c_char, c_ptr
+    function c_field(ctx, name, nvalues, values, ncomp, assoc, not_contiguous) bind(c, name="sv_insitu_field_fortran") &
+        result(st)
+      import :: c_int, c_int64_t, c_char, c_ptr
       type(c_ptr), value :: ctx, values
       character(kind=c_char), intent(in) :: name(*)
-      integer(c_int), value :: ncomp, assoc
+      integer(c_int64_t), value :: nvalues
+      integer(c_int), value :: ncomp, assoc, not_contiguous
       integer(c_int) :: st
     end function c_field
     function c_execute(ctx, step, time) bind(c, name="sv_insitu_execute") result(st)
@@ -113,35 +122,69 @@ contains
 
   ! This rank's mesh: points(3, npoints); cell c's nodes connectivity(offsets(c) .. offsets(c+1) - 1)
   ! (offsets has ncells + 1 entries, from base); types(ncells) VTK cell types; ghosts(ncells)
-  ! vtkGhostType bytes (SV_GHOST_DUPLICATE_CELL for overlap cells); global_ids(npoints).
+  ! vtkGhostType bytes (SV_GHOST_DUPLICATE_CELL for overlap cells); global_ids(npoints). Whole
+  ! contiguous arrays (variables with TARGET, not sections or expressions: supervox keeps their
+  ! addresses); the sizes are checked against each other.
   integer function sv_insitu_mesh(ctx, points, offsets, connectivity, types, ghosts, global_ids, base) result(st)
     type(c_ptr), intent(in) :: ctx
-    real(c_double), intent(in), target, contiguous :: points(:, :)
-    integer(c_int64_t), intent(in), target, contiguous :: offsets(:), connectivity(:)
-    integer(c_int8_t), intent(in), target, contiguous :: types(:)
-    integer(c_int8_t), intent(in), target, contiguous, optional :: ghosts(:)
-    integer(c_int64_t), intent(in), target, contiguous, optional :: global_ids(:)
+    real(c_double), intent(in), target :: points(:, :)
+    integer(c_int64_t), intent(in), target :: offsets(:), connectivity(:)
+    integer(c_int8_t), intent(in), target :: types(:)
+    integer(c_int8_t), intent(in), target, optional :: ghosts(:)
+    integer(c_int64_t), intent(in), target, optional :: global_ids(:)
     integer, intent(in), optional :: base
     type(c_ptr) :: g, ids
-    integer(c_int) :: b
+    integer(c_int) :: b, bad
+    integer(c_int64_t) :: ng, ni
     b = 1
     if (present(base)) b = int(base, c_int)
     g = c_null_ptr
     ids = c_null_ptr
-    if (present(ghosts)) g = c_loc(ghosts)
-    if (present(global_ids)) ids = c_loc(global_ids)
-    st = c_mesh(ctx, int(size(points, 2), c_int64_t), c_loc(points), int(size(types), c_int64_t), c_loc(offsets), &
-                c_loc(connectivity), c_loc(types), g, ids, b)
+    ng = 0
+    ni = 0
+    bad = 0
+    if (.not. is_contiguous(points)) bad = ior(bad, 1)
+    if (.not. is_contiguous(offsets)) bad = ior(bad, 2)
+    if (.not. is_contiguous(connectivity)) bad = ior(bad, 4)
+    if (.not. is_contiguous(types)) bad = ior(bad, 8)
+    if (present(ghosts)) then
+      if (.not. is_contiguous(ghosts)) bad = ior(bad, 16)
+      g = c_loc(ghosts)
+      ng = size(ghosts, kind=c_int64_t)
+    end if
+    if (present(global_ids)) then
+      if (.not. is_contiguous(global_ids)) bad = ior(bad, 32)
+      ids = c_loc(global_ids)
+      ni = size(global_ids, kind=c_int64_t)
+    end if
+    st = c_mesh(ctx, size(points, 1, kind=c_int64_t), size(points, 2, kind=c_int64_t), c_loc(points), &
+                size(offsets, kind=c_int64_t), c_loc(offsets), size(connectivity, kind=c_int64_t), c_loc(connectivity), &
+                size(types, kind=c_int64_t), c_loc(types), ng, g, ni, ids, b, bad)
   end function sv_insitu_mesh
 
-  ! A field's values this step: values(ncomp * n), n the points or cells (assoc).
-  integer function sv_insitu_field(ctx, name, values, ncomp, assoc) result(st)
+  ! A field's values this step: values(ncomp * n), or values(ncomp, n), n the points or cells (assoc);
+  ! a whole contiguous array with TARGET, alive until the next step's first field.
+  integer function field_1(ctx, name, values, ncomp, assoc) result(st)
     type(c_ptr), intent(in) :: ctx
     character(len=*), intent(in) :: name
-    real(c_double), intent(in), target, contiguous :: values(:)
+    real(c_double), intent(in), target :: values(:)
     integer, intent(in) :: ncomp, assoc
-    st = c_field(ctx, trim(name) // c_null_char, c_loc(values), int(ncomp, c_int), int(assoc, c_int))
-  end function sv_insitu_field
+    st = c_field(ctx, trim(name) // c_null_char, size(values, kind=c_int64_t), c_loc(values), int(ncomp, c_int), &
+                 int(assoc, c_int), merge(0_c_int, 1_c_int, is_contiguous(values)))
+  end function field_1
+
+  integer function field_2(ctx, name, values, ncomp, assoc) result(st)
+    type(c_ptr), intent(in) :: ctx
+    character(len=*), intent(in) :: name
+    real(c_double), intent(in), target :: values(:, :)
+    integer, intent(in) :: ncomp, assoc
+    if (size(values, 1) /= ncomp) then  ! refused by the size check: ncomp values a tuple, tuples along the 2nd
+      st = c_field(ctx, trim(name) // c_null_char, -1_c_int64_t, c_loc(values), int(ncomp, c_int), int(assoc, c_int), 0)
+    else
+      st = c_field(ctx, trim(name) // c_null_char, size(values, kind=c_int64_t), c_loc(values), int(ncomp, c_int), &
+                   int(assoc, c_int), merge(0_c_int, 1_c_int, is_contiguous(values)))
+    end if
+  end function field_2
 
   ! Collective: the control file's outputs due at this step.
   integer function sv_insitu_execute(ctx, step, time) result(st)

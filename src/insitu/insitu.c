@@ -87,11 +87,21 @@ static void drop_ghosts(sv_insitu *ctx)
   ctx->ghost_array = NULL;
 }
 
-sv_status sv_insitu_mesh(sv_insitu *ctx, int64_t npoints, const double *points, int64_t ncells, const int64_t *offsets,
-                         const int64_t *connectivity, const uint8_t *types, const uint8_t *ghosts,
-                         const int64_t *global_ids, int base)
+/* A failure of a call that is not collective, kept for the next execute to return on every rank
+ * (a rank that stopped giving its part must not leave the others waiting in a collective). */
+sv_status insitu_pend(sv_insitu *ctx, sv_status st)
 {
-  SV_CHECK(ctx, SV_ERR_ARG, "sv_insitu_mesh: no context");
+  if (st != SV_OK && ctx->pending == SV_OK) {
+    ctx->pending = st;
+    snprintf(ctx->pending_message, sizeof ctx->pending_message, "%s", sv_last_error());
+  }
+  return st;
+}
+
+static sv_status set_mesh(sv_insitu *ctx, int64_t npoints, const double *points, int64_t ncells, const int64_t *offsets,
+                          const int64_t *connectivity, const uint8_t *types, const uint8_t *ghosts,
+                          const int64_t *global_ids, int base)
+{
   SV_CHECK(npoints >= 0 && ncells >= 0, SV_ERR_ARG, "in situ mesh: %lld points, %lld cells", (long long)npoints,
            (long long)ncells);
   SV_CHECK((points || !npoints) && (ncells == 0 || (offsets && connectivity && types)), SV_ERR_ARG,
@@ -150,14 +160,47 @@ sv_status sv_insitu_mesh(sv_insitu *ctx, int64_t npoints, const double *points, 
   list_arrays(ctx);
   char name[64];
   snprintf(name, sizeof name, "in situ mesh of rank %d", ctx->rank);
-  SV_CALL(sv_mesh_validate(m, name));
+  for (int64_t i = 0; i < 3 * npoints; ++i) /* as the readers refuse them: no picture from a NaN */
+    SV_CHECK(isfinite(points[i]), SV_ERR_RANGE, "%s: point %lld has a non-finite coordinate (%g)", name,
+             (long long)(i / 3 + base), points[i]);
+  const sv_status st = sv_mesh_validate(m, name);
+  if (st != SV_OK && base)
+    return sv_error_prefix(st, "numbered from 1 (the numbers below count from 0)");
+  SV_CALL(st);
   ctx->have_mesh = 1;
   return SV_OK;
 }
 
-sv_status sv_insitu_field(sv_insitu *ctx, const char *name, const double *values, int ncomp, sv_assoc assoc)
+sv_status sv_insitu_mesh(sv_insitu *ctx, int64_t npoints, const double *points, int64_t ncells, const int64_t *offsets,
+                         const int64_t *connectivity, const uint8_t *types, const uint8_t *ghosts,
+                         const int64_t *global_ids, int base)
 {
-  SV_CHECK(ctx && name && name[0], SV_ERR_ARG, "sv_insitu_field: no context or no name");
+  SV_CHECK(ctx, SV_ERR_ARG, "sv_insitu_mesh: no context");
+  return insitu_pend(ctx, set_mesh(ctx, npoints, points, ncells, offsets, connectivity, types, ghosts, global_ids, base));
+}
+
+/* The fields of the last step, forgotten at the first field of the next (their arrays may be gone). */
+static void forget_fields(sv_insitu *ctx)
+{
+  int kept = 0;
+  for (int i = 0; i < ctx->nfields; ++i)
+    if (ctx->fields[i] == ctx->ghost_array) {
+      ctx->fields[kept++] = ctx->fields[i];
+    } else {
+      free(ctx->fields[i]->name);
+      free(ctx->fields[i]);
+    }
+  ctx->nfields = kept;
+  list_arrays(ctx);
+}
+
+static sv_status set_field(sv_insitu *ctx, const char *name, const double *values, int ncomp, sv_assoc assoc)
+{
+  SV_CHECK(name && name[0], SV_ERR_ARG, "sv_insitu_field: no name");
+  if (ctx->fields_step != ctx->executes) { /* the first field of a new step */
+    forget_fields(ctx);
+    ctx->fields_step = ctx->executes;
+  }
   SV_CHECK(ctx->have_mesh, SV_ERR_ARG, "in situ field %s: give the mesh first (sv_insitu_mesh)", name);
   SV_CHECK(ncomp >= 1 && ncomp <= SV_MAX_COMPONENTS, SV_ERR_ARG, "in situ field %s: %d components (1 to %d)", name, ncomp,
            SV_MAX_COMPONENTS);
@@ -167,8 +210,12 @@ sv_status sv_insitu_field(sv_insitu *ctx, const char *name, const double *values
   SV_CHECK(values || n == 0, SV_ERR_ARG, "in situ field %s: no values", name);
   sv_array *a = NULL;
   for (int i = 0; i < ctx->nfields && !a; ++i)
-    if (ctx->fields[i] != ctx->ghost_array && ctx->fields[i]->assoc == assoc && !strcmp(ctx->fields[i]->name, name))
+    if (ctx->fields[i] != ctx->ghost_array && !strcmp(ctx->fields[i]->name, name)) {
+      SV_CHECK(ctx->fields[i]->assoc == assoc, SV_ERR_ARG,
+               "in situ field %s: given as %s data too (a control file's name must mean one array)", name,
+               assoc == SV_POINT_DATA ? "cell" : "point");
       a = ctx->fields[i];
+    }
   if (!a) {
     SV_CALL(grow_fields(ctx));
     a = calloc(1, sizeof *a);
@@ -188,6 +235,12 @@ sv_status sv_insitu_field(sv_insitu *ctx, const char *name, const double *values
   a->ntuples = n;
   a->data = (void *)values; /* read, never written */
   return SV_OK;
+}
+
+sv_status sv_insitu_field(sv_insitu *ctx, const char *name, const double *values, int ncomp, sv_assoc assoc)
+{
+  SV_CHECK(ctx, SV_ERR_ARG, "sv_insitu_field: no context");
+  return insitu_pend(ctx, set_field(ctx, name, values, ncomp, assoc));
 }
 
 static sv_status step_name(const char *out, int64_t step, char *buf, size_t cap)
@@ -286,6 +339,8 @@ static sv_status draw(sv_insitu *ctx, insitu_dataset *d, insitu_image *img, cons
     if (st == SV_OK) {
       sv_scene_destroy(&img->scene);
       img->scene = next;
+    } else {
+      sv_scene_destroy(&next); /* made here, failed elsewhere */
     }
     ctx->last.surfaces += sv_time_now() - t;
   }
@@ -354,9 +409,14 @@ sv_status sv_insitu_execute(sv_insitu *ctx, int64_t step, double time)
   SV_CHECK(ctx, SV_ERR_ARG, "sv_insitu_execute: no context");
   const double t0 = sv_time_now();
   memset(&ctx->last, 0, sizeof ctx->last);
-  sv_status st = agree(ctx, ctx->have_mesh ? SV_OK
-                                           : sv_error(SV_ERR_ARG, "in situ step %lld: no mesh given (sv_insitu_mesh)",
-                                                      (long long)step));
+  ++ctx->executes;
+  sv_status st = SV_OK;
+  if (ctx->pending != SV_OK) /* said once, on every rank */
+    st = sv_error(ctx->pending, "in situ step %lld: %s", (long long)step, ctx->pending_message);
+  else if (!ctx->have_mesh)
+    st = sv_error(SV_ERR_ARG, "in situ step %lld: no mesh given (sv_insitu_mesh)", (long long)step);
+  ctx->pending = SV_OK;
+  st = agree(ctx, st);
   for (int d = 0; st == SV_OK && d < ctx->ndatasets; ++d)
     if (step % ctx->datasets[d].every == 0)
       st = run_dataset(ctx, &ctx->datasets[d], step, time);

@@ -132,7 +132,7 @@ static sv_status check_output(const char *where, const char *out)
 static sv_status read_image(sv_insitu *ctx, insitu_dataset *d, const cJSON *defaults, const cJSON *ds, const cJSON *im,
                             const char *dir, int i)
 {
-  char where[96];
+  char where[4200]; /* the control file's path and the place in it */
   snprintf(where, sizeof where, "%s: %s.images[%d]", ctx->control, d->where, i);
   SV_CHECK(cJSON_IsObject(im), SV_ERR_FORMAT, "%s: an image must be an object", where);
   const cJSON *k;
@@ -156,6 +156,12 @@ static sv_status read_image(sv_insitu *ctx, insitu_dataset *d, const cJSON *defa
   img->component = a.component;
   if (sv_picture_parse(&a.pic, &img->pic) != SV_OK)
     return sv_error_prefix(SV_ERR_ARG, "%s", where);
+  if (img->pic.preset) { /* read now, not at the first step that is due */
+    sv_preset p;
+    if (sv_preset_read(img->pic.preset, img->pic.preset_name, &p) != SV_OK)
+      return sv_error_prefix(SV_ERR_ARG, "%s: \"preset\"", where);
+    sv_preset_free(&p);
+  }
   SV_CHECK((img->output = joined(dir, output->valuestring)), SV_ERR_NOMEM, "%s: out of memory", where);
   const char *dot = strrchr(img->output, '.');
   img->vdb = dot && !strcmp(dot, ".vdb");
@@ -168,7 +174,7 @@ static sv_status read_dataset(sv_insitu *ctx, insitu_dataset *d, const cJSON *de
                               int index)
 {
   snprintf(d->where, sizeof d->where, "datasets[%d]", index);
-  char where[96];
+  char where[4200]; /* the control file's path and the place in it */
   snprintf(where, sizeof where, "%s: %s", ctx->control, d->where);
   const cJSON *images = cJSON_GetObjectItemCaseSensitive(ds, "images");
   SV_CHECK(cJSON_IsObject(ds) && cJSON_IsArray(images) && cJSON_GetArraySize(images) > 0, SV_ERR_FORMAT,

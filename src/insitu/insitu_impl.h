@@ -29,7 +29,7 @@ typedef struct insitu_image {
 } insitu_image;
 
 typedef struct insitu_dataset {
-  char where[64];        /* "datasets[0]" */
+  char where[32];        /* "datasets[0]" */
   char *name;            /* in messages and the store */
   int every;
   sv_source_options o;   /* o.field is field */
@@ -58,10 +58,18 @@ struct sv_insitu {
   sv_array *ghost_array;
   sv_array **fields;     /* the arrays mesh.arrays lists: the ghost flags first, then the fields */
   int nfields, cap_fields;
+  int64_t executes;      /* calls of sv_insitu_execute */
+  int64_t fields_step;   /* the executes before the fields in fields were given (a step's: the next forgets them) */
+  sv_status pending;     /* a failure of sv_insitu_mesh or _field, for the next execute to return everywhere */
+  char pending_message[1024];
   float *rgba, *rgb;     /* the root's image buffers */
   size_t image_pixels;
   sv_insitu_stats last;
 };
+
+/* insitu.c: a failure of a call that is not collective, kept for the next execute to return on
+ * every rank; returns st. */
+sv_status insitu_pend(sv_insitu *ctx, sv_status st);
 
 /* insitu_control.c: the control file's datasets and images into ctx (every rank alike). */
 /* outputs relative to output_dir (NULL: the control file's folder) */

@@ -75,13 +75,15 @@ static sv_key geometry_of(const sv_mesh *m)
 {
   enum { PIECES = 16 };
   const int64_t counts[2] = {m->npoints, m->ncells};
-  const void *at[4] = {m->points, m->cell_offsets, m->cell_conn, m->cell_types};
-  const size_t len[4] = {m->npoints > 0 ? sizeof(double) * 3 * (size_t)m->npoints : 0,
+  /* the ghost flags too: the map leaves out the duplicate cells, so other flags are other cells */
+  const uint8_t *ghosts = sv_mesh_cell_ghosts(m);
+  const void *at[5] = {m->points, m->cell_offsets, m->cell_conn, m->cell_types, ghosts};
+  const size_t len[5] = {m->npoints > 0 ? sizeof(double) * 3 * (size_t)m->npoints : 0,
                          m->ncells > 0 ? sizeof(int64_t) * (size_t)(m->ncells + 1) : 0,
                          m->ncells > 0 ? sizeof(int64_t) * (size_t)m->cell_offsets[m->ncells] : 0,
-                         m->ncells > 0 ? (size_t)m->ncells : 0};
+                         m->ncells > 0 ? (size_t)m->ncells : 0, ghosts && m->ncells > 0 ? (size_t)m->ncells : 0};
   size_t total = 0;
-  for (int r = 0; r < 4; ++r)
+  for (int r = 0; r < 5; ++r)
     total += len[r];
   XXH128_hash_t part[PIECES];
   const size_t each = total / PIECES + 1;
@@ -91,7 +93,7 @@ static sv_key geometry_of(const sv_mesh *m)
     XXH3_128bits_reset(&st);
     const size_t lo = (size_t)p * each < total ? (size_t)p * each : total, hi = lo + each < total ? lo + each : total;
     size_t base = 0;
-    for (int r = 0; r < 4; base += len[r], ++r) { /* region r is bytes [base, base + len[r]) */
+    for (int r = 0; r < 5; base += len[r], ++r) { /* region r is bytes [base, base + len[r]) */
       const size_t a = lo > base ? lo : base, b = hi < base + len[r] ? hi : base + len[r];
       if (a < b)
         XXH3_128bits_update(&st, (const char *)at[r] + (a - base), b - a);

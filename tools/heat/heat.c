@@ -195,9 +195,11 @@ int main(int argc, char **argv)
     if (st == SV_OK)
       st = sv_insitu_mesh(vis, piece->npoints, piece->points, piece->ncells, piece->cell_offsets, piece->cell_conn,
                           piece->cell_types, cg ? cg->data : NULL, piece->global_point_ids, 0);
-    if (st != SV_OK) {
-      if (rank == 0)
-        fprintf(stderr, "heat: in situ: %s (running without it)\n", sv_last_error());
+    int ok = st == SV_OK; /* every rank goes on with in situ, or none does: its executes are collective */
+    MPI_Allreduce(MPI_IN_PLACE, &ok, 1, MPI_INT, MPI_MIN, MPI_COMM_WORLD);
+    if (!ok) {
+      if (st != SV_OK)
+        fprintf(stderr, "heat: rank %d: in situ: %s (running without it)\n", rank, sv_last_error());
       sv_insitu_finalize(&vis);
     }
   }
@@ -221,8 +223,8 @@ int main(int argc, char **argv)
     }
     if (vis) {
       sv_insitu_stats s;
-      st = sv_insitu_field(vis, "T", u, 1, SV_POINT_DATA);
-      st = st == SV_OK ? sv_insitu_execute(vis, step, step * dt) : st;
+      sv_insitu_field(vis, "T", u, 1, SV_POINT_DATA); /* a failure here comes back from the execute, on every rank */
+      st = sv_insitu_execute(vis, step, step * dt);
       sv_insitu_last(vis, &s);
       if (st != SV_OK) {
         ++failures;

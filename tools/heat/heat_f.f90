@@ -13,10 +13,10 @@ program heat_f
   use, intrinsic :: iso_c_binding
   implicit none
   integer :: ierr, rank, nranks, n, steps, vtu_every, step, st, k0, k1, kc0, kc1, np1, nlayers
-  integer :: i, j, k, c, executed, failures, written, nargs, a
+  integer :: i, j, k, c, executed, failures, written, nargs, a, ok
   integer(c_int64_t) :: ncells, npoints, nconn, p
   integer(8) :: cells
-  logical :: json, have_control
+  logical :: json, trace, have_control
   character(len=4096) :: control, outdir, arg, path
   real(c_double), allocatable, target :: xyz(:, :), T(:), Tn(:)
   integer(c_int64_t), allocatable, target :: offsets(:), conn(:), gids(:)
@@ -34,6 +34,7 @@ program heat_f
   vtu_every = 0
   kappa = 1.0d0
   json = .false.
+  trace = .false.
   have_control = .false.
   outdir = "."
   nargs = command_argument_count()
@@ -43,6 +44,8 @@ program heat_f
     select case (trim(arg))
     case ("--json")
       json = .true.
+    case ("--trace")  ! each execute's stages on stderr
+      trace = .true.
     case ("--cells", "--steps", "--vtu-every", "--control", "-o", "--kappa")
       if (a == nargs) call usage("an option without its value")
       call get_command_argument(a + 1, path)
@@ -72,7 +75,8 @@ program heat_f
   end do
   ! n^3 lattice cells, a third of them two wedges: about 4/3 n^3 cells
   n = max(2 * nranks, nint((0.75d0 * dble(cells))**(1.0d0 / 3.0d0)))
-  if (steps < 0 .or. vtu_every < 0 .or. kappa <= 0) call usage("--steps, --vtu-every >= 0, --kappa > 0")
+  if (cells < 10 .or. cells > 2000000000_8 .or. steps < 0 .or. vtu_every < 0 .or. kappa <= 0) &
+    call usage("--cells in 10..2e9, --steps and --vtu-every >= 0, --kappa > 0")
   h = 1.0d0 / n
   np1 = n + 1
   k0 = rank * n / nranks            ! this rank's cell layers k0 .. k1-1
@@ -121,9 +125,12 @@ program heat_f
   vis = c_null_ptr
   if (have_control) then
     st = sv_insitu_init(MPI_COMM_WORLD, control, vis, outdir)
-    if (st == SV_OK) st = sv_insitu_mesh(vis, xyz, offsets, conn(1:nconn), types, ghosts, gids)
-    if (st /= SV_OK) then
-      if (rank == 0) write (0, '(a)') "heat_f: in situ: " // sv_last_error_message() // " (running without it)"
+    if (st == SV_OK) st = sv_insitu_mesh(vis, xyz, offsets, conn, types, ghosts, gids)
+    ok = merge(1, 0, st == SV_OK)  ! every rank goes on with in situ, or none does: its executes are collective
+    call MPI_Allreduce(MPI_IN_PLACE, ok, 1, MPI_INTEGER, MPI_MIN, MPI_COMM_WORLD, ierr)
+    if (ok == 0) then
+      if (st /= SV_OK) write (0, '(a, i0, a)') "heat_f: rank ", rank, ": in situ: " // sv_last_error_message() // &
+        " (running without it)"
       call sv_insitu_finalize(vis)
     end if
   end if
@@ -142,8 +149,8 @@ program heat_f
       solve = solve + (MPI_Wtime() - t0)
     end if
     if (c_associated(vis)) then
-      st = sv_insitu_field(vis, "T", T, 1, SV_POINT_DATA)
-      if (st == SV_OK) st = sv_insitu_execute(vis, step, step * dt)
+      st = sv_insitu_field(vis, "T", T, 1, SV_POINT_DATA)  ! a failure here comes back from the execute
+      st = sv_insitu_execute(vis, step, step * dt)
       call sv_insitu_last(vis, s)
       if (st /= SV_OK) then
         failures = failures + 1
@@ -151,6 +158,9 @@ program heat_f
       else if (s%datasets > 0) then
         executed = executed + 1
         insitu = insitu + s%total
+        if (trace .and. rank == 0) write (0, '(a, i0, a, 6(f8.4, a))') "heat_f: step ", step, ": in situ ", s%total, &
+          " s: volume ", s%volume, " (gather ", s%gather, "), cast ", s%cast, ", composite ", s%composite, ", write ", &
+          s%write, ""
       end if
       if (vtu_every > 0) then
         if (mod(step, vtu_every) == 0) then
@@ -191,7 +201,8 @@ contains
   subroutine usage(why)
     character(len=*), intent(in) :: why
     if (rank == 0) write (0, '(a)') "heat_f: " // why // new_line('a') // &
-      "usage: heat_f [--cells N] [--steps S] [--control CONTROL.json] [-o DIR] [--vtu-every N] [--kappa K] [--json]"
+      "usage: heat_f [--cells N] [--steps S] [--control CONTROL.json] [-o DIR] [--vtu-every N] [--kappa K] [--json] " // &
+      "[--trace]"
     call MPI_Finalize(ierr)
     stop 2
   end subroutine usage

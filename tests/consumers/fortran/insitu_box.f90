@@ -52,6 +52,12 @@ program insitu_box
     ! an error comes back as a status and a message, not an abort
     st = sv_insitu_field(vis, "g", f, 0, SV_POINT_DATA)
     write (*, '(a, i0, a)') "bad field: status ", st, ": " // sv_last_error_message()
+    st = sv_insitu_field(vis, "g", f(1:size(f):2), 1, SV_POINT_DATA)  ! a section: its copy would be gone
+    write (*, '(a, i0, a)') "section: status ", st, ": " // sv_last_error_message()
+    st = sv_insitu_mesh(vis, xyz, offsets(1:n**3), conn, types)       ! one offset short
+    write (*, '(a, i0, a)') "short offsets: status ", st, ": " // sv_last_error_message()
+    st = sv_insitu_execute(vis, 8, 0.6d0)                               ! the failures above, on every rank
+    write (*, '(a, i0, a)') "execute after them: status ", st, ": " // sv_last_error_message()
     st = SV_OK
   end if
   call sv_insitu_finalize(vis)
