@@ -342,6 +342,11 @@ static void test_errors(void)
       {"{\"datasets\": []}", "\"datasets\" must be"},
       {"{\"datasets\": [{\"field\": \"smooth\", \"images\": [{\"output\": \"a.png\"}]}],\n \"extra\": 1}", "\"extra\""},
       {"{\"datasets\": [\n{\"field\": \"smooth\",, }]}", "line 2"},
+      {"[1, 2]", "must be objects"},
+      {"{\"datasets\": [{\"field\": \"smooth\", \"images\": [{\"output\": \"a.png\", \"size\": true}]}]}",
+       "takes a value"},
+      {"{\"datasets\": [{\"field\": \"smooth\", \"images\": [{\"output\": \"a.png\", \"shade\": \"yes\"}]}]}",
+       "is a flag"},
   };
   for (size_t i = 0; i < sizeof bad_controls / sizeof bad_controls[0]; ++i) {
     write_file("bad.json", bad_controls[i].text);

@@ -230,9 +230,13 @@ sv_status insitu_control_read(sv_insitu *ctx, const char *path, const char *outp
     st = sv_error(SV_ERR_FORMAT, "%s: the file and \"defaults\" must be objects", path);
   else if (!cJSON_IsArray(datasets) || cJSON_GetArraySize(datasets) == 0)
     st = sv_error(SV_ERR_FORMAT, "%s: \"datasets\" must be a list of datasets", path);
-  const cJSON *k;
-  cJSON_ArrayForEach(k, root) if (st == SV_OK && strcmp(k->string, "defaults") && strcmp(k->string, "datasets")) st =
-      sv_error(SV_ERR_FORMAT, "%s: unknown key \"%s\" (the file has \"defaults\" and \"datasets\")", path, k->string);
+  const cJSON *k, *top = cJSON_IsObject(root) ? root : NULL; /* a list's items have no names */
+  cJSON_ArrayForEach(k, top)
+  {
+    if (st == SV_OK && strcmp(k->string, "defaults") && strcmp(k->string, "datasets"))
+      st = sv_error(SV_ERR_FORMAT, "%s: unknown key \"%s\" (the file has \"defaults\" and \"datasets\")", path,
+                    k->string);
+  }
   if (st == SV_OK) {
     ctx->ndatasets = cJSON_GetArraySize(datasets);
     ctx->datasets = calloc((size_t)ctx->ndatasets, sizeof *ctx->datasets);
