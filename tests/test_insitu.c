@@ -305,6 +305,8 @@ static void test_errors(void)
     snprintf(said, sizeof said, "rank %d", size - 1);
     CHECK(strstr(sv_last_error(), said) != NULL, "the message '%s' does not name %s", sv_last_error(), said);
   }
+  if (size > 1) /* the ranks at different steps: refused on every rank, not a hang */
+    check_agreed(sv_insitu_execute(ctx, rank, 0), "different steps", "ranks at different steps");
   REQUIRE_OK(sv_insitu_field(ctx, "pressure", smooth_of(m), 1, SV_POINT_DATA)); /* said once: then it works */
   st = sv_insitu_execute(ctx, 1, 0);
   CHECK(st == SV_OK, "after the failure was said, the field given right: %s", sv_last_error());

@@ -87,7 +87,8 @@ SV_API sv_status sv_insitu_mesh(sv_insitu *ctx, int64_t npoints, const double *p
  * The first field after an execute starts the next step: the last step's fields are forgotten. */
 SV_API sv_status sv_insitu_field(sv_insitu *ctx, const char *name, const double *values, int ncomp, sv_assoc assoc);
 /* Collective. The control file's work for simulation step `step` at `time`: every dataset whose
- * "every" divides step makes its volume and its outputs. SV_OK also when nothing was due. */
+ * "every" divides step makes its volume and its outputs. SV_OK also when nothing was due. Every
+ * rank must give the same step (checked: SV_ERR_ARG on every rank otherwise, not a hang). */
 SV_API sv_status sv_insitu_execute(sv_insitu *ctx, int64_t step, double time);
 
 /* Collective. The rank's mesh with its fields as they are now, for the post hoc path or a

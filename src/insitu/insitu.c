@@ -416,6 +416,14 @@ sv_status sv_insitu_execute(sv_insitu *ctx, int64_t step, double time)
   else if (!ctx->have_mesh)
     st = sv_error(SV_ERR_ARG, "in situ step %lld: no mesh given (sv_insitu_mesh)", (long long)step);
   ctx->pending = SV_OK;
+  if (ctx->size > 1) { /* every rank at the same step, or the due outputs' collectives would not match */
+    int64_t span[2] = {step, -step};
+    if (MPI_Allreduce(MPI_IN_PLACE, span, 2, MPI_INT64_T, MPI_MAX, ctx->comm) != MPI_SUCCESS)
+      st = sv_error(SV_ERR_MPI, "in situ step %lld: the ranks could not agree on the step", (long long)step);
+    else if (st == SV_OK && span[0] != -span[1])
+      st = sv_error(SV_ERR_ARG, "in situ: the ranks gave different steps (%lld to %lld) to one execute",
+                    (long long)-span[1], (long long)span[0]);
+  }
   st = agree(ctx, st);
   for (int d = 0; st == SV_OK && d < ctx->ndatasets; ++d)
     if (step % ctx->datasets[d].every == 0)
