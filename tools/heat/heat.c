@@ -190,17 +190,19 @@ int main(int argc, char **argv)
   MPI_Allreduce(MPI_IN_PLACE, &dt, 1, MPI_DOUBLE, MPI_MIN, MPI_COMM_WORLD);
   dt /= a.kappa;
   if (a.control) { /* supervox beside the solver: a failure is reported, the solver goes on */
-    st = sv_insitu_init_in(MPI_COMM_WORLD, a.control, a.out, &vis);
-    const sv_array *cg = sv_mesh_find_array(piece, "vtkGhostType", SV_CELL_DATA);
-    if (st == SV_OK)
+    st = sv_insitu_init_in(MPI_COMM_WORLD, a.control, a.out, &vis); /* collective: the same answer on every rank */
+    if (st != SV_OK && rank == 0)
+      fprintf(stderr, "heat: in situ: %s (running without it)\n", sv_last_error());
+    if (st == SV_OK) {
+      const sv_array *cg = sv_mesh_find_array(piece, "vtkGhostType", SV_CELL_DATA);
       st = sv_insitu_mesh(vis, piece->npoints, piece->points, piece->ncells, piece->cell_offsets, piece->cell_conn,
                           piece->cell_types, cg ? cg->data : NULL, piece->global_point_ids, 0);
-    int ok = st == SV_OK; /* every rank goes on with in situ, or none does: its executes are collective */
-    MPI_Allreduce(MPI_IN_PLACE, &ok, 1, MPI_INT, MPI_MIN, MPI_COMM_WORLD);
-    if (!ok) {
-      if (st != SV_OK)
+      if (st != SV_OK) /* this rank's alone */
         fprintf(stderr, "heat: rank %d: in situ: %s (running without it)\n", rank, sv_last_error());
-      sv_insitu_finalize(&vis);
+      int ok = st == SV_OK; /* every rank goes on with in situ, or none does: its executes are collective */
+      MPI_Allreduce(MPI_IN_PLACE, &ok, 1, MPI_INT, MPI_MIN, MPI_COMM_WORLD);
+      if (!ok)
+        sv_insitu_finalize(&vis);
     }
   }
   /* per execute after the first (which maps the cells): total, volume, gather, surfaces, cast, composite, write */

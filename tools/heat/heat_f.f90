@@ -124,14 +124,16 @@ program heat_f
 
   vis = c_null_ptr
   if (have_control) then
-    st = sv_insitu_init(MPI_COMM_WORLD, control, vis, outdir)
-    if (st == SV_OK) st = sv_insitu_mesh(vis, xyz, offsets, conn, types, ghosts, gids)
-    ok = merge(1, 0, st == SV_OK)  ! every rank goes on with in situ, or none does: its executes are collective
-    call MPI_Allreduce(MPI_IN_PLACE, ok, 1, MPI_INTEGER, MPI_MIN, MPI_COMM_WORLD, ierr)
-    if (ok == 0) then
+    st = sv_insitu_init(MPI_COMM_WORLD, control, vis, outdir)  ! collective: the same answer on every rank
+    if (st /= SV_OK .and. rank == 0) write (0, '(a)') "heat_f: in situ: " // sv_last_error_message() // &
+      " (running without it)"
+    if (st == SV_OK) then
+      st = sv_insitu_mesh(vis, xyz, offsets, conn, types, ghosts, gids)
       if (st /= SV_OK) write (0, '(a, i0, a)') "heat_f: rank ", rank, ": in situ: " // sv_last_error_message() // &
         " (running without it)"
-      call sv_insitu_finalize(vis)
+      ok = merge(1, 0, st == SV_OK)  ! every rank goes on with in situ, or none does: its executes are collective
+      call MPI_Allreduce(MPI_IN_PLACE, ok, 1, MPI_INTEGER, MPI_MIN, MPI_COMM_WORLD, ierr)
+      if (ok == 0) call sv_insitu_finalize(vis)
     end if
   end if
 
