@@ -252,6 +252,54 @@ int main(int argc, char **argv)
       CHECK(cs.bytes_sent > 0, "rank %d sent nothing", rank);
   }
 
+  /* image-space refinement over ranks: every rank refines the whole image in lockstep, each
+   * round's pixels composited everywhere, so the decisions are one process's and the picture
+   * is sv_render's refined one within rounding, the same at 1 and 2 threads */
+  {
+    sv_render_options ro = o;
+    ro.image_tolerance = 0.01f;
+    float *one = malloc(sizeof(float) * (size_t)np), *first = malloc(sizeof(float) * (size_t)np);
+    sv_render_stats r1;
+    memset(&r1, 0, sizeof r1);
+    if (rank == 0)
+      REQUIRE_OK(sv_render(ref, tf, &cam, &ro, one, &r1));
+    const int64_t npx = (int64_t)cam.width * cam.height;
+    for (int threads = 1; threads <= 2; ++threads) {
+      omp_set_num_threads(threads);
+      memset(img, 0xff, sizeof(float) * (size_t)np);
+      sv_render_stats rs;
+      sv_par_composite_stats cs;
+      REQUIRE_OK(sv_par_render(MPI_COMM_WORLD, spread, tf, &cam, &ro, SV_PAR_DIRECT_SEND, 0, img, &rs, &cs));
+      if (rank != 0)
+        continue;
+      const float d1 = max_difference(img, one, np);
+      /* measured at 2 and 3 ranks: 0 from one process's refined picture */
+      CHECK(d1 <= 1.0f / 255, "refined, %d ranks x %d threads: %g from one process's refined picture", size, threads,
+            (double)d1);
+      CHECK(rs.pixels_cast < npx / 2 && rs.pixels_cast + rs.pixels_interpolated >= npx &&
+                (size == 1 || (rs.pixels_cast == r1.pixels_cast && rs.pixels_interpolated == r1.pixels_interpolated)),
+            "refined, %d ranks: %lld cast, %lld interpolated of %lld (one process: %lld, %lld)", size,
+            (long long)rs.pixels_cast, (long long)rs.pixels_interpolated, (long long)npx, (long long)r1.pixels_cast,
+            (long long)r1.pixels_interpolated);
+      if (threads == 1)
+        memcpy(first, img, sizeof(float) * (size_t)np);
+      else
+        CHECK(!memcmp(first, img, sizeof(float) * (size_t)np), "refined, %d ranks: 1 and 2 threads differ by %g",
+              size, (double)max_difference(first, img, np));
+    }
+    /* a bad camera on one rank stops all of them with its message, refined too */
+    sv_camera bad = cam;
+    if (rank == size - 1)
+      bad.width = 0;
+    const sv_status st = sv_par_render(MPI_COMM_WORLD, spread, tf, &bad, &ro, SV_PAR_DIRECT_SEND, 0, img, NULL, NULL);
+    char want[32];
+    snprintf(want, sizeof want, "rank %d:", size - 1);
+    CHECK(st != SV_OK && (size == 1 || strstr(sv_last_error(), want)), "refined, rank %d: %s (%s)", rank,
+          sv_status_name(st), sv_last_error());
+    free(one);
+    free(first);
+  }
+
   /* load repartition on a skewed transfer function (only the top of the range visible): loads
    * as even as whole supervoxels allow, every supervoxel still on one rank, the same picture */
   {

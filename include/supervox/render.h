@@ -179,8 +179,8 @@ typedef struct sv_render_options {
                             image_stride-th pixel, each cell's middle pixel cast and the cell
                             halved while that pixel's premultiplied RGBA is more than this
                             (0..1, any channel) off its corners' interpolation, bilinear
-                            elsewhere. 0: every pixel cast. Whole frames only: sub-images cast
-                            every pixel. */
+                            elsewhere. 0: every pixel cast. Whole frames and sv_par_render
+                            (the ranks refine in lockstep); sub-images cast every pixel. */
   int image_stride;      /* the coarse grid's spacing in pixels: 2, 4, 8 or 16 (0: 4) */
   int preintegrate;      /* pre-integrated steps (Engel, Kraus, Ertl 2001): each step from one sample
                             to the next with the value linear between them, its optical depth

@@ -9,6 +9,11 @@
  * it, which is the first cell by index in the single-process read of the same pieces. Free it
  * with MPI_Op_free. */
 sv_status par_first_known_op(MPI_Op *op);
+/* Collective: sv_par_render refined in image space (o->image_tolerance > 0; par_refine.c): every
+ * rank refines the whole image in lockstep, casting each round's pixels through its own blocks;
+ * rgba at the ranks that pass it. rs: this rank's counts; cs: its exchanges. */
+sv_status par_render_refined(MPI_Comm comm, const sv_volume *v, const sv_transfer *tf, const sv_camera *cam,
+                             const sv_render_options *o, float *rgba, sv_render_stats *rs, sv_par_composite_stats *cs);
 
 /* supervox's own communicator for the caller's (par_comm.c): the first call on a communicator
  * duplicates it (collective) and caches the duplicate on it, later calls return the cached one;

@@ -7,6 +7,33 @@
 #include <stdlib.h>
 #include <string.h>
 
+/* The frame's counts over all ranks (pixels cast and interpolated: the same decisions
+ * everywhere, the largest count), times of the slowest. */
+static sv_status par_frame_stats(MPI_Comm comm, sv_status st, const sv_render_stats *rs,
+                                 const sv_par_composite_stats *cs, sv_render_stats *stats,
+                                 sv_par_composite_stats *cstats)
+{
+  int64_t c[4] = {rs->rays, rs->samples, rs->skipped, rs->terminated};
+  int64_t px[2] = {rs->pixels_cast, rs->pixels_interpolated};
+  int s[3] = {rs->supervoxels_drawn, rs->supervoxels_transparent, rs->supervoxels_offscreen};
+  double t[2] = {rs->seconds_cast, cs->seconds};
+  int err = MPI_SUCCESS;
+  if (st == SV_OK && par_keep(MPI_Allreduce(MPI_IN_PLACE, c, 4, MPI_INT64_T, MPI_SUM, comm), &err) &&
+      par_keep(MPI_Allreduce(MPI_IN_PLACE, px, 2, MPI_INT64_T, MPI_MAX, comm), &err) &&
+      par_keep(MPI_Allreduce(MPI_IN_PLACE, s, 3, MPI_INT, MPI_SUM, comm), &err))
+    par_keep(MPI_Allreduce(MPI_IN_PLACE, t, 2, MPI_DOUBLE, MPI_MAX, comm), &err);
+  if (st == SV_OK)
+    st = par_mpi_check(err, "MPI_Allreduce of frame counts");
+  if (stats)
+    *stats = (sv_render_stats){.rays = c[0], .samples = c[1], .skipped = c[2], .terminated = c[3],
+                               .supervoxels_drawn = s[0], .supervoxels_transparent = s[1],
+                               .supervoxels_offscreen = s[2], .pixels_cast = px[0], .pixels_interpolated = px[1],
+                               .seconds_cast = t[0], .seconds_composite = t[1]};
+  if (cstats)
+    *cstats = *cs;
+  return st;
+}
+
 sv_status sv_par_render(MPI_Comm user_comm, const sv_volume *v, const sv_transfer *tf, const sv_camera *cam,
                         const sv_render_options *o, sv_par_compositing how, int root, float *rgba,
                         sv_render_stats *stats, sv_par_composite_stats *cstats)
@@ -18,17 +45,22 @@ sv_status sv_par_render(MPI_Comm user_comm, const sv_volume *v, const sv_transfe
     memset(cstats, 0, sizeof *cstats);
   if (P == 1) /* nothing to send: the walk through all supervoxels, with no sub-image memory */
     return sv_render(v, tf, cam, o, rgba, stats);
-  sv_subimage *subs = NULL;
-  int n = 0;
   sv_render_stats rs;
   memset(&rs, 0, sizeof rs);
-  sv_status st = sv_par_agree(comm, sv_render_subimages(v, tf, cam, o, &subs, &n, &rs));
+  sv_par_composite_stats cs;
+  memset(&cs, 0, sizeof cs);
+  sv_status st;
+  if (o && o->image_tolerance > 0) { /* refined: no sub-images, the pixels decided together */
+    st = par_render_refined(comm, v, tf, cam, o, rank == root ? rgba : NULL, &rs, &cs);
+    return par_frame_stats(comm, st, &rs, &cs, stats, cstats);
+  }
+  sv_subimage *subs = NULL;
+  int n = 0;
+  st = sv_par_agree(comm, sv_render_subimages(v, tf, cam, o, &subs, &n, &rs));
   /* only the pixels that show anything travel */
 #pragma omp parallel for schedule(dynamic, 1)
   for (int i = 0; i < n; ++i)
     sv_subimage_crop(&subs[i]);
-  sv_par_composite_stats cs;
-  memset(&cs, 0, sizeof cs);
   if (st == SV_OK && how == SV_PAR_BINARY_SWAP) {
     int *ids = malloc(sizeof *ids * (size_t)(v->nblocks + 1));
     st = ids ? SV_OK : sv_error(SV_ERR_NOMEM, "out of memory for a supervoxel list");
@@ -43,21 +75,5 @@ sv_status sv_par_render(MPI_Comm user_comm, const sv_volume *v, const sv_transfe
     st = sv_par_composite(comm, subs, n, cam->width, cam->height, root, rgba, &cs);
   }
   free(subs);
-  /* the frame's counts over all ranks; times of the slowest */
-  int64_t c[4] = {rs.rays, rs.samples, rs.skipped, rs.terminated};
-  int s[3] = {rs.supervoxels_drawn, rs.supervoxels_transparent, rs.supervoxels_offscreen};
-  double t[2] = {rs.seconds_cast, cs.seconds};
-  int err = MPI_SUCCESS;
-  if (st == SV_OK && par_keep(MPI_Allreduce(MPI_IN_PLACE, c, 4, MPI_INT64_T, MPI_SUM, comm), &err) &&
-      par_keep(MPI_Allreduce(MPI_IN_PLACE, s, 3, MPI_INT, MPI_SUM, comm), &err))
-    par_keep(MPI_Allreduce(MPI_IN_PLACE, t, 2, MPI_DOUBLE, MPI_MAX, comm), &err);
-  if (st == SV_OK)
-    st = par_mpi_check(err, "MPI_Allreduce of frame counts");
-  if (stats)
-    *stats = (sv_render_stats){.rays = c[0], .samples = c[1], .skipped = c[2], .terminated = c[3],
-                               .supervoxels_drawn = s[0], .supervoxels_transparent = s[1],
-                               .supervoxels_offscreen = s[2], .seconds_cast = t[0], .seconds_composite = t[1]};
-  if (cstats)
-    *cstats = cs;
-  return st;
+  return par_frame_stats(comm, st, &rs, &cs, stats, cstats);
 }

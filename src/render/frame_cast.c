@@ -80,12 +80,7 @@ static void tiles_batch(const void *self, int t, const int (*xy)[2], int np, flo
   }
 }
 
-/* The tiles of the image, shared among the threads of the enclosing parallel region (an
- * orphaned omp for, so every thread must reach it: ws NULL, a thread that could not allocate,
- * takes none); each thread's counts added to its sums[6] (rays, samples, skipped, terminated,
- * pixels cast, pixels interpolated). */
-/* 1 when a pixel of [x0, x1) x [y0, y1) (the row and column after it too) meets a surface. */
-static int tile_has_hits(const cast_ctx *cx, int x0, int y0, int x1, int y1)
+int tile_has_hits(const cast_ctx *cx, int x0, int y0, int x1, int y1)
 {
   for (int y = y0; cx->hits && y <= y1; ++y)
     for (int x = x0; x <= x1; ++x) {
@@ -96,6 +91,10 @@ static int tile_has_hits(const cast_ctx *cx, int x0, int y0, int x1, int y1)
   return 0;
 }
 
+/* The tiles of the image, shared among the threads of the enclosing parallel region (an
+ * orphaned omp for, so every thread must reach it: ws NULL, a thread that could not allocate,
+ * takes none); each thread's counts added to its sums[6] (rays, samples, skipped, terminated,
+ * pixels cast, pixels interpolated). */
 static void cast_tiles(const cast_ctx *cx, const pixel_caster *pc, refine_work *ws, int tile, int W, int H,
                        const sv_render_options *o, float *rgba, int64_t sums[6])
 {
@@ -117,11 +116,9 @@ static void cast_tiles(const cast_ctx *cx, const pixel_caster *pc, refine_work *
   }
 }
 
-/* Per screen tile (an OpenMP work item), its pixels refined or all cast (refine_tile). */
-sv_status render_tiles(const sv_volume *v, const cast_ctx *cx, const sv_subimage *rects, int tile, float *rgba,
-                              cast_counts *total, refine_counts *refined)
+sv_status tile_block_lists(const sv_volume *v, const sv_subimage *rects, int tile, int W, int H, int **start_out,
+                           int **count_out, int **list_out)
 {
-  const int W = cx->view->width, H = cx->view->height;
   const int tx = (W + tile - 1) / tile, ty = (H + tile - 1) / tile, ntiles = tx * ty;
   int *count = NULL, *start = NULL, *list = NULL;
   sv_status st = SV_CALLOC(count, (size_t)ntiles + 1, "tile counts");
@@ -159,6 +156,26 @@ sv_status render_tiles(const sv_volume *v, const cast_ctx *cx, const sv_subimage
         memset(count, 0, sizeof *count * (size_t)ntiles);
     }
   }
+  if (st != SV_OK) {
+    free(count);
+    free(start);
+    free(list);
+    count = start = list = NULL;
+  }
+  *start_out = start;
+  *count_out = count;
+  *list_out = list;
+  return st;
+}
+
+/* Per screen tile (an OpenMP work item), its pixels refined or all cast (refine_tile). */
+sv_status render_tiles(const sv_volume *v, const cast_ctx *cx, const sv_subimage *rects, int tile, float *rgba,
+                              cast_counts *total, refine_counts *refined)
+{
+  const int W = cx->view->width, H = cx->view->height;
+  const int ntiles = ((W + tile - 1) / tile) * ((H + tile - 1) / tile);
+  int *count = NULL, *start = NULL, *list = NULL;
+  sv_status st = tile_block_lists(v, rects, tile, W, H, &start, &count, &list);
   int bounds_rect[4];
   layout_rect(cx, bounds_rect);
   int maxlist = 1;

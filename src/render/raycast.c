@@ -667,40 +667,45 @@ int march_hits(const cast_ctx *cx, const sv_block *blk, const uint8_t *flags, co
   return tb > t && march_segment(cx, blk, flags, s, r, t, tb, T, C, cnt);
 }
 
+void cast_block_pixel(const cast_ctx *cx, const sv_block *blk, const uint8_t *flags, const sv_supervoxel *s, int x,
+                      int y, float out[4], float *depth, cast_counts *cnt)
+{
+  out[0] = out[1] = out[2] = out[3] = 0;
+  *depth = INFINITY;
+  /* the surface hits in this supervoxel (every rank finds the same) */
+  const sv_scene_hit *all;
+  const int32_t *owner;
+  sv_scene_hit mine[8];
+  int nh = 0;
+  const int na = pixel_hits(cx, x, y, &all, &owner);
+  for (int i = 0; i < na && nh < 8; ++i)
+    if (owner[i] == s->id)
+      mine[nh++] = all[i];
+  ray_steps r;
+  double t0, t1;
+  float T = 1, C[3] = {0, 0, 0};
+  if (!ray_steps_init(cx, x, y, &r) || !ray_segment(cx, s, &r, &t0, &t1)) {
+    if (nh == 0) /* a hit on a face the ray only grazes: drawn all the same */
+      return;
+    *depth = (float)mine[0].t;
+    composite_hits(cx, mine, nh, &T, C);
+    put_pixel(out, C, T);
+    return;
+  }
+  *depth = (float)t0;
+  if (nh)
+    march_hits(cx, blk, flags, s, &r, t0, t1, mine, nh, &T, C, cnt);
+  else
+    march_segment(cx, blk, flags, s, &r, t0, t1, &T, C, cnt);
+  put_pixel(out, C, T);
+}
+
 void cast_tile(const cast_ctx *cx, const sv_block *blk, const uint8_t *flags, const sv_supervoxel *s,
                const sv_subimage *sub, int x0, int y0, int x1, int y1, cast_counts *cnt)
 {
   for (int y = y0; y < y1; ++y)
     for (int x = x0; x < x1; ++x) {
       const int64_t p = (int64_t)(y - sub->y0) * sub->w + (x - sub->x0);
-      float *out = &sub->rgba[4 * p];
-      out[0] = out[1] = out[2] = out[3] = 0;
-      sub->depth[p] = INFINITY;
-      /* the surface hits in this supervoxel (every rank finds the same) */
-      const sv_scene_hit *all;
-      const int32_t *owner;
-      sv_scene_hit mine[8];
-      int nh = 0;
-      const int na = pixel_hits(cx, x, y, &all, &owner);
-      for (int i = 0; i < na && nh < 8; ++i)
-        if (owner[i] == s->id)
-          mine[nh++] = all[i];
-      ray_steps r;
-      double t0, t1;
-      float T = 1, C[3] = {0, 0, 0};
-      if (!ray_steps_init(cx, x, y, &r) || !ray_segment(cx, s, &r, &t0, &t1)) {
-        if (nh == 0) /* a hit on a face the ray only grazes: drawn all the same */
-          continue;
-        sub->depth[p] = (float)mine[0].t;
-        composite_hits(cx, mine, nh, &T, C);
-        put_pixel(out, C, T);
-        continue;
-      }
-      sub->depth[p] = (float)t0;
-      if (nh)
-        march_hits(cx, blk, flags, s, &r, t0, t1, mine, nh, &T, C, cnt);
-      else
-        march_segment(cx, blk, flags, s, &r, t0, t1, &T, C, cnt);
-      put_pixel(out, C, T);
+      cast_block_pixel(cx, blk, flags, s, x, y, &sub->rgba[4 * p], &sub->depth[p], cnt);
     }
 }

@@ -13,6 +13,13 @@ typedef struct cell {
   int xa, ya, xb, yb; /* corners, inclusive */
 } cell;
 
+typedef struct grid {
+  int x0, y0, side;
+} grid;
+
+/* Where a tile's refinement stands between two batches. */
+enum { PH_MIDDLES, PH_SPLIT, PH_DONE };
+
 struct refine_work {
   int side;        /* local grid: side x side pixels (a tile and the row and column after it) */
   float *px;       /* RGBA per local pixel */
@@ -21,6 +28,10 @@ struct refine_work {
   int *slot;       /* the local pixel of each batch entry */
   float *out;      /* the batch's RGBA */
   cell *cur, *next, *flat;
+  /* the tile being refined */
+  grid g;
+  int x0, y0, x1, y1, W, phase, ncur, nflat, nb;
+  float tolerance;
 };
 
 enum { PX_UNKNOWN = 0, PX_QUEUED, PX_CAST, PX_INTERPOLATED };
@@ -71,10 +82,6 @@ void refine_work_destroy(refine_work **pw)
   *pw = NULL;
 }
 
-typedef struct grid {
-  int x0, y0, side;
-} grid;
-
 static inline int at(const grid *g, int x, int y)
 {
   return (x - g->x0) + (y - g->y0) * g->side;
@@ -92,16 +99,15 @@ static inline void queue(refine_work *w, const grid *g, int x, int y, int *nb)
   ++*nb;
 }
 
-static void cast_queued(const pixel_caster *pc, int tile, refine_work *w, int nb, cast_counts *c, refine_counts *rc)
+/* The batch just cast (w->out) into the local grid. */
+static void absorb(refine_work *w, refine_counts *rc)
 {
-  if (nb == 0)
-    return;
-  pc->cast(pc->self, tile, (const int(*)[2])w->xy, nb, w->out, c);
-  for (int b = 0; b < nb; ++b) {
+  for (int b = 0; b < w->nb; ++b) {
     memcpy(&w->px[4 * w->slot[b]], &w->out[4 * b], 4 * sizeof(float));
     w->state[w->slot[b]] = PX_CAST;
   }
-  rc->cast += nb;
+  rc->cast += w->nb;
+  w->nb = 0;
 }
 
 /* A cell's middle pixel (on its edge when it is a pixel wide, or a line). */
@@ -162,91 +168,136 @@ static int coarse_coords(int a, int e, int stride, int *out)
   return n;
 }
 
-void refine_tile(const pixel_caster *pc, int tile, int x0, int y0, int x1, int y1, int W, int H, float tolerance,
-                 int stride, refine_work *w, float *rgba, cast_counts *c, refine_counts *rc)
+int refine_begin(refine_work *w, int x0, int y0, int x1, int y1, int W, int H, float tolerance, int stride)
 {
   x1 = x1 < W ? x1 : W;
   y1 = y1 < H ? y1 : H;
+  w->nb = w->ncur = w->nflat = 0;
+  w->x0 = x0, w->y0 = y0, w->x1 = x1, w->y1 = y1, w->W = W;
+  w->phase = PH_DONE;
   if (x1 <= x0 || y1 <= y0)
-    return;
-  if (!(tolerance > 0) || stride < 2) { /* every pixel, in one batch per tile */
-    int nb = 0;
+    return 0;
+  if (!(tolerance > 0) || stride < 2) { /* every pixel, in one batch */
+    w->g = (grid){x0, y0, w->side};
+    memset(w->state, PX_UNKNOWN, (size_t)w->side * (size_t)(y1 - y0));
     for (int y = y0; y < y1; ++y)
-      for (int x = x0; x < x1; ++x, ++nb) {
-        w->xy[nb][0] = x;
-        w->xy[nb][1] = y;
-      }
-    pc->cast(pc->self, tile, (const int(*)[2])w->xy, nb, w->out, c);
-    for (int b = 0; b < nb; ++b)
-      memcpy(&rgba[4 * ((int64_t)w->xy[b][1] * W + w->xy[b][0])], &w->out[4 * b], 4 * sizeof(float));
-    rc->cast += nb;
-    return;
+      for (int x = x0; x < x1; ++x)
+        queue(w, &w->g, x, y, &w->nb);
+    return w->nb;
   }
   /* the local grid: the tile and, where the image goes on, the first row and column after it */
   const int xe = x1 < W ? x1 : W - 1, ye = y1 < H ? y1 : H - 1;
-  const grid g = {x0, y0, xe - x0 + 1};
-  memset(w->state, PX_UNKNOWN, (size_t)g.side * (size_t)(ye - y0 + 1));
+  w->g = (grid){x0, y0, xe - x0 + 1};
+  w->tolerance = tolerance;
+  memset(w->state, PX_UNKNOWN, (size_t)w->g.side * (size_t)(ye - y0 + 1));
   int xs[w->side + 1], ys[w->side + 1]; /* side is at most a tile + 1: small */
   const int nx = coarse_coords(x0, xe, stride, xs), ny = coarse_coords(y0, ye, stride, ys);
-  int nb = 0, ncur = 0, nflat = 0;
   for (int j = 0; j < ny; ++j)
     for (int i = 0; i < nx; ++i)
-      queue(w, &g, xs[i], ys[j], &nb);
+      queue(w, &w->g, xs[i], ys[j], &w->nb);
   for (int j = 0; j + 1 < ny || (ny == 1 && j == 0); ++j)
     for (int i = 0; i + 1 < nx || (nx == 1 && i == 0); ++i)
-      w->cur[ncur++] = (cell){xs[i], ys[j], xs[nx > 1 ? i + 1 : i], ys[ny > 1 ? j + 1 : j]};
-  cast_queued(pc, tile, w, nb, c, rc);
-  while (ncur > 0) {
-    /* the middle of every cell with pixels besides its corners, then the cells whose middle is
-     * off their corners' interpolation are halved */
-    nb = 0;
-    for (int q = 0; q < ncur; ++q) {
-      const cell *k = &w->cur[q];
-      if (k->xb - k->xa > 1 || k->yb - k->ya > 1) {
-        int xm, ym;
-        middle(k, &xm, &ym);
-        queue(w, &g, xm, ym, &nb);
-      }
-    }
-    cast_queued(pc, tile, w, nb, c, rc);
-    int nnext = 0;
-    nb = 0;
-    for (int q = 0; q < ncur; ++q) {
-      const cell k = w->cur[q];
-      const int wx = k.xb - k.xa, wy = k.yb - k.ya;
-      if (wx <= 1 && wy <= 1)
-        continue; /* every pixel is a corner */
-      if (middle_error(w, &g, &k) <= tolerance) {
-        w->flat[nflat++] = k;
-        continue;
-      }
+      w->cur[w->ncur++] = (cell){xs[i], ys[j], xs[nx > 1 ? i + 1 : i], ys[ny > 1 ? j + 1 : j]};
+  w->phase = PH_MIDDLES;
+  return w->nb;
+}
+
+/* The middle of every cell with pixels besides its corners. */
+static void queue_middles(refine_work *w)
+{
+  for (int q = 0; q < w->ncur; ++q) {
+    const cell *k = &w->cur[q];
+    if (k->xb - k->xa > 1 || k->yb - k->ya > 1) {
       int xm, ym;
-      middle(&k, &xm, &ym);
-      if (wx > 1) {
-        queue(w, &g, xm, k.ya, &nb);
-        queue(w, &g, xm, k.yb, &nb);
-      }
-      if (wy > 1) {
-        queue(w, &g, k.xa, ym, &nb);
-        queue(w, &g, k.xb, ym, &nb);
-      }
-      const int cx[3] = {k.xa, xm, k.xb}, cy[3] = {k.ya, ym, k.yb};
-      for (int b = 0; b < (wy > 1 ? 2 : 1); ++b)
-        for (int a = 0; a < (wx > 1 ? 2 : 1); ++a)
-          w->next[nnext++] = (cell){cx[a], cy[b], wx > 1 ? cx[a + 1] : k.xb, wy > 1 ? cy[b + 1] : k.yb};
+      middle(k, &xm, &ym);
+      queue(w, &w->g, xm, ym, &w->nb);
     }
-    cast_queued(pc, tile, w, nb, c, rc);
-    cell *t = w->cur;
-    w->cur = w->next;
-    w->next = t;
-    ncur = nnext;
   }
-  for (int q = 0; q < nflat; ++q)
-    interpolate(w, &g, &w->flat[q]);
-  for (int y = y0; y < y1; ++y)
-    for (int x = x0; x < x1; ++x) {
-      const int i = at(&g, x, y);
-      rc->interpolated += w->state[i] == PX_INTERPOLATED;
-      memcpy(&rgba[4 * ((int64_t)y * W + x)], &w->px[4 * i], 4 * sizeof(float));
+}
+
+/* The cells whose middle is off their corners' interpolation halved (their new corners queued),
+ * the others kept to be interpolated. */
+static void split_cells(refine_work *w)
+{
+  const grid *g = &w->g;
+  int nnext = 0;
+  for (int q = 0; q < w->ncur; ++q) {
+    const cell k = w->cur[q];
+    const int wx = k.xb - k.xa, wy = k.yb - k.ya;
+    if (wx <= 1 && wy <= 1)
+      continue; /* every pixel is a corner */
+    if (middle_error(w, g, &k) <= w->tolerance) {
+      w->flat[w->nflat++] = k;
+      continue;
     }
+    int xm, ym;
+    middle(&k, &xm, &ym);
+    if (wx > 1) {
+      queue(w, g, xm, k.ya, &w->nb);
+      queue(w, g, xm, k.yb, &w->nb);
+    }
+    if (wy > 1) {
+      queue(w, g, k.xa, ym, &w->nb);
+      queue(w, g, k.xb, ym, &w->nb);
+    }
+    const int cx[3] = {k.xa, xm, k.xb}, cy[3] = {k.ya, ym, k.yb};
+    for (int b = 0; b < (wy > 1 ? 2 : 1); ++b)
+      for (int a = 0; a < (wx > 1 ? 2 : 1); ++a)
+        w->next[nnext++] = (cell){cx[a], cy[b], wx > 1 ? cx[a + 1] : k.xb, wy > 1 ? cy[b + 1] : k.yb};
+  }
+  cell *t = w->cur;
+  w->cur = w->next;
+  w->next = t;
+  w->ncur = nnext;
+}
+
+int refine_resume(refine_work *w, refine_counts *rc)
+{
+  absorb(w, rc);
+  while (w->phase != PH_DONE) {
+    if (w->phase == PH_MIDDLES) {
+      if (w->ncur == 0) {
+        w->phase = PH_DONE;
+        break;
+      }
+      queue_middles(w);
+      w->phase = PH_SPLIT;
+    } else {
+      split_cells(w);
+      w->phase = PH_MIDDLES;
+    }
+    if (w->nb > 0)
+      return w->nb;
+  }
+  return 0;
+}
+
+const int (*refine_batch(const refine_work *w))[2]
+{
+  return (const int(*)[2])w->xy;
+}
+
+float *refine_batch_rgba(refine_work *w)
+{
+  return w->out;
+}
+
+void refine_finish(refine_work *w, float *rgba, refine_counts *rc)
+{
+  for (int q = 0; q < w->nflat; ++q)
+    interpolate(w, &w->g, &w->flat[q]);
+  for (int y = w->y0; y < w->y1; ++y)
+    for (int x = w->x0; x < w->x1; ++x) {
+      const int i = at(&w->g, x, y);
+      rc->interpolated += w->state[i] == PX_INTERPOLATED;
+      memcpy(&rgba[4 * ((int64_t)y * w->W + x)], &w->px[4 * i], 4 * sizeof(float));
+    }
+}
+
+void refine_tile(const pixel_caster *pc, int tile, int x0, int y0, int x1, int y1, int W, int H, float tolerance,
+                 int stride, refine_work *w, float *rgba, cast_counts *c, refine_counts *rc)
+{
+  for (int nb = refine_begin(w, x0, y0, x1, y1, W, H, tolerance, stride); nb > 0; nb = refine_resume(w, rc))
+    pc->cast(pc->self, tile, refine_batch(w), nb, refine_batch_rgba(w), c);
+  refine_finish(w, rgba, rc);
 }

@@ -26,5 +26,15 @@ void refine_work_destroy(refine_work **w);
  * from a grid of every stride-th pixel, each cell's middle pixel cast and the cell halved while
  * that pixel's premultiplied RGBA is more than tolerance (any channel) off the bilinear
  * interpolation of the corners; the pixels of the cells left, bilinear. */
+/* refine_tile in steps, so that many tiles can share one cast per round (over ranks,
+ * refine_ranks.c): refine_begin starts a tile and returns how many pixels it wants cast
+ * (refine_batch(w), their RGBA into refine_batch_rgba(w)); refine_resume takes them and returns
+ * the next batch's size, 0 when the tile is decided; refine_finish writes its pixels. The
+ * decisions are refine_tile's, whoever casts. */
+int refine_begin(refine_work *w, int x0, int y0, int x1, int y1, int W, int H, float tolerance, int stride);
+int refine_resume(refine_work *w, refine_counts *rc);
+const int (*refine_batch(const refine_work *w))[2];
+float *refine_batch_rgba(refine_work *w);
+void refine_finish(refine_work *w, float *rgba, refine_counts *rc);
 void refine_tile(const pixel_caster *pc, int tile, int x0, int y0, int x1, int y1, int W, int H, float tolerance,
                  int stride, refine_work *w, float *rgba, cast_counts *c, refine_counts *rc);

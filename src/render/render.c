@@ -1,5 +1,6 @@
 /* Rendering a volume: screen rectangles, work items over (supervoxel, tile), compositing. */
 #include "render/render_impl.h"
+#include "render/refine_ranks.h"
 
 #include "core/alloc.h"
 #include "supervox/log.h"
@@ -351,6 +352,34 @@ sv_status sv_render_subimages(const sv_volume *v, const sv_transfer *tf, const s
   frame f;
   SV_CALL(frame_setup(v, tf, cam, o, &f));
   sv_status st = cast_subimages(v, tf, o, &f, subs, n, &f.stats);
+  f.stats.seconds_cast = sv_time_now() - t_start;
+  if (stats)
+    *stats = f.stats;
+  frame_free(v, &f);
+  return st;
+}
+
+sv_status render_refined_shared(const sv_volume *v, const sv_transfer *tf, const sv_camera *cam,
+                                const sv_render_options *o, render_exchange_fn ex, void *self, float *rgba,
+                                sv_render_stats *stats)
+{
+  const double t_start = sv_time_now();
+  frame f;
+  sv_status st = frame_setup(v, tf, cam, o, &f);
+  if (st != SV_OK) { /* the others wait for this rank's setup: every rank hears why it failed */
+    const sv_status agreed = ex(self, st, NULL, 0, 0, NULL);
+    return agreed != SV_OK ? agreed : st;
+  }
+  const cast_ctx cx = frame_ctx(&f, v, tf, o);
+  cast_counts c;
+  refine_counts rc;
+  st = refine_lockstep(v, &cx, f.rects, ex, self, rgba, &c, &rc);
+  f.stats.rays = c.rays;
+  f.stats.samples = c.samples;
+  f.stats.skipped = c.skipped;
+  f.stats.terminated = c.terminated;
+  f.stats.pixels_cast = rc.cast;
+  f.stats.pixels_interpolated = rc.interpolated;
   f.stats.seconds_cast = sv_time_now() - t_start;
   if (stats)
     *stats = f.stats;

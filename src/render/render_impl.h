@@ -108,6 +108,10 @@ sv_status pre_lut_of(const sv_transfer *tf, double **pre, float **tau);
 /* The flags of every node of tree under the opacity table (NULL when none is worth a query).
  * *out is malloc'ed. */
 sv_status node_flags_of(const sv_bono *tree, const sv_opacity_table *t, const sv_render_options *o, uint8_t **out);
+/* Pixel (x, y)'s ray through supervoxel s alone (block blk) with the surface hits in it: its
+ * premultiplied RGBA and where it enters (+inf and 0 when it misses both). */
+void cast_block_pixel(const cast_ctx *cx, const sv_block *blk, const uint8_t *flags, const sv_supervoxel *s, int x,
+                      int y, float out[4], float *depth, cast_counts *cnt);
 /* Pixels [x0, x1) x [y0, y1) of sub-image sub (supervoxel s, block blk). */
 void cast_tile(const cast_ctx *cx, const sv_block *blk, const uint8_t *flags, const sv_supervoxel *s,
                const sv_subimage *sub, int x0, int y0, int x1, int y1, cast_counts *cnt);
@@ -134,6 +138,13 @@ sv_status render_grid(const sv_volume *v, const cast_ctx *cx, const sv_subimage 
 sv_status render_tiles(const sv_volume *v, const cast_ctx *cx, const sv_subimage *rects, int tile, float *rgba,
                        cast_counts *total, refine_counts *refined);
 
+/* Per screen tile of tile pixels (tx = ceil(W / tile) a row), the blocks whose rectangles (w 0:
+ * not drawn) meet it or the row and column after it: list[start[t] .. start[t] + count[t]).
+ * malloc'ed. */
+sv_status tile_block_lists(const sv_volume *v, const sv_subimage *rects, int tile, int W, int H, int **start,
+                           int **count, int **list);
+/* 1 when a pixel of [x0, x1] x [y0, y1] (a tile and the row and column after it) meets a surface. */
+int tile_has_hits(const cast_ctx *cx, int x0, int y0, int x1, int y1);
 /* The pre-integration tables (cast_ctx.tau_lut): 1 - exp(-tau) and a colour weight for tau in
  * [0, TAU_MAX], TAU_STEPS entries a unit. */
 enum { TAU_MAX = 32, TAU_STEPS = 256, TAU_N = TAU_MAX * TAU_STEPS + 2 };
