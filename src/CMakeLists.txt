@@ -24,7 +24,7 @@ set(SV_GEN_SOURCES gen/rng.c gen/lattice.c gen/fields.c gen/shape_box.c gen/shap
     gen/shape_fault.c gen/partition.c gen/gen.c)
 set(SV_PARTITION_SOURCES partition/cells.c partition/piece.c)
 set(SV_QUALITY_SOURCES mesh/quality.c)
-set(SV_PAR_SOURCES par/par_comm.c par/par_read.c par/par_volume.c par/par_composite.c par/par_render.c par/par_refine.c par/par_gradient.c par/par_balance.c par/par_split.c par/par_mesh_bytes.c par/par_plan.c par/par_split_heavy.c par/par_block_msg.c par/par_gather.c par/par_surface.c)
+set(SV_PAR_SOURCES par/par_comm.c par/par_read.c par/par_volume.c par/par_composite.c par/par_render.c par/par_refine.c par/par_merge.c par/par_gradient.c par/par_balance.c par/par_split.c par/par_mesh_bytes.c par/par_plan.c par/par_split_heavy.c par/par_block_msg.c par/par_gather.c par/par_surface.c)
 set(SV_RESAMPLE_SOURCES layout/layout.c resample/map.c resample/cell_samples.c resample/gather.c
     gradient/coloring.c gradient/vertex_gradient.c gradient/voxel_gradient.c
     bono/opacity.c bono/bono.c bono/bono_io.c)

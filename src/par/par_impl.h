@@ -9,6 +9,13 @@
  * it, which is the first cell by index in the single-process read of the same pieces. Free it
  * with MPI_Op_free. */
 sv_status par_first_known_op(MPI_Op *op);
+/* A block's count of known samples and their range, from its n values (nonfinite: given). */
+void par_block_stats(sv_block *blk, int64_t n, int64_t nonfinite);
+/* Collective: every rank's partial blocks (part, NaN where none of its cells holds a sample;
+ * NULL: none) merged into the owners' blocks of v, each sample the lowest rank's that knows it
+ * (par_merge.c). */
+sv_status par_merge_partial(MPI_Comm comm, const sv_layout *l, const int *owner_of, const sv_volume *part,
+                            sv_volume *v);
 /* Collective: sv_par_render refined in image space (o->image_tolerance > 0; par_refine.c): every
  * rank refines the whole image in lockstep, casting each round's pixels through its own blocks;
  * rgba at the ranks that pass it. rs: this rank's counts; cs: its exchanges. */

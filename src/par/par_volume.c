@@ -129,8 +129,7 @@ static sv_status meeting(const sv_layout *l, const double b[6], int **ids, int *
   return SV_OK;
 }
 
-/* Block statistics from merged values. */
-static void block_stats(sv_block *blk, int64_t n, int64_t nonfinite)
+void par_block_stats(sv_block *blk, int64_t n, int64_t nonfinite)
 {
   int64_t active = 0;
   float lo = INFINITY, hi = -INFINITY;
@@ -146,62 +145,6 @@ static void block_stats(sv_block *blk, int64_t n, int64_t nonfinite)
   blk->nonfinite = nonfinite;
   blk->vmin = active ? lo : NAN;
   blk->vmax = active ? hi : NAN;
-}
-
-/* Every rank's partial blocks (NaN where none of its cells holds the sample) merged at their
- * owners. */
-static sv_status merge_partial(MPI_Comm comm, const sv_layout *l, const int *owner_of, const sv_volume *part,
-                               const int *owned, int nowned, sv_volume *v)
-{
-  int rank, P;
-  MPI_Comm_rank(comm, &rank);
-  MPI_Comm_size(comm, &P);
-  int64_t biggest = 1;
-  for (int i = 0; i < l->n; ++i) {
-    const int32_t *d = l->sv[i].dims;
-    const int64_t s = (int64_t)d[0] * d[1] * d[2];
-    biggest = s > biggest ? s : biggest;
-  }
-  SV_CHECK(biggest <= INT32_MAX, SV_ERR_RANGE, "a supervoxel of %lld samples (at most 2^31 under MPI)",
-           (long long)biggest);
-  int64_t *nonfinite = NULL;
-  float *nan_block = NULL;
-  sv_status st = SV_CALLOC(nonfinite, (size_t)(l->n ? l->n : 1), "per-supervoxel counts");
-  if (st == SV_OK)
-    st = SV_ALLOC(nan_block, (size_t)biggest, "an empty block");
-  for (int64_t i = 0; st == SV_OK && i < biggest; ++i)
-    nan_block[i] = NAN;
-  for (int b = 0; st == SV_OK && part && b < part->nblocks; ++b)
-    nonfinite[part->blocks[b].supervoxel] = part->blocks[b].nonfinite;
-  st = sv_par_agree(comm, st);
-  if (st == SV_OK)
-    st = par_mpi_check(MPI_Allreduce(MPI_IN_PLACE, nonfinite, l->n, MPI_INT64_T, MPI_SUM, comm),
-                       "MPI_Allreduce of non-finite counts");
-  MPI_Op op;
-  if (st == SV_OK)
-    st = par_first_known_op(&op);
-  const int have_op = st == SV_OK;
-  for (int i = 0, k = 0; st == SV_OK && i < l->n; ++i) {
-    const int32_t *d = l->sv[i].dims;
-    const int count = (int)((int64_t)d[0] * d[1] * d[2]);
-    const int b = part ? sv_volume_block_of(part, i) : -1;
-    const float *send = b >= 0 ? part->blocks[b].values : nan_block;
-    const int owner = owner_of[i];
-    float *recv = NULL;
-    if (owner == rank) {
-      while (k < nowned && owned[k] != i)
-        ++k;
-      recv = v->blocks[k].values;
-    }
-    st = par_mpi_check(MPI_Reduce(send, recv, count, MPI_FLOAT, op, owner, comm), "MPI_Reduce of supervoxel %d", i);
-    if (st == SV_OK && owner == rank)
-      block_stats(&v->blocks[k], count, nonfinite[i]);
-  }
-  if (have_op)
-    MPI_Op_free(&op);
-  free(nonfinite);
-  free(nan_block);
-  return st;
 }
 
 sv_status sv_par_volume_totals(MPI_Comm user_comm, sv_volume *v)
@@ -254,7 +197,7 @@ static sv_status assemble(MPI_Comm comm, int distributed, const sv_layout *l, co
       st = sv_volume_create(l, owned, nowned, 0, &v);
     st = sv_par_agree(comm, st);
     if (st == SV_OK)
-      st = merge_partial(comm, l, owner, local, owned, nowned, v);
+      st = par_merge_partial(comm, l, owner, local, v);
   }
   st = sv_par_agree(comm, st);
   if (st == SV_OK) {
