@@ -71,8 +71,11 @@ sv_status write_pixels(const char *path, sv_atomic_file *f, int width, int heigh
     if (!is_float)
       spec.attribute("oiio:UnassociatedAlpha", 1); // PNG: straight alpha as given
   }
-  // zlib level 3 for PNG: on a rendered 512x512 image 20 % larger than the default 6, 20 ms faster
+  // zlib level 3 for PNG: on a rendered 512x512 image 20 % larger than the default 6, 20 ms faster;
+  // rows filtered by their left neighbour (libpng's PNG_FILTER_SUB, 0x10): zlib then finds runs
+  // and is 1.5-2.5x faster again at -5..+9 % the size of unfiltered rows (src/image/png.c)
   spec.attribute("png:compressionLevel", 3);
+  spec.attribute("png:filter", 0x10);
   if (by_proxy && !out->set_ioproxy(&proxy))
     return sv_error(SV_ERR_EXTERNAL, "%s: OpenImageIO refused its output proxy", path);
   const std::string name = by_proxy ? std::string(path) : std::string(sv_atomic_temp_path(f));

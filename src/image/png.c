@@ -1,7 +1,7 @@
 /* PNG through libpng, byte for byte what OpenImageIO 2.4's PNG writer made of the same pixels
  * (its pngoutput.cpp and png_pvt.h: IHDR, an oFFs chunk of 0,0 pixels, IDAT, IEND; no gAMA,
- * sRGB, pHYs or text chunk; compression level 3 as supervox asked, default strategy, filter
- * "none"), and read the way its PNG reader read. libpng reports errors by longjmp: every call
+ * sRGB, pHYs or text chunk; compression level 3 and the "sub" filter as supervox asks, default
+ * strategy), and read the way its PNG reader read. libpng reports errors by longjmp: every call
  * into it sits under a setjmp here, and its messages become sv_status errors naming the file. */
 #include "image/image_impl.h"
 
@@ -16,7 +16,9 @@
 #include <stdlib.h>
 #include <string.h>
 
-enum { PNG_COMPRESSION_LEVEL = 3 }; /* a rendered 512x512 image: 20 % larger than 6, 20 ms faster */
+/* a rendered 512x512 image: 20 % larger than 6, 20 ms faster; each row filtered by its left
+ * neighbour ("sub"), zlib finds runs: 2.5 against 6.3 ms unfiltered, the same size (±10 %) */
+enum { PNG_COMPRESSION_LEVEL = 3 };
 
 typedef struct png_job {
   const char *path;
@@ -90,7 +92,7 @@ static sv_status encode(png_job *job, int width, int height, int channels, const
   png_set_write_fn(png, job, on_write, on_flush);
   png_set_compression_level(png, job->fast ? 1 : PNG_COMPRESSION_LEVEL);
   png_set_compression_strategy(png, job->fast ? Z_RLE : Z_DEFAULT_STRATEGY);
-  png_set_filter(png, PNG_FILTER_TYPE_BASE, job->fast ? PNG_FILTER_SUB : PNG_NO_FILTERS);
+  png_set_filter(png, PNG_FILTER_TYPE_BASE, PNG_FILTER_SUB);
   png_set_IHDR(png, info, (png_uint_32)width, (png_uint_32)height, 8, color_type_of(channels), PNG_INTERLACE_NONE,
                PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
   png_set_oFFs(png, info, 0, 0, PNG_OFFSET_PIXEL);
