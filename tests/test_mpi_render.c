@@ -253,48 +253,76 @@ int main(int argc, char **argv)
   }
 
   /* image-space refinement over ranks: every rank refines the whole image in lockstep, each
-   * round's pixels composited everywhere, so the decisions are one process's and the picture
-   * is sv_render's refined one within rounding, the same at 1 and 2 threads */
+   * round's pixels composited everywhere, so every rank takes the same decisions, the same at 1
+   * and 2 threads. Without early ray termination they are one process's decisions; with it a
+   * fragment ends on its own transmittance, not the ray's (as direct send), which can tip a
+   * decision near the tolerance: then within a few tolerances of one process's picture. */
   {
     sv_render_options ro = o;
     ro.image_tolerance = 0.01f;
-    float *one = malloc(sizeof(float) * (size_t)np), *first = malloc(sizeof(float) * (size_t)np);
-    sv_render_stats r1;
-    memset(&r1, 0, sizeof r1);
-    if (rank == 0)
-      REQUIRE_OK(sv_render(ref, tf, &cam, &ro, one, &r1));
     const int64_t npx = (int64_t)cam.width * cam.height;
-    for (int threads = 1; threads <= 2; ++threads) {
-      omp_set_num_threads(threads);
-      memset(img, 0xff, sizeof(float) * (size_t)np);
-      sv_render_stats rs;
-      sv_par_composite_stats cs;
-      REQUIRE_OK(sv_par_render(MPI_COMM_WORLD, spread, tf, &cam, &ro, SV_PAR_DIRECT_SEND, 0, img, &rs, &cs));
-      if (rank != 0)
-        continue;
-      const float d1 = max_difference(img, one, np);
-      /* measured at 2 and 3 ranks: 0 from one process's refined picture */
-      CHECK(d1 <= 1.0f / 255, "refined, %d ranks x %d threads: %g from one process's refined picture", size, threads,
-            (double)d1);
-      CHECK(rs.pixels_cast < npx / 2 && rs.pixels_cast + rs.pixels_interpolated >= npx &&
-                (size == 1 || (rs.pixels_cast == r1.pixels_cast && rs.pixels_interpolated == r1.pixels_interpolated)),
-            "refined, %d ranks: %lld cast, %lld interpolated of %lld (one process: %lld, %lld)", size,
-            (long long)rs.pixels_cast, (long long)rs.pixels_interpolated, (long long)npx, (long long)r1.pixels_cast,
-            (long long)r1.pixels_interpolated);
-      if (threads == 1)
-        memcpy(first, img, sizeof(float) * (size_t)np);
-      else
-        CHECK(!memcmp(first, img, sizeof(float) * (size_t)np), "refined, %d ranks: 1 and 2 threads differ by %g",
-              size, (double)max_difference(first, img, np));
+    float *one = malloc(sizeof(float) * (size_t)np), *first = malloc(sizeof(float) * (size_t)np);
+    for (int pass = 0; pass < 2; ++pass) {
+      ro.termination = pass == 0 ? 0.0f : o.termination;
+      sv_render_stats r1;
+      memset(&r1, 0, sizeof r1);
+      if (rank == 0)
+        REQUIRE_OK(sv_render(ref, tf, &cam, &ro, one, &r1));
+      for (int threads = 1; threads <= 2; ++threads) {
+        omp_set_num_threads(threads);
+        memset(img, 0xff, sizeof(float) * (size_t)np);
+        sv_render_stats rs;
+        sv_par_composite_stats cs;
+        REQUIRE_OK(sv_par_render(MPI_COMM_WORLD, spread, tf, &cam, &ro, SV_PAR_DIRECT_SEND, 0, img, &rs, &cs));
+        if (rank != 0)
+          continue;
+        const float d1 = max_difference(img, one, np);
+        /* measured: 3e-7 without termination; 0 with it here (0.027 on a 320 x 200 view) */
+        const float bound = pass == 0 ? 1e-5f : 3 * ro.image_tolerance + 2e-3f;
+        CHECK(d1 <= bound, "refined (termination %g), %d ranks x %d threads: %g from one process's refined picture",
+              (double)ro.termination, size, threads, (double)d1);
+        CHECK(rs.pixels_cast < npx / 2 && rs.pixels_cast + rs.pixels_interpolated >= npx &&
+                  (pass == 1 || size == 1 ||
+                   (rs.pixels_cast == r1.pixels_cast && rs.pixels_interpolated == r1.pixels_interpolated)),
+              "refined (termination %g), %d ranks: %lld cast, %lld interpolated of %lld (one process: %lld, %lld)",
+              (double)ro.termination, size, (long long)rs.pixels_cast, (long long)rs.pixels_interpolated,
+              (long long)npx, (long long)r1.pixels_cast, (long long)r1.pixels_interpolated);
+        if (threads == 1)
+          memcpy(first, img, sizeof(float) * (size_t)np);
+        else
+          CHECK(!memcmp(first, img, sizeof(float) * (size_t)np), "refined, %d ranks: 1 and 2 threads differ by %g",
+                size, (double)max_difference(first, img, np));
+      }
     }
+    /* with sub-images, as on one rank, every pixel is cast */
+    ro.subimages = 1;
+    sv_render_stats rs;
+    REQUIRE_OK(sv_par_render(MPI_COMM_WORLD, spread, tf, &cam, &ro, SV_PAR_DIRECT_SEND, 0, img, &rs, NULL));
+    if (rank == 0)
+      CHECK(rs.pixels_interpolated == 0 && max_difference(img, subs, np) == 0,
+            "refined with sub-images, %d ranks: %lld interpolated, %g from every pixel cast", size,
+            (long long)rs.pixels_interpolated, (double)max_difference(img, subs, np));
+    ro.subimages = 0;
     /* a bad camera on one rank stops all of them with its message, refined too */
     sv_camera bad = cam;
     if (rank == size - 1)
       bad.width = 0;
-    const sv_status st = sv_par_render(MPI_COMM_WORLD, spread, tf, &bad, &ro, SV_PAR_DIRECT_SEND, 0, img, NULL, NULL);
+    sv_status st = sv_par_render(MPI_COMM_WORLD, spread, tf, &bad, &ro, SV_PAR_DIRECT_SEND, 0, img, NULL, NULL);
     char want[32];
     snprintf(want, sizeof want, "rank %d:", size - 1);
     CHECK(st != SV_OK && (size == 1 || strstr(sv_last_error(), want)), "refined, rank %d: %s (%s)", rank,
+          sv_status_name(st), sv_last_error());
+    /* refinement on some ranks only: an error everywhere, not ranks in different collectives */
+    if (size > 1) {
+      sv_render_options mixed = ro;
+      mixed.image_tolerance = rank == 0 ? 0.01f : 0;
+      st = sv_par_render(MPI_COMM_WORLD, spread, tf, &cam, &mixed, SV_PAR_DIRECT_SEND, 0, img, NULL, NULL);
+      CHECK(st == SV_ERR_ARG && strstr(sv_last_error(), "disagree"), "rank %d, mixed refinement: %s (%s)", rank,
+            sv_status_name(st), sv_last_error());
+    }
+    /* a root that is no rank: an error, not a picture nobody takes */
+    st = sv_par_render(MPI_COMM_WORLD, spread, tf, &cam, &ro, SV_PAR_DIRECT_SEND, size, img, NULL, NULL);
+    CHECK(st == SV_ERR_ARG && strstr(sv_last_error(), "root"), "rank %d, root %d: %s (%s)", rank, size,
           sv_status_name(st), sv_last_error());
     free(one);
     free(first);

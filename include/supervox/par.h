@@ -194,10 +194,12 @@ typedef enum sv_par_compositing { SV_PAR_DIRECT_SEND = 0, SV_PAR_BINARY_SWAP = 1
 /* Collective: one frame of the volume spread over ranks (each rank passes its blocks) into
  * rgba at rank root. One rank renders as sv_render does; more cast sub-images and composite
  * them by direct send (the same image within rounding: per-supervoxel compositing instead of
- * one accumulation per ray), composited as `how` says. With o->image_tolerance > 0 the ranks
- * refine the image in lockstep instead (every rank casts each round's pixels through its own
- * blocks and every rank composites them): one process's refined picture within rounding, `how`
- * unused. stats: counts summed over ranks, times of the slowest rank. */
+ * one accumulation per ray), composited as `how` says. With o->image_tolerance > 0 (and no
+ * o->subimages) the ranks refine the image in lockstep instead, every rank casting each round's
+ * pixels through its own blocks and compositing every rank's: the same picture at any number of
+ * ranks, one process's decisions without early termination (docs/rendering.md), `how` unused.
+ * Every rank must pass the same root (a rank) and the same choice of refinement (an error
+ * otherwise). stats: counts summed over ranks, times of the slowest rank. */
 SV_API sv_status sv_par_render(MPI_Comm comm, const sv_volume *v, const sv_transfer *tf, const sv_camera *cam,
                                const sv_render_options *o, sv_par_compositing how, int root, float *rgba,
                                sv_render_stats *stats, sv_par_composite_stats *cstats);

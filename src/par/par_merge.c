@@ -132,8 +132,12 @@ sv_status par_merge_partial(MPI_Comm comm, const sv_layout *l, const int *owner_
     st = SV_CALLOC(rcount, (size_t)P, "message sizes");
   if (st == SV_OK)
     st = SV_CALLOC(rdispl, (size_t)P + 1, "message sizes");
-  for (int i = 0; st == SV_OK && i < l->n; ++i)
+  for (int i = 0; st == SV_OK && i < l->n; ++i) { /* runs are 32-bit sample offsets */
     slot[i] = -1;
+    if (samples_of(l, i) > INT32_MAX)
+      st = sv_error(SV_ERR_RANGE, "supervoxel %d has %lld samples (at most 2^31 when merged over ranks)", i,
+                    (long long)samples_of(l, i));
+  }
   for (int k = 0; st == SV_OK && k < v->nblocks; ++k)
     slot[v->blocks[k].supervoxel] = k;
   for (int b = 0; st == SV_OK && part && b < part->nblocks; ++b)

@@ -43,14 +43,27 @@ sv_status sv_par_render(MPI_Comm user_comm, const sv_volume *v, const sv_transfe
   SV_CALL(par_comm(user_comm, &comm, &rank, &P));
   if (cstats)
     memset(cstats, 0, sizeof *cstats);
-  if (P == 1) /* nothing to send: the walk through all supervoxels, with no sub-image memory */
+  const sv_status args = how != SV_PAR_DIRECT_SEND && how != SV_PAR_BINARY_SWAP
+                            ? sv_error(SV_ERR_ARG, "no such compositing (%d)", (int)how)
+                        : root < 0 || root >= P ? sv_error(SV_ERR_ARG, "root %d is not a rank (0..%d)", root, P - 1)
+                                                : SV_OK;
+  if (P == 1) { /* nothing to send: the walk through all supervoxels, with no sub-image memory */
+    SV_CALL(args);
     return sv_render(v, tf, cam, o, rgba, stats);
+  }
+  SV_CALL(sv_par_agree(comm, args)); /* a root that is no rank: no rank would take the picture */
+  /* refined or not decides which collectives follow: every rank must take the same way */
+  const int refined = o && o->image_tolerance > 0 && !o->subimages;
+  int mode[2] = {refined, -refined};
+  PAR_MPI(MPI_Allreduce(MPI_IN_PLACE, mode, 2, MPI_INT, MPI_MAX, comm), "MPI_Allreduce of the frame's mode");
+  SV_CHECK(mode[0] == -mode[1], SV_ERR_ARG,
+           "the ranks disagree on image-space refinement (image_tolerance > 0 on some ranks only)");
   sv_render_stats rs;
   memset(&rs, 0, sizeof rs);
   sv_par_composite_stats cs;
   memset(&cs, 0, sizeof cs);
   sv_status st;
-  if (o && o->image_tolerance > 0) { /* refined: no sub-images, the pixels decided together */
+  if (refined) { /* no sub-images: the pixels decided together (with subimages, as one rank: every pixel) */
     st = par_render_refined(comm, v, tf, cam, o, rank == root ? rgba : NULL, &rs, &cs);
     return par_frame_stats(comm, st, &rs, &cs, stats, cstats);
   }

@@ -670,6 +670,14 @@ int march_hits(const cast_ctx *cx, const sv_block *blk, const uint8_t *flags, co
 void cast_block_pixel(const cast_ctx *cx, const sv_block *blk, const uint8_t *flags, const sv_supervoxel *s, int x,
                       int y, float out[4], float *depth, cast_counts *cnt)
 {
+  ray_steps r;
+  const int hit = ray_steps_init(cx, x, y, &r);
+  cast_block_ray(cx, blk, flags, s, x, y, hit ? &r : NULL, out, depth, cnt);
+}
+
+void cast_block_ray(const cast_ctx *cx, const sv_block *blk, const uint8_t *flags, const sv_supervoxel *s, int x,
+                    int y, const ray_steps *r, float out[4], float *depth, cast_counts *cnt)
+{
   out[0] = out[1] = out[2] = out[3] = 0;
   *depth = INFINITY;
   /* the surface hits in this supervoxel (every rank finds the same) */
@@ -681,10 +689,9 @@ void cast_block_pixel(const cast_ctx *cx, const sv_block *blk, const uint8_t *fl
   for (int i = 0; i < na && nh < 8; ++i)
     if (owner[i] == s->id)
       mine[nh++] = all[i];
-  ray_steps r;
   double t0, t1;
   float T = 1, C[3] = {0, 0, 0};
-  if (!ray_steps_init(cx, x, y, &r) || !ray_segment(cx, s, &r, &t0, &t1)) {
+  if (!r || !ray_segment(cx, s, r, &t0, &t1)) {
     if (nh == 0) /* a hit on a face the ray only grazes: drawn all the same */
       return;
     *depth = (float)mine[0].t;
@@ -694,9 +701,9 @@ void cast_block_pixel(const cast_ctx *cx, const sv_block *blk, const uint8_t *fl
   }
   *depth = (float)t0;
   if (nh)
-    march_hits(cx, blk, flags, s, &r, t0, t1, mine, nh, &T, C, cnt);
+    march_hits(cx, blk, flags, s, r, t0, t1, mine, nh, &T, C, cnt);
   else
-    march_segment(cx, blk, flags, s, &r, t0, t1, &T, C, cnt);
+    march_segment(cx, blk, flags, s, r, t0, t1, &T, C, cnt);
   put_pixel(out, C, T);
 }
 

@@ -6,7 +6,9 @@
 
 #include "core/alloc.h"
 
+#include <limits.h>
 #include <math.h>
+#include <omp.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -31,6 +33,75 @@ static int push(fragments *b, const render_fragment *x)
   return 1;
 }
 
+sv_status fragment_sort_reserve(fragment_sort *s, int64_t total, int n)
+{
+  SV_CHECK(total < INT_MAX, SV_ERR_RANGE, "%lld fragments in one refinement round (more than an int counts)",
+           (long long)total);
+  if (total + 1 > s->order_cap) {
+    int *o = realloc(s->order, sizeof *o * (size_t)(total + 1));
+    SV_CHECK(o, SV_ERR_NOMEM, "out of memory for %lld refinement fragments", (long long)total);
+    s->order = o;
+    s->order_cap = total + 1;
+  }
+  if (n + 1 > s->pixels_cap) {
+    int *h = realloc(s->head, sizeof *h * (size_t)(n + 1));
+    if (h)
+      s->head = h;
+    int *a = h ? realloc(s->at, sizeof *a * (size_t)(n + 1)) : NULL;
+    if (a)
+      s->at = a;
+    SV_CHECK(h && a, SV_ERR_NOMEM, "out of memory for a refinement round of %d pixels", n);
+    s->pixels_cap = n + 1;
+  }
+  return SV_OK;
+}
+
+void fragment_sort_free(fragment_sort *s)
+{
+  free(s->head);
+  free(s->at);
+  free(s->order);
+  memset(s, 0, sizeof *s);
+}
+
+/* Pixel p's fragments (order[a, b)) front to back, as sv_composite does. */
+static void composite_pixel(const render_fragment *all, int *order, int a, int b, float out[4])
+{
+  for (int i = a + 1; i < b; ++i) { /* insertion sort: a handful a pixel */
+    const int x = order[i];
+    int k = i;
+    while (k > a && (all[order[k - 1]].depth > all[x].depth ||
+                     (all[order[k - 1]].depth == all[x].depth && all[order[k - 1]].order > all[x].order))) {
+      order[k] = order[k - 1];
+      --k;
+    }
+    order[k] = x;
+  }
+  float c[4] = {0, 0, 0, 0};
+  for (int i = a; i < b && c[3] < 1.0f; ++i) {
+    const float w = 1.0f - c[3];
+    for (int ch = 0; ch < 4; ++ch)
+      c[ch] += w * all[order[i]].rgba[ch];
+  }
+  memcpy(out, c, sizeof c);
+}
+
+void fragments_composite(fragment_sort *s, const render_fragment *all, int64_t total, int n, float *out)
+{
+  memset(s->head, 0, sizeof *s->head * (size_t)(n + 1));
+  for (int64_t i = 0; i < total; ++i)
+    ++s->head[all[i].pixel + 1];
+  for (int p = 0; p < n; ++p) {
+    s->head[p + 1] += s->head[p];
+    s->at[p] = s->head[p];
+  }
+  for (int64_t i = 0; i < total; ++i) /* in the given order: the sort decides, not the arrival */
+    s->order[s->at[all[i].pixel]++] = (int)i;
+#pragma omp parallel for schedule(static)
+  for (int p = 0; p < n; ++p)
+    composite_pixel(all, s->order, s->head[p], s->head[p + 1], &out[4 * (int64_t)p]);
+}
+
 /* What a group's round casts: tile i's batch of pixels is at off[i] in the round. */
 typedef struct round_ctx {
   const sv_volume *v;
@@ -38,6 +109,8 @@ typedef struct round_ctx {
   const sv_subimage *rects;
   const int *start, *count, *list;
   int bounds_rect[4];
+  fragments *local; /* per thread */
+  int nthreads;
 } round_ctx;
 
 /* Tile t's batch through each of this rank's blocks that its pixels meet. */
@@ -46,8 +119,10 @@ static int cast_batch(const round_ctx *r, int t, const int (*xy)[2], int nb, int
   const sv_volume *v = r->v;
   for (int p = 0; p < nb; ++p) {
     const int x = xy[p][0], y = xy[p][1];
+    ray_steps ray;
     if (!in_rect(r->bounds_rect, x, y))
       continue;
+    const int hit = ray_steps_init(r->cx, x, y, &ray); /* once a pixel, for all its blocks */
     for (int q = r->start[t]; q < r->start[t] + r->count[t]; ++q) {
       const int b = r->list[q];
       const sv_subimage *u = &r->rects[b];
@@ -55,7 +130,8 @@ static int cast_batch(const round_ctx *r, int t, const int (*xy)[2], int nb, int
         continue;
       render_fragment f = {off + p, u->order, 0, {0, 0, 0, 0}};
       const sv_block *blk = &v->blocks[b];
-      cast_block_pixel(r->cx, blk, r->cx->node_flags[b], &v->layout->sv[blk->supervoxel], x, y, f.rgba, &f.depth, c);
+      cast_block_ray(r->cx, blk, r->cx->node_flags[b], &v->layout->sv[blk->supervoxel], x, y, hit ? &ray : NULL,
+                     f.rgba, &f.depth, c);
       if (f.depth < INFINITY && f.rgba[3] > 0 && !push(out, &f)) /* what sv_composite leaves out */
         return 0;
     }
@@ -72,16 +148,19 @@ static sv_status cast_round(const round_ctx *r, int g0, int ng, refine_work *con
   mine->n = 0;
 #pragma omp parallel reduction(+ : rays, samples, skipped, terminated) reduction(| : failed)
   {
-    fragments local = {NULL, 0, 0};
+    const int me = omp_get_thread_num();
+    fragments *local = me < r->nthreads ? &r->local[me] : NULL; /* kept from round to round */
     cast_counts c = {0, 0, 0, 0};
+    failed = !local;
+    if (local)
+      local->n = 0;
 #pragma omp for schedule(dynamic, 1)
     for (int i = 0; i < ng; ++i)
       if (!failed && nb[i] > 0)
-        failed = !cast_batch(r, g0 + i, refine_batch(ws[i]), nb[i], off[i], &local, &c);
+        failed = !cast_batch(r, g0 + i, refine_batch(ws[i]), nb[i], off[i], local, &c);
 #pragma omp critical(refine_ranks_append)
-    for (int64_t k = 0; k < local.n && !failed; ++k)
-      failed = !push(mine, &local.f[k]);
-    free(local.f);
+    for (int64_t k = 0; local && k < local->n && !failed; ++k)
+      failed = !push(mine, &local->f[k]);
     rays += c.rays;
     samples += c.samples;
     skipped += c.skipped;
@@ -157,7 +236,7 @@ sv_status refine_lockstep(const sv_volume *v, const cast_ctx *cx, const sv_subim
   *refined = (refine_counts){0, 0};
   const int W = cx->view->width, H = cx->view->height, tile = REFINE_TILE;
   const int ntiles = ((W + tile - 1) / tile) * ((H + tile - 1) / tile), group = ntiles < GROUP ? ntiles : GROUP;
-  round_ctx r = {v, cx, rects, NULL, NULL, NULL, {0, 0, 0, 0}};
+  round_ctx r = {v, cx, rects, NULL, NULL, NULL, {0, 0, 0, 0}, NULL, omp_get_max_threads()};
   layout_rect(cx, r.bounds_rect);
   int *start = NULL, *count = NULL, *list = NULL, *nb = NULL, *off = NULL;
   refine_work **ws = NULL;
@@ -165,6 +244,8 @@ sv_status refine_lockstep(const sv_volume *v, const cast_ctx *cx, const sv_subim
   r.start = start;
   r.count = count;
   r.list = list;
+  if (st == SV_OK)
+    st = SV_CALLOC(r.local, (size_t)r.nthreads, "per-thread fragments");
   if (st == SV_OK)
     st = SV_CALLOC(ws, (size_t)group, "refinement work");
   for (int i = 0; st == SV_OK && i < group; ++i)
@@ -186,6 +267,9 @@ sv_status refine_lockstep(const sv_volume *v, const cast_ctx *cx, const sv_subim
   free(ws);
   free(nb);
   free(off);
+  for (int t = 0; r.local && t < r.nthreads; ++t)
+    free(r.local[t].f);
+  free(r.local);
   free(mine.f);
   free(out);
   free(start);

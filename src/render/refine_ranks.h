@@ -1,8 +1,9 @@
 /* Image-space refinement over ranks (refine_ranks.c): every rank refines the whole image, tile
  * by tile as refine_tile does, in lockstep with the others. Each round it casts the round's
  * pixels through its own blocks into fragments, and an exchange (the caller's: par_refine.c)
- * gives every rank every pixel composited over all ranks, so all take the same decisions and
- * the picture is the one a single process refines, but for rounding. */
+ * gives every rank every pixel composited over all ranks, so all take the same decisions: a
+ * single process's, but where a fragment's early termination (on its own transmittance, not the
+ * ray's) tips one. */
 #pragma once
 
 #include "render/render_impl.h"
@@ -14,6 +15,19 @@ typedef struct render_fragment {
   float depth;   /* where the ray enters the supervoxel */
   float rgba[4]; /* premultiplied */
 } render_fragment;
+
+/* A round's fragments grouped by pixel, kept from round to round. */
+typedef struct fragment_sort {
+  int *head, *at;   /* per pixel of the round: where its fragments begin (CSR), a cursor */
+  int *order;       /* the fragments' indices, grouped by pixel */
+  int64_t pixels_cap, order_cap;
+} fragment_sort;
+/* Room for total fragments of n pixels (total < INT_MAX). */
+sv_status fragment_sort_reserve(fragment_sort *s, int64_t total, int n);
+/* The n pixels of a round composited front to back from the fragments all[0, total) (any
+ * order: sorted per pixel by depth, then supervoxel id, as sv_composite sorts) into out (4 n). */
+void fragments_composite(fragment_sort *s, const render_fragment *all, int64_t total, int n, float *out);
+void fragment_sort_free(fragment_sort *s);
 
 /* Called by every rank the same number of times: first agrees on local (every rank returns the
  * first failure), then out (4 n floats) gets pixel i of the round composited front to back from

@@ -112,6 +112,9 @@ sv_status node_flags_of(const sv_bono *tree, const sv_opacity_table *t, const sv
  * premultiplied RGBA and where it enters (+inf and 0 when it misses both). */
 void cast_block_pixel(const cast_ctx *cx, const sv_block *blk, const uint8_t *flags, const sv_supervoxel *s, int x,
                       int y, float out[4], float *depth, cast_counts *cnt);
+/* cast_block_pixel along the pixel's ray r (ray_steps_init's; NULL: it misses the layout). */
+void cast_block_ray(const cast_ctx *cx, const sv_block *blk, const uint8_t *flags, const sv_supervoxel *s, int x,
+                    int y, const ray_steps *r, float out[4], float *depth, cast_counts *cnt);
 /* Pixels [x0, x1) x [y0, y1) of sub-image sub (supervoxel s, block blk). */
 void cast_tile(const cast_ctx *cx, const sv_block *blk, const uint8_t *flags, const sv_supervoxel *s,
                const sv_subimage *sub, int x0, int y0, int x1, int y1, cast_counts *cnt);
