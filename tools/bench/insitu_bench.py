@@ -20,7 +20,6 @@ Prints a markdown table for docs/benchmarks.md.
 import argparse
 import json
 import os
-import re
 import statistics
 import subprocess
 import sys
@@ -52,17 +51,20 @@ def run(cmd, threads):
 
 def heat(cells, ranks, steps, control, out, vtu_every=0):
     """heat's JSON summary and rank 0's peak RSS (KiB)."""
-    cmd = mpirun(ranks) + ['/usr/bin/time', '-f', 'RSS %M', HEAT, '--cells', str(cells), '--steps', str(steps),
-                           '-o', out, '--json']
+    # each rank's peak into its own file: on one stream the ranks' lines can interleave
+    rss_file = os.path.join(out, 'rss')
+    cmd = mpirun(ranks) + ['sh', '-c', 'exec /usr/bin/time -o "$0.$OMPI_COMM_WORLD_RANK" -f %M "$@"', rss_file, HEAT,
+                           '--cells', str(cells), '--steps', str(steps), '-o', out, '--json']
     if control:
         cmd += ['--control', control]
     if vtu_every:
         cmd += ['--vtu-every', str(vtu_every)]
     r = run(cmd, 2 // ranks)
-    found = re.findall(r'RSS (\d+)', r.stderr)  # each rank's (mpirun may join the ranks' lines)
-    if not found:
-        sys.exit('no peak RSS from /usr/bin/time: ' + r.stderr[-2000:])
-    rss = max(int(x) for x in found)
+    try:
+        with open(rss_file + '.0') as f:
+            rss = int(f.read().split()[-1])
+    except (OSError, ValueError, IndexError) as e:
+        sys.exit('no peak RSS of rank 0 from /usr/bin/time (%s): %s' % (e, r.stderr[-2000:]))
     return json.loads(r.stdout.strip().splitlines()[-1]), rss
 
 
