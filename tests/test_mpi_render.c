@@ -60,6 +60,23 @@ static float max_difference(const float *a, const float *b, int64_t n)
   return m;
 }
 
+/* A bad camera on the last rank stops all of them with its message (naming that rank). */
+static void bad_camera_stops_all(const sv_volume *v, const sv_transfer *tf, const sv_camera *cam,
+                                 const sv_render_options *o, float *img, const char *what)
+{
+  int rank, size;
+  MPI_Comm_rank(MPI_COMM_WORLD, &rank);
+  MPI_Comm_size(MPI_COMM_WORLD, &size);
+  sv_camera bad = *cam;
+  if (rank == size - 1)
+    bad.width = 0;
+  const sv_status st = sv_par_render(MPI_COMM_WORLD, v, tf, &bad, o, SV_PAR_DIRECT_SEND, 0, img, NULL, NULL);
+  char want[32];
+  snprintf(want, sizeof want, "rank %d:", size - 1);
+  CHECK(st != SV_OK && (size == 1 || strstr(sv_last_error(), want)), "%s, rank %d: %s (%s)", what, rank,
+        sv_status_name(st), sv_last_error());
+}
+
 int main(int argc, char **argv)
 {
   mpi_test_start(&argc, &argv);
@@ -303,15 +320,8 @@ int main(int argc, char **argv)
             "refined with sub-images, %d ranks: %lld interpolated, %g from every pixel cast", size,
             (long long)rs.pixels_interpolated, (double)max_difference(img, subs, np));
     ro.subimages = 0;
-    /* a bad camera on one rank stops all of them with its message, refined too */
-    sv_camera bad = cam;
-    if (rank == size - 1)
-      bad.width = 0;
-    sv_status st = sv_par_render(MPI_COMM_WORLD, spread, tf, &bad, &ro, SV_PAR_DIRECT_SEND, 0, img, NULL, NULL);
-    char want[32];
-    snprintf(want, sizeof want, "rank %d:", size - 1);
-    CHECK(st != SV_OK && (size == 1 || strstr(sv_last_error(), want)), "refined, rank %d: %s (%s)", rank,
-          sv_status_name(st), sv_last_error());
+    bad_camera_stops_all(spread, tf, &cam, &ro, img, "refined"); /* refined too */
+    sv_status st;
     /* refinement on some ranks only: an error everywhere, not ranks in different collectives */
     if (size > 1) {
       sv_render_options mixed = ro;
@@ -476,15 +486,7 @@ int main(int argc, char **argv)
   }
   sv_volume_destroy(&boxed);
 
-  /* a bad camera on one rank stops all of them with its message */
-  sv_camera bad = cam;
-  if (rank == size - 1)
-    bad.width = 0;
-  sv_status st = sv_par_render(MPI_COMM_WORLD, spread, tf, &bad, &o, SV_PAR_DIRECT_SEND, 0, img, NULL, NULL);
-  char want[32];
-  snprintf(want, sizeof want, "rank %d:", size - 1);
-  CHECK(st != SV_OK && (size == 1 || strstr(sv_last_error(), want)), "rank %d: %s (%s)", rank, sv_status_name(st),
-        sv_last_error());
+  bad_camera_stops_all(spread, tf, &cam, &o, img, "every pixel");
 
   free(rr);
   free(kd);

@@ -359,6 +359,18 @@ sv_status sv_render_subimages(const sv_volume *v, const sv_transfer *tf, const s
   return st;
 }
 
+/* A whole frame's counts, and its cast's time since t_start. */
+static void take_counts(sv_render_stats *s, const cast_counts *c, const refine_counts *rc, double t_start)
+{
+  s->rays = c->rays;
+  s->samples = c->samples;
+  s->skipped = c->skipped;
+  s->terminated = c->terminated;
+  s->pixels_cast = rc->cast;
+  s->pixels_interpolated = rc->interpolated;
+  s->seconds_cast = sv_time_now() - t_start;
+}
+
 sv_status render_refined_shared(const sv_volume *v, const sv_transfer *tf, const sv_camera *cam,
                                 const sv_render_options *o, render_exchange_fn ex, void *self, float *rgba,
                                 sv_render_stats *stats)
@@ -374,13 +386,7 @@ sv_status render_refined_shared(const sv_volume *v, const sv_transfer *tf, const
   cast_counts c;
   refine_counts rc;
   st = refine_lockstep(v, &cx, f.rects, ex, self, rgba, &c, &rc);
-  f.stats.rays = c.rays;
-  f.stats.samples = c.samples;
-  f.stats.skipped = c.skipped;
-  f.stats.terminated = c.terminated;
-  f.stats.pixels_cast = rc.cast;
-  f.stats.pixels_interpolated = rc.interpolated;
-  f.stats.seconds_cast = sv_time_now() - t_start;
+  take_counts(&f.stats, &c, &rc, t_start);
   if (stats)
     *stats = f.stats;
   frame_free(v, &f);
@@ -433,13 +439,7 @@ sv_status sv_render(const sv_volume *v, const sv_transfer *tf, const sv_camera *
     st = sv_layout_is_grid(v->layout) ? render_grid(v, &cx, f.rects, rgba, &c, &rc)
                                       : render_tiles(v, &cx, f.rects, o->image_tolerance > 0 ? REFINE_TILE : o->tile,
                                                      rgba, &c, &rc);
-    f.stats.pixels_cast = rc.cast;
-    f.stats.pixels_interpolated = rc.interpolated;
-    f.stats.rays = c.rays;
-    f.stats.samples = c.samples;
-    f.stats.skipped = c.skipped;
-    f.stats.terminated = c.terminated;
-    f.stats.seconds_cast = sv_time_now() - t_start;
+    take_counts(&f.stats, &c, &rc, t_start);
   } else {
     sv_subimage *subs = NULL;
     int n = 0;
