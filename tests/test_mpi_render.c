@@ -330,9 +330,31 @@ int main(int argc, char **argv)
       CHECK(st == SV_ERR_ARG && strstr(sv_last_error(), "disagree"), "rank %d, mixed refinement: %s (%s)", rank,
             sv_status_name(st), sv_last_error());
     }
-    /* a root that is no rank: an error, not a picture nobody takes */
-    st = sv_par_render(MPI_COMM_WORLD, spread, tf, &cam, &ro, SV_PAR_DIRECT_SEND, size, img, NULL, NULL);
-    CHECK(st == SV_ERR_ARG && strstr(sv_last_error(), "root"), "rank %d, root %d: %s (%s)", rank, size,
+    /* the refinement's options differing between refining ranks: an error, not a crash */
+    if (size > 1) {
+      sv_render_options coarse = ro;
+      coarse.image_tolerance = rank == 0 ? 0.001f : 0.2f;
+      st = sv_par_render(MPI_COMM_WORLD, spread, tf, &cam, &coarse, SV_PAR_DIRECT_SEND, 0, img, NULL, NULL);
+      CHECK(st == SV_ERR_ARG && strstr(sv_last_error(), "disagree") && strstr(sv_last_error(), "rank 0:"),
+            "rank %d, tolerances differing: %s (%s)", rank, sv_status_name(st), sv_last_error());
+      /* another valid root on the last rank, or another compositing: an error, not a hang */
+      for (int k = 0; k < 2; ++k) {
+        const int r = k == 0 && rank == size - 1 ? 1 : 0;
+        const sv_par_compositing how = k == 1 && rank == size - 1 ? SV_PAR_BINARY_SWAP : SV_PAR_DIRECT_SEND;
+        st = sv_par_render(MPI_COMM_WORLD, spread, tf, &cam, &o, how, r, img, NULL, NULL);
+        CHECK(st == SV_ERR_ARG && strstr(sv_last_error(), "disagree"), "rank %d, %s differing: %s (%s)", rank,
+              k == 0 ? "roots" : "compositing", sv_status_name(st), sv_last_error());
+      }
+    }
+    /* a root that is no rank, or no compositing: an error, not a picture nobody takes */
+    const int roots[2] = {size, -1};
+    for (int k = 0; k < 2; ++k) {
+      st = sv_par_render(MPI_COMM_WORLD, spread, tf, &cam, &ro, SV_PAR_DIRECT_SEND, roots[k], img, NULL, NULL);
+      CHECK(st == SV_ERR_ARG && strstr(sv_last_error(), "root"), "rank %d, root %d: %s (%s)", rank, roots[k],
+            sv_status_name(st), sv_last_error());
+    }
+    st = sv_par_render(MPI_COMM_WORLD, spread, tf, &cam, &ro, (sv_par_compositing)7, 0, img, NULL, NULL);
+    CHECK(st == SV_ERR_ARG && strstr(sv_last_error(), "compositing"), "rank %d, compositing 7: %s (%s)", rank,
           sv_status_name(st), sv_last_error());
     free(one);
     free(first);

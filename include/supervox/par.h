@@ -198,8 +198,9 @@ typedef enum sv_par_compositing { SV_PAR_DIRECT_SEND = 0, SV_PAR_BINARY_SWAP = 1
  * o->subimages) the ranks refine the image in lockstep instead, every rank casting each round's
  * pixels through its own blocks and compositing every rank's: the same picture at any number of
  * ranks, one process's decisions without early termination (docs/rendering.md), `how` unused.
- * Every rank must pass the same root (a rank) and the same choice of refinement (an error
- * otherwise). stats: counts summed over ranks, times of the slowest rank. */
+ * Every rank must pass the same root (a rank), compositing, image size and refinement options
+ * (an error naming a rank that differs, otherwise). stats: counts summed over ranks, times of
+ * the slowest rank. */
 SV_API sv_status sv_par_render(MPI_Comm comm, const sv_volume *v, const sv_transfer *tf, const sv_camera *cam,
                                const sv_render_options *o, sv_par_compositing how, int root, float *rgba,
                                sv_render_stats *stats, sv_par_composite_stats *cstats);

@@ -135,7 +135,7 @@ sv_status par_merge_partial(MPI_Comm comm, const sv_layout *l, const int *owner_
   for (int i = 0; st == SV_OK && i < l->n; ++i) { /* runs are 32-bit sample offsets */
     slot[i] = -1;
     if (samples_of(l, i) > INT32_MAX)
-      st = sv_error(SV_ERR_RANGE, "supervoxel %d has %lld samples (at most 2^31 when merged over ranks)", i,
+      st = sv_error(SV_ERR_RANGE, "supervoxel %d has %lld samples (at most 2^31 - 1 when merged over ranks)", i,
                     (long long)samples_of(l, i));
   }
   for (int k = 0; st == SV_OK && k < v->nblocks; ++k)

@@ -14,7 +14,7 @@ typedef struct exchange {
   MPI_Comm comm;
   int P;
   MPI_Datatype type; /* one render_fragment */
-  int64_t *n;        /* per rank: its fragments this round */
+  int64_t *n;        /* per rank: failed, its fragments, the round's pixels */
   int *counts, *displs;
   render_fragment *all;
   int64_t all_cap;
@@ -39,15 +39,28 @@ static sv_status exchange_round(void *self, sv_status local, const render_fragme
 {
   exchange *e = self;
   const double t0 = MPI_Wtime();
-  SV_CALL(sv_par_agree(e->comm, local));
+  /* first one collective every rank reaches whatever happened: its failure, fragments, pixels */
+  const int64_t me[3] = {local != SV_OK, local == SV_OK ? nmine : 0, n};
+  PAR_MPI(MPI_Allgather(me, 3, MPI_INT64_T, e->n, 3, MPI_INT64_T, e->comm), "MPI_Allgather of fragment counts");
+  int failed = 0, other = -1;
+  for (int r = 0; r < e->P; ++r) {
+    failed |= e->n[3 * r] != 0;
+    if (other < 0 && e->n[3 * r + 2] != n)
+      other = r;
+  }
+  if (failed) /* every rank saw it: all hear the first failure */
+    return sv_par_agree(e->comm, local);
+  SV_CHECK(other < 0, SV_ERR_ARG,
+           "the ranks refine differently: rank %d wants %lld pixels cast in this round, this rank %d (the same "
+           "options, camera and scene are needed on every rank)",
+           other, (long long)e->n[3 * other + 2], n);
   if (n == 0)
     return SV_OK;
-  PAR_MPI(MPI_Allgather(&nmine, 1, MPI_INT64_T, e->n, 1, MPI_INT64_T, e->comm), "MPI_Allgather of fragment counts");
   int64_t total = 0;
   for (int r = 0; r < e->P; ++r) {
     e->displs[r] = (int)total;
-    e->counts[r] = (int)e->n[r];
-    total += e->n[r];
+    e->counts[r] = (int)e->n[3 * r + 1];
+    total += e->n[3 * r + 1];
   }
   /* every rank sees the same total: the same answer everywhere */
   SV_CHECK(total < INT_MAX, SV_ERR_RANGE, "%lld fragments in one refinement round (more than MPI's int counts)",
@@ -72,7 +85,7 @@ sv_status par_render_refined(MPI_Comm comm, const sv_volume *v, const sv_transfe
   memset(&e, 0, sizeof e);
   e.comm = comm;
   MPI_Comm_size(comm, &e.P);
-  sv_status st = SV_ALLOC(e.n, (size_t)e.P, "fragment counts");
+  sv_status st = SV_ALLOC(e.n, 3 * (size_t)e.P, "fragment counts");
   if (st == SV_OK)
     st = SV_ALLOC(e.counts, (size_t)e.P, "fragment counts");
   if (st == SV_OK)

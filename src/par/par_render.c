@@ -34,6 +34,34 @@ static sv_status par_frame_stats(MPI_Comm comm, sv_status st, const sv_render_st
   return st;
 }
 
+/* What decides which collectives follow, and how many: the same on every rank, or an error
+ * naming a rank that differs (collective). */
+static sv_status same_frame(MPI_Comm comm, const sv_camera *cam, const sv_render_options *o, sv_par_compositing how,
+                            int root)
+{
+  const int refined = o && o->image_tolerance > 0 && !o->subimages;
+  int32_t tol = 0;
+  if (refined)
+    memcpy(&tol, &o->image_tolerance, sizeof tol);
+  enum { N = 7 };
+  const int64_t mine[N] = {refined, root, how, refined ? (o->image_stride ? o->image_stride : 4) : 0, cam->width,
+                           cam->height, tol};
+  int64_t both[2 * N];
+  for (int k = 0; k < N; ++k) {
+    both[k] = mine[k];
+    both[N + k] = -mine[k];
+  }
+  PAR_MPI(MPI_Allreduce(MPI_IN_PLACE, both, 2 * N, MPI_INT64_T, MPI_MAX, comm), "MPI_Allreduce of the frame's mode");
+  int differs = 0;
+  for (int k = 0; k < N; ++k)
+    differs |= mine[k] != both[k] || mine[k] != -both[N + k];
+  SV_CHECK(!differs, SV_ERR_ARG,
+           "the ranks disagree on the frame: here root %d, compositing %d, %dx%d pixels, %s (every rank must pass "
+           "the same)",
+           root, (int)how, cam->width, cam->height, refined ? "refined in image space" : "every pixel cast");
+  return SV_OK;
+}
+
 sv_status sv_par_render(MPI_Comm user_comm, const sv_volume *v, const sv_transfer *tf, const sv_camera *cam,
                         const sv_render_options *o, sv_par_compositing how, int root, float *rgba,
                         sv_render_stats *stats, sv_par_composite_stats *cstats)
@@ -51,13 +79,12 @@ sv_status sv_par_render(MPI_Comm user_comm, const sv_volume *v, const sv_transfe
     SV_CALL(args);
     return sv_render(v, tf, cam, o, rgba, stats);
   }
-  SV_CALL(sv_par_agree(comm, args)); /* a root that is no rank: no rank would take the picture */
-  /* refined or not decides which collectives follow: every rank must take the same way */
+  if (stats)
+    memset(stats, 0, sizeof *stats);
+  /* a root that is no rank: no rank would take the picture; a bad camera says so itself */
+  SV_CALL(sv_par_agree(comm, args != SV_OK ? args : sv_camera_check(cam)));
+  SV_CALL(sv_par_agree(comm, same_frame(comm, cam, o, how, root)));
   const int refined = o && o->image_tolerance > 0 && !o->subimages;
-  int mode[2] = {refined, -refined};
-  PAR_MPI(MPI_Allreduce(MPI_IN_PLACE, mode, 2, MPI_INT, MPI_MAX, comm), "MPI_Allreduce of the frame's mode");
-  SV_CHECK(mode[0] == -mode[1], SV_ERR_ARG,
-           "the ranks disagree on image-space refinement (image_tolerance > 0 on some ranks only)");
   sv_render_stats rs;
   memset(&rs, 0, sizeof rs);
   sv_par_composite_stats cs;

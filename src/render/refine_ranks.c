@@ -89,7 +89,7 @@ static void composite_pixel(const render_fragment *all, int *order, int a, int b
 void fragments_composite(fragment_sort *s, const render_fragment *all, int64_t total, int n, float *out)
 {
   memset(s->head, 0, sizeof *s->head * (size_t)(n + 1));
-  for (int64_t i = 0; i < total; ++i)
+  for (int64_t i = 0; i < total; ++i) /* every rank's pixels are the round's (exchange_round checks n) */
     ++s->head[all[i].pixel + 1];
   for (int p = 0; p < n; ++p) {
     s->head[p + 1] += s->head[p];
@@ -146,7 +146,7 @@ static sv_status cast_round(const round_ctx *r, int g0, int ng, refine_work *con
   int64_t rays = 0, samples = 0, skipped = 0, terminated = 0;
   int failed = 0;
   mine->n = 0;
-#pragma omp parallel reduction(+ : rays, samples, skipped, terminated) reduction(| : failed)
+#pragma omp parallel num_threads(r->nthreads) reduction(+ : rays, samples, skipped, terminated) reduction(| : failed)
   {
     const int me = omp_get_thread_num();
     fragments *local = me < r->nthreads ? &r->local[me] : NULL; /* kept from round to round */
@@ -190,15 +190,13 @@ static sv_status refine_group(const round_ctx *r, int g0, int ng, refine_work *c
     nb[i] = refine_begin(ws[i], x0, y0, x0 + tile, y0 + tile, W, H, tol, stride);
   }
   for (;;) {
-    int n = 0; /* the same on every rank: so are the decisions */
+    int n = 0; /* the same on every rank: so are the decisions (the exchange checks) */
     for (int i = 0; i < ng; ++i) {
       off[i] = n;
       n += nb[i];
     }
-    if (n == 0)
-      break;
     sv_status st = SV_OK;
-    if (4 * (int64_t)n > *out_cap) {
+    if (n > 0 && 4 * (int64_t)n > *out_cap) {
       float *o = realloc(*out, sizeof(float) * 4 * (size_t)n);
       st = o ? SV_OK : sv_error(SV_ERR_NOMEM, "out of memory for a refinement round of %d pixels", n);
       if (o) {
@@ -206,11 +204,15 @@ static sv_status refine_group(const round_ctx *r, int g0, int ng, refine_work *c
         *out_cap = 4 * (int64_t)n;
       }
     }
-    if (st == SV_OK)
+    if (st == SV_OK && n > 0)
       st = cast_round(r, g0, ng, ws, nb, off, mine, total);
-    /* every rank hears the first failure, with its rank */
-    const sv_status agreed = ex(self, st, st == SV_OK ? mine->f : NULL, st == SV_OK ? mine->n : 0, n, *out);
+    /* every rank hears the first failure, with its rank; a group's last round (n 0) is exchanged
+     * too, so that all leave it together */
+    const sv_status agreed = ex(self, st, st == SV_OK && n > 0 ? mine->f : NULL, st == SV_OK && n > 0 ? mine->n : 0,
+                                n, *out);
     SV_CALL(agreed != SV_OK ? agreed : st);
+    if (n == 0)
+      break;
     int64_t cast = 0;
 #pragma omp parallel for schedule(dynamic, 1) reduction(+ : cast)
     for (int i = 0; i < ng; ++i) {
