@@ -19,17 +19,21 @@ typedef struct fragments {
   int64_t n, cap;
 } fragments;
 
-static int push(fragments *b, const render_fragment *x)
+/* n fragments x appended to b; 0 when out of memory. */
+static int append(fragments *b, const render_fragment *x, int64_t n)
 {
-  if (b->n == b->cap) {
-    const int64_t cap = b->cap ? 2 * b->cap : 1024;
+  if (b->n + n > b->cap) {
+    int64_t cap = b->cap ? 2 * b->cap : 1024;
+    while (cap < b->n + n)
+      cap *= 2;
     render_fragment *f = realloc(b->f, sizeof *f * (size_t)cap);
     if (!f)
       return 0;
     b->f = f;
     b->cap = cap;
   }
-  b->f[b->n++] = *x;
+  memcpy(b->f + b->n, x, sizeof *x * (size_t)n);
+  b->n += n;
   return 1;
 }
 
@@ -132,7 +136,7 @@ static int cast_batch(const round_ctx *r, int t, const int (*xy)[2], int nb, int
       const sv_block *blk = &v->blocks[b];
       cast_block_ray(r->cx, blk, r->cx->node_flags[b], &v->layout->sv[blk->supervoxel], x, y, hit ? &ray : NULL,
                      f.rgba, &f.depth, c);
-      if (f.depth < INFINITY && f.rgba[3] > 0 && !push(out, &f)) /* what sv_composite leaves out */
+      if (f.depth < INFINITY && f.rgba[3] > 0 && !append(out, &f, 1)) /* what sv_composite leaves out */
         return 0;
     }
   }
@@ -159,8 +163,8 @@ static sv_status cast_round(const round_ctx *r, int g0, int ng, refine_work *con
       if (!failed && nb[i] > 0)
         failed = !cast_batch(r, g0 + i, refine_batch(ws[i]), nb[i], off[i], local, &c);
 #pragma omp critical(refine_ranks_append)
-    for (int64_t k = 0; local && k < local->n && !failed; ++k)
-      failed = !push(mine, &local->f[k]);
+    if (local && !failed)
+      failed = !append(mine, local->f, local->n);
     rays += c.rays;
     samples += c.samples;
     skipped += c.skipped;
